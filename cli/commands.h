@@ -1,0 +1,16 @@
+/* dtsim: the CLI subcommands.  Each takes the arguments after "dtsim"
+ * (argv[0] is the subcommand name) and returns the process exit status. */
+#ifndef DT_COMMANDS_H
+#define DT_COMMANDS_H
+
+int dt_cmd_g(int argc, char **argv);
+int dt_cmd_run(int argc, char **argv);
+
+/* Shared helpers (cli/common.c) */
+#include "../core/dt_error.h"
+/* Print err as "file:line:column: message" on stderr; return its exit status. */
+int dt_cli_report(const dtError *err);
+/* Parse a double option value; 0 ok, 2 bad (message printed). */
+int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out);
+
+#endif

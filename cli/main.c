@@ -1,0 +1,31 @@
+/* dtsim: command-line front end, a thin layer over libdtsim. */
+#include <stdio.h>
+#include <string.h>
+
+#include "commands.h"
+
+static const char usage[] =
+    "usage: dtsim COMMAND [ARGS]\n"
+    "  run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats]\n"
+    "                 [--rtol X] [--atol X] [--t-end X] [--dense]\n"
+    "      simulate; writes time,<sensor>,... at dt_out (stdout without -o)\n"
+    "  g --teeth N --alpha A --from X0 --to X1 --step DX [--values a1,..] [--plot F.png]\n"
+    "      print x,G_exact,G_approx of the spline displacement function\n"
+    "  --version | --help\n"
+    "exit status: 0 ok, 2 invalid input, 3 solver failure, 4 cannot write output\n";
+
+int main(int argc, char **argv) {
+  if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
+      strcmp(argv[1], "help") == 0) {
+    fputs(usage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  if (strcmp(argv[1], "--version") == 0) {
+    puts("dtsim 0.1.0");
+    return 0;
+  }
+  if (strcmp(argv[1], "run") == 0) return dt_cmd_run(argc - 1, argv + 1);
+  if (strcmp(argv[1], "g") == 0) return dt_cmd_g(argc - 1, argv + 1);
+  fprintf(stderr, "dtsim: unknown command '%s'\n%s", argv[1], usage);
+  return 2;
+}

@@ -1,0 +1,48 @@
+/* dtsim: dtModel lifetime and lookups. */
+#include "dt_model.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "../elements/dt_element.h"
+
+void dt_model_free(dtModel *m) {
+  if (!m) return;
+  for (int i = 0; i < m->ninertia; i++) free(m->inertia[i].name);
+  for (int e = 0; e < m->nelem; e++) {
+    free(m->elem[e].name);
+    if (m->elem[e].p && m->elem[e].type && m->elem[e].type->free) m->elem[e].type->free(m->elem[e].p);
+  }
+  for (int l = 0; l < m->nload; l++) dt_signal_free(&m->load[l].torque);
+  for (int s = 0; s < m->nsensor; s++) free(m->sensor[s].name);
+  free(m->inertia);
+  free(m->elem);
+  free(m->body);
+  free(m->load);
+  free(m->sensor);
+  free(m->ms_off);
+  free(m->root_off);
+  free(m->ss_elem);
+  free(m->rowptr);
+  free(m->colind);
+  free(m->eslot);
+  free(m->diag);
+  free(m->ss_comp);
+  free(m->inc_ptr);
+  free(m->inc_elem);
+  free(m->name);
+  free(m->file);
+  free(m);
+}
+
+int dt_model_inertia(const dtModel *m, const char *name) {
+  for (int i = 0; i < m->ninertia; i++)
+    if (strcmp(m->inertia[i].name, name) == 0) return i;
+  return -1;
+}
+
+int dt_model_elem(const dtModel *m, const char *name) {
+  for (int e = 0; e < m->nelem; e++)
+    if (strcmp(m->elem[e].name, name) == 0) return e;
+  return -1;
+}

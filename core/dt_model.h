@@ -1,0 +1,110 @@
+/* dtsim: the compiled model (dtModel, immutable once built) and the
+ * simulation state (dtData, one per simulation; one model serves many).
+ *
+ * Conventions (see README): a two-node element has relative angle
+ * phi = theta_from - theta_to; its torque T acts +T on `to`, -T on `from`.
+ * Inertias joined by rigid elements form bodies: theta_i = s_i * q_body, and
+ * the state vector is y = (q_0, w_0, q_1, w_1, ...) over bodies. */
+#ifndef DT_MODEL_H
+#define DT_MODEL_H
+
+#include <stddef.h>
+#include "dt_error.h"
+#include "dt_node.h"
+#include "dt_signal.h"
+
+struct dtElemType;
+
+#define DT_GROUND (-1)
+
+typedef struct dtInertia {
+  char *name;
+  double J;          /* polar moment of inertia [kg·m²] */
+  int body;          /* body index */
+  double s;          /* theta_i = s * q_body [-] */
+  int has_speed0, has_angle0;
+  double speed0;     /* initial speed override [rad/s] */
+  double angle0;     /* initial angle override [rad] */
+  int line, column;
+} dtInertia;
+
+typedef struct dtBody {
+  double J;          /* generalised inertia sum J_i s_i² [kg·m²] */
+  int lead;          /* an inertia of the body (s = 1) */
+} dtBody;
+
+typedef struct dtElem {
+  char *name;
+  const struct dtElemType *type;
+  int node[2];       /* from, to: inertia index or DT_GROUND */
+  void *p;           /* type-specific parameters (owned, freed by type->free) */
+  int rigid;         /* 1: a kinematic constraint (joins bodies), not a force */
+  double ratio;      /* rigid: theta_from = ratio * theta_to */
+  int stickslip;     /* 1: Coulomb/clutch element handled by the mode machine */
+  int nroots;        /* root functions it contributes */
+  int nms;           /* doubles of discrete state it keeps in dtData */
+  int line, column;
+} dtElem;
+
+typedef struct dtLoad {
+  int inertia;
+  dtSignal torque;   /* [N·m] */
+} dtLoad;
+
+typedef enum {
+  DT_Q_SPEED = 1, DT_Q_ANGLE, DT_Q_ACCEL, DT_Q_TORQUE, DT_Q_RELANGLE,
+  DT_Q_CONTACT, DT_Q_RELSPEED, DT_Q_MODE
+} dtQuantity;
+
+typedef struct dtSensor {
+  char *name;
+  dtQuantity q;
+  int index;         /* inertia (speed/angle/accel) or element */
+} dtSensor;
+
+typedef struct dtSimSettings {
+  double t_end;      /* [s] */
+  double dt_out;     /* [s] */
+  double rtol, atol;
+  double max_step;   /* [s], 0 = no limit */
+} dtSimSettings;
+
+typedef struct dtModel {
+  char *name;
+  char *file;        /* model file (for messages) */
+  int ninertia, nelem, nbody, nload, nsensor;
+  dtInertia *inertia;
+  dtElem *elem;
+  dtBody *body;
+  dtLoad *load;
+  dtSensor *sensor;
+  dtSimSettings sim;
+  int init_at;       /* inertia whose speed `initial.speed` sets */
+  double init_speed; /* [rad/s] */
+  /* sizes */
+  int nstate;        /* 2 * nbody */
+  int nroots;        /* element roots + stick-slip roots */
+  int nms;           /* total discrete doubles */
+  int *ms_off;       /* per element offset into dtData.ms */
+  int *root_off;     /* per element offset into root vector */
+  int nss;           /* number of stick-slip elements */
+  int *ss_elem;      /* their element indices */
+  /* Jacobian pattern (CSR over the state), built once */
+  int nnz;
+  int *rowptr;       /* nstate+1 */
+  int *colind;       /* nnz */
+  int *eslot;        /* per element: 2 rows x 4 cols = 8 slots (-1 none) */
+  int *diag;         /* per state: slot of the diagonal entry */
+  int *ss_comp;      /* per body: potential stick-slip cluster id (-1 none) */
+  /* per inertia: list of element incidences (CSR), for rigid torques */
+  int *inc_ptr, *inc_elem;
+} dtModel;
+
+/* Free a model (NULL ok). */
+void dt_model_free(dtModel *m);
+
+/* Index by name (-1 if absent). */
+int dt_model_inertia(const dtModel *m, const char *name);
+int dt_model_elem(const dtModel *m, const char *name);
+
+#endif

@@ -1,0 +1,95 @@
+/* dtsim: a parsed YAML document as a small tree, every node keeping the
+ * file, line and column it came from (for file:line:column errors), so that
+ * element parsers, `--set` overrides and the YAML writer share one form. */
+#ifndef DT_NODE_H
+#define DT_NODE_H
+
+#include <stddef.h>
+#include "dt_error.h"
+
+typedef enum { DT_NODE_SCALAR = 1, DT_NODE_MAP, DT_NODE_SEQ } dtNodeKind;
+
+typedef struct dtNode {
+  dtNodeKind kind;
+  char *str;               /* scalar text (owned); NULL for map/seq */
+  int quoted;              /* scalar was quoted ('..' or "..") in the source */
+  int line, column;        /* 1-based position of the node's start */
+  const char *file;        /* file name (points into the owning dtDoc) */
+  size_t n;                /* number of items (map: pairs) */
+  size_t cap;
+  struct dtNode **keys;    /* map only: key scalars, n of them */
+  struct dtNode **items;   /* map: values; seq: items */
+} dtNode;
+
+typedef struct dtDoc {
+  char *file;              /* path as given (owned) */
+  char *dir;               /* directory of file, for relative paths (owned) */
+  dtNode *root;
+} dtDoc;
+
+/* Parse a YAML file into a tree.  Returns NULL and fills err on failure
+ * (file missing, YAML syntax error with line:column, more than one document,
+ * anchors/aliases are resolved to copies).  Caller frees with dt_doc_free. */
+dtDoc *dt_doc_load(const char *path, dtError *err);
+/* Same from a string; name is used in messages and dir for relative paths. */
+dtDoc *dt_doc_load_string(const char *text, const char *name, const char *dir, dtError *err);
+void dt_doc_free(dtDoc *d);
+
+/* Deep copy of a node (file pointer kept as is). Caller frees with dt_node_free. */
+dtNode *dt_node_copy(const dtNode *n);
+void dt_node_free(dtNode *n);
+/* New nodes (file may be NULL). */
+dtNode *dt_node_new_scalar(const char *s, const char *file, int line, int column);
+dtNode *dt_node_new_map(const char *file, int line, int column);
+dtNode *dt_node_new_seq(const char *file, int line, int column);
+/* Map: set key to value (value owned by map afterwards; replaces an old one). */
+int dt_node_map_set(dtNode *map, const char *key, dtNode *value);
+/* Sequence: append item (owned afterwards). */
+int dt_node_seq_append(dtNode *seq, dtNode *item);
+/* Map lookup (NULL if absent or n is not a map). */
+dtNode *dt_node_get(const dtNode *map, const char *key);
+/* Remove a key from a map (frees its value). Returns 1 if removed. */
+int dt_node_map_remove(dtNode *map, const char *key);
+
+/* Path access for overrides: "sp1.G", "sp1.spacing_errors.alpha", "motor.J",
+ * "simulation.t_end".  A first component that names an element or inertia is
+ * looked up under elements: / inertias:; otherwise under the root.  Returns the
+ * node (NULL + err if the path does not exist; with did-you-mean). */
+dtNode *dt_doc_find_path(dtDoc *d, const char *path, dtError *err);
+/* Set the scalar at path to value (creating the last key in an existing map
+ * when create is nonzero).  Errors name the path. */
+int dt_doc_set_path(dtDoc *d, const char *path, const char *value, int create, dtError *err);
+
+/* Write the tree as YAML (block style, maps in their order). Returns 0 or err. */
+int dt_doc_write(const dtDoc *d, const char *path, dtError *err);
+/* Write into a malloc'd string (caller frees). */
+char *dt_doc_write_string(const dtDoc *d);
+
+/* ---- helpers for parsers: checks with file:line:column messages ---- */
+
+/* Check that every key of map is in allowed (NULL-terminated); an unknown key
+ * gives "unknown key 'kk' in <what> (did you mean 'k'?); expected one of ...".
+ * what is e.g. "element 'sp1' (spline)".  Returns 0 or DT_ERR_INPUT. */
+int dt_node_check_keys(const dtNode *map, const char *const *allowed, const char *what,
+                       const char *elem, dtError *err);
+/* Closest string in list (NULL-terminated) by edit distance, or NULL if none
+ * is close (distance > max(2, len/3)). */
+const char *dt_did_you_mean(const char *s, const char *const *list);
+/* Edit distance (Levenshtein). */
+int dt_edit_distance(const char *a, const char *b);
+
+/* Fill err pointing at node n. */
+int dt_node_error(const dtNode *n, dtError *err, const char *elem, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+/* A scalar as a string (must be a scalar). */
+int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem,
+                   dtError *err);
+/* A scalar as an integer within [lo, hi]. */
+int dt_node_int(const dtNode *n, long *out, long lo, long hi, const char *what,
+                const char *elem, dtError *err);
+/* A scalar as a plain number (no unit) */
+int dt_node_number(const dtNode *n, double *out, const char *what, const char *elem,
+                   dtError *err);
+
+#endif

@@ -1,0 +1,301 @@
+/* dtsim: time signals (loads, clutch engagement). Forms as in the MSL
+ * Blocks.Sources: sine = offset + (t < t0 ? 0 : amp*sin(2 pi f (t-t0) + phase)),
+ * step = offset + (t < t0 ? 0 : height), ramp = offset, then linear to
+ * offset + height over duration; harmonics are cosines (the core schema). */
+#include "dt_signal.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dt_csv.h"
+
+static int add_term(dtSignal *s, dtSignalTerm t, dtError *err) {
+  dtSignalTerm *nt = realloc(s->terms, (size_t)(s->n + 1) * sizeof *nt);
+  if (!nt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  s->terms = nt;
+  s->terms[s->n++] = t;
+  return 0;
+}
+
+void dt_signal_free(dtSignal *s) {
+  if (!s) return;
+  for (int i = 0; i < s->n; i++) {
+    free(s->terms[i].tt);
+    free(s->terms[i].yy);
+  }
+  free(s->terms);
+  s->terms = NULL;
+  s->n = 0;
+}
+
+int dt_signal_const(dtSignal *s, double v) {
+  memset(s, 0, sizeof *s);
+  dtSignalTerm t = {.kind = DT_SIG_CONST};
+  t.a[0] = v;
+  return add_term(s, t, NULL);
+}
+
+int dt_signal_copy(dtSignal *dst, const dtSignal *src) {
+  memset(dst, 0, sizeof *dst);
+  if (src->n == 0) return 0;
+  dst->terms = calloc((size_t)src->n, sizeof *dst->terms);
+  if (!dst->terms) return DT_ERR_MEMORY;
+  dst->n = src->n;
+  for (int i = 0; i < src->n; i++) {
+    dst->terms[i] = src->terms[i];
+    dst->terms[i].tt = dst->terms[i].yy = NULL;
+    if (src->terms[i].kind == DT_SIG_TABLE) {
+      size_t nb = (size_t)src->terms[i].nt * sizeof(double);
+      dst->terms[i].tt = malloc(nb);
+      dst->terms[i].yy = malloc(nb);
+      if (!dst->terms[i].tt || !dst->terms[i].yy) { dt_signal_free(dst); return DT_ERR_MEMORY; }
+      memcpy(dst->terms[i].tt, src->terms[i].tt, nb);
+      memcpy(dst->terms[i].yy, src->terms[i].yy, nb);
+    }
+  }
+  return 0;
+}
+
+/* Read the fields of a sub-map ({step: {...}} etc.): keys[i] with units[i],
+ * defaults dflt[i]; required when req[i]. */
+static int read_fields(const dtNode *n, const char *form, const char *const *keys,
+                       const char *const *units, const double *dflt, const int *req, double *out,
+                       dtUnits *u, const char *elem, dtError *err) {
+  if (n->kind != DT_NODE_MAP)
+    return dt_node_error(n, err, elem, "'%s' must be a map of its parameters", form);
+  char what[96];
+  snprintf(what, sizeof what, "signal '%s'", form);
+  int rc = dt_node_check_keys(n, keys, what, elem, err);
+  if (rc) return rc;
+  for (int i = 0; keys[i]; i++) {
+    const dtNode *v = dt_node_get(n, keys[i]);
+    out[i] = dflt[i];
+    if (!v) {
+      if (req[i]) return dt_node_error(n, err, elem, "signal '%s': missing required key '%s'", form, keys[i]);
+      continue;
+    }
+    char w[64];
+    snprintf(w, sizeof w, "%s.%s", form, keys[i]);
+    if ((rc = dt_units_value(u, v, units[i], &out[i], w, elem, err))) return rc;
+  }
+  return 0;
+}
+
+static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const char *elem,
+                       dtError *err) {
+  const dtNode *f = dt_node_get(map, "table"), *c = dt_node_get(map, "column");
+  const char *fname, *cname;
+  int rc;
+  if ((rc = dt_node_string(f, &fname, "'table'", elem, err))) return rc;
+  if (!c) return dt_node_error(map, err, elem, "a 'table' signal needs 'column: NAME'");
+  if ((rc = dt_node_string(c, &cname, "'column'", elem, err))) return rc;
+  char path[1024];
+  if (fname[0] == '/' || !dir || !*dir) snprintf(path, sizeof path, "%s", fname);
+  else snprintf(path, sizeof path, "%s/%s", dir, fname);
+  dtError terr;
+  dt_error_clear(&terr);
+  dtTable *t = dt_table_read(path, &terr);
+  if (!t) {
+    char buf[1400];
+    dt_error_format(&terr, buf, sizeof buf);
+    return dt_node_error(f, err, elem, "table file: %s", buf);
+  }
+  int it = dt_table_col(t, "time"), ic = dt_table_col(t, cname);
+  if (it < 0 || ic < 0 || t->nrow < 1) {
+    dt_node_error(it < 0 ? f : c, err, elem, "table '%s' has no %s column '%s'%s", path,
+                  it < 0 ? "time" : "data", it < 0 ? "time" : cname,
+                  t->nrow < 1 ? " (or no rows)" : "");
+    dt_table_free(t);
+    return DT_ERR_INPUT;
+  }
+  dtSignalTerm term = {.kind = DT_SIG_TABLE, .nt = t->nrow};
+  term.tt = malloc((size_t)t->nrow * sizeof(double));
+  term.yy = malloc((size_t)t->nrow * sizeof(double));
+  if (!term.tt || !term.yy) {
+    free(term.tt); free(term.yy); dt_table_free(t);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
+  }
+  for (int r = 0; r < t->nrow; r++) {
+    term.tt[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)it];
+    term.yy[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)ic];
+    if (r > 0 && term.tt[r] < term.tt[r - 1]) {
+      dt_node_error(f, err, elem, "table '%s': time is not increasing at data row %d (%g after %g)",
+                    path, r + 1, term.tt[r], term.tt[r - 1]);
+      free(term.tt); free(term.yy); dt_table_free(t);
+      return DT_ERR_INPUT;
+    }
+  }
+  dt_table_free(t);
+  if ((rc = add_term(s, term, err))) { free(term.tt); free(term.yy); }
+  return rc;
+}
+
+static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *dir,
+                     const char *what, const char *elem, dtError *err) {
+  int rc;
+  if (n->kind == DT_NODE_SCALAR) {
+    dtSignalTerm t = {.kind = DT_SIG_CONST};
+    if ((rc = dt_units_value(u, n, un, &t.a[0], what, elem, err))) return rc;
+    return add_term(s, t, err);
+  }
+  if (n->kind == DT_NODE_SEQ) {
+    for (size_t i = 0; i < n->n; i++)
+      if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, err))) return rc;
+    return 0;
+  }
+  static const char *const keys[] = {"mean", "harmonics", "step", "sine", "ramp", "pulse",
+                                     "table", "column", NULL};
+  char w[128];
+  snprintf(w, sizeof w, "%s", what);
+  if ((rc = dt_node_check_keys(n, keys, w, elem, err))) return rc;
+  if (n->n == 0) return dt_node_error(n, err, elem, "%s: empty signal map", what);
+  const dtNode *v;
+  if ((v = dt_node_get(n, "mean"))) {
+    dtSignalTerm t = {.kind = DT_SIG_CONST};
+    if ((rc = dt_units_value(u, v, un, &t.a[0], "mean", elem, err))) return rc;
+    if ((rc = add_term(s, t, err))) return rc;
+  }
+  if ((v = dt_node_get(n, "harmonics"))) {
+    if (v->kind != DT_NODE_SEQ)
+      return dt_node_error(v, err, elem, "'harmonics' must be a list of {freq, amp, phase}");
+    static const char *const hk[] = {"freq", "amp", "phase", NULL};
+    const char *const hu[] = {"Hz", un, "rad"};
+    static const double hd[] = {0, 0, 0};
+    static const int hr[] = {1, 1, 0};
+    for (size_t i = 0; i < v->n; i++) {
+      dtSignalTerm t = {.kind = DT_SIG_HARMONIC};
+      if ((rc = read_fields(v->items[i], "harmonics", hk, hu, hd, hr, t.a, u, elem, err))) return rc;
+      if ((rc = add_term(s, t, err))) return rc;
+    }
+  }
+  if ((v = dt_node_get(n, "step"))) {
+    static const char *const k[] = {"t0", "height", "offset", NULL};
+    const char *const un3[] = {"s", un, un};
+    static const double d[] = {0, 0, 0};
+    static const int r[] = {0, 1, 0};
+    dtSignalTerm t = {.kind = DT_SIG_STEP};
+    if ((rc = read_fields(v, "step", k, un3, d, r, t.a, u, elem, err))) return rc;
+    if ((rc = add_term(s, t, err))) return rc;
+  }
+  if ((v = dt_node_get(n, "sine"))) {
+    static const char *const k[] = {"amp", "freq", "phase", "offset", "t0", NULL};
+    const char *const un5[] = {un, "Hz", "rad", un, "s"};
+    static const double d[] = {0, 0, 0, 0, 0};
+    static const int r[] = {1, 1, 0, 0, 0};
+    dtSignalTerm t = {.kind = DT_SIG_SINE};
+    if ((rc = read_fields(v, "sine", k, un5, d, r, t.a, u, elem, err))) return rc;
+    if ((rc = add_term(s, t, err))) return rc;
+  }
+  if ((v = dt_node_get(n, "ramp"))) {
+    static const char *const k[] = {"height", "duration", "t0", "offset", NULL};
+    const char *const un4[] = {un, "s", "s", un};
+    static const double d[] = {0, 0, 0, 0};
+    static const int r[] = {1, 1, 0, 0};
+    dtSignalTerm t = {.kind = DT_SIG_RAMP};
+    if ((rc = read_fields(v, "ramp", k, un4, d, r, t.a, u, elem, err))) return rc;
+    if (t.a[1] < 0) return dt_node_error(v, err, elem, "ramp: 'duration' must be >= 0");
+    if ((rc = add_term(s, t, err))) return rc;
+  }
+  if ((v = dt_node_get(n, "pulse"))) {
+    static const char *const k[] = {"amp", "width", "period", "offset", "t0", "count", NULL};
+    const char *const un6[] = {un, "1", "s", un, "s", "1"};
+    static const double d[] = {0, 50, 0, 0, 0, -1};
+    static const int r[] = {1, 0, 1, 0, 0, 0};
+    dtSignalTerm t = {.kind = DT_SIG_PULSE};
+    if ((rc = read_fields(v, "pulse", k, un6, d, r, t.a, u, elem, err))) return rc;
+    if (t.a[2] <= 0) return dt_node_error(v, err, elem, "pulse: 'period' must be > 0");
+    if (t.a[1] <= 0 || t.a[1] > 100)
+      return dt_node_error(v, err, elem, "pulse: 'width' is a percentage in (0, 100]");
+    if ((rc = add_term(s, t, err))) return rc;
+  }
+  if (dt_node_get(n, "table")) {
+    if ((rc = parse_table(s, n, dir, elem, err))) return rc;
+  } else if ((v = dt_node_get(n, "column"))) {
+    return dt_node_error(v, err, elem, "'column' needs 'table: FILE'");
+  }
+  return 0;
+}
+
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit,
+                    const char *dir, const char *what, const char *elem, dtError *err) {
+  memset(s, 0, sizeof *s);
+  int rc = parse_one(s, n, u, si_unit, dir, what, elem, err);
+  if (rc) dt_signal_free(s);
+  return rc;
+}
+
+static double table_eval(const dtSignalTerm *t, double x) {
+  if (x <= t->tt[0]) return t->yy[0];
+  if (x >= t->tt[t->nt - 1]) return t->yy[t->nt - 1];
+  int lo = 0, hi = t->nt - 1; /* tt[lo] <= x < tt[hi] */
+  while (hi - lo > 1) {
+    int mid = (lo + hi) / 2;
+    if (t->tt[mid] <= x) lo = mid; else hi = mid;
+  }
+  double dt = t->tt[hi] - t->tt[lo];
+  if (dt <= 0) return t->yy[hi];
+  return t->yy[lo] + (t->yy[hi] - t->yy[lo]) * (x - t->tt[lo]) / dt;
+}
+
+static double term_eval(const dtSignalTerm *s, double t) {
+  const double *a = s->a;
+  switch (s->kind) {
+    case DT_SIG_CONST: return a[0];
+    case DT_SIG_HARMONIC: return a[1] * cos(2 * M_PI * a[0] * t + a[2]);
+    case DT_SIG_STEP: return a[2] + (t < a[0] ? 0.0 : a[1]);
+    case DT_SIG_SINE: return a[3] + (t < a[4] ? 0.0 : a[0] * sin(2 * M_PI * a[1] * (t - a[4]) + a[2]));
+    case DT_SIG_RAMP:
+      if (t < a[2]) return a[3];
+      if (t >= a[2] + a[1]) return a[3] + a[0];
+      return a[3] + a[0] * (t - a[2]) / a[1];
+    case DT_SIG_PULSE: {
+      if (t < a[4]) return a[3];
+      double k = floor((t - a[4]) / a[2]);
+      if (a[5] >= 0 && k >= a[5]) return a[3];
+      double tin = t - a[4] - k * a[2];
+      return a[3] + (tin < a[1] / 100.0 * a[2] ? a[0] : 0.0);
+    }
+    case DT_SIG_TABLE: return table_eval(s, t);
+  }
+  return 0.0;
+}
+
+double dt_signal_eval(const dtSignal *s, double t) {
+  double v = 0.0;
+  for (int i = 0; i < s->n; i++) v += term_eval(&s->terms[i], t);
+  return v;
+}
+
+static double term_break(const dtSignalTerm *s, double t) {
+  const double *a = s->a;
+  double eps = 1e-14 * (1.0 + fabs(t));
+  switch (s->kind) {
+    case DT_SIG_STEP: return a[0] > t + eps ? a[0] : HUGE_VAL;
+    case DT_SIG_SINE: return a[4] > t + eps ? a[4] : HUGE_VAL;
+    case DT_SIG_RAMP:
+      if (a[2] > t + eps) return a[2];
+      if (a[2] + a[1] > t + eps) return a[2] + a[1];
+      return HUGE_VAL;
+    case DT_SIG_PULSE: {
+      if (a[4] > t + eps) return a[4];
+      double k = floor((t + eps - a[4]) / a[2]);
+      if (a[5] >= 0 && k >= a[5]) return HUGE_VAL;
+      double rise = a[4] + k * a[2], fall = rise + a[1] / 100.0 * a[2];
+      if (fall > t + eps && a[1] < 100) return fall;
+      if (a[5] >= 0 && k + 1 >= a[5]) return HUGE_VAL;
+      return rise + a[2];
+    }
+    default: return HUGE_VAL;
+  }
+}
+
+double dt_signal_next_break(const dtSignal *s, double t) {
+  double b = HUGE_VAL;
+  for (int i = 0; i < s->n; i++) {
+    double x = term_break(&s->terms[i], t);
+    if (x < b) b = x;
+  }
+  return b;
+}

@@ -1,0 +1,50 @@
+/* dtsim: time signals for loads and clutch engagement (SIGNAL in the model
+ * file): a number, {mean, harmonics}, {step}, {sine}, {ramp}, {pulse},
+ * {table, column} or a list of these (summed). */
+#ifndef DT_SIGNAL_H
+#define DT_SIGNAL_H
+
+#include "dt_node.h"
+#include "dt_units.h"
+
+typedef enum {
+  DT_SIG_CONST = 1, /* a[0] */
+  DT_SIG_HARMONIC,  /* a[0] freq [Hz], a[1] amp, a[2] phase [rad]: amp*cos(2 pi f t + phase) */
+  DT_SIG_STEP,      /* a[0] t0, a[1] height, a[2] offset */
+  DT_SIG_SINE,      /* a[0] amp, a[1] freq, a[2] phase, a[3] offset, a[4] t0 */
+  DT_SIG_RAMP,      /* a[0] height, a[1] duration, a[2] t0, a[3] offset */
+  DT_SIG_PULSE,     /* a[0] amp, a[1] width [%], a[2] period, a[3] offset, a[4] t0, a[5] count (<0: inf) */
+  DT_SIG_TABLE      /* tt/yy: nt samples, linear interpolation, ends held */
+} dtSignalKind;
+
+typedef struct dtSignalTerm {
+  dtSignalKind kind;
+  double a[6];
+  int nt;
+  double *tt, *yy;  /* table samples (owned) */
+} dtSignalTerm;
+
+typedef struct dtSignal {
+  int n;
+  dtSignalTerm *terms;  /* owned */
+} dtSignal;
+
+/* Parse node n as a SIGNAL whose values have SI unit si_unit ("N.m", "1").
+ * dir: directory for relative table paths. what/elem for messages.
+ * Returns 0 or DT_ERR_INPUT (err filled with file:line:column). */
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit,
+                    const char *dir, const char *what, const char *elem, dtError *err);
+/* A constant signal. */
+int dt_signal_const(dtSignal *s, double v);
+void dt_signal_free(dtSignal *s);
+/* Deep copy. */
+int dt_signal_copy(dtSignal *dst, const dtSignal *src);
+
+/* Value at t. */
+double dt_signal_eval(const dtSignal *s, double t);
+/* Earliest time > t at which the signal jumps or has a kink it announces
+ * (step, ramp corners, pulse edges, sine start); HUGE_VAL if none. Table
+ * samples are not announced. */
+double dt_signal_next_break(const dtSignal *s, double t);
+
+#endif

@@ -1,0 +1,25 @@
+/* dtsim: helpers shared by the element parsers. */
+#include <stdio.h>
+
+#include "dt_element.h"
+
+int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required,
+                  double dflt, int positive, double *out, const dtParseCtx *c, dtError *err) {
+  const dtNode *v = dt_node_get(n, key);
+  *out = dflt;
+  if (!v) {
+    if (required)
+      return dt_node_error(n, err, c->name, "%s: missing required key '%s' [%s]", c->what, key,
+                           unit);
+    return 0;
+  }
+  char w[64];
+  snprintf(w, sizeof w, "'%s'", key);
+  int rc = dt_units_value(c->units, v, unit, out, w, c->name, err);
+  if (rc) return rc;
+  if (positive > 0 && !(*out > 0))
+    return dt_node_error(v, err, c->name, "%s: '%s' must be > 0, got %g", c->what, key, *out);
+  if (positive == 0 && *out < 0)
+    return dt_node_error(v, err, c->name, "%s: '%s' must be >= 0, got %g", c->what, key, *out);
+  return 0;
+}

@@ -1,0 +1,69 @@
+/* dtsim: the element type table.  One element type per file under
+ * elements/, each a dtElemType entry of callbacks; the solver calls only
+ * through these (a NULL callback means "not supported", as in SUNDIALS ops). */
+#ifndef DT_ELEMENT_H
+#define DT_ELEMENT_H
+
+#include "../core/dt_model.h"
+#include "../core/dt_units.h"
+
+/* Kinematics of an element's two nodes (ground: all zero). */
+typedef struct dtKin {
+  double t;        /* time [s] */
+  double th[2];    /* angle of from, to [rad] */
+  double w[2];     /* speed of from, to [rad/s] */
+} dtKin;
+
+/* What an element computes at a state. */
+typedef struct dtElemOut {
+  double Q[2];       /* torque on from, to [N·m] */
+  double dQ[2][4];   /* dQ[i] / d(th_from, th_to, w_from, w_to) */
+  double torque;     /* reported torque [N·m] (T on `to` for 2-node elements) */
+  double rel;        /* relative angle phi [rad] (gear mesh: delta [m]) */
+  double contact;    /* teeth in contact (spline), contact flag (mesh) */
+} dtElemOut;
+
+/* Context handed to parse: units, directory for files, element name. */
+typedef struct dtParseCtx {
+  dtUnits *units;
+  const char *dir;
+  const char *name;  /* element name */
+  const char *what;  /* "element 'sp1' (spline)" for messages */
+} dtParseCtx;
+
+typedef struct dtElemType {
+  const char *name;          /* YAML "type:" value */
+  int ground_from;           /* 1 if `from: ground` is allowed */
+  int ground_to;             /* 1 if `to: ground` is allowed */
+  /* Parse the element's own keys (from/to/type are handled by the loader)
+   * into e->p, set e->rigid/ratio/stickslip/nroots/nms.  0 or DT_ERR_INPUT. */
+  int (*parse)(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err);
+  void (*free)(void *p);
+  /* Speed ratio w_to / w_from for kinematically consistent initial speeds;
+   * 0 if the element does not tie the speeds (dampers, friction to ground). */
+  double (*kin_ratio)(const dtElem *e);
+  /* Torques and Jacobian at a state (ms: the element's discrete state). */
+  int (*eval)(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o);
+  /* Root functions (e->nroots values), NULL if none. */
+  int (*roots)(const dtElem *e, const dtKin *k, const double *ms, double *g);
+  /* Set discrete state from the continuous state (at start and after a
+   * root); dir: direction of motion across the boundary. Returns 1 if the
+   * state changed (an event), 0 otherwise. */
+  int (*update)(const dtElem *e, const dtKin *k, double *ms);
+  /* Stick-slip elements: friction torque while slipping (|T| >= 0, given the
+   * relative speed) and the largest torque it can hold stuck; free when both 0. */
+  int (*friction)(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw,
+                  double *t_stick);
+} dtElemType;
+
+/* Table lookup by type name (NULL if none). */
+const dtElemType *dt_elem_type(const char *name);
+/* NULL-terminated list of type names (for "did you mean"). */
+const char *const *dt_elem_type_names(void);
+
+/* Common helpers for the element files */
+/* Read a required / optional non-negative (or positive) parameter. */
+int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required,
+                  double dflt, int positive, double *out, const dtParseCtx *c, dtError *err);
+
+#endif

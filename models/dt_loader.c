@@ -1,0 +1,350 @@
+/* dtsim: model file -> dtModel.  Pipeline: YAML tree (models/dt_node.c, marks
+ * kept) -> per-section parsing and validation here -> element specs via the
+ * element table -> structure (bodies, Jacobian pattern: core/dt_structure.c). */
+#include "dt_loader.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../core/dt_structure.h"
+#include "../core/dt_units.h"
+#include "../elements/dt_element.h"
+
+static char *xstrdup(const char *s) {
+  char *r = malloc(strlen(s) + 1);
+  if (r) strcpy(r, s);
+  return r;
+}
+
+static int oom(dtError *err) {
+  return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+}
+
+/* "unknown inertia 'x' (did you mean 'y'?)" against the inertia names. */
+static int unknown_name(const dtModel *m, const dtNode *n, const char *what, const char *elem,
+                        int allow_ground, dtError *err) {
+  const char **names = calloc((size_t)m->ninertia + 2, sizeof *names);
+  if (!names) return oom(err);
+  int k = 0;
+  for (int i = 0; i < m->ninertia; i++) names[k++] = m->inertia[i].name;
+  if (allow_ground) names[k++] = "ground";
+  const char *dym = dt_did_you_mean(n->str, names);
+  char hint[200] = "";
+  if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
+  free(names);
+  return dt_node_error(n, err, elem, "%s: unknown inertia '%s'%s", what, n->str, hint);
+}
+
+static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
+  if (!sec) return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
+                                "missing required section 'inertias' (name -> {J: ...})");
+  if (sec->kind != DT_NODE_MAP || sec->n == 0)
+    return dt_node_error(sec, err, NULL, "'inertias' must be a non-empty map of name -> {J: ...}");
+  m->inertia = calloc(sec->n, sizeof *m->inertia);
+  if (!m->inertia) return oom(err);
+  static const char *const keys[] = {"J", "speed", "angle", NULL};
+  for (size_t i = 0; i < sec->n; i++) {
+    const dtNode *kn = sec->keys[i], *v = sec->items[i];
+    dtInertia *in = &m->inertia[m->ninertia];
+    if (strcmp(kn->str, "ground") == 0)
+      return dt_node_error(kn, err, kn->str, "'ground' is reserved for the fixed frame; rename the inertia");
+    in->name = xstrdup(kn->str);
+    if (!in->name) return oom(err);
+    m->ninertia++;
+    in->line = kn->line;
+    in->column = kn->column;
+    char what[200];
+    snprintf(what, sizeof what, "inertia '%s'", kn->str);
+    if (v->kind != DT_NODE_MAP) return dt_node_error(v, err, kn->str, "%s must be a map {J: ...}", what);
+    int rc = dt_node_check_keys(v, keys, what, kn->str, err);
+    if (rc) return rc;
+    const dtNode *jn = dt_node_get(v, "J");
+    if (!jn) return dt_node_error(v, err, kn->str, "%s: missing required key 'J' [kg.m2]", what);
+    if ((rc = dt_units_value(u, jn, "kg.m2", &in->J, "'J'", kn->str, err))) return rc;
+    if (!(in->J > 0))
+      return dt_node_error(jn, err, kn->str, "%s: 'J' must be > 0 kg.m2, got %g", what, in->J);
+    const dtNode *sn = dt_node_get(v, "speed"), *an = dt_node_get(v, "angle");
+    if (sn) {
+      if ((rc = dt_units_value(u, sn, "rad/s", &in->speed0, "'speed'", kn->str, err))) return rc;
+      in->has_speed0 = 1;
+    }
+    if (an) {
+      if ((rc = dt_units_value(u, an, "rad", &in->angle0, "'angle'", kn->str, err))) return rc;
+      in->has_angle0 = 1;
+    }
+  }
+  return 0;
+}
+
+static int parse_node_ref(const dtModel *m, const dtNode *el, const char *key, int allow_ground,
+                          const char *what, const char *elem, int *out, dtError *err) {
+  const dtNode *n = dt_node_get(el, key);
+  if (!n) return dt_node_error(el, err, elem, "%s: missing required key '%s' (an inertia name%s)",
+                               what, key, allow_ground ? " or 'ground'" : "");
+  if (n->kind != DT_NODE_SCALAR)
+    return dt_node_error(n, err, elem, "%s: '%s' must be an inertia name", what, key);
+  if (strcmp(n->str, "ground") == 0) {
+    if (!allow_ground)
+      return dt_node_error(n, err, elem, "%s: '%s: ground' is not allowed for this element type",
+                           what, key);
+    *out = DT_GROUND;
+    return 0;
+  }
+  *out = dt_model_inertia(m, n->str);
+  if (*out < 0) return unknown_name(m, n, what, elem, allow_ground, err);
+  return 0;
+}
+
+static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir,
+                          dtError *err) {
+  if (!sec) return 0;
+  if (sec->kind != DT_NODE_MAP)
+    return dt_node_error(sec, err, NULL, "'elements' must be a map of name -> element");
+  m->elem = calloc(sec->n ? sec->n : 1, sizeof *m->elem);
+  if (!m->elem) return oom(err);
+  for (size_t i = 0; i < sec->n; i++) {
+    const dtNode *kn = sec->keys[i], *v = sec->items[i];
+    const char *name = kn->str;
+    if (dt_model_inertia(m, name) >= 0 || strcmp(name, "ground") == 0)
+      return dt_node_error(kn, err, name, "duplicate name '%s': already used by an inertia", name);
+    dtElem *e = &m->elem[m->nelem];
+    e->name = xstrdup(name);
+    if (!e->name) return oom(err);
+    m->nelem++;
+    e->line = kn->line;
+    e->column = kn->column;
+    if (v->kind != DT_NODE_MAP)
+      return dt_node_error(v, err, name, "element '%s' must be a map {type: ..., from: ..., to: ...}", name);
+    const dtNode *tn = dt_node_get(v, "type");
+    if (!tn) return dt_node_error(v, err, name, "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction)", name);
+    if (tn->kind != DT_NODE_SCALAR)
+      return dt_node_error(tn, err, name, "element '%s': 'type' must be a name", name);
+    e->type = dt_elem_type(tn->str);
+    if (!e->type) {
+      const char *const *names = dt_elem_type_names();
+      const char *dym = dt_did_you_mean(tn->str, names);
+      char list[400] = "", hint[100] = "";
+      for (int k = 0; names[k]; k++) {
+        strncat(list, k ? ", " : "", sizeof list - strlen(list) - 1);
+        strncat(list, names[k], sizeof list - strlen(list) - 1);
+      }
+      if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
+      return dt_node_error(tn, err, name, "element '%s': unknown type '%s'%s; expected one of: %s",
+                           name, tn->str, hint, list);
+    }
+    char what[200];
+    snprintf(what, sizeof what, "element '%s' (%s)", name, e->type->name);
+    int rc;
+    if ((rc = parse_node_ref(m, v, "from", e->type->ground_from, what, name, &e->node[0], err))) return rc;
+    if ((rc = parse_node_ref(m, v, "to", e->type->ground_to, what, name, &e->node[1], err))) return rc;
+    if (e->node[0] == e->node[1])
+      return dt_node_error(dt_node_get(v, "to"), err, name, "%s: 'from' and 'to' are the same inertia", what);
+    dtParseCtx ctx = {.units = u, .dir = dir, .name = name, .what = what};
+    e->ratio = 1.0;
+    if ((rc = e->type->parse(e, v, &ctx, err))) return rc;
+  }
+  return 0;
+}
+
+static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+  if (!sec) return 0;
+  if (sec->kind != DT_NODE_SEQ)
+    return dt_node_error(sec, err, NULL, "'loads' must be a list of {on: INERTIA, torque: SIGNAL}");
+  m->load = calloc(sec->n ? sec->n : 1, sizeof *m->load);
+  if (!m->load) return oom(err);
+  static const char *const keys[] = {"on", "torque", NULL};
+  for (size_t i = 0; i < sec->n; i++) {
+    const dtNode *v = sec->items[i];
+    char what[64];
+    snprintf(what, sizeof what, "load %zu", i + 1);
+    if (v->kind != DT_NODE_MAP) return dt_node_error(v, err, NULL, "%s must be a map {on, torque}", what);
+    int rc = dt_node_check_keys(v, keys, what, NULL, err);
+    if (rc) return rc;
+    const dtNode *on = dt_node_get(v, "on"), *tq = dt_node_get(v, "torque");
+    if (!on) return dt_node_error(v, err, NULL, "%s: missing required key 'on' (an inertia name)", what);
+    if (!tq) return dt_node_error(v, err, NULL, "%s: missing required key 'torque' (a signal)", what);
+    if (on->kind != DT_NODE_SCALAR) return dt_node_error(on, err, NULL, "%s: 'on' must be an inertia name", what);
+    dtLoad *l = &m->load[m->nload];
+    l->inertia = dt_model_inertia(m, on->str);
+    if (l->inertia < 0) return unknown_name(m, on, what, NULL, 0, err);
+    if ((rc = dt_signal_parse(&l->torque, tq, u, "N.m", dir, what, on->str, err))) return rc;
+    m->nload++;
+  }
+  return 0;
+}
+
+static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
+  if (!sec) return 0;
+  if (sec->kind != DT_NODE_MAP)
+    return dt_node_error(sec, err, NULL, "'sensors' must be a map of name -> {quantity, of}");
+  m->sensor = calloc(sec->n ? sec->n : 1, sizeof *m->sensor);
+  if (!m->sensor) return oom(err);
+  static const char *const keys[] = {"quantity", "of", NULL};
+  static const char *const qn[] = {"speed", "angle", "acceleration", "torque", "relative_angle",
+                                   "teeth_in_contact", "relative_speed", "mode", NULL};
+  static const dtQuantity qv[] = {DT_Q_SPEED, DT_Q_ANGLE, DT_Q_ACCEL, DT_Q_TORQUE,
+                                  DT_Q_RELANGLE, DT_Q_CONTACT, DT_Q_RELSPEED, DT_Q_MODE};
+  for (size_t i = 0; i < sec->n; i++) {
+    const dtNode *kn = sec->keys[i], *v = sec->items[i];
+    char what[200];
+    snprintf(what, sizeof what, "sensor '%s'", kn->str);
+    if (strcmp(kn->str, "time") == 0)
+      return dt_node_error(kn, err, kn->str, "sensor name 'time' is reserved for the time column");
+    if (v->kind != DT_NODE_MAP) return dt_node_error(v, err, kn->str, "%s must be a map {quantity, of}", what);
+    int rc = dt_node_check_keys(v, keys, what, kn->str, err);
+    if (rc) return rc;
+    const dtNode *q = dt_node_get(v, "quantity"), *of = dt_node_get(v, "of");
+    if (!q) return dt_node_error(v, err, kn->str, "%s: missing required key 'quantity'", what);
+    if (!of) return dt_node_error(v, err, kn->str, "%s: missing required key 'of'", what);
+    if (q->kind != DT_NODE_SCALAR || of->kind != DT_NODE_SCALAR)
+      return dt_node_error(q->kind != DT_NODE_SCALAR ? q : of, err, kn->str, "%s: expected a name", what);
+    int k = -1;
+    for (int j = 0; qn[j]; j++)
+      if (strcmp(q->str, qn[j]) == 0) k = j;
+    if (k < 0) {
+      const char *dym = dt_did_you_mean(q->str, qn);
+      char hint[100] = "";
+      if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
+      return dt_node_error(q, err, kn->str,
+                           "%s: unknown quantity '%s'%s; expected one of: speed, angle, "
+                           "acceleration, torque, relative_angle, relative_speed, "
+                           "teeth_in_contact, mode", what, q->str, hint);
+    }
+    dtSensor *s = &m->sensor[m->nsensor];
+    s->q = qv[k];
+    int of_inertia = (s->q == DT_Q_SPEED || s->q == DT_Q_ANGLE || s->q == DT_Q_ACCEL);
+    s->index = of_inertia ? dt_model_inertia(m, of->str) : dt_model_elem(m, of->str);
+    if (s->index < 0) {
+      if (of_inertia) return unknown_name(m, of, what, kn->str, 0, err);
+      const char **names = calloc((size_t)m->nelem + 1, sizeof *names);
+      if (!names) return oom(err);
+      for (int e = 0; e < m->nelem; e++) names[e] = m->elem[e].name;
+      const char *dym = dt_did_you_mean(of->str, names);
+      char hint[200] = "";
+      if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
+      free(names);
+      return dt_node_error(of, err, kn->str, "%s: quantity '%s' needs an element, unknown element '%s'%s",
+                           what, q->str, of->str, hint);
+    }
+    if (s->q == DT_Q_CONTACT && strcmp(m->elem[s->index].type->name, "spline") != 0 &&
+        strcmp(m->elem[s->index].type->name, "gear_mesh") != 0)
+      return dt_node_error(of, err, kn->str, "%s: teeth_in_contact needs a spline or gear_mesh, '%s' is a %s",
+                           what, of->str, m->elem[s->index].type->name);
+    if (s->q == DT_Q_MODE && !m->elem[s->index].stickslip)
+      return dt_node_error(of, err, kn->str, "%s: 'mode' needs a friction or clutch element, '%s' is a %s",
+                           what, of->str, m->elem[s->index].type->name);
+    s->name = xstrdup(kn->str);
+    if (!s->name) return oom(err);
+    m->nsensor++;
+  }
+  return 0;
+}
+
+static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
+  m->sim = (dtSimSettings){.t_end = 1.0, .dt_out = 1e-3, .rtol = 1e-6, .atol = 1e-9, .max_step = 0};
+  if (!sec) return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
+                                "missing required section 'simulation' ({t_end, dt_out, rtol, atol})");
+  if (sec->kind != DT_NODE_MAP) return dt_node_error(sec, err, NULL, "'simulation' must be a map");
+  static const char *const keys[] = {"t_end", "dt_out", "rtol", "atol", "max_step", NULL};
+  int rc = dt_node_check_keys(sec, keys, "'simulation'", NULL, err);
+  if (rc) return rc;
+  const char *units[] = {"s", "s", "1", "1", "s"};
+  double *dst[] = {&m->sim.t_end, &m->sim.dt_out, &m->sim.rtol, &m->sim.atol, &m->sim.max_step};
+  for (int i = 0; keys[i]; i++) {
+    const dtNode *v = dt_node_get(sec, keys[i]);
+    if (!v) {
+      if (i < 2) return dt_node_error(sec, err, NULL, "'simulation': missing required key '%s' [s]", keys[i]);
+      continue;
+    }
+    char w[40];
+    snprintf(w, sizeof w, "'%s'", keys[i]);
+    if ((rc = dt_units_value(u, v, units[i], dst[i], w, NULL, err))) return rc;
+    if (i == 4 ? *dst[i] < 0 : !(*dst[i] > 0))
+      return dt_node_error(v, err, NULL, "'simulation': '%s' must be %s 0, got %g", keys[i],
+                           i == 4 ? ">=" : ">", *dst[i]);
+  }
+  if (m->sim.dt_out > m->sim.t_end)
+    return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
+                         "'simulation': 'dt_out' (%g s) is longer than 't_end' (%g s)", m->sim.dt_out, m->sim.t_end);
+  if (m->sim.t_end / m->sim.dt_out > 5e7)
+    return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
+                         "'simulation': t_end/dt_out gives more than 5e7 output rows");
+  return 0;
+}
+
+static int parse_initial(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
+  m->init_at = 0;
+  m->init_speed = 0;
+  if (!sec) return 0;
+  if (sec->kind != DT_NODE_MAP) return dt_node_error(sec, err, NULL, "'initial' must be a map {speed, at}");
+  static const char *const keys[] = {"speed", "at", NULL};
+  int rc = dt_node_check_keys(sec, keys, "'initial'", NULL, err);
+  if (rc) return rc;
+  const dtNode *s = dt_node_get(sec, "speed"), *at = dt_node_get(sec, "at");
+  if (s && (rc = dt_units_value(u, s, "rad/s", &m->init_speed, "'speed'", NULL, err))) return rc;
+  if (at) {
+    if (at->kind != DT_NODE_SCALAR) return dt_node_error(at, err, NULL, "'initial': 'at' must be an inertia name");
+    m->init_at = dt_model_inertia(m, at->str);
+    if (m->init_at < 0) return unknown_name(m, at, "'initial'", NULL, 0, err);
+  }
+  return 0;
+}
+
+dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
+  dtModel *m = calloc(1, sizeof *m);
+  dtUnits *u = dt_units_new();
+  if (!m || !u) { oom(err); goto fail; }
+  m->file = xstrdup(doc->file ? doc->file : "");
+  const dtNode *r = doc->root;
+  if (!r || r->kind != DT_NODE_MAP) {
+    dt_error_set(err, DT_ERR_INPUT, m->file, r ? r->line : 1, r ? r->column : 1, NULL,
+                 "a model file must be a map with sections inertias, elements, loads, sensors, simulation");
+    goto fail;
+  }
+  static const char *const top[] = {"model", "inertias", "elements", "loads", "sensors",
+                                    "simulation", "initial", NULL};
+  if (dt_node_check_keys(r, top, "the model file", NULL, err)) goto fail;
+  const dtNode *mn = dt_node_get(r, "model");
+  m->name = xstrdup(mn && mn->kind == DT_NODE_SCALAR ? mn->str : "model");
+  if (parse_inertias(m, dt_node_get(r, "inertias"), u, err)) goto fail;
+  if (parse_elements(m, dt_node_get(r, "elements"), u, doc->dir, err)) goto fail;
+  if (parse_loads(m, dt_node_get(r, "loads"), u, doc->dir, err)) goto fail;
+  if (parse_sensors(m, dt_node_get(r, "sensors"), err)) goto fail;
+  if (parse_simulation(m, dt_node_get(r, "simulation"), u, err)) goto fail;
+  if (parse_initial(m, dt_node_get(r, "initial"), u, err)) goto fail;
+  if (dt_model_build_structure(m, err)) goto fail;
+  dt_units_free(u);
+  return m;
+fail:
+  dt_units_free(u);
+  dt_model_free(m);
+  return NULL;
+}
+
+int dt_doc_apply_sets(dtDoc *doc, const char *const *sets, int nsets, dtError *err) {
+  for (int i = 0; i < nsets; i++) {
+    const char *eq = strchr(sets[i], '=');
+    if (!eq || eq == sets[i])
+      return dt_error_set(err, DT_ERR_INPUT, "--set", 0, 0, NULL,
+                          "'--set %s': expected PATH=VALUE, e.g. sp1.G=rigid", sets[i]);
+    char path[512];
+    size_t n = (size_t)(eq - sets[i]);
+    if (n >= sizeof path) n = sizeof path - 1;
+    memcpy(path, sets[i], n);
+    path[n] = '\0';
+    int rc = dt_doc_set_path(doc, path, eq + 1, 1, err);
+    if (rc) return rc;
+  }
+  return 0;
+}
+
+dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtError *err) {
+  dtDoc *doc = dt_doc_load(path, err);
+  if (!doc) return NULL;
+  dtModel *m = NULL;
+  if (dt_doc_apply_sets(doc, sets, nsets, err) == 0) m = dt_model_compile(doc, err);
+  dt_doc_free(doc);
+  return m;
+}

@@ -1,0 +1,458 @@
+/* dtsim: the CVODE driver.  BDF + Newton on the analytic sparse Jacobian
+ * (CSR, pattern built once, diagonal always present) factored by KLU.
+ * Kinks (spline contact changes, mesh backlash) and stick/slip switches are
+ * located with CVODE root finding, then the integrator is re-initialised;
+ * signal steps are stop times.  Output rows are interpolated (CVodeGetDky) at
+ * every dt_out inside each step; steps are not forced to the output grid. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunlinsol/sunlinsol_klu.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sunmatrix/sunmatrix_sparse.h>
+
+#include "dt_internal.h"
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+dtData *dt_data_new(const dtModel *m, dtError *err) {
+  dtData *d = calloc(1, sizeof *d);
+  if (!d) goto oom;
+  d->m = m;
+  size_t N = (size_t)m->ninertia + 1, B = (size_t)m->nbody + 1, E = (size_t)m->nelem + 1;
+  size_t S = (size_t)m->nss + 1, X = (size_t)m->nstate + 1;
+  size_t R = 1; /* longest Jacobian row */
+  for (int r = 0; r < m->nstate; r++)
+    if ((size_t)(m->rowptr[r + 1] - m->rowptr[r]) > R) R = (size_t)(m->rowptr[r + 1] - m->rowptr[r]);
+  d->ms = calloc((size_t)m->nms + 1, sizeof *d->ms);
+  d->ssmode = calloc(S, sizeof *d->ssmode);
+  d->ss_of = malloc(E * sizeof *d->ss_of);
+  d->tau = calloc(N, sizeof *d->tau);
+  d->F = calloc(B, sizeof *d->F);
+  d->alpha = calloc(B, sizeof *d->alpha);
+  d->eo = calloc(E, sizeof *d->eo);
+  d->linkT = calloc(E, sizeof *d->linkT);
+  d->clus = malloc(B * sizeof *d->clus);
+  d->cf = calloc(B, sizeof *d->cf);
+  d->cground = calloc(B, sizeof *d->cground);
+  d->cJ = calloc(B, sizeof *d->cJ);
+  d->cptr = calloc(B + 1, sizeof *d->cptr);
+  d->cmem = calloc(B, sizeof *d->cmem);
+  d->redundant = calloc(S, sizeof *d->redundant);
+  d->tpar = calloc(N, sizeof *d->tpar);
+  d->tord = calloc(N, sizeof *d->tord);
+  d->tseen = calloc(N, sizeof *d->tseen);
+  d->tres = calloc(N, sizeof *d->tres);
+  d->rowtmp = calloc(R, sizeof *d->rowtmp);
+  d->ytmp = calloc(X, sizeof *d->ytmp);
+  if (!d->ms || !d->ssmode || !d->ss_of || !d->tau || !d->F || !d->alpha || !d->eo || !d->linkT ||
+      !d->clus || !d->cf || !d->cground || !d->cJ || !d->cptr || !d->cmem || !d->redundant ||
+      !d->tpar || !d->tord || !d->tseen || !d->tres || !d->rowtmp || !d->ytmp)
+    goto oom;
+  for (int e = 0; e < m->nelem; e++) d->ss_of[e] = -1;
+  for (int s = 0; s < m->nss; s++) d->ss_of[m->ss_elem[s]] = s;
+  for (int b = 0; b < m->nbody; b++) d->clus[b] = -1;
+  return d;
+oom:
+  dt_data_free(d);
+  dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory allocating simulation data");
+  return NULL;
+}
+
+void dt_data_free(dtData *d) {
+  if (!d) return;
+  free(d->ms); free(d->ssmode); free(d->ss_of); free(d->tau); free(d->F); free(d->alpha);
+  free(d->eo); free(d->linkT); free(d->clus); free(d->cf); free(d->cground); free(d->cJ);
+  free(d->cptr); free(d->cmem); free(d->redundant); free(d->tpar); free(d->tord);
+  free(d->tseen); free(d->tres); free(d->rowtmp); free(d->ytmp);
+  free(d);
+}
+
+const dtStats *dt_data_stats(const dtData *d) { return &d->st; }
+
+void dt_result_free(dtResult *r) {
+  if (!r) return;
+  free(r->v);
+  r->v = NULL;
+  r->nrow = r->cap = 0;
+}
+
+/* ---- initial state ---- */
+
+/* Speeds: initial.speed at the reference inertia, propagated through every
+ * element that ties speeds (kin_ratio: gear ratios r_from/r_to), then the
+ * per-inertia overrides. Angles 0 (all elements untwisted) unless overridden. */
+static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err) {
+  int N = m->ninertia;
+  int *seen = calloc((size_t)N, sizeof *seen), *q = malloc((size_t)N * sizeof *q);
+  if (!seen || !q) { free(seen); free(q); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  for (int i = 0; i < N; i++) { w[i] = 0; th[i] = 0; }
+  int qh = 0, qt = 0;
+  w[m->init_at] = m->init_speed;
+  seen[m->init_at] = 1;
+  q[qt++] = m->init_at;
+  while (qh < qt) {
+    int u = q[qh++];
+    for (int k = m->inc_ptr[u]; k < m->inc_ptr[u + 1]; k++) {
+      const dtElem *el = &m->elem[m->inc_elem[k]];
+      if (el->node[0] < 0 || el->node[1] < 0) continue;
+      double r = el->rigid ? 1.0 / el->ratio : (el->type->kin_ratio ? el->type->kin_ratio(el) : 0.0);
+      if (r == 0.0) continue;
+      int v = el->node[0] == u ? el->node[1] : el->node[0];
+      if (seen[v]) continue;
+      w[v] = el->node[0] == u ? w[u] * r : w[u] / r;
+      seen[v] = 1;
+      q[qt++] = v;
+    }
+  }
+  for (int i = 0; i < N; i++) {
+    if (m->inertia[i].has_speed0) w[i] = m->inertia[i].speed0;
+    if (m->inertia[i].has_angle0) th[i] = m->inertia[i].angle0;
+  }
+  free(seen);
+  free(q);
+  return 0;
+}
+
+static void update_brackets(const dtModel *m, dtData *d, double t, const double *y) {
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (el->rigid || !el->type->update) continue;
+    dtKin k;
+    dt_elem_kin(m, el, t, y, &k);
+    el->type->update(el, &k, d->ms + m->ms_off[e]);
+  }
+}
+
+int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err) {
+  int N = m->ninertia;
+  double *w = malloc((size_t)N * sizeof *w), *th = malloc((size_t)N * sizeof *th);
+  if (!w || !th) { free(w); free(th); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  int rc = initial_speeds(m, w, th, err);
+  if (!rc) {
+    /* a body takes the state of an overridden member if any, else its lead */
+    for (int b = 0; b < m->nbody; b++) {
+      int i = m->body[b].lead;
+      y0[2 * b] = th[i] / m->inertia[i].s;
+      y0[2 * b + 1] = w[i] / m->inertia[i].s;
+    }
+    for (int i = 0; i < N; i++) {
+      const dtInertia *in = &m->inertia[i];
+      if (in->has_speed0) y0[2 * in->body + 1] = w[i] / in->s;
+      if (in->has_angle0) y0[2 * in->body] = th[i] / in->s;
+    }
+    memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
+    update_brackets(m, d, 0.0, y0);
+    for (int s = 0; s < m->nss; s++) {
+      const dtElem *el = &m->elem[m->ss_elem[s]];
+      double ts, dts, tst, wr = dt_ss_wrel(m, el, y0);
+      el->type->friction(el, 0.0, wr, &ts, &dts, &tst);
+      if (ts == 0 && tst == 0) d->ssmode[s] = DT_SS_FREE;
+      else if (fabs(wr) <= 1e-12 * (1.0 + fabs(m->init_speed))) d->ssmode[s] = DT_SS_STUCK;
+      else d->ssmode[s] = wr > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
+    }
+    dt_ss_resolve(m, d, 0.0, y0);
+  }
+  free(w);
+  free(th);
+  return rc;
+}
+
+/* ---- CVODE callbacks ---- */
+
+static int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *ud) {
+  dtData *d = ud;
+  d->st.rhs_evals++;
+  int rc = dt_rhs_eval(d->m, d, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+  return rc ? 1 : 0;
+}
+
+static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1,
+                  N_Vector t2, N_Vector t3) {
+  (void)fy; (void)t1; (void)t2; (void)t3;
+  dtData *d = ud;
+  const dtModel *m = d->m;
+  d->st.jac_evals++;
+  if (SUNMatGetID(J) == SUNMATRIX_SPARSE) {
+    sunindextype *rp = SUNSparseMatrix_IndexPointers(J), *ci = SUNSparseMatrix_IndexValues(J);
+    for (int r = 0; r <= m->nstate; r++) rp[r] = m->rowptr[r];
+    for (int k = 0; k < m->nnz; k++) ci[k] = m->colind[k];
+    return dt_jac_eval(m, d, t, N_VGetArrayPointer(y), SUNSparseMatrix_Data(J)) ? 1 : 0;
+  }
+  /* dense (benchmark comparison only) */
+  double *vals = malloc((size_t)m->nnz * sizeof *vals);
+  if (!vals) return -1;
+  int rc = dt_jac_eval(m, d, t, N_VGetArrayPointer(y), vals);
+  SUNMatZero(J);
+  for (int r = 0; r < m->nstate; r++)
+    for (int k = m->rowptr[r]; k < m->rowptr[r + 1]; k++) SM_ELEMENT_D(J, r, m->colind[k]) = vals[k];
+  free(vals);
+  return rc ? 1 : 0;
+}
+
+static int any_stuck(const dtModel *m, const dtData *d) {
+  for (int s = 0; s < m->nss; s++)
+    if (d->ssmode[s] == DT_SS_STUCK) return 1;
+  return 0;
+}
+
+static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *ud) {
+  dtData *d = ud;
+  const dtModel *m = d->m;
+  const double *y = N_VGetArrayPointer(yv);
+  int stuck = any_stuck(m, d);
+  if (stuck && dt_eval_state(m, d, t, y, 1)) return 1;
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (el->rigid) continue;
+    int off = m->root_off[e];
+    if (el->nroots && el->type->roots) {
+      dtKin k;
+      dt_elem_kin(m, el, t, y, &k);
+      el->type->roots(el, &k, d->ms + m->ms_off[e], g + off);
+      off += el->nroots;
+    }
+    if (el->stickslip) {
+      int s = d->ss_of[e];
+      double ts, dts, tst;
+      switch (d->ssmode[s]) {
+        case DT_SS_STUCK:
+          el->type->friction(el, t, 0.0, &ts, &dts, &tst);
+          g[off] = d->redundant[s] ? 1.0 : tst - fabs(d->linkT[e]);
+          break;
+        case DT_SS_FREE:
+          el->type->friction(el, t, 0.0, &ts, &dts, &tst);
+          g[off] = tst > 0 ? tst : -1.0;
+          break;
+        default: g[off] = dt_ss_wrel(m, el, y); break;
+      }
+    }
+  }
+  return 0;
+}
+
+/* ---- driver ---- */
+
+static int append_row(dtResult *r, double t, const double *vals, int nv) {
+  if (r->nrow == r->cap) {
+    long nc = r->cap ? 2 * r->cap : 1024;
+    double *nvv = realloc(r->v, (size_t)nc * (size_t)r->ncol * sizeof *nvv);
+    if (!nvv) return DT_ERR_MEMORY;
+    r->v = nvv;
+    r->cap = nc;
+  }
+  double *row = r->v + (size_t)r->nrow * (size_t)r->ncol;
+  row[0] = t;
+  memcpy(row + 1, vals, (size_t)nv * sizeof *vals);
+  r->nrow++;
+  return 0;
+}
+
+/* Element whose torque changes fastest at (t, y): |dT/dt| = |dQ_to . xdot|. */
+static int fastest_element(const dtModel *m, dtData *d, double t, const double *y, double *rate) {
+  int best = -1;
+  *rate = 0;
+  if (dt_eval_state(m, d, t, y, 0)) return -1;
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (el->rigid) continue;
+    double xd[4] = {0, 0, 0, 0};
+    for (int j = 0; j < 2; j++) {
+      int i = el->node[j];
+      if (i < 0) continue;
+      const dtInertia *in = &m->inertia[i];
+      xd[j] = in->s * y[2 * in->body + 1];
+      xd[2 + j] = in->s * d->alpha[in->body];
+    }
+    double r = 0;
+    for (int c = 0; c < 4; c++) r += d->eo[e].dQ[1][c] * xd[c];
+    if (fabs(r) > *rate || best < 0) { *rate = fabs(r); best = e; }
+  }
+  return best;
+}
+
+static double next_stop(const dtModel *m, double t, double t_end) {
+  double ts = t_end;
+  for (int l = 0; l < m->nload; l++) {
+    double b = dt_signal_next_break(&m->load[l].torque, t);
+    if (b < ts) ts = b;
+  }
+  return ts;
+}
+
+int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res, dtError *err) {
+  dtSimOptions o = opt ? *opt : (dtSimOptions){0};
+  double rtol = o.rtol > 0 ? o.rtol : m->sim.rtol, atol = o.atol > 0 ? o.atol : m->sim.atol;
+  double t_end = o.t_end > 0 ? o.t_end : m->sim.t_end, dt_out = o.dt_out > 0 ? o.dt_out : m->sim.dt_out;
+  int rc = 0, flag;
+  long steps_before = 0;
+  double t0w = now_s();
+  memset(&d->st, 0, sizeof d->st);
+  memset(res, 0, sizeof *res);
+  res->ncol = 1 + m->nsensor;
+  SUNContext ctx = NULL;
+  N_Vector y = NULL, ydky = NULL;
+  SUNMatrix A = NULL;
+  SUNLinearSolver LS = NULL;
+  void *cv = NULL;
+  int *rootsfound = NULL;
+  double *svals = malloc((size_t)(m->nsensor + 1) * sizeof *svals);
+  long nout = (long)floor(t_end / dt_out * (1 + 1e-12) + 1e-9) + 1, k_out = 0;
+  if (!svals) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+  if (SUNContext_Create(NULL, &ctx)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "cannot create SUNContext"); goto cleanup; }
+  y = N_VNew_Serial(m->nstate, ctx);
+  ydky = N_VNew_Serial(m->nstate, ctx);
+  rootsfound = calloc((size_t)m->nroots + 1, sizeof *rootsfound);
+  if (!y || !ydky || !rootsfound) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+  double *yv = N_VGetArrayPointer(y);
+  if ((rc = dt_initial_state(m, d, yv, err))) goto cleanup;
+  /* the t = 0 row */
+  dt_sensors_eval(m, d, 0.0, yv, svals);
+  if (append_row(res, 0.0, svals, m->nsensor)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+  k_out = 1;
+  cv = CVodeCreate(CV_BDF, ctx);
+  if (!cv || CVodeInit(cv, cv_rhs, 0.0, y) || CVodeSStolerances(cv, rtol, atol) ||
+      CVodeSetUserData(cv, d)) {
+    rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVODE setup failed");
+    goto cleanup;
+  }
+  if (o.dense_lsolver) {
+    A = SUNDenseMatrix(m->nstate, m->nstate, ctx);
+    LS = A ? SUNLinSol_Dense(y, A, ctx) : NULL;
+  } else {
+    A = SUNSparseMatrix(m->nstate, m->nstate, m->nnz, CSR_MAT, ctx);
+    LS = A ? SUNLinSol_KLU(y, A, ctx) : NULL;
+  }
+  if (!A || !LS || CVodeSetLinearSolver(cv, LS, A) || CVodeSetJacFn(cv, cv_jac) ||
+      (m->nroots && CVodeRootInit(cv, m->nroots, cv_roots)) ||
+      (m->sim.max_step > 0 && CVodeSetMaxStep(cv, m->sim.max_step))) {
+    rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVODE linear solver / root setup failed");
+    goto cleanup;
+  }
+  CVodeSetMaxNumSteps(cv, 100000000L);
+  double t = 0.0, tstop = next_stop(m, 0.0, t_end), burst_t = 0.0;
+  long burst_n = 0;
+  CVodeSetStopTime(cv, tstop);
+  while (k_out < nout || t < t_end) {
+    flag = CVode(cv, t_end, y, &t, CV_ONE_STEP);
+    if (flag < 0) {
+      double rate;
+      dt_error_clear(err);
+      long ns = 0;
+      CVodeGetNumSteps(cv, &ns);
+      double tc = t;
+      CVodeGetCurrentTime(cv, &tc);
+      int e = fastest_element(m, d, tc, yv, &rate);
+      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, e >= 0 ? m->elem[e].name : NULL,
+                        "solver failure at t = %.9g s (%s)%s%s%s%s, dT/dt = %.3g N.m/s", tc,
+                        CVodeGetReturnFlagName(flag), e >= 0 ? ": element '" : "",
+                        e >= 0 ? m->elem[e].name : "", e >= 0 ? "' (" : "",
+                        e >= 0 ? m->elem[e].type->name : "", rate);
+      if (e >= 0) {
+        size_t l = strlen(err->msg);
+        snprintf(err->msg + l, sizeof err->msg - l, "; it was changing fastest");
+      }
+      res->t_fail = tc;
+      goto cleanup;
+    }
+    /* rows inside this step, by interpolation */
+    while (k_out < nout) {
+      double tk = k_out * dt_out;
+      if (k_out == nout - 1 && fabs(tk - t_end) < 1e-9 * dt_out) tk = t_end;
+      if (tk > t * (1 + 1e-15) + 1e-300) break;
+      if (CVodeGetDky(cv, tk, 0, ydky) < 0) break;
+      dt_sensors_eval(m, d, tk, N_VGetArrayPointer(ydky), svals);
+      if (append_row(res, tk, svals, m->nsensor)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+      k_out++;
+    }
+    if (flag == CV_ROOT_RETURN || (flag == CV_TSTOP_RETURN && t < t_end)) {
+      long ns = 0;
+      CVodeGetNumSteps(cv, &ns);
+      steps_before += ns;
+      long ev = 0;
+      if (flag == CV_ROOT_RETURN) {
+        CVodeGetRootInfo(cv, rootsfound);
+        if (any_stuck(m, d)) dt_eval_state(m, d, t, yv, 1);
+        for (int e = 0; e < m->nelem; e++) {
+          const dtElem *el = &m->elem[e];
+          if (el->rigid) continue;
+          int off = m->root_off[e], fired = 0;
+          for (int r = 0; r < el->nroots; r++) fired |= rootsfound[off + r] != 0;
+          if (fired) {
+            ev++;
+            if (el->type->update) {
+              dtKin k;
+              dt_elem_kin(m, el, t, yv, &k);
+              el->type->update(el, &k, d->ms + m->ms_off[e]);
+            }
+          }
+          if (el->stickslip && rootsfound[off + el->nroots]) {
+            int s = d->ss_of[e];
+            ev++;
+            if (d->ssmode[s] == DT_SS_STUCK)
+              d->ssmode[s] = d->linkT[e] > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
+            else
+              d->ssmode[s] = DT_SS_STUCK; /* tentatively; resolve releases it if it cannot hold */
+          }
+        }
+      }
+      dt_ss_resolve(m, d, t, yv);
+      d->st.events += ev;
+      /* chattering: many events in a vanishing interval */
+      if (t - burst_t <= 1e-9 * (1.0 + t_end)) {
+        burst_n += ev;
+        if (burst_n > 1000) {
+          double rate;
+          int e = fastest_element(m, d, t, yv, &rate);
+          rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, e >= 0 ? m->elem[e].name : NULL,
+                            "chattering: %ld events within %.3g s at t = %.9g s%s%s%s", burst_n,
+                            t - burst_t, t, e >= 0 ? " (element '" : "", e >= 0 ? m->elem[e].name : "",
+                            e >= 0 ? "')" : "");
+          res->t_fail = t;
+          goto cleanup;
+        }
+      } else {
+        burst_t = t;
+        burst_n = ev;
+      }
+      if (CVodeReInit(cv, t, y)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t); goto cleanup; }
+      d->st.reinits++;
+      tstop = next_stop(m, t, t_end);
+      CVodeSetStopTime(cv, tstop);
+    }
+    if (t >= t_end * (1 - 1e-15)) break;
+  }
+  res->complete = 1;
+  {
+    long ns = 0;
+    CVodeGetNumSteps(cv, &ns);
+    d->st.steps = steps_before + ns;
+  }
+cleanup:
+  if (cv && !res->complete) {
+    long ns = 0;
+    CVodeGetNumSteps(cv, &ns);
+    d->st.steps = steps_before + ns;
+  }
+  d->st.wall_s = now_s() - t0w;
+  CVodeFree(&cv);
+  SUNLinSolFree(LS);
+  SUNMatDestroy(A);
+  N_VDestroy(y);
+  N_VDestroy(ydky);
+  SUNContext_Free(&ctx);
+  free(rootsfound);
+  free(svals);
+  return rc;
+}

@@ -1,0 +1,65 @@
+/* dtsim: simulation of a compiled model with CVODE (BDF, Newton) and a sparse
+ * analytic Jacobian factored by KLU; contact changes and stick/slip switches
+ * located by root finding; output by interpolation at dt_out. */
+#ifndef DT_SIM_H
+#define DT_SIM_H
+
+#include "../core/dt_model.h"
+#include "../elements/dt_element.h"
+
+typedef struct dtStats {
+  long steps;        /* integrator steps */
+  long rhs_evals;    /* right-hand side evaluations (incl. for roots) */
+  long jac_evals;    /* Jacobian evaluations */
+  long events;       /* contact changes and stick/slip switches */
+  long reinits;      /* integrator restarts (events, signal breaks) */
+  double wall_s;     /* wall time of the simulation [s] */
+} dtStats;
+
+typedef struct dtResult {
+  int ncol;          /* 1 + number of sensors: time, sensors... */
+  long nrow, cap;
+  double *v;         /* nrow * ncol values, row major (owned) */
+  int complete;      /* 1 when t_end was reached */
+  double t_fail;     /* time of a solver failure */
+} dtResult;
+
+/* Options of one simulation (zero = model's settings). */
+typedef struct dtSimOptions {
+  double rtol, atol;     /* override tolerances when > 0 */
+  double t_end;          /* override t_end when > 0 */
+  double dt_out;         /* override dt_out when > 0 */
+  int dense_lsolver;     /* 1: SUNDIALS dense LU instead of KLU (benchmarks only) */
+} dtSimOptions;
+
+typedef struct dtData dtData;
+
+/* Simulation state for model m (m must outlive it). Caller frees with
+ * dt_data_free.  One model serves many dtData. NULL + err on failure. */
+dtData *dt_data_new(const dtModel *m, dtError *err);
+void dt_data_free(dtData *d);
+
+/* Simulate from the model's initial state to t_end.  res receives the
+ * sampled rows (caller frees with dt_result_free).  Returns 0, or
+ * DT_ERR_SOLVER with err saying at what time and which element was changing
+ * fastest; res then holds the rows computed so far (complete = 0). */
+int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res,
+                dtError *err);
+const dtStats *dt_data_stats(const dtData *d);
+void dt_result_free(dtResult *r);
+
+/* ---- lower-level access (tests, linearisation, diagnosis) ---- */
+
+/* Consistent initial state y0 (length m->nstate) with modes initialised. */
+int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err);
+/* State derivative at (t, y) with the current discrete modes. */
+int dt_rhs_eval(const dtModel *m, dtData *d, double t, const double *y, double *ydot);
+/* Jacobian values (CSR on m->rowptr/colind, m->nnz entries) at (t, y). */
+int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *vals);
+/* Sensor values at (t, y) into out (m->nsensor values). */
+int dt_sensors_eval(const dtModel *m, dtData *d, double t, const double *y, double *out);
+/* Total kinetic + potential energy of shafts/springs is element specific; the
+ * kinetic energy 1/2 sum J_i w_i^2 at y: */
+double dt_kinetic_energy(const dtModel *m, const double *y);
+
+#endif
