@@ -1,0 +1,7 @@
+# bad: inertia 'b' has J = 0 (J must be > 0).
+inertias:
+  a: {J: 1.0}
+  b: {J: 0}
+elements:
+  s1: {type: shaft, from: a, to: b, k: 100.0}
+simulation: {t_end: 0.01, dt_out: 0.001}

@@ -1,0 +1,9 @@
+# bad: the load table table_nonnumeric.csv has a non-numeric value (line 3, 'abc').
+inertias:
+  a: {J: 1.0}
+  b: {J: 2.0}
+elements:
+  s1: {type: shaft, from: a, to: b, k: 100.0}
+loads:
+  - {on: b, torque: {table: table_nonnumeric.csv, column: load_torque}}
+simulation: {t_end: 0.01, dt_out: 0.001}
