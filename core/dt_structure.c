@@ -113,7 +113,7 @@ static int layout(dtModel *m, dtError *err) {
     m->nroots += el->nroots;
     if (el->stickslip) {
       m->ss_elem[m->nss++] = e;
-      m->nroots++; /* one root: slip speed or stuck-torque margin */
+      m->nroots += 2; /* slip speed or stuck-torque margin; engagement */
     }
   }
   /* incidence lists per inertia (for link torques) */

@@ -50,10 +50,18 @@ typedef struct dtElemType {
    * root); dir: direction of motion across the boundary. Returns 1 if the
    * state changed (an event), 0 otherwise. */
   int (*update)(const dtElem *e, const dtKin *k, double *ms);
-  /* Stick-slip elements: friction torque while slipping (|T| >= 0, given the
-   * relative speed) and the largest torque it can hold stuck; free when both 0. */
+  /* Stick-slip elements (friction, clutches, brakes, freewheels): the friction
+   * torque while slipping, t_slip >= 0 (given |w_rel|; dt_slip_dw = d t_slip /
+   * d|w_rel|), and the limits of the torque T (on `to`) it can transmit while
+   * stuck: -t_stick_bwd <= T <= t_stick_fwd (HUGE_VAL: unlimited, as a locked
+   * freewheel).  All three 0: free (disengaged). */
   int (*friction)(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw,
-                  double *t_stick);
+                  double *t_stick_fwd, double *t_stick_bwd);
+  /* Optional: signed engagement (e.g. normal force fn(t)); <= 0 means free.
+   * Its zero crossings are located by root finding. NULL: always engaged. */
+  double (*engagement)(const dtElem *e, double t);
+  /* Optional: next time > t where the element's inputs jump (stop times). */
+  double (*next_break)(const dtElem *e, double t);
 } dtElemType;
 
 /* Table lookup by type name (NULL if none). */

@@ -24,13 +24,13 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
 }
 
 static int friction(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw,
-                    double *t_stick) {
+                    double *t_fwd, double *t_bwd) {
   (void)t;
   (void)w_rel;
   const Friction *p = e->p;
   *t_slip = p->torque;
   *dt_slip_dw = 0.0;
-  *t_stick = p->torque;
+  *t_fwd = *t_bwd = p->torque;
   return 0;
 }
 

@@ -30,10 +30,10 @@ double dt_ss_wrel(const dtModel *m, const dtElem *el, const double *y) {
 
 /* Torque of a slipping stick-slip element and dT/dw_rel. */
 static double ss_torque(const dtElem *el, int mode, double t, double wrel, double *dTdw) {
-  double ts = 0, dts = 0, tst = 0;
+  double ts = 0, dts = 0, f = 0, b = 0;
   *dTdw = 0;
   if (mode != DT_SS_FORWARD && mode != DT_SS_BACKWARD) return 0.0;
-  el->type->friction(el, t, wrel, &ts, &dts, &tst);
+  el->type->friction(el, t, wrel, &ts, &dts, &f, &b);
   *dTdw = dts; /* d(mode*t_slip(|w|))/dw = t_slip'(|w|) when mode = sign(w) */
   return mode * ts;
 }

@@ -46,6 +46,20 @@ int dt_ss_clusters(const dtModel *m, dtData *d);
  * that cannot hold are released. Projects y onto the stuck constraints.
  * Returns the number of mode changes. */
 int dt_ss_resolve(const dtModel *m, dtData *d, double t, double *y);
+/* Friction limits of a stick-slip element at t. */
+typedef struct dtSsLim {
+  double ts, dts;    /* slipping torque and its slope in |w_rel| */
+  double fwd, bwd;   /* stuck while -bwd <= T <= fwd */
+  double eng;        /* engagement (<= 0: free) */
+  int engaged;
+} dtSsLim;
+void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L);
+/* Free <-> engaged switches at (t, y) (after a stop time or an engagement
+ * root); new engagements start stuck when w_rel is 0, else slipping.
+ * Returns the number of changes (call dt_ss_resolve afterwards). */
+int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y);
+/* Stuck margin: > 0 while the torque T is within the limits. */
+double dt_ss_margin(const dtSsLim *L, double T);
 /* Relative speed of a stick-slip element. */
 double dt_ss_wrel(const dtModel *m, const dtElem *el, const double *y);
 

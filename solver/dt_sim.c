@@ -154,14 +154,8 @@ int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err) {
     }
     memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
     update_brackets(m, d, 0.0, y0);
-    for (int s = 0; s < m->nss; s++) {
-      const dtElem *el = &m->elem[m->ss_elem[s]];
-      double ts, dts, tst, wr = dt_ss_wrel(m, el, y0);
-      el->type->friction(el, 0.0, wr, &ts, &dts, &tst);
-      if (ts == 0 && tst == 0) d->ssmode[s] = DT_SS_FREE;
-      else if (fabs(wr) <= 1e-12 * (1.0 + fabs(m->init_speed))) d->ssmode[s] = DT_SS_STUCK;
-      else d->ssmode[s] = wr > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
-    }
+    for (int s = 0; s < m->nss; s++) d->ssmode[s] = DT_SS_FREE;
+    dt_ss_engage(m, d, 0.0, y0);
     dt_ss_resolve(m, d, 0.0, y0);
   }
   free(w);
@@ -225,18 +219,14 @@ static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *ud) {
     }
     if (el->stickslip) {
       int s = d->ss_of[e];
-      double ts, dts, tst;
+      dtSsLim L;
+      dt_ss_limits(el, t, 0.0, &L);
       switch (d->ssmode[s]) {
-        case DT_SS_STUCK:
-          el->type->friction(el, t, 0.0, &ts, &dts, &tst);
-          g[off] = d->redundant[s] ? 1.0 : tst - fabs(d->linkT[e]);
-          break;
-        case DT_SS_FREE:
-          el->type->friction(el, t, 0.0, &ts, &dts, &tst);
-          g[off] = tst > 0 ? tst : -1.0;
-          break;
+        case DT_SS_STUCK: g[off] = d->redundant[s] ? 1.0 : dt_ss_margin(&L, d->linkT[e]); break;
+        case DT_SS_FREE: g[off] = 1.0; break;
         default: g[off] = dt_ss_wrel(m, el, y); break;
       }
+      g[off + 1] = L.eng;
     }
   }
   return 0;
@@ -284,6 +274,11 @@ static int fastest_element(const dtModel *m, dtData *d, double t, const double *
 
 static double next_stop(const dtModel *m, double t, double t_end) {
   double ts = t_end;
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    double b = el->type->next_break ? el->type->next_break(el, t) : HUGE_VAL;
+    if (b < ts) ts = b;
+  }
   for (int l = 0; l < m->nload; l++) {
     double b = dt_signal_next_break(&m->load[l].torque, t);
     if (b < ts) ts = b;
@@ -402,11 +397,12 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
             ev++;
             if (d->ssmode[s] == DT_SS_STUCK)
               d->ssmode[s] = d->linkT[e] > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
-            else
+            else if (d->ssmode[s] != DT_SS_FREE)
               d->ssmode[s] = DT_SS_STUCK; /* tentatively; resolve releases it if it cannot hold */
           }
         }
       }
+      ev += dt_ss_engage(m, d, t, yv);
       dt_ss_resolve(m, d, t, yv);
       d->st.events += ev;
       /* chattering: many events in a vanishing interval */

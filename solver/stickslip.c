@@ -14,6 +14,47 @@
 
 #include "dt_internal.h"
 
+void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L) {
+  L->ts = L->dts = L->fwd = L->bwd = 0;
+  el->type->friction(el, t, wrel, &L->ts, &L->dts, &L->fwd, &L->bwd);
+  L->eng = el->type->engagement ? el->type->engagement(el, t) : 1.0;
+  L->engaged = L->eng > 0 && (L->ts > 0 || L->fwd > 0 || L->bwd > 0);
+}
+
+double dt_ss_margin(const dtSsLim *L, double T) {
+  double a = isinf(L->fwd) ? HUGE_VAL : L->fwd - T;
+  double b = isinf(L->bwd) ? HUGE_VAL : T + L->bwd;
+  double g = a < b ? a : b;
+  return isinf(g) ? 1.0 : g;
+}
+
+int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y) {
+  int changes = 0;
+  for (int s = 0; s < m->nss; s++) {
+    const dtElem *el = &m->elem[m->ss_elem[s]];
+    double wr = dt_ss_wrel(m, el, y);
+    dtSsLim L;
+    dt_ss_limits(el, t, wr, &L);
+    int mode = d->ssmode[s];
+    if (!L.engaged && mode != DT_SS_FREE) {
+      d->ssmode[s] = DT_SS_FREE;
+      changes++;
+    } else if (L.engaged && mode == DT_SS_FREE) {
+      double scale = 0;
+      for (int j = 0; j < 2; j++)
+        if (el->node[j] >= 0) {
+          const dtInertia *in = &m->inertia[el->node[j]];
+          scale += fabs(in->s * y[2 * in->body + 1]);
+        }
+      d->ssmode[s] = fabs(wr) <= 1e-12 * (1.0 + scale) ? DT_SS_STUCK
+                     : wr > 0                         ? DT_SS_FORWARD
+                                                      : DT_SS_BACKWARD;
+      changes++;
+    }
+  }
+  return changes;
+}
+
 int dt_ss_clusters(const dtModel *m, dtData *d) {
   int B = m->nbody;
   int *cg = d->tseen; /* per provisional cluster id: locked to ground */
@@ -106,10 +147,10 @@ int dt_ss_resolve(const dtModel *m, dtData *d, double t, double *y) {
     for (int s = 0; s < m->nss; s++) {
       if (d->ssmode[s] != DT_SS_STUCK || d->redundant[s]) continue;
       const dtElem *el = &m->elem[m->ss_elem[s]];
-      double ts, dts, tst;
-      el->type->friction(el, t, 0.0, &ts, &dts, &tst);
-      double T = fabs(d->linkT[m->ss_elem[s]]);
-      double ratio = tst > 0 ? T / tst : (T > 1e-12 ? HUGE_VAL : 0.0);
+      dtSsLim L;
+      dt_ss_limits(el, t, 0.0, &L);
+      double T = d->linkT[m->ss_elem[s]], lim = T > 0 ? L.fwd : L.bwd;
+      double ratio = isinf(lim) ? 0.0 : lim > 0 ? fabs(T) / lim : (fabs(T) > 1e-12 ? HUGE_VAL : 0.0);
       if (ratio > wr) { wr = ratio; worst = s; }
     }
     if (worst < 0) break;
