@@ -30,6 +30,7 @@ void dt_model_free(dtModel *m) {
   free(m->ss_comp);
   free(m->inc_ptr);
   free(m->inc_elem);
+  free(m->rootel);
   free(m->name);
   free(m->file);
   free(m);

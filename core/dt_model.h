@@ -67,6 +67,7 @@ typedef struct dtSimSettings {
   double dt_out;     /* [s] */
   double rtol, atol;
   double max_step;   /* [s], 0 = no limit */
+  int restart_at_kinks; /* 1: re-initialise CVODE at every contact change too */
 } dtSimSettings;
 
 typedef struct dtModel {
@@ -98,6 +99,8 @@ typedef struct dtModel {
   int *ss_comp;      /* per body: potential stick-slip cluster id (-1 none) */
   /* per inertia: list of element incidences (CSR), for rigid torques */
   int *inc_ptr, *inc_elem;
+  int nrootel;       /* elements with root functions (non-rigid) */
+  int *rootel;       /* their indices */
 } dtModel;
 
 /* Free a model (NULL ok). */

@@ -116,6 +116,11 @@ static int layout(dtModel *m, dtError *err) {
       m->nroots += 2; /* slip speed or stuck-torque margin; engagement */
     }
   }
+  m->rootel = malloc((size_t)(m->nelem + 1) * sizeof *m->rootel);
+  if (!m->rootel) return oom(err);
+  m->nrootel = 0;
+  for (int e = 0; e < m->nelem; e++)
+    if (!m->elem[e].rigid && (m->elem[e].nroots > 0 || m->elem[e].stickslip)) m->rootel[m->nrootel++] = e;
   /* incidence lists per inertia (for link torques) */
   int N = m->ninertia;
   m->inc_ptr = calloc((size_t)N + 1, sizeof *m->inc_ptr);

@@ -13,8 +13,8 @@ int dt_elem_param(const dtNode *n, const char *key, const char *unit, int requir
                            unit);
     return 0;
   }
-  char w[64];
-  snprintf(w, sizeof w, "'%s'", key);
+  char w[320];
+  snprintf(w, sizeof w, "%s: '%s'", c->what, key);
   int rc = dt_units_value(c->units, v, unit, out, w, c->name, err);
   if (rc) return rc;
   if (positive > 0 && !(*out > 0))

@@ -36,7 +36,9 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   const dtNode *tz = dt_node_get(n, "teeth_from");
   if (tz) {
     long z;
-    if ((rc = dt_node_int(tz, &z, 1, 100000, "'teeth_from'", c->name, err))) return rc;
+    char zw[300];
+    snprintf(zw, sizeof zw, "%s: 'teeth_from'", c->what);
+    if ((rc = dt_node_int(tz, &z, 1, 100000, zw, c->name, err))) return rc;
     p->z = (double)z;
   }
   const dtNode *sv = dt_node_get(n, "stiffness_variation");
@@ -48,8 +50,11 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
       return dt_node_error(sv, err, c->name, "%s: must be a map {amplitude, phase}", what);
     if ((rc = dt_node_check_keys(sv, sk, what, c->name, err))) return rc;
     const dtNode *an = dt_node_get(sv, "amplitude"), *pn = dt_node_get(sv, "phase");
-    if (an && (rc = dt_node_number(an, &p->amp, "'amplitude'", c->name, err))) return rc;
-    if (pn && (rc = dt_units_value(c->units, pn, "rad", &p->phase, "'phase'", c->name, err))) return rc;
+    char aw[300], pw[300];
+    snprintf(aw, sizeof aw, "%s: 'amplitude'", what);
+    snprintf(pw, sizeof pw, "%s: 'phase'", what);
+    if (an && (rc = dt_node_number(an, &p->amp, aw, c->name, err))) return rc;
+    if (pn && (rc = dt_units_value(c->units, pn, "rad", &p->phase, pw, c->name, err))) return rc;
     if (p->amp < 0 || p->amp >= 1)
       return dt_node_error(an, err, c->name, "%s: 'amplitude' must be in [0, 1), got %g", what, p->amp);
     if (p->amp > 0 && !tz)

@@ -56,7 +56,9 @@ static int parse_errors(const dtNode *en, const dtNode *se, Spline *p, dtGKind k
         return dt_node_error(pat, err, c->name, "%s: unknown pattern '%s' (expected 'linear')",
                              what, ps);
       if (!al) return dt_node_error(se, err, c->name, "%s: pattern linear needs 'alpha'", what);
-      if ((rc = dt_node_number(al, &step, "'alpha'", c->name, err))) return rc;
+      char aw[300];
+      snprintf(aw, sizeof aw, "%s: 'alpha'", what);
+      if ((rc = dt_node_number(al, &step, aw, c->name, err))) return rc;
       if (step < 0) return dt_node_error(al, err, c->name, "%s: 'alpha' must be >= 0, got %g", what, step);
       sk = DT_SE_LINEAR;
     } else {
@@ -102,7 +104,9 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   const dtNode *tn = dt_node_get(n, "teeth");
   if (!tn) return dt_node_error(n, err, c->name, "%s: missing required key 'teeth'", c->what);
   long teeth;
-  if ((rc = dt_node_int(tn, &teeth, 1, 100000, "'teeth'", c->name, err))) return rc;
+  char tw[300];
+  snprintf(tw, sizeof tw, "%s: 'teeth'", c->what);
+  if ((rc = dt_node_int(tn, &teeth, 1, 100000, tw, c->name, err))) return rc;
   p->n = (int)teeth;
   if ((rc = dt_elem_param(n, "k_tooth", "N.m/rad", 1, 0, 0, &p->kt, c, err))) return rc;
   if ((rc = dt_elem_param(n, "c", "N.m.s/rad", 0, 0, 0, &p->c, c, err))) return rc;

@@ -62,16 +62,20 @@ static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *er
     if (rc) return rc;
     const dtNode *jn = dt_node_get(v, "J");
     if (!jn) return dt_node_error(v, err, kn->str, "%s: missing required key 'J' [kg.m2]", what);
-    if ((rc = dt_units_value(u, jn, "kg.m2", &in->J, "'J'", kn->str, err))) return rc;
+    char jw[300];
+    snprintf(jw, sizeof jw, "%s: 'J'", what);
+    if ((rc = dt_units_value(u, jn, "kg.m2", &in->J, jw, kn->str, err))) return rc;
     if (!(in->J > 0))
       return dt_node_error(jn, err, kn->str, "%s: 'J' must be > 0 kg.m2, got %g", what, in->J);
     const dtNode *sn = dt_node_get(v, "speed"), *an = dt_node_get(v, "angle");
     if (sn) {
-      if ((rc = dt_units_value(u, sn, "rad/s", &in->speed0, "'speed'", kn->str, err))) return rc;
+      snprintf(jw, sizeof jw, "%s: 'speed'", what);
+      if ((rc = dt_units_value(u, sn, "rad/s", &in->speed0, jw, kn->str, err))) return rc;
       in->has_speed0 = 1;
     }
     if (an) {
-      if ((rc = dt_units_value(u, an, "rad", &in->angle0, "'angle'", kn->str, err))) return rc;
+      snprintf(jw, sizeof jw, "%s: 'angle'", what);
+      if ((rc = dt_units_value(u, an, "rad", &in->angle0, jw, kn->str, err))) return rc;
       in->has_angle0 = 1;
     }
   }
@@ -247,19 +251,26 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
   if (!sec) return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
                                 "missing required section 'simulation' ({t_end, dt_out, rtol, atol})");
   if (sec->kind != DT_NODE_MAP) return dt_node_error(sec, err, NULL, "'simulation' must be a map");
-  static const char *const keys[] = {"t_end", "dt_out", "rtol", "atol", "max_step", NULL};
+  static const char *const keys[] = {"t_end", "dt_out", "rtol", "atol", "max_step",
+                                     "restart_at_kinks", NULL};
   int rc = dt_node_check_keys(sec, keys, "'simulation'", NULL, err);
   if (rc) return rc;
+  const dtNode *rk = dt_node_get(sec, "restart_at_kinks");
+  if (rk) {
+    if (rk->kind != DT_NODE_SCALAR || (strcmp(rk->str, "true") && strcmp(rk->str, "false")))
+      return dt_node_error(rk, err, NULL, "'simulation': 'restart_at_kinks' must be true or false");
+    m->sim.restart_at_kinks = strcmp(rk->str, "true") == 0;
+  }
   const char *units[] = {"s", "s", "1", "1", "s"};
   double *dst[] = {&m->sim.t_end, &m->sim.dt_out, &m->sim.rtol, &m->sim.atol, &m->sim.max_step};
-  for (int i = 0; keys[i]; i++) {
+  for (int i = 0; i < 5; i++) {
     const dtNode *v = dt_node_get(sec, keys[i]);
     if (!v) {
       if (i < 2) return dt_node_error(sec, err, NULL, "'simulation': missing required key '%s' [s]", keys[i]);
       continue;
     }
-    char w[40];
-    snprintf(w, sizeof w, "'%s'", keys[i]);
+    char w[80];
+    snprintf(w, sizeof w, "'simulation': '%s'", keys[i]);
     if ((rc = dt_units_value(u, v, units[i], dst[i], w, NULL, err))) return rc;
     if (i == 4 ? *dst[i] < 0 : !(*dst[i] > 0))
       return dt_node_error(v, err, NULL, "'simulation': '%s' must be %s 0, got %g", keys[i],

@@ -207,9 +207,9 @@ static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *ud) {
   const double *y = N_VGetArrayPointer(yv);
   int stuck = any_stuck(m, d);
   if (stuck && dt_eval_state(m, d, t, y, 1)) return 1;
-  for (int e = 0; e < m->nelem; e++) {
+  for (int r = 0; r < m->nrootel; r++) {
+    int e = m->rootel[r];
     const dtElem *el = &m->elem[e];
-    if (el->rigid) continue;
     int off = m->root_off[e];
     if (el->nroots && el->type->roots) {
       dtKin k;
@@ -349,15 +349,14 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       double tc = t;
       CVodeGetCurrentTime(cv, &tc);
       int e = fastest_element(m, d, tc, yv, &rate);
-      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, e >= 0 ? m->elem[e].name : NULL,
-                        "solver failure at t = %.9g s (%s)%s%s%s%s, dT/dt = %.3g N.m/s", tc,
-                        CVodeGetReturnFlagName(flag), e >= 0 ? ": element '" : "",
-                        e >= 0 ? m->elem[e].name : "", e >= 0 ? "' (" : "",
-                        e >= 0 ? m->elem[e].type->name : "", rate);
-      if (e >= 0) {
-        size_t l = strlen(err->msg);
-        snprintf(err->msg + l, sizeof err->msg - l, "; it was changing fastest");
-      }
+      if (e >= 0)
+        rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, m->elem[e].name,
+                          "solver failure at t = %.9g s (%s): element '%s' (%s) was changing "
+                          "fastest (|dT/dt| = %.3g N.m/s)", tc, CVodeGetReturnFlagName(flag),
+                          m->elem[e].name, m->elem[e].type->name, rate);
+      else
+        rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "solver failure at t = %.9g s (%s)",
+                          tc, CVodeGetReturnFlagName(flag));
       res->t_fail = tc;
       goto cleanup;
     }
@@ -379,9 +378,9 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       if (flag == CV_ROOT_RETURN) {
         CVodeGetRootInfo(cv, rootsfound);
         if (any_stuck(m, d)) dt_eval_state(m, d, t, yv, 1);
-        for (int e = 0; e < m->nelem; e++) {
+        for (int r = 0; r < m->nrootel; r++) {
+          int e = m->rootel[r];
           const dtElem *el = &m->elem[e];
-          if (el->rigid) continue;
           int off = m->root_off[e], fired = 0;
           for (int r = 0; r < el->nroots; r++) fired |= rootsfound[off + r] != 0;
           if (fired) {
@@ -402,8 +401,12 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
           }
         }
       }
-      ev += dt_ss_engage(m, d, t, yv);
-      dt_ss_resolve(m, d, t, yv);
+      int ssch = 0;
+      if (m->nss) {
+        ssch = dt_ss_engage(m, d, t, yv);
+        ev += ssch;
+        ssch += dt_ss_resolve(m, d, t, yv);
+      }
       d->st.events += ev;
       /* chattering: many events in a vanishing interval */
       if (t - burst_t <= 1e-9 * (1.0 + t_end)) {
@@ -422,10 +425,24 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
         burst_t = t;
         burst_n = ev;
       }
-      if (CVodeReInit(cv, t, y)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t); goto cleanup; }
-      d->st.reinits++;
-      tstop = next_stop(m, t, t_end);
-      CVodeSetStopTime(cv, tstop);
+      /* A contact change of a spline or mesh is a kink: the torque is
+       * continuous and only its slope jumps, so the BDF history stays valid
+       * and the local error test controls the step across it.  Stick/slip
+       * switches and signal steps change the right-hand side
+       * discontinuously: there CVODE restarts. */
+      int hard = flag == CV_TSTOP_RETURN || m->sim.restart_at_kinks || ssch > 0;
+      for (int s = 0; s < m->nss && !hard; s++) {
+        int off = m->root_off[m->ss_elem[s]] + m->elem[m->ss_elem[s]].nroots;
+        hard = rootsfound[off] || rootsfound[off + 1];
+      }
+      if (!hard) {
+        steps_before -= ns; /* no restart: CVODE's step counter goes on */
+      } else if (CVodeReInit(cv, t, y)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t); goto cleanup; }
+      if (hard) {
+        d->st.reinits++;
+        tstop = next_stop(m, t, t_end);
+        CVodeSetStopTime(cv, tstop);
+      }
     }
     if (t >= t_end * (1 - 1e-15)) break;
   }

@@ -1,4 +1,4 @@
-# bad: the load table table_nonnumeric.csv has a non-numeric value (line 3, 'abc').
+# bad: the load table table_nonnumeric.csv has a non-numeric value (line 4, 'abc').
 inertias:
   a: {J: 1.0}
   b: {J: 2.0}

@@ -1,4 +1,4 @@
-# bad: the load table table_short_row.csv has a row (line 4) with a missing column.
+# bad: the load table table_short_row.csv has a row (line 5) with a missing column.
 inertias:
   a: {J: 1.0}
   b: {J: 2.0}
