@@ -20,6 +20,12 @@
 
 #include "dt_internal.h"
 
+/* CVODE reports through this handler instead of printing to stderr: the
+ * library never prints; the failure is returned as a dtError. */
+static void cv_quiet(int code, const char *module, const char *function, char *msg, void *ud) {
+  (void)code; (void)module; (void)function; (void)msg; (void)ud;
+}
+
 static double now_s(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -318,7 +324,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   k_out = 1;
   cv = CVodeCreate(CV_BDF, ctx);
   if (!cv || CVodeInit(cv, cv_rhs, 0.0, y) || CVodeSStolerances(cv, rtol, atol) ||
-      CVodeSetUserData(cv, d)) {
+      CVodeSetUserData(cv, d) || CVodeSetErrHandlerFn(cv, cv_quiet, NULL)) {
     rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVODE setup failed");
     goto cleanup;
   }
@@ -348,15 +354,19 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       CVodeGetNumSteps(cv, &ns);
       double tc = t;
       CVodeGetCurrentTime(cv, &tc);
-      int e = fastest_element(m, d, tc, yv, &rate);
+      /* the last accepted state, not the failed iterate */
+      const double *ygood = CVodeGetDky(cv, tc, 0, ydky) == CV_SUCCESS ? N_VGetArrayPointer(ydky) : yv;
+      int e = fastest_element(m, d, tc, ygood, &rate);
+      char *fname = CVodeGetReturnFlagName(flag);
       if (e >= 0)
         rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, m->elem[e].name,
                           "solver failure at t = %.9g s (%s): element '%s' (%s) was changing "
-                          "fastest (|dT/dt| = %.3g N.m/s)", tc, CVodeGetReturnFlagName(flag),
-                          m->elem[e].name, m->elem[e].type->name, rate);
+                          "fastest (|dT/dt| = %.3g N.m/s)", tc,
+                          fname ? fname : "?", m->elem[e].name, m->elem[e].type->name, rate);
       else
         rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "solver failure at t = %.9g s (%s)",
-                          tc, CVodeGetReturnFlagName(flag));
+                          tc, fname ? fname : "?");
+      free(fname);
       res->t_fail = tc;
       goto cleanup;
     }
