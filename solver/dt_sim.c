@@ -134,7 +134,7 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
 static void update_brackets(const dtModel *m, dtData *d, double t, const double *y) {
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
-    if (el->rigid || !el->type->update) continue;
+    if (el->rigid || !el->type->update || el->nms == 0) continue;
     dtKin k;
     dt_elem_kin(m, el, t, y, &k);
     el->type->update(el, &k, d->ms + m->ms_off[e]);
