@@ -310,6 +310,19 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   int *rootsfound = NULL;
   double *svals = malloc((size_t)(m->nsensor + 1) * sizeof *svals);
   long nout = (long)floor(t_end / dt_out * (1 + 1e-12) + 1e-9) + 1, k_out = 0;
+  if (o.t_out) {
+    nout = o.n_out;
+    for (long k = 1; k < nout; k++)
+      if (!(o.t_out[k] >= o.t_out[k - 1])) {
+        rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "output times must be ascending");
+        goto cleanup;
+      }
+    if (nout < 1 || o.t_out[0] < 0) {
+      rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "output times must be >= 0 (at least one)");
+      goto cleanup;
+    }
+    t_end = o.t_out[nout - 1] > 0 ? o.t_out[nout - 1] : dt_out;
+  }
   if (!svals) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
   if (SUNContext_Create(NULL, &ctx)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "cannot create SUNContext"); goto cleanup; }
   y = N_VNew_Serial(m->nstate, ctx);
@@ -318,10 +331,12 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   if (!y || !ydky || !rootsfound) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
   double *yv = N_VGetArrayPointer(y);
   if ((rc = dt_initial_state(m, d, yv, err))) goto cleanup;
-  /* the t = 0 row */
+  /* rows at t = 0 */
   dt_sensors_eval(m, d, 0.0, yv, svals);
-  if (append_row(res, 0.0, svals, m->nsensor)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
-  k_out = 1;
+  while (k_out < nout && (o.t_out ? o.t_out[k_out] <= 0.0 : k_out == 0)) {
+    if (append_row(res, 0.0, svals, m->nsensor)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+    k_out++;
+  }
   cv = CVodeCreate(CV_BDF, ctx);
   if (!cv || CVodeInit(cv, cv_rhs, 0.0, y) || CVodeSStolerances(cv, rtol, atol) ||
       CVodeSetUserData(cv, d) || CVodeSetErrHandlerFn(cv, cv_quiet, NULL)) {
@@ -372,8 +387,8 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     }
     /* rows inside this step, by interpolation */
     while (k_out < nout) {
-      double tk = k_out * dt_out;
-      if (k_out == nout - 1 && fabs(tk - t_end) < 1e-9 * dt_out) tk = t_end;
+      double tk = o.t_out ? o.t_out[k_out] : k_out * dt_out;
+      if (!o.t_out && k_out == nout - 1 && fabs(tk - t_end) < 1e-9 * dt_out) tk = t_end;
       if (tk > t * (1 + 1e-15) + 1e-300) break;
       if (CVodeGetDky(cv, tk, 0, ydky) < 0) break;
       dt_sensors_eval(m, d, tk, N_VGetArrayPointer(ydky), svals);

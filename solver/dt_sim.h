@@ -30,6 +30,9 @@ typedef struct dtSimOptions {
   double t_end;          /* override t_end when > 0 */
   double dt_out;         /* override dt_out when > 0 */
   int dense_lsolver;     /* 1: SUNDIALS dense LU instead of KLU (benchmarks only) */
+  const double *t_out;   /* if not NULL: output at these n_out ascending times >= 0 instead of
+                            every dt_out; the run ends at the last one (fits, recordings) */
+  long n_out;
 } dtSimOptions;
 
 typedef struct dtData dtData;
