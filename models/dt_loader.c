@@ -122,7 +122,7 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
     if (v->kind != DT_NODE_MAP)
       return dt_node_error(v, err, name, "element '%s' must be a map {type: ..., from: ..., to: ...}", name);
     const dtNode *tn = dt_node_get(v, "type");
-    if (!tn) return dt_node_error(v, err, name, "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction)", name);
+    if (!tn) return dt_node_error(v, err, name, "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction, clutch, brake, one_way_clutch, ideal_gear, clearance)", name);
     if (tn->kind != DT_NODE_SCALAR)
       return dt_node_error(tn, err, name, "element '%s': 'type' must be a name", name);
     e->type = dt_elem_type(tn->str);

@@ -230,7 +230,7 @@ static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *ud) {
       switch (d->ssmode[s]) {
         case DT_SS_STUCK: g[off] = d->redundant[s] ? 1.0 : dt_ss_margin(&L, d->linkT[e]); break;
         case DT_SS_FREE: g[off] = 1.0; break;
-        default: g[off] = dt_ss_wrel(m, el, y); break;
+        default: g[off] = d->ssmode[s] * dt_ss_wrel(m, el, y); break; /* > 0 while slipping */
       }
       g[off + 1] = L.eng;
     }
@@ -357,6 +357,15 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     goto cleanup;
   }
   CVodeSetMaxNumSteps(cv, 100000000L);
+  if (m->nroots) {
+    /* a slip-speed root only counts when the slip ends (falls through 0): a
+     * round-off sign of w_rel just after a break-away must not re-stick it */
+    int *rdir = calloc((size_t)m->nroots, sizeof *rdir);
+    if (!rdir) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+    for (int s = 0; s < m->nss; s++) rdir[m->root_off[m->ss_elem[s]] + m->elem[m->ss_elem[s]].nroots] = -1;
+    CVodeSetRootDirection(cv, rdir);
+    free(rdir);
+  }
   double t = 0.0, tstop = next_stop(m, 0.0, t_end), burst_t = 0.0;
   long burst_n = 0;
   CVodeSetStopTime(cv, tstop);

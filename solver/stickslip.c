@@ -22,8 +22,9 @@ void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L) {
 }
 
 double dt_ss_margin(const dtSsLim *L, double T) {
-  double a = isinf(L->fwd) ? HUGE_VAL : L->fwd - T;
-  double b = isinf(L->bwd) ? HUGE_VAL : T + L->bwd;
+  /* same acceptance tolerance as dt_ss_resolve */
+  double a = isinf(L->fwd) ? HUGE_VAL : L->fwd * (1 + 1e-9) - T;
+  double b = isinf(L->bwd) ? HUGE_VAL : T + L->bwd * (1 + 1e-9);
   double g = a < b ? a : b;
   return isinf(g) ? 1.0 : g;
 }
