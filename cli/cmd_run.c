@@ -120,8 +120,10 @@ int dt_cmd_run(int argc, char **argv) {
   }
   if (stats && d) {
     const dtStats *st = dt_data_stats(d);
-    fprintf(stderr, "steps: %ld\nrhs_evals: %ld\njac_evals: %ld\nevents: %ld\nreinits: %ld\nwall_time_s: %.6f\n",
-            st->steps, st->rhs_evals, st->jac_evals, st->events, st->reinits, st->wall_s);
+    fprintf(stderr, "steps: %ld\nrhs_evals: %ld\njac_evals: %ld\nevents: %ld\nreinits: %ld\n"
+            "err_test_fails: %ld\nconv_fails: %ld\nwall_time_s: %.6f\n",
+            st->steps, st->rhs_evals, st->jac_evals, st->events, st->reinits, st->err_fails,
+            st->conv_fails, st->wall_s);
   }
   dt_result_free(&res);
   dt_data_free(d);

@@ -278,6 +278,17 @@ static int fastest_element(const dtModel *m, dtData *d, double t, const double *
   return best;
 }
 
+/* Add CVODE's counters (reset by CVodeReInit) to the totals. */
+static void add_counters(void *cv, dtStats *st, long sign) {
+  long ns = 0, ne = 0, nc = 0;
+  CVodeGetNumSteps(cv, &ns);
+  CVodeGetNumErrTestFails(cv, &ne);
+  CVodeGetNumNonlinSolvConvFails(cv, &nc);
+  st->steps += sign * ns;
+  st->err_fails += sign * ne;
+  st->conv_fails += sign * nc;
+}
+
 static double next_stop(const dtModel *m, double t, double t_end) {
   double ts = t_end;
   for (int e = 0; e < m->nelem; e++) {
@@ -297,7 +308,6 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   double rtol = o.rtol > 0 ? o.rtol : m->sim.rtol, atol = o.atol > 0 ? o.atol : m->sim.atol;
   double t_end = o.t_end > 0 ? o.t_end : m->sim.t_end, dt_out = o.dt_out > 0 ? o.dt_out : m->sim.dt_out;
   int rc = 0, flag;
-  long steps_before = 0;
   double t0w = now_s();
   memset(&d->st, 0, sizeof d->st);
   memset(res, 0, sizeof *res);
@@ -405,9 +415,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       k_out++;
     }
     if (flag == CV_ROOT_RETURN || (flag == CV_TSTOP_RETURN && t < t_end)) {
-      long ns = 0;
-      CVodeGetNumSteps(cv, &ns);
-      steps_before += ns;
+      add_counters(cv, &d->st, 1);
       long ev = 0;
       if (flag == CV_ROOT_RETURN) {
         CVodeGetRootInfo(cv, rootsfound);
@@ -470,7 +478,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
         hard = rootsfound[off] || rootsfound[off + 1];
       }
       if (!hard) {
-        steps_before -= ns; /* no restart: CVODE's step counter goes on */
+        add_counters(cv, &d->st, -1); /* no restart: CVODE's counters go on */
       } else if (CVodeReInit(cv, t, y)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t); goto cleanup; }
       if (hard) {
         d->st.reinits++;
@@ -481,17 +489,9 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     if (t >= t_end * (1 - 1e-15)) break;
   }
   res->complete = 1;
-  {
-    long ns = 0;
-    CVodeGetNumSteps(cv, &ns);
-    d->st.steps = steps_before + ns;
-  }
+  add_counters(cv, &d->st, 1);
 cleanup:
-  if (cv && !res->complete) {
-    long ns = 0;
-    CVodeGetNumSteps(cv, &ns);
-    d->st.steps = steps_before + ns;
-  }
+  if (cv && !res->complete) add_counters(cv, &d->st, 1);
   d->st.wall_s = now_s() - t0w;
   CVodeFree(&cv);
   SUNLinSolFree(LS);

@@ -13,6 +13,8 @@ typedef struct dtStats {
   long jac_evals;    /* Jacobian evaluations */
   long events;       /* contact changes and stick/slip switches */
   long reinits;      /* integrator restarts (events, signal breaks) */
+  long err_fails;    /* local error test failures */
+  long conv_fails;   /* nonlinear convergence failures */
   double wall_s;     /* wall time of the simulation [s] */
 } dtStats;
 
