@@ -30,7 +30,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "dt_element.h"
+#include "clutch_law.h"
 
 typedef struct dtClutchLaw {
   double fn_max;  /* largest normal force [N] */
@@ -41,16 +41,6 @@ typedef struct dtClutchLaw {
   dtSignal engage;/* normalised engagement [-] */
 } dtClutchLaw;
 
-/* Shared with one_way_clutch.c (declared there with the same signatures). */
-int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
-                        int fn_required, dtError *err);
-void dt_clutch_law_free(void *pv);
-double dt_clutch_law_fn(const dtClutchLaw *L, double t);
-double dt_clutch_law_mu(const dtClutchLaw *L, double w, double *dmu);
-double dt_clutch_law_cgeo(const dtClutchLaw *L);
-double dt_clutch_law_peak(const dtClutchLaw *L);
-double dt_clutch_law_fn_max(const dtClutchLaw *L);
-double dt_clutch_law_next_break(const dtClutchLaw *L, double t);
 
 void dt_clutch_law_free(void *pv) {
   dtClutchLaw *L = pv;

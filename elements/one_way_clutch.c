@@ -46,19 +46,8 @@
 #include <math.h>
 #include <stdlib.h>
 
-#include "dt_element.h"
+#include "clutch_law.h"
 
-/* The clutch law, defined in clutch.c (same signatures there). */
-typedef struct dtClutchLaw dtClutchLaw;
-int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
-                        int fn_required, dtError *err);
-void dt_clutch_law_free(void *pv);
-double dt_clutch_law_fn(const dtClutchLaw *L, double t);
-double dt_clutch_law_mu(const dtClutchLaw *L, double w, double *dmu);
-double dt_clutch_law_cgeo(const dtClutchLaw *L);
-double dt_clutch_law_peak(const dtClutchLaw *L);
-double dt_clutch_law_fn_max(const dtClutchLaw *L);
-double dt_clutch_law_next_break(const dtClutchLaw *L, double t);
 
 #define OWC_EPS0 1.0e-4 /* MSL's relative hysteresis eps0 */
 
