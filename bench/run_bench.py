@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """dtsim benchmark driver (called by bench/run_bench.sh BUILD_DIR).
 
-usage: /usr/bin/python3 bench/run_bench.py BUILD_DIR [--quick] [--keep] [--no-spread]
+usage: /usr/bin/python3 bench/run_bench.py BUILD_DIR [--quick] [--keep] [--no-spread] [--tight]
                                             [--timeout S] [--budget S]
 
 BUILD_DIR holds ./dtsim and the bench executables (./ref_cvode_klu).  Models
@@ -11,7 +11,9 @@ Prints a markdown report to stdout; progress goes to stderr.
 Sections
   1. dtsim on the benchmark chain, N = 10, 100, 1000, 10000
   2. dtsim vs the hand-written CVODE+KLU reference (shaft-only chains)
-  3. spline G exact vs approximate, 10 / 100 / 1000 teeth (chain N = 100)
+  3. spline G exact vs approximate, 10 / 100 / 1000 teeth (chain N = 100):
+     a. teeth count only (k_tooth, alpha fixed), b. the same joint split into
+     more teeth (gen_chain.py --scale-teeth)
   4. scipy solve_ivp (BDF) vs dtsim: gearbox (1 s) and the 1000 chain
   5. real-time factor of the gearbox example
 
@@ -19,8 +21,11 @@ Timing: dtsim's own `wall_time_s` (from --stats) when it reports one, else the
 process wall time measured here; ref_cvode_klu and scipy_ref.py report their
 own solve time.  Runs shorter than 0.5 s are repeated (best of 3).
 A scipy Radau-vs-BDF run of the gearbox gives the solver-to-solver spread at
-the same tolerances as an accuracy baseline (--no-spread skips it).
---quick drops N = 10000 and 1000 teeth; --timeout is per run (default 300 s);
+the same tolerances as an accuracy baseline (--no-spread skips it); --tight
+adds a section 6 with the errors of dtsim and scipy against tight scipy
+solutions (rtol 1e-10 / 1e-9), about 3 more minutes.
+--quick drops N = 10000 and 1000 teeth; --timeout is per run (default 420 s,
+and never more than the budget left plus a minute);
 --budget (default 540 s) skips the remaining heavy runs once exceeded.
 """
 import argparse
@@ -261,9 +266,12 @@ def main(argv):
     ap.add_argument("build", help="build directory with ./dtsim and ./ref_cvode_klu")
     ap.add_argument("--quick", action="store_true", help="skip N=10000 and 1000 teeth")
     ap.add_argument("--keep", action="store_true", help="keep the temporary directory")
-    ap.add_argument("--timeout", type=float, default=300.0, help="per run [s] (default 300)")
+    ap.add_argument("--timeout", type=float, default=420.0, help="per run [s] (default 420)")
     ap.add_argument("--no-spread", action="store_true",
                     help="skip the scipy Radau-vs-BDF accuracy baseline (gearbox, ~12 s)")
+    ap.add_argument("--tight", action="store_true",
+                    help="also solve gearbox and 1000 chain with scipy at tight tolerances "
+                         "and report both solvers' errors (adds ~3 min; not in the budget)")
     ap.add_argument("--budget", type=float, default=540.0,
                     help="skip remaining heavy runs after this many seconds (default 540)")
     a = ap.parse_args(argv)
@@ -313,39 +321,86 @@ def bench(a, build, budget, have_dtsim, have_ref, tmp):
         tmo = min(a.timeout, max(30.0, budget.left() + 60.0))
         return dtsim_run(build, model, csv, tmo, tag)
 
-    # 1. chains --------------------------------------------------------------
+    def ok(r):
+        return bool(r and r.get("ok"))
+
+    def stat(r, key):
+        return fi(((r or {}).get("stats") or {}).get(key))
+
+    # ---- runs (the long N = 10000 spline chain last, so that a tight budget
+    # ---- cuts it rather than the rest) ------------------------------------
     chain = {}
     for n in chain_ns:
-        m = gen(tmp, "chain%d" % n, n)
-        chain[n] = dts(m, "chain %d" % n, heavy=n >= 10000)
-    rows = []
-    for n in chain_ns:
-        r = chain[n]
-        st = (r or {}).get("stats", {})
-        ok = bool(r and r["ok"])
-        rows.append(["%d" % n, status(r) or "ok", f(r["wall"] if ok else None),
-                     f(r["proc_wall"] if ok else None),
-                     fi(st.get("steps")), fi(st.get("rhs_evals")), fi(st.get("jac_evals")),
-                     fi(st.get("events")), f(per_step_ns(r, n), "%.0f")])
-    report += ["## 1. dtsim on the benchmark chain (spline every 10th link, 0.2 s)", "",
-               table(["N", "status", "wall_s", "process_s", "steps", "rhs_evals", "jac_evals",
-                      "events", "ns/step/inertia"], rows), ""]
+        if n < 10000:
+            chain[n] = dts(gen(tmp, "chain%d" % n, n), "chain %d" % n)
 
-    # 2. shaft-only: dtsim vs reference ---------------------------------------
-    rows = []
+    shafts = {}
     for n in chain_ns:
         m = gen(tmp, "shafts%d" % n, n, shaft_only=True)
         ref = ref_run(build, n, os.path.join(tmp, "shafts%d.ref.csv" % n), a.timeout) \
             if have_ref else None
-        d = dts(m, "shaft-only chain %d" % n, heavy=n >= 10000)
+        shafts[n] = (ref, dts(m, "shaft-only chain %d" % n, heavy=n >= 10000))
+
+    ng = 100
+    gstudy = {}
+    for scaled in (False, True):
+        for teeth in teeth_list:
+            kt, al = gen_chain.scaled_teeth(teeth) if scaled else (gen_chain.K_TOOTH, 0.2)
+            for g in ("exact", "approximate"):
+                name = "g_%s_%d%s" % (g, teeth, "_scaled" if scaled else "")
+                m = gen(tmp, name, ng, teeth=teeth, g=g, alpha=al, k_tooth=kt)
+                gstudy[scaled, teeth, g] = dts(m, "chain %d, %d teeth%s, G %s" % (
+                    ng, teeth, " (scaled)" if scaled else "", g), heavy=True)
+
+    gb_model = os.path.join(HERE, "gearbox_bench.yaml")
+    gb_d = dts(gb_model, "gearbox")
+    cases = [("gearbox (1 s)", ["gearbox"], gb_d, os.path.join(tmp, "gearbox.scipy.csv"))]
+    if 1000 in chain:
+        cases.append(("chain 1000 (0.2 s)", ["chain", "1000"], chain[1000],
+                      os.path.join(tmp, "chain1000.scipy.csv")))
+    scipy_res = []
+    for label, args, d, csv in cases:
+        if not heavy_ok():
+            note("scipy %s skipped: time budget exhausted" % label)
+            scipy_res.append(None)
+        else:
+            scipy_res.append(scipy_run(args, csv, a.timeout, label))
+    rad = None
+    if not a.no_spread and ok(scipy_res[0]) and heavy_ok():
+        rad = scipy_run(["gearbox", "--method", "Radau"], os.path.join(tmp, "gearbox.radau.csv"),
+                        a.timeout, "gearbox Radau")
+
+    examples = sorted(glob.glob(os.path.join(ROOT, "examples", "gearbox*.yaml")))
+    rtf_runs = [("bench/gearbox_bench.yaml", gb_model, gb_d)]
+    for ex in examples:
+        rtf_runs.append((os.path.relpath(ex, ROOT), ex, dts(ex, os.path.relpath(ex, ROOT))))
+
+    if 10000 in chain_ns:
+        chain[10000] = dts(gen(tmp, "chain10000", 10000), "chain 10000", heavy=True)
+
+    # ---- 1. chains --------------------------------------------------------------
+    rows = []
+    for n in chain_ns:
+        r = chain.get(n)
+        rows.append(["%d" % n, status(r) or "ok", f(r["wall"] if ok(r) else None),
+                     f(r["proc_wall"] if ok(r) else None),
+                     stat(r, "steps"), stat(r, "rhs_evals"), stat(r, "jac_evals"),
+                     stat(r, "events"), f(per_step_ns(r, n), "%.0f")])
+    report += ["## 1. dtsim on the benchmark chain (spline every 10th link, 0.2 s)", "",
+               table(["N", "status", "wall_s", "process_s", "steps", "rhs_evals", "jac_evals",
+                      "events", "ns/step/inertia"], rows), "",
+               "wall_s: dtsim's `wall_time_s` (--stats) if reported, else the process "
+               "time; process_s includes start-up and model loading.", ""]
+
+    # ---- 2. shaft-only: dtsim vs reference -----------------------------------------
+    rows = []
+    for n in chain_ns:
+        ref, d = shafts[n]
         pr, pd = per_step_ns(ref, n), per_step_ns(d, n)
-        rows.append(["%d" % n,
-                     fi((ref or {}).get("steps")), f(ref["wall"] if ref and ref["ok"] else None),
-                     f(pr, "%.0f"),
-                     status(d) or fi(d.get("steps")), f(d["wall"] if d and d["ok"] else None),
-                     f(pd, "%.0f"), f(ratio(pd, pr), "%.2f"),
-                     f(ratio(d["wall"], ref["wall"]) if d and d["ok"] and ref and ref["ok"]
-                       else None, "%.3g"),
+        rows.append(["%d" % n, fi((ref or {}).get("steps")), f(ref["wall"] if ok(ref) else None),
+                     f(pr, "%.0f"), status(d) or fi(d.get("steps")),
+                     f(d["wall"] if ok(d) else None), f(pd, "%.0f"), f(ratio(pd, pr), "%.2f"),
+                     f(ratio(d["wall"], ref["wall"]) if ok(d) and ok(ref) else None, "%.3g"),
                      rel_cell(max_rel(d or {}, ref or {}))])
     report += ["## 2. dtsim vs hand-written CVODE+KLU (`ref_cvode_klu`), shaft-only chain", "",
                table(["N", "ref steps", "ref wall_s", "ref ns/step/inertia", "dtsim steps",
@@ -354,60 +409,48 @@ def bench(a, build, budget, have_dtsim, have_ref, tmp):
                "Ratios are dtsim / reference; max rel diff = max over sensors of "
                "max_t|dtsim - ref| / max_t|ref|.", ""]
 
-    # 3. exact vs approximate G ----------------------------------------------
-    rows = []
-    ng = 100
-    for teeth in teeth_list:
-        res = {}
-        for g in ("exact", "approximate"):
-            m = gen(tmp, "g_%s_%d" % (g, teeth), ng, teeth=teeth, g=g)
-            res[g] = dts(m, "chain %d, %d teeth, G %s" % (ng, teeth, g), heavy=True)
-        e, p = res["exact"], res["approximate"]
-
-        def cell(r, key):
-            return fi(((r or {}).get("stats") or {}).get(key))
-        rows.append(["%d" % teeth,
-                     status(e) or f(e["wall"]), cell(e, "steps"), cell(e, "events"),
-                     status(p) or f(p["wall"]), cell(p, "steps"), cell(p, "events"),
-                     f(ratio(e["wall"], p["wall"]) if e and p and e["ok"] and p["ok"] else None,
-                       "%.2f"),
-                     f(ratio(per_step_ns(e, ng), per_step_ns(p, ng)), "%.2f"),
-                     rel_cell(max_rel(e or {}, p or {}))])
-    report += ["## 3. Spline G: exact vs approximate (chain N = %d, %d splines, 0.2 s)" % (
-        ng, len([i for i in range(1, ng) if i % 10 == 5])), "",
-        table(["teeth", "exact wall_s", "exact steps", "exact events", "approx wall_s",
-               "approx steps", "approx events", "ratio wall exact/approx",
-               "ratio per step", "exact vs approx rel diff"], rows), "",
-        "The last column is a model difference (approximate G is a smoothed "
-        "model), not a solver error.", ""]
-
-    # 4. scipy vs dtsim ---------------------------------------------------------
-    gb_model = os.path.join(HERE, "gearbox_bench.yaml")
-    gb_d = dts(gb_model, "gearbox")
-    rows = []
-    cases = [("gearbox (1 s)", ["gearbox"], gb_d, os.path.join(tmp, "gearbox.scipy.csv"))]
-    if 1000 in chain:
-        cases.append(("chain 1000 (0.2 s)", ["chain", "1000"], chain[1000],
-                      os.path.join(tmp, "chain1000.scipy.csv")))
-    for label, args, d, csv in cases:
-        if not heavy_ok():
-            note("scipy %s skipped: time budget exhausted" % label)
-            s = None
+    # ---- 3. exact vs approximate G ---------------------------------------------------
+    nspl = len([i for i in range(1, ng) if i % 10 == 5])
+    for scaled in (False, True):
+        rows = []
+        for teeth in teeth_list:
+            e, p = gstudy[scaled, teeth, "exact"], gstudy[scaled, teeth, "approximate"]
+            kt, al = gen_chain.scaled_teeth(teeth) if scaled else (gen_chain.K_TOOTH, 0.2)
+            rows.append(["%d" % teeth, "%.4g" % kt, "%.4g" % al,
+                         status(e) or f(e["wall"]), stat(e, "steps"), stat(e, "events"),
+                         status(p) or f(p["wall"]), stat(p, "steps"), stat(p, "events"),
+                         f(ratio(e["wall"], p["wall"]) if ok(e) and ok(p) else None, "%.2f"),
+                         f(ratio(per_step_ns(e, ng), per_step_ns(p, ng)), "%.2f"),
+                         rel_cell(max_rel(p or {}, e or {}))])
+        head = ["teeth", "k_tooth", "alpha", "exact wall_s", "exact steps", "exact events",
+                "approx wall_s", "approx steps", "approx events", "ratio wall exact/approx",
+                "ratio per step", "approx vs exact rel diff"]
+        if not scaled:
+            report += ["## 3a. Spline G: exact vs approximate, teeth count only "
+                       "(chain N = %d, %d splines, 0.2 s)" % (ng, nspl), "",
+                       table(head, rows), "",
+                       "k_tooth and alpha fixed: only the first ~10 teeth ever engage at "
+                       "this load, so G (and the cost) hardly depend on the teeth count.", ""]
         else:
-            s = scipy_run(args, csv, a.timeout, label)
-        res = max_rel(d or {}, s or {})
-        rows.append([label, "BDF", status(s) or f(s["wall"]), fi((s or {}).get("steps")),
-                     status(d) or f(d["wall"]), fi(((d or {}).get("stats") or {}).get("steps")),
-                     f(ratio(s["wall"], d["wall"]) if s and d and s["ok"] and d["ok"]
-                       else None, "%.1f"),
+            report += ["## 3b. Spline G: exact vs approximate, same joint split into more "
+                       "teeth (k_tooth = 4e6/n, alpha = 3.8/(n-1))", "",
+                       table(head, rows), "",
+                       "Same total stiffness and spacing-error spread as the 20-tooth "
+                       "joint: the exact G has n kinks over the same range, which the "
+                       "solver must cross; the approximate G is smooth between +-1 and "
+                       "+-(1+span).  The rel diff column is a model difference (the "
+                       "approximate G is a smoothed model), not a solver error.", ""]
+
+    # ---- 4. scipy vs dtsim --------------------------------------------------------------
+    rows = []
+    for (label, args, d, csv), sr in zip(cases, scipy_res):
+        res = max_rel(d or {}, sr or {})
+        rows.append([label, "BDF", status(sr) or f(sr["wall"]), fi((sr or {}).get("steps")),
+                     status(d) or f(d["wall"]), stat(d, "steps"),
+                     f(ratio(sr["wall"], d["wall"]) if ok(sr) and ok(d) else None, "%.2f"),
                      rel_cell(res), rel_detail(res)])
-    # baseline: how far two good solvers at the same tolerances are apart
-    base = None
-    if not a.no_spread and cases and heavy_ok():
-        bdf = {"ok": os.path.exists(cases[0][3]), "csv": cases[0][3]}
-        rad = scipy_run(["gearbox", "--method", "Radau"],
-                        os.path.join(tmp, "gearbox.radau.csv"), a.timeout, "gearbox Radau")
-        base = max_rel(rad, bdf)
+    if rad is not None:
+        base = max_rel(rad, scipy_res[0])
         rows.append(["baseline: scipy Radau vs scipy BDF, gearbox", "Radau",
                      status(rad) or f(rad["wall"]), fi(rad.get("steps")), "-", "-", "-",
                      rel_cell(base), rel_detail(base)])
@@ -419,25 +462,37 @@ def bench(a, build, budget, have_dtsim, have_ref, tmp):
                "(bench/scipy_ref.py); the gearbox bearing's Coulomb friction is "
                "regularised there (tanh(w/1e-3)).  rel diff = max_t|dtsim - scipy| / "
                "max_t|scipy| per sensor; angle-difference sensors (shaft_torque) carry "
-               "the rtol of the absolute angles and differ most.", ""]
+               "the rtol of the absolute angles and differ most.  The Radau-vs-BDF row "
+               "is the spread between two scipy solvers at the same tolerances.", ""]
 
-    # 5. real-time factor ------------------------------------------------------
+    # ---- 5. real-time factor ---------------------------------------------------------------
     rows = []
-    examples = sorted(glob.glob(os.path.join(ROOT, "examples", "gearbox*.yaml")))
-    rtf_runs = [("bench/gearbox_bench.yaml", gb_model, gb_d)]
-    for ex in examples:
-        rtf_runs.append((os.path.relpath(ex, ROOT), ex,
-                         dts(ex, os.path.relpath(ex, ROOT)) if have_dtsim else None))
     for label, path, d in rtf_runs:
         te = t_end_of(path)
-        wall = d["wall"] if d and d["ok"] else None
-        rows.append([label, f(te), status(d) or f(wall), f(d["proc_wall"] if d and d["ok"]
-                                                          else None),
+        wall = d["wall"] if ok(d) else None
+        rows.append([label, f(te), status(d) or f(wall), f(d["proc_wall"] if ok(d) else None),
                      f(ratio(te, wall), "%.1f"),
-                     f(ratio(te, d["proc_wall"]) if d and d["ok"] else None, "%.1f")])
+                     f(ratio(te, d["proc_wall"]) if ok(d) else None, "%.1f")])
     report += ["## 5. Gearbox real-time factor (simulated time / wall time)", "",
                table(["model", "t_end_s", "wall_s", "process_s", "real-time factor",
                       "RTF incl. start-up"], rows), ""]
+
+    # ---- 6. (optional) errors against a tight reference -------------------------------
+    if a.tight:
+        rows = []
+        tight_args = {"gearbox (1 s)": ["--rtol", "1e-10", "--atol", "1e-13"],
+                      "chain 1000 (0.2 s)": ["--rtol", "1e-9", "--atol", "1e-12"]}
+        for (label, args, d, csv), sr in zip(cases, scipy_res):
+            if not ok(d):
+                continue
+            tr = scipy_run(args + tight_args[label], csv[:-4] + ".tight.csv", 2 * a.timeout,
+                           label + " tight")
+            ed, es = max_rel(d, tr), max_rel(sr or {}, tr)
+            rows.append([label, " ".join(tight_args[label]), rel_cell(ed), rel_detail(ed),
+                         rel_cell(es), rel_detail(es)])
+        report += ["## 6. Error against a tight scipy BDF reference (--tight)", "",
+                   table(["case", "reference tolerances", "dtsim max rel err", "dtsim per sensor",
+                          "scipy (1e-6) max rel err", "scipy per sensor"], rows), ""]
 
     if NOTES:
         report += ["## Notes", ""] + ["- " + n for n in NOTES] + [""]

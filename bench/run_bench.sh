@@ -1,5 +1,5 @@
 #!/bin/bash
-# dtsim benchmarks: bench/run_bench.sh BUILD_DIR [--quick] [--keep] [--no-spread] [--timeout S] [--budget S]
+# dtsim benchmarks: bench/run_bench.sh BUILD_DIR [--quick] [--keep] [--no-spread] [--tight] [--timeout S] [--budget S]
 # BUILD_DIR holds ./dtsim and ./ref_cvode_klu (the CMake build directory).
 # Prints a markdown summary to stdout (progress on stderr); models are
 # generated into a temporary directory.  Total runtime is kept under ~10 min
@@ -8,7 +8,7 @@
 # has no numpy.
 set -euo pipefail
 if [ $# -lt 1 ] || [ "$1" = "-h" ] || [ "$1" = "--help" ]; then
-  echo "usage: $0 BUILD_DIR [--quick] [--keep] [--no-spread] [--timeout S] [--budget S]" >&2
+  echo "usage: $0 BUILD_DIR [--quick] [--keep] [--no-spread] [--tight] [--timeout S] [--budget S]" >&2
   exit 2
 fi
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

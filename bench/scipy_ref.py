@@ -4,7 +4,9 @@
 usage (always with Debian's /usr/bin/python3, which has numpy and scipy):
   /usr/bin/python3 bench/scipy_ref.py gearbox [--csv OUT.csv] [--method BDF]
   /usr/bin/python3 bench/scipy_ref.py chain N [--shaft-only] [--csv OUT.csv] [--method BDF]
-  /usr/bin/python3 bench/scipy_ref.py all      (gearbox, then the 1000 chain)
+  /usr/bin/python3 bench/scipy_ref.py all [--csv-dir DIR]   (gearbox, then the 1000 chain)
+  --rtol/--atol override the benchmark tolerances (1e-6/1e-9), e.g. for a tight
+  reference solution.
 
 (a) gearbox: the model of bench/gearbox_bench.yaml, 1 s from rest, no load
     torque on `load`; sensors motor_speed, load_speed, shaft_torque (torque of
@@ -269,7 +271,7 @@ def counting(base):
     return Counting
 
 
-def run(case, model, method="BDF", csv=None):
+def run(case, model, method="BDF", csv=None, rtol=RTOL, atol=ATOL):
     y0 = np.zeros(model.n)                      # from rest
     nout = int(round(model.t_end / model.dt_out))
     t_eval = np.arange(nout + 1) * model.dt_out
@@ -283,13 +285,14 @@ def run(case, model, method="BDF", csv=None):
             else model.jac
     t0 = time.perf_counter()
     sol = solve_ivp(model.fun, (0.0, model.t_end), y0, method=cls, t_eval=t_eval,
-                    rtol=RTOL, atol=ATOL, **kw)
+                    rtol=rtol, atol=atol, **kw)
     wall = time.perf_counter() - t0
     if sol.status != 0:
         print("case=%s method=%s FAILED: %s" % (case, method, sol.message), file=sys.stderr)
         return 1
     vals = model.sensor_values(sol.y)
-    line = ["case=%s" % case, "method=%s" % method, "wall_s=%.6f" % wall,
+    line = ["case=%s" % case, "method=%s" % method, "rtol=%g" % rtol, "atol=%g" % atol,
+            "wall_s=%.6f" % wall,
             "steps=%d" % cls.accepted, "nfev=%d" % sol.nfev, "njev=%d" % sol.njev,
             "nlu=%d" % sol.nlu]
     line += ["final_%s=%.10g" % (s, v[-1]) for s, v in zip(model.sensors, vals)]
@@ -314,19 +317,24 @@ def main(argv):
     a = sub.add_parser("all", help="gearbox and the 1000 chain")
     for p in (g, c, a):
         p.add_argument("--method", choices=sorted(METHODS), default="BDF")
+        p.add_argument("--rtol", type=float, default=RTOL, help="default 1e-6 (the benchmark's)")
+        p.add_argument("--atol", type=float, default=ATOL, help="default 1e-9 (the benchmark's)")
     for p in (g, c):
         p.add_argument("--csv", default=None, help="trajectory CSV (time + sensors at dt_out)")
     a.add_argument("--csv-dir", default=None, help="write gearbox.csv and chain1000.csv here")
     args = ap.parse_args(argv)
     if args.case == "gearbox":
-        return run("gearbox", Gearbox(), args.method, args.csv)
+        return run("gearbox", Gearbox(), args.method, args.csv, args.rtol, args.atol)
     if args.case == "chain":
         name = "chain%d%s" % (args.N, "_shafts" if args.shaft_only else "")
-        return run(name, Chain(args.N, args.shaft_only, args.t_end), args.method, args.csv)
+        return run(name, Chain(args.N, args.shaft_only, args.t_end), args.method, args.csv,
+                   args.rtol, args.atol)
     import os
     d = args.csv_dir
-    rc = run("gearbox", Gearbox(), args.method, d and os.path.join(d, "gearbox.csv"))
-    rc |= run("chain1000", Chain(1000), args.method, d and os.path.join(d, "chain1000.csv"))
+    rc = run("gearbox", Gearbox(), args.method, d and os.path.join(d, "gearbox.csv"),
+             args.rtol, args.atol)
+    rc |= run("chain1000", Chain(1000), args.method, d and os.path.join(d, "chain1000.csv"),
+              args.rtol, args.atol)
     return rc
 
 
