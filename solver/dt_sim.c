@@ -24,6 +24,7 @@
  * library never prints; the failure is returned as a dtError. */
 static void cv_quiet(int code, const char *module, const char *function, char *msg, void *ud) {
   (void)code; (void)module; (void)function; (void)msg; (void)ud;
+  if (getenv("DT_CVODE_DEBUG")) fprintf(stderr, "[%s] %s: %s\n", module, function, msg);
 }
 
 static double now_s(void) {
@@ -417,6 +418,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     if (flag == CV_ROOT_RETURN || (flag == CV_TSTOP_RETURN && t < t_end)) {
       add_counters(cv, &d->st, 1);
       long ev = 0;
+      int near_zero = 0;
       if (flag == CV_ROOT_RETURN) {
         CVodeGetRootInfo(cv, rootsfound);
         if (any_stuck(m, d)) dt_eval_state(m, d, t, yv, 1);
@@ -427,10 +429,17 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
           for (int r = 0; r < el->nroots; r++) fired |= rootsfound[off + r] != 0;
           if (fired) {
             ev++;
-            if (el->type->update) {
-              dtKin k;
-              dt_elem_kin(m, el, t, yv, &k);
-              el->type->update(el, &k, d->ms + m->ms_off[e]);
+            dtKin k;
+            dt_elem_kin(m, el, t, yv, &k);
+            if (el->type->update) el->type->update(el, &k, d->ms + m->ms_off[e]);
+            /* a root function that is exactly 0 here (a turning point on a
+             * kink) would stop CVODE going on (cvRcheck2: "root found at and
+             * very near t"); a restart masks it until it moves off zero */
+            double gn[16];
+            if (el->type->roots && el->nroots <= 16) {
+              el->type->roots(el, &k, d->ms + m->ms_off[e], gn);
+              for (int r = 0; r < el->nroots; r++)
+                if (gn[r] == 0.0) near_zero = 1;
             }
           }
           if (el->stickslip && rootsfound[off + el->nroots]) {
@@ -472,7 +481,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
        * and the local error test controls the step across it.  Stick/slip
        * switches and signal steps change the right-hand side
        * discontinuously: there CVODE restarts. */
-      int hard = flag == CV_TSTOP_RETURN || m->sim.restart_at_kinks || ssch > 0;
+      int hard = flag == CV_TSTOP_RETURN || m->sim.restart_at_kinks || ssch > 0 || near_zero;
       for (int s = 0; s < m->nss && !hard; s++) {
         int off = m->root_off[m->ss_elem[s]] + m->elem[m->ss_elem[s]].nroots;
         hard = rootsfound[off] || rootsfound[off + 1];
