@@ -476,8 +476,50 @@ static void test_linear_spline_keeps_no_discrete_state(void **state) {
   }
 }
 
+
+/* Dense kinks: a 100-inertia chain with 1000-tooth splines whose kinks are
+ * 0.0038 a apart. Turning points land exactly on kinks; without a restart
+ * there CVODE stops with "root found at and very near t" (CV_ILL_INPUT at
+ * t = 0.00303 s before the fix). */
+static void test_dense_kinks_run_through(void **state) {
+  (void)state;
+  size_t cap = 1 << 16, n = 0;
+  char *y = malloc(cap);
+  assert_non_null(y);
+  n += (size_t)snprintf(y + n, cap - n, "model: dense\ninertias:\n");
+  for (int i = 1; i <= 100; i++) n += (size_t)snprintf(y + n, cap - n, "  n%d: {J: 0.002}\n", i);
+  n += (size_t)snprintf(y + n, cap - n, "elements:\n");
+  for (int i = 1; i < 100; i++) {
+    if (i % 10 == 5)
+      n += (size_t)snprintf(y + n, cap - n,
+                            "  sp%d: {type: spline, from: n%d, to: n%d, teeth: 1000, k_tooth: 4000.0, c: 2.0, "
+                            "backlash: 0.0001, spacing_errors: {pattern: linear, alpha: 0.003803803804}, G: exact}\n",
+                            i, i, i + 1);
+    else
+      n += (size_t)snprintf(y + n, cap - n, "  s%d: {type: shaft, from: n%d, to: n%d, k: 100000.0, c: 1.0}\n", i, i, i + 1);
+  }
+  n += (size_t)snprintf(y + n, cap - n,
+                        "  drag: {type: damper, from: n100, to: ground, c: 2.0}\n"
+                        "loads:\n  - {on: n1, torque: {mean: 100.0, harmonics: [{freq: 50.0, amp: 50.0, phase: 0.0}]}}\n"
+                        "sensors:\n  w1: {quantity: speed, of: n1}\n"
+                        "simulation: {t_end: 0.005, dt_out: 0.0001, rtol: 1.0e-06, atol: 1.0e-09}\n");
+  assert_true(n < cap);
+  dtModel *m = compile_yaml(y);
+  free(y);
+  dtError err;
+  dtData *d = dt_data_new(m, &err);
+  dtResult r = {0};
+  run(m, d, NULL, &r);
+  assert_int_equal(r.nrow, 51);
+  assert_true(dt_data_stats(d)->events > 1000);
+  dt_result_free(&r);
+  dt_data_free(d);
+  dt_model_free(m);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_dense_kinks_run_through),
       cmocka_unit_test(test_repeatable),
       cmocka_unit_test(test_output_grid),
       cmocka_unit_test(test_dense_matches_klu),
