@@ -103,10 +103,19 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
     return dt_node_error(f, err, elem, "table file: %s", buf);
   }
   int it = dt_table_col(t, "time"), ic = dt_table_col(t, cname);
-  if (it < 0 || ic < 0 || t->nrow < 1) {
-    dt_node_error(it < 0 ? f : c, err, elem, "table '%s' has no %s column '%s'%s", path,
-                  it < 0 ? "time" : "data", it < 0 ? "time" : cname,
-                  t->nrow < 1 ? " (or no rows)" : "");
+  if (it < 0 || ic < 0) {
+    char cols[400] = "";
+    for (int k = 0; k < t->ncol && strlen(cols) < sizeof cols - 80; k++) {
+      if (k) strcat(cols, ", ");
+      strncat(cols, t->names[k], 64);
+    }
+    dt_node_error(it < 0 ? f : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)", path,
+                  it < 0 ? "time" : "data", it < 0 ? "time" : cname, cols);
+    dt_table_free(t);
+    return DT_ERR_INPUT;
+  }
+  if (t->nrow < 1) {
+    dt_node_error(f, err, elem, "table '%s' has a header but no data rows", path);
     dt_table_free(t);
     return DT_ERR_INPUT;
   }
