@@ -25,7 +25,7 @@ pkg_check_modules(YAML REQUIRED yaml-0.1)
 pkg_check_modules(CJSON REQUIRED libcjson)
 pkg_check_modules(CMOCKA REQUIRED cmocka)
 pkg_check_modules(PLPLOT REQUIRED plplot)
-pkg_check_modules(CMINPACK cminpack)
+pkg_check_modules(CMINPACK REQUIRED cminpack)
 
 find_library(SUNDIALS_CVODE sundials_cvode REQUIRED)
 find_library(SUNDIALS_NVEC sundials_nvecserial REQUIRED)
@@ -47,12 +47,12 @@ add_library(dtsim_lib STATIC ${DT_LIB_SOURCES})
 set_target_properties(dtsim_lib PROPERTIES OUTPUT_NAME dtsim)
 target_include_directories(dtsim_lib PUBLIC
   ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core ${KLU_INCLUDE} ${UDUNITS_INCLUDE}
-  ${YAML_INCLUDE_DIRS} ${CJSON_INCLUDE_DIRS} ${PLPLOT_INCLUDE_DIRS})
+  ${YAML_INCLUDE_DIRS} ${CJSON_INCLUDE_DIRS} ${PLPLOT_INCLUDE_DIRS} ${CMINPACK_INCLUDE_DIRS})
 target_link_libraries(dtsim_lib PUBLIC
   ${SUNDIALS_CVODE} ${SUNDIALS_SUNLINSOLKLU} ${SUNDIALS_SUNMATSPARSE}
   ${SUNDIALS_SUNLINSOLDENSE} ${SUNDIALS_SUNMATDENSE} ${SUNDIALS_NVEC}
   ${KLU_LIB} ${UDUNITS_LIB} ${LAPACKE_LIB}
-  ${YAML_LIBRARIES} ${CJSON_LIBRARIES} ${PLPLOT_LIBRARIES} m)
+  ${YAML_LIBRARIES} ${CJSON_LIBRARIES} ${PLPLOT_LIBRARIES} ${CMINPACK_LIBRARIES} m)
 
 file(GLOB DT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
 add_executable(dtsim ${DT_CLI_SOURCES})

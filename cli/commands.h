@@ -5,6 +5,8 @@
 
 int dt_cmd_g(int argc, char **argv);
 int dt_cmd_run(int argc, char **argv);
+int dt_cmd_fit(int argc, char **argv);
+int dt_cmd_diagnose(int argc, char **argv);
 
 /* Shared helpers (cli/common.c) */
 #include "../core/dt_error.h"

@@ -9,6 +9,11 @@ static const char usage[] =
     "  run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats]\n"
     "                 [--rtol X] [--atol X] [--t-end X] [--dense]\n"
     "      simulate; writes time,<sensor>,... at dt_out (stdout without -o)\n"
+    "  fit MODEL.yaml --data REC.csv --free PATH[,PATH...] [--bounds PATH=LO:HI,...]\n"
+    "                 [-o FITTED.yaml] [--json OUT.json] [--set PATH=VALUE]...\n"
+    "      weighted least-squares fit of parameters to a recording; writes the fitted model\n"
+    "  diagnose MODEL.yaml --data REC.csv [--validate REC2.csv] [--json OUT.json] [--report DIR]\n"
+    "      locate the model/recording mismatch, fit and rank hypotheses, write the augmented model\n"
     "  g --teeth N --alpha A --from X0 --to X1 --step DX [--values a1,..] [--plot F.png]\n"
     "      print x,G_exact,G_approx of the spline displacement function\n"
     "  --version | --help\n"
@@ -25,6 +30,8 @@ int main(int argc, char **argv) {
     return 0;
   }
   if (strcmp(argv[1], "run") == 0) return dt_cmd_run(argc - 1, argv + 1);
+  if (strcmp(argv[1], "fit") == 0) return dt_cmd_fit(argc - 1, argv + 1);
+  if (strcmp(argv[1], "diagnose") == 0) return dt_cmd_diagnose(argc - 1, argv + 1);
   if (strcmp(argv[1], "g") == 0) return dt_cmd_g(argc - 1, argv + 1);
   fprintf(stderr, "dtsim: unknown command '%s'\n%s", argv[1], usage);
   return 2;

@@ -28,6 +28,14 @@ void dt_model_free(dtModel *m) {
   free(m->eslot);
   free(m->diag);
   free(m->ss_comp);
+  free(m->bcomp);
+  free(m->pc_ptr);
+  free(m->pc_in);
+  free(m->mblk);
+  free(m->mb_ptr);
+  free(m->mb_mem);
+  free(m->mb_off);
+  free(m->mb_M);
   free(m->inc_ptr);
   free(m->inc_elem);
   free(m->rootel);

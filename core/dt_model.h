@@ -4,7 +4,11 @@
  * Conventions (see README): a two-node element has relative angle
  * phi = theta_from - theta_to; its torque T acts +T on `to`, -T on `from`.
  * Inertias joined by rigid elements form bodies: theta_i = s_i * q_body, and
- * the state vector is y = (q_0, w_0, q_1, w_1, ...) over bodies. */
+ * the state vector is y = (q_0, w_0, q_1, w_1, ...) over bodies.  An ideal
+ * gear with a support inertia (a three-node constraint) removes one more
+ * coordinate: the inertias of the eliminated body then depend on up to
+ * DT_MAXTERM body coordinates, theta_i = sum_k ts_k * q_{tb_k}, and the
+ * generalised mass matrix S^T diag(J) S gets small dense blocks. */
 #ifndef DT_MODEL_H
 #define DT_MODEL_H
 
@@ -16,21 +20,26 @@
 struct dtElemType;
 
 #define DT_GROUND (-1)
+#define DT_MAXTERM 4  /* body coordinates one inertia's angle may depend on */
 
 typedef struct dtInertia {
   char *name;
   double J;          /* polar moment of inertia [kg·m²] */
-  int body;          /* body index */
-  double s;          /* theta_i = s * q_body [-] */
+  int body;          /* body index (first term) */
+  double s;          /* theta_i = s * q_body [-] (first term) */
+  int nt;            /* number of terms: 1, or more when fixed by supported gears */
+  int tb[DT_MAXTERM];    /* theta_i = sum_k ts[k] * q_{tb[k]}; tb[0] = body, ts[0] = s */
+  double ts[DT_MAXTERM];
   int has_speed0, has_angle0;
   double speed0;     /* initial speed override [rad/s] */
   double angle0;     /* initial angle override [rad] */
   int line, column;
+  int jline, jcolumn; /* position of its J value (messages) */
 } dtInertia;
 
 typedef struct dtBody {
-  double J;          /* generalised inertia sum J_i s_i² [kg·m²] */
-  int lead;          /* an inertia of the body (s = 1) */
+  double J;          /* generalised inertia sum J_i s_i² [kg·m²] (diagonal of M) */
+  int lead;          /* an inertia of the body (one term, s = 1) */
 } dtBody;
 
 typedef struct dtElem {
@@ -40,7 +49,12 @@ typedef struct dtElem {
   void *p;           /* type-specific parameters (owned, freed by type->free) */
   int rigid;         /* 1: a kinematic constraint (joins bodies), not a force */
   double ratio;      /* rigid: theta_from = ratio * theta_to */
+  int support;       /* rigid with a support inertia (housing): theta_from - theta_s =
+                        ratio (theta_to - theta_s); DT_GROUND: none (on ground) */
   int stickslip;     /* 1: Coulomb/clutch element handled by the mode machine */
+  int lossy;         /* 1: lossy gear (rigid ratio + loss torque with stuck/rolling modes;
+                        also rigid and stickslip) */
+  int multi;         /* 1: a node depends on more than one body coordinate */
   int nroots;        /* root functions it contributes */
   int nms;           /* doubles of discrete state it keeps in dtData */
   int line, column;
@@ -96,7 +110,19 @@ typedef struct dtModel {
   int *colind;       /* nnz */
   int *eslot;        /* per element: 2 rows x 4 cols = 8 slots (-1 none) */
   int *diag;         /* per state: slot of the diagonal entry */
-  int *ss_comp;      /* per body: potential stick-slip cluster id (-1 none) */
+  int *ss_comp;      /* per body: pattern component id if shared with other bodies (-1 none):
+                        stick-slip elements, mass blocks and supported gears join bodies */
+  int *bcomp;        /* per body: pattern component index 0..ncomp-1 (all bodies) */
+  int ncomp;
+  int *pc_ptr, *pc_in; /* per component: its inertias (CSR) */
+  /* generalised mass matrix: blocks of bodies coupled by multi-term inertias */
+  int *mblk;         /* per body: mass block id, -1 if M is diagonal there */
+  int nmblk;
+  int *mb_ptr, *mb_mem; /* block members (CSR), in ascending body order */
+  int *mb_off;       /* per block: offset of its dense nb x nb M in mb_M */
+  double *mb_M;
+  int has_multi;     /* some inertia has more than one term */
+  int nlossy;        /* lossy gears */
   /* per inertia: list of element incidences (CSR), for rigid torques */
   int *inc_ptr, *inc_elem;
   int nrootel;       /* elements with root functions (non-rigid) */

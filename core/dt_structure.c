@@ -1,11 +1,17 @@
 /* dtsim: rigid bodies, state/root layout and the Jacobian pattern.
  *
- * Rigid elements (spline G: rigid) are constraints theta_from = ratio*theta_to:
- * connected inertias form one body with theta_i = s_i q_body, J_body = sum J_i s_i².
+ * Rigid elements (spline G: rigid, ideal and lossy gears) are constraints
+ * theta_from = ratio*theta_to: connected inertias form one body with
+ * theta_i = s_i q_body, J_body = sum J_i s_i².  An ideal gear with a support
+ * inertia eliminates one more body coordinate; the inertias of that body then
+ * depend on several coordinates (theta_i = sum_k ts_k q_{tb_k}) and the mass
+ * matrix S^T diag(J) S gets small dense blocks (mass_matrix).
  * State: y = (q_0, w_0, q_1, w_1, ...) per body.  Pattern rows:
  *   q_b row: (q_b, w_b);  w_b row: q and w of every body an element couples to b.
- * Bodies that stick-slip elements can lock together share one row pattern
- * (the union), so the solver can combine their rows when they stick. */
+ * Bodies that stick-slip elements can lock together, bodies of one mass
+ * block and bodies joined by a supported gear share one row pattern (the
+ * union), so the solver can combine their rows (stuck clusters, M^-1 of a
+ * block, lossy-gear torques). */
 #include "dt_structure.h"
 
 #include <math.h>
@@ -18,10 +24,12 @@ static int oom(dtError *err) {
   return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
 }
 
-static int build_bodies(dtModel *m, dtError *err) {
+/* Phase 1: inertias joined by two-node rigid elements (rigid splines, ideal
+ * and lossy gears without a support) form primary bodies, theta_i = s_i q_P. */
+static int primary_bodies(dtModel *m, int *nprim, dtError *err) {
   int N = m->ninertia, rc = 0;
   int *adjp = calloc((size_t)N + 1, sizeof *adjp), *adj = NULL, *queue = malloc((size_t)N * sizeof *queue);
-  int *seen = calloc((size_t)N, sizeof *seen);
+  int *seen = calloc((size_t)N, sizeof *seen), *used = NULL;
   if (!adjp || !queue || !seen) { rc = oom(err); goto done; }
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
@@ -32,6 +40,7 @@ static int build_bodies(dtModel *m, dtError *err) {
                         "remove the inertia); use a stiff compliant element", el->name);
       goto done;
     }
+    if (el->support >= 0) continue; /* three-node: phase 2 */
     adjp[el->node[0] + 1]++;
     adjp[el->node[1] + 1]++;
   }
@@ -40,21 +49,19 @@ static int build_bodies(dtModel *m, dtError *err) {
   int *fill = calloc((size_t)N, sizeof *fill);
   if (!adj || !fill) { free(fill); rc = oom(err); goto done; }
   for (int e = 0; e < m->nelem; e++) {
-    if (!m->elem[e].rigid) continue;
+    if (!m->elem[e].rigid || m->elem[e].support >= 0) continue;
     for (int k = 0; k < 2; k++) {
       int i = m->elem[e].node[k];
       adj[adjp[i] + fill[i]++] = e;
     }
   }
   free(fill);
-  m->body = calloc((size_t)N, sizeof *m->body);
-  if (!m->body) { rc = oom(err); goto done; }
-  int *used = calloc((size_t)m->nelem + 1, sizeof *used);
+  used = calloc((size_t)m->nelem + 1, sizeof *used);
   if (!used) { rc = oom(err); goto done; }
-  m->nbody = 0;
+  int nb = 0;
   for (int i0 = 0; i0 < N; i0++) {
     if (seen[i0]) continue;
-    int b = m->nbody++, qh = 0, qt = 0;
+    int b = nb++, qh = 0, qt = 0;
     m->body[b].lead = i0;
     m->inertia[i0].body = b;
     m->inertia[i0].s = 1.0;
@@ -71,7 +78,6 @@ static int build_bodies(dtModel *m, dtError *err) {
         /* theta_from = ratio * theta_to */
         double s = el->node[0] == i ? m->inertia[i].s / el->ratio : m->inertia[i].s * el->ratio;
         if (seen[other]) {
-          free(used);
           rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                             "element '%s': rigid elements form a closed loop (the torques in it "
                             "are indeterminate); make one of them compliant", el->name);
@@ -84,16 +90,315 @@ static int build_bodies(dtModel *m, dtError *err) {
       }
     }
   }
-  free(used);
-  for (int i = 0; i < N; i++) {
-    dtBody *bd = &m->body[m->inertia[i].body];
-    bd->J += m->inertia[i].J * m->inertia[i].s * m->inertia[i].s;
-  }
+  *nprim = nb;
 done:
   free(adjp);
   free(adj);
   free(queue);
   free(seen);
+  free(used);
+  return rc;
+}
+
+/* A linear expression over coordinates z (at most DT_MAXTERM terms). */
+typedef struct {
+  int n;
+  int z[DT_MAXTERM];
+  double c[DT_MAXTERM];
+} Expr;
+
+/* Combination buffer for one constraint (3 expressions). */
+typedef struct {
+  int n;
+  int z[3 * DT_MAXTERM];
+  double c[3 * DT_MAXTERM];
+} Comb;
+
+static void comb_add(Comb *q, const Expr *x, double f) {
+  for (int k = 0; k < x->n; k++) {
+    int j = 0;
+    while (j < q->n && q->z[j] != x->z[k]) j++;
+    if (j == q->n) { q->z[q->n] = x->z[k]; q->c[q->n++] = 0.0; }
+    q->c[j] += f * x->c[k];
+  }
+}
+
+/* Phase 2: each ideal gear with a support inertia is the linear constraint
+ * s_f q_f - ratio s_t q_t + (ratio - 1) s_s q_s = 0 over the primary bodies'
+ * coordinates.  One coordinate is eliminated per gear (preferably that of the
+ * `to` body, never one whose inertias carry friction elements when avoidable),
+ * and substituted into every expression that used it. */
+static int supported_gears(dtModel *m, int nprim, dtError *err) {
+  int N = m->ninertia, rc = 0;
+  Expr *ex = malloc((size_t)(nprim ? nprim : 1) * sizeof *ex);
+  int *elim = calloc((size_t)nprim + 1, sizeof *elim), *ssat = calloc((size_t)nprim + 1, sizeof *ssat);
+  int *zmap = malloc((size_t)(nprim ? nprim : 1) * sizeof *zmap);
+  dtBody *nbody = NULL;
+  if (!ex || !elim || !ssat || !zmap) { rc = oom(err); goto done; }
+  for (int p = 0; p < nprim; p++) { ex[p].n = 1; ex[p].z[0] = p; ex[p].c[0] = 1.0; }
+  for (int e = 0; e < m->nelem; e++)
+    if (m->elem[e].stickslip)
+      for (int k = 0; k < 2; k++)
+        if (m->elem[e].node[k] >= 0) ssat[m->inertia[m->elem[e].node[k]].body] = 1;
+  int any = 0;
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (!el->rigid || el->support < 0) continue;
+    any = 1;
+    const dtInertia *f = &m->inertia[el->node[0]], *t = &m->inertia[el->node[1]], *sp = &m->inertia[el->support];
+    double r = el->ratio;
+    Comb q = {0};
+    comb_add(&q, &ex[f->body], f->s);
+    comb_add(&q, &ex[t->body], -r * t->s);
+    comb_add(&q, &ex[sp->body], (r - 1.0) * sp->s);
+    double amax = 0;
+    for (int k = 0; k < q.n; k++) amax = fmax(amax, fabs(q.c[k]));
+    int n = 0;
+    for (int k = 0; k < q.n; k++)
+      if (fabs(q.c[k]) > 1e-13 * amax) { q.z[n] = q.z[k]; q.c[n++] = q.c[k]; }
+    q.n = n;
+    if (n < 2) {
+      rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                        "element '%s': the supported gear closes a loop of rigid elements that "
+                        "leaves no motion (or is redundant); make one element compliant", el->name);
+      goto done;
+    }
+    /* pivot: the coordinate whose own body becomes dependent */
+    int best = -1, bscore = -1;
+    for (int k = 0; k < n; k++) {
+      int z = q.z[k], score = 0;
+      if (!ssat[z]) score += 8;
+      if (z == t->body) score += 4;
+      else if (z == f->body) score += 2;
+      else if (z == sp->body) score += 1;
+      if (score > bscore) { bscore = score; best = k; }
+    }
+    int zj = q.z[best];
+    double aj = q.c[best];
+    for (int p = 0; p < nprim; p++) {
+      int kj = -1;
+      for (int k = 0; k < ex[p].n; k++)
+        if (ex[p].z[k] == zj) kj = k;
+      if (kj < 0) continue;
+      double cj = ex[p].c[kj];
+      Comb y = {0};
+      for (int k = 0; k < ex[p].n; k++)
+        if (k != kj) { y.z[y.n] = ex[p].z[k]; y.c[y.n++] = ex[p].c[k]; }
+      for (int k = 0; k < n; k++) {
+        if (k == best) continue;
+        int j = 0;
+        while (j < y.n && y.z[j] != q.z[k]) j++;
+        if (j == y.n) { y.z[y.n] = q.z[k]; y.c[y.n++] = 0.0; }
+        y.c[j] += -cj * q.c[k] / aj;
+      }
+      int yn = 0;
+      for (int k = 0; k < y.n; k++)
+        if (y.c[k] != 0.0) { y.z[yn] = y.z[k]; y.c[yn++] = y.c[k]; }
+      if (yn > DT_MAXTERM) {
+        rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                          "element '%s': supported gears chained so that an inertia's angle "
+                          "depends on more than %d coordinates (not supported)", el->name, DT_MAXTERM);
+        goto done;
+      }
+      ex[p].n = yn;
+      for (int k = 0; k < yn; k++) { ex[p].z[k] = y.z[k]; ex[p].c[k] = y.c[k]; }
+    }
+    elim[zj] = 1;
+  }
+  /* final coordinates: the primary bodies whose coordinate remains */
+  int nb = 0;
+  for (int p = 0; p < nprim; p++) zmap[p] = elim[p] ? -1 : nb++;
+  if (any) {
+    nbody = calloc((size_t)(nb ? nb : 1), sizeof *nbody);
+    if (!nbody) { rc = oom(err); goto done; }
+    for (int p = 0; p < nprim; p++)
+      if (zmap[p] >= 0) nbody[zmap[p]].lead = m->body[p].lead;
+    free(m->body);
+    m->body = nbody;
+    nbody = NULL;
+  }
+  m->nbody = nb;
+  for (int i = 0; i < N; i++) {
+    dtInertia *in = &m->inertia[i];
+    const Expr *x = &ex[in->body];
+    double s = in->s;
+    in->nt = x->n;
+    for (int k = 0; k < x->n; k++) { in->tb[k] = zmap[x->z[k]]; in->ts[k] = s * x->c[k]; }
+    in->body = in->tb[0];
+    in->s = in->ts[0];
+    if (in->nt > 1) m->has_multi = 1;
+  }
+done:
+  free(ex);
+  free(elim);
+  free(ssat);
+  free(zmap);
+  free(nbody);
+  return rc;
+}
+
+static int find_root(int *par, int i) {
+  while (par[i] != i) i = par[i] = par[par[i]];
+  return i;
+}
+
+static void unite(int *par, int a, int b) {
+  int ra = find_root(par, a), rb = find_root(par, b);
+  if (ra != rb) par[ra] = rb;
+}
+
+static int zero_mass_error(const dtModel *m, int b, dtError *err) {
+  int i = m->body[b].lead;
+  for (int k = 0; k < m->ninertia; k++)
+    if (m->inertia[k].body == b && m->inertia[k].J == 0.0) { i = k; break; }
+  const dtInertia *in = &m->inertia[i];
+  return dt_error_set(err, DT_ERR_INPUT, m->file, in->jline ? in->jline : in->line,
+                      in->jline ? in->jcolumn : in->column, in->name,
+                      "inertia '%s': 'J' must be > 0 kg.m2, got %g (J = 0 is allowed only for a "
+                      "massless node whose motion other inertias fix, e.g. the output of a "
+                      "supported ideal_gear)", in->name, in->J);
+}
+
+/* Generalised mass matrix M = S^T diag(J) S: the diagonal in body[].J, and
+ * dense blocks where an inertia with J > 0 depends on several coordinates. */
+static int mass_matrix(dtModel *m, dtError *err) {
+  int B = m->nbody, N = m->ninertia, rc = 0;
+  for (int b = 0; b < B; b++) m->body[b].J = 0.0;
+  for (int i = 0; i < N; i++) {
+    const dtInertia *in = &m->inertia[i];
+    for (int k = 0; k < in->nt; k++) m->body[in->tb[k]].J += in->J * in->ts[k] * in->ts[k];
+  }
+  m->mblk = malloc((size_t)(B ? B : 1) * sizeof *m->mblk);
+  int *par = malloc((size_t)(B ? B : 1) * sizeof *par), *cnt = calloc((size_t)B + 1, sizeof *cnt);
+  if (!m->mblk || !par || !cnt) { free(par); free(cnt); return oom(err); }
+  for (int b = 0; b < B; b++) par[b] = b;
+  for (int i = 0; i < N; i++) {
+    const dtInertia *in = &m->inertia[i];
+    if (in->nt > 1 && in->J > 0)
+      for (int k = 1; k < in->nt; k++) unite(par, in->tb[0], in->tb[k]);
+  }
+  for (int b = 0; b < B; b++) cnt[find_root(par, b)]++;
+  m->nmblk = 0;
+  int *id = malloc((size_t)(B ? B : 1) * sizeof *id);
+  if (!id) { free(par); free(cnt); return oom(err); }
+  for (int b = 0; b < B; b++) id[b] = -1;
+  for (int b = 0; b < B; b++) {
+    int r = find_root(par, b);
+    if (cnt[r] < 2) { m->mblk[b] = -1; continue; }
+    if (id[r] < 0) id[r] = m->nmblk++;
+    m->mblk[b] = id[r];
+  }
+  int nbk = m->nmblk;
+  m->mb_ptr = calloc((size_t)nbk + 1, sizeof *m->mb_ptr);
+  m->mb_mem = malloc((size_t)(B ? B : 1) * sizeof *m->mb_mem);
+  m->mb_off = calloc((size_t)nbk + 1, sizeof *m->mb_off);
+  if (!m->mb_ptr || !m->mb_mem || !m->mb_off) { rc = oom(err); goto done; }
+  for (int b = 0; b < B; b++)
+    if (m->mblk[b] >= 0) m->mb_ptr[m->mblk[b] + 1]++;
+  for (int k = 0; k < nbk; k++) m->mb_ptr[k + 1] += m->mb_ptr[k];
+  {
+    int *f = calloc((size_t)nbk + 1, sizeof *f);
+    if (!f) { rc = oom(err); goto done; }
+    for (int b = 0; b < B; b++)
+      if (m->mblk[b] >= 0) m->mb_mem[m->mb_ptr[m->mblk[b]] + f[m->mblk[b]]++] = b;
+    free(f);
+  }
+  size_t tot = 0;
+  for (int k = 0; k < nbk; k++) {
+    int n = m->mb_ptr[k + 1] - m->mb_ptr[k];
+    m->mb_off[k] = (int)tot;
+    tot += (size_t)n * (size_t)n;
+  }
+  m->mb_off[nbk] = (int)tot;
+  m->mb_M = calloc(tot + 1, sizeof *m->mb_M);
+  if (!m->mb_M) { rc = oom(err); goto done; }
+  for (int i = 0; i < N; i++) {
+    const dtInertia *in = &m->inertia[i];
+    if (in->J == 0.0 || m->mblk[in->tb[0]] < 0) continue;
+    int k = m->mblk[in->tb[0]], p0 = m->mb_ptr[k], n = m->mb_ptr[k + 1] - p0;
+    double *M = m->mb_M + m->mb_off[k];
+    for (int a = 0; a < in->nt; a++)
+      for (int c = 0; c < in->nt; c++) {
+        int ia = 0, ic = 0;
+        while (m->mb_mem[p0 + ia] != in->tb[a]) ia++;
+        while (m->mb_mem[p0 + ic] != in->tb[c]) ic++;
+        M[ia * n + ic] += in->J * in->ts[a] * in->ts[c];
+      }
+  }
+  /* every body must have inertia; each block must be positive definite
+   * (Cholesky on a copy) */
+  for (int b = 0; b < B; b++)
+    if (!(m->body[b].J > 0)) { rc = zero_mass_error(m, b, err); goto done; }
+  for (int k = 0; k < nbk; k++) {
+    int p0 = m->mb_ptr[k], n = m->mb_ptr[k + 1] - p0;
+    double *L = malloc((size_t)n * (size_t)n * sizeof *L);
+    if (!L) { rc = oom(err); goto done; }
+    memcpy(L, m->mb_M + m->mb_off[k], (size_t)n * (size_t)n * sizeof *L);
+    for (int j = 0; j < n; j++) {
+      double dsum = L[j * n + j];
+      for (int q = 0; q < j; q++) dsum -= L[j * n + q] * L[j * n + q];
+      if (!(dsum > 1e-12 * m->body[m->mb_mem[p0 + j]].J)) {
+        free(L);
+        rc = zero_mass_error(m, m->mb_mem[p0 + j], err);
+        goto done;
+      }
+      L[j * n + j] = sqrt(dsum);
+      for (int i = j + 1; i < n; i++) {
+        double v = L[i * n + j];
+        for (int q = 0; q < j; q++) v -= L[i * n + q] * L[j * n + q];
+        L[i * n + j] = v / L[j * n + j];
+      }
+    }
+    free(L);
+  }
+done:
+  free(par);
+  free(cnt);
+  free(id);
+  return rc;
+}
+
+/* Checks on inertias whose angle depends on several coordinates. */
+static int multi_checks(dtModel *m, dtError *err) {
+  for (int i = 0; i < m->ninertia; i++) {
+    const dtInertia *in = &m->inertia[i];
+    if (in->nt > 1 && (in->has_speed0 || in->has_angle0))
+      return dt_error_set(err, DT_ERR_INPUT, m->file, in->line, in->column, in->name,
+                          "inertia '%s': its motion is fixed by a supported ideal_gear (it depends "
+                          "on %d other coordinates), so it cannot have its own initial 'speed' or "
+                          "'angle'; give them to the gear's other inertias", in->name, in->nt);
+  }
+  for (int e = 0; e < m->nelem; e++) {
+    dtElem *el = &m->elem[e];
+    el->multi = 0;
+    for (int k = 0; k < 2; k++)
+      if (el->node[k] >= 0 && m->inertia[el->node[k]].nt > 1) {
+        el->multi = 1;
+        if (el->stickslip)
+          return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                              "element '%s' (%s): inertia '%s' moves with %d coordinates (it is fixed "
+                              "by supported ideal_gears); friction, clutch and lossy-gear elements "
+                              "on such an inertia are not supported", el->name, el->type->name,
+                              m->inertia[el->node[k]].name, m->inertia[el->node[k]].nt);
+      }
+    if (el->support >= 0 && el->lossy)
+      return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                          "element '%s': a lossy gear with a support inertia is not supported", el->name);
+  }
+  return 0;
+}
+
+static int build_bodies(dtModel *m, dtError *err) {
+  int N = m->ninertia, nprim = 0;
+  m->body = calloc((size_t)N, sizeof *m->body);
+  if (!m->body) return oom(err);
+  for (int i = 0; i < N; i++) m->inertia[i].nt = 1;
+  int rc = primary_bodies(m, &nprim, err);
+  if (!rc) rc = supported_gears(m, nprim, err);
+  if (!rc) rc = multi_checks(m, err);
+  if (!rc) rc = mass_matrix(m, err);
+  m->nlossy = 0;
+  for (int e = 0; e < m->nelem; e++) m->nlossy += m->elem[e].lossy;
   return rc;
 }
 
@@ -108,7 +413,7 @@ static int layout(dtModel *m, dtError *err) {
     dtElem *el = &m->elem[e];
     m->ms_off[e] = m->nms;
     m->root_off[e] = m->nroots;
-    if (el->rigid) continue;
+    if (el->rigid && !el->stickslip) continue;
     m->nms += el->nms;
     m->nroots += el->nroots;
     if (el->stickslip) {
@@ -120,29 +425,26 @@ static int layout(dtModel *m, dtError *err) {
   if (!m->rootel) return oom(err);
   m->nrootel = 0;
   for (int e = 0; e < m->nelem; e++)
-    if (!m->elem[e].rigid && (m->elem[e].nroots > 0 || m->elem[e].stickslip)) m->rootel[m->nrootel++] = e;
+    if ((!m->elem[e].rigid && m->elem[e].nroots > 0) || m->elem[e].stickslip) m->rootel[m->nrootel++] = e;
   /* incidence lists per inertia (for link torques) */
   int N = m->ninertia;
   m->inc_ptr = calloc((size_t)N + 1, sizeof *m->inc_ptr);
-  m->inc_elem = malloc((size_t)(2 * m->nelem + 1) * sizeof *m->inc_elem);
+  m->inc_elem = malloc((size_t)(3 * m->nelem + 1) * sizeof *m->inc_elem);
   int *fill = calloc((size_t)N, sizeof *fill);
   if (!m->inc_ptr || !m->inc_elem || !fill) { free(fill); return oom(err); }
   for (int e = 0; e < m->nelem; e++)
-    for (int k = 0; k < 2; k++)
-      if (m->elem[e].node[k] >= 0) m->inc_ptr[m->elem[e].node[k] + 1]++;
+    for (int k = 0; k < 3; k++) {
+      int i = k < 2 ? m->elem[e].node[k] : m->elem[e].support;
+      if (i >= 0) m->inc_ptr[i + 1]++;
+    }
   for (int i = 0; i < N; i++) m->inc_ptr[i + 1] += m->inc_ptr[i];
   for (int e = 0; e < m->nelem; e++)
-    for (int k = 0; k < 2; k++) {
-      int i = m->elem[e].node[k];
+    for (int k = 0; k < 3; k++) {
+      int i = k < 2 ? m->elem[e].node[k] : m->elem[e].support;
       if (i >= 0) m->inc_elem[m->inc_ptr[i] + fill[i]++] = e;
     }
   free(fill);
   return 0;
-}
-
-static int find_root(int *par, int i) {
-  while (par[i] != i) i = par[i] = par[par[i]];
-  return i;
 }
 
 static int cmp_int(const void *a, const void *b) {
@@ -150,72 +452,128 @@ static int cmp_int(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
+/* Bodies an element's nodes depend on (ground nodes: none); returns the count. */
+static int elem_bodies(const dtModel *m, const dtElem *el, int nodes, int *out) {
+  int n = 0;
+  for (int k = 0; k < nodes; k++) {
+    int i = k < 2 ? el->node[k] : el->support;
+    if (i < 0) continue;
+    const dtInertia *in = &m->inertia[i];
+    for (int t = 0; t < in->nt; t++) {
+      int j = 0;
+      while (j < n && out[j] != in->tb[t]) j++;
+      if (j == n) out[n++] = in->tb[t];
+    }
+  }
+  return n;
+}
+
 static int pattern(dtModel *m, dtError *err) {
-  int B = m->nbody, rc = 0;
-  /* body neighbour lists (including itself) */
-  int *cnt = calloc((size_t)B + 1, sizeof *cnt), *par = malloc((size_t)B * sizeof *par);
-  int *nb = NULL, *nbp = NULL, *mark = NULL, *comp_rows = NULL;
+  int B = m->nbody, N = m->ninertia, rc = 0;
+  int eb[3 * DT_MAXTERM];
+  /* body neighbour lists (including itself; duplicates removed below) */
+  int *cnt = calloc((size_t)B + 1, sizeof *cnt), *par = malloc((size_t)(B ? B : 1) * sizeof *par);
+  int *nb = NULL, *nbp = NULL, *mark = NULL, *cptr = NULL, *cmem = NULL, *tmp = NULL, *rowcols = NULL;
   if (!cnt || !par) { rc = oom(err); goto done; }
   for (int b = 0; b < B; b++) { cnt[b] = 1; par[b] = b; }
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
-    if (el->rigid || el->node[0] < 0 || el->node[1] < 0) continue;
-    int b0 = m->inertia[el->node[0]].body, b1 = m->inertia[el->node[1]].body;
-    if (b0 == b1) continue;
-    cnt[b0]++;
-    cnt[b1]++;
-    if (el->stickslip) {
-      int r0 = find_root(par, b0), r1 = find_root(par, b1);
-      if (r0 != r1) par[r0] = r1;
+    if (el->rigid) {
+      /* a supported gear: its bodies' rows share one column list (the link
+       * torques through it combine their forces) */
+      if (el->support >= 0) {
+        int n = elem_bodies(m, el, 3, eb);
+        for (int j = 1; j < n; j++) unite(par, eb[0], eb[j]);
+      }
+      continue;
     }
+    int n = elem_bodies(m, el, 2, eb);
+    for (int j = 0; j < n; j++) cnt[eb[j]] += n - 1;
+    if (el->stickslip)
+      for (int j = 1; j < n; j++) unite(par, eb[0], eb[j]);
   }
+  for (int b = 0; b < B; b++)
+    if (m->mblk[b] >= 0) unite(par, b, m->mb_mem[m->mb_ptr[m->mblk[b]]]);
   nbp = calloc((size_t)B + 1, sizeof *nbp);
   if (!nbp) { rc = oom(err); goto done; }
   for (int b = 0; b < B; b++) nbp[b + 1] = nbp[b] + cnt[b];
-  nb = malloc((size_t)nbp[B] * sizeof *nb);
+  nb = malloc((size_t)(nbp[B] ? nbp[B] : 1) * sizeof *nb);
   if (!nb) { rc = oom(err); goto done; }
   for (int b = 0; b < B; b++) { cnt[b] = 1; nb[nbp[b]] = b; }
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
-    if (el->rigid || el->node[0] < 0 || el->node[1] < 0) continue;
-    int b0 = m->inertia[el->node[0]].body, b1 = m->inertia[el->node[1]].body;
-    if (b0 == b1) continue;
-    nb[nbp[b0] + cnt[b0]++] = b1;
-    nb[nbp[b1] + cnt[b1]++] = b0;
+    if (el->rigid) continue;
+    int n = elem_bodies(m, el, 2, eb);
+    for (int j = 0; j < n; j++)
+      for (int k = 0; k < n; k++)
+        if (k != j) nb[nbp[eb[j]] + cnt[eb[j]]++] = eb[k];
   }
-  /* stick-slip components with more than one body */
+  /* components with more than one body share one column list */
   m->ss_comp = malloc((size_t)(B ? B : 1) * sizeof *m->ss_comp);
+  m->bcomp = malloc((size_t)(B ? B : 1) * sizeof *m->bcomp);
   int *csize = calloc((size_t)B + 1, sizeof *csize);
-  if (!m->ss_comp || !csize) { free(csize); rc = oom(err); goto done; }
+  if (!m->ss_comp || !m->bcomp || !csize) { free(csize); rc = oom(err); goto done; }
   for (int b = 0; b < B; b++) csize[find_root(par, b)]++;
   for (int b = 0; b < B; b++) m->ss_comp[b] = csize[find_root(par, b)] > 1 ? find_root(par, b) : -1;
   free(csize);
+  /* component index per body, and the inertias of each component */
+  {
+    int *cid = malloc((size_t)(B ? B : 1) * sizeof *cid);
+    if (!cid) { rc = oom(err); goto done; }
+    for (int b = 0; b < B; b++) cid[b] = -1;
+    m->ncomp = 0;
+    for (int b = 0; b < B; b++) {
+      int r = find_root(par, b);
+      if (cid[r] < 0) cid[r] = m->ncomp++;
+      m->bcomp[b] = cid[r];
+    }
+    free(cid);
+    m->pc_ptr = calloc((size_t)m->ncomp + 1, sizeof *m->pc_ptr);
+    int tot = 0;
+    for (int i = 0; i < N; i++) tot += m->inertia[i].nt;
+    m->pc_in = malloc((size_t)(tot ? tot : 1) * sizeof *m->pc_in);
+    int *f = calloc((size_t)m->ncomp + 1, sizeof *f);
+    if (!m->pc_ptr || !m->pc_in || !f) { free(f); rc = oom(err); goto done; }
+    for (int pass = 0; pass < 2; pass++) {
+      for (int i = 0; i < N; i++) {
+        const dtInertia *in = &m->inertia[i];
+        for (int t = 0; t < in->nt; t++) {
+          int c = m->bcomp[in->tb[t]], dup = 0;
+          for (int u = 0; u < t; u++) dup |= m->bcomp[in->tb[u]] == c;
+          if (dup) continue;
+          if (pass == 0) m->pc_ptr[c + 1]++;
+          else m->pc_in[m->pc_ptr[c] + f[c]++] = i;
+        }
+      }
+      if (pass == 0)
+        for (int c = 0; c < m->ncomp; c++) m->pc_ptr[c + 1] += m->pc_ptr[c];
+    }
+    free(f);
+  }
   /* row column lists: the w-row of b gets the union over its component */
   mark = malloc((size_t)(B ? B : 1) * sizeof *mark);
-  int *rowcols = NULL;
   size_t rcap = 0;
   m->rowptr = calloc((size_t)m->nstate + 1, sizeof *m->rowptr);
   if (!mark || !m->rowptr) { rc = oom(err); goto done; }
   for (int b = 0; b < B; b++) mark[b] = -1;
-  /* members of each component, to form the union */
-  int *cptr = calloc((size_t)B + 1, sizeof *cptr), *cmem = malloc((size_t)(B ? B : 1) * sizeof *cmem);
-  if (!cptr || !cmem) { free(cptr); free(cmem); rc = oom(err); goto done; }
+  cptr = calloc((size_t)B + 1, sizeof *cptr);
+  cmem = malloc((size_t)(B ? B : 1) * sizeof *cmem);
+  tmp = malloc((size_t)(B ? B : 1) * sizeof *tmp);
+  if (!cptr || !cmem || !tmp) { rc = oom(err); goto done; }
   for (int b = 0; b < B; b++) cptr[find_root(par, b) + 1]++;
   for (int b = 0; b < B; b++) cptr[b + 1] += cptr[b];
   {
     int *f = calloc((size_t)B + 1, sizeof *f);
-    if (!f) { free(cptr); free(cmem); rc = oom(err); goto done; }
+    if (!f) { rc = oom(err); goto done; }
     for (int b = 0; b < B; b++) { int r = find_root(par, b); cmem[cptr[r] + f[r]++] = b; }
     free(f);
   }
   size_t nnz = 0;
-  int *tmp = malloc((size_t)(B ? B : 1) * sizeof *tmp);
-  if (!tmp) { free(cptr); free(cmem); rc = oom(err); goto done; }
   for (int b = 0; b < B; b++) {
     int r = find_root(par, b), nt = 0;
     /* q row */
     size_t need = nnz + 2;
-    if (need > rcap) { rcap = 2 * need + 64; int *nr = realloc(rowcols, rcap * sizeof *nr); if (!nr) { rc = oom(err); break; } rowcols = nr; }
+    if (need > rcap) { rcap = 2 * need + 64; int *nr = realloc(rowcols, rcap * sizeof *nr); if (!nr) { rc = oom(err); goto done; } rowcols = nr; }
     rowcols[nnz++] = 2 * b;
     rowcols[nnz++] = 2 * b + 1;
     m->rowptr[2 * b + 1] = (int)nnz;
@@ -228,16 +586,13 @@ static int pattern(dtModel *m, dtError *err) {
     }
     qsort(tmp, (size_t)nt, sizeof *tmp, cmp_int);
     need = nnz + 2 * (size_t)nt;
-    if (need > rcap) { rcap = 2 * need + 64; int *nr = realloc(rowcols, rcap * sizeof *nr); if (!nr) { rc = oom(err); break; } rowcols = nr; }
+    if (need > rcap) { rcap = 2 * need + 64; int *nr = realloc(rowcols, rcap * sizeof *nr); if (!nr) { rc = oom(err); goto done; } rowcols = nr; }
     for (int j = 0; j < nt; j++) { rowcols[nnz++] = 2 * tmp[j]; rowcols[nnz++] = 2 * tmp[j] + 1; }
     m->rowptr[2 * b + 2] = (int)nnz;
   }
-  free(tmp);
-  free(cptr);
-  free(cmem);
-  if (rc) { free(rowcols); goto done; }
   m->nnz = (int)nnz;
   m->colind = rowcols;
+  rowcols = NULL;
   /* slots */
   m->diag = malloc((size_t)(m->nstate ? m->nstate : 1) * sizeof *m->diag);
   m->eslot = malloc((size_t)(8 * m->nelem + 1) * sizeof *m->eslot);
@@ -250,7 +605,7 @@ static int pattern(dtModel *m, dtError *err) {
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     for (int s = 0; s < 8; s++) m->eslot[8 * e + s] = -1;
-    if (el->rigid) continue;
+    if (el->rigid || el->multi) continue; /* multi: looked up at evaluation */
     for (int r = 0; r < 2; r++) {
       if (el->node[r] < 0) continue;
       int row = 2 * m->inertia[el->node[r]].body + 1;
@@ -269,7 +624,10 @@ done:
   free(nb);
   free(nbp);
   free(mark);
-  free(comp_rows);
+  free(cptr);
+  free(cmem);
+  free(tmp);
+  free(rowcols);
   return rc;
 }
 

@@ -62,6 +62,9 @@ typedef struct dtElemType {
   double (*engagement)(const dtElem *e, double t);
   /* Optional: next time > t where the element's inputs jump (stop times). */
   double (*next_break)(const dtElem *e, double t);
+  /* Lossy gears (e->lossy): mesh efficiencies and bearing friction at
+   * w = |w_from|: v = {eta_mf1, eta_mf2, tau_bf1, tau_bf2}, dv = dv/dw. */
+  void (*loss)(const dtElem *e, double w, double v[4], double dv[4]);
 } dtElemType;
 
 /* Table lookup by type name (NULL if none). */

@@ -1,6 +1,6 @@
 /* dtsim element `ideal_gear`: an ideal (lossless, backlash-free) gear pair
- * between two inertias (MSL Rotational.Components.IdealGear with its support
- * on ground).
+ * between two inertias (MSL Rotational.Components.IdealGear), its support
+ * (housing) on ground or, with `support: INERTIA`, on a third inertia.
  *
  *   theta_from = ratio * theta_to          (ratio != 0; w likewise)
  *   torque on to:   T,   torque on from: -T / ratio   (power balance)
@@ -18,7 +18,18 @@
  * tooth counts, `teeth: [z_from, z_to]` with ratio = z_to / z_from (the
  * driving gear `from` with z_from teeth turns z_to/z_from times as fast).
  * A rigid gear to ground and rigid loops are rejected by the structure
- * builder (make one element compliant). */
+ * builder (make one element compliant).
+ *
+ * With `support: S` (an inertia, the housing) the constraint is relative to
+ * the housing, and the housing takes the reaction torque:
+ *   theta_from - theta_S = ratio * (theta_to - theta_S)
+ *   torque on to: T,  on from: -T / ratio,  on S: -(T - T / ratio)
+ * (power balance: the housing's torque makes the three sum to zero).  This
+ * three-node constraint removes one coordinate: core/dt_structure.c expresses
+ * one of the three bodies (preferably `to`'s) through the other two, so that
+ * inertia's angle depends on two body coordinates.  `to` may then be a
+ * massless node (J: 0), e.g. the flange a spring starts from.  `support:
+ * ground` is the same as no support. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -45,7 +56,7 @@ static int parse_teeth(const dtNode *tn, double *ratio, const dtParseCtx *c, dtE
 }
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
-  static const char *const keys[] = {"type", "from", "to", "ratio", "teeth", NULL};
+  static const char *const keys[] = {"type", "from", "to", "ratio", "teeth", "support", NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
   if (rc) return rc;
   IdealGear *p = calloc(1, sizeof *p);

@@ -65,8 +65,13 @@ static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *er
     char jw[300];
     snprintf(jw, sizeof jw, "%s: 'J'", what);
     if ((rc = dt_units_value(u, jn, "kg.m2", &in->J, jw, kn->str, err))) return rc;
-    if (!(in->J > 0))
-      return dt_node_error(jn, err, kn->str, "%s: 'J' must be > 0 kg.m2, got %g", what, in->J);
+    /* J = 0 (a massless connection node) is accepted here; the structure
+     * builder rejects it unless other inertias fix the node's motion */
+    if (!(in->J >= 0))
+      return dt_node_error(jn, err, kn->str, "%s: 'J' must be > 0 kg.m2 (or 0 for a massless node), got %g",
+                           what, in->J);
+    in->jline = jn->line;
+    in->jcolumn = jn->column;
     const dtNode *sn = dt_node_get(v, "speed"), *an = dt_node_get(v, "angle");
     if (sn) {
       snprintf(jw, sizeof jw, "%s: 'speed'", what);
@@ -122,7 +127,7 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
     if (v->kind != DT_NODE_MAP)
       return dt_node_error(v, err, name, "element '%s' must be a map {type: ..., from: ..., to: ...}", name);
     const dtNode *tn = dt_node_get(v, "type");
-    if (!tn) return dt_node_error(v, err, name, "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction, clutch, brake, one_way_clutch, ideal_gear, clearance)", name);
+    if (!tn) return dt_node_error(v, err, name, "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction, clutch, brake, one_way_clutch, ideal_gear, clearance, lossy_gear)", name);
     if (tn->kind != DT_NODE_SCALAR)
       return dt_node_error(tn, err, name, "element '%s': 'type' must be a name", name);
     e->type = dt_elem_type(tn->str);
@@ -147,7 +152,16 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
       return dt_node_error(dt_node_get(v, "to"), err, name, "%s: 'from' and 'to' are the same inertia", what);
     dtParseCtx ctx = {.units = u, .dir = dir, .name = name, .what = what};
     e->ratio = 1.0;
+    e->support = DT_GROUND;
     if ((rc = e->type->parse(e, v, &ctx, err))) return rc;
+    /* `support: INERTIA` (the housing of a gear); the type's parse has
+     * accepted the key (others reject it as unknown) */
+    if (dt_node_get(v, "support")) {
+      if ((rc = parse_node_ref(m, v, "support", 1, what, name, &e->support, err))) return rc;
+      if (e->support >= 0 && (e->support == e->node[0] || e->support == e->node[1]))
+        return dt_node_error(dt_node_get(v, "support"), err, name,
+                             "%s: 'support' must be a third inertia (the housing), not 'from' or 'to'", what);
+    }
   }
   return 0;
 }

@@ -38,24 +38,33 @@ dtData *dt_data_new(const dtModel *m, dtError *err) {
   if (!d) goto oom;
   d->m = m;
   size_t N = (size_t)m->ninertia + 1, B = (size_t)m->nbody + 1, E = (size_t)m->nelem + 1;
-  size_t S = (size_t)m->nss + 1, X = (size_t)m->nstate + 1;
+  size_t S = (size_t)m->nss + 1, X = (size_t)m->nstate + 1, NL = (size_t)m->nlossy + 1;
   size_t R = 1; /* longest Jacobian row */
   for (int r = 0; r < m->nstate; r++)
     if ((size_t)(m->rowptr[r + 1] - m->rowptr[r]) > R) R = (size_t)(m->rowptr[r + 1] - m->rowptr[r]);
+  d->rowmax = R;
   d->ms = calloc((size_t)m->nms + 1, sizeof *d->ms);
   d->ssmode = calloc(S, sizeof *d->ssmode);
   d->ss_of = malloc(E * sizeof *d->ss_of);
+  d->wsign = calloc(S, sizeof *d->wsign);
   d->tau = calloc(N, sizeof *d->tau);
   d->F = calloc(B, sizeof *d->F);
   d->alpha = calloc(B, sizeof *d->alpha);
   d->eo = calloc(E, sizeof *d->eo);
   d->linkT = calloc(E, sizeof *d->linkT);
   d->clus = malloc(B * sizeof *d->clus);
+  d->zi = calloc(B, sizeof *d->zi);
   d->cf = calloc(B, sizeof *d->cf);
-  d->cground = calloc(B, sizeof *d->cground);
-  d->cJ = calloc(B, sizeof *d->cJ);
   d->cptr = calloc(B + 1, sizeof *d->cptr);
   d->cmem = calloc(B, sizeof *d->cmem);
+  d->gz = calloc(B + 1, sizeof *d->gz);
+  d->goff = calloc(B + 1, sizeof *d->goff);
+  d->zF = calloc(B, sizeof *d->zF);
+  d->zA = calloc(B, sizeof *d->zA);
+  d->upar = calloc(2 * B + 1, sizeof *d->upar);
+  d->ugid = calloc(2 * B + 1, sizeof *d->ugid);
+  d->uzid = calloc(2 * B + 1, sizeof *d->uzid);
+  d->gfill = calloc(B + 1, sizeof *d->gfill);
   d->redundant = calloc(S, sizeof *d->redundant);
   d->tpar = calloc(N, sizeof *d->tpar);
   d->tord = calloc(N, sizeof *d->tord);
@@ -63,13 +72,34 @@ dtData *dt_data_new(const dtModel *m, dtError *err) {
   d->tres = calloc(N, sizeof *d->tres);
   d->rowtmp = calloc(R, sizeof *d->rowtmp);
   d->ytmp = calloc(X, sizeof *d->ytmp);
-  if (!d->ms || !d->ssmode || !d->ss_of || !d->tau || !d->F || !d->alpha || !d->eo || !d->linkT ||
-      !d->clus || !d->cf || !d->cground || !d->cJ || !d->cptr || !d->cmem || !d->redundant ||
-      !d->tpar || !d->tord || !d->tseen || !d->tres || !d->rowtmp || !d->ytmp)
+  d->lgq = calloc(S, sizeof *d->lgq);
+  d->lgL = calloc(E, sizeof *d->lgL);
+  d->lgta = calloc(E, sizeof *d->lgta);
+  d->lgQa = calloc(E, sizeof *d->lgQa);
+  d->lgr = calloc(NL, sizeof *d->lgr);
+  d->lgh = calloc(NL * N, sizeof *d->lgh);
+  d->lghn = calloc(NL, sizeof *d->lghn);
+  d->lghi = calloc(NL * N, sizeof *d->lghi);
+  d->lgA = calloc(NL * NL, sizeof *d->lgA);
+  d->lgW = calloc(NL * NL, sizeof *d->lgW);
+  d->lgb = calloc(NL, sizeof *d->lgb);
+  d->lgx = calloc(NL, sizeof *d->lgx);
+  d->lgc1 = calloc(NL, sizeof *d->lgc1);
+  d->lgdc = calloc(2 * NL, sizeof *d->lgdc);
+  d->lgrow = calloc(NL + NL * R, sizeof *d->lgrow);
+  d->lgset = calloc(N, sizeof *d->lgset);
+  if (!d->ms || !d->ssmode || !d->ss_of || !d->wsign || !d->tau || !d->F || !d->alpha || !d->eo ||
+      !d->linkT || !d->clus || !d->zi || !d->cf || !d->cptr || !d->cmem || !d->gz || !d->goff ||
+      !d->zF || !d->zA || !d->upar || !d->ugid || !d->uzid || !d->gfill || !d->redundant ||
+      !d->tpar || !d->tord || !d->tseen || !d->tres || !d->rowtmp || !d->ytmp || !d->lgq ||
+      !d->lgL || !d->lgta || !d->lgQa || !d->lgr || !d->lgh || !d->lghn || !d->lghi || !d->lgA ||
+      !d->lgW || !d->lgb || !d->lgx || !d->lgc1 || !d->lgdc || !d->lgrow || !d->lgset)
     goto oom;
   for (int e = 0; e < m->nelem; e++) d->ss_of[e] = -1;
-  for (int s = 0; s < m->nss; s++) d->ss_of[m->ss_elem[s]] = s;
+  for (int s = 0; s < m->nss; s++) { d->ss_of[m->ss_elem[s]] = s; d->ssmode[s] = DT_SS_FREE; }
   for (int b = 0; b < m->nbody; b++) d->clus[b] = -1;
+  /* the mass blocks are groups from the start (no friction element stuck) */
+  if (m->nmblk && dt_ss_clusters(m, d)) goto oom;
   return d;
 oom:
   dt_data_free(d);
@@ -79,10 +109,14 @@ oom:
 
 void dt_data_free(dtData *d) {
   if (!d) return;
-  free(d->ms); free(d->ssmode); free(d->ss_of); free(d->tau); free(d->F); free(d->alpha);
-  free(d->eo); free(d->linkT); free(d->clus); free(d->cf); free(d->cground); free(d->cJ);
-  free(d->cptr); free(d->cmem); free(d->redundant); free(d->tpar); free(d->tord);
-  free(d->tseen); free(d->tres); free(d->rowtmp); free(d->ytmp);
+  free(d->ms); free(d->ssmode); free(d->ss_of); free(d->wsign); free(d->tau); free(d->F);
+  free(d->alpha); free(d->eo); free(d->linkT); free(d->clus); free(d->zi); free(d->cf);
+  free(d->cptr); free(d->cmem); free(d->gz); free(d->goff); free(d->zpool); free(d->zF);
+  free(d->zA); free(d->gtmp); free(d->upar); free(d->ugid); free(d->uzid); free(d->gfill);
+  free(d->redundant); free(d->tpar); free(d->tord); free(d->tseen); free(d->tres);
+  free(d->rowtmp); free(d->ytmp); free(d->lgq); free(d->lgL); free(d->lgta); free(d->lgQa);
+  free(d->lgr); free(d->lgh); free(d->lghn); free(d->lghi); free(d->lgA); free(d->lgW);
+  free(d->lgb); free(d->lgx); free(d->lgc1); free(d->lgdc); free(d->lgrow); free(d->lgset);
   free(d);
 }
 
@@ -109,19 +143,48 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
   w[m->init_at] = m->init_speed;
   seen[m->init_at] = 1;
   q[qt++] = m->init_at;
-  while (qh < qt) {
-    int u = q[qh++];
-    for (int k = m->inc_ptr[u]; k < m->inc_ptr[u + 1]; k++) {
-      const dtElem *el = &m->elem[m->inc_elem[k]];
-      if (el->node[0] < 0 || el->node[1] < 0) continue;
-      double r = el->rigid ? 1.0 / el->ratio : (el->type->kin_ratio ? el->type->kin_ratio(el) : 0.0);
-      if (r == 0.0) continue;
-      int v = el->node[0] == u ? el->node[1] : el->node[0];
-      if (seen[v]) continue;
-      w[v] = el->node[0] == u ? w[u] * r : w[u] / r;
-      seen[v] = 1;
-      q[qt++] = v;
+  for (;;) {
+    while (qh < qt) {
+      int u = q[qh++];
+      for (int k = m->inc_ptr[u]; k < m->inc_ptr[u + 1]; k++) {
+        const dtElem *el = &m->elem[m->inc_elem[k]];
+        if (el->node[0] < 0 || el->node[1] < 0 || el->support >= 0) continue;
+        double r = el->rigid ? 1.0 / el->ratio : (el->type->kin_ratio ? el->type->kin_ratio(el) : 0.0);
+        if (r == 0.0) continue;
+        int v = el->node[0] == u ? el->node[1] : el->node[0];
+        if (v < 0 || seen[v]) continue;
+        w[v] = el->node[0] == u ? w[u] * r : w[u] / r;
+        seen[v] = 1;
+        q[qt++] = v;
+      }
     }
+    /* supported gears: w_f - w_s = ratio (w_t - w_s) gives the third speed
+     * from two; with only one of from / to known the housing is at rest */
+    int progress = 0;
+    for (int pass = 0; pass < 2 && !progress; pass++)
+      for (int e = 0; e < m->nelem && !progress; e++) {
+        const dtElem *el = &m->elem[e];
+        if (el->support < 0) continue;
+        int f = el->node[0], t = el->node[1], sp = el->support;
+        double r = el->ratio;
+        int nk = seen[f] + seen[t] + seen[sp];
+        if (nk == 3 || nk == 0) continue;
+        if (nk == 1 && pass == 0) continue;
+        if (nk == 1) {
+          if (seen[sp]) continue;
+          w[sp] = 0.0; seen[sp] = 1; q[qt++] = sp;
+          progress = 1;
+          continue;
+        }
+        int v = !seen[f] ? f : !seen[t] ? t : sp;
+        if (v == f) w[f] = w[sp] + r * (w[t] - w[sp]);
+        else if (v == t) w[t] = w[sp] + (w[f] - w[sp]) / r;
+        else w[sp] = (w[f] - r * w[t]) / (1.0 - r);
+        seen[v] = 1;
+        q[qt++] = v;
+        progress = 1;
+      }
+    if (!progress) break;
   }
   for (int i = 0; i < N; i++) {
     if (m->inertia[i].has_speed0) w[i] = m->inertia[i].speed0;
@@ -203,6 +266,7 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud,
 }
 
 static int any_stuck(const dtModel *m, const dtData *d) {
+  if (d->nlr) return 1; /* rolling lossy gears: their roots need tau_a */
   for (int s = 0; s < m->nss; s++)
     if (d->ssmode[s] == DT_SS_STUCK) return 1;
   return 0;
@@ -224,12 +288,16 @@ static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *ud) {
       el->type->roots(el, &k, d->ms + m->ms_off[e], g + off);
       off += el->nroots;
     }
-    if (el->stickslip) {
+    if (el->lossy) {
+      dt_lg_roots(m, d, e, y, g + off);
+    } else if (el->stickslip) {
       int s = d->ss_of[e];
       dtSsLim L;
       dt_ss_limits(el, t, 0.0, &L);
       switch (d->ssmode[s]) {
-        case DT_SS_STUCK: g[off] = d->redundant[s] ? 1.0 : dt_ss_margin(&L, d->linkT[e]); break;
+        case DT_SS_STUCK:
+          g[off] = d->redundant[s] && !dt_ss_local(m, d, s) ? 1.0 : dt_ss_margin(&L, d->linkT[e]);
+          break;
         case DT_SS_FREE: g[off] = 1.0; break;
         default: g[off] = d->ssmode[s] * dt_ss_wrel(m, el, y); break; /* > 0 while slipping */
       }
@@ -269,8 +337,8 @@ static int fastest_element(const dtModel *m, dtData *d, double t, const double *
       int i = el->node[j];
       if (i < 0) continue;
       const dtInertia *in = &m->inertia[i];
-      xd[j] = in->s * y[2 * in->body + 1];
-      xd[2 + j] = in->s * d->alpha[in->body];
+      xd[j] = dt_in_state(in, y, 1);
+      xd[2 + j] = dt_in_accel(in, d->alpha);
     }
     double r = 0;
     for (int c = 0; c < 4; c++) r += d->eo[e].dQ[1][c] * xd[c];
@@ -445,10 +513,23 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
           if (el->stickslip && rootsfound[off + el->nroots]) {
             int s = d->ss_of[e];
             ev++;
-            if (d->ssmode[s] == DT_SS_STUCK)
-              d->ssmode[s] = d->linkT[e] > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
-            else if (d->ssmode[s] != DT_SS_FREE)
+            if (d->ssmode[s] == DT_SS_STUCK) {
+              int dir = d->linkT[e] > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
+              if (el->lossy) {
+                double L, Lmax, Lmin;
+                dt_lg_stuck(m, d, e, &L, &Lmax, &Lmin);
+                dir = L - Lmax > Lmin - L ? DT_SS_FORWARD : DT_SS_BACKWARD;
+                d->lgq[s] = 0;
+              }
+              d->ssmode[s] = dir;
+            } else if (d->ssmode[s] != DT_SS_FREE) {
               d->ssmode[s] = DT_SS_STUCK; /* tentatively; resolve releases it if it cannot hold */
+            }
+          }
+          if (el->lossy && rootsfound[off + 1] && d->ssmode[d->ss_of[e]] != DT_SS_STUCK) {
+            int s = d->ss_of[e]; /* the driving side changes (tau_eta crossed zero) */
+            d->lgq[s] = d->lgq[s] > 0 ? -1 : 1;
+            ev++;
           }
         }
       }

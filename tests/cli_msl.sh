@@ -30,19 +30,16 @@ tol=2e-3
 helpers=$src/tests/msl
 
 examples="First FirstGrounded CoupledClutches Friction Backlash OneWayClutch
-          OneWayClutchDisengaged SimpleGearShift"
+          OneWayClutchDisengaged SimpleGearShift ElasticBearing LossyGearDemo1
+          LossyGearDemo2 LossyGearDemo3"
 
 # Known failures: NAME -> reason (a missing feature).  Keep empty when all pass;
 # an example that passes must never be added here.
 declare -A known_fail=()
 
 # Examples of the reference set that have no dtsim model (missing features).
-declare -A not_modelled=(
-  [ElasticBearing]="needs a gear whose support (housing) is an inertia: a three-shaft constraint"
-  [LossyGearDemo1]="needs a lossy gear (torque-dependent mesh efficiency, its own stick/slip modes)"
-  [LossyGearDemo2]="needs a lossy gear (and bearing friction with a speed table)"
-  [LossyGearDemo3]="needs a lossy gear with bearing friction"
-)
+# Keep empty when every example is modelled.
+declare -A not_modelled=()
 
 py=$(command -v python3 || echo /usr/bin/python3)
 if [ ! -f "$ref/tube_check.py" ] || [ ! -d "$sigdir" ]; then
@@ -103,7 +100,7 @@ for name in $examples; do
   fi
 done
 
-for name in ElasticBearing LossyGearDemo1 LossyGearDemo2 LossyGearDemo3; do
+for name in "${!not_modelled[@]}"; do
   printf 'SKIP  %-24s not modelled: %s\n' "$name" "${not_modelled[$name]}"
 done
 

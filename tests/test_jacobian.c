@@ -141,7 +141,8 @@ static void check_case(void **state) {
     /* coverage: states in the backlash and in contact for every joint */
     for (int q = 0; q < c->nkinks; q++) {
       double rel = fabs(sv[sensor_index(m, c->kinks[q].sensor)]), kmin = HUGE_VAL;
-      for (int j = 0; j < c->kinks[q].nk; j++) kmin = fmin(kmin, fabs(c->kinks[q].k[j]));
+      for (int j = 0; j < c->kinks[q].nk; j++)
+        if (c->kinks[q].k[j] != 0.0) kmin = fmin(kmin, fabs(c->kinks[q].k[j])); /* |w| kinks at 0 */
       if (rel < kmin) nfree[q]++; else ncontact[q]++;
     }
     double t = 0.0137 * nstates;
@@ -375,6 +376,101 @@ static const Case c_stuck_ground = {
     .ang = 0.1, .spd = 10, .expect_bodies = 4,
     .mode_sensor = "modeg", .mode_value = 0.0, .mode_sensor2 = "mode", .mode_value2 = 0.0};
 
+/* ideal gear with a support inertia: the output flange `out` is a massless
+ * node fixed by shaft and housing (two coordinates), a spring from it to the
+ * load, the housing on a spring-damper to ground, and a damper from `out` to
+ * ground and one from shaft to load */
+static const Case c_supported = {
+    .name = "supported gear (massless out)",
+    .yaml = "inertias: {shaft: {J: 1.0}, out: {J: 0}, load: {J: 5.0}, housing: {J: 0.5}}\n"
+            "elements:\n"
+            "  g: {type: ideal_gear, from: shaft, to: out, support: housing, ratio: 3}\n"
+            "  sp: {type: shaft, from: out, to: load, k: 1.0e3, c: 0.5}\n"
+            "  sd: {type: shaft, from: housing, to: ground, k: 1.0e5, c: 5}\n"
+            "  d1: {type: damper, from: out, to: ground, c: 0.3}\n"
+            "  d2: {type: damper, from: shaft, to: load, c: 0.2}\n"
+            "loads: [{on: shaft, torque: 3.0}]\n"
+            "sensors:\n"
+            "  Tg: {quantity: torque, of: g}\n"
+            "  Tsp: {quantity: torque, of: sp}\n" SIM,
+    .ang = 0.1, .spd = 10, .expect_bodies = 3};
+
+/* supported gear whose output has inertia (a dense 2 x 2 mass block of
+ * shaft and housing), the housing stuck by friction to a third inertia (the
+ * group joins the block and the cluster), a mesh on the output */
+static const Case c_supported_block = {
+    .name = "supported gear (mass block + cluster)",
+    .yaml = "inertias: {shaft: {J: 0.2, speed: 5.0}, out: {J: 0.3}, housing: {J: 0.5, speed: 1.0},\n"
+            "           x: {J: 0.1, speed: 1.0}, load: {J: 0.4}}\n"
+            "elements:\n"
+            "  g: {type: ideal_gear, from: shaft, to: out, support: housing, ratio: -2.5}\n"
+            "  fr: {type: friction, from: housing, to: x, torque: 50.0}\n"
+            "  sx: {type: shaft, from: x, to: ground, k: 2.0e3, c: 0.1}\n"
+            "  m1: {type: gear_mesh, from: out, to: load, r_from: 0.05, r_to: 0.1, k: 1.0e6, c: 10.0}\n"
+            "  sl: {type: shaft, from: load, to: ground, k: 3.0e2, c: 0.05}\n"
+            "  ss: {type: shaft, from: shaft, to: ground, k: 1.0e2}\n"
+            "loads: [{on: shaft, torque: 1.0}]\n"
+            "initial: {speed: 5.0, at: shaft}\n"
+            "sensors:\n"
+            "  mode: {quantity: mode, of: fr}\n"
+            "  Tg: {quantity: torque, of: g}\n"
+            "  Tfr: {quantity: torque, of: fr}\n" SIM,
+    .ang = 0.01, .spd = 10, .expect_bodies = 4,
+    .mode_sensor = "mode", .mode_value = 0.0};
+
+/* two lossy gears rolling in one body (a 2 x 2 loss system), speed-dependent
+ * tables, a shaft from the body to another inertia (so tau_a depends on that
+ * body's state too); kinks: |w| at the table breakpoints and 0 */
+static const Case c_lossy = {
+    .name = "lossy gears rolling",
+    .yaml = "inertias: {a: {J: 0.5, speed: 10.0}, b: {J: 0.3}, c: {J: 0.8}, d: {J: 0.2}}\n"
+            "elements:\n"
+            "  g1: {type: lossy_gear, from: a, to: b, ratio: 2,\n"
+            "       loss_table: [[0, 0.8, 0.7, 0.1, 0.2], [4, 0.9, 0.8, 0.3, 0.5], [12, 0.95, 0.9, 0.4, 0.6]]}\n"
+            "  g2: {type: lossy_gear, from: b, to: c, ratio: -1.5,\n"
+            "       loss_table: [[0, 0.6, 0.9, 0.5, 0.05], [3, 0.7, 0.85, 0.2, 0.1]]}\n"
+            "  s1: {type: shaft, from: c, to: d, k: 2.0e3, c: 0.5}\n"
+            "  s2: {type: shaft, from: d, to: ground, k: 1.0e3}\n"
+            "  sa: {type: shaft, from: a, to: d, k: 5.0e2, c: 0.2}\n"
+            "  dd: {type: damper, from: a, to: ground, c: 0.3}\n"
+            "loads: [{on: a, torque: 2.0}, {on: d, torque: -1.0}]\n"
+            "initial: {speed: 10.0, at: a}\n"
+            "sensors:\n"
+            "  wa: {quantity: speed, of: a}\n"
+            "  wb: {quantity: speed, of: b}\n"
+            "  m1: {quantity: mode, of: g1}\n"
+            "  m2: {quantity: mode, of: g2}\n"
+            "  T1: {quantity: torque, of: g1}\n"
+            "  T2: {quantity: torque, of: g2}\n" SIM,
+    .ang = 10, .spd = 20, .nkinks = 2,
+    .kinks = {{"wa", 5, {0.0, 4.0, -4.0, 12.0, -12.0}}, {"wb", 3, {0.0, 3.0, -3.0}}},
+    .expect_bodies = 2,
+    .mode_sensor = "m1", .mode_value = 1.0, .mode_sensor2 = "m2", .mode_value2 = 1.0};
+
+/* a lossy gear rolling backward whose body is stuck by a clutch to another
+ * body (the loss torque acts on the cluster), with bearing friction */
+static const Case c_lossy_cluster = {
+    .name = "lossy gear in a stuck cluster",
+    .yaml = "inertias: {a: {J: 0.5, speed: -6.0}, b: {J: 0.3}, c: {J: 0.4, speed: -3.0}, d: {J: 0.2}}\n"
+            "elements:\n"
+            "  g: {type: lossy_gear, from: a, to: b, ratio: 2,\n"
+            "      loss_table: [[0, 0.8, 0.6, 0.3, 0.2], [10, 0.9, 0.7, 0.5, 0.4]]}\n"
+            "  cl: {type: clutch, from: b, to: c, fn_max: 100, mu: 0.5}\n"
+            "  s1: {type: shaft, from: c, to: d, k: 2.0e3, c: 0.5}\n"
+            "  s2: {type: shaft, from: d, to: ground, k: 1.0e3}\n"
+            "  sa: {type: shaft, from: a, to: ground, k: 1.0e2}\n"
+            "loads: [{on: a, torque: -1.0}]\n"
+            "initial: {speed: -6.0, at: a}\n"
+            "sensors:\n"
+            "  wa: {quantity: speed, of: a}\n"
+            "  m: {quantity: mode, of: g}\n"
+            "  mc: {quantity: mode, of: cl}\n"
+            "  T: {quantity: torque, of: g}\n"
+            "  Tc: {quantity: torque, of: cl}\n" SIM,
+    .ang = 10, .spd = 20, .nkinks = 1, .kinks = {{"wa", 5, {0.0, 10.0, -10.0}}},
+    .expect_bodies = 3,
+    .mode_sensor = "m", .mode_value = -1.0, .mode_sensor2 = "mc", .mode_value2 = 0.0};
+
 /* A stuck cluster: the combined rows, and the cluster moving as one. */
 static void test_stuck_cluster_rows(void **state) {
   (void)state;
@@ -411,6 +507,10 @@ int main(void) {
       cmocka_unit_test_prestate(check_case, (void *)&c_rigid),
       cmocka_unit_test_prestate(check_case, (void *)&c_stuck),
       cmocka_unit_test_prestate(check_case, (void *)&c_stuck_ground),
+      cmocka_unit_test_prestate(check_case, (void *)&c_supported),
+      cmocka_unit_test_prestate(check_case, (void *)&c_supported_block),
+      cmocka_unit_test_prestate(check_case, (void *)&c_lossy),
+      cmocka_unit_test_prestate(check_case, (void *)&c_lossy_cluster),
       cmocka_unit_test(test_stuck_cluster_rows),
       /* last: G linear trips the update_brackets overflow under ASan (see test_solver) */
       cmocka_unit_test_prestate(check_case, (void *)&c_spline_linear),

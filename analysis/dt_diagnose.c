@@ -1,0 +1,1617 @@
+/* dtsim diagnose: nominal simulation, noise test, localisation, screening
+ * and fitting of hypotheses, verdict and outputs (see dt_diagnose.h). */
+#include "dt_diagnose.h"
+
+#include <cjson/cJSON.h>
+#include <limits.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "../models/dt_loader.h"
+#include "dt_residual.h"
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+#define LOG(D, ...)                               \
+  do {                                            \
+    if ((D)->o.log) {                             \
+      fprintf((D)->o.log, "dtsim diagnose: " __VA_ARGS__); \
+      fflush((D)->o.log);                         \
+    }                                             \
+  } while (0)
+
+#define BIC_THRESHOLD 10.0
+
+typedef struct {
+  double level, lb_p, lag1, chi2n;
+} ChanTest;
+
+typedef struct {
+  double f, power;      /* Hz, combined residual power / noise floor */
+  char match[160];
+} Peak;
+
+typedef struct {
+  char element[128];
+  int ntrev, nwrev;
+  double trev, wrev;    /* residual energy ratio just after reversals (NAN: none) */
+  double mesh_r2;       /* chance-normalised residual variance explained by mesh angle (NAN: n/a) */
+} StateEv;
+
+/* Everything of one diagnosis. */
+typedef struct {
+  dtDiagOptions o;
+  double t0;
+  dtDoc *base;               /* nominal tree (with fitted user-free parameters) */
+  dtModel *model;
+  dtRecording *rec, *val;    /* data, validation (NULL) */
+  long n, n_fit;             /* rows, fit window [0, n_fit) */
+  long n_s;                  /* screening window [0, n_s) */
+  dtRecording *uni;          /* times of data + validation in one run (NULL: separate runs) */
+  double t_nom_end;          /* last simulated time of the nominal run */
+  double chi2_s_nom;         /* nominal chi2 over the screening window */
+  long v0, v1;               /* held-out rows in the data (no --validate) */
+  int nch;
+  dtFitParam *freep;         /* user-free parameters */
+  int nfree;
+  double *free_theta;
+  double *yhat_nom;          /* whole record */
+  double *yhat_val_nom;      /* validation record (--validate) */
+  double chi2_fit_nom, chi2_full_nom, chi2_val_nom;
+  double *nrmse_nom, *nrmse_val_nom;
+  ChanTest *ct;
+  int noise_only;
+  dtDiagNominal nom;
+  Peak peaks[8];
+  int npeak;
+  double *win_t, *win_ratio, *win_after;
+  int nwin;
+  StateEv *sev;
+  int nsev;
+  dtHypothesis *hyp;
+  int nhyp;
+  int *order;                /* hypotheses ranked */
+  int nfit;                  /* fitted */
+  long nsim_total, nsim_screen, nsim_refine;
+  double wall_nominal, wall_screen, wall_refine, wall_fits;
+  char swap_from[PATH_MAX], swap_to[PATH_MAX];
+  int swap;
+  char aug_path[PATH_MAX];
+  int verdict;               /* index into hyp, -1 none */
+  pthread_mutex_t lock;
+  int next_fit;
+  int *fit_list;
+  int nfit_list;
+} Diag;
+
+/* ------------------------------------------------------------ helpers */
+
+static int swap_tables(dtNode *n, const char *dir, const char *from_real, const char *to) {
+  if (!n) return 0;
+  int k = 0;
+  if (n->kind == DT_NODE_MAP) {
+    for (size_t i = 0; i < n->n; i++) {
+      dtNode *v = n->items[i];
+      if (strcmp(n->keys[i]->str, "table") == 0 && v->kind == DT_NODE_SCALAR) {
+        char joined[PATH_MAX], real[PATH_MAX];
+        if (v->str[0] == '/') snprintf(joined, sizeof joined, "%s", v->str);
+        else snprintf(joined, sizeof joined, "%s/%s", dir, v->str);
+        if (realpath(joined, real) && strcmp(real, from_real) == 0) {
+          char *s = strdup(to);
+          if (s) { free(v->str); v->str = s; k++; }
+        }
+      } else {
+        k += swap_tables(v, dir, from_real, to);
+      }
+    }
+  } else if (n->kind == DT_NODE_SEQ) {
+    for (size_t i = 0; i < n->n; i++) k += swap_tables(n->items[i], dir, from_real, to);
+  }
+  return k;
+}
+
+/* A copy of doc for the validation recording (table inputs read from the
+ * data file are read from the validation file instead). */
+static dtDoc *val_doc(const Diag *D, const dtDoc *doc) {
+  dtDoc *c = dt_doc_clone(doc);
+  if (c && D->swap) swap_tables(c->root, doc->dir ? doc->dir : ".", D->swap_from, D->swap_to);
+  return c;
+}
+
+static double *alloc_y(const dtRecording *r) {
+  return calloc((size_t)r->n * (size_t)r->nch + 1, sizeof(double));
+}
+
+/* Estimated seconds of one simulation up to t_end (from the nominal run). */
+static double sim_cost(const Diag *D, double t_end) {
+  return D->t_nom_end > 0 ? D->wall_nominal * t_end / D->t_nom_end : D->wall_nominal;
+}
+
+/* The times of the data and the validation recording in one ascending
+ * list, when the validation follows the data and shares its channels: one
+ * simulation then serves both. */
+static dtRecording *union_times(const dtRecording *a, const dtRecording *b) {
+  if (!a || !b || a->nch != b->nch || !(b->t[0] > a->t[a->n - 1])) return NULL;
+  for (int c = 0; c < a->nch; c++)
+    if (strcmp(a->name[c], b->name[c])) return NULL;
+  dtRecording *u = calloc(1, sizeof *u);
+  if (!u) return NULL;
+  u->n = a->n + b->n;
+  u->t = malloc((size_t)u->n * sizeof *u->t);
+  if (!u->t) { free(u); return NULL; }
+  memcpy(u->t, a->t, (size_t)a->n * sizeof *u->t);
+  memcpy(u->t + a->n, b->t, (size_t)b->n * sizeof *u->t);
+  u->nch = a->nch;
+  u->name = a->name; /* borrowed */
+  return u;
+}
+
+static void union_free(dtRecording *u) {
+  if (!u) return;
+  free(u->t);
+  free(u);
+}
+
+/* Sensors added for localisation: torque / relative angle / relative speed
+ * of every element, speed / angle of every inertia. */
+static dtDoc *loc_doc(const dtDoc *base) {
+  dtDoc *d = dt_doc_clone(base);
+  if (!d) return NULL;
+  dtNode *root = d->root, *sens = dt_node_get(root, "sensors");
+  if (!sens || sens->kind != DT_NODE_MAP) return d;
+  const dtNode *els = dt_node_get(root, "elements"), *ins = dt_node_get(root, "inertias");
+  static const struct { const char *pre, *q; } eq[] = {
+      {"__T_", "torque"}, {"__P_", "relative_angle"}, {"__W_", "relative_speed"}};
+  static const struct { const char *pre, *q; } iq[] = {{"__w_", "speed"}, {"__q_", "angle"}};
+  for (size_t i = 0; els && els->kind == DT_NODE_MAP && i < els->n; i++)
+    for (int k = 0; k < 3; k++) {
+      char nm[300];
+      snprintf(nm, sizeof nm, "%s%s", eq[k].pre, els->keys[i]->str);
+      dtNode *m = dt_node_new_map(sens->file, sens->line, sens->column);
+      if (!m) continue;
+      dtNode *q = dt_node_new_scalar(eq[k].q, NULL, 0, 0), *of = dt_node_new_scalar(els->keys[i]->str, NULL, 0, 0);
+      if (!q || !of || dt_node_map_set(m, "quantity", q)) { dt_node_free(q); dt_node_free(of); dt_node_free(m); continue; }
+      if (dt_node_map_set(m, "of", of)) { dt_node_free(of); dt_node_free(m); continue; }
+      if (dt_node_map_set(sens, nm, m)) dt_node_free(m);
+    }
+  for (size_t i = 0; ins && ins->kind == DT_NODE_MAP && i < ins->n; i++)
+    for (int k = 0; k < 2; k++) {
+      char nm[300];
+      snprintf(nm, sizeof nm, "%s%s", iq[k].pre, ins->keys[i]->str);
+      dtNode *m = dt_node_new_map(sens->file, sens->line, sens->column);
+      if (!m) continue;
+      dtNode *q = dt_node_new_scalar(iq[k].q, NULL, 0, 0), *of = dt_node_new_scalar(ins->keys[i]->str, NULL, 0, 0);
+      if (!q || !of || dt_node_map_set(m, "quantity", q)) { dt_node_free(q); dt_node_free(of); dt_node_free(m); continue; }
+      if (dt_node_map_set(m, "of", of)) { dt_node_free(of); dt_node_free(m); continue; }
+      if (dt_node_map_set(sens, nm, m)) dt_node_free(m);
+    }
+  return d;
+}
+
+static double *trace_of(const dtSimJob *j, const char *sensor, long nrows) {
+  const dtModel *m = j->model;
+  if (!m || j->res.nrow < nrows) return NULL;
+  for (int s = 0; s < m->nsensor; s++)
+    if (strcmp(m->sensor[s].name, sensor) == 0) {
+      double *x = malloc((size_t)nrows * sizeof *x);
+      if (!x) return NULL;
+      for (long i = 0; i < nrows; i++) x[i] = j->res.v[(size_t)i * (size_t)j->res.ncol + 1 + (size_t)s];
+      return x;
+    }
+  return NULL;
+}
+
+static void nominal_free(dtDiagNominal *nm) {
+  for (int i = 0; i < nm->ninertia; i++) { free(nm->iname[i]); free(nm->w[i]); free(nm->q[i]); }
+  for (int i = 0; i < nm->nelem; i++) {
+    free(nm->ename[i]); free(nm->etype[i]); free(nm->T[i]); free(nm->rel[i]); free(nm->wrel[i]);
+  }
+  free(nm->iname); free(nm->w); free(nm->q);
+  free(nm->ename); free(nm->etype); free(nm->T); free(nm->rel); free(nm->wrel);
+  free(nm->peak_f);
+  free(nm->peak_unexplained);
+  memset(nm, 0, sizeof *nm);
+}
+
+/* Nominal simulation over the whole record, with localisation sensors. */
+static int run_nominal(Diag *D, dtError *err) {
+  double t0 = now_s();
+  dtDoc *ld = loc_doc(D->base);
+  if (!ld) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  const dtRecording *rr = D->uni ? D->uni : D->rec;
+  double *yu = D->uni ? alloc_y(D->uni) : D->yhat_nom;
+  if (!yu) { dt_doc_free(ld); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  dtSimJob j = {.doc = ld, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
+  dt_sim_jobs(&j, 1, 1);
+  D->nsim_total++;
+  if (j.rc == DT_ERR_INPUT) { /* an element type without those sensors: plain model */
+    dt_doc_free(ld);
+    ld = NULL;
+    j = (dtSimJob){.doc = D->base, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
+    dt_sim_jobs(&j, 1, 1);
+    D->nsim_total++;
+  }
+  if (j.rc) {
+    dt_doc_free(ld);
+    if (yu != D->yhat_nom) free(yu);
+    if (err) *err = j.err;
+    return j.rc;
+  }
+  D->t_nom_end = rr->t[rr->n - 1];
+  if (D->uni) {
+    size_t nr = (size_t)D->n * (size_t)D->nch;
+    memcpy(D->yhat_nom, yu, nr * sizeof *yu);
+    memcpy(D->yhat_val_nom, yu + nr, (size_t)D->val->n * (size_t)D->nch * sizeof *yu);
+    free(yu);
+  }
+  dtDiagNominal *nm = &D->nom;
+  nominal_free(nm);
+  nm->doc = D->base;
+  nm->model = D->model;
+  nm->rec = D->rec;
+  nm->n_fit = D->n_fit;
+  nm->t_span = D->rec->t[D->n_fit - 1] - D->rec->t[0];
+  nm->df = nm->t_span > 0 ? 1.0 / nm->t_span : 1.0;
+  const dtNode *els = dt_node_get(D->base->root, "elements"), *ins = dt_node_get(D->base->root, "inertias");
+  int ne = els && els->kind == DT_NODE_MAP ? (int)els->n : 0, ni = ins && ins->kind == DT_NODE_MAP ? (int)ins->n : 0;
+  nm->nelem = ne;
+  nm->ninertia = ni;
+  nm->ename = calloc((size_t)ne + 1, sizeof *nm->ename);
+  nm->etype = calloc((size_t)ne + 1, sizeof *nm->etype);
+  nm->T = calloc((size_t)ne + 1, sizeof *nm->T);
+  nm->rel = calloc((size_t)ne + 1, sizeof *nm->rel);
+  nm->wrel = calloc((size_t)ne + 1, sizeof *nm->wrel);
+  nm->iname = calloc((size_t)ni + 1, sizeof *nm->iname);
+  nm->w = calloc((size_t)ni + 1, sizeof *nm->w);
+  nm->q = calloc((size_t)ni + 1, sizeof *nm->q);
+  int rc = 0;
+  if (!nm->ename || !nm->etype || !nm->T || !nm->rel || !nm->wrel || !nm->iname || !nm->w || !nm->q) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  } else {
+    for (int i = 0; i < ne; i++) {
+      const char *nmn = els->keys[i]->str;
+      const dtNode *tn = dt_node_get(els->items[i], "type");
+      nm->ename[i] = strdup(nmn);
+      nm->etype[i] = strdup(tn && tn->kind == DT_NODE_SCALAR ? tn->str : "");
+      char s[300];
+      snprintf(s, sizeof s, "__T_%s", nmn); nm->T[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__P_%s", nmn); nm->rel[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__W_%s", nmn); nm->wrel[i] = trace_of(&j, s, D->n);
+    }
+    for (int i = 0; i < ni; i++) {
+      const char *nmn = ins->keys[i]->str;
+      nm->iname[i] = strdup(nmn);
+      char s[300];
+      snprintf(s, sizeof s, "__w_%s", nmn); nm->w[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__q_%s", nmn); nm->q[i] = trace_of(&j, s, D->n);
+    }
+  }
+  dt_result_free(&j.res);
+  dt_model_free(j.model);
+  dt_doc_free(ld);
+  D->wall_nominal = now_s() - t0;
+  return rc;
+}
+
+/* ------------------------------------------------------------ residual analysis */
+
+static void channel_tests(Diag *D) {
+  const dtRecording *r = D->rec;
+  long n = D->n;
+  double *res = malloc((size_t)n * (size_t)r->nch * sizeof *res), *chi2c = calloc((size_t)r->nch, sizeof *chi2c);
+  D->ct = calloc((size_t)r->nch, sizeof *D->ct);
+  if (!res || !chi2c || !D->ct) { free(res); free(chi2c); return; }
+  dt_fit_chi2(r, D->yhat_nom, 0, n, res, chi2c);
+  int all = 1;
+  for (int c = 0; c < r->nch; c++) {
+    ChanTest *t = &D->ct[c];
+    const double *x = res + (size_t)c * (size_t)n;
+    t->chi2n = chi2c[c] / (double)n;
+    t->level = sqrt(t->chi2n);
+    dt_ljung_box(x, n, 20, &t->lb_p);
+    double c0 = 0, c1 = 0, m = 0;
+    for (long i = 0; i < n; i++) m += x[i];
+    m /= (double)n;
+    for (long i = 0; i < n; i++) c0 += (x[i] - m) * (x[i] - m);
+    for (long i = 1; i < n; i++) c1 += (x[i] - m) * (x[i - 1] - m);
+    t->lag1 = c0 > 0 ? c1 / c0 : 0;
+    /* at the noise level (within the estimator's few %) and white, or so
+     * close to the level that nothing systematic is left to explain */
+    int ok = (t->level <= 1.10 && t->lb_p >= 1e-3) || t->level <= 1.03;
+    all &= ok;
+  }
+  D->noise_only = all;
+  free(res);
+  free(chi2c);
+}
+
+/* Frequencies the model already knows: load harmonics, shaft rotation and
+ * mesh frequencies (for naming the residual's peaks). */
+typedef struct {
+  double f;
+  char what[96];
+} Known;
+
+static int known_freqs(const Diag *D, Known *k, int cap) {
+  int n = 0;
+  const dtNode *root = D->base->root;
+  const dtNode *loads = dt_node_get(root, "loads");
+  for (size_t l = 0; loads && loads->kind == DT_NODE_SEQ && l < loads->n; l++) {
+    const dtNode *tq = dt_node_get(loads->items[l], "torque");
+    const dtNode *stack[16];
+    int ns = 0;
+    if (tq) stack[ns++] = tq;
+    while (ns > 0 && n < cap) {
+      const dtNode *s = stack[--ns];
+      if (s->kind == DT_NODE_SEQ) {
+        for (size_t i = 0; i < s->n && ns < 16; i++) stack[ns++] = s->items[i];
+        continue;
+      }
+      if (s->kind != DT_NODE_MAP) continue;
+      const dtNode *hs = dt_node_get(s, "harmonics");
+      for (size_t i = 0; hs && hs->kind == DT_NODE_SEQ && i < hs->n && n < cap; i++) {
+        const dtNode *fn = dt_node_get(hs->items[i], "freq");
+        if (fn && fn->kind == DT_NODE_SCALAR) {
+          k[n].f = atof(fn->str);
+          snprintf(k[n].what, sizeof k[n].what, "load %zu harmonic %.4g Hz", l, k[n].f);
+          n++;
+        }
+      }
+    }
+  }
+  const dtDiagNominal *nm = &D->nom;
+  for (int i = 0; i < nm->ninertia && n < cap; i++) {
+    if (!nm->w[i]) continue;
+    double m = 0;
+    for (long r = 0; r < D->n; r++) m += nm->w[i][r];
+    m = fabs(m / (double)D->n) / (2 * M_PI);
+    if (m > 0.05) {
+      k[n].f = m;
+      snprintf(k[n].what, sizeof k[n].what, "rotation of %s (%.4g Hz)", nm->iname[i], m);
+      n++;
+    }
+  }
+  const dtNode *els = dt_node_get(root, "elements");
+  for (size_t e = 0; els && els->kind == DT_NODE_MAP && e < els->n && n < cap; e++) {
+    const dtNode *t = dt_node_get(els->items[e], "type"), *z = dt_node_get(els->items[e], "teeth_from"),
+                 *fr = dt_node_get(els->items[e], "from");
+    if (!t || strcmp(t->str, "gear_mesh") || !z || !fr || z->kind != DT_NODE_SCALAR) continue;
+    for (int i = 0; i < nm->ninertia; i++)
+      if (nm->w[i] && strcmp(nm->iname[i], fr->str) == 0) {
+        double m = 0;
+        for (long r = 0; r < D->n; r++) m += nm->w[i][r];
+        m = fabs(m / (double)D->n) / (2 * M_PI) * atof(z->str);
+        if (m > 0.05) {
+          k[n].f = m;
+          snprintf(k[n].what, sizeof k[n].what, "mesh %s (%.4g Hz)", els->keys[e]->str, m);
+          n++;
+        }
+      }
+  }
+  return n;
+}
+
+/* Uniformly sampled copy of channel residuals (linear interpolation if needed). */
+static double *uniform_copy(const dtRecording *r, const double *x, long n, double *dt) {
+  double *u = malloc((size_t)n * sizeof *u);
+  if (!u) return NULL;
+  if (r->uniform) {
+    memcpy(u, x, (size_t)n * sizeof *u);
+    *dt = r->dt;
+    return u;
+  }
+  double t0 = r->t[0], h = (r->t[n - 1] - t0) / (double)(n - 1);
+  long j = 0;
+  for (long i = 0; i < n; i++) {
+    double t = t0 + h * (double)i;
+    while (j < n - 2 && r->t[j + 1] < t) j++;
+    double a = (t - r->t[j]) / (r->t[j + 1] - r->t[j]);
+    u[i] = x[j] + fmin(fmax(a, 0), 1) * (x[j + 1] - x[j]);
+  }
+  *dt = h;
+  return u;
+}
+
+static void spectral_peaks(Diag *D) {
+  const dtRecording *r = D->rec;
+  long n = D->n;
+  int nch = r->nch;
+  D->npeak = 0;
+  double *res = malloc((size_t)n * (size_t)nch * sizeof *res);
+  if (!res) return;
+  dt_fit_chi2(r, D->yhat_nom, 0, n, res, NULL);
+  long maxseg = 4096;
+  while (maxseg > 64 && maxseg > n / 4) maxseg /= 2;
+  double *comb = NULL, *freq = NULL;
+  long nf = 0;
+  for (int c = 0; c < nch; c++) {
+    double dt;
+    double *u = uniform_copy(r, res + (size_t)c * (size_t)n, n, &dt);
+    double *f, *p;
+    long k = u ? dt_psd_welch(u, n, dt, maxseg, &f, &p) : 0;
+    free(u);
+    if (!k) continue;
+    if (!comb) {
+      comb = calloc((size_t)k, sizeof *comb);
+      freq = f;
+      f = NULL;
+      nf = k;
+    }
+    for (long i = 0; comb && i < k && i < nf; i++) comb[i] += p[i] * 0.5 / dt / nch; /* 1 = noise floor */
+    free(f);
+    free(p);
+  }
+  if (!comb || nf < 16) { free(comb); free(freq); free(res); return; }
+  double df = freq[1] - freq[0];
+  Peak cand[64];
+  int nc = 0;
+  double *win = malloc(40 * sizeof *win);
+  for (long k = 2; win && k < nf - 1; k++) {
+    if (!(comb[k] >= comb[k - 1] && comb[k] >= comb[k + 1] && comb[k] > 10)) continue;
+    int m = 0;
+    for (long j = k - 16; j <= k + 16; j++)
+      if (j >= 1 && j < nf && labs(j - k) > 1) win[m++] = comb[j];
+    double med = m ? dt_median(win, m) : 0;
+    if (comb[k] < 4 * med) continue;
+    if (nc < 64) cand[nc++] = (Peak){.f = freq[k], .power = comb[k]};
+    else {
+      int w = 0;
+      for (int q = 1; q < nc; q++) if (cand[q].power < cand[w].power) w = q;
+      if (cand[w].power < comb[k]) cand[w] = (Peak){.f = freq[k], .power = comb[k]};
+    }
+  }
+  free(win);
+  /* strongest first */
+  for (int a = 0; a < nc; a++)
+    for (int b = a + 1; b < nc; b++)
+      if (cand[b].power > cand[a].power) { Peak t = cand[a]; cand[a] = cand[b]; cand[b] = t; }
+  Known known[64];
+  int nk = known_freqs(D, known, 64);
+  for (int a = 0; a < nc && D->npeak < 6; a++) {
+    /* refine on the whole record */
+    double best = cand[a].f, bp = -1;
+    for (int g = -15; g <= 15; g++) {
+      double f = cand[a].f + df * g / 10.0;
+      if (f <= 0) continue;
+      double pw = 0;
+      for (int c = 0; c < nch; c++) pw += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, f);
+      if (pw > bp) { bp = pw; best = f; }
+    }
+    int dup = 0;
+    for (int q = 0; q < D->npeak; q++)
+      if (fabs(D->peaks[q].f - best) < 2 * df) dup = 1;
+    if (dup) continue;
+    Peak *pk = &D->peaks[D->npeak++];
+    *pk = cand[a];
+    pk->f = best;
+    double berr = HUGE_VAL;
+    snprintf(pk->match, sizeof pk->match, "unexplained");
+    for (int q = 0; q < nk; q++)
+      for (int h = 1; h <= 8; h++) {
+        double e = fabs(best - h * known[q].f);
+        if (e <= fmax(1.5 * df, 0.01 * best) && e < berr) {
+          berr = e;
+          snprintf(pk->match, sizeof pk->match, "%d x %s", h, known[q].what);
+        }
+      }
+  }
+  D->nom.npeak = D->npeak;
+  D->nom.peak_f = calloc((size_t)D->npeak + 1, sizeof *D->nom.peak_f);
+  D->nom.peak_unexplained = calloc((size_t)D->npeak + 1, sizeof *D->nom.peak_unexplained);
+  for (int q = 0; D->nom.peak_f && D->nom.peak_unexplained && q < D->npeak; q++) {
+    D->nom.peak_f[q] = D->peaks[q].f;
+    D->nom.peak_unexplained[q] = strcmp(D->peaks[q].match, "unexplained") == 0;
+  }
+  if (!D->nom.peak_f || !D->nom.peak_unexplained) D->nom.npeak = 0;
+  free(comb);
+  free(freq);
+  free(res);
+}
+
+/* Residual energy per row (sum over channels of r^2), offsets profiled. */
+static double *row_energy(const Diag *D, const double *yhat) {
+  const dtRecording *r = D->rec;
+  long n = D->n;
+  double *res = malloc((size_t)n * (size_t)r->nch * sizeof *res), *e = calloc((size_t)n, sizeof *e);
+  if (!res || !e) { free(res); free(e); return NULL; }
+  dt_fit_chi2(r, yhat, 0, n, res, NULL);
+  for (int c = 0; c < r->nch; c++)
+    for (long i = 0; i < n; i++) e[i] += res[(size_t)c * (size_t)n + (size_t)i] * res[(size_t)c * (size_t)n + (size_t)i];
+  free(res);
+  return e;
+}
+
+static void time_windows(Diag *D) {
+  D->nwin = D->n >= 200 ? 20 : 5;
+  D->win_t = calloc((size_t)D->nwin, sizeof *D->win_t);
+  D->win_ratio = calloc((size_t)D->nwin, sizeof *D->win_ratio);
+  D->win_after = calloc((size_t)D->nwin, sizeof *D->win_after);
+  double *e = row_energy(D, D->yhat_nom);
+  if (!e || !D->win_t || !D->win_ratio || !D->win_after) { free(e); D->nwin = 0; return; }
+  for (int w = 0; w < D->nwin; w++) {
+    long a = D->n * w / D->nwin, b = D->n * (w + 1) / D->nwin;
+    double s = 0;
+    for (long i = a; i < b; i++) s += e[i];
+    D->win_t[w] = 0.5 * (D->rec->t[a] + D->rec->t[b - 1]);
+    D->win_ratio[w] = sqrt(s / (double)(b - a) / D->nch);
+    D->win_after[w] = NAN;
+  }
+  free(e);
+}
+
+/* Residual energy just after sign reversals of v (hysteresis 2 % of rms)
+ * relative to the mean; NAN without reversals. */
+static double reversal_alignment(const double *v, const double *e, const double *t, long n, int *nrev) {
+  *nrev = 0;
+  if (!v) return NAN;
+  double rms = 0;
+  for (long i = 0; i < n; i++) rms += v[i] * v[i];
+  rms = sqrt(rms / (double)n);
+  if (!(rms > 0)) return NAN;
+  double thr = 0.02 * rms;
+  long *rv = malloc((size_t)n * sizeof *rv);
+  if (!rv) return NAN;
+  int s = 0;
+  for (long i = 0; i < n; i++) {
+    int ns = v[i] > thr ? 1 : (v[i] < -thr ? -1 : s);
+    if (s != 0 && ns != s) rv[(*nrev)++] = i;
+    s = ns;
+  }
+  if (*nrev == 0) { free(rv); return NAN; }
+  double span = t[n - 1] - t[0];
+  double w = 0.1 * span / (double)(*nrev + 1);
+  double dtm = (t[n - 1] - t[0]) / (double)(n - 1);
+  if (w < 2 * dtm) w = 2 * dtm;
+  double sin_ = 0, sall = 0;
+  long cin = 0;
+  char *near = calloc((size_t)n, 1);
+  if (!near) { free(rv); return NAN; }
+  for (int k = 0; k < *nrev; k++)
+    for (long i = rv[k]; i < n && t[i] <= t[rv[k]] + w; i++) near[i] = 1;
+  for (long i = 0; i < n; i++) {
+    sall += e[i];
+    if (near[i]) { sin_ += e[i]; cin++; }
+  }
+  free(near);
+  free(rv);
+  if (cin == 0 || !(sall > 0)) return NAN;
+  return (sin_ / (double)cin) / (sall / (double)n);
+}
+
+static void state_evidence(Diag *D) {
+  const dtDiagNominal *nm = &D->nom;
+  double *e = row_energy(D, D->yhat_nom);
+  D->sev = calloc((size_t)nm->nelem + 1, sizeof *D->sev);
+  if (!e || !D->sev) { free(e); return; }
+  const dtNode *els = dt_node_get(D->base->root, "elements");
+  long n = D->n;
+  const dtRecording *r = D->rec;
+  double *res = malloc((size_t)n * (size_t)r->nch * sizeof *res);
+  if (res) dt_fit_chi2(r, D->yhat_nom, 0, n, res, NULL);
+  for (int k = 0; k < nm->nelem; k++) {
+    StateEv *s = &D->sev[D->nsev];
+    memset(s, 0, sizeof *s);
+    snprintf(s->element, sizeof s->element, "%s", nm->ename[k]);
+    s->trev = reversal_alignment(nm->T[k], e, r->t, n, &s->ntrev);
+    s->wrev = reversal_alignment(nm->wrel[k], e, r->t, n, &s->nwrev);
+    s->mesh_r2 = NAN;
+    const dtNode *en = els ? dt_node_get(els, nm->ename[k]) : NULL;
+    const dtNode *z = en ? dt_node_get(en, "teeth_from") : NULL, *fr = en ? dt_node_get(en, "from") : NULL;
+    if (res && z && fr && z->kind == DT_NODE_SCALAR && strcmp(nm->etype[k], "gear_mesh") == 0) {
+      const double *q = NULL;
+      for (int i = 0; i < nm->ninertia; i++)
+        if (strcmp(nm->iname[i], fr->str) == 0) q = nm->q[i];
+      double zz = atof(z->str);
+      if (q && zz > 0) {
+        enum { NB = 24 };
+        double best = 0;
+        for (int c = 0; c < r->nch; c++) {
+          double sum[NB] = {0}, tot = 0;
+          long cnt[NB] = {0};
+          const double *x = res + (size_t)c * (size_t)n;
+          for (long i = 0; i < n; i++) {
+            double ph = fmod(zz * q[i], 2 * M_PI);
+            if (ph < 0) ph += 2 * M_PI;
+            int b = (int)(ph / (2 * M_PI) * NB);
+            if (b >= NB) b = NB - 1;
+            sum[b] += x[i];
+            cnt[b]++;
+            tot += x[i] * x[i];
+          }
+          double expl = 0;
+          for (int b = 0; b < NB; b++)
+            if (cnt[b]) expl += sum[b] * sum[b] / (double)cnt[b];
+          /* chance level of expl is about NB (unit-variance noise) */
+          if (tot > 0) best = fmax(best, expl / NB);
+        }
+        s->mesh_r2 = best;
+      }
+    }
+    D->nsev++;
+  }
+  free(res);
+  free(e);
+}
+
+/* ------------------------------------------------------------ screening */
+
+/* Priority of an effect class when the time budget does not allow every probe. */
+static int effect_priority(const dtHypothesis *h) {
+  switch (h->effect) {
+    case DT_FX_SPLINE_CLEARANCE:
+    case DT_FX_COMPLIANCE:
+    case DT_FX_MESH_BACKLASH:
+    case DT_FX_MESH_STIFFNESS: return 0;
+    case DT_FX_HARMONIC: return 1;
+    case DT_FX_RECALIBRATE: return strcmp(h->key[0], "c") == 0 || strcmp(h->key[0], "torque") == 0 ? 1 : 2;
+    case DT_FX_FRICTION: return strstr(h->label, "to ground") ? 1 : 3;
+    default: return 4;
+  }
+}
+
+static int screen(Diag *D, dtError *err) {
+  double t0 = now_s();
+  int nj = 0;
+  double t_sim = sim_cost(D, D->rec->t[D->n_s - 1]);
+  double allow = 0.25 * D->o.budget_s * D->o.nthreads; /* thread-seconds for probes */
+  /* keep candidates in priority order while the probes fit in the budget */
+  int *keep = calloc((size_t)D->nhyp + 1, sizeof *keep);
+  if (!keep) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  double cost = 0;
+  for (int pr = 0; pr <= 5; pr++)
+    for (int k = 0; k < D->nhyp; k++) {
+      dtHypothesis *h = &D->hyp[k];
+      if (effect_priority(h) != pr) continue;
+      double c = h->nprobe * t_sim;
+      if (cost + c <= allow || cost == 0) {
+        keep[k] = 1;
+        cost += c;
+        nj += h->nprobe;
+      } else {
+        snprintf(h->note, sizeof h->note, "not screened: time budget");
+      }
+    }
+  dtSimJob *jobs = calloc((size_t)nj + 1, sizeof *jobs);
+  int *owner = calloc((size_t)nj + 1, sizeof *owner), *pidx = calloc((size_t)nj + 1, sizeof *pidx);
+  double **yh = calloc((size_t)nj + 1, sizeof *yh);
+  if (!jobs || !owner || !pidx || !yh) { free(keep); free(jobs); free(owner); free(pidx); free(yh);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  int j = 0;
+  for (int k = 0; k < D->nhyp; k++) {
+    if (!keep[k]) continue;
+    dtHypothesis *h = &D->hyp[k];
+    for (int p = 0; p < h->nprobe; p++) {
+      yh[j] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
+      /* user-free parameters at their fitted values are in the base tree already */
+      jobs[j] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = h->probe[p],
+                           .rec = D->rec, .nrows = D->n_s, .yhat = yh[j]};
+      if (!yh[j]) jobs[j].rec = NULL;
+      owner[j] = k;
+      pidx[j] = p;
+      j++;
+    }
+  }
+  LOG(D, "screening %d candidates with %d probe simulations (%.2f s each)\n", D->nhyp, nj, t_sim);
+  dt_sim_jobs(jobs, nj, D->o.nthreads);
+  D->nsim_screen = nj;
+  D->nsim_total += nj;
+  long m = (long)D->nch * D->n_s;
+  double *r0 = malloc((size_t)m * sizeof *r0), *rk = malloc((size_t)m * sizeof *rk);
+  double *dv[DT_HYP_MAXPROBE];
+  for (int p = 0; p < DT_HYP_MAXPROBE; p++) dv[p] = malloc((size_t)m * sizeof *dv[p]);
+  int rc = 0;
+  if (!r0 || !rk || !dv[0] || !dv[1] || !dv[2]) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+  dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_s, r0, NULL);
+  double share = (now_s() - t0) / (nj > 0 ? nj : 1);
+  for (int k = 0; k < D->nhyp; k++) {
+    dtHypothesis *h = &D->hyp[k];
+    h->score = 0;
+    h->chsens = calloc((size_t)D->nch, sizeof *h->chsens);
+    if (!keep[k]) continue;
+    int ok[DT_HYP_MAXPROBE] = {0};
+    for (int q = 0; q < nj; q++) {
+      if (owner[q] != k) continue;
+      int p = pidx[q];
+      h->nsim++;
+      h->wall += share;
+      if (jobs[q].rc || !yh[q]) continue;
+      dt_fit_chi2(D->rec, yh[q], 0, D->n_s, rk, NULL);
+      for (long i = 0; i < m; i++) dv[p][i] = rk[i] - r0[i];
+      ok[p] = 1;
+    }
+    double G[DT_HYP_MAXPROBE][DT_HYP_MAXPROBE] = {{0}}, b[DT_HYP_MAXPROBE] = {0};
+    for (int p = 0; p < h->nprobe; p++) {
+      if (!ok[p]) continue;
+      for (long i = 0; i < m; i++) b[p] += dv[p][i] * r0[i];
+      for (int q = 0; q <= p; q++) {
+        if (!ok[q]) continue;
+        double s = 0;
+        for (long i = 0; i < m; i++) s += dv[p][i] * dv[q][i];
+        G[p][q] = G[q][p] = s;
+      }
+    }
+    int best = -1;
+    if (h->probe_mode == 0) {
+      double bs = 0;
+      for (int p = 0; p < h->nprobe; p++) {
+        if (!ok[p] || !(G[p][p] > 0)) continue;
+        double beta = -b[p] / G[p][p], lin = b[p] * b[p] / G[p][p];
+        /* the reduction the probe itself achieved, and the linear
+         * extrapolation, trusted up to twice the probe */
+        double direct = -(2 * b[p] + G[p][p]);
+        h->beta[p] = beta;
+        double s = direct;
+        if (beta > 0) s = fmax(direct, lin * fmin(1.0, 2.0 / beta));
+        else if (direct <= 0) continue; /* the change would have to go the impossible way */
+        if (beta <= 0) h->beta[p] = 1.0;
+        if (s > bs) { bs = s; best = p; }
+      }
+      h->score = bs;
+      h->best_probe = best >= 0 ? best : 0;
+    } else {
+      /* joint: solve G beta = -b on the probes that ran (2x2 or 1x1) */
+      int idx[DT_HYP_MAXPROBE], nk = 0;
+      for (int p = 0; p < h->nprobe; p++)
+        if (ok[p] && G[p][p] > 0) idx[nk++] = p;
+      for (int p = 0; p < DT_HYP_MAXPROBE; p++) h->beta[p] = 0;
+      if (nk == 1) {
+        int p = idx[0];
+        h->beta[p] = -b[p] / G[p][p];
+        h->score = b[p] * b[p] / G[p][p];
+      } else if (nk >= 2) {
+        int p = idx[0], q = idx[1];
+        double det = G[p][p] * G[q][q] - G[p][q] * G[p][q];
+        if (det > 1e-12 * G[p][p] * G[q][q]) {
+          h->beta[p] = -(G[q][q] * b[p] - G[p][q] * b[q]) / det;
+          h->beta[q] = -(G[p][p] * b[q] - G[p][q] * b[p]) / det;
+          h->score = -(h->beta[p] * b[p] + h->beta[q] * b[q]);
+        } else {
+          h->beta[p] = -b[p] / G[p][p];
+          h->score = b[p] * b[p] / G[p][p];
+        }
+      }
+      for (int k = 0; k < nk; k++) h->score = fmax(h->score, -(2 * b[idx[k]] + G[idx[k]][idx[k]]));
+      best = nk > 0 ? idx[0] : -1;
+      h->best_probe = best >= 0 ? best : 0;
+    }
+    /* sensitivity of each channel to this change (chi2 units) */
+    if (best >= 0) {
+      double scale = h->probe_mode == 0 ? h->beta[best] : 1.0;
+      for (int c = 0; c < D->nch; c++) {
+        double s = 0;
+        for (long i = 0; i < D->n_s; i++) {
+          double v = 0;
+          if (h->probe_mode == 0) v = scale * dv[best][(size_t)c * (size_t)D->n_s + (size_t)i];
+          else
+            for (int p = 0; p < h->nprobe; p++)
+              if (ok[p]) v += h->beta[p] * dv[p][(size_t)c * (size_t)D->n_s + (size_t)i];
+          s += v * v;
+        }
+        if (h->chsens) h->chsens[c] = s;
+      }
+    }
+    if (!(h->score > 0)) h->score = 0;
+    dt_diag_hyp_init(h);
+  }
+done:
+  for (int q = 0; q < nj; q++) free(yh[q]);
+  free(yh);
+  free(jobs);
+  free(owner);
+  free(pidx);
+  free(keep);
+  free(r0);
+  free(rk);
+  for (int p = 0; p < DT_HYP_MAXPROBE; p++) free(dv[p]);
+  D->wall_screen = now_s() - t0;
+  return rc;
+}
+
+/* ------------------------------------------------------------ fitting hypotheses */
+
+/* Evaluate the fitted hypothesis over the whole record and on held-out data. */
+static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *par, const double *th,
+                            const double *yfit) {
+  h->nrmse_after = calloc((size_t)D->nch, sizeof *h->nrmse_after);
+  h->yhat_full = alloc_y(D->rec);
+  double *yv = D->val ? alloc_y(D->val) : NULL;
+  if (!h->nrmse_after || !h->yhat_full || (D->val && !yv)) goto fail;
+  int ok_full = 0, ok_val = 0;
+  if (D->uni) {
+    /* one run over data and validation times */
+    double *yu = alloc_y(D->uni);
+    if (!yu) goto fail;
+    dtSimJob j = {.doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->uni, .nrows = D->uni->n, .yhat = yu};
+    dt_sim_jobs(&j, 1, 1);
+    h->nsim++;
+    if (!j.rc) {
+      size_t nr = (size_t)D->n * (size_t)D->nch;
+      memcpy(h->yhat_full, yu, nr * sizeof *yu);
+      memcpy(yv, yu + nr, (size_t)D->val->n * (size_t)D->nch * sizeof *yu);
+      ok_full = ok_val = 1;
+    }
+    free(yu);
+  } else {
+    if (D->n_fit == D->n && yfit) {
+      memcpy(h->yhat_full, yfit, (size_t)D->n * (size_t)D->nch * sizeof *h->yhat_full);
+      ok_full = 1;
+    } else {
+      dtSimJob j = {.doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->rec, .nrows = D->n, .yhat = h->yhat_full};
+      dt_sim_jobs(&j, 1, 1);
+      h->nsim++;
+      ok_full = !j.rc;
+    }
+    if (D->val && ok_full) {
+      dtDoc *vd = val_doc(D, h->doc);
+      if (vd) {
+        dtSimJob j = {.doc = vd, .np = np, .par = par, .theta = th, .rec = D->val, .nrows = D->val->n, .yhat = yv};
+        dt_sim_jobs(&j, 1, 1);
+        h->nsim++;
+        ok_val = !j.rc;
+      }
+      dt_doc_free(vd);
+    }
+  }
+  if (!ok_full) {
+    snprintf(h->note, sizeof h->note, "the fitted model fails over the whole record");
+    goto fail;
+  }
+  dt_fit_nrmse(D->rec, h->yhat_full, 0, D->n, h->nrmse_after);
+  if (D->val) {
+    h->nrmse_val = calloc((size_t)D->val->nch, sizeof *h->nrmse_val);
+    if (ok_val) {
+      h->dchi2_val = D->chi2_val_nom - dt_fit_chi2(D->val, yv, 0, D->val->n, NULL, NULL);
+      if (h->nrmse_val) dt_fit_nrmse(D->val, yv, 0, D->val->n, h->nrmse_val);
+    } else {
+      h->dchi2_val = -HUGE_VAL;
+    }
+  } else {
+    h->dchi2_val = D->chi2_val_nom - dt_fit_chi2(D->rec, h->yhat_full, D->v0, D->v1, NULL, NULL);
+    h->nrmse_val = calloc((size_t)D->nch, sizeof *h->nrmse_val);
+    if (h->nrmse_val) dt_fit_nrmse(D->rec, h->yhat_full, D->v0, D->v1, h->nrmse_val);
+  }
+  /* the improvement holds out of sample: more than 2 per added parameter */
+  h->validated = h->dchi2_val > 2.0 * h->np;
+  h->fitted = 1;
+  free(yv);
+  return;
+fail:
+  free(yv);
+  free(h->yhat_full);
+  h->yhat_full = NULL;
+}
+
+/* Spline clearance: the objective has local minima along a curved valley
+ * in (backlash, alpha).  Profile it on the screening window: for a few
+ * alpha, one Gauss-Newton step in log(backlash) from two simulations, and
+ * start the fit from the best predicted point. */
+static void profile_alpha(Diag *D, dtHypothesis *h) {
+  static const double al[] = {0.05, 0.15, 0.35, 0.8};
+  enum { NA = sizeof al / sizeof al[0] };
+  const double f = 1.1;
+  double theta[2 * NA][DT_HYP_MAXP];
+  dtSimJob jobs[2 * NA];
+  double *yh[2 * NA];
+  long m = (long)D->nch * D->n_s;
+  double *r1 = malloc((size_t)m * sizeof *r1), *r2 = malloc((size_t)m * sizeof *r2);
+  for (int q = 0; q < 2 * NA; q++) {
+    memcpy(theta[q], h->init, sizeof theta[q]);
+    theta[q][0] = h->init[0] * (q % 2 ? f : 1.0);
+    theta[q][1] = al[q / 2];
+    yh[q] = malloc((size_t)m * sizeof **yh);
+    jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
+                         .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
+  }
+  if (r1 && r2) {
+    dt_sim_jobs(jobs, 2 * NA, 1);
+    h->nsim += 2 * NA;
+    double best = D->chi2_s_nom - h->score2, ba = h->init[0], bal = h->init[1];
+    for (int k = 0; k < NA; k++) {
+      if (jobs[2 * k].rc || jobs[2 * k + 1].rc || !yh[2 * k] || !yh[2 * k + 1]) continue;
+      double c1 = dt_fit_chi2(D->rec, yh[2 * k], 0, D->n_s, r1, NULL);
+      dt_fit_chi2(D->rec, yh[2 * k + 1], 0, D->n_s, r2, NULL);
+      double dr = 0, dd = 0;
+      for (long i = 0; i < m; i++) {
+        double d = r2[i] - r1[i];
+        dr += d * r1[i];
+        dd += d * d;
+      }
+      double beta = dd > 0 ? -dr / dd : 0, pred = c1 - (dd > 0 ? dr * dr / dd : 0);
+      if (beta > 8 || beta < -8) { /* outside the linear range: trust the simulated point only */
+        beta = 0;
+        pred = c1;
+      }
+      if (pred < best) {
+        best = pred;
+        ba = h->init[0] * pow(f, beta);
+        bal = al[k];
+      }
+    }
+    h->init[0] = ba;
+    h->init[1] = bal;
+  }
+  for (int q = 0; q < 2 * NA; q++) free(yh[q]);
+  free(r1);
+  free(r2);
+}
+
+static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
+  double t0 = now_s();
+  if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2 && strcmp(h->key[1], "alpha") == 0) profile_alpha(D, h);
+  int np = h->np + D->nfree;
+  dtFitParam *par = calloc((size_t)np, sizeof *par);
+  double *th = calloc((size_t)np, sizeof *th);
+  if (!par || !th) { free(par); free(th); snprintf(h->note, sizeof h->note, "out of memory"); return; }
+  for (int a = 0; a < h->np; a++) {
+    par[a] = h->par[a];
+    par[a].start = h->init[a];
+    if (par[a].tr == DT_TR_LOG || par[a].tr == DT_TR_ANGLE) par[a].ref = h->init[a];
+  }
+  for (int a = 0; a < D->nfree; a++) {
+    par[h->np + a] = D->freep[a];
+    par[h->np + a].start = D->free_theta[a];
+    if (par[h->np + a].tr == DT_TR_LOG || par[h->np + a].tr == DT_TR_ANGLE) par[h->np + a].ref = D->free_theta[a];
+  }
+  /* a 1 % step in the transformed parameters: well above the solver noise in the outputs */
+  dtFitOptions fo = {.i1 = D->n_fit, .nthreads = 1, .max_fev = max_fev, .fd_step = 1e-2, .ftol = 3e-5, .xtol = 1e-4};
+  dtFitResult res;
+  dtError err;
+  dt_error_clear(&err);
+  int rc = dt_fit_run(h->doc, D->rec, np, par, &fo, &res, &err);
+  h->nsim += res.nsim;
+  if (rc) {
+    char buf[600];
+    snprintf(h->note, sizeof h->note, "fit failed: %s", dt_error_format(&err, buf, sizeof buf));
+  } else {
+    for (int a = 0; a < h->np; a++) h->theta[a] = res.theta[a];
+    h->free_theta = calloc((size_t)D->nfree + 1, sizeof *h->free_theta);
+    for (int a = 0; a < D->nfree && h->free_theta; a++) h->free_theta[a] = res.theta[h->np + a];
+    h->chi2_fit = res.chi2;
+    h->bic_gain = (D->chi2_fit_nom - res.chi2) - h->np * log((double)res.nobs);
+    for (int a = 0; a < np; a++) th[a] = res.theta[a];
+    evaluate_fitted(D, h, np, par, th, res.yhat);
+    h->accepted = h->fitted && h->bic_gain >= BIC_THRESHOLD && h->validated;
+  }
+  free(th);
+  free(par);
+  dt_fit_result_free(&res);
+  h->wall += now_s() - t0;
+}
+
+typedef struct {
+  Diag *D;
+  int max_fev;
+} FitCtx;
+
+static void *fit_worker(void *arg) {
+  FitCtx *fc = arg;
+  Diag *D = fc->D;
+  for (;;) {
+    pthread_mutex_lock(&D->lock);
+    int k = D->next_fit < D->nfit_list ? D->fit_list[D->next_fit++] : -1;
+    double elapsed = now_s() - D->t0;
+    pthread_mutex_unlock(&D->lock);
+    if (k < 0) break;
+    dtHypothesis *h = &D->hyp[k];
+    /* the cost of a fit: about max_fev + njev * p simulations of the fit
+     * window, and one over the whole record (and validation) */
+    double t_fit = sim_cost(D, D->rec->t[D->n_fit - 1]), t_end = D->wall_nominal;
+    int mf = fc->max_fev;
+    double left = D->o.budget_s - elapsed;
+    while (mf > 5 && (double)(mf + (mf / 2) * h->np) * t_fit + t_end > left) mf--;
+    if ((double)(mf + (mf / 2) * h->np) * t_fit + t_end > left) {
+      snprintf(h->note, sizeof h->note, "not fitted: time budget");
+      continue;
+    }
+    fit_one(D, h, mf);
+    LOG(D, "fitted %-60s BIC gain %10.1f  held-out dchi2 %10.1f  (%ld simulations, %.1f s)\n", h->label,
+        h->bic_gain, h->dchi2_val, h->nsim, h->wall);
+  }
+  return NULL;
+}
+
+/* Refinement of the best screened candidates on the screening window: the
+ * chi2 reduction achieved at their start values (the linear extrapolation
+ * of the screening can be far off for kinks). */
+static void refine(Diag *D, int *ord, int nord) {
+  double t0 = now_s();
+  enum { MAXTR = 64 };
+  int owner[MAXTR];
+  double theta[MAXTR][DT_HYP_MAXP];
+  int nt = 0;
+  for (int a = 0; a < nord; a++) {
+    dtHypothesis *h = &D->hyp[ord[a]];
+    if (nt >= MAXTR) break;
+    owner[nt] = ord[a];
+    memcpy(theta[nt], h->init, sizeof theta[nt]);
+    nt++;
+  }
+  dtSimJob jobs[MAXTR];
+  double *yh[MAXTR];
+  for (int q = 0; q < nt; q++) {
+    dtHypothesis *h = &D->hyp[owner[q]];
+    yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
+    jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
+                         .nrows = D->n_s, .yhat = yh[q]};
+    if (!yh[q]) jobs[q].nrows = 0;
+  }
+  LOG(D, "refining %d candidates with %d simulations\n", nord, nt);
+  dt_sim_jobs(jobs, nt, D->o.nthreads);
+  double share = (now_s() - t0) / (nt > 0 ? nt : 1);
+  for (int a = 0; a < nord; a++) D->hyp[ord[a]].score2 = -HUGE_VAL;
+  for (int q = 0; q < nt; q++) {
+    dtHypothesis *h = &D->hyp[owner[q]];
+    h->nsim++;
+    h->wall += share;
+    if (jobs[q].rc || !yh[q]) continue;
+    double red = D->chi2_s_nom - dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+    if (red > h->score2) {
+      h->score2 = red;
+      memcpy(h->init, theta[q], sizeof h->init);
+    }
+  }
+  for (int q = 0; q < nt; q++) free(yh[q]);
+  D->nsim_refine = nt;
+  D->wall_refine = now_s() - t0;
+}
+
+static void fit_hypotheses(Diag *D) {
+  double t0 = now_s();
+  /* rank by screening score */
+  int *ord = malloc((size_t)D->nhyp * sizeof *ord + 1);
+  if (!ord) return;
+  for (int k = 0; k < D->nhyp; k++) {
+    ord[k] = k;
+    D->hyp[k].score2 = -1;
+  }
+  for (int a = 0; a < D->nhyp; a++)
+    for (int b = a + 1; b < D->nhyp; b++)
+      if (D->hyp[ord[b]].score > D->hyp[ord[a]].score) { int t = ord[a]; ord[a] = ord[b]; ord[b] = t; }
+  /* candidates whose screening gain could reach the threshold, the best
+   * 2 x max_fits of them refined */
+  int nref = 0;
+  double top = D->nhyp > 0 ? D->hyp[ord[0]].score : 0;
+  while (nref < D->nhyp && nref < 2 * D->o.max_fits && nref < 8 && D->hyp[ord[nref]].score >= 0.5 * BIC_THRESHOLD &&
+         D->hyp[ord[nref]].score >= 1e-3 * top)
+    nref++;
+  if (nref > 0) refine(D, ord, nref);
+  for (int a = 0; a < nref; a++)
+    for (int b = a + 1; b < nref; b++)
+      if (D->hyp[ord[b]].score2 > D->hyp[ord[a]].score2) { int t = ord[a]; ord[a] = ord[b]; ord[b] = t; }
+  D->fit_list = malloc((size_t)D->nhyp * sizeof *D->fit_list + 1);
+  D->nfit_list = 0;
+  if (!D->fit_list) { free(ord); return; }
+  for (int a = 0; a < nref && D->nfit_list < D->o.max_fits; a++) {
+    dtHypothesis *h = &D->hyp[ord[a]];
+    if (!(h->score2 > 0.5 * BIC_THRESHOLD)) break;
+    D->fit_list[D->nfit_list++] = ord[a];
+  }
+  for (int a = D->nfit_list; a < nref; a++)
+    if (!D->hyp[ord[a]].note[0]) snprintf(D->hyp[ord[a]].note, sizeof D->hyp[0].note, "not fitted: ranked below the fitted ones");
+  free(ord);
+  D->next_fit = 0;
+  pthread_mutex_init(&D->lock, NULL);
+  int nt = D->o.nthreads < D->nfit_list ? D->o.nthreads : D->nfit_list;
+  if (nt > 8) nt = 8;
+  FitCtx fc = {.D = D, .max_fev = 12};
+  pthread_t th[8];
+  int started = 0;
+  for (int i = 1; i < nt; i++)
+    if (pthread_create(&th[started], NULL, fit_worker, &fc) == 0) started++;
+  if (D->nfit_list > 0) fit_worker(&fc);
+  for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
+  pthread_mutex_destroy(&D->lock);
+  long s = 0;
+  for (int k = 0; k < D->nhyp; k++) {
+    s += D->hyp[k].nsim;
+    if (D->hyp[k].fitted) D->nfit++;
+  }
+  /* the probes and refinements are in the hypotheses' counts too */
+  D->nsim_total += s - D->nsim_screen;
+  D->wall_fits = now_s() - t0 - D->wall_refine;
+}
+
+/* Ranked order: accepted first, then fitted by BIC gain, then by score. */
+static void rank(Diag *D) {
+  D->order = malloc((size_t)D->nhyp * sizeof *D->order + 1);
+  if (!D->order) return;
+  for (int k = 0; k < D->nhyp; k++) D->order[k] = k;
+  for (int a = 0; a < D->nhyp; a++)
+    for (int b = a + 1; b < D->nhyp; b++) {
+      const dtHypothesis *x = &D->hyp[D->order[a]], *y = &D->hyp[D->order[b]];
+      int better;
+      if (y->accepted != x->accepted) better = y->accepted;
+      else if (y->fitted != x->fitted) better = y->fitted;
+      else if (x->fitted) better = y->bic_gain > x->bic_gain;
+      else better = y->score > x->score;
+      if (better) { int t = D->order[a]; D->order[a] = D->order[b]; D->order[b] = t; }
+    }
+  D->verdict = (D->nhyp > 0 && D->hyp[D->order[0]].accepted) ? D->order[0] : -1;
+}
+
+/* ------------------------------------------------------------ outputs */
+
+static void json_channels(cJSON *obj, const char *key, const dtRecording *r, const double *v) {
+  cJSON *o = cJSON_AddObjectToObject(obj, key);
+  for (int c = 0; c < r->nch; c++) {
+    if (v && isfinite(v[c])) cJSON_AddNumberToObject(o, r->name[c], v[c]);
+    else cJSON_AddNullToObject(o, r->name[c]);
+  }
+}
+
+static void add_num(cJSON *o, const char *k, double v) {
+  if (isfinite(v)) cJSON_AddNumberToObject(o, k, v);
+  else cJSON_AddNullToObject(o, k);
+}
+
+static int write_json(const Diag *D, dtError *err) {
+  cJSON *j = cJSON_CreateObject();
+  const dtRecording *r = D->rec;
+  cJSON_AddStringToObject(j, "data", D->o.data_path);
+  cJSON_AddStringToObject(j, "model", D->o.model_path ? D->o.model_path : "");
+  if (D->o.validate_path) cJSON_AddStringToObject(j, "validate", D->o.validate_path);
+  else cJSON_AddNullToObject(j, "validate");
+  json_channels(j, "noise_rms", r, r->sigma);
+  cJSON *fb = cJSON_AddObjectToObject(j, "fit_before");
+  json_channels(fb, "nrmse", r, D->nrmse_nom);
+  add_num(fb, "loglik", dt_fit_loglik(r, 0, D->n, D->chi2_full_nom));
+  add_num(fb, "loglik_fit_window", dt_fit_loglik(r, 0, D->n_fit, D->chi2_fit_nom));
+  int noff = dt_fit_noffset(r), k0 = noff + D->nfree;
+  add_num(fb, "bic", k0 * log((double)D->n * r->nch) - 2 * dt_fit_loglik(r, 0, D->n, D->chi2_full_nom));
+  cJSON *rt = cJSON_AddObjectToObject(j, "residual_test");
+  cJSON_AddBoolToObject(rt, "noise_only", D->noise_only);
+  cJSON *rc = cJSON_AddObjectToObject(rt, "channels");
+  for (int c = 0; c < r->nch && D->ct; c++) {
+    cJSON *o = cJSON_AddObjectToObject(rc, r->name[c]);
+    add_num(o, "level", D->ct[c].level);
+    add_num(o, "ljung_box_p", D->ct[c].lb_p);
+    add_num(o, "lag1_autocorrelation", D->ct[c].lag1);
+  }
+  cJSON *hs = cJSON_AddArrayToObject(j, "hypotheses");
+  for (int a = 0; a < D->nhyp && D->order; a++) {
+    const dtHypothesis *h = &D->hyp[D->order[a]];
+    if (!h->fitted) continue;
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "element", h->element);
+    cJSON_AddStringToObject(o, "effect", dt_effect_name(h->effect));
+    cJSON *p = cJSON_AddObjectToObject(o, "params");
+    for (int k = 0; k < h->np; k++) add_num(p, h->key[k], dt_diag_reported(h, k));
+    json_channels(o, "nrmse_after", r, h->nrmse_after);
+    add_num(o, "bic_gain", h->bic_gain);
+    cJSON_AddBoolToObject(o, "validated", h->validated);
+    cJSON_AddBoolToObject(o, "accepted", h->accepted);
+    cJSON_AddStringToObject(o, "label", h->label);
+    cJSON *fp = cJSON_AddObjectToObject(o, "fitted_paths");
+    for (int k = 0; k < h->np; k++) add_num(fp, h->par[k].path, dt_fit_report_value(&h->par[k], h->theta[k]));
+    add_num(o, "heldout_dchi2", h->dchi2_val);
+    if (h->nrmse_val) json_channels(o, "nrmse_heldout", D->val ? D->val : r, h->nrmse_val);
+    add_num(o, "screening_score", h->score);
+    cJSON_AddNumberToObject(o, "simulations", (double)h->nsim);
+    add_num(o, "wall_s", h->wall);
+    cJSON_AddItemToArray(hs, o);
+  }
+  cJSON *v = cJSON_AddObjectToObject(j, "verdict");
+  if (D->verdict >= 0) {
+    cJSON_AddStringToObject(v, "element", D->hyp[D->verdict].element);
+    cJSON_AddStringToObject(v, "effect", dt_effect_name(D->hyp[D->verdict].effect));
+  } else {
+    cJSON_AddNullToObject(v, "element");
+    cJSON_AddStringToObject(v, "effect", "none");
+  }
+  cJSON_AddStringToObject(j, "augmented_model", D->aug_path);
+  /* localisation evidence */
+  cJSON *lo = cJSON_AddObjectToObject(j, "localisation");
+  cJSON *tw = cJSON_AddArrayToObject(lo, "time");
+  for (int w = 0; w < D->nwin; w++) {
+    cJSON *o = cJSON_CreateObject();
+    long a = D->n * w / D->nwin, b = D->n * (w + 1) / D->nwin;
+    add_num(o, "t0", r->t[a]);
+    add_num(o, "t1", r->t[b - 1]);
+    add_num(o, "rms_over_sigma", D->win_ratio[w]);
+    add_num(o, "rms_over_sigma_after", D->win_after[w]);
+    cJSON_AddItemToArray(tw, o);
+  }
+  cJSON *fq = cJSON_AddArrayToObject(lo, "frequency");
+  for (int q = 0; q < D->npeak; q++) {
+    cJSON *o = cJSON_CreateObject();
+    add_num(o, "freq", D->peaks[q].f);
+    add_num(o, "power_over_noise", D->peaks[q].power);
+    cJSON_AddStringToObject(o, "match", D->peaks[q].match);
+    cJSON_AddItemToArray(fq, o);
+  }
+  cJSON *st = cJSON_AddArrayToObject(lo, "state");
+  for (int s = 0; s < D->nsev; s++) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "element", D->sev[s].element);
+    cJSON_AddNumberToObject(o, "torque_reversals", D->sev[s].ntrev);
+    add_num(o, "residual_after_torque_reversals", D->sev[s].trev);
+    cJSON_AddNumberToObject(o, "relative_speed_reversals", D->sev[s].nwrev);
+    add_num(o, "residual_after_speed_reversals", D->sev[s].wrev);
+    add_num(o, "residual_vs_mesh_angle", D->sev[s].mesh_r2);
+    cJSON_AddItemToArray(st, o);
+  }
+  /* network: best screening score per element and its per-channel sensitivity */
+  cJSON *nw = cJSON_AddArrayToObject(lo, "network");
+  char (*seen)[128] = calloc((size_t)D->nhyp + 1, sizeof *seen);
+  int nseen = 0;
+  for (int pass = 0; seen && pass < D->nhyp; pass++) {
+    int best = -1;
+    for (int k = 0; k < D->nhyp; k++) {
+      int dup = 0;
+      for (int s = 0; s < nseen; s++) if (strcmp(seen[s], D->hyp[k].element) == 0) dup = 1;
+      if (dup) continue;
+      if (best < 0 || D->hyp[k].score > D->hyp[best].score) best = k;
+    }
+    if (best < 0) break;
+    snprintf(seen[nseen++], 128, "%s", D->hyp[best].element);
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "element", D->hyp[best].element);
+    add_num(o, "score", D->hyp[best].score);
+    cJSON_AddStringToObject(o, "best_effect", dt_effect_name(D->hyp[best].effect));
+    json_channels(o, "channel_sensitivity", r, D->hyp[best].chsens);
+    cJSON_AddItemToArray(nw, o);
+  }
+  free(seen);
+  cJSON *sc = cJSON_AddArrayToObject(j, "screening");
+  for (int a = 0; a < D->nhyp && D->order; a++) {
+    const dtHypothesis *h = &D->hyp[D->order[a]];
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "effect", dt_effect_name(h->effect));
+    cJSON_AddStringToObject(o, "element", h->element);
+    cJSON_AddStringToObject(o, "label", h->label);
+    add_num(o, "score", h->score);
+    cJSON_AddBoolToObject(o, "fitted", h->fitted);
+    if (h->note[0]) cJSON_AddStringToObject(o, "note", h->note);
+    cJSON_AddItemToArray(sc, o);
+  }
+  cJSON *ti = cJSON_AddObjectToObject(j, "timing");
+  add_num(ti, "total_s", now_s() - D->t0);
+  add_num(ti, "nominal_simulation_s", D->wall_nominal);
+  add_num(ti, "screening_s", D->wall_screen);
+  cJSON_AddNumberToObject(ti, "screening_simulations", (double)D->nsim_screen);
+  add_num(ti, "refinement_s", D->wall_refine);
+  cJSON_AddNumberToObject(ti, "refinement_simulations", (double)D->nsim_refine);
+  add_num(ti, "fits_s", D->wall_fits);
+  cJSON_AddNumberToObject(ti, "hypotheses_fitted", D->nfit);
+  cJSON_AddNumberToObject(ti, "simulations", (double)D->nsim_total);
+  cJSON *win = cJSON_AddObjectToObject(j, "windows");
+  cJSON *fw = cJSON_AddArrayToObject(win, "fit");
+  cJSON_AddItemToArray(fw, cJSON_CreateNumber(r->t[0]));
+  cJSON_AddItemToArray(fw, cJSON_CreateNumber(r->t[D->n_fit - 1]));
+  if (D->val) cJSON_AddStringToObject(win, "heldout", D->o.validate_path);
+  else {
+    cJSON *hw = cJSON_AddArrayToObject(win, "heldout");
+    cJSON_AddItemToArray(hw, cJSON_CreateNumber(r->t[D->v0]));
+    cJSON_AddItemToArray(hw, cJSON_CreateNumber(r->t[D->v1 - 1]));
+  }
+  char *s = cJSON_Print(j);
+  cJSON_Delete(j);
+  int rcw = 0;
+  FILE *f = s ? fopen(D->o.json_path, "w") : NULL;
+  if (!f || fputs(s, f) < 0 || fputc('\n', f) == EOF) rcw = 1;
+  if (f && fclose(f)) rcw = 1;
+  free(s);
+  if (rcw) return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s'", D->o.json_path);
+  return 0;
+}
+
+static void print_summary(const Diag *D) {
+  FILE *o = D->o.out;
+  if (!o) return;
+  const dtRecording *r = D->rec;
+  fprintf(o, "dtsim diagnose: %s vs %s: %d channels x %ld rows (t = %g .. %g s)\n",
+          D->o.model_path ? D->o.model_path : "model", D->o.data_path, r->nch, D->n, r->t[0], r->t[D->n - 1]);
+  fprintf(o, "fit window t = %g .. %g s; held out: %s\n", r->t[0], r->t[D->n_fit - 1],
+          D->val ? D->o.validate_path : "the last part of the record");
+  fprintf(o, "\n%-22s %10s %10s %10s %12s\n", "channel", "sigma", "NRMSE", "rms/sigma", "Ljung-Box p");
+  for (int c = 0; c < r->nch; c++)
+    fprintf(o, "%-22s %10.4g %10.4f %10.3f %12.3g\n", r->name[c], r->sigma[c], D->nrmse_nom[c],
+            D->ct ? D->ct[c].level : NAN, D->ct ? D->ct[c].lb_p : NAN);
+  if (D->noise_only) fprintf(o, "\nthe residual is at the noise level and white: nothing to explain\n");
+  if (D->npeak) {
+    fprintf(o, "\nresidual spectrum peaks:\n");
+    for (int q = 0; q < D->npeak; q++)
+      fprintf(o, "  %9.3f Hz  %10.1f x noise floor  %s\n", D->peaks[q].f, D->peaks[q].power, D->peaks[q].match);
+  }
+  if (D->nhyp && D->order) {
+    fprintf(o, "\n%-4s %-70s %12s %12s %9s %8s %7s\n", "rank", "hypothesis", "BIC gain", "held-out", "accepted",
+            "sims", "time s");
+    int shown = 0;
+    for (int a = 0; a < D->nhyp && shown < 12; a++) {
+      const dtHypothesis *h = &D->hyp[D->order[a]];
+      if (!h->fitted) continue;
+      char lab[200];
+      snprintf(lab, sizeof lab, "%.199s", h->label);
+      fprintf(o, "%-4d %-70s %12.1f %12.1f %9s %8ld %7.1f\n", shown + 1, lab, h->bic_gain, h->dchi2_val,
+              h->accepted ? "yes" : (h->validated ? "no (BIC)" : "no"), h->nsim, h->wall);
+      fprintf(o, "     params:");
+      for (int k = 0; k < h->np; k++) fprintf(o, " %s=%.5g", h->key[k], dt_diag_reported(h, k));
+      fprintf(o, "   NRMSE after:");
+      for (int c = 0; c < r->nch && h->nrmse_after; c++) fprintf(o, " %s %.4f", r->name[c], h->nrmse_after[c]);
+      fprintf(o, "\n");
+      shown++;
+    }
+    fprintf(o, "\nscreening (linearised chi2 reduction), best 8:\n");
+    int *ord = malloc((size_t)D->nhyp * sizeof *ord + 1);
+    if (ord) {
+      for (int k = 0; k < D->nhyp; k++) ord[k] = k;
+      for (int a = 0; a < D->nhyp; a++)
+        for (int b = a + 1; b < D->nhyp; b++)
+          if (D->hyp[ord[b]].score > D->hyp[ord[a]].score) { int t = ord[a]; ord[a] = ord[b]; ord[b] = t; }
+      for (int a = 0; a < D->nhyp && a < 8; a++)
+        fprintf(o, "  %12.1f  %s%s%s\n", D->hyp[ord[a]].score, D->hyp[ord[a]].label,
+                D->hyp[ord[a]].note[0] ? "  -- " : "", D->hyp[ord[a]].note);
+      free(ord);
+    }
+  }
+  if (D->verdict >= 0) {
+    const dtHypothesis *h = &D->hyp[D->verdict];
+    fprintf(o, "\nverdict: %s at %s (BIC gain %.1f, held-out chi2 drop %.1f)\n", dt_effect_name(h->effect),
+            h->element, h->bic_gain, h->dchi2_val);
+  } else {
+    fprintf(o, "\nverdict: none\n");
+  }
+  fprintf(o, "augmented model: %s\n", D->aug_path);
+  fprintf(o, "time: %.1f s (nominal simulation %.2f s, screening %.1f s with %ld simulations, refinement %.1f s "
+          "with %ld, fits %.1f s); %ld simulations\n",
+          now_s() - D->t0, D->wall_nominal, D->wall_screen, D->nsim_screen, D->wall_refine, D->nsim_refine,
+          D->wall_fits, D->nsim_total);
+}
+
+static int write_augmented(Diag *D, dtError *err) {
+  const dtDoc *src = D->verdict >= 0 ? D->hyp[D->verdict].doc : D->base;
+  dtDoc *d = dt_doc_clone(src);
+  if (!d) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  int rc = 0;
+  if (D->verdict >= 0) {
+    const dtHypothesis *h = &D->hyp[D->verdict];
+    for (int k = 0; k < h->np && !rc; k++)
+      rc = dt_doc_set_number(d, h->par[k].path, dt_fit_report_value(&h->par[k], h->theta[k]), 0, err);
+    for (int k = 0; k < D->nfree && !rc && h->free_theta; k++)
+      rc = dt_doc_set_number(d, D->freep[k].path, dt_fit_report_value(&D->freep[k], h->free_theta[k]), 0, err);
+  }
+  if (!rc) rc = dt_fit_write_doc(d, D->aug_path, err);
+  if (rc && err && err->code != DT_ERR_MEMORY) err->code = DT_ERR_IO;
+  dt_doc_free(d);
+  return rc;
+}
+
+static void augmented_name(Diag *D) {
+  if (D->o.augmented_path) {
+    snprintf(D->aug_path, sizeof D->aug_path, "%s", D->o.augmented_path);
+    return;
+  }
+  const char *m = D->o.model_path ? D->o.model_path : "model.yaml";
+  const char *base = strrchr(m, '/');
+  base = base ? base + 1 : m;
+  size_t len = strlen(base);
+  const char *dot = strrchr(base, '.');
+  if (dot && (strcmp(dot, ".yaml") == 0 || strcmp(dot, ".yml") == 0)) len = (size_t)(dot - base);
+  char dir[PATH_MAX] = ".";
+  if (D->o.json_path) {
+    snprintf(dir, sizeof dir, "%s", D->o.json_path);
+    char *s = strrchr(dir, '/');
+    if (s) *(s == dir ? s + 1 : s) = '\0';
+    else snprintf(dir, sizeof dir, ".");
+  }
+  if (strcmp(dir, ".") == 0) snprintf(D->aug_path, sizeof D->aug_path, "%.*s.diagnosed.yaml", (int)len, base);
+  else snprintf(D->aug_path, sizeof D->aug_path, "%s/%.*s.diagnosed.yaml", dir, (int)len, base);
+}
+
+/* ------------------------------------------------------------ main */
+
+static void diag_free(Diag *D) {
+  for (int k = 0; k < D->nhyp; k++) dt_diag_hyp_free(&D->hyp[k]);
+  free(D->hyp);
+  free(D->order);
+  free(D->fit_list);
+  nominal_free(&D->nom);
+  dt_doc_free(D->base);
+  dt_model_free(D->model);
+  dt_recording_free(D->rec);
+  dt_recording_free(D->val);
+  free(D->freep);
+  free(D->free_theta);
+  free(D->yhat_nom);
+  free(D->yhat_val_nom);
+  free(D->nrmse_nom);
+  free(D->nrmse_val_nom);
+  free(D->ct);
+  free(D->win_t);
+  free(D->win_ratio);
+  free(D->win_after);
+  free(D->sev);
+  union_free(D->uni);
+}
+
+int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
+  Diag Dd, *D = &Dd;
+  memset(D, 0, sizeof *D);
+  D->o = *opt;
+  D->t0 = now_s();
+  D->verdict = -1;
+  if (D->o.nthreads <= 0) D->o.nthreads = 2;
+  if (D->o.budget_s <= 0) D->o.budget_s = 45;
+  if (D->o.max_fits <= 0) D->o.max_fits = 3;
+  if (!(D->o.holdout > 0 && D->o.holdout < 0.9)) D->o.holdout = 0.25;
+  int rc = 0;
+  D->base = dt_doc_clone(doc);
+  if (!D->base) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+  D->model = dt_model_compile(D->base, err);
+  if (!D->model) { rc = err && err->code ? err->code : DT_ERR_INPUT; goto done; }
+  D->rec = dt_recording_load(D->o.data_path, D->model, D->base, 64, err);
+  if (!D->rec) { rc = err && err->code ? err->code : DT_ERR_INPUT; goto done; }
+  if (D->rec->note[0]) LOG(D, "%s: %s\n", D->o.data_path, D->rec->note);
+  D->n = D->rec->n;
+  D->nch = D->rec->nch;
+  if (D->o.validate_path) {
+    D->val = dt_recording_load(D->o.validate_path, D->model, D->base, 32, err);
+    if (!D->val) { rc = err && err->code ? err->code : DT_ERR_INPUT; goto done; }
+    if (D->val->note[0]) LOG(D, "%s: %s\n", D->o.validate_path, D->val->note);
+    char dreal[PATH_MAX], vreal[PATH_MAX];
+    if (realpath(D->o.data_path, dreal) && realpath(D->o.validate_path, vreal)) {
+      snprintf(D->swap_from, sizeof D->swap_from, "%s", dreal);
+      snprintf(D->swap_to, sizeof D->swap_to, "%s", vreal);
+      /* only when a table load of the model reads the data file */
+      dtDoc *probe = dt_doc_clone(D->base);
+      D->swap = probe && swap_tables(probe->root, D->base->dir ? D->base->dir : ".", D->swap_from, D->swap_to) > 0;
+      dt_doc_free(probe);
+    }
+    D->n_fit = D->n;
+    if (!D->swap) D->uni = union_times(D->rec, D->val);
+  } else {
+    D->n_fit = (long)floor((1 - D->o.holdout) * (double)D->n);
+    D->v0 = D->n_fit;
+    D->v1 = D->n;
+  }
+  if (D->n_fit < 48 || (!D->val && D->n - D->n_fit < 16)) {
+    rc = dt_error_set(err, DT_ERR_INPUT, D->o.data_path, 0, 0, NULL,
+                      "recording too short to diagnose: %ld rows", D->n);
+    goto done;
+  }
+  /* screening window: the first 30 % of the fit window (at least 200 rows) */
+  D->n_s = (long)(0.3 * (double)D->n_fit);
+  if (D->n_s < 200) D->n_s = D->n_fit < 200 ? D->n_fit : 200;
+  augmented_name(D);
+  /* outputs must be writable before a minute is spent */
+  {
+    const char *outs[2] = {D->aug_path, D->o.json_path};
+    for (int k = 0; k < 2; k++) {
+      if (!outs[k]) continue;
+      char dir[PATH_MAX];
+      snprintf(dir, sizeof dir, "%s", outs[k]);
+      char *sl = strrchr(dir, '/');
+      if (sl) *(sl == dir ? sl + 1 : sl) = '\0';
+      else snprintf(dir, sizeof dir, ".");
+      if (access(dir, W_OK) != 0) {
+        rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': directory '%s' does not exist or is not writable", outs[k], dir);
+        goto done;
+      }
+    }
+  }
+  D->yhat_nom = alloc_y(D->rec);
+  D->nrmse_nom = calloc((size_t)D->nch, sizeof *D->nrmse_nom);
+  if (D->val) D->yhat_val_nom = alloc_y(D->val);
+  if (!D->yhat_nom || !D->nrmse_nom || (D->val && !D->yhat_val_nom)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+  /* user-free parameters: fitted in the nominal model first */
+  if (D->o.nfree > 0) {
+    D->nfree = D->o.nfree;
+    D->freep = calloc((size_t)D->nfree, sizeof *D->freep);
+    D->free_theta = calloc((size_t)D->nfree, sizeof *D->free_theta);
+    if (!D->freep || !D->free_theta) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    for (int k = 0; k < D->nfree; k++) {
+      double v;
+      if ((rc = dt_doc_get_number(D->base, D->o.free_paths[k], &v, err))) goto done;
+      if ((rc = dt_fit_param_init(&D->freep[k], D->o.free_paths[k], v, NULL, NULL, err))) goto done;
+    }
+    dtFitOptions fo = {.i1 = D->n_fit, .nthreads = D->o.nthreads, .max_fev = 20};
+    dtFitResult fr;
+    LOG(D, "fitting the free parameters in the nominal model\n");
+    if ((rc = dt_fit_run(D->base, D->rec, D->nfree, D->freep, &fo, &fr, err))) goto done;
+    D->nsim_total += fr.nsim;
+    for (int k = 0; k < D->nfree; k++) {
+      D->free_theta[k] = fr.theta[k];
+      dt_doc_set_number(D->base, D->freep[k].path, fr.theta[k], 0, NULL);
+    }
+    dt_fit_result_free(&fr);
+  }
+  LOG(D, "nominal simulation (%ld rows)\n", D->n);
+  if ((rc = run_nominal(D, err))) {
+    if (rc == DT_ERR_SOLVER && err) {
+      char msg[sizeof err->msg];
+      snprintf(msg, sizeof msg, "the model fails to simulate: %.990s", err->msg);
+      snprintf(err->msg, sizeof err->msg, "%s", msg);
+    }
+    goto done;
+  }
+  D->chi2_full_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n, NULL, NULL);
+  D->chi2_fit_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_fit, NULL, NULL);
+  D->chi2_s_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_s, NULL, NULL);
+  dt_fit_nrmse(D->rec, D->yhat_nom, 0, D->n, D->nrmse_nom);
+  if (D->val && D->uni) {
+    D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
+  } else if (D->val) {
+    dtDoc *vd = val_doc(D, D->base);
+    if (!vd) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    dtSimJob j = {.doc = vd, .rec = D->val, .nrows = D->val->n, .yhat = D->yhat_val_nom};
+    dt_sim_jobs(&j, 1, 1);
+    D->nsim_total++;
+    dt_doc_free(vd);
+    if (j.rc) {
+      if (err) *err = j.err;
+      rc = j.rc;
+      goto done;
+    }
+    D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
+  } else {
+    D->chi2_val_nom = dt_fit_chi2(D->rec, D->yhat_nom, D->v0, D->v1, NULL, NULL);
+  }
+  channel_tests(D);
+  spectral_peaks(D);
+  time_windows(D);
+  state_evidence(D);
+  if (!D->noise_only) {
+    int nh = dt_diag_candidates(&D->nom, &D->hyp, err);
+    if (nh < 0) { rc = -nh; goto done; }
+    D->nhyp = nh;
+    if ((rc = screen(D, err))) goto done;
+    fit_hypotheses(D);
+  }
+  rank(D);
+  /* time windows after the change */
+  if (D->verdict >= 0 && D->hyp[D->verdict].yhat_full) {
+    double *e = row_energy(D, D->hyp[D->verdict].yhat_full);
+    for (int w = 0; e && w < D->nwin; w++) {
+      long a = D->n * w / D->nwin, b = D->n * (w + 1) / D->nwin;
+      double s = 0;
+      for (long i = a; i < b; i++) s += e[i];
+      D->win_after[w] = sqrt(s / (double)(b - a) / D->nch);
+    }
+    free(e);
+  }
+  if ((rc = write_augmented(D, err))) goto done;
+  if (D->o.report_dir) {
+    mkdir(D->o.report_dir, 0777);
+    const dtHypothesis *vh = D->verdict >= 0 ? &D->hyp[D->verdict] : NULL;
+    const char *sel = vh ? vh->element : NULL;
+    const double *sT = NULL;
+    for (int k = 0; sel && k < D->nom.nelem; k++)
+      if (strcmp(D->nom.ename[k], sel) == 0) sT = D->nom.T[k];
+    if (!sT && D->nom.nelem > 0) {
+      /* the element with the strongest screening evidence */
+      double bs = -1;
+      for (int k = 0; k < D->nhyp; k++)
+        for (int e = 0; e < D->nom.nelem; e++)
+          if (strcmp(D->nom.ename[e], D->hyp[k].element) == 0 && D->nom.T[e] && D->hyp[k].score > bs) {
+            bs = D->hyp[k].score;
+            sT = D->nom.T[e];
+            sel = D->nom.ename[e];
+          }
+    }
+    dtDiagPlotData pd = {.rec = D->rec, .yhat_nom = D->yhat_nom, .yhat_aug = vh ? vh->yhat_full : NULL,
+                         .aug_label = vh ? vh->label : NULL, .win_t = D->win_t, .win_ratio = D->win_ratio,
+                         .win_ratio_after = D->win_after, .nwin = D->nwin, .state_element = sT ? sel : NULL,
+                         .state_T = sT};
+    dtError perr;
+    dt_error_clear(&perr);
+    if (dt_diag_plots(D->o.report_dir, &pd, &perr)) {
+      rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "report: %s", perr.msg);
+      goto done;
+    }
+  }
+  if (D->o.json_path && (rc = write_json(D, err))) goto done;
+  print_summary(D);
+done:
+  diag_free(D);
+  return rc;
+}

@@ -1,0 +1,163 @@
+/* dtsim: diagnosis of a model against a recording.
+ *
+ * 1. Simulate the nominal model at the recorded times (with extra sensors on
+ *    every element and inertia for the localisation), weighted residuals per
+ *    channel (dt_fit.h: noise sigma from the data, speed offsets profiled).
+ * 2. Is it just noise?  Level rms(r)/sigma and whiteness (Ljung-Box, 20
+ *    lags) per channel: if every channel is at the noise level and white,
+ *    the verdict is `none` and no hypothesis is fitted.
+ * 3. Localisation: in time (windows whose residual exceeds the noise), in
+ *    frequency (Welch spectrum of the weighted residual against the noise
+ *    floor, peaks matched to load harmonics, shaft orders and mesh
+ *    frequencies), in state (residual energy just after torque reversals and
+ *    relative-speed reversals of each element, residual explained by the
+ *    mesh angle), and in the network (how much of the residual a small change
+ *    at each element can explain: the screening scores below, per element
+ *    and channel).
+ * 4. Hypotheses: a catalogue of (place, effect) candidates generated from
+ *    the model tree: spline_clearance (every spline), mesh_backlash and
+ *    mesh_stiffness_variation (meshes without them), coulomb_friction (every
+ *    inertia to ground, across every shaft/spline/damper), missing_compliance
+ *    (rigid splines), excitation_harmonic (every load at the residual's
+ *    spectral peaks) and recalibrate (c, k, k_tooth, torque of each element).
+ *    Screening (a score test): each candidate is simulated at one or two
+ *    probe values; the change of the weighted outputs d_k, projected on the
+ *    nominal residual r0, gives the linearised chi2 reduction
+ *    r0' D (D'D)^-1 D' r0 and a start value.  The best-scoring candidates are
+ *    fitted (dt_fit_run: their parameters with the user's free ones) on the
+ *    fit window; the gain is BIC_nominal - BIC_hypothesis on that window
+ *    (= delta chi2 - p ln N).  Validation: chi2 on held-out data (the
+ *    --validate recording, else the last 25 % of the record, not used in the
+ *    fit) must drop by more than 2 per added parameter.  The verdict is the
+ *    best hypothesis with BIC gain >= 10 that validates, else `none`.
+ * 5. Outputs: ranked table (stdout), JSON, the augmented model YAML (the
+ *    nominal model plus the change, runnable), and with a report directory
+ *    PNG plots (PLplot): measured vs simulated before/after per channel,
+ *    residual spectrum before/after, and the localisation evidence. */
+#ifndef DT_DIAGNOSE_H
+#define DT_DIAGNOSE_H
+
+#include <stdio.h>
+
+#include "../core/dt_error.h"
+#include "../core/dt_node.h"
+#include "dt_fit.h"
+
+typedef struct dtDiagOptions {
+  const char *model_path;     /* model file (names the augmented model) */
+  const char *data_path;      /* recording */
+  const char *validate_path;  /* second recording for validation (NULL: hold out the last part) */
+  const char *json_path;      /* NULL: no JSON */
+  const char *report_dir;     /* NULL: no plots */
+  const char *augmented_path; /* NULL: MODEL.diagnosed.yaml next to the JSON, else in "." */
+  const char *const *free_paths; /* parameters fitted with every hypothesis (and the nominal) */
+  int nfree;
+  int nthreads;               /* 0: 2 */
+  double budget_s;            /* time budget for the whole diagnosis (0: 45 s) */
+  int max_fits;               /* hypotheses fitted at most (0: 5) */
+  double holdout;             /* fraction held out without --validate (0: 0.25) */
+  FILE *out;                  /* summary (NULL: none) */
+  FILE *log;                  /* progress (NULL: none) */
+} dtDiagOptions;
+
+/* Run the diagnosis of doc (the model tree, not modified).  Returns 0, or
+ * DT_ERR_INPUT (bad model, recordings, options), DT_ERR_SOLVER (the nominal
+ * model fails to simulate), DT_ERR_IO (an output cannot be written). */
+int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err);
+
+/* ------------------------------------------------------------------------
+ * Internal (shared by analysis/dt_diagnose*.c) */
+
+typedef enum {
+  DT_FX_NONE = 0,
+  DT_FX_SPLINE_CLEARANCE,
+  DT_FX_MESH_BACKLASH,
+  DT_FX_MESH_STIFFNESS,
+  DT_FX_FRICTION,
+  DT_FX_COMPLIANCE,
+  DT_FX_HARMONIC,
+  DT_FX_RECALIBRATE
+} dtEffect;
+
+const char *dt_effect_name(dtEffect e);
+
+#define DT_HYP_MAXP 4
+#define DT_HYP_MAXPROBE 4
+
+typedef struct dtHypothesis {
+  dtEffect effect;
+  char element[128];          /* where the effect sits (contract: see the README) */
+  char label[256];            /* human-readable description */
+  dtDoc *doc;                 /* augmented model (owned) */
+  int np;
+  dtFitParam par[DT_HYP_MAXP];
+  char key[DT_HYP_MAXP][32];  /* contract keys of the reported parameters */
+  double kscale[DT_HYP_MAXP]; /* reported value = kscale * theta (compliance: k = n k_tooth) */
+  /* screening */
+  int nprobe;
+  int probe_mode;             /* 0: each probe alone (best one), 1: joint (span of the probes) */
+  double probe[DT_HYP_MAXPROBE][DT_HYP_MAXP]; /* probe parameter values */
+  int init_kind;              /* how the start follows from the probe coefficients */
+  double score;               /* screening: linearised / achieved chi2 reduction (screening window) */
+  double score2;              /* refinement: chi2 reduction achieved at the start values (-1: not refined) */
+  double beta[DT_HYP_MAXPROBE];
+  int best_probe;
+  double init[DT_HYP_MAXP];   /* start values for the fit */
+  double *chsens;             /* per channel: chi2 of the best probe's output change */
+  /* fit */
+  int fitted;
+  double theta[DT_HYP_MAXP];
+  double *free_theta;         /* fitted user-free parameters (nfree) */
+  double chi2_fit, bic_gain, dchi2_val;
+  int validated, accepted;
+  double *nrmse_after;        /* per channel, whole record */
+  double *nrmse_val;          /* per channel, held-out data */
+  double *yhat_full;          /* predictions over the whole record (for plots) */
+  long nsim;                  /* simulations (probes + fit + validation) */
+  double wall;                /* seconds (probes share + fit + validation) */
+  char note[256];             /* why not fitted / failed */
+} dtHypothesis;
+
+/* What the nominal simulation with extra sensors gives the catalogue. */
+typedef struct dtDiagNominal {
+  const dtDoc *doc;           /* nominal model tree */
+  const dtRecording *rec;
+  long n_fit;                 /* rows in the fit window */
+  double t_span;              /* duration of the fit window [s] */
+  /* per inertia / element traces over the whole record (NULL if absent) */
+  int ninertia, nelem;
+  char **iname, **ename;
+  char **etype;               /* element type names */
+  double **w, **q;            /* inertia speed, angle */
+  double **T, **rel, **wrel;  /* element torque, relative angle, relative speed */
+  const dtModel *model;       /* the compiled nominal model */
+  double *peak_f;             /* residual spectral peaks [Hz] (strongest first) */
+  int *peak_unexplained;      /* 1: not a multiple of a known frequency */
+  int npeak;
+  double df;                  /* frequency resolution 1/T of the fit window */
+} dtDiagNominal;
+
+/* Build the candidate list (hypotheses with augmented docs and probes) from
+ * the nominal tree.  Returns the number of candidates (*out malloc'd). */
+int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *err);
+void dt_diag_hyp_free(dtHypothesis *h);
+/* Start values from the probe coefficients (after screening). */
+void dt_diag_hyp_init(dtHypothesis *h);
+/* Parameters reported under the contract keys into a JSON-ready list. */
+double dt_diag_reported(const dtHypothesis *h, int k);
+
+/* Plots of the report directory (analysis/dt_diagnose_report.c). */
+typedef struct dtDiagPlotData {
+  const dtRecording *rec;
+  const double *yhat_nom;     /* whole record */
+  const double *yhat_aug;     /* whole record (NULL: none) */
+  const char *aug_label;
+  const double *win_t, *win_ratio; /* time windows: centre, rms/sigma (before) */
+  const double *win_ratio_after;
+  int nwin;
+  const char *state_element;  /* element of the state evidence plot (NULL: none) */
+  const double *state_T;      /* its torque over the whole record */
+} dtDiagPlotData;
+int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err);
+
+#endif

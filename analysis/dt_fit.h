@@ -1,0 +1,198 @@
+/* dtsim: weighted least-squares fits of model parameters to a recording.
+ *
+ * Recording.  A CSV with a `time` column and columns named as the model's
+ * sensors; the model is simulated from its initial state (t = 0) and
+ * compared at the recorded times, which may start later (after a run-up).
+ *
+ * Objective.  Every channel c present in both has the weighted residual
+ * r_ci = (y_ci - yhat_ci - o_c) / sigma_c, with sigma_c the channel's noise
+ * level estimated from the data alone (dt_noise_sigma).  For a rotating
+ * speed (and an angle) the mean carries no information about the dynamics
+ * and would swamp the fluctuation, so a per-channel offset o_c is a
+ * nuisance parameter, profiled out analytically (o_c = mean of y - yhat over
+ * the window; it counts in k for AIC/BIC).  Other channels (torques,
+ * relative motion) are compared as they are (o_c = 0): their mean is
+ * physics (the transmitted torque).
+ *
+ * Minimiser.  MINPACK lmder (Levenberg-Marquardt) on transformed, unbounded
+ * variables x (log for positive scale parameters, logistic between bounds,
+ * plain for phases), with a forward finite-difference Jacobian whose columns
+ * are simulated in parallel (one compiled model and one dtData per
+ * simulation, POSIX threads).  Finite differences, not sensitivities,
+ * because a parameter such as a backlash moves a kink.
+ *
+ * Statistics.  Covariance (J^T J)^-1 s^2, s^2 = chi2/(N - k), from a
+ * central-difference Jacobian at the optimum (LAPACKE eigen-decomposition,
+ * pseudo-inverse when not identifiable), standard errors and correlations
+ * of the physical parameters (delta method); Gaussian log-likelihood with
+ * the estimated sigmas, AIC = 2k - 2 logL, BIC = k ln N - 2 logL;
+ * NRMSE_c = ||y_c - yhat_c - o_c|| / ||y_c - mean(y_c)|| (fit % = 100 (1 - NRMSE)). */
+#ifndef DT_FIT_H
+#define DT_FIT_H
+
+#include "../core/dt_error.h"
+#include "../core/dt_model.h"
+#include "../core/dt_node.h"
+#include "../solver/dt_sim.h"
+
+/* ------------------------------------------------------------ recordings */
+
+typedef struct dtRecording {
+  char *path;        /* file name as given (owned) */
+  long n;            /* rows */
+  double *t;         /* n times [s], strictly increasing, >= 0 */
+  int nch;           /* channels: recording columns that are (continuous) model sensors */
+  char **name;       /* sensor names (owned) */
+  int *quantity;     /* dtQuantity of each channel's sensor */
+  int *offset;       /* 1: a per-channel offset is profiled out (speed, angle) */
+  double *y;         /* n x nch values, row major */
+  double *sigma;     /* noise standard deviation per channel */
+  double *qstep;     /* detected quantisation step per channel (0: none) */
+  double dt;         /* median sampling interval [s] */
+  int uniform;       /* 1: sampling interval constant within 1 % */
+  char note[1024];   /* columns left out, and why ("" if none): a warning for the CLI */
+} dtRecording;
+
+/* Read a recording and align it with model m (doc: the model's tree, for the
+ * columns that table loads read, which are inputs and not compared).
+ * Errors (DT_ERR_INPUT, message names the file): no `time` column; no column
+ * is a sensor of the model; a column that looks like a misspelt sensor;
+ * time not strictly increasing, negative or not finite; a NaN or infinite
+ * value; fewer than min_rows rows. */
+dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc,
+                               long min_rows, dtError *err);
+void dt_recording_free(dtRecording *r);
+
+/* ------------------------------------------------------------ parameters */
+
+typedef enum {
+  DT_TR_LOG = 1,     /* theta = ref exp(x), theta > 0 */
+  DT_TR_LINEAR,      /* theta = ref + scale x */
+  DT_TR_LOGISTIC,    /* theta = lo + (hi - lo) / (1 + exp(-x)) */
+  DT_TR_LOGLOGISTIC, /* log theta logistic between log lo and log hi (0 < lo < hi, wide ranges) */
+  DT_TR_ANGLE        /* theta = ref + x, reported wrapped to (-pi, pi] */
+} dtTransform;
+
+typedef struct dtFitParam {
+  char path[256];    /* YAML path ("sp1.backlash", "loads.0.torque.harmonics.1.amp") */
+  char key[64];      /* last component: the model file's key */
+  int tr;            /* dtTransform */
+  double lo, hi;     /* bounds (LOGISTIC, LOGLOGISTIC) */
+  double ref, scale; /* LOG, LINEAR, ANGLE */
+  double start;      /* physical start value */
+} dtFitParam;
+
+/* Set up parameter `path` starting at `start` (SI).  Transform from the
+ * bounds when given (lo/hi may be NULL), else from the key: phases angle;
+ * amplitude (stiffness variation) logistic in [0, 0.95]; alpha logistic in
+ * [0, 5]; scale parameters (J, k, c, k_tooth, backlash, torque, freq, amp,
+ * r_from, r_to) log; anything else linear.  A log parameter needs start > 0. */
+int dt_fit_param_init(dtFitParam *p, const char *path, double start, const double *lo,
+                      const double *hi, dtError *err);
+double dt_fit_to_internal(const dtFitParam *p, double theta);
+double dt_fit_to_physical(const dtFitParam *p, double x);
+double dt_fit_dtheta_dx(const dtFitParam *p, double x);
+/* Reported value (angles wrapped). */
+double dt_fit_report_value(const dtFitParam *p, double theta);
+
+/* ------------------------------------------------------------ documents */
+
+/* Deep copy of a document (NULL on out of memory). */
+dtDoc *dt_doc_clone(const dtDoc *d);
+/* Set the scalar at path to the number v (%.17g, unquoted); create: as in
+ * dt_doc_set_path. */
+int dt_doc_set_number(dtDoc *d, const char *path, double v, int create, dtError *err);
+/* The value at path in SI (units converted with the key's SI unit). */
+int dt_doc_get_number(dtDoc *d, const char *path, double *out, dtError *err);
+/* Write doc as YAML to path; relative `table:` files are rewritten as
+ * absolute paths when path's directory is not the document's. */
+int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err);
+
+/* ------------------------------------------------------------ simulation */
+
+typedef struct dtSimJob {
+  const dtDoc *doc;          /* model tree (not modified) */
+  int np;                    /* parameters to set before compiling (0: none) */
+  const dtFitParam *par;
+  const double *theta;       /* np physical values */
+  const dtRecording *rec;    /* output at rec->t[0 .. nrows) */
+  long nrows;
+  double rtol, atol;         /* > 0: override the model's tolerances */
+  double *yhat;              /* out (caller allocated, nrows x rec->nch), may be NULL */
+  int keep_result;           /* 1: leave all sensors in res (caller frees with dt_result_free) */
+  dtResult res;
+  dtModel *model;            /* with keep_result: the compiled model (caller frees) */
+  int rc;                    /* 0, DT_ERR_INPUT (does not compile), DT_ERR_SOLVER, ... */
+  dtError err;
+  double wall;               /* seconds */
+  long steps;
+} dtSimJob;
+
+/* Run njobs simulations on up to nthreads threads.  Returns the number of
+ * jobs that failed (each job has its rc and err). */
+int dt_sim_jobs(dtSimJob *jobs, int njobs, int nthreads);
+
+/* Counters of the simulations run by a fit (or a diagnosis). */
+typedef struct dtFitCounter {
+  long nsim;       /* simulations */
+  double sim_s;    /* their summed wall time [s] */
+} dtFitCounter;
+
+/* ------------------------------------------------------------ statistics */
+
+/* Number of channels with a profiled offset. */
+int dt_fit_noffset(const dtRecording *rec);
+/* chi2 = sum of squared weighted residuals over rows [i0, i1) (offsets
+ * profiled out).  r (may be NULL): nch*(i1-i0) residuals, channel after
+ * channel; chi2c (may be NULL): per channel. */
+double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r,
+                   double *chi2c);
+/* Gaussian log-likelihood of chi2 over rows [i0, i1) with the recording's sigmas. */
+double dt_fit_loglik(const dtRecording *rec, long i0, long i1, double chi2);
+/* NRMSE per channel over rows [i0, i1) (see above). */
+void dt_fit_nrmse(const dtRecording *rec, const double *yhat, long i0, long i1, double *nrmse);
+
+/* ------------------------------------------------------------ fitting */
+
+typedef struct dtFitOptions {
+  long i0, i1;        /* rows of the recording in the objective (i1 = 0: all) */
+  int nthreads;       /* 0: 2 */
+  int max_fev;        /* function evaluations of lmder (0: 60) */
+  double fd_step;     /* forward-difference step in x (0: 1e-3) */
+  int covariance;     /* 1: central-difference Jacobian at the optimum and covariance */
+  double rtol, atol;  /* > 0: override the model's tolerances */
+  double ftol, xtol;  /* MINPACK tolerances (0: 1e-6) */
+} dtFitOptions;
+
+typedef struct dtFitResult {
+  int np;
+  double *theta;      /* fitted physical values */
+  double *se;         /* standard errors (NaN when not identifiable) */
+  double *corr;       /* np x np correlations */
+  int *at_bound;      /* 1: the estimate sits at a bound (its se is not meaningful) */
+  double chi2_start, chi2;
+  long nobs;          /* N: residuals in the objective */
+  int k;              /* parameters counted: np + offsets */
+  double loglik_start, loglik, aic, bic, aic_start, bic_start; /* start: offsets only */
+  double s2;          /* chi2 / (N - k) */
+  double *nrmse_start, *nrmse; /* per channel over the window */
+  double *yhat;       /* predictions at the optimum, rows [0, i1) x nch */
+  int info;           /* MINPACK info */
+  int nfev, njev;
+  long nsim;          /* simulations run */
+  double wall;        /* seconds */
+  int rank;           /* numerical rank of J */
+} dtFitResult;
+
+/* Fit par (np) of doc to rec.  Returns 0; DT_ERR_SOLVER when the model
+ * fails to simulate at the start; DT_ERR_INPUT when it does not compile. */
+int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+               const dtFitOptions *opt, dtFitResult *res, dtError *err);
+void dt_fit_result_free(dtFitResult *r);
+
+/* Covariance of par at theta from a Jacobian (m x np, column major, in x)
+ * and chi2: fills se, corr, at_bound and returns the rank. */
+int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const double *jac,
+                      long m, double s2, double *se, double *corr, int *at_bound);
+
+#endif

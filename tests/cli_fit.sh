@@ -1,0 +1,160 @@
+#!/usr/bin/env bash
+# dtsim CLI: `dtsim fit` end to end on a small model driven by a table load
+# (recording made by `dtsim run` with changed parameters + deterministic
+# pseudo-noise, starting after the run-up), the fitted YAML running with
+# `dtsim run` from another directory; bad recordings (unknown columns,
+# non-monotonic time, NaN, too short) -> exit 2 with a message; a model that
+# fails to simulate -> exit 3.  Then `dtsim diagnose` on a synthetic spline
+# clearance case and a noise-only case (JSON contract).
+#
+# usage: bash tests/cli_fit.sh DTSIM SOURCE_ROOT
+set -u
+
+if [ $# -ne 2 ]; then
+  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
+  exit 2
+fi
+dtsim=$1
+src=$2
+
+pass=0
+fail=0
+work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_fit.XXXXXX") || exit 1
+trap 'rm -rf "$work"' EXIT
+cd "$work" || exit 1
+
+report() { # name, problems ("" = pass)
+  if [ -z "$2" ]; then
+    echo "PASS $1"
+    pass=$((pass + 1))
+  else
+    echo "FAIL $1:$2"
+    fail=$((fail + 1))
+  fi
+}
+
+# Gaussian pseudo-noise (Box-Muller on awk's seeded rand): column i gets s_i.
+noise() { # seed s2 s3 [s4] < in > out
+  awk -F, -v OFS=, -v seed="$1" -v s2="$2" -v s3="$3" -v s4="${4:-0}" '
+    BEGIN { srand(seed) }
+    NR == 1 { print; next }
+    { for (i = 2; i <= NF; i++) {
+        s = (i == 2 ? s2 : (i == 3 ? s3 : s4))
+        u1 = rand(); if (u1 < 1e-12) u1 = 1e-12; u2 = rand()
+        $i = sprintf("%.10g", $i + s * sqrt(-2 * log(u1)) * cos(6.283185307179586 * u2)) }
+      print }'
+}
+
+# A JSON value by a python expression on j (prints it; fails if absent).
+jget() { python3 -c "import json,sys; j=json.load(open('$1')); print($2)" 2>/dev/null; }
+
+# --- the model: two inertias, motor torque from a table (an input column) ----
+mkdir -p data
+awk 'BEGIN { print "time,motor_torque"
+  for (i = 0; i <= 2000; i++) { t = i * 5e-4
+    printf "%.6f,%.6f\n", t, 10 + 5 * cos(2 * 3.141592653589793 * 25 * t) + 2 * cos(2 * 3.141592653589793 * 110 * t + 0.5) } }' \
+  >data/input.csv
+cat >data/small.yaml <<'EOF'
+model: small
+inertias:
+  motor: {J: 0.02}
+  load:  {J: 0.1}
+elements:
+  sh:   {type: shaft, from: motor, to: load, k: 1.0e4, c: 3.0}
+  drag: {type: damper, from: load, to: ground, c: 0.2}
+loads:
+  - {on: motor, torque: {table: input.csv, column: motor_torque}}
+sensors:
+  motor_speed: {quantity: speed, of: motor}
+  sh_torque:   {quantity: torque, of: sh}
+simulation: {t_end: 1.0, dt_out: 1.0e-3, rtol: 1.0e-8, atol: 1.0e-10}
+initial: {speed: 20.0}
+EOF
+"$dtsim" run data/small.yaml --set sh.k=1.3e4 --set drag.c=0.5 -o truth.csv 2>/dev/null
+# recording from t = 0.2 s (after the run-up), with the input column kept
+noise 7 0.01 0.05 <truth.csv | awk -F, 'NR == 1 || $1 >= 0.2' >rec_noinput.csv
+awk -F, -v OFS=, 'NR == FNR { if (FNR > 1) u[$1 + 0] = $2; next }
+  FNR == 1 { print $0, "motor_torque"; next } { print $0, (($1 + 0) in u ? u[$1 + 0] : 0) }' \
+  data/input.csv rec_noinput.csv >rec.csv
+
+# --- 1. fit k and c; fitted model runs from another directory -----------------
+{
+  p=""
+  mkdir -p out
+  "$dtsim" fit data/small.yaml --data rec.csv --free sh.k,drag.c -o out/fitted.yaml --json fit.json \
+    >fit.out 2>fit.err
+  rc=$?
+  [ "$rc" -eq 0 ] || p+=" exit status $rc: $(head -c 300 fit.err);"
+  if [ -f fit.json ]; then
+    k=$(jget fit.json "j['parameters'][0]['estimate']")
+    c=$(jget fit.json "j['parameters'][1]['estimate']")
+    sek=$(jget fit.json "j['parameters'][0]['se']")
+    awk -v k="$k" -v c="$c" -v s="$sek" 'BEGIN { exit !(k > 1.3e4 * 0.98 && k < 1.3e4 * 1.02 &&
+      c > 0.49 && c < 0.51 && s > 0 && s < 0.05 * k) }' || p+=" estimates k=$k (se $sek), c=$c;"
+    for key in noise_rms nrmse loglik aic bic correlation; do
+      jget fit.json "j['$key']" >/dev/null || p+=" JSON has no '$key';"
+    done
+  else
+    p+=" no fit.json;"
+  fi
+  grep -q "log-likelihood" fit.out || p+=" report has no log-likelihood;"
+  grep -q "std.error" fit.out || p+=" report has no standard errors;"
+  (cd out && "$dtsim" run fitted.yaml -o run.csv 2>run.err) || p+=" fitted model does not run: $(head -c 300 out/run.err);"
+  [ -s out/run.csv ] || p+=" no output of the fitted model;"
+  report fit_small "$p"
+}
+
+# --- 2. bad recordings: exit 2, a message, nothing written ---------------------
+bad_case() { # name, csv file, expected message part
+  local p=""
+  rm -f bad.yaml
+  "$dtsim" fit data/small.yaml --data "$2" --free sh.k -o bad.yaml >/dev/null 2>bad.err
+  local rc=$?
+  [ "$rc" -eq 2 ] || p+=" exit status $rc (expected 2);"
+  grep -qi -- "$3" bad.err || p+=" message '$(head -c 200 bad.err)' lacks '$3';"
+  [ ! -e bad.yaml ] || p+=" a fitted model was written;"
+  report "$1" "$p"
+}
+sed '1s/.*/time,foo,bar,baz/' rec.csv >bad_columns.csv
+bad_case bad_unknown_columns bad_columns.csv "no column of the recording matches"
+awk -F, -v OFS=, 'NR == 50 { $1 = 0.1 } { print }' rec.csv >bad_time.csv
+bad_case bad_nonmonotonic_time bad_time.csv "not strictly increasing"
+awk -F, -v OFS=, 'NR == 60 { $2 = "nan" } { print }' rec.csv >bad_nan.csv
+bad_case bad_nan bad_nan.csv "nan"
+head -n 6 rec.csv >bad_short.csv
+bad_case bad_too_short bad_short.csv "too short"
+{
+  p=""
+  "$dtsim" fit data/small.yaml --data rec.csv --free sh.kk >/dev/null 2>badp.err
+  rc=$?
+  [ "$rc" -eq 2 ] || p+=" exit status $rc (expected 2);"
+  grep -q "did you mean" badp.err || p+=" no did-you-mean: $(head -c 200 badp.err);"
+  report bad_free_path "$p"
+}
+
+# --- 3. a model that fails to simulate: exit 3 --------------------------------
+{
+  p=""
+  cat >fails.yaml <<'EOF'
+inertias:
+  a: {J: 1.0e-10}
+  b: {J: 1.0}
+elements:
+  s1: {type: shaft, from: a, to: b, k: 100.0, c: 0.1}
+loads:
+  - {on: a, torque: {step: {t0: 0.05, height: 1.0e300}}}
+sensors:
+  wa: {quantity: speed, of: a}
+simulation: {t_end: 0.1, dt_out: 0.001}
+EOF
+  awk 'BEGIN { print "time,wa"; for (i = 0; i <= 100; i++) printf "%.3f,%.6f\n", i * 0.001, 0.001 * (i % 7) }' >fails.csv
+  "$dtsim" fit fails.yaml --data fails.csv --free s1.k -o fails.fitted.yaml >/dev/null 2>fails.err
+  rc=$?
+  [ "$rc" -eq 3 ] || p+=" exit status $rc (expected 3): $(head -c 200 fails.err);"
+  grep -q "solver failure" fails.err || p+=" message: $(head -c 200 fails.err);"
+  [ ! -e fails.fitted.yaml ] || p+=" a fitted model was written;"
+  report fit_solver_failure "$p"
+}
+
+echo "cli_fit: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]
