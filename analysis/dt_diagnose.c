@@ -34,6 +34,7 @@ static double now_s(void) {
 
 typedef struct {
   double level, lb_p, lag1, chi2n;
+  double dcz;           /* DC mismatch of a speed channel in units of its uncertainty */
 } ChanTest;
 
 typedef struct {
@@ -308,7 +309,7 @@ static int run_nominal(Diag *D, dtError *err) {
 static void channel_tests(Diag *D) {
   const dtRecording *r = D->rec;
   long n = D->n;
-  double *res = malloc((size_t)n * (size_t)r->nch * sizeof *res), *chi2c = calloc((size_t)r->nch, sizeof *chi2c);
+  double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res), *chi2c = calloc((size_t)r->nch, sizeof *chi2c);
   D->ct = calloc((size_t)r->nch, sizeof *D->ct);
   if (!res || !chi2c || !D->ct) { free(res); free(chi2c); return; }
   dt_fit_chi2(r, D->yhat_nom, 0, n, res, chi2c);
@@ -318,6 +319,13 @@ static void channel_tests(Diag *D) {
     const double *x = res + (size_t)c * (size_t)n;
     t->chi2n = chi2c[c] / (double)n;
     t->level = sqrt(t->chi2n);
+    /* the DC residual of a speed channel (after the rows of all channels) */
+    t->dcz = 0;
+    if (r->tau[c] > 0 && isfinite(r->tau[c])) {
+      long k = (long)r->nch * n;
+      for (int q = 0; q < c; q++) k += r->tau[q] > 0 && isfinite(r->tau[q]);
+      t->dcz = res[k];
+    }
     dt_ljung_box(x, n, 20, &t->lb_p);
     double c0 = 0, c1 = 0, m = 0;
     for (long i = 0; i < n; i++) m += x[i];
@@ -327,7 +335,7 @@ static void channel_tests(Diag *D) {
     t->lag1 = c0 > 0 ? c1 / c0 : 0;
     /* at the noise level (within the estimator's few %) and white, or so
      * close to the level that nothing systematic is left to explain */
-    int ok = (t->level <= 1.10 && t->lb_p >= 1e-3) || t->level <= 1.03;
+    int ok = ((t->level <= 1.10 && t->lb_p >= 1e-3) || t->level <= 1.03) && fabs(t->dcz) < 3;
     all &= ok;
   }
   D->noise_only = all;
@@ -427,7 +435,7 @@ static void spectral_peaks(Diag *D) {
   long n = D->n;
   int nch = r->nch;
   D->npeak = 0;
-  double *res = malloc((size_t)n * (size_t)nch * sizeof *res);
+  double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res);
   if (!res) return;
   dt_fit_chi2(r, D->yhat_nom, 0, n, res, NULL);
   long maxseg = 4096;
@@ -522,7 +530,7 @@ static void spectral_peaks(Diag *D) {
 static double *row_energy(const Diag *D, const double *yhat) {
   const dtRecording *r = D->rec;
   long n = D->n;
-  double *res = malloc((size_t)n * (size_t)r->nch * sizeof *res), *e = calloc((size_t)n, sizeof *e);
+  double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res), *e = calloc((size_t)n, sizeof *e);
   if (!res || !e) { free(res); free(e); return NULL; }
   dt_fit_chi2(r, yhat, 0, n, res, NULL);
   for (int c = 0; c < r->nch; c++)
@@ -596,7 +604,7 @@ static void state_evidence(Diag *D) {
   const dtNode *els = dt_node_get(D->base->root, "elements");
   long n = D->n;
   const dtRecording *r = D->rec;
-  double *res = malloc((size_t)n * (size_t)r->nch * sizeof *res);
+  double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res);
   if (res) dt_fit_chi2(r, D->yhat_nom, 0, n, res, NULL);
   for (int k = 0; k < nm->nelem; k++) {
     StateEv *s = &D->sev[D->nsev];
@@ -705,7 +713,7 @@ static int screen(Diag *D, dtError *err) {
   dt_sim_jobs(jobs, nj, D->o.nthreads);
   D->nsim_screen = nj;
   D->nsim_total += nj;
-  long m = (long)D->nch * D->n_s;
+  long m = dt_fit_nres(D->rec, D->n_s);
   double *r0 = malloc((size_t)m * sizeof *r0), *rk = malloc((size_t)m * sizeof *rk);
   double *dv[DT_HYP_MAXPROBE];
   for (int p = 0; p < DT_HYP_MAXPROBE; p++) dv[p] = malloc((size_t)m * sizeof *dv[p]);
@@ -902,7 +910,7 @@ static void profile_alpha(Diag *D, dtHypothesis *h) {
   double theta[2 * NA][DT_HYP_MAXP];
   dtSimJob jobs[2 * NA];
   double *yh[2 * NA];
-  long m = (long)D->nch * D->n_s;
+  long m = dt_fit_nres(D->rec, D->n_s);
   double *r1 = malloc((size_t)m * sizeof *r1), *r2 = malloc((size_t)m * sizeof *r2);
   for (int q = 0; q < 2 * NA; q++) {
     memcpy(theta[q], h->init, sizeof theta[q]);
@@ -1008,8 +1016,9 @@ static void *fit_worker(void *arg) {
     double t_fit = sim_cost(D, D->rec->t[D->n_fit - 1]), t_end = D->wall_nominal;
     int mf = fc->max_fev;
     double left = D->o.budget_s - elapsed;
-    while (mf > 5 && (double)(mf + (mf / 2) * h->np) * t_fit + t_end > left) mf--;
-    if ((double)(mf + (mf / 2) * h->np) * t_fit + t_end > left) {
+    /* lmder: about 3 Jacobians (np simulations each) per 4 evaluations */
+    while (mf > 5 && (double)mf * (1 + 0.75 * h->np) * t_fit + t_end > left) mf--;
+    if ((double)mf * (1 + 0.75 * h->np) * t_fit + t_end > left) {
       snprintf(h->note, sizeof h->note, "not fitted: time budget");
       continue;
     }
@@ -1176,6 +1185,7 @@ static int write_json(const Diag *D, dtError *err) {
     add_num(o, "level", D->ct[c].level);
     add_num(o, "ljung_box_p", D->ct[c].lb_p);
     add_num(o, "lag1_autocorrelation", D->ct[c].lag1);
+    if (r->tau[c] > 0 && isfinite(r->tau[c])) add_num(o, "dc_z", D->ct[c].dcz);
   }
   cJSON *hs = cJSON_AddArrayToObject(j, "hypotheses");
   for (int a = 0; a < D->nhyp && D->order; a++) {
@@ -1196,6 +1206,7 @@ static int write_json(const Diag *D, dtError *err) {
     add_num(o, "heldout_dchi2", h->dchi2_val);
     if (h->nrmse_val) json_channels(o, "nrmse_heldout", D->val ? D->val : r, h->nrmse_val);
     add_num(o, "screening_score", h->score);
+    add_num(o, "refined_score", h->score2);
     cJSON_AddNumberToObject(o, "simulations", (double)h->nsim);
     add_num(o, "wall_s", h->wall);
     cJSON_AddItemToArray(hs, o);
@@ -1441,7 +1452,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   D->t0 = now_s();
   D->verdict = -1;
   if (D->o.nthreads <= 0) D->o.nthreads = 2;
-  if (D->o.budget_s <= 0) D->o.budget_s = 45;
+  if (D->o.budget_s <= 0) D->o.budget_s = 50;
   if (D->o.max_fits <= 0) D->o.max_fits = 3;
   if (!(D->o.holdout > 0 && D->o.holdout < 0.9)) D->o.holdout = 0.25;
   int rc = 0;
@@ -1479,8 +1490,8 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
                       "recording too short to diagnose: %ld rows", D->n);
     goto done;
   }
-  /* screening window: the first 30 % of the fit window (at least 200 rows) */
-  D->n_s = (long)(0.3 * (double)D->n_fit);
+  /* screening window: the first 20 % of the fit window (at least 200 rows) */
+  D->n_s = (long)(0.2 * (double)D->n_fit);
   if (D->n_s < 200) D->n_s = D->n_fit < 200 ? D->n_fit : 200;
   augmented_name(D);
   /* outputs must be writable before a minute is spent */

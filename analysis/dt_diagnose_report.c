@@ -34,7 +34,7 @@ int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err) {
   int nch = r->nch, rc = 0;
   double *ym = malloc((size_t)n * sizeof *ym), *y0 = malloc((size_t)n * sizeof *y0),
          *y1 = malloc((size_t)n * sizeof *y1);
-  double *res0 = malloc((size_t)n * (size_t)nch * sizeof *res0), *res1 = malloc((size_t)n * (size_t)nch * sizeof *res1);
+  double *res0 = malloc((size_t)dt_fit_nres(r, n) * sizeof *res0), *res1 = malloc((size_t)dt_fit_nres(r, n) * sizeof *res1);
   if (!ym || !y0 || !y1 || !res0 || !res1) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     goto done;

@@ -178,6 +178,7 @@ void dt_recording_free(dtRecording *r) {
   free(r->name);
   free(r->quantity);
   free(r->offset);
+  free(r->tau);
   free(r->y);
   free(r->sigma);
   free(r->qstep);
@@ -280,9 +281,10 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
   r->name = calloc((size_t)nch, sizeof *r->name);
   r->quantity = calloc((size_t)nch, sizeof *r->quantity);
   r->offset = calloc((size_t)nch, sizeof *r->offset);
+  r->tau = calloc((size_t)nch, sizeof *r->tau);
   r->sigma = calloc((size_t)nch, sizeof *r->sigma);
   r->qstep = calloc((size_t)nch, sizeof *r->qstep);
-  if (!r->t || !r->y || !r->name || !r->quantity || !r->offset || !r->sigma || !r->qstep) goto oom;
+  if (!r->t || !r->y || !r->name || !r->quantity || !r->offset || !r->tau || !r->sigma || !r->qstep) goto oom;
   for (int c = 0; c < nch; c++) {
     r->name[c] = xstrdup(tb->names[col[c]]);
     if (!r->name[c]) goto oom;
@@ -347,6 +349,9 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
     double floor_ = fmax(1e-9 * amax, 1e-6 * sqrt(var / (double)n));
     if (!(floor_ > 0)) floor_ = 1e-12;
     r->sigma[c] = fmax(s, floor_);
+    /* offset prior: angles free, speeds 20 ppm of the mean speed */
+    if (r->quantity[c] == DT_Q_ANGLE) r->tau[c] = HUGE_VAL;
+    else if (r->quantity[c] == DT_Q_SPEED) r->tau[c] = fmax(2e-5 * fabs(mean), 1e-300);
   }
   free(col);
   free(snames);
@@ -590,26 +595,41 @@ int dt_sim_jobs(dtSimJob *jobs, int njobs, int nthreads) {
 
 int dt_fit_noffset(const dtRecording *rec) {
   int k = 0;
-  for (int c = 0; c < rec->nch; c++) k += rec->offset[c];
+  for (int c = 0; c < rec->nch; c++) k += isinf(rec->tau[c]);
   return k;
+}
+
+long dt_fit_nres(const dtRecording *rec, long len) {
+  long n = (long)rec->nch * len;
+  for (int c = 0; c < rec->nch; c++) n += rec->tau[c] > 0 && isfinite(rec->tau[c]);
+  return n;
 }
 
 double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r,
                    double *chi2c) {
   const int nch = rec->nch;
-  long len = i1 - i0;
+  long len = i1 - i0, kdc = (long)nch * len;
   double chi2 = 0;
   for (int c = 0; c < nch; c++) {
-    double off = 0;
-    if (rec->offset[c] && len > 0) {
+    double m = 0;
+    int off = rec->tau[c] > 0 && len > 0;
+    if (off) {
       for (long i = i0; i < i1; i++)
-        off += rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c];
-      off /= (double)len;
+        m += rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c];
+      m /= (double)len;
     }
     double w = 1.0 / rec->sigma[c], cc = 0;
     for (long i = i0; i < i1; i++) {
-      double v = (rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c] - off) * w;
+      double v = (rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c] - m) * w;
       if (r) r[(size_t)c * (size_t)len + (size_t)(i - i0)] = v;
+      cc += v * v;
+    }
+    if (off && isfinite(rec->tau[c])) {
+      /* the DC part, against its prior and the noise of a mean of len rows */
+      double sdc = sqrt(rec->sigma[c] * rec->sigma[c] / (double)len + rec->tau[c] * rec->tau[c]);
+      double v = m / sdc;
+      if (r) r[kdc] = v;
+      kdc++;
       cc += v * v;
     }
     if (chi2c) chi2c[c] = cc;
@@ -620,8 +640,13 @@ double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1,
 
 double dt_fit_loglik(const dtRecording *rec, long i0, long i1, double chi2) {
   double ll = -0.5 * chi2;
-  for (int c = 0; c < rec->nch; c++)
-    ll -= 0.5 * (double)(i1 - i0) * log(2 * M_PI * rec->sigma[c] * rec->sigma[c]);
+  long len = i1 - i0;
+  for (int c = 0; c < rec->nch; c++) {
+    double s2 = rec->sigma[c] * rec->sigma[c];
+    ll -= 0.5 * (double)len * log(2 * M_PI * s2);
+    if (rec->tau[c] > 0 && isfinite(rec->tau[c]))
+      ll -= 0.5 * log(1 + (double)len * rec->tau[c] * rec->tau[c] / s2);
+  }
   return ll;
 }
 
@@ -636,7 +661,9 @@ void dt_fit_nrmse(const dtRecording *rec, const double *yhat, long i0, long i1, 
       off += y - yhat[(size_t)i * (size_t)nch + (size_t)c];
     }
     my /= (double)(len > 0 ? len : 1);
-    off = rec->offset[c] ? off / (double)(len > 0 ? len : 1) : 0;
+    /* NRMSE as in system identification (fit % = 100 (1 - NRMSE)); only the
+     * arbitrary zero of an angle is taken out */
+    off = isinf(rec->tau[c]) ? off / (double)(len > 0 ? len : 1) : 0;
     double num = 0, den = 0;
     for (long i = i0; i < i1; i++) {
       double y = rec->y[(size_t)i * (size_t)nch + (size_t)c];
@@ -869,7 +896,7 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   long i0 = o.i0 > 0 ? o.i0 : 0, i1 = o.i1 > 0 && o.i1 <= rec->n ? o.i1 : rec->n;
   if (i1 - i0 < 2)
     return dt_error_set(err, DT_ERR_INPUT, rec->path, 0, 0, NULL, "the fit window has %ld rows", i1 - i0);
-  long m = (long)rec->nch * (i1 - i0);
+  long m = dt_fit_nres(rec, i1 - i0);
   int noff = dt_fit_noffset(rec);
   if (m <= np + noff)
     return dt_error_set(err, DT_ERR_INPUT, rec->path, 0, 0, NULL,

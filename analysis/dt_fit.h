@@ -6,13 +6,22 @@
  *
  * Objective.  Every channel c present in both has the weighted residual
  * r_ci = (y_ci - yhat_ci - o_c) / sigma_c, with sigma_c the channel's noise
- * level estimated from the data alone (dt_noise_sigma).  For a rotating
- * speed (and an angle) the mean carries no information about the dynamics
- * and would swamp the fluctuation, so a per-channel offset o_c is a
- * nuisance parameter, profiled out analytically (o_c = mean of y - yhat over
- * the window; it counts in k for AIC/BIC).  Other channels (torques,
- * relative motion) are compared as they are (o_c = 0): their mean is
- * physics (the transmitted torque).
+ * level estimated from the data alone (dt_noise_sigma).  The weights come
+ * from the noise, never from the signal's size, so the mean of a rotating
+ * speed (150 rad/s) does not swamp its fluctuation.  The offset o_c:
+ *  - torques and relative motion: o_c = 0 (their mean is physics: the
+ *    transmitted torque);
+ *  - angles: o_c free (an encoder's zero is arbitrary), profiled out
+ *    analytically; it counts in k for AIC/BIC;
+ *  - speeds: the mean speed is information (Coulomb friction and damping
+ *    act mostly through it) but a small DC error of the model or of the
+ *    sensor must not dominate 10^4 samples of fluctuation.  So o_c is a
+ *    nuisance offset with a Gaussian prior N(0, tau_c^2), tau_c = 2e-5 x
+ *    the channel's mean speed (the 20 ppm time-base accuracy of an encoder
+ *    speed), marginalised analytically: with e = y - yhat and m its mean
+ *    over the n rows, chi2_c = sum (e_i - m)^2 / sigma^2 + m^2 / (sigma^2/n
+ *    + tau^2) (the fluctuation, plus one residual for the DC part); the
+ *    log-likelihood has the matching log-determinant.
  *
  * Minimiser.  MINPACK lmder (Levenberg-Marquardt) on transformed, unbounded
  * variables x (log for positive scale parameters, logistic between bounds,
@@ -44,7 +53,8 @@ typedef struct dtRecording {
   int nch;           /* channels: recording columns that are (continuous) model sensors */
   char **name;       /* sensor names (owned) */
   int *quantity;     /* dtQuantity of each channel's sensor */
-  int *offset;       /* 1: a per-channel offset is profiled out (speed, angle) */
+  int *offset;       /* 1: a per-channel offset (speed, angle; see above) */
+  double *tau;       /* offset prior width: 0 none, HUGE_VAL profiled (angle), > 0 speed */
   double *y;         /* n x nch values, row major */
   double *sigma;     /* noise standard deviation per channel */
   double *qstep;     /* detected quantisation step per channel (0: none) */
@@ -140,11 +150,14 @@ typedef struct dtFitCounter {
 
 /* ------------------------------------------------------------ statistics */
 
-/* Number of channels with a profiled offset. */
+/* Number of channels with a profiled (free) offset: they count in k. */
 int dt_fit_noffset(const dtRecording *rec);
-/* chi2 = sum of squared weighted residuals over rows [i0, i1) (offsets
- * profiled out).  r (may be NULL): nch*(i1-i0) residuals, channel after
- * channel; chi2c (may be NULL): per channel. */
+/* Length of the residual vector over len rows: nch*len + one DC residual
+ * per speed channel. */
+long dt_fit_nres(const dtRecording *rec, long len);
+/* chi2 over rows [i0, i1) (see above).  r (may be NULL): dt_fit_nres
+ * residuals, the rows of channel after channel, then the DC residuals of
+ * the speed channels; chi2c (may be NULL): per channel. */
 double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r,
                    double *chi2c);
 /* Gaussian log-likelihood of chi2 over rows [i0, i1) with the recording's sigmas. */

@@ -233,11 +233,10 @@ int dt_cmd_fit(int argc, char **argv) {
     for (int c = 0; c < rec->nch; c++) printf("  %s %.4g%s", rec->name[c], rec->sigma[c], rec->qstep[c] > 0 ? " (quantised)" : "");
     printf("\n");
     int noff = dt_fit_noffset(rec);
-    if (noff) {
-      printf("offset profiled out (the mean of a speed/angle is not fitted):");
-      for (int c = 0; c < rec->nch; c++)
-        if (rec->offset[c]) printf(" %s", rec->name[c]);
-      printf("\n");
+    for (int c = 0; c < rec->nch; c++) {
+      if (!rec->offset[c]) continue;
+      if (isinf(rec->tau[c])) printf("offset of %s profiled out (an angle's zero is arbitrary)\n", rec->name[c]);
+      else printf("offset of %s: prior N(0, %.3g^2) (20 ppm of its mean), marginalised\n", rec->name[c], rec->tau[c]);
     }
     printf("\n%-34s %13s %13s %11s %8s\n", "parameter", "start", "estimate", "std.error", "rel.err");
     for (int k = 0; k < nfree; k++) {
@@ -266,7 +265,7 @@ int dt_cmd_fit(int argc, char **argv) {
     printf("%-24s %16.2f %16.2f\n", "AIC", res.aic_start, res.aic);
     printf("%-24s %16.2f %16.2f\n", "BIC", res.bic_start, res.bic);
     printf("%-24s %16.4f %16.4f\n", "chi2/(N-k)", res.chi2_start / (double)(res.nobs - noff), res.s2);
-    printf("k = %d (%d parameters + %d offsets), N = %ld\n", res.k, nfree, noff, res.nobs);
+    printf("k = %d (%d parameters + %d free offsets), N = %ld residuals\n", res.k, nfree, noff, res.nobs);
     printf("\nminimiser: MINPACK lmder (%s, info %d), %d evaluations, %d Jacobians; %ld simulations in %.2f s\n",
            minpack_info(res.info), res.info, res.nfev, res.njev, res.nsim, res.wall);
     printf("fitted model: %s\n", out);

@@ -232,6 +232,7 @@ void dt_eval_links(const dtModel *m, dtData *d) {
 }
 
 int dt_eval_state(const dtModel *m, dtData *d, double t, const double *y, int links) {
+  if (d->oom) return DT_ERR_MEMORY;
   int rc = eval_forces(m, d, t, y);
   if (rc) return rc;
   dt_eval_accel(m, d);
@@ -251,7 +252,7 @@ int dt_rhs_eval(const dtModel *m, dtData *d, double t, const double *y, double *
 }
 
 /* Slot of column col in row row (binary search; -1 if absent). */
-static int find_slot(const dtModel *m, int row, int col) {
+int dt_find_slot(const dtModel *m, int row, int col) {
   int lo = m->rowptr[row], hi = m->rowptr[row + 1] - 1;
   while (lo <= hi) {
     int mid = (lo + hi) / 2;
@@ -273,7 +274,7 @@ static void jac_multi(const dtModel *m, const dtElem *el, const dtElemOut *o, do
         if (nd < 0 || o->dQ[r][c] == 0.0) continue;
         const dtInertia *ic = &m->inertia[nd];
         for (int q = 0; q < ic->nt; q++) {
-          int k = find_slot(m, row, 2 * ic->tb[q] + (c >= 2));
+          int k = dt_find_slot(m, row, 2 * ic->tb[q] + (c >= 2));
           if (k >= 0) vals[k] += ir->ts[a] * o->dQ[r][c] * ic->ts[q];
         }
       }
@@ -282,6 +283,7 @@ static void jac_multi(const dtModel *m, const dtElem *el, const dtElemOut *o, do
 }
 
 int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *vals) {
+  if (d->oom) return DT_ERR_MEMORY;
   int rc = eval_forces(m, d, t, y);
   if (rc) return rc;
   if (d->nlr) {

@@ -37,6 +37,7 @@ struct dtData {
   double *zF, *zA;   /* per body: scratch of reduced forces / accelerations */
   double *gtmp;      /* Jacobian scratch: nz rows of one group */
   size_t gtcap;
+  int oom;           /* a group rebuild ran out of memory: evaluations fail */
   int *upar, *ugid, *uzid; /* union-find scratch over units (2 * nbody) */
   int *gfill;        /* per group scratch */
   int *redundant;    /* per ss element: stuck link closing a loop (torque 0) */
@@ -109,6 +110,8 @@ double dt_ss_margin(const dtSsLim *L, double T);
 /* Relative speed of a stick-slip element (lossy gear: w_from). */
 double dt_ss_wrel(const dtModel *m, const dtElem *el, const double *y);
 
+/* Slot of column col in CSR row row of the Jacobian pattern (-1 if absent). */
+int dt_find_slot(const dtModel *m, int row, int col);
 /* Dense inverse of the n x n matrix A (row major, destroyed) into X. 0 or -1 (singular). */
 int dt_small_inverse(int n, double *A, double *X);
 

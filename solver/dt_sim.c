@@ -224,7 +224,7 @@ int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err) {
     }
     memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
     update_brackets(m, d, 0.0, y0);
-    for (int s = 0; s < m->nss; s++) d->ssmode[s] = DT_SS_FREE;
+    for (int s = 0; s < m->nss; s++) { d->ssmode[s] = DT_SS_FREE; d->wsign[s] = 0; d->lgq[s] = 0; }
     dt_ss_engage(m, d, 0.0, y0);
     dt_ss_resolve(m, d, 0.0, y0);
   }

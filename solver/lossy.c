@@ -151,17 +151,6 @@ void dt_lg_apply(const dtModel *m, dtData *d, const double *y) {
   dt_eval_accel(m, d);
 }
 
-/* Slot of column col in row row (binary search; -1 if absent). */
-static int find_slot(const dtModel *m, int row, int col) {
-  int lo = m->rowptr[row], hi = m->rowptr[row + 1] - 1;
-  while (lo <= hi) {
-    int mid = (lo + hi) / 2;
-    if (m->colind[mid] == col) return mid;
-    if (m->colind[mid] < col) lo = mid + 1; else hi = mid - 1;
-  }
-  return -1;
-}
-
 void dt_lg_jac(const dtModel *m, dtData *d, const double *y, double *vals) {
   int n = d->nlr, N = m->ninertia;
   size_t R = d->rowmax;
@@ -190,7 +179,7 @@ void dt_lg_jac(const dtModel *m, dtData *d, const double *y, double *vals) {
           if (nd < 0 || o->dQ[r][c] == 0.0) continue;
           const dtInertia *ic = &m->inertia[nd];
           for (int t = 0; t < ic->nt; t++) {
-            int sl = find_slot(m, row, 2 * ic->tb[t] + (c >= 2));
+            int sl = dt_find_slot(m, row, 2 * ic->tb[t] + (c >= 2));
             if (sl >= 0) rk[sl - base] += hv * o->dQ[r][c] * ic->ts[t];
           }
         }

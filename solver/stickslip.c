@@ -1,13 +1,22 @@
-/* dtsim: the stick/slip mode machine for friction-type elements.
+/* dtsim: the stick/slip mode machine for friction-type elements and lossy
+ * gears.
  *
  * Each stick-slip element is backward (-1), stuck (0), forward (1) or free (2)
  * (MSL numbering).  Slipping, it applies mode * t_slip.  Stuck, the relative
  * speed is held at exactly zero: the bodies it joins move as one cluster
- * (w_b = cf_b * w_cluster, one acceleration from the summed forces), and its
- * torque is what the link must transmit (dt_eval.c, link_torques); a stuck
- * element is released when that torque exceeds what it can hold.  Root
+ * (w_b = cf_b * w_cluster), and its torque is what the link must transmit
+ * (dt_eval.c, dt_eval_links); a stuck element is released when that torque
+ * exceeds what it can hold.  A stuck lossy gear holds its body against
+ * ground (its limits depend on the torque it transmits: lossy.c).  Root
  * functions (dt_sim.c) locate w_rel = 0 while slipping and the torque limit
- * while stuck; there is no regularisation, so a stuck body does not creep. */
+ * while stuck; there is no regularisation, so a stuck body does not creep.
+ *
+ * Groups: clusters and the bodies of a mass block (inertias depending on
+ * several coordinates, core/dt_structure.c) do not accelerate alone; each
+ * group has reduced coordinates z (one per cluster not held by ground, one
+ * per other body), w_b = cf_b z[zi_b], and its accelerations are
+ * C (C^T M C)^-1 C^T F, with the small dense inverse computed here whenever
+ * the modes change.  Bodies in no group keep alpha = F / J. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -196,13 +205,13 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
   }
   if (need + 1 > d->zcap) {
     double *np = realloc(d->zpool, (need + 1) * sizeof *np);
-    if (!np) return -1;
+    if (!np) { d->oom = 1; d->nclus = 0; return -1; }
     d->zpool = np;
     d->zcap = need + 1;
   }
   if (gt + 1 > d->gtcap) {
     double *np = realloc(d->gtmp, (gt + 1) * sizeof *np);
-    if (!np) return -1;
+    if (!np) { d->oom = 1; d->nclus = 0; return -1; }
     d->gtmp = np;
     d->gtcap = gt + 1;
   }
@@ -226,7 +235,7 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
         Mr[za * nz + zb] += d->cf[b] * d->cf[b2] * mass_entry(m, blk, ia, ib);
       }
     }
-    if (nz > 0 && dt_small_inverse(nz, Mr, Mi)) return -1;
+    if (nz > 0 && dt_small_inverse(nz, Mr, Mi)) { d->oom = 1; return -1; } /* cannot happen: M > 0 */
   }
   if (m->nlossy) dt_lg_prepare(m, d);
   return 0;

@@ -259,8 +259,10 @@ static void test_fit_recovers(void **state) {
   dtRecording *rec = dt_recording_load("test_fit_rec.csv", m, doc, 20, &err);
   assert_non_null(rec);
   assert_int_equal(rec->nch, 2);
-  assert_int_equal(rec->offset[0], 1); /* speed: offset profiled out */
+  assert_int_equal(rec->offset[0], 1); /* speed: an offset with a 20 ppm prior */
+  assert_true(rec->tau[0] > 0 && isfinite(rec->tau[0]));
   assert_int_equal(rec->offset[1], 0); /* torque: compared as is */
+  assert_true(rec->tau[1] == 0);
   assert_true(fabs(rec->t[0] - 0.2) < 1e-12);
   for (int c = 0; c < 2; c++) {
     print_message("sigma %d: %g (noise %g)\n", c, rec->sigma[c], sig[c]);
@@ -295,9 +297,9 @@ static void test_fit_recovers(void **state) {
   assert_true(res.chi2 < 0.01 * res.chi2_start);
   assert_true(res.nrmse[0] < res.nrmse_start[0] && res.nrmse[1] < res.nrmse_start[1]);
   /* AIC/BIC from the log-likelihood */
-  assert_int_equal(res.k, 3);
-  assert_true(fabs(res.aic - (2 * 3 - 2 * res.loglik)) < 1e-6);
-  assert_true(fabs(res.bic - (3 * log((double)res.nobs) - 2 * res.loglik)) < 1e-6);
+  assert_int_equal(res.k, 2); /* the speed offset has a prior: marginalised, not counted */
+  assert_true(fabs(res.aic - (2 * 2 - 2 * res.loglik)) < 1e-6);
+  assert_true(fabs(res.bic - (2 * log((double)res.nobs) - 2 * res.loglik)) < 1e-6);
   assert_true(res.nsim > 3);
   double ll = dt_fit_loglik(rec, 0, rec->n, res.chi2);
   assert_true(fabs(ll - res.loglik) < 1e-6);
