@@ -507,7 +507,7 @@ static void spectral_peaks(Diag *D) {
     for (int q = 0; q < nk; q++)
       for (int h = 1; h <= 8; h++) {
         double e = fabs(best - h * known[q].f);
-        if (e <= fmax(1.5 * df, 0.01 * best) && e < berr) {
+        if (e <= fmax(2.0 / (r->t[n - 1] - r->t[0]), 0.005 * best) && e < berr) {
           berr = e;
           snprintf(pk->match, sizeof pk->match, "%d x %s", h, known[q].what);
         }
@@ -738,6 +738,8 @@ static int screen(Diag *D, dtError *err) {
       ok[p] = 1;
     }
     double G[DT_HYP_MAXPROBE][DT_HYP_MAXPROBE] = {{0}}, b[DT_HYP_MAXPROBE] = {0};
+    h->direct_best = -HUGE_VAL;
+    h->direct_probe = -1;
     for (int p = 0; p < h->nprobe; p++) {
       if (!ok[p]) continue;
       for (long i = 0; i < m; i++) b[p] += dv[p][i] * r0[i];
@@ -747,6 +749,10 @@ static int screen(Diag *D, dtError *err) {
         for (long i = 0; i < m; i++) s += dv[p][i] * dv[q][i];
         G[p][q] = G[q][p] = s;
       }
+    }
+    for (int p = 0; p < h->nprobe; p++) {
+      double direct = -(2 * b[p] + G[p][p]);
+      if (ok[p] && direct > h->direct_best) { h->direct_best = direct; h->direct_probe = p; }
     }
     int best = -1;
     if (h->probe_mode == 0) {
@@ -899,63 +905,8 @@ fail:
   h->yhat_full = NULL;
 }
 
-/* Spline clearance: the objective has local minima along a curved valley
- * in (backlash, alpha).  Profile it on the screening window: for a few
- * alpha, one Gauss-Newton step in log(backlash) from two simulations, and
- * start the fit from the best predicted point. */
-static void profile_alpha(Diag *D, dtHypothesis *h) {
-  static const double al[] = {0.05, 0.15, 0.35, 0.8};
-  enum { NA = sizeof al / sizeof al[0] };
-  const double f = 1.1;
-  double theta[2 * NA][DT_HYP_MAXP];
-  dtSimJob jobs[2 * NA];
-  double *yh[2 * NA];
-  long m = dt_fit_nres(D->rec, D->n_s);
-  double *r1 = malloc((size_t)m * sizeof *r1), *r2 = malloc((size_t)m * sizeof *r2);
-  for (int q = 0; q < 2 * NA; q++) {
-    memcpy(theta[q], h->init, sizeof theta[q]);
-    theta[q][0] = h->init[0] * (q % 2 ? f : 1.0);
-    theta[q][1] = al[q / 2];
-    yh[q] = malloc((size_t)m * sizeof **yh);
-    jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
-                         .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
-  }
-  if (r1 && r2) {
-    dt_sim_jobs(jobs, 2 * NA, 1);
-    h->nsim += 2 * NA;
-    double best = D->chi2_s_nom - h->score2, ba = h->init[0], bal = h->init[1];
-    for (int k = 0; k < NA; k++) {
-      if (jobs[2 * k].rc || jobs[2 * k + 1].rc || !yh[2 * k] || !yh[2 * k + 1]) continue;
-      double c1 = dt_fit_chi2(D->rec, yh[2 * k], 0, D->n_s, r1, NULL);
-      dt_fit_chi2(D->rec, yh[2 * k + 1], 0, D->n_s, r2, NULL);
-      double dr = 0, dd = 0;
-      for (long i = 0; i < m; i++) {
-        double d = r2[i] - r1[i];
-        dr += d * r1[i];
-        dd += d * d;
-      }
-      double beta = dd > 0 ? -dr / dd : 0, pred = c1 - (dd > 0 ? dr * dr / dd : 0);
-      if (beta > 8 || beta < -8) { /* outside the linear range: trust the simulated point only */
-        beta = 0;
-        pred = c1;
-      }
-      if (pred < best) {
-        best = pred;
-        ba = h->init[0] * pow(f, beta);
-        bal = al[k];
-      }
-    }
-    h->init[0] = ba;
-    h->init[1] = bal;
-  }
-  for (int q = 0; q < 2 * NA; q++) free(yh[q]);
-  free(r1);
-  free(r2);
-}
-
 static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   double t0 = now_s();
-  if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2 && strcmp(h->key[1], "alpha") == 0) profile_alpha(D, h);
   int np = h->np + D->nfree;
   dtFitParam *par = calloc((size_t)np, sizeof *par);
   double *th = calloc((size_t)np, sizeof *th);
@@ -975,6 +926,11 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   dtFitResult res;
   dtError err;
   dt_error_clear(&err);
+  if (getenv("DT_DIAG_DEBUG")) {
+    fprintf(stderr, "fit %s from", h->label);
+    for (int a = 0; a < h->np; a++) fprintf(stderr, " %s=%g", h->key[a], h->init[a]);
+    fprintf(stderr, " (score %g, refined %g)\n", h->score, h->score2);
+  }
   int rc = dt_fit_run(h->doc, D->rec, np, par, &fo, &res, &err);
   h->nsim += res.nsim;
   if (rc) {
@@ -1034,16 +990,44 @@ static void *fit_worker(void *arg) {
  * of the screening can be far off for kinks). */
 static void refine(Diag *D, int *ord, int nord) {
   double t0 = now_s();
-  enum { MAXTR = 64 };
+  enum { MAXTR = 96 };
   int owner[MAXTR];
   double theta[MAXTR][DT_HYP_MAXP];
-  int nt = 0;
+  int nt = 0, ngrid = 0;
   for (int a = 0; a < nord; a++) {
     dtHypothesis *h = &D->hyp[ord[a]];
     if (nt >= MAXTR) break;
     owner[nt] = ord[a];
     memcpy(theta[nt], h->init, sizeof theta[nt]);
     nt++;
+    /* a spline clearance with spacing errors has local minima along a
+     * curved valley in (backlash, alpha): a coarse log grid spanning the
+     * best probe and the screening's start (x2 beyond each), 5 x 5 for the
+     * best spline candidate, 3 x 3 for the second, a second alpha for the
+     * others */
+    if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2 && strcmp(h->key[1], "alpha") == 0) {
+      double ad = h->direct_probe >= 0 ? h->probe[h->direct_probe][0] : h->init[0];
+      double lo = 0.5 * fmin(ad, h->init[0]), hi = 2.0 * fmax(ad, h->init[0]);
+      if (ngrid < 2) {
+        static const double al5[] = {0.03, 0.08, 0.2, 0.5, 1.2}, al3[] = {0.05, 0.2, 0.6};
+        int na = ngrid == 0 ? 5 : 3;
+        const double *al = ngrid == 0 ? al5 : al3;
+        for (int i = 0; i < na; i++)
+          for (int j = 0; j < na && nt < MAXTR; j++) {
+            owner[nt] = ord[a];
+            memcpy(theta[nt], h->init, sizeof theta[nt]);
+            theta[nt][0] = lo * pow(hi / lo, (double)i / (na - 1));
+            theta[nt][1] = al[j];
+            nt++;
+          }
+        ngrid++;
+      } else if (nt < MAXTR) {
+        owner[nt] = ord[a];
+        memcpy(theta[nt], h->init, sizeof theta[nt]);
+        theta[nt][1] = h->init[1] < 0.15 ? 0.3 : 0.05;
+        nt++;
+      }
+    }
   }
   dtSimJob jobs[MAXTR];
   double *yh[MAXTR];
@@ -1057,7 +1041,15 @@ static void refine(Diag *D, int *ord, int nord) {
   LOG(D, "refining %d candidates with %d simulations\n", nord, nt);
   dt_sim_jobs(jobs, nt, D->o.nthreads);
   double share = (now_s() - t0) / (nt > 0 ? nt : 1);
-  for (int a = 0; a < nord; a++) D->hyp[ord[a]].score2 = -HUGE_VAL;
+  for (int a = 0; a < nord; a++) {
+    /* what a probe itself achieved is a start too */
+    dtHypothesis *h = &D->hyp[ord[a]];
+    h->score2 = -HUGE_VAL;
+    if (h->direct_probe >= 0) {
+      h->score2 = h->direct_best;
+      memcpy(h->init, h->probe[h->direct_probe], sizeof h->init);
+    }
+  }
   for (int q = 0; q < nt; q++) {
     dtHypothesis *h = &D->hyp[owner[q]];
     h->nsim++;

@@ -103,6 +103,8 @@ typedef struct dtHypothesis {
   double beta[DT_HYP_MAXPROBE];
   int best_probe;
   double init[DT_HYP_MAXP];   /* start values for the fit */
+  double direct_best;         /* the largest chi2 reduction a probe itself achieved */
+  int direct_probe;           /* which probe (-1: none) */
   double *chsens;             /* per channel: chi2 of the best probe's output change */
   /* fit */
   int fitted;

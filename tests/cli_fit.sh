@@ -156,5 +156,86 @@ EOF
   report fit_solver_failure "$p"
 }
 
+# --- 4. dtsim diagnose: a concealed spline clearance, and noise only ----------
+cat >data/tiny.yaml <<'EOF'
+model: tiny
+inertias:
+  motor: {J: 0.02}
+  hub:   {J: 0.005}
+  load:  {J: 0.1}
+elements:
+  sh:   {type: shaft, from: motor, to: hub, k: 2.0e3, c: 0.5}
+  sp:   {type: spline, from: hub, to: load, teeth: 12, k_tooth: 2.0e3, c: 0.2, G: linear}
+  drag: {type: damper, from: load, to: ground, c: 0.5}
+loads:
+  - {on: motor, torque: {mean: 10.0, harmonics: [{freq: 7.0, amp: 12.0, phase: 0.0}]}}
+sensors:
+  motor_speed: {quantity: speed, of: motor}
+  load_speed:  {quantity: speed, of: load}
+  sh_torque:   {quantity: torque, of: sh}
+simulation: {t_end: 2.0, dt_out: 1.0e-3, rtol: 1.0e-7, atol: 1.0e-9}
+initial: {speed: 20.0}
+EOF
+sed 's/G: linear}/G: exact, backlash: 1.0e-3, spacing_errors: {pattern: linear, alpha: 0.2}}/' \
+  data/tiny.yaml >tiny_truth.yaml
+"$dtsim" run tiny_truth.yaml -o tiny_truth.csv 2>/dev/null
+"$dtsim" run data/tiny.yaml -o tiny_nom.csv 2>/dev/null
+# noise at about 1 % of each channel's fluctuation, from t = 0.3 s
+noise 11 0.014 0.016 0.075 <tiny_truth.csv | awk -F, 'NR == 1 || $1 >= 0.3' >tiny_rec.csv
+noise 12 0.014 0.016 0.075 <tiny_nom.csv | awk -F, 'NR == 1 || $1 >= 0.3' >tiny_noise.csv
+{
+  p=""
+  mkdir -p diag
+  "$dtsim" diagnose data/tiny.yaml --data tiny_rec.csv --json diag/d.json --report diag/report \
+    >diag.out 2>diag.err
+  rc=$?
+  [ "$rc" -eq 0 ] || p+=" exit status $rc: $(tail -c 300 diag.err);"
+  if [ -f diag/d.json ]; then
+    v=$(jget diag/d.json "j['verdict']['effect'] + '@' + str(j['verdict']['element'])")
+    [ "$v" = "spline_clearance@sp" ] || p+=" verdict $v;"
+    for key in data noise_rms fit_before hypotheses verdict augmented_model; do
+      jget diag/d.json "j['$key']" >/dev/null || p+=" JSON has no '$key';"
+    done
+    ok=$(jget diag/d.json "all(k in j['hypotheses'][0] for k in ('element','effect','params','nrmse_after','bic_gain','validated'))")
+    [ "$ok" = "True" ] || p+=" hypothesis entry incomplete;"
+    ok=$(jget diag/d.json "abs(j['hypotheses'][0]['params']['backlash'] / 1e-3 - 1) < 0.1 and j['hypotheses'][0]['validated']")
+    [ "$ok" = "True" ] || p+=" backlash $(jget diag/d.json "j['hypotheses'][0]['params']");"
+    aug=$(jget diag/d.json "j['augmented_model']")
+    [ "$aug" = "diag/tiny.diagnosed.yaml" ] || p+=" augmented model at '$aug';"
+    if [ -f "$aug" ]; then
+      "$dtsim" run "$aug" -o aug.csv 2>aug.err || p+=" augmented model does not run: $(head -c 200 aug.err);"
+    else
+      p+=" no augmented model;"
+    fi
+  else
+    p+=" no JSON;"
+  fi
+  n=$(ls diag/report/*.png 2>/dev/null | wc -l)
+  [ "$n" -ge 5 ] || p+=" $n report plots;"
+  grep -q "verdict: spline_clearance" diag.out || p+=" summary lacks the verdict;"
+  report diagnose_clearance "$p"
+}
+{
+  p=""
+  "$dtsim" diagnose data/tiny.yaml --data tiny_noise.csv --json none.json >/dev/null 2>none.err
+  rc=$?
+  [ "$rc" -eq 0 ] || p+=" exit status $rc;"
+  v=$(jget none.json "j['verdict']['effect'] + '@' + str(j['verdict']['element'])")
+  [ "$v" = "none@None" ] || p+=" verdict $v;"
+  report diagnose_noise_only "$p"
+}
+{
+  p=""
+  "$dtsim" diagnose data/tiny.yaml --data bad_columns.csv --json bad.json >/dev/null 2>dbad.err
+  rc=$?
+  [ "$rc" -eq 2 ] || p+=" exit status $rc (expected 2);"
+  [ ! -e bad.json ] || p+=" a JSON was written for bad data;"
+  "$dtsim" diagnose fails.yaml --data fails.csv --json bad.json >/dev/null 2>dbad.err
+  rc=$?
+  [ "$rc" -eq 3 ] || p+=" solver failure: exit status $rc (expected 3);"
+  [ ! -e bad.json ] || p+=" a JSON was written for a failing model;"
+  report diagnose_bad_input "$p"
+}
+
 echo "cli_fit: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

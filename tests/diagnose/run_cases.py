@@ -137,7 +137,10 @@ def score(case, out):
         return False, vlab, ["wrong element (expected %s)" % "/".join(
             str(a["element"]) for a in exp["accept"])] + notes
     if v_el != exp["element"]:
-        notes.append("equivalent element %s (torque x %.4g)" % (v_el, factor))
+        if exp["effect"] == "coulomb_friction":
+            notes.append("equivalent element %s (torque x %.4g)" % (v_el, factor))
+        else:
+            notes.append("element %s accepted" % v_el)
     hyp = None
     for h in out.get("hypotheses") or []:
         if h.get("effect") == v_eff and h.get("element") == v_el:

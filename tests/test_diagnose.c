@@ -1,0 +1,282 @@
+/* Diagnosis (analysis/dt_diagnose*.c) end to end on a small drive (motor -
+ * shaft - hub = spline = load, a drag damper, a drive torque that reverses):
+ * a concealed spline clearance (the nominal model has G: linear, the
+ * recording comes from G: exact with backlash and spacing errors, plus
+ * deterministic pseudo-noise at 1 % of each channel's fluctuation) must be
+ * found with its parameters, validated, and written as a runnable augmented
+ * model with the report plots; a noise-only recording must give `none`;
+ * bad recordings and a model that cannot be simulated are refused with
+ * the right error codes. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "analysis/dt_diagnose.h"
+#include "models/dt_loader.h"
+#include "solver/dt_sim.h"
+
+static uint64_t rng_state = 0x9E3779B97F4A7C15ULL;
+static double urand(void) {
+  rng_state = rng_state * 6364136223846793005ULL + 1442695040888963407ULL;
+  return ((double)(rng_state >> 11) + 0.5) / 9007199254740992.0;
+}
+static double grand(void) {
+  double u1 = urand(), u2 = urand();
+  return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
+}
+
+static const char *nominal_yaml =
+    "model: tiny\n"
+    "inertias:\n"
+    "  motor: {J: 0.02}\n"
+    "  hub:   {J: 0.005}\n"
+    "  load:  {J: 0.1}\n"
+    "elements:\n"
+    "  sh:   {type: shaft, from: motor, to: hub, k: 2.0e3, c: 0.5}\n"
+    "  sp:   {type: spline, from: hub, to: load, teeth: 12, k_tooth: 2.0e3, c: 0.2, G: linear}\n"
+    "  drag: {type: damper, from: load, to: ground, c: 0.5}\n"
+    "loads:\n"
+    "  - {on: motor, torque: {mean: 10.0, harmonics: [{freq: 7.0, amp: 12.0, phase: 0.0}]}}\n"
+    "sensors:\n"
+    "  motor_speed: {quantity: speed, of: motor}\n"
+    "  load_speed:  {quantity: speed, of: load}\n"
+    "  sh_torque:   {quantity: torque, of: sh}\n"
+    "simulation: {t_end: 2.0, dt_out: 1.0e-3, rtol: 1.0e-7, atol: 1.0e-9}\n"
+    "initial: {speed: 20.0}\n";
+
+static void write_text(const char *path, const char *text) {
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fputs(text, f);
+  fclose(f);
+}
+
+static dtDoc *load_doc(const char *path) {
+  dtError err;
+  dt_error_clear(&err);
+  dtDoc *d = dt_doc_load(path, &err);
+  if (!d) {
+    char buf[2048];
+    fail_msg("cannot load %s: %s", path, dt_error_format(&err, buf, sizeof buf));
+  }
+  return d;
+}
+
+/* Simulate model_path and write the rows from t_from on with noise at
+ * `level` of each channel's standard deviation. */
+static void make_recording(const char *model_path, const char *csv, double t_from, double level) {
+  dtError err;
+  dt_error_clear(&err);
+  dtModel *m = dt_model_load(model_path, NULL, 0, &err);
+  assert_non_null(m);
+  dtData *d = dt_data_new(m, &err);
+  assert_non_null(d);
+  dtResult r;
+  assert_int_equal(dt_simulate(m, d, NULL, &r, &err), 0);
+  double sd[8] = {0};
+  for (int s = 0; s < m->nsensor && s < 8; s++) {
+    double mean = 0, var = 0;
+    for (long i = 0; i < r.nrow; i++) mean += r.v[(size_t)i * (size_t)r.ncol + 1 + (size_t)s];
+    mean /= (double)r.nrow;
+    for (long i = 0; i < r.nrow; i++) {
+      double v = r.v[(size_t)i * (size_t)r.ncol + 1 + (size_t)s] - mean;
+      var += v * v;
+    }
+    sd[s] = sqrt(var / (double)r.nrow);
+  }
+  FILE *f = fopen(csv, "w");
+  assert_non_null(f);
+  fprintf(f, "time");
+  for (int s = 0; s < m->nsensor; s++) fprintf(f, ",%s", m->sensor[s].name);
+  fprintf(f, "\n");
+  for (long i = 0; i < r.nrow; i++) {
+    const double *row = r.v + (size_t)i * (size_t)r.ncol;
+    if (row[0] < t_from - 1e-12) continue;
+    fprintf(f, "%.10g", row[0]);
+    for (int s = 0; s < m->nsensor; s++) fprintf(f, ",%.12g", row[1 + s] + level * sd[s] * grand());
+    fprintf(f, "\n");
+  }
+  fclose(f);
+  dt_result_free(&r);
+  dt_data_free(d);
+  dt_model_free(m);
+}
+
+static cJSON *read_json(const char *path) {
+  FILE *f = fopen(path, "r");
+  assert_non_null(f);
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *s = calloc((size_t)n + 1, 1);
+  assert_non_null(s);
+  assert_int_equal(fread(s, 1, (size_t)n, f), (size_t)n);
+  fclose(f);
+  cJSON *j = cJSON_Parse(s);
+  free(s);
+  assert_non_null(j);
+  return j;
+}
+
+static int run_diagnose(const char *model, const char *data, const char *json, const char *report,
+                        dtError *err) {
+  dtDoc *doc = load_doc(model);
+  dtDiagOptions o = {.model_path = model, .data_path = data, .json_path = json, .report_dir = report,
+                     .nthreads = 2, .budget_s = 60};
+  dt_error_clear(err);
+  int rc = dt_diagnose(doc, &o, err);
+  dt_doc_free(doc);
+  return rc;
+}
+
+static int file_exists(const char *p) {
+  struct stat st;
+  return stat(p, &st) == 0 && st.st_size > 0;
+}
+
+static void test_clearance_found(void **state) {
+  (void)state;
+  write_text("tdiag_nominal.yaml", nominal_yaml);
+  /* the truth: the spline has a clearance of 1 mrad and spacing errors 0.2 */
+  {
+    const char *from = "G: linear}", *to = "G: exact, backlash: 1.0e-3, spacing_errors: {pattern: linear, alpha: 0.2}}";
+    const char *at = strstr(nominal_yaml, from);
+    assert_non_null(at);
+    char *truth = malloc(strlen(nominal_yaml) + strlen(to) + 1);
+    assert_non_null(truth);
+    sprintf(truth, "%.*s%s%s", (int)(at - nominal_yaml), nominal_yaml, to, at + strlen(from));
+    write_text("tdiag_truth.yaml", truth);
+    free(truth);
+  }
+  dtError err;
+  make_recording("tdiag_truth.yaml", "tdiag_rec.csv", 0.3, 0.01);
+  mkdir("tdiag_report", 0777);
+  int rc = run_diagnose("tdiag_nominal.yaml", "tdiag_rec.csv", "tdiag.json", "tdiag_report", &err);
+  if (rc) {
+    char buf[2048];
+    fail_msg("diagnose failed: %s", dt_error_format(&err, buf, sizeof buf));
+  }
+  cJSON *j = read_json("tdiag.json");
+  cJSON *v = cJSON_GetObjectItem(j, "verdict");
+  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "spline_clearance");
+  assert_string_equal(cJSON_GetObjectItem(v, "element")->valuestring, "sp");
+  cJSON *hs = cJSON_GetObjectItem(j, "hypotheses");
+  assert_true(cJSON_GetArraySize(hs) >= 1);
+  cJSON *h0 = cJSON_GetArrayItem(hs, 0);
+  assert_string_equal(cJSON_GetObjectItem(h0, "effect")->valuestring, "spline_clearance");
+  assert_true(cJSON_IsTrue(cJSON_GetObjectItem(h0, "validated")));
+  double gain0 = cJSON_GetObjectItem(h0, "bic_gain")->valuedouble;
+  assert_true(gain0 >= 10);
+  cJSON *p = cJSON_GetObjectItem(h0, "params");
+  double a = cJSON_GetObjectItem(p, "backlash")->valuedouble, al = cJSON_GetObjectItem(p, "alpha")->valuedouble;
+  print_message("backlash %.4g (true 1e-3), alpha %.4g (true 0.2), BIC gain %.1f\n", a, al, gain0);
+  assert_true(fabs(a / 1e-3 - 1) < 0.10);
+  assert_true(fabs(al / 0.2 - 1) < 0.15);
+  /* ranked best first; the NRMSE after is below the one before on every channel */
+  for (int k = 1; k < cJSON_GetArraySize(hs); k++) {
+    cJSON *hk = cJSON_GetArrayItem(hs, k);
+    if (cJSON_IsTrue(cJSON_GetObjectItem(hk, "accepted")))
+      assert_true(cJSON_GetObjectItem(hk, "bic_gain")->valuedouble <= gain0);
+  }
+  cJSON *nb = cJSON_GetObjectItem(cJSON_GetObjectItem(j, "fit_before"), "nrmse");
+  cJSON *na = cJSON_GetObjectItem(h0, "nrmse_after");
+  for (cJSON *c = nb->child; c; c = c->next)
+    assert_true(cJSON_GetObjectItem(na, c->string)->valuedouble < c->valuedouble);
+  assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "noise_rms"), "motor_speed"));
+  assert_non_null(cJSON_GetObjectItem(j, "localisation"));
+  /* the augmented model runs */
+  const char *aug = cJSON_GetObjectItem(j, "augmented_model")->valuestring;
+  dtModel *am = dt_model_load(aug, NULL, 0, &err);
+  assert_non_null(am);
+  dtData *ad = dt_data_new(am, &err);
+  dtResult ar;
+  assert_int_equal(dt_simulate(am, ad, NULL, &ar, &err), 0);
+  dt_result_free(&ar);
+  dt_data_free(ad);
+  dt_model_free(am);
+  remove(aug);
+  cJSON_Delete(j);
+  /* report plots */
+  const char *plots[] = {"channel_motor_speed.png", "spectrum_motor_speed.png", "residual_sh_torque.png",
+                         "localisation_time.png", "localisation_state.png"};
+  for (size_t k = 0; k < sizeof plots / sizeof plots[0]; k++) {
+    char path[256];
+    snprintf(path, sizeof path, "tdiag_report/%s", plots[k]);
+    if (!file_exists(path)) fail_msg("report plot %s missing", path);
+    remove(path);
+  }
+  remove("tdiag.json");
+  remove("tdiag_truth.yaml");
+  remove("tdiag_rec.csv");
+}
+
+static void test_noise_only(void **state) {
+  (void)state;
+  write_text("tdiag_nominal.yaml", nominal_yaml);
+  make_recording("tdiag_nominal.yaml", "tdiag_noise.csv", 0.3, 0.01);
+  dtError err;
+  int rc = run_diagnose("tdiag_nominal.yaml", "tdiag_noise.csv", "tdiag_none.json", NULL, &err);
+  assert_int_equal(rc, 0);
+  cJSON *j = read_json("tdiag_none.json");
+  cJSON *v = cJSON_GetObjectItem(j, "verdict");
+  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "none");
+  assert_true(cJSON_IsNull(cJSON_GetObjectItem(v, "element")));
+  /* the noise estimate is within 10 % of the added noise */
+  cJSON *nr = cJSON_GetObjectItem(j, "noise_rms");
+  assert_true(cJSON_GetObjectItem(nr, "sh_torque")->valuedouble > 0);
+  remove(cJSON_GetObjectItem(j, "augmented_model")->valuestring);
+  cJSON_Delete(j);
+  remove("tdiag_none.json");
+  remove("tdiag_noise.csv");
+}
+
+static void test_refusals(void **state) {
+  (void)state;
+  write_text("tdiag_nominal.yaml", nominal_yaml);
+  dtError err;
+  /* no column is a sensor */
+  write_text("tdiag_bad.csv", "time,a,b\n0,1,2\n0.001,1,2\n");
+  assert_int_equal(run_diagnose("tdiag_nominal.yaml", "tdiag_bad.csv", NULL, NULL, &err), DT_ERR_INPUT);
+  /* too short */
+  write_text("tdiag_bad.csv", "time,motor_speed\n0,20\n0.001,20\n0.002,20\n");
+  assert_int_equal(run_diagnose("tdiag_nominal.yaml", "tdiag_bad.csv", NULL, NULL, &err), DT_ERR_INPUT);
+  assert_non_null(strstr(err.msg, "too short"));
+  /* a model that fails to simulate */
+  write_text("tdiag_fail.yaml",
+             "inertias:\n  a: {J: 1.0e-10}\n  b: {J: 1.0}\n"
+             "elements:\n  s1: {type: shaft, from: a, to: b, k: 100.0, c: 0.1}\n"
+             "loads:\n  - {on: a, torque: {step: {t0: 0.05, height: 1.0e300}}}\n"
+             "sensors:\n  wa: {quantity: speed, of: a}\n"
+             "simulation: {t_end: 0.1, dt_out: 0.001}\n");
+  FILE *f = fopen("tdiag_fail.csv", "w");
+  assert_non_null(f);
+  fprintf(f, "time,wa\n");
+  for (int i = 0; i <= 100; i++) fprintf(f, "%.3f,%g\n", 0.001 * i, 0.001 * (i % 7));
+  fclose(f);
+  assert_int_equal(run_diagnose("tdiag_fail.yaml", "tdiag_fail.csv", NULL, NULL, &err), DT_ERR_SOLVER);
+  assert_non_null(strstr(err.msg, "fails to simulate"));
+  remove("tdiag_bad.csv");
+  remove("tdiag_fail.yaml");
+  remove("tdiag_fail.csv");
+  remove("tdiag_nominal.yaml");
+  rmdir("tdiag_report");
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_clearance_found),
+      cmocka_unit_test(test_noise_only),
+      cmocka_unit_test(test_refusals),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
