@@ -1407,8 +1407,22 @@ static void augmented_name(Diag *D) {
     if (s) *(s == dir ? s + 1 : s) = '\0';
     else snprintf(dir, sizeof dir, ".");
   }
-  if (strcmp(dir, ".") == 0) snprintf(D->aug_path, sizeof D->aug_path, "%.*s.diagnosed.yaml", (int)len, base);
-  else snprintf(D->aug_path, sizeof D->aug_path, "%s/%.*s.diagnosed.yaml", dir, (int)len, base);
+  /* assembled piecewise: every part is bounded by the buffer (no truncation
+   * warnings from a computed precision) */
+  size_t cap = sizeof D->aug_path, n = 0;
+  D->aug_path[0] = '\0';
+  if (strcmp(dir, ".") != 0) {
+    size_t dl = strlen(dir);
+    if (dl > cap - 2) dl = cap - 2;
+    memcpy(D->aug_path, dir, dl);
+    D->aug_path[dl] = '/';
+    n = dl + 1;
+  }
+  size_t suffix = strlen(".diagnosed.yaml");
+  size_t bl = (size_t)len;
+  if (n + bl + suffix + 1 > cap) bl = cap > n + suffix + 1 ? cap - n - suffix - 1 : 0;
+  memcpy(D->aug_path + n, base, bl);
+  memcpy(D->aug_path + n + bl, ".diagnosed.yaml", suffix + 1);
 }
 
 /* ------------------------------------------------------------ main */

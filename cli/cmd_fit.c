@@ -249,9 +249,7 @@ int dt_cmd_fit(int argc, char **argv) {
       for (int b = 0; b < nfree; b++) printf(" %8d", b + 1);
       printf("\n");
       for (int a = 0; a < nfree; a++) {
-        char lab[40];
-        snprintf(lab, sizeof lab, "%d %s", a + 1, par[a].path);
-        printf("%-34s", lab);
+        printf("%3d %-30.30s", a + 1, par[a].path);
         for (int b = 0; b < nfree; b++) printf(" %8.3f", res.corr[a * nfree + b]);
         printf("\n");
       }
