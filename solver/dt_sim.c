@@ -540,9 +540,10 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
         ssch += dt_ss_resolve(m, d, t, yv);
       }
       d->st.events += ev;
-      /* chattering: many events in a vanishing interval */
+      /* chattering: many switches or input jumps (stop times) in a vanishing interval */
+      long nsw = ev + (flag == CV_TSTOP_RETURN);
       if (t - burst_t <= 1e-9 * (1.0 + t_end)) {
-        burst_n += ev;
+        burst_n += nsw;
         if (burst_n > 1000) {
           double rate;
           int e = fastest_element(m, d, t, yv, &rate);
@@ -555,7 +556,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
         }
       } else {
         burst_t = t;
-        burst_n = ev;
+        burst_n = nsw;
       }
       /* A contact change of a spline or mesh is a kink: the torque is
        * continuous and only its slope jumps, so the BDF history stays valid
