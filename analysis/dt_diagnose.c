@@ -22,6 +22,15 @@ static double now_s(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* CPU seconds of the process (all threads).  The time budget is counted in
+ * CPU time / threads, so that what the diagnosis does (and its verdict)
+ * does not depend on what else the machine is running. */
+static double cpu_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 #define LOG(D, ...)                               \
   do {                                            \
     if ((D)->o.log) {                             \
@@ -52,7 +61,7 @@ typedef struct {
 /* Everything of one diagnosis. */
 typedef struct {
   dtDiagOptions o;
-  double t0;
+  double t0, cpu0;
   dtDoc *base;               /* nominal tree (with fitted user-free parameters) */
   dtModel *model;
   dtRecording *rec, *val;    /* data, validation (NULL) */
@@ -671,7 +680,7 @@ static int screen(Diag *D, dtError *err) {
   double t0 = now_s();
   int nj = 0;
   double t_sim = sim_cost(D, D->rec->t[D->n_s - 1]);
-  double allow = 0.25 * D->o.budget_s * D->o.nthreads; /* thread-seconds for probes */
+  double allow = 0.25 * D->o.budget_s * D->o.nthreads; /* CPU seconds for probes */
   /* keep candidates in priority order while the probes fit in the budget */
   int *keep = calloc((size_t)D->nhyp + 1, sizeof *keep);
   if (!keep) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -752,6 +761,7 @@ static int screen(Diag *D, dtError *err) {
     }
     for (int p = 0; p < h->nprobe; p++) {
       double direct = -(2 * b[p] + G[p][p]);
+      h->direct[p] = ok[p] ? direct : NAN;
       if (ok[p] && direct > h->direct_best) { h->direct_best = direct; h->direct_probe = p; }
     }
     int best = -1;
@@ -905,8 +915,61 @@ fail:
   h->yhat_full = NULL;
 }
 
+/* Spline clearance with spacing errors: the objective has local minima
+ * along a curved valley in (backlash, alpha).  A log grid on the screening
+ * window: 5 backlash values across the decade of the probe ladder that
+ * brackets the start, times alpha 0.04 .. 0.8; the fit starts from the best
+ * point. */
+static void spline_grid(Diag *D, dtHypothesis *h) {
+  /* as dense as a tenth of the budget allows: 7 x 6, 6 x 5 or 5 x 4 */
+  enum { MAXG = 42 };
+  static const double al6[] = {0.03, 0.06, 0.12, 0.25, 0.5, 1.0}, al5[] = {0.04, 0.09, 0.2, 0.4, 0.8},
+                      al4[] = {0.04, 0.12, 0.3, 0.8};
+  double t_s = sim_cost(D, D->rec->t[D->n_s - 1]);
+  double afford = 0.1 * D->o.budget_s * D->o.nthreads / (t_s > 0 ? t_s : 1e-9);
+  int NA = afford >= 42 ? 7 : (afford >= 30 ? 6 : 5), NL = NA - 1, NG = NA * NL;
+  const double *al = NL == 6 ? al6 : (NL == 5 ? al5 : al4);
+  double a0 = h->init[0], lo = 0, hi = HUGE_VAL;
+  for (int p = 0; p < h->nprobe; p++) {
+    double v = h->probe[p][0];
+    if (v <= a0 && v > lo) lo = v;
+    if (v >= a0 && v < hi) hi = v;
+  }
+  if (!(lo > 0)) lo = a0 / 3.16;
+  if (!isfinite(hi)) hi = a0 * 3.16;
+  if (hi / lo < 4) { lo = fmin(lo, a0 / 2); hi = fmax(hi, a0 * 2); }
+  double theta[MAXG][DT_HYP_MAXP];
+  dtSimJob jobs[MAXG];
+  double *yh[MAXG];
+  for (int q = 0; q < NG; q++) {
+    memcpy(theta[q], h->init, sizeof theta[q]);
+    theta[q][0] = lo * pow(hi / lo, (double)(q / NL) / (NA - 1));
+    theta[q][1] = al[q % NL];
+    yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
+    jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
+                         .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
+  }
+  dt_sim_jobs(jobs, NG, 1);
+  h->nsim += NG;
+  double best = D->chi2_s_nom - h->score2;
+  for (int q = 0; q < NG; q++) {
+    if (jobs[q].rc || !yh[q]) continue;
+    double c = dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+    if (c < best) {
+      best = c;
+      memcpy(h->init, theta[q], sizeof h->init);
+    }
+  }
+  if (getenv("DT_DIAG_DEBUG"))
+    for (int q = 0; q < NG; q++)
+      fprintf(stderr, "grid %s a=%g alpha=%g chi2=%g\n", h->label, theta[q][0], theta[q][1],
+              jobs[q].rc || !yh[q] ? NAN : dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL));
+  for (int q = 0; q < NG; q++) free(yh[q]);
+}
+
 static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   double t0 = now_s();
+  if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2 && strcmp(h->key[1], "alpha") == 0) spline_grid(D, h);
   int np = h->np + D->nfree;
   dtFitParam *par = calloc((size_t)np, sizeof *par);
   double *th = calloc((size_t)np, sizeof *th);
@@ -963,7 +1026,9 @@ static void *fit_worker(void *arg) {
   for (;;) {
     pthread_mutex_lock(&D->lock);
     int k = D->next_fit < D->nfit_list ? D->fit_list[D->next_fit++] : -1;
-    double elapsed = now_s() - D->t0;
+    /* CPU seconds per thread; the nominal run had one thread busy */
+    double elapsed = (cpu_s() - D->cpu0) / D->o.nthreads + 0.5 * D->wall_nominal;
+    int first = D->next_fit == 1;
     pthread_mutex_unlock(&D->lock);
     if (k < 0) break;
     dtHypothesis *h = &D->hyp[k];
@@ -972,9 +1037,12 @@ static void *fit_worker(void *arg) {
     double t_fit = sim_cost(D, D->rec->t[D->n_fit - 1]), t_end = D->wall_nominal;
     int mf = fc->max_fev;
     double left = D->o.budget_s - elapsed;
+    if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2) /* its grid on the screening window */
+      left -= 20 * sim_cost(D, D->rec->t[D->n_s - 1]);
     /* lmder: about 3 Jacobians (np simulations each) per 4 evaluations */
     while (mf > 5 && (double)mf * (1 + 0.75 * h->np) * t_fit + t_end > left) mf--;
-    if ((double)mf * (1 + 0.75 * h->np) * t_fit + t_end > left) {
+    /* the best candidate is always fitted: no verdict without a fit */
+    if (!first && (double)mf * (1 + 0.75 * h->np) * t_fit + t_end > left) {
       snprintf(h->note, sizeof h->note, "not fitted: time budget");
       continue;
     }
@@ -993,40 +1061,30 @@ static void refine(Diag *D, int *ord, int nord) {
   enum { MAXTR = 96 };
   int owner[MAXTR];
   double theta[MAXTR][DT_HYP_MAXP];
-  int nt = 0, ngrid = 0;
+  int nt = 0;
   for (int a = 0; a < nord; a++) {
     dtHypothesis *h = &D->hyp[ord[a]];
-    if (nt >= MAXTR) break;
+    if (nt + 3 > MAXTR) break;
+    /* the start from the screening, and half way to it (the linear
+     * extrapolation may overshoot) */
     owner[nt] = ord[a];
     memcpy(theta[nt], h->init, sizeof theta[nt]);
     nt++;
-    /* a spline clearance with spacing errors has local minima along a
-     * curved valley in (backlash, alpha): a coarse log grid spanning the
-     * best probe and the screening's start (x2 beyond each), 5 x 5 for the
-     * best spline candidate, 3 x 3 for the second, a second alpha for the
-     * others */
+    owner[nt] = ord[a];
+    for (int k = 0; k < h->np; k++) {
+      const dtFitParam *p = &h->par[k];
+      double x0 = dt_fit_to_internal(p, p->start), x1 = dt_fit_to_internal(p, h->init[k]);
+      theta[nt][k] = dt_fit_to_physical(p, 0.5 * (x0 + x1));
+      if (h->init_kind == IK_PHASOR && k == 0) theta[nt][k] = 0.5 * h->init[k];
+      if (h->init_kind == IK_PHASOR && k == 1) theta[nt][k] = h->init[k];
+    }
+    nt++;
+    /* spacing errors: a second alpha, far from the first */
     if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2 && strcmp(h->key[1], "alpha") == 0) {
-      double ad = h->direct_probe >= 0 ? h->probe[h->direct_probe][0] : h->init[0];
-      double lo = 0.5 * fmin(ad, h->init[0]), hi = 2.0 * fmax(ad, h->init[0]);
-      if (ngrid < 2) {
-        static const double al5[] = {0.03, 0.08, 0.2, 0.5, 1.2}, al3[] = {0.05, 0.2, 0.6};
-        int na = ngrid == 0 ? 5 : 3;
-        const double *al = ngrid == 0 ? al5 : al3;
-        for (int i = 0; i < na; i++)
-          for (int j = 0; j < na && nt < MAXTR; j++) {
-            owner[nt] = ord[a];
-            memcpy(theta[nt], h->init, sizeof theta[nt]);
-            theta[nt][0] = lo * pow(hi / lo, (double)i / (na - 1));
-            theta[nt][1] = al[j];
-            nt++;
-          }
-        ngrid++;
-      } else if (nt < MAXTR) {
-        owner[nt] = ord[a];
-        memcpy(theta[nt], h->init, sizeof theta[nt]);
-        theta[nt][1] = h->init[1] < 0.15 ? 0.3 : 0.05;
-        nt++;
-      }
+      owner[nt] = ord[a];
+      memcpy(theta[nt], h->init, sizeof theta[nt]);
+      theta[nt][1] = h->init[1] < 0.15 ? 0.3 : 0.05;
+      nt++;
     }
   }
   dtSimJob jobs[MAXTR];
@@ -1050,19 +1108,84 @@ static void refine(Diag *D, int *ord, int nord) {
       memcpy(h->init, h->probe[h->direct_probe], sizeof h->init);
     }
   }
+  double tchi2[MAXTR];
   for (int q = 0; q < nt; q++) {
     dtHypothesis *h = &D->hyp[owner[q]];
     h->nsim++;
     h->wall += share;
+    tchi2[q] = NAN;
     if (jobs[q].rc || !yh[q]) continue;
-    double red = D->chi2_s_nom - dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+    tchi2[q] = dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+    double red = D->chi2_s_nom - tchi2[q];
     if (red > h->score2) {
       h->score2 = red;
       memcpy(h->init, theta[q], sizeof h->init);
     }
   }
   for (int q = 0; q < nt; q++) free(yh[q]);
-  D->nsim_refine = nt;
+  /* one-parameter candidates: a parabola through the best point and its
+   * neighbours (probes, nominal, the start, half way), in the transformed
+   * parameter, and one more simulation at its vertex (or a step beyond an
+   * end point) */
+  int n2 = 0, owner2[MAXTR];
+  double theta2[MAXTR][DT_HYP_MAXP];
+  for (int a = 0; a < nord && n2 < MAXTR; a++) {
+    dtHypothesis *h = &D->hyp[ord[a]];
+    if (h->np != 1) continue;
+    const dtFitParam *p = &h->par[0];
+    double xs[16], cs[16];
+    int np = 0;
+    for (int k = 0; k < h->nprobe && np < 16; k++)
+      if (isfinite(h->direct[k])) { xs[np] = dt_fit_to_internal(p, h->probe[k][0]); cs[np++] = D->chi2_s_nom - h->direct[k]; }
+    if (h->init_kind == IK_LOGSTEP) { xs[np] = 0; cs[np++] = D->chi2_s_nom; } /* the start is the nominal model */
+    for (int q = 0; q < nt && np < 16; q++)
+      if (owner[q] == ord[a] && isfinite(tchi2[q])) { xs[np] = dt_fit_to_internal(p, theta[q][0]); cs[np++] = tchi2[q]; }
+    if (np < 2) continue;
+    for (int i = 0; i < np; i++) /* sort by x */
+      for (int j = i + 1; j < np; j++)
+        if (xs[j] < xs[i]) { double t = xs[i]; xs[i] = xs[j]; xs[j] = t; t = cs[i]; cs[i] = cs[j]; cs[j] = t; }
+    int ib = 0;
+    for (int i = 1; i < np; i++) if (cs[i] < cs[ib]) ib = i;
+    double xn;
+    if (ib == 0) xn = xs[0] - (xs[1] - xs[0]);
+    else if (ib == np - 1) xn = xs[np - 1] + (xs[np - 1] - xs[np - 2]);
+    else {
+      double x0 = xs[ib - 1], x1 = xs[ib], x2 = xs[ib + 1], c0 = cs[ib - 1], c1 = cs[ib], c2 = cs[ib + 1];
+      double den = (x1 - x0) * (c1 - c2) - (x1 - x2) * (c1 - c0);
+      if (!(fabs(den) > 0)) continue;
+      xn = x1 - 0.5 * ((x1 - x0) * (x1 - x0) * (c1 - c2) - (x1 - x2) * (x1 - x2) * (c1 - c0)) / den;
+      if (!(xn > x0 && xn < x2)) continue;
+    }
+    int near = 0;
+    for (int i = 0; i < np; i++) if (fabs(xs[i] - xn) < 0.03) near = 1;
+    if (near || !isfinite(xn)) continue;
+    owner2[n2] = ord[a];
+    memcpy(theta2[n2], h->init, sizeof theta2[n2]);
+    theta2[n2][0] = dt_fit_to_physical(p, xn);
+    n2++;
+  }
+  if (n2 > 0) {
+    for (int q = 0; q < n2; q++) {
+      dtHypothesis *h = &D->hyp[owner2[q]];
+      yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
+      jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta2[q], .rec = D->rec,
+                           .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
+    }
+    dt_sim_jobs(jobs, n2, D->o.nthreads);
+    for (int q = 0; q < n2; q++) {
+      dtHypothesis *h = &D->hyp[owner2[q]];
+      h->nsim++;
+      if (!jobs[q].rc && yh[q]) {
+        double red = D->chi2_s_nom - dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+        if (red > h->score2) {
+          h->score2 = red;
+          memcpy(h->init, theta2[q], sizeof h->init);
+        }
+      }
+      free(yh[q]);
+    }
+  }
+  D->nsim_refine = nt + n2;
   D->wall_refine = now_s() - t0;
 }
 
@@ -1320,13 +1443,58 @@ static void print_summary(const Diag *D) {
   for (int c = 0; c < r->nch; c++)
     fprintf(o, "%-22s %10.4g %10.4f %10.3f %12.3g\n", r->name[c], r->sigma[c], D->nrmse_nom[c],
             D->ct ? D->ct[c].level : NAN, D->ct ? D->ct[c].lb_p : NAN);
+  fprintf(o, "log-likelihood %.1f (fit window %.1f)\n", dt_fit_loglik(r, 0, D->n, D->chi2_full_nom),
+          dt_fit_loglik(r, 0, D->n_fit, D->chi2_fit_nom));
   if (D->noise_only) fprintf(o, "\nthe residual is at the noise level and white: nothing to explain\n");
   if (D->npeak) {
     fprintf(o, "\nresidual spectrum peaks:\n");
     for (int q = 0; q < D->npeak; q++)
       fprintf(o, "  %9.3f Hz  %10.1f x noise floor  %s\n", D->peaks[q].f, D->peaks[q].power, D->peaks[q].match);
   }
+  if (D->nwin > 0) {
+    /* localisation in time: the three windows with the largest residual */
+    int top[3] = {-1, -1, -1};
+    for (int k = 0; k < 3; k++)
+      for (int w = 0; w < D->nwin; w++) {
+        int used = 0;
+        for (int q = 0; q < k; q++) used |= top[q] == w;
+        if (!used && (top[k] < 0 || D->win_ratio[w] > D->win_ratio[top[k]])) top[k] = w;
+      }
+    fprintf(o, "\nresidual in time (rms/sigma), largest windows:");
+    for (int k = 0; k < 3 && top[k] >= 0; k++) {
+      long a = D->n * top[k] / D->nwin, b = D->n * (top[k] + 1) / D->nwin;
+      fprintf(o, "  %.3g-%.3g s: %.2f", r->t[a], r->t[b - 1], D->win_ratio[top[k]]);
+    }
+    fprintf(o, "\n");
+  }
+  if (D->nsev > 0) {
+    fprintf(o, "residual conditioned on state (mean residual energy just after reversals / overall; mesh angle: x chance):\n");
+    for (int k = 0; k < D->nsev; k++) {
+      const StateEv *e = &D->sev[k];
+      if (!isfinite(e->trev) && !isfinite(e->wrev) && !isfinite(e->mesh_r2)) continue;
+      fprintf(o, "  %-16s torque reversals %5d: %6.2f   speed reversals %5d: %6.2f", e->element, e->ntrev,
+              e->trev, e->nwrev, e->wrev);
+      if (isfinite(e->mesh_r2)) fprintf(o, "   mesh angle: %.1f", e->mesh_r2);
+      fprintf(o, "\n");
+    }
+  }
   if (D->nhyp && D->order) {
+    /* localisation in the network: the best screening score per element */
+    fprintf(o, "network (largest linearised chi2 reduction of a change at each element):");
+    char seen[16][128];
+    int ns = 0;
+    for (int pass = 0; pass < 16; pass++) {
+      int best = -1;
+      for (int k = 0; k < D->nhyp; k++) {
+        int dup = 0;
+        for (int q = 0; q < ns; q++) dup |= strcmp(seen[q], D->hyp[k].element) == 0;
+        if (!dup && (best < 0 || D->hyp[k].score > D->hyp[best].score)) best = k;
+      }
+      if (best < 0 || ns >= 6) break;
+      snprintf(seen[ns++], 128, "%s", D->hyp[best].element);
+      fprintf(o, " %s %.3g;", D->hyp[best].element, D->hyp[best].score);
+    }
+    fprintf(o, "\n");
     fprintf(o, "\n%-4s %-70s %12s %12s %9s %8s %7s\n", "rank", "hypothesis", "BIC gain", "held-out", "accepted",
             "sims", "time s");
     int shown = 0;
@@ -1456,9 +1624,10 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   memset(D, 0, sizeof *D);
   D->o = *opt;
   D->t0 = now_s();
+  D->cpu0 = cpu_s();
   D->verdict = -1;
   if (D->o.nthreads <= 0) D->o.nthreads = 2;
-  if (D->o.budget_s <= 0) D->o.budget_s = 50;
+  if (D->o.budget_s <= 0) D->o.budget_s = 45;
   if (D->o.max_fits <= 0) D->o.max_fits = 3;
   if (!(D->o.holdout > 0 && D->o.holdout < 0.9)) D->o.holdout = 0.25;
   int rc = 0;
@@ -1496,9 +1665,9 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
                       "recording too short to diagnose: %ld rows", D->n);
     goto done;
   }
-  /* screening window: the first 20 % of the fit window (at least 200 rows) */
+  /* screening window: the first 20 % of the fit window (at least 1000 rows) */
   D->n_s = (long)(0.2 * (double)D->n_fit);
-  if (D->n_s < 200) D->n_s = D->n_fit < 200 ? D->n_fit : 200;
+  if (D->n_s < 1000) D->n_s = D->n_fit < 1000 ? D->n_fit : 1000;
   augmented_name(D);
   /* outputs must be writable before a minute is spent */
   {

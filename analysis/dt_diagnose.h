@@ -82,6 +82,8 @@ typedef enum {
 const char *dt_effect_name(dtEffect e);
 
 #define DT_HYP_MAXP 4
+/* how the start values follow from the probe coefficients beta */
+enum { IK_SCALE = 1, IK_INV, IK_LOGSTEP, IK_MIXED, IK_PHASOR };
 #define DT_HYP_MAXPROBE 4
 
 typedef struct dtHypothesis {
@@ -103,6 +105,7 @@ typedef struct dtHypothesis {
   double beta[DT_HYP_MAXPROBE];
   int best_probe;
   double init[DT_HYP_MAXP];   /* start values for the fit */
+  double direct[DT_HYP_MAXPROBE]; /* chi2 reduction each probe achieved (NAN: failed) */
   double direct_best;         /* the largest chi2 reduction a probe itself achieved */
   int direct_probe;           /* which probe (-1: none) */
   double *chsens;             /* per channel: chi2 of the best probe's output change */

@@ -14,6 +14,7 @@
 #include <cmocka.h>
 
 #include <cjson/cJSON.h>
+#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -213,8 +214,17 @@ static void test_clearance_found(void **state) {
     char path[256];
     snprintf(path, sizeof path, "tdiag_report/%s", plots[k]);
     if (!file_exists(path)) fail_msg("report plot %s missing", path);
+  }
+  DIR *dir = opendir("tdiag_report");
+  assert_non_null(dir);
+  for (struct dirent *e; (e = readdir(dir));) {
+    if (e->d_name[0] == '.') continue;
+    char path[512];
+    snprintf(path, sizeof path, "tdiag_report/%s", e->d_name);
     remove(path);
   }
+  closedir(dir);
+  rmdir("tdiag_report");
   remove("tdiag.json");
   remove("tdiag_truth.yaml");
   remove("tdiag_rec.csv");
@@ -269,7 +279,6 @@ static void test_refusals(void **state) {
   remove("tdiag_fail.yaml");
   remove("tdiag_fail.csv");
   remove("tdiag_nominal.yaml");
-  rmdir("tdiag_report");
 }
 
 int main(void) {
