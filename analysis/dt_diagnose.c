@@ -100,6 +100,10 @@ typedef struct {
   int verdict;               /* index into hyp, -1 none */
   pthread_mutex_t lock;
   int next_fit;
+  int fit_started;
+  int must_fit;              /* hypothesis fitted whatever the budget (-1 none) */
+  int idle;                  /* fit workers with nothing left to do */
+  double committed;          /* estimated CPU seconds of the fits running */
   int *fit_list;
   int nfit_list;
 } Diag;
@@ -503,6 +507,29 @@ static void spectral_peaks(Diag *D) {
       double pw = 0;
       for (int c = 0; c < nch; c++) pw += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, f);
       if (pw > bp) { bp = pw; best = f; }
+    }
+    /* golden-section search for the maximum within one grid step: a line
+     * with a high signal-to-noise ratio is located far below the bin width */
+    {
+      double a = best - df / 10.0, b = best + df / 10.0;
+      const double g = 0.6180339887498949;
+      double x1 = b - g * (b - a), x2 = a + g * (b - a), p1 = 0, p2 = 0;
+      for (int c = 0; c < nch; c++) {
+        p1 += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, x1);
+        p2 += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, x2);
+      }
+      for (int it = 0; it < 30 && b - a > 1e-6 * best; it++) {
+        if (p1 > p2) {
+          b = x2; x2 = x1; p2 = p1; x1 = b - g * (b - a); p1 = 0;
+          for (int c = 0; c < nch; c++) p1 += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, x1);
+        } else {
+          a = x1; x1 = x2; p1 = p2; x2 = a + g * (b - a); p2 = 0;
+          for (int c = 0; c < nch; c++) p2 += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, x2);
+        }
+      }
+      double fm = 0.5 * (a + b), pm = 0;
+      for (int c = 0; c < nch; c++) pm += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, fm);
+      if (pm > bp) best = fm;
     }
     int dup = 0;
     for (int q = 0; q < D->npeak; q++)
@@ -915,6 +942,16 @@ fail:
   h->yhat_full = NULL;
 }
 
+/* Threads a running fit may use now: its own and those of the fit workers
+ * that have finished. */
+static int threads_now(void *ctx) {
+  Diag *D = ctx;
+  pthread_mutex_lock(&D->lock);
+  int n = 1 + D->idle;
+  pthread_mutex_unlock(&D->lock);
+  return n < D->o.nthreads ? n : D->o.nthreads;
+}
+
 /* Spline clearance with spacing errors: the objective has local minima
  * along a curved valley in (backlash, alpha).  A log grid on the screening
  * window: 5 backlash values across the decade of the probe ladder that
@@ -927,6 +964,7 @@ static void spline_grid(Diag *D, dtHypothesis *h) {
                       al4[] = {0.04, 0.12, 0.3, 0.8};
   double t_s = sim_cost(D, D->rec->t[D->n_s - 1]);
   double afford = 0.1 * D->o.budget_s * D->o.nthreads / (t_s > 0 ? t_s : 1e-9);
+  if (h != &D->hyp[D->must_fit]) afford = fmin(afford, 20); /* dense only for the best candidate */
   int NA = afford >= 42 ? 7 : (afford >= 30 ? 6 : 5), NL = NA - 1, NG = NA * NL;
   const double *al = NL == 6 ? al6 : (NL == 5 ? al5 : al4);
   double a0 = h->init[0], lo = 0, hi = HUGE_VAL;
@@ -949,21 +987,98 @@ static void spline_grid(Diag *D, dtHypothesis *h) {
     jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
                          .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
   }
-  dt_sim_jobs(jobs, NG, 1);
+  dt_sim_jobs(jobs, NG, threads_now(D));
   h->nsim += NG;
-  double best = D->chi2_s_nom - h->score2;
+  double best = D->chi2_s_nom - h->score2, cg[MAXG];
   for (int q = 0; q < NG; q++) {
-    if (jobs[q].rc || !yh[q]) continue;
-    double c = dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
-    if (c < best) {
-      best = c;
+    cg[q] = (jobs[q].rc || !yh[q]) ? HUGE_VAL : dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+    if (cg[q] < best) {
+      best = cg[q];
       memcpy(h->init, theta[q], sizeof h->init);
     }
   }
-  if (getenv("DT_DIAG_DEBUG"))
+  if (D->o.verbose && D->o.log)
     for (int q = 0; q < NG; q++)
-      fprintf(stderr, "grid %s a=%g alpha=%g chi2=%g\n", h->label, theta[q][0], theta[q][1],
-              jobs[q].rc || !yh[q] ? NAN : dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL));
+      fprintf(D->o.log, "grid %s a=%g alpha=%g chi2=%g\n", h->label, theta[q][0], theta[q][1], cg[q]);
+  /* the valley is narrow in the backlash: for the best point of every
+   * alpha, one Gauss-Newton step in log(backlash) (a 5 % difference) and a
+   * simulation at the step */
+  {
+    enum { MAXL = 6 };
+    int bi[MAXL];
+    double th2[2 * MAXL][DT_HYP_MAXP];
+    dtSimJob j2[2 * MAXL];
+    double *y2[2 * MAXL];
+    long m = dt_fit_nres(D->rec, D->n_s);
+    double *r1 = malloc((size_t)m * sizeof *r1), *r2 = malloc((size_t)m * sizeof *r2);
+    for (int j = 0; j < NL; j++) {
+      bi[j] = -1;
+      for (int i = 0; i < NA; i++) {
+        int q = i * NL + j;
+        if (isfinite(cg[q]) && (bi[j] < 0 || cg[q] < cg[bi[j]])) bi[j] = q;
+      }
+    }
+    int nl = 0;
+    for (int j = 0; j < NL; j++) {
+      if (bi[j] < 0) continue;
+      memcpy(th2[nl], theta[bi[j]], sizeof th2[nl]);
+      th2[nl][0] *= 1.05;
+      y2[nl] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
+      j2[nl] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = th2[nl], .rec = D->rec,
+                          .nrows = y2[nl] ? D->n_s : 0, .yhat = y2[nl]};
+      nl++;
+    }
+    if (r1 && r2 && nl > 0) {
+      dt_sim_jobs(j2, nl, threads_now(D));
+      h->nsim += nl;
+      int n3 = 0;
+      for (int j = 0, l = 0; j < NL; j++) {
+        if (bi[j] < 0) continue;
+        int q = bi[j];
+        if (!j2[l].rc && y2[l]) {
+          dt_fit_chi2(D->rec, yh[q], 0, D->n_s, r1, NULL);
+          dt_fit_chi2(D->rec, y2[l], 0, D->n_s, r2, NULL);
+          double dr = 0, dd = 0;
+          for (long i = 0; i < m; i++) {
+            double d = r2[i] - r1[i];
+            dr += d * r1[i];
+            dd += d * d;
+          }
+          double beta = dd > 0 ? fmin(fmax(-dr / dd, -15.0), 15.0) : 0;
+          if (fabs(beta) > 0.2) {
+            memcpy(th2[nl + n3], theta[q], sizeof th2[0]);
+            th2[nl + n3][0] = theta[q][0] * pow(1.05, beta);
+            n3++;
+          }
+        }
+        l++;
+      }
+      for (int k = 0; k < n3; k++) {
+        y2[nl + k] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
+        j2[nl + k] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = th2[nl + k], .rec = D->rec,
+                                .nrows = y2[nl + k] ? D->n_s : 0, .yhat = y2[nl + k]};
+      }
+      if (n3 > 0) {
+        dt_sim_jobs(j2 + nl, n3, threads_now(D));
+        h->nsim += n3;
+      }
+      for (int k = 0; k < nl + n3; k++) {
+        if (j2[k].rc || !y2[k]) continue;
+        double c = dt_fit_chi2(D->rec, y2[k], 0, D->n_s, NULL, NULL);
+        if (D->o.verbose && D->o.log)
+          fprintf(D->o.log, "gn %s a=%g alpha=%g chi2=%g\n", h->label, th2[k][0], th2[k][1], c);
+        if (c < best) {
+          best = c;
+          memcpy(h->init, th2[k], sizeof h->init);
+        }
+      }
+      for (int k = 0; k < nl + n3; k++) free(y2[k]);
+    } else {
+      for (int k = 0; k < nl; k++) free(y2[k]);
+    }
+    free(r1);
+    free(r2);
+  }
   for (int q = 0; q < NG; q++) free(yh[q]);
 }
 
@@ -985,14 +1100,15 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
     if (par[h->np + a].tr == DT_TR_LOG || par[h->np + a].tr == DT_TR_ANGLE) par[h->np + a].ref = D->free_theta[a];
   }
   /* a 1 % step in the transformed parameters: well above the solver noise in the outputs */
-  dtFitOptions fo = {.i1 = D->n_fit, .nthreads = 1, .max_fev = max_fev, .fd_step = 1e-2, .ftol = 3e-5, .xtol = 1e-4};
+  dtFitOptions fo = {.i1 = D->n_fit, .nthreads = 1, .max_fev = max_fev, .fd_step = 1e-2, .ftol = 3e-5, .xtol = 1e-4,
+                     .threads_now = threads_now, .threads_ctx = D};
   dtFitResult res;
   dtError err;
   dt_error_clear(&err);
-  if (getenv("DT_DIAG_DEBUG")) {
-    fprintf(stderr, "fit %s from", h->label);
-    for (int a = 0; a < h->np; a++) fprintf(stderr, " %s=%g", h->key[a], h->init[a]);
-    fprintf(stderr, " (score %g, refined %g)\n", h->score, h->score2);
+  if (D->o.verbose && D->o.log) {
+    fprintf(D->o.log, "fit %s from", h->label);
+    for (int a = 0; a < h->np; a++) fprintf(D->o.log, " %s=%g", h->key[a], h->init[a]);
+    fprintf(D->o.log, " (score %g, refined %g)\n", h->score, h->score2);
   }
   int rc = dt_fit_run(h->doc, D->rec, np, par, &fo, &res, &err);
   h->nsim += res.nsim;
@@ -1020,33 +1136,47 @@ typedef struct {
   int max_fev;
 } FitCtx;
 
+/* Estimated CPU seconds of fitting h with at most mf evaluations: the
+ * spline grid, lmder (about 3 Jacobians of np simulations per 4
+ * evaluations) on the fit window, one run over the whole record. */
+static double fit_cost(const Diag *D, const dtHypothesis *h, int mf) {
+  double t_s = sim_cost(D, D->rec->t[D->n_s - 1]), t_fit = sim_cost(D, D->rec->t[D->n_fit - 1]);
+  double grid = (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2) ? 20 * t_s : 0;
+  return grid + (double)mf * (1 + 0.75 * (h->np + D->nfree)) * t_fit + D->wall_nominal;
+}
+
 static void *fit_worker(void *arg) {
   FitCtx *fc = arg;
   Diag *D = fc->D;
+  const double budget = D->o.budget_s * D->o.nthreads; /* CPU seconds */
   for (;;) {
     pthread_mutex_lock(&D->lock);
     int k = D->next_fit < D->nfit_list ? D->fit_list[D->next_fit++] : -1;
-    /* CPU seconds per thread; the nominal run had one thread busy */
-    double elapsed = (cpu_s() - D->cpu0) / D->o.nthreads + 0.5 * D->wall_nominal;
-    int first = D->next_fit == 1;
-    pthread_mutex_unlock(&D->lock);
-    if (k < 0) break;
+    if (k < 0) { D->idle++; pthread_mutex_unlock(&D->lock); break; }
     dtHypothesis *h = &D->hyp[k];
-    /* the cost of a fit: about max_fev + njev * p simulations of the fit
-     * window, and one over the whole record (and validation) */
-    double t_fit = sim_cost(D, D->rec->t[D->n_fit - 1]), t_end = D->wall_nominal;
+    int first = !D->fit_started || k == D->must_fit;
+    /* spent + what running fits will still take + this one within the
+     * budget; a fit cut below 8 evaluations is not worth starting (a later,
+     * cheaper candidate may fit), except the first, which always runs: no
+     * verdict without a fit */
+    double spent = cpu_s() - D->cpu0 + 0.5 * D->wall_nominal * (D->o.nthreads - 1);
     int mf = fc->max_fev;
-    double left = D->o.budget_s - elapsed;
-    if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2) /* its grid on the screening window */
-      left -= 20 * sim_cost(D, D->rec->t[D->n_s - 1]);
-    /* lmder: about 3 Jacobians (np simulations each) per 4 evaluations */
-    while (mf > 5 && (double)mf * (1 + 0.75 * h->np) * t_fit + t_end > left) mf--;
-    /* the best candidate is always fitted: no verdict without a fit */
-    if (!first && (double)mf * (1 + 0.75 * h->np) * t_fit + t_end > left) {
+    while (mf > (first ? 8 : 8) && spent + D->committed + fit_cost(D, h, mf) > budget) mf--;
+    double cost = fit_cost(D, h, mf);
+    int go = first || spent + D->committed + cost <= budget;
+    if (go) {
+      D->committed += cost;
+      D->fit_started = 1;
+    }
+    pthread_mutex_unlock(&D->lock);
+    if (!go) {
       snprintf(h->note, sizeof h->note, "not fitted: time budget");
       continue;
     }
     fit_one(D, h, mf);
+    pthread_mutex_lock(&D->lock);
+    D->committed -= cost;
+    pthread_mutex_unlock(&D->lock);
     LOG(D, "fitted %-60s BIC gain %10.1f  held-out dchi2 %10.1f  (%ld simulations, %.1f s)\n", h->label,
         h->bic_gain, h->dchi2_val, h->nsim, h->wall);
   }
@@ -1117,6 +1247,8 @@ static void refine(Diag *D, int *ord, int nord) {
     if (jobs[q].rc || !yh[q]) continue;
     tchi2[q] = dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
     double red = D->chi2_s_nom - tchi2[q];
+    if (D->o.verbose && D->o.log)
+      fprintf(D->o.log, "refine %s theta0=%g chi2=%g red=%g\n", h->label, theta[q][0], tchi2[q], red);
     if (red > h->score2) {
       h->score2 = red;
       memcpy(h->init, theta[q], sizeof h->init);
@@ -1177,6 +1309,8 @@ static void refine(Diag *D, int *ord, int nord) {
       h->nsim++;
       if (!jobs[q].rc && yh[q]) {
         double red = D->chi2_s_nom - dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+        if (D->o.verbose && D->o.log)
+          fprintf(D->o.log, "parabola %s theta0=%g red=%g\n", h->label, theta2[q][0], red);
         if (red > h->score2) {
           h->score2 = red;
           memcpy(h->init, theta2[q], sizeof h->init);
@@ -1222,8 +1356,24 @@ static void fit_hypotheses(Diag *D) {
   }
   for (int a = D->nfit_list; a < nref; a++)
     if (!D->hyp[ord[a]].note[0]) snprintf(D->hyp[ord[a]].note, sizeof D->hyp[0].note, "not fitted: ranked below the fitted ones");
+  /* Occam under a time budget: of the candidates chosen, those within 10 %
+   * of the best refined gain and with fewer parameters are fitted first (at
+   * equal fit they win on BIC, and they cost less) */
+  int *fl = D->fit_list, nf = D->nfit_list;
+  D->must_fit = nf > 0 ? fl[0] : -1; /* the best refined candidate is always fitted */
+  if (nf > 1 && D->hyp[fl[0]].score2 > 0) {
+    double top2 = D->hyp[fl[0]].score2;
+    int m = 0;
+    while (m < nf && D->hyp[fl[m]].score2 >= 0.9 * top2) m++;
+    for (int a = 0; a < m; a++)
+      for (int b = a + 1; b < m; b++)
+        if (D->hyp[fl[b]].np < D->hyp[fl[a]].np) { int t = fl[a]; fl[a] = fl[b]; fl[b] = t; }
+  }
   free(ord);
   D->next_fit = 0;
+  D->fit_started = 0;
+  D->committed = 0;
+  D->idle = 0;
   pthread_mutex_init(&D->lock, NULL);
   int nt = D->o.nthreads < D->nfit_list ? D->o.nthreads : D->nfit_list;
   if (nt > 8) nt = 8;
@@ -1627,7 +1777,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   D->cpu0 = cpu_s();
   D->verdict = -1;
   if (D->o.nthreads <= 0) D->o.nthreads = 2;
-  if (D->o.budget_s <= 0) D->o.budget_s = 45;
+  if (D->o.budget_s <= 0) D->o.budget_s = 50;
   if (D->o.max_fits <= 0) D->o.max_fits = 3;
   if (!(D->o.holdout > 0 && D->o.holdout < 0.9)) D->o.holdout = 0.25;
   int rc = 0;

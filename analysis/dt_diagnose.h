@@ -58,6 +58,7 @@ typedef struct dtDiagOptions {
   double holdout;             /* fraction held out without --validate (0: 0.25) */
   FILE *out;                  /* summary (NULL: none) */
   FILE *log;                  /* progress (NULL: none) */
+  int verbose;                /* 1: also the intermediate steps (starts, grids) on log */
 } dtDiagOptions;
 
 /* Run the diagnosis of doc (the model tree, not modified).  Returns 0, or

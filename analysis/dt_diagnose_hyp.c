@@ -230,9 +230,10 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
       drop_last(L);
     } else {
       /* a clearance may act below or far beyond the elastic twist: probes over three decades */
-      set_probe(h, 0, 0, phis);
-      set_probe(h, 1, 0, 10 * phis);
-      set_probe(h, 2, 0, 100 * phis);
+      set_probe(h, 0, 0, 0.1 * phis);
+      set_probe(h, 1, 0, phis);
+      set_probe(h, 2, 0, 10 * phis);
+      set_probe(h, 3, 0, 100 * phis);
       h->probe_mode = 0;
       h->init_kind = IK_SCALE;
       snprintf(h->label, sizeof h->label, "spline_clearance at %s (G %s -> exact, backlash + spacing errors)", name, G);
@@ -308,9 +309,10 @@ static int add_mesh(HypList *L, const dtDiagNominal *nom, const char *name, dtNo
     if (nset(e, "backlash", ds) || add_par(h, p, "backlash", ds, 1.0, NULL, NULL)) {
       drop_last(L);
     } else {
-      set_probe(h, 0, 0, ds);
-      set_probe(h, 1, 0, 10 * ds);
-      set_probe(h, 2, 0, 100 * ds);
+      set_probe(h, 0, 0, 0.1 * ds);
+      set_probe(h, 1, 0, ds);
+      set_probe(h, 2, 0, 10 * ds);
+      set_probe(h, 3, 0, 100 * ds);
       h->probe_mode = 0;
       h->init_kind = IK_SCALE;
       snprintf(h->label, sizeof h->label, "mesh_backlash at %s", name);

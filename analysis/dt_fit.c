@@ -748,6 +748,8 @@ typedef struct {
   dtSimJob *jobs;   /* np + 1 */
   double best_chi2;
   double *best_x, *best_yhat;
+  double *last_x, *last_f;  /* the last evaluation (lmder starts by evaluating the start again) */
+  int have_last;
   long nsim;
   int first_failed;
   dtError err;
@@ -774,6 +776,10 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
   LmCtx *L = p;
   if (iflag == 0) return 0;
   if (iflag == 1) {
+    if (L->have_last && memcmp(x, L->last_x, (size_t)n * sizeof *x) == 0) {
+      memcpy(fvec, L->last_f, (size_t)m * sizeof *fvec);
+      return 0;
+    }
     set_job(L, 0, x);
     dt_sim_jobs(L->jobs, 1, 1);
     L->nsim++;
@@ -789,6 +795,11 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
       return 0;
     }
     double chi2 = dt_fit_chi2(L->rec, L->yh[0], L->i0, L->i1, fvec, NULL);
+    if (L->last_x && L->last_f) {
+      memcpy(L->last_x, x, (size_t)n * sizeof *x);
+      memcpy(L->last_f, fvec, (size_t)m * sizeof *fvec);
+      L->have_last = 1;
+    }
     if (chi2 < L->best_chi2 || !isfinite(L->best_chi2)) {
       L->best_chi2 = chi2;
       memcpy(L->best_x, x, (size_t)n * sizeof *x);
@@ -805,7 +816,8 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
     xs[a] += h;
     set_job(L, a + 1, xs);
   }
-  dt_sim_jobs(L->jobs + 1, n, L->o->nthreads > 0 ? L->o->nthreads : 2);
+  int nth = L->o->threads_now ? L->o->threads_now(L->o->threads_ctx) : (L->o->nthreads > 0 ? L->o->nthreads : 2);
+  dt_sim_jobs(L->jobs + 1, n, nth);
   L->nsim += n;
   for (int a = 0; a < n; a++) {
     double *col = fjac + (size_t)a * (size_t)ldfjac;
@@ -919,6 +931,8 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   L.theta = calloc((size_t)(np + 1) * (size_t)(np + 1), sizeof *L.theta);
   L.jobs = calloc((size_t)np + 1, sizeof *L.jobs);
   L.best_x = calloc((size_t)np + 1, sizeof *L.best_x);
+  L.last_x = calloc((size_t)np + 1, sizeof *L.last_x);
+  L.last_f = malloc((size_t)m * sizeof *L.last_f);
   L.best_yhat = res->yhat;
   double *x = calloc((size_t)np + 1, sizeof *x), *fvec = malloc((size_t)m * sizeof *fvec);
   double *fjac = malloc((size_t)m * (size_t)(np > 0 ? np : 1) * sizeof *fjac);
@@ -993,6 +1007,8 @@ done:
   free(L.theta);
   free(L.jobs);
   free(L.best_x);
+  free(L.last_x);
+  free(L.last_f);
   free(x);
   free(fvec);
   free(fjac);

@@ -175,6 +175,11 @@ typedef struct dtFitOptions {
   int covariance;     /* 1: central-difference Jacobian at the optimum and covariance */
   double rtol, atol;  /* > 0: override the model's tolerances */
   double ftol, xtol;  /* MINPACK tolerances (0: 1e-6) */
+  /* optional: threads for the next Jacobian, asked at every Jacobian (a
+   * caller running several fits hands the cores of finished ones to the
+   * others); NULL: nthreads */
+  int (*threads_now)(void *ctx);
+  void *threads_ctx;
 } dtFitOptions;
 
 typedef struct dtFitResult {

@@ -15,7 +15,7 @@ static const char diag_usage[] =
     "usage: dtsim diagnose MODEL.yaml --data REC.csv [--validate REC2.csv] [--json OUT.json]\n"
     "                      [--report DIR] [-o AUGMENTED.yaml] [--free PATH[,PATH...]]\n"
     "                      [--set PATH=VALUE]... [--threads N] [--budget SECONDS] [--max-fits N]\n"
-    "                      [--quiet]\n";
+    "                      [--quiet | --verbose]\n";
 
 int dt_cmd_diagnose(int argc, char **argv) {
   dtDiagOptions o = {.nthreads = 2, .out = stdout, .log = stderr};
@@ -61,6 +61,8 @@ int dt_cmd_diagnose(int argc, char **argv) {
       else o.max_fits = (int)fmin(x, 1000);
     } else if (strcmp(a, "--quiet") == 0) {
       o.log = NULL;
+    } else if (strcmp(a, "--verbose") == 0) {
+      o.verbose = 1;
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "dtsim diagnose: unknown option '%s'\n%s", a, diag_usage);
       status = 2;
