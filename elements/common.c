@@ -23,3 +23,18 @@ int dt_elem_param(const dtNode *n, const char *key, const char *unit, int requir
     return dt_node_error(v, err, c->name, "%s: '%s' must be >= 0, got %g", c->what, key, *out);
   return 0;
 }
+
+int dt_elem_eval_constraint(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
+  (void)e;
+  (void)ms;
+  for (int i = 0; i < 2; i++) {
+    o->Q[i] = 0.0;
+    for (int j = 0; j < 4; j++) o->dQ[i][j] = 0.0;
+  }
+  o->torque = 0.0;
+  o->rel = k->th[0] - k->th[1];
+  o->contact = 0.0;
+  return 0;
+}
+
+double dt_elem_kin_ratio_rigid(const dtElem *e) { return 1.0 / e->ratio; }

@@ -73,6 +73,11 @@ const dtElemType *dt_elem_type(const char *name);
 const char *const *dt_elem_type_names(void);
 
 /* Common helpers for the element files */
+/* eval of a rigid constraint (ideal and lossy gears): no force of its own
+ * (the solver reports the link torque), only the kinematic quantities. */
+int dt_elem_eval_constraint(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o);
+/* kin_ratio of a rigid ratio constraint: w_to / w_from = 1 / e->ratio. */
+double dt_elem_kin_ratio_rigid(const dtElem *e);
 /* Read a required / optional non-negative (or positive) parameter. */
 int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required,
                   double dflt, int positive, double *out, const dtParseCtx *c, dtError *err);

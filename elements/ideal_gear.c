@@ -85,28 +85,9 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return 0;
 }
 
-/* w_to / w_from, for kinematically consistent initial speeds. */
-static double kin_ratio(const dtElem *e) {
-  const IdealGear *p = e->p;
-  return 1.0 / p->ratio;
-}
 
-/* A constraint transmits no force of its own: the solver replaces this by
- * the link torque.  Only the kinematic quantities are filled. */
-static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
-  (void)e;
-  (void)ms;
-  for (int i = 0; i < 2; i++) {
-    o->Q[i] = 0.0;
-    for (int j = 0; j < 4; j++) o->dQ[i][j] = 0.0;
-  }
-  o->torque = 0.0;
-  o->rel = k->th[0] - k->th[1];
-  o->contact = 0.0;
-  return 0;
-}
 
 const dtElemType dt_ideal_gear_type = {
     .name = "ideal_gear", .ground_from = 0, .ground_to = 0, .parse = parse, .free = free,
-    .kin_ratio = kin_ratio, .eval = eval,
+    .kin_ratio = dt_elem_kin_ratio_rigid, .eval = dt_elem_eval_constraint,
 };

@@ -144,24 +144,7 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return 0;
 }
 
-static double kin_ratio(const dtElem *e) {
-  const LossyGear *p = e->p;
-  return 1.0 / p->ratio;
-}
 
-/* Kinematic quantities only; the torques come from the solver. */
-static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
-  (void)e;
-  (void)ms;
-  for (int i = 0; i < 2; i++) {
-    o->Q[i] = 0.0;
-    for (int j = 0; j < 4; j++) o->dQ[i][j] = 0.0;
-  }
-  o->torque = 0.0;
-  o->rel = k->th[0] - k->th[1];
-  o->contact = 0.0;
-  return 0;
-}
 
 static void loss(const dtElem *e, double w, double v[4], double dv[4]) {
   const LossyGear *p = e->p;
@@ -187,5 +170,5 @@ static void loss(const dtElem *e, double w, double v[4], double dv[4]) {
 
 const dtElemType dt_lossy_gear_type = {
     .name = "lossy_gear", .ground_from = 0, .ground_to = 0, .parse = parse, .free = lg_free,
-    .kin_ratio = kin_ratio, .eval = eval, .loss = loss,
+    .kin_ratio = dt_elem_kin_ratio_rigid, .eval = dt_elem_eval_constraint, .loss = loss,
 };
