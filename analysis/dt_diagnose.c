@@ -1161,7 +1161,8 @@ static void *fit_worker(void *arg) {
      * verdict without a fit */
     double spent = cpu_s() - D->cpu0 + 0.5 * D->wall_nominal * (D->o.nthreads - 1);
     int mf = fc->max_fev;
-    while (mf > (first ? 8 : 8) && spent + D->committed + fit_cost(D, h, mf) > budget) mf--;
+    if (k != D->must_fit) mf = mf < 9 ? mf : 9; /* the runners-up: enough to rank them */
+    while (mf > 8 && spent + D->committed + fit_cost(D, h, mf) > budget) mf--;
     double cost = fit_cost(D, h, mf);
     int go = first || spent + D->committed + cost <= budget;
     if (go) {

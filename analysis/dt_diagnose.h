@@ -1,39 +1,57 @@
 /* dtsim: diagnosis of a model against a recording.
  *
  * 1. Simulate the nominal model at the recorded times (with extra sensors on
- *    every element and inertia for the localisation), weighted residuals per
- *    channel (dt_fit.h: noise sigma from the data, speed offsets profiled).
- * 2. Is it just noise?  Level rms(r)/sigma and whiteness (Ljung-Box, 20
- *    lags) per channel: if every channel is at the noise level and white,
- *    the verdict is `none` and no hypothesis is fitted.
+ *    every element and inertia for the localisation; with --validate, one
+ *    run over the data and the validation times when the validation record
+ *    follows the data).  Weighted residuals per channel (dt_fit.h: noise
+ *    sigma from the data; a speed's DC part through a marginalised offset
+ *    with a 20 ppm prior; an angle's zero profiled out).
+ * 2. Is it just noise?  Per channel: level rms(r)/sigma, whiteness
+ *    (Ljung-Box, 20 lags) and the DC mismatch of a speed: if every channel
+ *    is at the noise level and white, the verdict is `none` and no
+ *    hypothesis is fitted.
  * 3. Localisation: in time (windows whose residual exceeds the noise), in
  *    frequency (Welch spectrum of the weighted residual against the noise
- *    floor, peaks matched to load harmonics, shaft orders and mesh
- *    frequencies), in state (residual energy just after torque reversals and
- *    relative-speed reversals of each element, residual explained by the
- *    mesh angle), and in the network (how much of the residual a small change
- *    at each element can explain: the screening scores below, per element
- *    and channel).
+ *    floor; peaks located to a fraction of a bin and matched to load
+ *    harmonics, shaft orders and mesh frequencies), in state (residual
+ *    energy just after torque reversals and relative-speed reversals of each
+ *    element, residual explained by the mesh angle), and in the network (how
+ *    much of the residual a change at each element can explain: the
+ *    screening scores below, per element and channel).
  * 4. Hypotheses: a catalogue of (place, effect) candidates generated from
  *    the model tree: spline_clearance (every spline), mesh_backlash and
- *    mesh_stiffness_variation (meshes without them), coulomb_friction (every
- *    inertia to ground, across every shaft/spline/damper), missing_compliance
- *    (rigid splines), excitation_harmonic (every load at the residual's
- *    spectral peaks) and recalibrate (c, k, k_tooth, torque of each element).
- *    Screening (a score test): each candidate is simulated at one or two
- *    probe values; the change of the weighted outputs d_k, projected on the
- *    nominal residual r0, gives the linearised chi2 reduction
- *    r0' D (D'D)^-1 D' r0 and a start value.  The best-scoring candidates are
- *    fitted (dt_fit_run: their parameters with the user's free ones) on the
- *    fit window; the gain is BIC_nominal - BIC_hypothesis on that window
- *    (= delta chi2 - p ln N).  Validation: chi2 on held-out data (the
- *    --validate recording, else the last 25 % of the record, not used in the
- *    fit) must drop by more than 2 per added parameter.  The verdict is the
- *    best hypothesis with BIC gain >= 10 that validates, else `none`.
- * 5. Outputs: ranked table (stdout), JSON, the augmented model YAML (the
+ *    mesh_stiffness_variation (meshes without them), coulomb_friction (to
+ *    ground at one inertia of every rigid body, across every shaft, spline
+ *    and damper), missing_compliance (rigid splines), excitation_harmonic
+ *    (every load, at the residual's strongest unexplained spectral peaks) and
+ *    recalibrate (each existing c, k, k_tooth, friction torque).
+ *    Screening (a score test) on the first 20 % of the fit window: each
+ *    candidate is simulated at one to four probe values (kinks: a ladder of
+ *    decades around the element's elastic motion); the change of the
+ *    weighted outputs d_k, projected on the nominal residual r0, gives the
+ *    linearised chi2 reduction r0' D (D'D)^-1 D' r0 (or what a probe
+ *    achieved) and start values.  Refinement of the best ones on the same
+ *    window: the chi2 reduction achieved at the start, half way, and (one
+ *    parameter) at the vertex of a parabola through the points known.  The
+ *    best are fitted (dt_fit_run, with the user's free parameters) on the
+ *    fit window, a spline clearance from the best point of a (backlash,
+ *    alpha) grid with a Gauss-Newton step per alpha (the objective has local
+ *    minima along a curved valley).  Gain: BIC_nominal - BIC_hypothesis on
+ *    the fit window (= delta chi2 - p ln N).  Validation: chi2 on held-out
+ *    data (the --validate recording, else the last 25 % of the record, not
+ *    used in the fit) must drop by more than 2 per added parameter.  The
+ *    verdict is the best hypothesis with BIC gain >= 10 that validates,
+ *    else `none`.
+ * 5. Time budget (45-50 s on 2 cores): counted in CPU seconds per thread, so
+ *    the same work is done however loaded the machine is: the screening gets
+ *    a quarter, the fits what is left (two run at a time, the cores of a
+ *    finished one go to the other); the best refined candidate is always
+ *    fitted.
+ * 6. Outputs: ranked table (stdout), JSON, the augmented model YAML (the
  *    nominal model plus the change, runnable), and with a report directory
  *    PNG plots (PLplot): measured vs simulated before/after per channel,
- *    residual spectrum before/after, and the localisation evidence. */
+ *    residuals, residual spectrum before/after, and the localisation
+ *    evidence (time windows, residual against the element's torque). */
 #ifndef DT_DIAGNOSE_H
 #define DT_DIAGNOSE_H
 
@@ -53,8 +71,8 @@ typedef struct dtDiagOptions {
   const char *const *free_paths; /* parameters fitted with every hypothesis (and the nominal) */
   int nfree;
   int nthreads;               /* 0: 2 */
-  double budget_s;            /* time budget for the whole diagnosis (0: 45 s) */
-  int max_fits;               /* hypotheses fitted at most (0: 5) */
+  double budget_s;            /* time budget, CPU seconds per thread (0: 50) */
+  int max_fits;               /* hypotheses fitted at most (0: 3) */
   double holdout;             /* fraction held out without --validate (0: 0.25) */
   FILE *out;                  /* summary (NULL: none) */
   FILE *log;                  /* progress (NULL: none) */
