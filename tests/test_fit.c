@@ -9,6 +9,9 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#define DT_TEST_NAME "test_fit.yaml"
+#include "tests/dt_test_util.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -30,28 +33,6 @@ static double urand(void) {
 static double grand(void) {
   double u1 = urand(), u2 = urand();
   return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
-}
-
-static dtDoc *parse_yaml(const char *yaml) {
-  dtError err;
-  dt_error_clear(&err);
-  dtDoc *doc = dt_doc_load_string(yaml, "test_fit.yaml", ".", &err);
-  if (!doc) {
-    char buf[2048];
-    fail_msg("YAML does not parse: %s", dt_error_format(&err, buf, sizeof buf));
-  }
-  return doc;
-}
-
-static dtModel *compile_doc(const dtDoc *doc) {
-  dtError err;
-  dt_error_clear(&err);
-  dtModel *m = dt_model_compile(doc, &err);
-  if (!m) {
-    char buf[2048];
-    fail_msg("model does not compile: %s", dt_error_format(&err, buf, sizeof buf));
-  }
-  return m;
 }
 
 /* Two inertias, a shaft, a damper to ground, a harmonic drive torque. */

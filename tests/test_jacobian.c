@@ -10,6 +10,9 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#define DT_TEST_NAME "test_jacobian.yaml"
+#include "tests/dt_test_util.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -25,28 +28,6 @@
 static double urand(uint64_t *st) {
   *st ^= *st << 13; *st ^= *st >> 7; *st ^= *st << 17;
   return (double)(*st >> 11) / 9007199254740992.0;
-}
-
-static dtDoc *parse_yaml(const char *yaml) {
-  dtError err;
-  dt_error_clear(&err);
-  dtDoc *doc = dt_doc_load_string(yaml, "test_jacobian.yaml", ".", &err);
-  if (!doc) {
-    char buf[2048];
-    fail_msg("YAML does not parse: %s", dt_error_format(&err, buf, sizeof buf));
-  }
-  return doc;
-}
-
-static dtModel *compile_doc(const dtDoc *doc) {
-  dtError err;
-  dt_error_clear(&err);
-  dtModel *m = dt_model_compile(doc, &err);
-  if (!m) {
-    char buf[2048];
-    fail_msg("model does not compile: %s", dt_error_format(&err, buf, sizeof buf));
-  }
-  return m;
 }
 
 static int sensor_index(const dtModel *m, const char *name) {

@@ -11,6 +11,9 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#define DT_TEST_NAME "test_physics.yaml"
+#include "tests/dt_test_util.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -23,44 +26,6 @@
 #include "solver/dt_sim.h"
 
 /* ------------------------------------------------------------------ helpers */
-
-static dtModel *compile_doc(const dtDoc *doc) {
-  dtError err;
-  dt_error_clear(&err);
-  dtModel *m = dt_model_compile(doc, &err);
-  if (!m) {
-    char buf[2048];
-    fail_msg("model does not compile: %s", dt_error_format(&err, buf, sizeof buf));
-  }
-  return m;
-}
-
-static dtDoc *parse_yaml(const char *yaml) {
-  dtError err;
-  dt_error_clear(&err);
-  dtDoc *doc = dt_doc_load_string(yaml, "test_physics.yaml", ".", &err);
-  if (!doc) {
-    char buf[2048];
-    fail_msg("YAML does not parse: %s\n%s", dt_error_format(&err, buf, sizeof buf), yaml);
-  }
-  return doc;
-}
-
-static dtModel *compile_yaml(const char *yaml) {
-  dtDoc *doc = parse_yaml(yaml);
-  dtModel *m = compile_doc(doc);
-  dt_doc_free(doc);
-  return m;
-}
-
-static void set_path(dtDoc *doc, const char *path, const char *value) {
-  dtError err;
-  dt_error_clear(&err);
-  if (dt_doc_set_path(doc, path, value, 1, &err)) {
-    char buf[2048];
-    fail_msg("cannot set %s=%s: %s", path, value, dt_error_format(&err, buf, sizeof buf));
-  }
-}
 
 /* Simulate with the given tolerances (0 = model's), asserting success. */
 static void simulate(const dtModel *m, double rtol, double atol, dtResult *res, dtStats *st) {
