@@ -1,4 +1,5 @@
 /* dtsim: helpers shared by the element parsers. */
+#include <math.h>
 #include <stdio.h>
 
 #include "dt_element.h"
@@ -38,3 +39,35 @@ int dt_elem_eval_constraint(const dtElem *e, const dtKin *k, const double *ms, d
 }
 
 double dt_elem_kin_ratio_rigid(const dtElem *e) { return 1.0 / e->ratio; }
+
+int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtError *err) {
+  const dtNode *rn = dt_node_get(n, "ratio"), *tn = dt_node_get(n, "teeth");
+  int rc;
+  if (rn && tn)
+    return dt_node_error(tn, err, c->name, "%s: give either 'ratio' or 'teeth', not both", c->what);
+  if (!rn && !tn)
+    return dt_node_error(n, err, c->name,
+                         "%s: missing required key 'ratio' (theta_from = ratio * theta_to) "
+                         "or 'teeth: [z_from, z_to]'", c->what);
+  if (tn) {
+    if (tn->kind != DT_NODE_SEQ || tn->n != 2)
+      return dt_node_error(tn, err, c->name,
+                           "%s: 'teeth' must be a pair [z_from, z_to] of tooth counts", c->what);
+    long z[2];
+    for (int i = 0; i < 2; i++) {
+      char w[320];
+      snprintf(w, sizeof w, "%s: 'teeth' %s", c->what, i ? "z_to" : "z_from");
+      if ((rc = dt_node_int(tn->items[i], &z[i], 1, 1000000, w, c->name, err))) return rc;
+    }
+    *ratio = (double)z[1] / (double)z[0];
+    return 0;
+  }
+  char w[320];
+  snprintf(w, sizeof w, "%s: 'ratio'", c->what);
+  if ((rc = dt_units_value(c->units, rn, "1", ratio, w, c->name, err))) return rc;
+  if (!(*ratio != 0) || !isfinite(*ratio))
+    return dt_node_error(rn, err, c->name,
+                         "%s: 'ratio' must be a finite non-zero number (theta_from = ratio * "
+                         "theta_to), got %g", c->what, *ratio);
+  return 0;
+}

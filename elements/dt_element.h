@@ -76,6 +76,9 @@ const char *const *dt_elem_type_names(void);
 /* eval of a rigid constraint (ideal and lossy gears): no force of its own
  * (the solver reports the link torque), only the kinematic quantities. */
 int dt_elem_eval_constraint(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o);
+/* `ratio` (finite, non-zero) or `teeth: [z_from, z_to]` (ratio = z_to/z_from)
+ * of a gear element map n: exactly one of them is required. */
+int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtError *err);
 /* kin_ratio of a rigid ratio constraint: w_to / w_from = 1 / e->ratio. */
 double dt_elem_kin_ratio_rigid(const dtElem *e);
 /* Read a required / optional non-negative (or positive) parameter. */

@@ -40,21 +40,6 @@ typedef struct {
   double ratio; /* theta_from / theta_to [-] */
 } IdealGear;
 
-static int parse_teeth(const dtNode *tn, double *ratio, const dtParseCtx *c, dtError *err) {
-  if (tn->kind != DT_NODE_SEQ || tn->n != 2)
-    return dt_node_error(tn, err, c->name,
-                         "%s: 'teeth' must be a pair [z_from, z_to] of tooth counts", c->what);
-  long z[2];
-  for (int i = 0; i < 2; i++) {
-    char w[320];
-    snprintf(w, sizeof w, "%s: 'teeth' %s", c->what, i ? "z_to" : "z_from");
-    int rc = dt_node_int(tn->items[i], &z[i], 1, 1000000, w, c->name, err);
-    if (rc) return rc;
-  }
-  *ratio = (double)z[1] / (double)z[0];
-  return 0;
-}
-
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
   static const char *const keys[] = {"type", "from", "to", "ratio", "teeth", "support", NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
@@ -62,30 +47,11 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   IdealGear *p = calloc(1, sizeof *p);
   if (!p) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   e->p = p;
-  const dtNode *rn = dt_node_get(n, "ratio"), *tn = dt_node_get(n, "teeth");
-  if (rn && tn)
-    return dt_node_error(tn, err, c->name, "%s: give either 'ratio' or 'teeth', not both", c->what);
-  if (!rn && !tn)
-    return dt_node_error(n, err, c->name,
-                         "%s: missing required key 'ratio' (theta_from = ratio * theta_to) "
-                         "or 'teeth: [z_from, z_to]'", c->what);
-  if (tn) {
-    if ((rc = parse_teeth(tn, &p->ratio, c, err))) return rc;
-  } else {
-    char w[320];
-    snprintf(w, sizeof w, "%s: 'ratio'", c->what);
-    if ((rc = dt_units_value(c->units, rn, "1", &p->ratio, w, c->name, err))) return rc;
-    if (!(p->ratio != 0) || !isfinite(p->ratio))
-      return dt_node_error(rn, err, c->name,
-                           "%s: 'ratio' must be a finite non-zero number (theta_from = ratio * "
-                           "theta_to), got %g", c->what, p->ratio);
-  }
+  if ((rc = dt_elem_parse_ratio(n, &p->ratio, c, err))) return rc;
   e->rigid = 1;
   e->ratio = p->ratio;
   return 0;
 }
-
-
 
 const dtElemType dt_ideal_gear_type = {
     .name = "ideal_gear", .ground_from = 0, .ground_to = 0, .parse = parse, .free = free,

@@ -105,33 +105,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   LossyGear *p = calloc(1, sizeof *p);
   if (!p) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   e->p = p;
-  const dtNode *rn = dt_node_get(n, "ratio"), *tn = dt_node_get(n, "teeth"), *ln = dt_node_get(n, "loss_table");
-  if (rn && tn)
-    return dt_node_error(tn, err, c->name, "%s: give either 'ratio' or 'teeth', not both", c->what);
-  if (!rn && !tn)
-    return dt_node_error(n, err, c->name,
-                         "%s: missing required key 'ratio' (theta_from = ratio * theta_to) "
-                         "or 'teeth: [z_from, z_to]'", c->what);
-  if (tn) {
-    if (tn->kind != DT_NODE_SEQ || tn->n != 2)
-      return dt_node_error(tn, err, c->name, "%s: 'teeth' must be a pair [z_from, z_to] of tooth counts",
-                           c->what);
-    long z[2];
-    for (int i = 0; i < 2; i++) {
-      char w[320];
-      snprintf(w, sizeof w, "%s: 'teeth' %s", c->what, i ? "z_to" : "z_from");
-      if ((rc = dt_node_int(tn->items[i], &z[i], 1, 1000000, w, c->name, err))) return rc;
-    }
-    p->ratio = (double)z[1] / (double)z[0];
-  } else {
-    char w[320];
-    snprintf(w, sizeof w, "%s: 'ratio'", c->what);
-    if ((rc = dt_units_value(c->units, rn, "1", &p->ratio, w, c->name, err))) return rc;
-    if (!(p->ratio != 0) || !isfinite(p->ratio))
-      return dt_node_error(rn, err, c->name,
-                           "%s: 'ratio' must be a finite non-zero number (theta_from = ratio * "
-                           "theta_to), got %g", c->what, p->ratio);
-  }
+  const dtNode *ln = dt_node_get(n, "loss_table");
+  if ((rc = dt_elem_parse_ratio(n, &p->ratio, c, err))) return rc;
   if (!ln)
     return dt_node_error(n, err, c->name,
                          "%s: missing required key 'loss_table' ([[w, eta_mf1, eta_mf2, tau_bf1, "
