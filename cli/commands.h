@@ -7,6 +7,10 @@ int dt_cmd_g(int argc, char **argv);
 int dt_cmd_run(int argc, char **argv);
 int dt_cmd_fit(int argc, char **argv);
 int dt_cmd_diagnose(int argc, char **argv);
+int dt_cmd_modes(int argc, char **argv);
+int dt_cmd_compare(int argc, char **argv);
+int dt_cmd_sweep(int argc, char **argv);
+int dt_cmd_campbell(int argc, char **argv);
 
 /* Shared helpers (cli/common.c) */
 #include "../core/dt_error.h"

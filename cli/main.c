@@ -14,6 +14,14 @@ static const char usage[] =
     "      weighted least-squares fit of parameters to a recording; writes the fitted model\n"
     "  diagnose MODEL.yaml --data REC.csv [--validate REC2.csv] [--json OUT.json] [--report DIR]\n"
     "      locate the model/recording mismatch, fit and rank hypotheses, write the augmented model\n"
+    "  modes MODEL.yaml [--load-scale S | --load-sweep A:B:STEP] [--json OUT] [--plot DIR]\n"
+    "      operating point under the mean loads, natural frequencies, damping, mode shapes\n"
+    "  compare MODEL.yaml [--splines rigid,linear,approximate,exact] [--json OUT] [--plot DIR]\n"
+    "      the same model with every spline under each assumption, side by side\n"
+    "  sweep MODEL.yaml --excite INERTIA --freq F0:F1 --points N [--amp A] [--up-down]\n"
+    "      stepped-sine forced response at periodic steady state\n"
+    "  campbell MODEL.yaml --orders 1,2,20 --rpm R0:R1 [--shaft INERTIA]\n"
+    "      natural frequencies against excitation orders: interference points\n"
     "  g --teeth N --alpha A --from X0 --to X1 --step DX [--values a1,..] [--plot F.png]\n"
     "      print x,G_exact,G_approx of the spline displacement function\n"
     "  --version | --help\n"
@@ -33,6 +41,10 @@ int main(int argc, char **argv) {
   if (strcmp(argv[1], "fit") == 0) return dt_cmd_fit(argc - 1, argv + 1);
   if (strcmp(argv[1], "diagnose") == 0) return dt_cmd_diagnose(argc - 1, argv + 1);
   if (strcmp(argv[1], "g") == 0) return dt_cmd_g(argc - 1, argv + 1);
+  if (strcmp(argv[1], "modes") == 0) return dt_cmd_modes(argc - 1, argv + 1);
+  if (strcmp(argv[1], "compare") == 0) return dt_cmd_compare(argc - 1, argv + 1);
+  if (strcmp(argv[1], "sweep") == 0) return dt_cmd_sweep(argc - 1, argv + 1);
+  if (strcmp(argv[1], "campbell") == 0) return dt_cmd_campbell(argc - 1, argv + 1);
   fprintf(stderr, "dtsim: unknown command '%s'\n%s", argv[1], usage);
   return 2;
 }

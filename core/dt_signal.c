@@ -308,3 +308,30 @@ double dt_signal_next_break(const dtSignal *s, double t) {
   }
   return b;
 }
+
+static double term_mean(const dtSignalTerm *s) {
+  const double *a = s->a;
+  switch (s->kind) {
+    case DT_SIG_CONST: return a[0];
+    case DT_SIG_HARMONIC: return 0.0;
+    case DT_SIG_STEP: return a[2] + a[1];
+    case DT_SIG_SINE: return a[3];
+    case DT_SIG_RAMP: return a[3] + a[0];
+    case DT_SIG_PULSE: return a[5] < 0 ? a[3] + a[0] * a[1] / 100.0 : a[3];
+    case DT_SIG_TABLE: {
+      if (s->nt < 1) return 0.0;
+      double span = s->tt[s->nt - 1] - s->tt[0];
+      if (s->nt == 1 || !(span > 0)) return s->yy[0];
+      double I = 0.0;
+      for (int k = 1; k < s->nt; k++) I += 0.5 * (s->yy[k] + s->yy[k - 1]) * (s->tt[k] - s->tt[k - 1]);
+      return I / span;
+    }
+  }
+  return 0.0;
+}
+
+double dt_signal_mean(const dtSignal *s) {
+  double v = 0.0;
+  for (int i = 0; i < s->n; i++) v += term_mean(&s->terms[i]);
+  return v;
+}

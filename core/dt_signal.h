@@ -42,6 +42,10 @@ int dt_signal_copy(dtSignal *dst, const dtSignal *src);
 
 /* Value at t. */
 double dt_signal_eval(const dtSignal *s, double t);
+/* Long-run mean: a constant, 0 for a harmonic, the average over a period of
+ * an endless pulse train, the final value of a step, ramp or finite pulse
+ * train, the offset of a sine, the time average of a table over its span. */
+double dt_signal_mean(const dtSignal *s);
 /* Earliest time > t at which the signal jumps or has a kink it announces
  * (step, ramp corners, pulse edges, sine start); HUGE_VAL if none. Table
  * samples are not announced. */

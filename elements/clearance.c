@@ -145,7 +145,10 @@ static int update(const dtElem *e, const dtKin *k, double *ms) {
   return changed;
 }
 
+static double static_ratio(const dtElem *e) { (void)e; return 1.0; }
+
 const dtElemType dt_clearance_type = {
     .name = "clearance", .ground_from = 0, .ground_to = 1, .parse = parse, .free = free,
     .kin_ratio = NULL, .eval = eval, .roots = roots, .update = update,
+    .static_ratio = static_ratio,
 };

@@ -65,6 +65,18 @@ typedef struct dtElemType {
   /* Lossy gears (e->lossy): mesh efficiencies and bearing friction at
    * w = |w_from|: v = {eta_mf1, eta_mf2, tau_bf1, tau_bf2}, dv = dv/dw. */
   void (*loss)(const dtElem *e, double w, double v[4], double dv[4]);
+  /* ---- linear analyses (operating point, modes, Campbell); all optional ---- */
+  /* eval averaged over the element's own periodic variation with rotation
+   * (mesh stiffness variation): the time-invariant tangent used for modes.
+   * NULL: eval. */
+  int (*eval_mean)(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o);
+  /* Speed ratio w_to / w_from in steady rotation for an elastic element whose
+   * free play lets the speeds differ at the start (kin_ratio 0), e.g. a
+   * clearance. NULL: kin_ratio. */
+  double (*static_ratio)(const dtElem *e);
+  /* Excitation events per revolution of node `from` (gear mesh: teeth_from);
+   * 0 or NULL: none. */
+  double (*excite_order)(const dtElem *e);
 } dtElemType;
 
 /* Table lookup by type name (NULL if none). */

@@ -94,6 +94,20 @@ static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o)
   return 0;
 }
 
+/* the tangent averaged over a mesh period: the cosine term averages out */
+static int eval_mean(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
+  Mesh q = *(const Mesh *)e->p;
+  q.amp = 0.0;
+  dtElem e2 = *e;
+  e2.p = &q;
+  return eval(&e2, k, ms, o);
+}
+
+static double excite_order(const dtElem *e) {
+  const Mesh *p = e->p;
+  return p->z;
+}
+
 static int roots(const dtElem *e, const dtKin *k, const double *ms, double *g) {
   (void)ms;
   const Mesh *p = e->p;
@@ -106,4 +120,5 @@ static int roots(const dtElem *e, const dtKin *k, const double *ms, double *g) {
 const dtElemType dt_gear_mesh_type = {
     .name = "gear_mesh", .ground_from = 0, .ground_to = 0, .parse = parse, .free = free,
     .kin_ratio = kin_ratio, .eval = eval, .roots = roots,
+    .eval_mean = eval_mean, .excite_order = excite_order,
 };

@@ -81,7 +81,13 @@ static int eval_forces(const dtModel *m, dtData *d, double t, const double *y) {
     if (el->node[0] >= 0) d->tau[el->node[0]] += o->Q[0];
     if (el->node[1] >= 0) d->tau[el->node[1]] += o->Q[1];
   }
-  for (int l = 0; l < m->nload; l++) d->tau[m->load[l].inertia] += dt_signal_eval(&m->load[l].torque, t);
+  const dtDrive *dr = &d->drive;
+  for (int l = 0; l < m->nload; l++) {
+    const dtSignal *sg = &m->load[l].torque;
+    d->tau[m->load[l].inertia] += dr->load_scale * (dr->mean_loads ? dt_signal_mean(sg) : dt_signal_eval(sg, t));
+  }
+  if (dr->x_inertia >= 0 && dr->x_amp != 0.0)
+    d->tau[dr->x_inertia] += dr->x_amp * cos(2.0 * M_PI * dr->x_freq * t + dr->x_phase);
   dt_eval_F(m, d);
   return 0;
 }

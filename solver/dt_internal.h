@@ -60,6 +60,10 @@ struct dtData {
   double *lgrow;     /* nlossy loss torques, then nlossy Jacobian rows */
   int *lgset;        /* per inertia scratch */
   dtStats st;
+  dtDrive drive;     /* load drive (dt_data_set_drive) */
+  double *yfin;      /* state at the end of the last simulation */
+  double tfin;
+  int has_fin;
 };
 
 /* Kinematics of inertia i at state y: angle (off 0) or speed (off 1). */

@@ -88,12 +88,14 @@ dtData *dt_data_new(const dtModel *m, dtError *err) {
   d->lgdc = calloc(2 * NL, sizeof *d->lgdc);
   d->lgrow = calloc(NL + NL * R, sizeof *d->lgrow);
   d->lgset = calloc(N, sizeof *d->lgset);
+  d->yfin = calloc(X, sizeof *d->yfin);
+  d->drive = (dtDrive){.mean_loads = 0, .load_scale = 1.0, .x_inertia = -1};
   if (!d->ms || !d->ssmode || !d->ss_of || !d->wsign || !d->tau || !d->F || !d->alpha || !d->eo ||
       !d->linkT || !d->clus || !d->zi || !d->cf || !d->cptr || !d->cmem || !d->gz || !d->goff ||
       !d->zF || !d->zA || !d->upar || !d->ugid || !d->uzid || !d->gfill || !d->redundant ||
       !d->tpar || !d->tord || !d->tseen || !d->tres || !d->rowtmp || !d->ytmp || !d->lgq ||
       !d->lgL || !d->lgta || !d->lgQa || !d->lgr || !d->lgh || !d->lghn || !d->lghi || !d->lgA ||
-      !d->lgW || !d->lgb || !d->lgx || !d->lgc1 || !d->lgdc || !d->lgrow || !d->lgset)
+      !d->lgW || !d->lgb || !d->lgx || !d->lgc1 || !d->lgdc || !d->lgrow || !d->lgset || !d->yfin)
     goto oom;
   for (int e = 0; e < m->nelem; e++) d->ss_of[e] = -1;
   for (int s = 0; s < m->nss; s++) { d->ss_of[m->ss_elem[s]] = s; d->ssmode[s] = DT_SS_FREE; }
@@ -117,10 +119,31 @@ void dt_data_free(dtData *d) {
   free(d->rowtmp); free(d->ytmp); free(d->lgq); free(d->lgL); free(d->lgta); free(d->lgQa);
   free(d->lgr); free(d->lgh); free(d->lghn); free(d->lghi); free(d->lgA); free(d->lgW);
   free(d->lgb); free(d->lgx); free(d->lgc1); free(d->lgdc); free(d->lgrow); free(d->lgset);
+  free(d->yfin);
   free(d);
 }
 
 const dtStats *dt_data_stats(const dtData *d) { return &d->st; }
+
+int dt_data_set_drive(dtData *d, const dtDrive *dr, dtError *err) {
+  if (!isfinite(dr->load_scale) || !isfinite(dr->x_amp) || !isfinite(dr->x_freq) ||
+      !isfinite(dr->x_phase) || dr->x_freq < 0)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+                        "load drive: scale, amplitude, frequency (>= 0) and phase must be finite");
+  if (dr->x_inertia >= d->m->ninertia || dr->x_inertia < -1)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "load drive: no inertia %d", dr->x_inertia);
+  d->drive = *dr;
+  return 0;
+}
+
+dtDrive dt_data_drive(const dtData *d) { return d->drive; }
+
+int dt_data_final_state(const dtData *d, double *y, double *t) {
+  if (!d->has_fin) return -1;
+  memcpy(y, d->yfin, (size_t)d->m->nstate * sizeof *y);
+  if (t) *t = d->tfin;
+  return 0;
+}
 
 void dt_result_free(dtResult *r) {
   if (!r) return;
@@ -358,14 +381,14 @@ static void add_counters(void *cv, dtStats *st, long sign) {
   st->conv_fails += sign * nc;
 }
 
-static double next_stop(const dtModel *m, double t, double t_end) {
+static double next_stop(const dtModel *m, const dtData *d, double t, double t_end) {
   double ts = t_end;
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     double b = el->type->next_break ? el->type->next_break(el, t) : HUGE_VAL;
     if (b < ts) ts = b;
   }
-  for (int l = 0; l < m->nload; l++) {
+  for (int l = 0; l < m->nload && !d->drive.mean_loads; l++) {
     double b = dt_signal_next_break(&m->load[l].torque, t);
     if (b < ts) ts = b;
   }
@@ -410,6 +433,17 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   if (!y || !ydky || !rootsfound) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
   double *yv = N_VGetArrayPointer(y);
   if ((rc = dt_initial_state(m, d, yv, err))) goto cleanup;
+  if (o.y0) {
+    for (int i = 0; i < m->nstate; i++)
+      if (!isfinite(o.y0[i])) { rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "start state: value %d is not finite", i); goto cleanup; }
+    memcpy(yv, o.y0, (size_t)m->nstate * sizeof *yv);
+    memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
+    update_brackets(m, d, 0.0, yv);
+    for (int s = 0; s < m->nss; s++) { d->ssmode[s] = DT_SS_FREE; d->wsign[s] = 0; d->lgq[s] = 0; }
+    dt_ss_engage(m, d, 0.0, yv);
+    dt_ss_resolve(m, d, 0.0, yv);
+  }
+  d->has_fin = 0;
   /* rows at t = 0 */
   dt_sensors_eval(m, d, 0.0, yv, svals);
   while (k_out < nout && (o.t_out ? o.t_out[k_out] <= 0.0 : k_out == 0)) {
@@ -445,7 +479,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     CVodeSetRootDirection(cv, rdir);
     free(rdir);
   }
-  double t = 0.0, tstop = next_stop(m, 0.0, t_end), burst_t = 0.0;
+  double t = 0.0, tstop = next_stop(m, d, 0.0, t_end), burst_t = 0.0;
   long burst_n = 0;
   CVodeSetStopTime(cv, tstop);
   while (k_out < nout || t < t_end) {
@@ -573,7 +607,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       } else if (CVodeReInit(cv, t, y)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t); goto cleanup; }
       if (hard) {
         d->st.reinits++;
-        tstop = next_stop(m, t, t_end);
+        tstop = next_stop(m, d, t, t_end);
         CVodeSetStopTime(cv, tstop);
       }
     }
@@ -583,6 +617,22 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   add_counters(cv, &d->st, 1);
 cleanup:
   if (cv && !res->complete) add_counters(cv, &d->st, 1);
+  if (cv && y) {
+    /* the last accepted state (after a failure: not the failed iterate) */
+    double tc = 0.0;
+    CVodeGetCurrentTime(cv, &tc);
+    if (res->complete) {
+      const double *yf = ydky && CVodeGetDky(cv, t_end, 0, ydky) == CV_SUCCESS ? N_VGetArrayPointer(ydky)
+                                                                                : N_VGetArrayPointer(y);
+      memcpy(d->yfin, yf, (size_t)m->nstate * sizeof *d->yfin);
+      d->tfin = t_end;
+      d->has_fin = 1;
+    } else if (ydky && CVodeGetDky(cv, tc, 0, ydky) == CV_SUCCESS) {
+      memcpy(d->yfin, N_VGetArrayPointer(ydky), (size_t)m->nstate * sizeof *d->yfin);
+      d->tfin = tc;
+      d->has_fin = 1;
+    }
+  }
   d->st.wall_s = now_s() - t0w;
   CVodeFree(&cv);
   SUNLinSolFree(LS);

@@ -35,7 +35,19 @@ typedef struct dtSimOptions {
   const double *t_out;   /* if not NULL: output at these n_out ascending times >= 0 instead of
                             every dt_out; the run ends at the last one (fits, recordings) */
   long n_out;
+  const double *y0;      /* if not NULL: start from this state (m->nstate values, e.g. an
+                            operating point or the end of a previous run, dt_data_final_state)
+                            instead of the model's initial state; modes follow from it */
 } dtSimOptions;
+
+/* How the loads are applied in a dtData (analyses: operating point, sweeps).
+ * Default: as in the model file, load_scale 1, no extra excitation. */
+typedef struct dtDrive {
+  int mean_loads;    /* 1: every load at its long-run mean (dt_signal_mean) */
+  double load_scale; /* every load multiplied by this */
+  int x_inertia;     /* >= 0: an extra torque x_amp*cos(2 pi x_freq t + x_phase) on this inertia */
+  double x_amp, x_freq, x_phase; /* [N·m], [Hz], [rad] */
+} dtDrive;
 
 typedef struct dtData dtData;
 
@@ -51,6 +63,14 @@ void dt_data_free(dtData *d);
 int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res,
                 dtError *err);
 const dtStats *dt_data_stats(const dtData *d);
+/* Set / read the load drive of d (see dtDrive).  The set is checked: an
+ * x_inertia out of range or a non-finite value gives DT_ERR_INPUT. */
+int dt_data_set_drive(dtData *d, const dtDrive *dr, dtError *err);
+dtDrive dt_data_drive(const dtData *d);
+/* State (m->nstate values) and time at the end of the last dt_simulate on d
+ * (also after a solver failure: the last accepted state).  0, or -1 if d has
+ * not simulated yet. */
+int dt_data_final_state(const dtData *d, double *y, double *t);
 void dt_result_free(dtResult *r);
 
 /* ---- lower-level access (tests, linearisation, diagnosis) ---- */
