@@ -18,5 +18,8 @@ int dt_cmd_campbell(int argc, char **argv);
 int dt_cli_report(const dtError *err);
 /* Parse a double option value; 0 ok, 2 bad (message printed). */
 int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out);
+/* Write text to path through a temporary file and a rename (no partial file).
+ * 0 or -1. */
+int dt_cli_write_text(const char *path, const char *text);
 
 #endif

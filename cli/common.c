@@ -2,6 +2,8 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
 
 #include "commands.h"
 
@@ -23,4 +25,18 @@ int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out) 
     return 2;
   }
   return 0;
+}
+
+int dt_cli_write_text(const char *path, const char *text) {
+  size_t n = strlen(path) + 32;
+  char *tmp = malloc(n);
+  if (!tmp) return -1;
+  snprintf(tmp, n, "%s.tmp%ld", path, (long)getpid());
+  FILE *f = fopen(tmp, "w");
+  int rc = f && fputs(text, f) >= 0 ? 0 : -1;
+  if (f && fclose(f)) rc = -1;
+  if (rc == 0 && rename(tmp, path)) rc = -1;
+  if (rc) remove(tmp);
+  free(tmp);
+  return rc;
 }

@@ -1,0 +1,82 @@
+/* dtsim: Campbell diagram.  Natural frequencies of the model linearised at
+ * its operating point (dt_modes; for a linear model they do not depend on
+ * the speed) against excitation orders of a reference shaft: an order q
+ * excites q events per revolution, at f = q * rpm / 60 [Hz].  Orders are the
+ * user's plus, for every gear mesh with teeth, the mesh order
+ * teeth_from * (w_from / w_shaft) (from dt_speed_ratios) and its second
+ * harmonic.  An interference point is where an order's line crosses a mode:
+ * rpm = 60 f_mode / q inside the speed range, with the element that governs
+ * the mode (largest strain-energy share). */
+#ifndef DT_CAMPBELL_H
+#define DT_CAMPBELL_H
+
+#include <stdio.h>
+
+#include "../core/dt_model.h"
+
+typedef struct dtCampbellOptions {
+  const double *orders;    /* user orders (events per revolution of the shaft), each > 0 */
+  int norders;
+  double rpm0, rpm1;       /* speed range of the shaft [rpm], 0 <= rpm0 < rpm1 */
+  int shaft;               /* reference inertia; < 0: the model's `initial` inertia */
+  int mesh_orders;         /* 1: add every mesh order and its 2x harmonic */
+  int points;              /* speeds of the rpm grid in the JSON order lines; 0: 61 */
+  double load_scale;       /* operating point under the mean loads times this; 0: 1 */
+} dtCampbellOptions;
+
+typedef struct dtCampbellOrder {
+  double order;            /* events per revolution of the shaft */
+  char label[160];         /* "2" or "m1 mesh", "m1 mesh x2" */
+  int elem;                /* mesh element, -1 for a user order */
+  int harmonic;            /* 1 or 2 for a mesh order, 0 for a user order */
+} dtCampbellOrder;
+
+typedef struct dtCampbellMode {
+  int index;               /* 1-based among the elastic modes */
+  double freq_hz;          /* undamped natural frequency [Hz] */
+  double zeta;             /* damping ratio (NAN if unknown) */
+  int govern;              /* governing element (-1 unknown) */
+  char govern_name[128];
+} dtCampbellMode;
+
+typedef struct dtCampbellPoint {
+  double rpm;              /* shaft speed of the crossing [rpm] */
+  double freq_hz;          /* = the mode's frequency */
+  int order, mode;         /* indices into ord / mode */
+} dtCampbellPoint;
+
+typedef struct dtCampbell {
+  char shaft[128];         /* reference inertia */
+  double rpm0, rpm1, load_scale;
+  int points;
+  int norder;
+  dtCampbellOrder *ord;
+  int nmode;
+  dtCampbellMode *mode;
+  int npoint;
+  dtCampbellPoint *pt;     /* ascending rpm */
+  char method[96];         /* eigen-solver used (dt_modes) */
+  int nnote;
+  char (*note)[300];       /* e.g. a mesh not tied to the shaft */
+} dtCampbell;
+
+/* Campbell analysis of m.  0, DT_ERR_INPUT (bad options: range, orders,
+ * shaft) or the error of the operating point / modes.  Free with
+ * dt_campbell_free (also after an error). */
+int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtError *err);
+void dt_campbell_free(dtCampbell *c);
+
+/* The interference points of c's modes and orders in [rpm0, rpm1] (replaces
+ * c->pt).  0 or DT_ERR_MEMORY.  dt_campbell calls it; exposed for tests. */
+int dt_campbell_points(dtCampbell *c, dtError *err);
+
+/* Table of modes, orders and interference points. */
+void dt_campbell_print(const dtCampbell *c, FILE *f);
+/* JSON report through a temporary file and a rename.  0 or DT_ERR_IO. */
+int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err);
+/* DIR/campbell.png (DIR created if missing): frequency [Hz] against speed
+ * [rpm], modes as horizontal lines, orders as rays, interference markers.
+ * 0 or DT_ERR_IO. */
+int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err);
+
+#endif

@@ -1,0 +1,214 @@
+/* dtsim: PNG plots with lines and markers, fixed ranges, log y and an outside
+ * legend (see dt_plot_xy.h).  Same stream discipline as dt_plot.c: a fresh
+ * PLplot stream per plot, closed with plend1, the caller's stream restored. */
+#include "dt_plot_xy.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <plplot/plplot.h>
+
+#include "dt_plot.h"
+
+/* Keep dt_plot.o (its LeakSanitizer suppressions of the font caches that
+ * cairo leaves behind) in every binary that plots through this file. */
+static int (*const xy_keep_dt_plot)(const char *, const char *, const char *, const char *, int,
+                                    const int *, const double *const *, const double *const *,
+                                    const char *const *, dtError *) __attribute__((used)) =
+    dt_plot_lines;
+
+#define XY_MAX_SERIES 256
+#define XY_NCOLORS 8
+#define XY_MARK "#(728)" /* Hershey glyph of PLplot's examples: a small filled square */
+
+static const int xy_rgb[XY_NCOLORS][3] = {
+    {0, 114, 178}, {213, 94, 0}, {0, 158, 115}, {204, 121, 167},
+    {86, 180, 233}, {230, 159, 0}, {0, 0, 0}, {120, 120, 120}};
+
+/* '#' is PLplot's escape character: "##" prints it. */
+static char *xy_plain(const char *s) {
+  if (!s) s = "";
+  size_t n = 0;
+  for (const char *p = s; *p; p++) n += (*p == '#') ? 2 : 1;
+  char *out = malloc(n + 1), *q = out;
+  if (!out) return NULL;
+  for (const char *p = s; *p; p++) {
+    *q++ = *p;
+    if (*p == '#') *q++ = '#';
+  }
+  *q = '\0';
+  return out;
+}
+
+static int usable(const dtPlotFrame *fr, double x, double y) {
+  return isfinite(x) && isfinite(y) && (!fr->logy || y > 0.0);
+}
+
+static void pad(double *lo, double *hi, double frac) {
+  double w = *hi - *lo;
+  if (!(w > 1e-300 * (1.0 + fabs(*lo)))) w = (fabs(*lo) > 0.0) ? 0.1 * fabs(*lo) : 1.0;
+  *lo -= frac * w;
+  *hi += frac * w;
+}
+
+int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
+               dtError *err) {
+  if (!png_path || !png_path[0] || !fr)
+    return dt_error_set(err, DT_ERR_INPUT, "", 0, 0, "", "plot: no output file name or frame");
+  if (nseries < 1 || nseries > XY_MAX_SERIES || !s)
+    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
+                        "plot: need 1 to %d series (got %d)", XY_MAX_SERIES, nseries);
+  double xmin = HUGE_VAL, xmax = -HUGE_VAL, ymin = HUGE_VAL, ymax = -HUGE_VAL;
+  long cnt = 0;
+  for (int i = 0; i < nseries; i++) {
+    if (s[i].n < 0 || (s[i].n > 0 && (!s[i].x || !s[i].y)))
+      return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
+                          "plot: series %d has a negative point count or no data", i + 1);
+    for (int k = 0; k < s[i].n; k++)
+      if (usable(fr, s[i].x[k], s[i].y[k])) {
+        xmin = fmin(xmin, s[i].x[k]); xmax = fmax(xmax, s[i].x[k]);
+        ymin = fmin(ymin, s[i].y[k]); ymax = fmax(ymax, s[i].y[k]);
+        cnt++;
+      }
+  }
+  if (fr->fixed_x) { xmin = fr->xmin; xmax = fr->xmax; }
+  if (fr->fixed_y) { ymin = fr->ymin; ymax = fr->ymax; }
+  if (!cnt && !(fr->fixed_x && fr->fixed_y))
+    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: no finite points to plot");
+  if (fr->logy) {
+    if (!(ymin > 0.0) || !(ymax > 0.0))
+      return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
+                          "plot: a logarithmic axis needs positive values");
+    ymin = log10(ymin);
+    ymax = log10(ymax);
+  }
+  if (!(isfinite(xmin) && isfinite(xmax) && isfinite(ymin) && isfinite(ymax) && xmax >= xmin &&
+        ymax >= ymin))
+    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: bad axis range");
+  if (!fr->fixed_x) pad(&xmin, &xmax, 0.0);
+  else if (xmax <= xmin) pad(&xmin, &xmax, 0.0);
+  if (!fr->fixed_y) pad(&ymin, &ymax, 0.05);
+  else if (ymax <= ymin) pad(&ymin, &ymax, 0.05);
+
+  /* PLplot reports an unwritable file late (or by exiting): check first. */
+  FILE *f = fopen(png_path, "wb");
+  if (!f)
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s",
+                        png_path, strerror(errno));
+  fclose(f);
+
+  int rc = DT_OK, nleg = 0;
+  char *t_title = xy_plain(fr->title), *t_x = xy_plain(fr->xlabel), *t_y = xy_plain(fr->ylabel);
+  size_t ns = (size_t)nseries;
+  char **lab = calloc(ns, sizeof *lab);
+  PLINT *opt = calloc(ns, sizeof *opt), *tcol = calloc(ns, sizeof *tcol);
+  PLINT *lcol = calloc(ns, sizeof *lcol), *lsty = calloc(ns, sizeof *lsty);
+  PLINT *scol = calloc(ns, sizeof *scol), *snum = calloc(ns, sizeof *snum);
+  PLFLT *lwid = calloc(ns, sizeof *lwid), *sscale = calloc(ns, sizeof *sscale);
+  const char **sym = calloc(ns, sizeof *sym);
+  double *ly = NULL;
+  int maxn = 0;
+  for (int i = 0; i < nseries; i++) maxn = s[i].n > maxn ? s[i].n : maxn;
+  if (fr->logy) ly = malloc((size_t)(maxn > 0 ? maxn : 1) * sizeof *ly);
+  int ok = t_title && t_x && t_y && lab && opt && tcol && lcol && lsty && scol && snum && lwid &&
+           sscale && sym && (!fr->logy || ly);
+  for (int i = 0; ok && i < nseries; i++) {
+    if (!s[i].label || !s[i].label[0]) continue;
+    int col = 3 + (s[i].color >= 0 ? s[i].color : i) % XY_NCOLORS;
+    lab[nleg] = xy_plain(s[i].label);
+    ok = lab[nleg] != NULL;
+    tcol[nleg] = 1;
+    lcol[nleg] = scol[nleg] = col;
+    lsty[nleg] = s[i].style == DT_PLOT_DASHED ? 2 : 1;
+    lwid[nleg] = 2.0;
+    sym[nleg] = XY_MARK;
+    sscale[nleg] = 1.2;
+    snum[nleg] = 1;
+    opt[nleg] = s[i].style == DT_PLOT_MARKS ? PL_LEGEND_SYMBOL : PL_LEGEND_LINE;
+    nleg++;
+  }
+  if (!ok) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, png_path, 0, 0, "", "plot: out of memory");
+    goto done;
+  }
+
+  PLINT prev = 0, strm = -1;
+  plgstrm(&prev);
+  plmkstrm(&strm);
+  if (strm < 0) {
+    rc = dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot open a PLplot stream");
+    goto done;
+  }
+  plsdev("pngcairo");
+  plsfnam(png_path);
+  plspage(0.0, 0.0, 1000, 650, 0, 0);
+  plscmap0n(3 + XY_NCOLORS);
+  plscol0(0, 255, 255, 255);
+  plscol0(1, 0, 0, 0);
+  plscol0(2, 215, 215, 215);
+  for (int c = 0; c < XY_NCOLORS; c++) plscol0(3 + c, xy_rgb[c][0], xy_rgb[c][1], xy_rgb[c][2]);
+  plinit();
+  pladv(0);
+  plvpor(0.09, fr->legend_outside && nleg ? 0.64 : 0.96, 0.11, 0.91);
+  plwind(xmin, xmax, ymin, ymax);
+  plcol0(2);
+  plwidth(1.0);
+  plbox("g", 0.0, 0, fr->logy ? "gl" : "g", 0.0, 0);
+  plcol0(1);
+  plbox("bcnst", 0.0, 0, fr->logy ? "bcnstvl" : "bcnstv", 0.0, 0);
+  pllab(t_x, t_y, t_title);
+  for (int i = 0; i < nseries; i++) {
+    const double *yv = s[i].y;
+    if (fr->logy) {
+      for (int k = 0; k < s[i].n; k++) ly[k] = s[i].y[k] > 0.0 ? log10(s[i].y[k]) : NAN;
+      yv = ly;
+    }
+    plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % XY_NCOLORS);
+    pllsty(s[i].style == DT_PLOT_DASHED ? 2 : 1);
+    plwidth(2.0);
+    if (s[i].style == DT_PLOT_MARKS) {
+      for (int k = 0; k < s[i].n; k++)
+        if (isfinite(s[i].x[k]) && isfinite(yv[k])) plstring(1, s[i].x + k, yv + k, XY_MARK);
+      continue;
+    }
+    /* each run of finite points is one curve */
+    int k = 0;
+    while (k < s[i].n) {
+      while (k < s[i].n && !(isfinite(s[i].x[k]) && isfinite(yv[k]))) k++;
+      int start = k;
+      while (k < s[i].n && isfinite(s[i].x[k]) && isfinite(yv[k])) k++;
+      if (k - start >= 2) plline(k - start, s[i].x + start, yv + start);
+    }
+  }
+  pllsty(1);
+  plwidth(1.0);
+  if (nleg) {
+    PLFLT lw = 0.0, lh = 0.0;
+    PLINT pos = fr->legend_outside ? (PL_POSITION_OUTSIDE | PL_POSITION_RIGHT)
+                                   : (PL_POSITION_INSIDE | PL_POSITION_TOP | PL_POSITION_RIGHT);
+    pllegend(&lw, &lh, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX, pos,
+             fr->legend_outside ? 0.015 : 0.02, 0.0, 0.06, 0, 1, 1, 0, 0, nleg, opt, 1.0,
+             fr->legend_outside ? 0.72 : (nleg > 12 ? 0.7 : 0.85), 2.0, 0.0, tcol, (const char *const *)lab, NULL, NULL, NULL,
+             NULL, lcol, lsty, lwid, scol, sscale, snum, sym);
+  }
+  plend1();
+  plsstrm(prev);
+
+  f = fopen(png_path, "rb");
+  long size = -1;
+  if (f && fseek(f, 0, SEEK_END) == 0) size = ftell(f);
+  if (f) fclose(f);
+  if (size <= 0)
+    rc = dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'",
+                      png_path);
+done:
+  for (int i = 0; lab && i < nseries; i++) free(lab[i]);
+  free(lab);
+  free(t_title); free(t_x); free(t_y);
+  free(opt); free(tcol); free(lcol); free(lsty); free(scol); free(snum);
+  free(lwid); free(sscale); free(sym); free(ly);
+  return rc;
+}
