@@ -1153,7 +1153,7 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
              dtError *err) {
   memset(md, 0, sizeof *md);
   dtModesOptions opt = o ? *o : (dtModesOptions){0};
-  int dense_limit = opt.dense_limit > 0 ? opt.dense_limit : 1000;
+  int dense_limit = opt.dense_limit > 0 ? opt.dense_limit : opt.dense_limit < 0 ? 0 : 1000;
   int damped_limit = opt.damped_limit > 0 ? opt.damped_limit : 500;
   Lin L;
   int rc = lin_build(m, &L, err, op->locked);
@@ -1330,6 +1330,7 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     for (int k = 0; k < nm; k++) {
       if (md->rigid[k]) { md->zeta[k] = md->dfreq_hz[k] = NAN; continue; }
       if (done_damped && isfinite(md->zeta[k])) continue;
+      if (!done_damped && k >= nshape) { md->zeta[k] = md->dfreq_hz[k] = NAN; continue; } /* O(n^2) each */
       double om = sqrt(lam[k]), num = 0, den = 0;
       for (int i = 0; i < nm; i++)
         for (int j = 0; j < nm; j++) {
@@ -1340,7 +1341,8 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
       md->dfreq_hz[k] = md->zeta[k] < 1 ? om * sqrt(1 - md->zeta[k] * md->zeta[k]) / (2 * M_PI) : NAN;
     }
     if (!done_damped)
-      snprintf(md->damped_method, sizeof md->damped_method, "modal estimate phi'C phi / (2 w phi'M phi)");
+      snprintf(md->damped_method, sizeof md->damped_method,
+               "modal estimate phi'C phi / (2 w phi'M phi), lowest %d modes", nshape);
     free(Kr); free(Mr); free(Cr); free(Kw); free(Mw);
     n = L.n;
   } else {

@@ -63,7 +63,8 @@ void dt_op_free(dtOpPoint *op);
 typedef struct dtModesOptions {
   int max_shapes;     /* shapes and energy shares for the lowest k modes;
                          0: all modes when n <= 500, else the lowest 20 */
-  int dense_limit;    /* coordinates above which the banded solver is used; 0: 1000 */
+  int dense_limit;    /* coordinates above which the banded solver is used; 0: 1000;
+                         < 0: always banded */
   int damped_limit;   /* coordinates up to which the damped problem is solved in
                          state space (dgeev); above: modal estimate; 0: 500 */
 } dtModesOptions;

@@ -18,8 +18,13 @@
 static const char modes_usage[] =
     "usage: dtsim modes MODEL.yaml [--load-scale S | --load-sweep A:B:STEP] [--json OUT.json]\n"
     "                  [--plot DIR] [--set PATH=VALUE]... [--speed W] [--shapes K]\n"
+    "                  [--solver auto|dense|banded]\n"
     "  operating point under the mean loads (times S), natural frequencies [Hz], damping\n"
-    "  ratios, mode shapes and the strain-energy share of every element in every mode\n";
+    "  ratios, mode shapes and the strain-energy share of every element in every mode\n"
+    "  --speed W: speed of the initial inertia [rad/s] where no drag fixes it (default: the\n"
+    "  model's initial speed); --shapes K: shapes for the lowest K modes (default all up to\n"
+    "  500 coordinates, else 20); --solver: dense dsygv (auto up to 1000 coordinates) or\n"
+    "  banded dsbgvx after reverse Cuthill-McKee ordering\n";
 
 static const char *kind_name(int k) {
   return k == DT_OP_STATIC ? "static" : k == DT_OP_STEADY ? "steady" : "accelerating";
@@ -181,7 +186,7 @@ static int parse_range(const char *v, Range *r) {
 int dt_cmd_modes(int argc, char **argv) {
   const char *model = NULL, *json = NULL, *plot = NULL;
   const char **sets = calloc((size_t)argc + 1, sizeof *sets);
-  int nsets = 0, status = 0, sweep = 0, have_scale = 0, shapes = 0;
+  int nsets = 0, status = 0, sweep = 0, have_scale = 0, shapes = 0, dense_limit = 0;
   double scale = 1.0, speed = NAN;
   Range rg = {0};
   dtModel *m = NULL;
@@ -196,7 +201,7 @@ int dt_cmd_modes(int argc, char **argv) {
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     int needs = strcmp(a, "--load-scale") == 0 || strcmp(a, "--load-sweep") == 0 ||
                 strcmp(a, "--json") == 0 || strcmp(a, "--plot") == 0 || strcmp(a, "--set") == 0 ||
-                strcmp(a, "--speed") == 0 || strcmp(a, "--shapes") == 0;
+                strcmp(a, "--speed") == 0 || strcmp(a, "--shapes") == 0 || strcmp(a, "--solver") == 0;
     if (needs && !v) { fprintf(stderr, "dtsim modes: %s needs a value\n%s", a, modes_usage); status = 2; goto done; }
     if (strcmp(a, "--load-scale") == 0) {
       if ((status = dt_cli_double("modes", a, v, &scale))) goto done;
@@ -216,6 +221,12 @@ int dt_cmd_modes(int argc, char **argv) {
       if ((status = dt_cli_double("modes", a, v, &x))) goto done;
       if (!(x >= 1)) { fprintf(stderr, "dtsim modes: --shapes must be >= 1\n"); status = 2; goto done; }
       shapes = (int)fmin(x, 1e6); i++;
+    } else if (strcmp(a, "--solver") == 0) {
+      if (strcmp(v, "auto") == 0) dense_limit = 0;
+      else if (strcmp(v, "dense") == 0) dense_limit = 1 << 30;
+      else if (strcmp(v, "banded") == 0) dense_limit = -1;
+      else { fprintf(stderr, "dtsim modes: --solver expects auto, dense or banded, got '%s'\n", v); status = 2; goto done; }
+      i++;
     } else if (strcmp(a, "--json") == 0) { json = v; i++; }
     else if (strcmp(a, "--plot") == 0) { plot = v; i++; }
     else if (strcmp(a, "--set") == 0) { sets[nsets++] = v; i++; }
@@ -228,7 +239,7 @@ int dt_cmd_modes(int argc, char **argv) {
   m = dt_model_load(model, sets, nsets, &err);
   if (!m) { status = dt_cli_report(&err); goto done; }
   if (plot && ensure_dir(plot)) { fprintf(stderr, "dtsim modes: cannot create plot directory '%s'\n", plot); status = 4; goto done; }
-  dtModesOptions mo = {.max_shapes = shapes};
+  dtModesOptions mo = {.max_shapes = shapes, .dense_limit = dense_limit};
   root = cJSON_CreateObject();
   cJSON_AddStringToObject(root, "model", model);
   if (!sweep) {
