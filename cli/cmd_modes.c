@@ -97,6 +97,8 @@ static void print_op(const dtModel *m, const dtOpPoint *op, double scale) {
   for (int c = 0; c < op->ncomp; c++) {
     const char *ref = m->inertia[op->comp_ref[c]].name;
     if (op->comp_kind[c] == DT_OP_STATIC) printf("  component %d (%s ...): static equilibrium\n", c + 1, ref);
+    else if (op->comp_kind[c] == DT_OP_STEADY && op->comp_speed[c] == 0.0)
+      printf("  component %d (%s ...): at rest (no mean drive against its drag)\n", c + 1, ref);
     else if (op->comp_kind[c] == DT_OP_STEADY)
       printf("  component %d (%s ...): steady rotation, %s at %.6g rad/s (%.6g rpm)\n", c + 1, ref, ref,
              op->comp_speed[c], op->comp_speed[c] * 30 / M_PI);
