@@ -28,13 +28,40 @@ static int cmp_point(const void *a, const void *b) {
   return p->order != q->order ? p->order - q->order : p->mode - q->mode;
 }
 
+static double grid_rpm(const dtCampbell *c, int i) {
+  return c->rpm0 + (c->rpm1 - c->rpm0) * i / (c->points - 1);
+}
+
 int dt_campbell_points(dtCampbell *c, dtError *err) {
   free(c->pt);
   c->pt = NULL;
   c->npoint = 0;
   size_t cap = (size_t)(c->norder ? c->norder : 1) * (size_t)(c->nmode ? c->nmode : 1);
+  if (c->fgrid) cap *= (size_t)c->points;
   c->pt = malloc(cap * sizeof *c->pt);
   if (!c->pt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  if (c->fgrid) {
+    /* mode lines that bend with the load: sign changes of f_k(rpm) - q rpm / 60 */
+    for (int q = 0; q < c->norder; q++) {
+      if (!(c->ord[q].order > 0)) continue;
+      for (int k = 0; k < c->nmode; k++)
+        for (int i = 0; i + 1 < c->points; i++) {
+          double r0 = grid_rpm(c, i), r1 = grid_rpm(c, i + 1);
+          double f0 = c->fgrid[(size_t)k * c->points + i], f1 = c->fgrid[(size_t)k * c->points + i + 1];
+          if (!isfinite(f0) || !isfinite(f1)) continue;
+          double g0 = f0 - c->ord[q].order * r0 / 60.0, g1 = f1 - c->ord[q].order * r1 / 60.0;
+          if (g0 == 0.0 || (g0 > 0) == (g1 > 0)) {
+            if (g0 == 0.0 && i > 0) continue; /* counted in the previous interval */
+            if (g0 != 0.0) continue;
+          }
+          double u = g0 == g1 ? 0.0 : g0 / (g0 - g1), rpm = r0 + u * (r1 - r0);
+          c->pt[c->npoint++] = (dtCampbellPoint){.rpm = rpm, .freq_hz = c->ord[q].order * rpm / 60.0,
+                                                 .order = q, .mode = k};
+        }
+    }
+    qsort(c->pt, (size_t)c->npoint, sizeof *c->pt, cmp_point);
+    return 0;
+  }
   for (int q = 0; q < c->norder; q++) {
     if (!(c->ord[q].order > 0)) continue;
     for (int k = 0; k < c->nmode; k++) {
@@ -95,6 +122,108 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
   return rc;
 }
 
+/* Elastic modes at a load scale: frequencies (ascending), zeta, governing
+ * element; returns their number (<= cap) or -1 with err. */
+static int modes_at(const dtModel *m, double scale, int cap, double *f, double *z, int *gov,
+                    char *method, size_t mlen, dtError *err) {
+  dtOpOptions oo = {.load_scale = scale, .speed = NAN};
+  dtOpPoint op;
+  dtModes md;
+  memset(&op, 0, sizeof op);
+  memset(&md, 0, sizeof md);
+  dtModesOptions mo = {0};
+  int n = 0;
+  int rc = dt_operating_point(m, &oo, &op, err);
+  if (!rc) rc = dt_modes(m, &op, &mo, &md, err);
+  if (!rc) {
+    if (method) snprintf(method, mlen, "%s", md.method);
+    for (int k = 0; k < md.nmodes && n < cap; k++) {
+      if (md.rigid[k]) continue;
+      f[n] = md.freq_hz[k];
+      if (z) z[n] = md.zeta ? md.zeta[k] : NAN;
+      if (gov) gov[n] = (k < md.nshape && md.govern) ? md.govern[k] : -1;
+      n++;
+    }
+  }
+  dt_modes_free(&md);
+  dt_op_free(&op);
+  return rc ? -1 : n;
+}
+
+static double law_scale(const dtCampbell *c, double rpm) {
+  if (c->load_exp == 0.0) return c->load_scale;
+  double r = rpm / c->rpm_ref;
+  return c->load_scale * (r > 0 ? pow(r, c->load_exp) : 0.0);
+}
+
+/* Load law: modes at every grid speed, then the crossings refined by
+ * bisection (each step a fresh operating point at that speed's load). */
+static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
+  int cap = m->nbody + 1;
+  double *f = malloc((size_t)cap * sizeof *f), *z = malloc((size_t)cap * sizeof *z);
+  int *gov = malloc((size_t)cap * sizeof *gov);
+  c->fgrid = malloc((size_t)cap * c->points * sizeof *c->fgrid);
+  c->mode = calloc((size_t)cap, sizeof *c->mode);
+  if (!f || !z || !gov || !c->fgrid || !c->mode) {
+    free(f); free(z); free(gov);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
+  for (size_t i = 0; i < (size_t)cap * c->points; i++) c->fgrid[i] = NAN;
+  int rc = 0, nmax = 0;
+  for (int i = 0; i < c->points && !rc; i++) {
+    int n = modes_at(m, law_scale(c, grid_rpm(c, i)), cap, f, z, gov, c->method, sizeof c->method, err);
+    if (n < 0) { rc = err->code ? err->code : DT_ERR_SOLVER; break; }
+    for (int k = 0; k < n; k++) c->fgrid[(size_t)k * c->points + i] = f[k];
+    if (n > nmax) nmax = n;
+  }
+  /* the mode table: at the reference speed */
+  double rref = fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1);
+  int n = rc ? 0 : modes_at(m, law_scale(c, rref), cap, f, z, gov, NULL, 0, err);
+  if (!rc && n < 0) rc = err->code ? err->code : DT_ERR_SOLVER;
+  for (int k = 0; !rc && k < nmax; k++) {
+    dtCampbellMode *q = &c->mode[c->nmode++];
+    q->index = k + 1;
+    q->freq_hz = k < n ? f[k] : NAN;
+    q->zeta = k < n ? z[k] : NAN;
+    q->govern = k < n ? gov[k] : -1;
+    snprintf(q->govern_name, sizeof q->govern_name, "%s",
+             q->govern >= 0 && q->govern < m->nelem ? m->elem[q->govern].name : "-");
+  }
+  if (!rc) rc = dt_campbell_points(c, err);
+  /* refine each crossing: g(rpm) = f_k(rpm) - q rpm / 60 on its grid interval */
+  double h = (c->rpm1 - c->rpm0) / (c->points - 1);
+  for (int p = 0; !rc && p < c->npoint; p++) {
+    dtCampbellPoint *pt = &c->pt[p];
+    int i = (int)floor((pt->rpm - c->rpm0) / h);
+    if (i < 0) i = 0;
+    if (i > c->points - 2) i = c->points - 2;
+    double a = grid_rpm(c, i), b = grid_rpm(c, i + 1), q = c->ord[pt->order].order;
+    double fa = c->fgrid[(size_t)pt->mode * c->points + i], fb = c->fgrid[(size_t)pt->mode * c->points + i + 1];
+    double ga = fa - q * a / 60.0;
+    for (int it = 0; it < 40 && b - a > 1e-9 * (1 + b); it++) {
+      double mid = 0.5 * (a + b);
+      int nn = modes_at(m, law_scale(c, mid), cap, f, NULL, NULL, NULL, 0, err);
+      if (nn < 0) { rc = err->code ? err->code : DT_ERR_SOLVER; break; }
+      if (pt->mode >= nn) break;
+      double gm = f[pt->mode] - q * mid / 60.0;
+      if ((gm > 0) == (ga > 0)) { a = mid; ga = gm; fa = f[pt->mode]; } else { b = mid; fb = f[pt->mode]; }
+    }
+    pt->rpm = 0.5 * (a + b);
+    pt->freq_hz = q * pt->rpm / 60.0;
+    /* a mode that jumps (a contact or a friction lock changes with the load)
+     * steps over the order line: no resonance there */
+    if (fabs(fb - fa) > 1e-3 * fmax(fabs(fa), fabs(fb))) pt->mode = -1;
+  }
+  if (!rc) {
+    int k = 0;
+    for (int p = 0; p < c->npoint; p++) if (c->pt[p].mode >= 0) c->pt[k++] = c->pt[p];
+    c->npoint = k;
+  }
+  if (!rc) qsort(c->pt, (size_t)c->npoint, sizeof *c->pt, cmp_point);
+  free(f); free(z); free(gov);
+  return rc;
+}
+
 int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtError *err) {
   memset(c, 0, sizeof *c);
   if (!o) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "campbell: no options");
@@ -119,6 +248,11 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
   c->rpm1 = o->rpm1;
   c->load_scale = ls;
   c->points = o->points >= 2 ? o->points : 61;
+  if (!isfinite(o->load_exp) || !isfinite(o->rpm_ref) || o->rpm_ref < 0)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+                        "campbell: the load law needs a finite exponent and a reference speed > 0");
+  c->load_exp = o->load_exp;
+  c->rpm_ref = o->rpm_ref > 0 ? o->rpm_ref : o->rpm1;
   int rc = build_orders(m, o, shaft, c, err);
   if (rc) return rc;
   if (c->norder == 0)
@@ -126,6 +260,7 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
                         "campbell: no excitation orders (give orders; the model has no gear mesh "
                         "with teeth_from%s)", o->mesh_orders ? "" : ", and mesh orders are off");
 
+  if (c->load_exp != 0.0) return campbell_law(m, c, err);
   dtOpOptions oo = {.load_scale = ls, .speed = NAN};
   dtOpPoint op;
   dtModes md;
@@ -161,6 +296,7 @@ void dt_campbell_free(dtCampbell *c) {
   free(c->mode);
   free(c->pt);
   free(c->note);
+  free(c->fgrid);
   memset(c, 0, sizeof *c);
 }
 
@@ -169,8 +305,13 @@ void dt_campbell_free(dtCampbell *c) {
 void dt_campbell_print(const dtCampbell *c, FILE *f) {
   fprintf(f, "dtsim campbell: shaft %s, %g to %g rpm, operating point at %g x the mean loads\n",
           c->shaft, c->rpm0, c->rpm1, c->load_scale);
-  fprintf(f, "natural frequencies at the operating point (constant with speed for the linearised "
-          "model; %s):\n", c->method[0] ? c->method : "dt_modes");
+  if (c->fgrid)
+    fprintf(f, "load law: mean loads x %g x (rpm / %g)^%g; natural frequencies at %g rpm (they move "
+            "with the load; %s):\n", c->load_scale, c->rpm_ref, c->load_exp,
+            fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1), c->method[0] ? c->method : "dt_modes");
+  else
+    fprintf(f, "natural frequencies at the operating point (constant with speed for the linearised "
+            "model; %s):\n", c->method[0] ? c->method : "dt_modes");
   fprintf(f, "%6s %14s %10s  %s\n", "mode", "f [Hz]", "zeta", "governed by");
   for (int k = 0; k < c->nmode; k++)
     fprintf(f, "%6d %14.6g %10.4g  %s\n", c->mode[k].index, c->mode[k].freq_hz, c->mode[k].zeta,
@@ -207,6 +348,11 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
   cJSON_AddItemToArray(r, cJSON_CreateNumber(c->rpm0));
   cJSON_AddItemToArray(r, cJSON_CreateNumber(c->rpm1));
   add_num(j, "load_scale", c->load_scale);
+  if (c->fgrid) {
+    cJSON *law = cJSON_AddObjectToObject(j, "load_law");
+    add_num(law, "exponent", c->load_exp);
+    add_num(law, "rpm_ref", c->rpm_ref);
+  }
   cJSON_AddStringToObject(j, "method", c->method);
   cJSON *ma = cJSON_AddArrayToObject(j, "modes");
   for (int k = 0; k < c->nmode; k++) {
@@ -216,6 +362,13 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
     add_num(o, "zeta", c->mode[k].zeta);
     if (c->mode[k].govern >= 0) cJSON_AddStringToObject(o, "govern", c->mode[k].govern_name);
     else cJSON_AddNullToObject(o, "govern");
+    if (c->fgrid) {
+      cJSON *fa = cJSON_AddArrayToObject(o, "freq_hz_by_rpm");
+      for (int i = 0; i < c->points; i++) {
+        double v = c->fgrid[(size_t)k * c->points + i];
+        cJSON_AddItemToArray(fa, isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull());
+      }
+    }
     cJSON_AddItemToArray(ma, o);
   }
   cJSON *rpm = cJSON_AddArrayToObject(j, "rpm");
@@ -281,6 +434,8 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
     int hit = k < 3;
     for (int p = 0; p < c->npoint; p++) hit |= c->pt[p].mode == k;
     if (hit) ftop = fmax(ftop, c->mode[k].freq_hz);
+    if (hit && c->fgrid)
+      for (int i = 0; i < c->points; i++) ftop = fmax(ftop, c->fgrid[(size_t)k * c->points + i]);
   }
   for (int q = 0; q < c->norder; q++) fray = fmax(fray, c->ord[q].order * c->rpm1 / 60.0);
   if (!(ftop > 0)) ftop = fray;
@@ -288,7 +443,8 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
   ftop *= 1.15;
   int ns = c->nmode + c->norder + 1;
   dtPlotSeries *s = calloc((size_t)ns, sizeof *s);
-  double *buf = malloc((size_t)(4 * (c->nmode + c->norder) + 2 * c->npoint + 2) * sizeof *buf);
+  double *buf = malloc((size_t)(4 * (c->nmode + c->norder) + 2 * c->npoint + 2 +
+                                (c->fgrid ? 2 * (size_t)c->nmode * c->points : 0)) * sizeof *buf);
   char (*lab)[200] = calloc((size_t)ns, sizeof *lab);
   if (!s || !buf || !lab) {
     free(s); free(buf); free(lab);
@@ -296,7 +452,22 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
   }
   int n = 0;
   double *b = buf;
-  for (int k = 0; k < c->nmode; k++) {
+  for (int k = 0; k < c->nmode && c->fgrid; k++) {
+    double lo = HUGE_VAL;
+    for (int i = 0; i < c->points; i++) {
+      b[i] = grid_rpm(c, i);
+      b[c->points + i] = c->fgrid[(size_t)k * c->points + i];
+      if (isfinite(b[c->points + i]) && b[c->points + i] < lo) lo = b[c->points + i];
+    }
+    if (!(lo <= ftop)) continue;
+    snprintf(lab[n], sizeof lab[0], "mode %d (%s at %.4g rpm)", c->mode[k].index, c->mode[k].govern_name,
+             fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1));
+    s[n] = (dtPlotSeries){.n = c->points, .x = b, .y = b + c->points, .label = lab[n],
+                          .style = DT_PLOT_DASHED, .color = 7};
+    n++;
+    b += 2 * c->points;
+  }
+  for (int k = 0; k < c->nmode && !c->fgrid; k++) {
     if (c->mode[k].freq_hz > ftop) continue;
     b[0] = c->rpm0; b[1] = c->rpm1; b[2] = b[3] = c->mode[k].freq_hz;
     snprintf(lab[n], sizeof lab[0], "mode %d %.4g Hz (%s)", c->mode[k].index, c->mode[k].freq_hz,

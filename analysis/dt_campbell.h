@@ -6,7 +6,11 @@
  * teeth_from * (w_from / w_shaft) (from dt_speed_ratios) and its second
  * harmonic.  An interference point is where an order's line crosses a mode:
  * rpm = 60 f_mode / q inside the speed range, with the element that governs
- * the mode (largest strain-energy share). */
+ * the mode (largest strain-energy share).  With a load law (the mean loads
+ * scale with (rpm / rpm_ref)^p) the operating point and the modes are
+ * computed at every grid speed and the mode lines bend (spline and mesh
+ * contact depend on load); crossings are then located on the grid and
+ * refined by bisection with fresh operating points. */
 #ifndef DT_CAMPBELL_H
 #define DT_CAMPBELL_H
 
@@ -22,6 +26,9 @@ typedef struct dtCampbellOptions {
   int mesh_orders;         /* 1: add every mesh order and its 2x harmonic */
   int points;              /* speeds of the rpm grid in the JSON order lines; 0: 61 */
   double load_scale;       /* operating point under the mean loads times this; 0: 1 */
+  double load_exp;         /* load law: the mean loads scale with (rpm / rpm_ref)^load_exp (e.g. 2
+                              for a fan or propeller); 0: the same load at every speed */
+  double rpm_ref;          /* speed where the load is load_scale x the model's; 0: rpm1 */
 } dtCampbellOptions;
 
 typedef struct dtCampbellOrder {
@@ -56,6 +63,9 @@ typedef struct dtCampbell {
   int npoint;
   dtCampbellPoint *pt;     /* ascending rpm */
   char method[96];         /* eigen-solver used (dt_modes) */
+  double load_exp, rpm_ref;/* load law (load_exp 0: none) */
+  double *fgrid;           /* with a load law: nmode x points, frequency of each elastic mode at
+                              each grid speed (NAN where the mode does not exist); else NULL */
   int nnote;
   char (*note)[300];       /* e.g. a mesh not tied to the shaft */
 } dtCampbell;

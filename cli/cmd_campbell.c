@@ -12,14 +12,18 @@
 static const char usage[] =
     "usage: dtsim campbell MODEL.yaml --orders LIST --rpm R0:R1 [--shaft INERTIA] [--points N]\n"
     "                      [--load-scale S] [--mesh-orders yes|no] [--json OUT.json] [--plot DIR]\n"
-    "                      [--set PATH=VALUE]...\n"
+    "                      [--load-law P [--rpm-ref R]] [--set PATH=VALUE]...\n"
     "  Natural frequencies at the operating point (mean loads times S; for the linearised model\n"
     "  they do not change with speed) against excitation orders of the shaft (default: the\n"
     "  model's `initial` inertia): an order q puts q events per revolution, f = q rpm / 60.\n"
     "  LIST: comma-separated orders > 0 (e.g. 1,2,20); every gear mesh with teeth_from adds\n"
     "  its mesh order teeth_from * w_from / w_shaft and the 2x harmonic (--mesh-orders no: off).\n"
     "  Interference points: rpm = 60 f_mode / q in R0..R1, with the element governing the mode.\n"
-    "  --points N: speeds of the order lines in the JSON (61).  --plot DIR: DIR/campbell.png.\n";
+    "  --load-law P: the mean loads follow the speed, S x (rpm / R)^P (P = 2: fan, propeller;\n"
+    "  R default: the top of the range); the operating point and the modes are then solved at\n"
+    "  every grid speed (--points), the mode lines bend as splines and meshes take load, and\n"
+    "  each crossing is refined by bisection.\n"
+    "  --points N: speeds of the grid and of the JSON lines (61).  --plot DIR: DIR/campbell.png.\n";
 
 static int fail(const char *fmt, const char *a) {
   fprintf(stderr, "dtsim campbell: ");
@@ -84,7 +88,8 @@ int dt_cmd_campbell(int argc, char **argv) {
                 strcmp(a, "--shaft") == 0 || strcmp(a, "--points") == 0 ||
                 strcmp(a, "--load-scale") == 0 || strcmp(a, "--json") == 0 ||
                 strcmp(a, "--plot") == 0 || strcmp(a, "--mesh-orders") == 0 ||
-                strcmp(a, "--set") == 0;
+                strcmp(a, "--set") == 0 || strcmp(a, "--load-law") == 0 ||
+                strcmp(a, "--rpm-ref") == 0;
     if (takes && i + 1 >= argc) {
       fprintf(stderr, "dtsim campbell: %s needs a value\n%s", a, usage);
       status = 2;
@@ -120,6 +125,11 @@ int dt_cmd_campbell(int argc, char **argv) {
         goto done;
       }
       o.points = (int)n;
+    } else if (strcmp(a, "--load-law") == 0) {
+      if ((status = dt_cli_double("campbell", a, argv[++i], &o.load_exp))) goto done;
+    } else if (strcmp(a, "--rpm-ref") == 0) {
+      if ((status = dt_cli_double("campbell", a, argv[++i], &o.rpm_ref))) goto done;
+      if (!(o.rpm_ref > 0)) { status = fail("--rpm-ref must be > 0, got '%s'", argv[i]); goto done; }
     } else if (strcmp(a, "--load-scale") == 0) {
       if ((status = dt_cli_double("campbell", a, argv[++i], &o.load_scale))) goto done;
       if (o.load_scale == 0) { status = fail("--load-scale must not be 0%s", ""); goto done; }

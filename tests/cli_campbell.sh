@@ -115,6 +115,26 @@ expect no_orders 2 "no excitation orders" "$model" --rpm 500:6000 --mesh-orders 
 expect mesh_orders_bad 2 "--mesh-orders expects yes or no" "$model" --orders 1 --rpm 1:2 --mesh-orders maybe
 expect points_bad 2 "--points expects an integer" "$model" --orders 1 --rpm 1:2 --points 1
 expect unknown_option 2 "unknown option '--bogus'" "$model" --bogus
+expect load_law_bad 2 "--load-law expects a number" "$model" --orders 1 --rpm 500:6000 --load-law x
+expect rpm_ref_zero 2 "--rpm-ref must be > 0" "$model" --orders 1 --rpm 500:6000 --load-law 2 --rpm-ref 0
+
+# a load law: the spline takes more teeth at speed, its mode bends; every crossing on its order line
+{
+  p=""
+  "$dtsim" campbell "$model" --orders 1,2 --rpm 500:15000 --load-law 2 --rpm-ref 12316 --json law.json \
+    >out.txt 2>err.txt || p="$p exit $?"
+  grep -q "load law: mean loads x 1 x (rpm / 12316)^2" out.txt || p="$p no load-law line"
+  "$py" - law.json <<'PY' || p="$p JSON check failed"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["load_law"] == {"exponent": 2, "rpm_ref": 12316}
+top = j["modes"][-1]["freq_hz_by_rpm"]
+assert len(top) == len(j["rpm"]) and top[-1] > top[0] * 1.2
+for p in j["interference"]:
+    assert abs(p["freq_hz"] - p["order"] * p["rpm"] / 60) < 1e-6 * p["freq_hz"]
+PY
+  report campbell_load_law "$p"
+}
 expect missing_model 2 "missing MODEL.yaml" --orders 1 --rpm 1:2
 
 # --- 4. unwritable --json: exit 4, no partial file -------------------------------------

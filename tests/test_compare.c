@@ -22,6 +22,7 @@
 #include "dt_test_util.h"
 
 #include "analysis/dt_campbell.h"
+#include "analysis/dt_linear.h"
 #include "analysis/dt_compare.h"
 
 static const double J1 = 0.02, J2 = 0.01, J3 = 0.03, K1 = 1.0e4;
@@ -368,6 +369,61 @@ static void test_campbell(void **state) {
   dt_model_free(m);
 }
 
+/* Campbell with a load law: the spline's stiffness rises with the load as
+ * teeth take it, so its mode line bends; every crossing found must satisfy
+ * f_mode(rpm) = q rpm / 60 at an operating point solved independently at
+ * that speed's load. */
+static void test_campbell_load_law(void **state) {
+  (void)state;
+  dtModel *m = compile_yaml(
+      "inertias:\n  motor: {J: 0.02}\n  hub: {J: 0.005}\n  load: {J: 0.1}\n"
+      "elements:\n"
+      "  sh: {type: shaft, from: motor, to: hub, k: 2.0e4}\n"
+      "  sp: {type: spline, from: hub, to: load, teeth: 5, k_tooth: 1.0e5, c: 0, backlash: 1.0e-3,\n"
+      "       spacing_errors: {pattern: linear, alpha: 0.5}, G: exact}\n"
+      "  drag: {type: damper, from: load, to: ground, c: 0.5}\n"
+      "loads:\n  - {on: motor, torque: 400.0}\n"
+      "simulation: {t_end: 1.0, dt_out: 1.0e-3}\n");
+  const double orders[2] = {1.0, 2.0};
+  dtCampbellOptions o = {.orders = orders, .norders = 2, .rpm0 = 100, .rpm1 = 20000, .shaft = -1,
+                         .mesh_orders = 1, .points = 41, .load_exp = 2.0};
+  dtCampbell c;
+  dtError err;
+  dt_error_clear(&err);
+  int rc = dt_campbell(m, &o, &c, &err);
+  if (rc) {
+    char buf[2048];
+    fail_msg("campbell: %s", dt_error_format(&err, buf, sizeof buf));
+  }
+  assert_non_null(c.fgrid);
+  assert_true(c.rpm_ref == 20000);
+  /* the spline mode (the higher one) rises with speed: more teeth loaded */
+  double f_lo = c.fgrid[1 * c.points + 1], f_hi = c.fgrid[1 * c.points + c.points - 1];
+  assert_true(f_hi > 1.5 * f_lo);
+  assert_true(c.npoint >= 2);
+  for (int p = 0; p < c.npoint; p++) {
+    const dtCampbellPoint *pt = &c.pt[p];
+    double q = c.ord[pt->order].order, scale = pow(pt->rpm / 20000.0, 2.0);
+    dtOpOptions oo = {.load_scale = scale, .speed = NAN};
+    dtOpPoint op;
+    dtModes md;
+    assert_int_equal(dt_operating_point(m, &oo, &op, &err), 0);
+    assert_int_equal(dt_modes(m, &op, NULL, &md, &err), 0);
+    int e = 0;
+    double f = NAN;
+    for (int k = 0; k < md.nmodes; k++)
+      if (!md.rigid[k] && e++ == pt->mode) f = md.freq_hz[k];
+    assert_true(fabs(f - q * pt->rpm / 60.0) < 1e-6 * f);
+    dt_modes_free(&md);
+    dt_op_free(&op);
+  }
+  dt_campbell_free(&c);
+  o.load_exp = NAN;
+  assert_int_equal(dt_campbell(m, &o, &c, &err), DT_ERR_INPUT);
+  dt_campbell_free(&c);
+  dt_model_free(m);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_soft_spline_verdict),
@@ -376,6 +432,7 @@ int main(void) {
       cmocka_unit_test(test_match_modes),
       cmocka_unit_test(test_spectrum),
       cmocka_unit_test(test_campbell),
+      cmocka_unit_test(test_campbell_load_law),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
