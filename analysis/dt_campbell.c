@@ -460,8 +460,7 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
       if (isfinite(b[c->points + i]) && b[c->points + i] < lo) lo = b[c->points + i];
     }
     if (!(lo <= ftop)) continue;
-    snprintf(lab[n], sizeof lab[0], "mode %d (%s at %.4g rpm)", c->mode[k].index, c->mode[k].govern_name,
-             fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1));
+    snprintf(lab[n], sizeof lab[0], "mode %d (%s)", c->mode[k].index, c->mode[k].govern_name);
     s[n] = (dtPlotSeries){.n = c->points, .x = b, .y = b + c->points, .label = lab[n],
                           .style = DT_PLOT_DASHED, .color = 7};
     n++;

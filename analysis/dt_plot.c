@@ -155,7 +155,8 @@ int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
     plscol0(3 + c, series_rgb[c][0], series_rgb[c][1], series_rgb[c][2]);
   plinit();
   pladv(0);
-  plvpor(0.10, 0.96, 0.12, 0.91);
+  plsyax(7, 0); /* plain y numbers up to 7 digits: no (x10^k) label to clip at the top left */
+  plvpor(0.12, 0.96, 0.12, 0.91);
   plwind(xmin, xmax, ymin, ymax);
   plcol0(2); /* light grid under the curves */
   plwidth(1.0);

@@ -152,7 +152,8 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   for (int c = 0; c < XY_NCOLORS; c++) plscol0(3 + c, xy_rgb[c][0], xy_rgb[c][1], xy_rgb[c][2]);
   plinit();
   pladv(0);
-  plvpor(0.09, fr->legend_outside && nleg ? 0.64 : 0.96, 0.11, 0.91);
+  plsyax(7, 0); /* plain y numbers up to 7 digits: no (x10^k) label to clip at the top left */
+  plvpor(0.12, fr->legend_outside && nleg ? 0.64 : 0.96, 0.11, 0.91);
   plwind(xmin, xmax, ymin, ymax);
   plcol0(2);
   plwidth(1.0);
