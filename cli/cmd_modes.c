@@ -166,7 +166,14 @@ static int plot_shapes(const char *dir, const dtModel *m, const dtModes *md, dtE
   if (ns) {
     char title[256];
     snprintf(title, sizeof title, "%s: mode shapes (inertias in file order 1..%d)", m->name ? m->name : "model", md->ninertia);
-    rc = dt_plot_lines(path, title, "inertia (file order)", "normalised angle [-]", ns, npts, xs, ys, labels, err);
+    char xl[512] = "inertia (file order)";
+    if (md->ninertia <= 8) {
+      size_t o = (size_t)snprintf(xl, sizeof xl, "inertia:");
+      for (int i = 0; i < md->ninertia && o < sizeof xl; i++)
+        o += (size_t)snprintf(xl + o, sizeof xl - o, " %d %s%s", i + 1, m->inertia[i].name,
+                              i + 1 < md->ninertia ? "," : "");
+    }
+    rc = dt_plot_lines(path, title, xl, "normalised angle [-]", ns, npts, xs, ys, labels, err);
   }
   free(x);
   return rc;
