@@ -123,9 +123,10 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
 }
 
 /* Elastic modes at a load scale: frequencies (ascending), zeta, governing
- * element; returns their number (<= cap) or -1 with err. */
+ * element and, if sh is not NULL, the shapes at the inertias (ninertia each;
+ * zeros where dt_modes gave none); returns their number (<= cap) or -1. */
 static int modes_at(const dtModel *m, double scale, int cap, double *f, double *z, int *gov,
-                    char *method, size_t mlen, dtError *err) {
+                    double *sh, char *method, size_t mlen, dtError *err) {
   dtOpOptions oo = {.load_scale = scale, .speed = NAN};
   dtOpPoint op;
   dtModes md;
@@ -142,6 +143,9 @@ static int modes_at(const dtModel *m, double scale, int cap, double *f, double *
       f[n] = md.freq_hz[k];
       if (z) z[n] = md.zeta ? md.zeta[k] : NAN;
       if (gov) gov[n] = (k < md.nshape && md.govern) ? md.govern[k] : -1;
+      if (sh)
+        for (int i = 0; i < m->ninertia; i++)
+          sh[(size_t)n * m->ninertia + i] = k < md.nshape ? md.shape[(size_t)k * md.ninertia + i] : 0.0;
       n++;
     }
   }
@@ -156,57 +160,124 @@ static double law_scale(const dtCampbell *c, double rpm) {
   return c->load_scale * (r > 0 ? pow(r, c->load_exp) : 0.0);
 }
 
-/* Load law: modes at every grid speed, then the crossings refined by
- * bisection (each step a fresh operating point at that speed's load). */
+/* modal assurance criterion of two shapes */
+static double mac(const double *a, const double *b, int n) {
+  double ab = 0, aa = 0, bb = 0;
+  for (int i = 0; i < n; i++) { ab += a[i] * b[i]; aa += a[i] * a[i]; bb += b[i] * b[i]; }
+  return aa > 0 && bb > 0 ? ab * ab / (aa * bb) : 0.0;
+}
+
+/* Load law: modes at every grid speed, followed from speed to speed by the
+ * MAC of their shapes (a mode keeps its line when the load changes the
+ * order or the number of modes, e.g. when a friction lock releases), then
+ * the crossings refined by bisection (fresh operating points). */
 static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
-  int cap = m->nbody + 1;
+  int cap = m->nbody + 1, N = m->ninertia, P = c->points;
+  int tcap = 2 * cap + 2; /* tracks */
   double *f = malloc((size_t)cap * sizeof *f), *z = malloc((size_t)cap * sizeof *z);
-  int *gov = malloc((size_t)cap * sizeof *gov);
-  c->fgrid = malloc((size_t)cap * c->points * sizeof *c->fgrid);
-  c->mode = calloc((size_t)cap, sizeof *c->mode);
-  if (!f || !z || !gov || !c->fgrid || !c->mode) {
-    free(f); free(z); free(gov);
-    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  int *gov = malloc((size_t)cap * sizeof *gov), *used = malloc((size_t)cap * sizeof *used);
+  double *sh = malloc((size_t)cap * N * sizeof *sh + 1);
+  double *tsh = calloc((size_t)tcap * N + 1, sizeof *tsh);       /* last shape of each track */
+  double *tshg = calloc((size_t)tcap * P * N + 1, sizeof *tshg); /* shape of each track at each speed */
+  int *tgov = malloc((size_t)tcap * P * sizeof *tgov);
+  double *tz = malloc((size_t)tcap * P * sizeof *tz);
+  c->fgrid = malloc((size_t)tcap * P * sizeof *c->fgrid);
+  c->mode = calloc((size_t)tcap, sizeof *c->mode);
+  int rc = 0, ntr = 0;
+  if (!f || !z || !gov || !used || !sh || !tsh || !tshg || !tgov || !tz || !c->fgrid || !c->mode) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto out;
   }
-  for (size_t i = 0; i < (size_t)cap * c->points; i++) c->fgrid[i] = NAN;
-  int rc = 0, nmax = 0;
-  for (int i = 0; i < c->points && !rc; i++) {
-    int n = modes_at(m, law_scale(c, grid_rpm(c, i)), cap, f, z, gov, c->method, sizeof c->method, err);
+  for (size_t i = 0; i < (size_t)tcap * P; i++) { c->fgrid[i] = NAN; tgov[i] = -1; tz[i] = NAN; }
+  for (int i = 0; i < P && !rc; i++) {
+    int n = modes_at(m, law_scale(c, grid_rpm(c, i)), cap, f, z, gov, sh, c->method, sizeof c->method, err);
     if (n < 0) { rc = err->code ? err->code : DT_ERR_SOLVER; break; }
-    for (int k = 0; k < n; k++) c->fgrid[(size_t)k * c->points + i] = f[k];
-    if (n > nmax) nmax = n;
+    for (int k = 0; k < n; k++) used[k] = -1;
+    /* greedy: the best (track, mode) pairs by MAC, above 0.5 */
+    for (;;) {
+      double best = 0.5;
+      int bt = -1, bk = -1;
+      for (int t = 0; t < ntr; t++) {
+        if (i > 0 && isfinite(c->fgrid[(size_t)t * P + i])) continue; /* taken at this speed */
+        for (int k = 0; k < n; k++) {
+          if (used[k] >= 0) continue;
+          double v = mac(tsh + (size_t)t * N, sh + (size_t)k * N, N);
+          if (v > best) { best = v; bt = t; bk = k; }
+        }
+      }
+      if (bt < 0) break;
+      used[bk] = bt;
+      c->fgrid[(size_t)bt * P + i] = f[bk];
+    }
+    for (int k = 0; k < n; k++) {
+      int t = used[k];
+      if (t < 0) {
+        if (ntr >= tcap) continue;
+        t = ntr++;
+      }
+      c->fgrid[(size_t)t * P + i] = f[k];
+      tgov[(size_t)t * P + i] = gov[k];
+      tz[(size_t)t * P + i] = z[k];
+      memcpy(tsh + (size_t)t * N, sh + (size_t)k * N, (size_t)N * sizeof *sh);
+      memcpy(tshg + ((size_t)t * P + i) * N, sh + (size_t)k * N, (size_t)N * sizeof *sh);
+    }
   }
-  /* the mode table: at the reference speed */
+  if (rc) goto out;
+  /* order the tracks by their frequency at the reference speed (else their first) */
   double rref = fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1);
-  int n = rc ? 0 : modes_at(m, law_scale(c, rref), cap, f, z, gov, NULL, 0, err);
-  if (!rc && n < 0) rc = err->code ? err->code : DT_ERR_SOLVER;
-  for (int k = 0; !rc && k < nmax; k++) {
-    dtCampbellMode *q = &c->mode[c->nmode++];
-    q->index = k + 1;
-    q->freq_hz = k < n ? f[k] : NAN;
-    q->zeta = k < n ? z[k] : NAN;
-    q->govern = k < n ? gov[k] : -1;
+  int iref = (int)lround((rref - c->rpm0) / (c->rpm1 - c->rpm0) * (P - 1));
+  for (int t = 0; t < ntr; t++) {
+    int ii = -1;
+    for (int d = 0; d < P && ii < 0; d++) {
+      if (iref - d >= 0 && isfinite(c->fgrid[(size_t)t * P + iref - d])) ii = iref - d;
+      else if (iref + d < P && isfinite(c->fgrid[(size_t)t * P + iref + d])) ii = iref + d;
+    }
+    dtCampbellMode *q = &c->mode[t];
+    q->index = t + 1;
+    q->freq_hz = ii >= 0 ? c->fgrid[(size_t)t * P + ii] : NAN;
+    q->zeta = ii >= 0 ? tz[(size_t)t * P + ii] : NAN;
+    q->govern = ii >= 0 ? tgov[(size_t)t * P + ii] : -1;
     snprintf(q->govern_name, sizeof q->govern_name, "%s",
              q->govern >= 0 && q->govern < m->nelem ? m->elem[q->govern].name : "-");
   }
-  if (!rc) rc = dt_campbell_points(c, err);
-  /* refine each crossing: g(rpm) = f_k(rpm) - q rpm / 60 on its grid interval */
-  double h = (c->rpm1 - c->rpm0) / (c->points - 1);
+  /* sort tracks by that frequency (insertion sort on small arrays, rows moved along) */
+  for (int a2 = 1; a2 < ntr; a2++)
+    for (int b2 = a2; b2 > 0 && c->mode[b2].freq_hz < c->mode[b2 - 1].freq_hz; b2--) {
+      dtCampbellMode tm = c->mode[b2]; c->mode[b2] = c->mode[b2 - 1]; c->mode[b2 - 1] = tm;
+      for (int i = 0; i < P; i++) {
+        size_t x = (size_t)b2 * P + i, y = (size_t)(b2 - 1) * P + i;
+        double tf = c->fgrid[x]; c->fgrid[x] = c->fgrid[y]; c->fgrid[y] = tf;
+        for (int j = 0; j < N; j++) { double ts = tshg[x * N + j]; tshg[x * N + j] = tshg[y * N + j]; tshg[y * N + j] = ts; }
+      }
+    }
+  c->nmode = ntr;
+  for (int t = 0; t < ntr; t++) c->mode[t].index = t + 1;
+  rc = dt_campbell_points(c, err);
+  /* refine each crossing: g(rpm) = f(rpm) - q rpm / 60, the mode at each trial speed
+   * being the one whose shape matches the track's at the bracket */
+  double h = (c->rpm1 - c->rpm0) / (P - 1);
   for (int p = 0; !rc && p < c->npoint; p++) {
     dtCampbellPoint *pt = &c->pt[p];
     int i = (int)floor((pt->rpm - c->rpm0) / h);
     if (i < 0) i = 0;
-    if (i > c->points - 2) i = c->points - 2;
+    if (i > P - 2) i = P - 2;
     double a = grid_rpm(c, i), b = grid_rpm(c, i + 1), q = c->ord[pt->order].order;
-    double fa = c->fgrid[(size_t)pt->mode * c->points + i], fb = c->fgrid[(size_t)pt->mode * c->points + i + 1];
+    double fa = c->fgrid[(size_t)pt->mode * P + i], fb = c->fgrid[(size_t)pt->mode * P + i + 1];
+    const double *ref = tshg + ((size_t)pt->mode * P + i) * N;
     double ga = fa - q * a / 60.0;
     for (int it = 0; it < 40 && b - a > 1e-9 * (1 + b); it++) {
       double mid = 0.5 * (a + b);
-      int nn = modes_at(m, law_scale(c, mid), cap, f, NULL, NULL, NULL, 0, err);
+      int nn = modes_at(m, law_scale(c, mid), cap, f, NULL, NULL, sh, NULL, 0, err);
       if (nn < 0) { rc = err->code ? err->code : DT_ERR_SOLVER; break; }
-      if (pt->mode >= nn) break;
-      double gm = f[pt->mode] - q * mid / 60.0;
-      if ((gm > 0) == (ga > 0)) { a = mid; ga = gm; fa = f[pt->mode]; } else { b = mid; fb = f[pt->mode]; }
+      int kb = -1;
+      double bm = 0.5;
+      for (int k = 0; k < nn; k++) {
+        double v = mac(ref, sh + (size_t)k * N, N);
+        if (v > bm) { bm = v; kb = k; }
+      }
+      if (kb < 0) break;
+      double gm = f[kb] - q * mid / 60.0;
+      if ((gm > 0) == (ga > 0)) { a = mid; ga = gm; fa = f[kb]; } else { b = mid; fb = f[kb]; }
     }
     pt->rpm = 0.5 * (a + b);
     pt->freq_hz = q * pt->rpm / 60.0;
@@ -218,9 +289,10 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
     int k = 0;
     for (int p = 0; p < c->npoint; p++) if (c->pt[p].mode >= 0) c->pt[k++] = c->pt[p];
     c->npoint = k;
+    qsort(c->pt, (size_t)c->npoint, sizeof *c->pt, cmp_point);
   }
-  if (!rc) qsort(c->pt, (size_t)c->npoint, sizeof *c->pt, cmp_point);
-  free(f); free(z); free(gov);
+out:
+  free(f); free(z); free(gov); free(used); free(sh); free(tsh); free(tshg); free(tgov); free(tz);
   return rc;
 }
 

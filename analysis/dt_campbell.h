@@ -8,9 +8,11 @@
  * rpm = 60 f_mode / q inside the speed range, with the element that governs
  * the mode (largest strain-energy share).  With a load law (the mean loads
  * scale with (rpm / rpm_ref)^p) the operating point and the modes are
- * computed at every grid speed and the mode lines bend (spline and mesh
- * contact depend on load); crossings are then located on the grid and
- * refined by bisection with fresh operating points. */
+ * computed at every grid speed, modes are followed from speed to speed by
+ * the MAC of their shapes and the mode lines bend (spline and mesh contact
+ * depend on load); crossings are then located on the grid and refined by
+ * bisection with fresh operating points; a mode that jumps over an order
+ * line is not a crossing. */
 #ifndef DT_CAMPBELL_H
 #define DT_CAMPBELL_H
 
