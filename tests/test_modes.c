@@ -392,6 +392,48 @@ static void test_rigid_spline_torque(void **state) {
   dt_model_free(m);
 }
 
+/* a drive below the Coulomb friction to ground cannot start the train: the
+ * friction holds it (its inertia is then fixed), the shaft carries the
+ * drive statically and the only mode is J1 on the shaft; above the friction
+ * it slips and the train turns steadily against the drag */
+static void test_friction_held(void **state) {
+  (void)state;
+  static const char y[] =
+      "model: held\ninertias: {a: {J: 0.01}, b: {J: 0.5}}\nelements:\n"
+      "  sh: {type: shaft, from: a, to: b, k: 4000}\n"
+      "  brg: {type: friction, from: b, to: ground, torque: 2.0}\n"
+      "  drag: {type: damper, from: b, to: ground, c: 0.1}\n"
+      "loads: [{on: a, torque: %g}]\n"
+      "sensors: {s: {quantity: speed, of: a}}\nsimulation: {t_end: 0.1, dt_out: 1.0e-3}\n";
+  char buf[1024];
+  snprintf(buf, sizeof buf, y, 1.5);
+  dtModel *m = compile_yaml(buf);
+  dtOpPoint op;
+  dtModes md;
+  op_and_modes(m, 1.0, NULL, &op, &md);
+  int sh = dt_model_elem(m, "sh"), brg = dt_model_elem(m, "brg");
+  assert_int_equal(op.comp_kind[0], DT_OP_STATIC);
+  assert_int_equal(op.locked[brg], 1);
+  assert_true(fabs(op.torque[sh] - 1.5) < 1e-9);
+  assert_true(fabs(op.rel[sh] - 1.5 / 4000) < 1e-12);
+  assert_int_equal(md.nmodes, 1);
+  assert_true(fabs(md.freq_hz[0] - sqrt(4000 / 0.01) / (2 * M_PI)) < 1e-9 * md.freq_hz[0]);
+  dt_modes_free(&md);
+  dt_op_free(&op);
+  dt_model_free(m);
+  snprintf(buf, sizeof buf, y, 3.0);
+  m = compile_yaml(buf);
+  op_and_modes(m, 1.0, NULL, &op, &md);
+  assert_int_equal(op.comp_kind[0], DT_OP_STEADY);
+  assert_int_equal(op.locked[brg], 0);
+  assert_true(fabs(op.comp_speed[0] - (3.0 - 2.0) / 0.1) < 1e-9);
+  assert_int_equal(md.nmodes, 2);
+  assert_int_equal(md.rigid[0], 1);
+  dt_modes_free(&md);
+  dt_op_free(&op);
+  dt_model_free(m);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_two_inertias),
@@ -405,6 +447,7 @@ int main(void) {
       cmocka_unit_test(test_massless_and_mesh),
       cmocka_unit_test(test_banded_equals_dense),
       cmocka_unit_test(test_rigid_spline_torque),
+      cmocka_unit_test(test_friction_held),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
