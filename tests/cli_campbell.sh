@@ -5,35 +5,9 @@
 # orders at all, unwritable --json (exit 4, no partial file).
 #
 # usage: bash tests/cli_campbell.sh DTSIM SOURCE_ROOT
-set -u
-
-if [ $# -ne 2 ]; then
-  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
-  exit 2
-fi
-dtsim=$1
-src=$2
+. "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
 model=$src/examples/gearbox.yaml
-py=/usr/bin/python3
-[ -x "$py" ] || py=python3
 
-pass=0
-fail=0
-work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_campbell.XXXXXX") || exit 1
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-
-report() { # name, problems ("" = pass)
-  if [ -z "$2" ]; then
-    echo "PASS $1"
-    pass=$((pass + 1))
-  else
-    echo "FAIL $1:$2"
-    fail=$((fail + 1))
-  fi
-}
-
-leftovers() { (shopt -s nullglob; set -- $1; echo "$*"); }
 
 # expect NAME STATUS PATTERN ARGS...: exit status, a message on stderr, nothing on stdout
 expect() {

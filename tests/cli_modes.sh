@@ -4,25 +4,8 @@
 # (message and exit status, no partial JSON file).
 #
 # usage: bash tests/cli_modes.sh DTSIM SOURCE_ROOT
-set -u
-if [ $# -ne 2 ]; then
-  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
-  exit 2
-fi
-dtsim=$1
-src=$2
+. "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
 model=$src/examples/gearbox.yaml
-py=/usr/bin/python3
-[ -x "$py" ] || py=python3
-pass=0
-fail=0
-work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_modes.XXXXXX") || exit 1
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-
-report() {
-  if [ -z "$2" ]; then echo "PASS $1"; pass=$((pass + 1)); else echo "FAIL $1:$2"; fail=$((fail + 1)); fi
-}
 
 # expect_fail NAME STATUS MESSAGE-REGEX ARGS...
 expect_fail() {

@@ -4,36 +4,10 @@
 # unwritable output -> exit 4), `dtsim g` and examples/figure6.sh.
 #
 # usage: bash tests/cli_run.sh DTSIM SOURCE_ROOT
-set -u
-
-if [ $# -ne 2 ]; then
-  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
-  exit 2
-fi
-dtsim=$1
-src=$2
+. "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
 model=$src/examples/gearbox.yaml
 failmodel=$src/tests/cli/solver_fail.yaml
 header="time,motor_speed,load_speed,shaft_torque,sp1_contact"
-
-pass=0
-fail=0
-work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_run.XXXXXX") || exit 1
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-
-report() { # name, problems ("" = pass)
-  if [ -z "$2" ]; then
-    echo "PASS $1"
-    pass=$((pass + 1))
-  else
-    echo "FAIL $1:$2"
-    fail=$((fail + 1))
-  fi
-}
-
-# Number of data rows (lines after the header) of a CSV file.
-rows() { echo $(($(wc -l <"$1") - 1)); }
 
 # Every data field of a CSV a finite decimal number and every row NF wide.
 all_finite() {

@@ -6,34 +6,9 @@
 # -> exit 3, unwritable output -> exit 4 and no partial file.
 #
 # usage: bash tests/cli_sweep.sh DTSIM SOURCE_ROOT
-set -u
-
-if [ $# -ne 2 ]; then
-  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
-  exit 2
-fi
-dtsim=$1
-src=$2
+. "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
 gearbox=$src/examples/gearbox.yaml
 
-pass=0
-fail=0
-work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_sweep.XXXXXX") || exit 1
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-
-report() { # name, problems ("" = pass)
-  if [ -z "$2" ]; then
-    echo "PASS $1"
-    pass=$((pass + 1))
-  else
-    echo "FAIL $1:$2"
-    fail=$((fail + 1))
-  fi
-}
-rows() { echo $(($(wc -l <"$1") - 1)); }
-leftovers() { (shopt -s nullglob; set -- $1; echo "$*"); }
-is_png() { [ -s "$1" ] && [ "$(head -c 4 "$1" | tail -c 3)" = "PNG" ]; }
 
 # The eq. (9a) oscillator of tests/test_sweep.c: x'' + 2 zeta x' + G(x) = 10 + 0.6 cos
 cat >osc.yaml <<'EOF'
