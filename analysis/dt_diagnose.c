@@ -34,7 +34,8 @@ static double cpu_s(void) {
 #define LOG(D, ...)                               \
   do {                                            \
     if ((D)->o.log) {                             \
-      fprintf((D)->o.log, "dtsim diagnose: " __VA_ARGS__); \
+      fprintf((D)->o.log, "dtsim diagnose [%5.1f s, cpu %5.1f s]: ", now_s() - (D)->t0, cpu_s() - (D)->cpu0); \
+      fprintf((D)->o.log, __VA_ARGS__);             \
       fflush((D)->o.log);                         \
     }                                             \
   } while (0)
@@ -94,11 +95,15 @@ typedef struct {
   int nfit;                  /* fitted */
   long nsim_total, nsim_screen, nsim_refine;
   double wall_nominal, wall_screen, wall_refine, wall_fits;
+  double cpu_nominal;        /* CPU seconds of the nominal run (the unit of the cost estimates) */
+  double cpu_screen, cpu_refine, cpu_fits;
   char swap_from[PATH_MAX], swap_to[PATH_MAX];
   int swap;
   char aug_path[PATH_MAX];
   int verdict;               /* index into hyp, -1 none */
+  dtSimPool *pool;           /* the simulation threads (NULL: each stage starts its own) */
   pthread_mutex_t lock;
+  pthread_cond_t grid_cv;    /* a spline grid finished */
   int next_fit;
   int fit_started;
   int must_fit;              /* hypothesis fitted whatever the budget (-1 none) */
@@ -148,7 +153,7 @@ static double *alloc_y(const dtRecording *r) {
 
 /* Estimated seconds of one simulation up to t_end (from the nominal run). */
 static double sim_cost(const Diag *D, double t_end) {
-  return D->t_nom_end > 0 ? D->wall_nominal * t_end / D->t_nom_end : D->wall_nominal;
+  return D->t_nom_end > 0 ? D->cpu_nominal * t_end / D->t_nom_end : D->cpu_nominal;
 }
 
 /* The times of the data and the validation recording in one ascending
@@ -239,20 +244,20 @@ static void nominal_free(dtDiagNominal *nm) {
 
 /* Nominal simulation over the whole record, with localisation sensors. */
 static int run_nominal(Diag *D, dtError *err) {
-  double t0 = now_s();
+  double t0 = now_s(), c0 = cpu_s();
   dtDoc *ld = loc_doc(D->base);
   if (!ld) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   const dtRecording *rr = D->uni ? D->uni : D->rec;
   double *yu = D->uni ? alloc_y(D->uni) : D->yhat_nom;
   if (!yu) { dt_doc_free(ld); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
   dtSimJob j = {.doc = ld, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
-  dt_sim_jobs(&j, 1, 1);
+  dt_sim_pool_run(D->pool, &j, 1, 1);
   D->nsim_total++;
   if (j.rc == DT_ERR_INPUT) { /* an element type without those sensors: plain model */
     dt_doc_free(ld);
     ld = NULL;
     j = (dtSimJob){.doc = D->base, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
-    dt_sim_jobs(&j, 1, 1);
+    dt_sim_pool_run(D->pool, &j, 1, 1);
     D->nsim_total++;
   }
   if (j.rc) {
@@ -314,6 +319,8 @@ static int run_nominal(Diag *D, dtError *err) {
   dt_model_free(j.model);
   dt_doc_free(ld);
   D->wall_nominal = now_s() - t0;
+  D->cpu_nominal = cpu_s() - c0;
+  if (!(D->cpu_nominal > 0)) D->cpu_nominal = D->wall_nominal;
   return rc;
 }
 
@@ -704,10 +711,10 @@ static int effect_priority(const dtHypothesis *h) {
 }
 
 static int screen(Diag *D, dtError *err) {
-  double t0 = now_s();
+  double t0 = now_s(), c0 = cpu_s();
   int nj = 0;
   double t_sim = sim_cost(D, D->rec->t[D->n_s - 1]);
-  double allow = 0.25 * D->o.budget_s * D->o.nthreads; /* CPU seconds for probes */
+  double allow = 0.3 * D->o.budget_s * D->o.nthreads; /* CPU seconds for probes */
   /* keep candidates in priority order while the probes fit in the budget */
   int *keep = calloc((size_t)D->nhyp + 1, sizeof *keep);
   if (!keep) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -746,7 +753,7 @@ static int screen(Diag *D, dtError *err) {
     }
   }
   LOG(D, "screening %d candidates with %d probe simulations (%.2f s each)\n", D->nhyp, nj, t_sim);
-  dt_sim_jobs(jobs, nj, D->o.nthreads);
+  dt_sim_pool_run(D->pool, jobs, nj, D->o.nthreads);
   D->nsim_screen = nj;
   D->nsim_total += nj;
   long m = dt_fit_nres(D->rec, D->n_s);
@@ -865,6 +872,7 @@ done:
   free(rk);
   for (int p = 0; p < DT_HYP_MAXPROBE; p++) free(dv[p]);
   D->wall_screen = now_s() - t0;
+  D->cpu_screen = cpu_s() - c0;
   return rc;
 }
 
@@ -883,7 +891,7 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
     double *yu = alloc_y(D->uni);
     if (!yu) goto fail;
     dtSimJob j = {.doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->uni, .nrows = D->uni->n, .yhat = yu};
-    dt_sim_jobs(&j, 1, 1);
+    dt_sim_pool_run(D->pool, &j, 1, 1);
     h->nsim++;
     if (!j.rc) {
       size_t nr = (size_t)D->n * (size_t)D->nch;
@@ -898,7 +906,7 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
       ok_full = 1;
     } else {
       dtSimJob j = {.doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->rec, .nrows = D->n, .yhat = h->yhat_full};
-      dt_sim_jobs(&j, 1, 1);
+      dt_sim_pool_run(D->pool, &j, 1, 1);
       h->nsim++;
       ok_full = !j.rc;
     }
@@ -906,7 +914,7 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
       dtDoc *vd = val_doc(D, h->doc);
       if (vd) {
         dtSimJob j = {.doc = vd, .np = np, .par = par, .theta = th, .rec = D->val, .nrows = D->val->n, .yhat = yv};
-        dt_sim_jobs(&j, 1, 1);
+        dt_sim_pool_run(D->pool, &j, 1, 1);
         h->nsim++;
         ok_val = !j.rc;
       }
@@ -957,7 +965,7 @@ static int threads_now(void *ctx) {
  * window: 5 backlash values across the decade of the probe ladder that
  * brackets the start, times alpha 0.04 .. 0.8; the fit starts from the best
  * point. */
-static void spline_grid(Diag *D, dtHypothesis *h) {
+static double spline_grid(Diag *D, dtHypothesis *h) {
   /* as dense as a tenth of the budget allows: 7 x 6, 6 x 5 or 5 x 4 */
   enum { MAXG = 42 };
   static const double al6[] = {0.03, 0.06, 0.12, 0.25, 0.5, 1.0}, al5[] = {0.04, 0.09, 0.2, 0.4, 0.8},
@@ -987,8 +995,9 @@ static void spline_grid(Diag *D, dtHypothesis *h) {
     jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
                          .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
   }
-  dt_sim_jobs(jobs, NG, threads_now(D));
+  dt_sim_pool_run(D->pool, jobs, NG, threads_now(D));
   h->nsim += NG;
+  h->nsim_grid += NG;
   double best = D->chi2_s_nom - h->score2, cg[MAXG];
   for (int q = 0; q < NG; q++) {
     cg[q] = (jobs[q].rc || !yh[q]) ? HUGE_VAL : dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
@@ -1029,8 +1038,9 @@ static void spline_grid(Diag *D, dtHypothesis *h) {
       nl++;
     }
     if (r1 && r2 && nl > 0) {
-      dt_sim_jobs(j2, nl, threads_now(D));
+      dt_sim_pool_run(D->pool, j2, nl, threads_now(D));
       h->nsim += nl;
+      h->nsim_grid += nl;
       int n3 = 0;
       for (int j = 0, l = 0; j < NL; j++) {
         if (bi[j] < 0) continue;
@@ -1059,8 +1069,9 @@ static void spline_grid(Diag *D, dtHypothesis *h) {
                                 .nrows = y2[nl + k] ? D->n_s : 0, .yhat = y2[nl + k]};
       }
       if (n3 > 0) {
-        dt_sim_jobs(j2 + nl, n3, threads_now(D));
+        dt_sim_pool_run(D->pool, j2 + nl, n3, threads_now(D));
         h->nsim += n3;
+        h->nsim_grid += n3;
       }
       for (int k = 0; k < nl + n3; k++) {
         if (j2[k].rc || !y2[k]) continue;
@@ -1080,11 +1091,61 @@ static void spline_grid(Diag *D, dtHypothesis *h) {
     free(r2);
   }
   for (int q = 0; q < NG; q++) free(yh[q]);
+  return best;
+}
+
+/* Racing: a candidate optimised on the screening window (chi2_s, after its
+ * grid) that is still clearly worse there than the best chi2 known of
+ * another fit candidate (its start values, or its own grid optimum) cannot
+ * win on the fit window (the fits that follow change the chi2 by a small
+ * fraction of the gain): its fit is skipped.  Clearly: by 1 % of the
+ * other's gain and by far more than the chi2 difference can fluctuate
+ * (4 sqrt(delta)).  Returns the index of the dominating candidate, or -1. */
+static int dominated_by(Diag *D, const dtHypothesis *h, double chi2_s) {
+  pthread_mutex_lock(&D->lock);
+  /* the grids of the other candidates that are running finish first (they
+   * never wait: no deadlock), so that the comparison is between optimised values */
+  for (;;) {
+    int running = 0;
+    for (int a = 0; a < D->nfit_list; a++) {
+      const dtHypothesis *o = &D->hyp[D->fit_list[a]];
+      running |= o != h && o->grid_state == 1;
+    }
+    if (!running) break;
+    pthread_cond_wait(&D->grid_cv, &D->lock);
+  }
+  int k = -1;
+  for (int a = 0; a < D->nfit_list && k < 0; a++) {
+    const dtHypothesis *o = &D->hyp[D->fit_list[a]];
+    if (o == h || !isfinite(o->chi2_s_best) || !(o->chi2_s_best < D->chi2_s_nom)) continue;
+    double gain = D->chi2_s_nom - o->chi2_s_best, delta = chi2_s - o->chi2_s_best;
+    if (delta > fmax(0.01 * gain, 25 + 4 * sqrt(delta))) k = D->fit_list[a];
+  }
+  pthread_mutex_unlock(&D->lock);
+  return k;
 }
 
 static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   double t0 = now_s();
-  if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2 && strcmp(h->key[1], "alpha") == 0) spline_grid(D, h);
+  if (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2 && strcmp(h->key[1], "alpha") == 0) {
+    pthread_mutex_lock(&D->lock);
+    h->grid_state = 1;
+    pthread_mutex_unlock(&D->lock);
+    double chi2_s = spline_grid(D, h);
+    pthread_mutex_lock(&D->lock);
+    h->grid_state = 2;
+    if (chi2_s < h->chi2_s_best) h->chi2_s_best = chi2_s;
+    pthread_cond_broadcast(&D->grid_cv);
+    pthread_mutex_unlock(&D->lock);
+    int k = h != &D->hyp[D->must_fit] ? dominated_by(D, h, chi2_s) : -1;
+    if (k >= 0) {
+      snprintf(h->note, sizeof h->note, "not fitted: dominated on the screening window by %.120s (chi2 %.1f vs %.1f)",
+               D->hyp[k].label, chi2_s, D->hyp[k].chi2_s_best);
+      LOG(D, "%s: %s\n", h->label, h->note);
+      h->wall += now_s() - t0;
+      return;
+    }
+  }
   int np = h->np + D->nfree;
   dtFitParam *par = calloc((size_t)np, sizeof *par);
   double *th = calloc((size_t)np, sizeof *th);
@@ -1101,7 +1162,7 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   }
   /* a 1 % step in the transformed parameters: well above the solver noise in the outputs */
   dtFitOptions fo = {.i1 = D->n_fit, .nthreads = 1, .max_fev = max_fev, .fd_step = 1e-2, .ftol = 3e-5, .xtol = 1e-4,
-                     .threads_now = threads_now, .threads_ctx = D};
+                     .threads_now = threads_now, .threads_ctx = D, .pool = D->pool};
   dtFitResult res;
   dtError err;
   dt_error_clear(&err);
@@ -1112,6 +1173,14 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   }
   int rc = dt_fit_run(h->doc, D->rec, np, par, &fo, &res, &err);
   h->nsim += res.nsim;
+  h->nsim_lm = res.nsim;
+  h->lm_nfev = res.nfev;
+  h->lm_njev = res.njev;
+  h->lm_info = res.info;
+  h->chi2_lm_start = res.chi2_start;
+  if (D->o.verbose && D->o.log)
+    fprintf(D->o.log, "lm %s: %d evaluations, %d Jacobians, %ld simulations, info %d, chi2 %.1f -> %.1f\n", h->label,
+            res.nfev, res.njev, res.nsim, res.info, res.chi2_start, res.chi2);
   if (rc) {
     char buf[600];
     snprintf(h->note, sizeof h->note, "fit failed: %s", dt_error_format(&err, buf, sizeof buf));
@@ -1142,7 +1211,7 @@ typedef struct {
 static double fit_cost(const Diag *D, const dtHypothesis *h, int mf) {
   double t_s = sim_cost(D, D->rec->t[D->n_s - 1]), t_fit = sim_cost(D, D->rec->t[D->n_fit - 1]);
   double grid = (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2) ? 20 * t_s : 0;
-  return grid + (double)mf * (1 + 0.75 * (h->np + D->nfree)) * t_fit + D->wall_nominal;
+  return grid + (double)mf * (1 + 0.75 * (h->np + D->nfree)) * t_fit + D->cpu_nominal;
 }
 
 static void *fit_worker(void *arg) {
@@ -1159,7 +1228,7 @@ static void *fit_worker(void *arg) {
      * budget; a fit cut below 8 evaluations is not worth starting (a later,
      * cheaper candidate may fit), except the first, which always runs: no
      * verdict without a fit */
-    double spent = cpu_s() - D->cpu0 + 0.5 * D->wall_nominal * (D->o.nthreads - 1);
+    double spent = cpu_s() - D->cpu0 + 0.5 * D->cpu_nominal * (D->o.nthreads - 1);
     int mf = fc->max_fev;
     if (k != D->must_fit) mf = mf < 9 ? mf : 9; /* the runners-up: enough to rank them */
     while (mf > 8 && spent + D->committed + fit_cost(D, h, mf) > budget) mf--;
@@ -1178,8 +1247,9 @@ static void *fit_worker(void *arg) {
     pthread_mutex_lock(&D->lock);
     D->committed -= cost;
     pthread_mutex_unlock(&D->lock);
-    LOG(D, "fitted %-60s BIC gain %10.1f  held-out dchi2 %10.1f  (%ld simulations, %.1f s)\n", h->label,
-        h->bic_gain, h->dchi2_val, h->nsim, h->wall);
+    if (h->fitted)
+      LOG(D, "fitted %-60s BIC gain %10.1f  held-out dchi2 %10.1f  (%ld simulations, %.1f s)\n", h->label,
+          h->bic_gain, h->dchi2_val, h->nsim, h->wall);
   }
   return NULL;
 }
@@ -1188,7 +1258,7 @@ static void *fit_worker(void *arg) {
  * chi2 reduction achieved at their start values (the linear extrapolation
  * of the screening can be far off for kinks). */
 static void refine(Diag *D, int *ord, int nord) {
-  double t0 = now_s();
+  double t0 = now_s(), c0 = cpu_s();
   enum { MAXTR = 96 };
   int owner[MAXTR];
   double theta[MAXTR][DT_HYP_MAXP];
@@ -1228,7 +1298,7 @@ static void refine(Diag *D, int *ord, int nord) {
     if (!yh[q]) jobs[q].nrows = 0;
   }
   LOG(D, "refining %d candidates with %d simulations\n", nord, nt);
-  dt_sim_jobs(jobs, nt, D->o.nthreads);
+  dt_sim_pool_run(D->pool, jobs, nt, D->o.nthreads);
   double share = (now_s() - t0) / (nt > 0 ? nt : 1);
   for (int a = 0; a < nord; a++) {
     /* what a probe itself achieved is a start too */
@@ -1304,7 +1374,7 @@ static void refine(Diag *D, int *ord, int nord) {
       jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta2[q], .rec = D->rec,
                            .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
     }
-    dt_sim_jobs(jobs, n2, D->o.nthreads);
+    dt_sim_pool_run(D->pool, jobs, n2, D->o.nthreads);
     for (int q = 0; q < n2; q++) {
       dtHypothesis *h = &D->hyp[owner2[q]];
       h->nsim++;
@@ -1322,10 +1392,11 @@ static void refine(Diag *D, int *ord, int nord) {
   }
   D->nsim_refine = nt + n2;
   D->wall_refine = now_s() - t0;
+  D->cpu_refine = cpu_s() - c0;
 }
 
 static void fit_hypotheses(Diag *D) {
-  double t0 = now_s();
+  double t0 = now_s(), c0 = cpu_s();
   /* rank by screening score */
   int *ord = malloc((size_t)D->nhyp * sizeof *ord + 1);
   if (!ord) return;
@@ -1371,12 +1442,21 @@ static void fit_hypotheses(Diag *D) {
         if (D->hyp[fl[b]].np < D->hyp[fl[a]].np) { int t = fl[a]; fl[a] = fl[b]; fl[b] = t; }
   }
   free(ord);
+  for (int a = 0; a < D->nfit_list; a++) LOG(D, "to fit: %s (refined %.1f)\n", D->hyp[fl[a]].label, D->hyp[fl[a]].score2);
   D->next_fit = 0;
   D->fit_started = 0;
   D->committed = 0;
   D->idle = 0;
+  for (int a = 0; a < D->nfit_list; a++) {
+    dtHypothesis *h = &D->hyp[D->fit_list[a]];
+    h->chi2_s_best = h->score2 > -HUGE_VAL ? D->chi2_s_nom - h->score2 : HUGE_VAL;
+    h->grid_state = 0;
+  }
   pthread_mutex_init(&D->lock, NULL);
-  int nt = D->o.nthreads < D->nfit_list ? D->o.nthreads : D->nfit_list;
+  pthread_cond_init(&D->grid_cv, NULL);
+  /* with the pool, every fit runs at once (the pool shares the cores among
+   * them); without it, one fit per thread */
+  int nt = D->pool ? D->nfit_list : (D->o.nthreads < D->nfit_list ? D->o.nthreads : D->nfit_list);
   if (nt > 8) nt = 8;
   FitCtx fc = {.D = D, .max_fev = 12};
   pthread_t th[8];
@@ -1386,6 +1466,7 @@ static void fit_hypotheses(Diag *D) {
   if (D->nfit_list > 0) fit_worker(&fc);
   for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
   pthread_mutex_destroy(&D->lock);
+  pthread_cond_destroy(&D->grid_cv);
   long s = 0;
   for (int k = 0; k < D->nhyp; k++) {
     s += D->hyp[k].nsim;
@@ -1394,6 +1475,7 @@ static void fit_hypotheses(Diag *D) {
   /* the probes and refinements are in the hypotheses' counts too */
   D->nsim_total += s - D->nsim_screen;
   D->wall_fits = now_s() - t0 - D->wall_refine;
+  D->cpu_fits = cpu_s() - c0 - D->cpu_refine;
 }
 
 /* Ranked order: accepted first, then fitted by BIC gain, then by score. */
@@ -1474,6 +1556,10 @@ static int write_json(const Diag *D, dtError *err) {
     add_num(o, "screening_score", h->score);
     add_num(o, "refined_score", h->score2);
     cJSON_AddNumberToObject(o, "simulations", (double)h->nsim);
+    cJSON_AddNumberToObject(o, "grid_simulations", (double)h->nsim_grid);
+    cJSON_AddNumberToObject(o, "lm_simulations", (double)h->nsim_lm);
+    cJSON_AddNumberToObject(o, "lm_evaluations", h->lm_nfev);
+    cJSON_AddNumberToObject(o, "lm_jacobians", h->lm_njev);
     add_num(o, "wall_s", h->wall);
     cJSON_AddItemToArray(hs, o);
   }
@@ -1553,6 +1639,11 @@ static int write_json(const Diag *D, dtError *err) {
   }
   cJSON *ti = cJSON_AddObjectToObject(j, "timing");
   add_num(ti, "total_s", now_s() - D->t0);
+  add_num(ti, "cpu_s", cpu_s() - D->cpu0);
+  add_num(ti, "nominal_cpu_s", D->cpu_nominal);
+  add_num(ti, "screening_cpu_s", D->cpu_screen);
+  add_num(ti, "refinement_cpu_s", D->cpu_refine);
+  add_num(ti, "fits_cpu_s", D->cpu_fits);
   add_num(ti, "nominal_simulation_s", D->wall_nominal);
   add_num(ti, "screening_s", D->wall_screen);
   cJSON_AddNumberToObject(ti, "screening_simulations", (double)D->nsim_screen);
@@ -1684,10 +1775,10 @@ static void print_summary(const Diag *D) {
     fprintf(o, "\nverdict: none\n");
   }
   fprintf(o, "augmented model: %s\n", D->aug_path);
-  fprintf(o, "time: %.1f s (nominal simulation %.2f s, screening %.1f s with %ld simulations, refinement %.1f s "
-          "with %ld, fits %.1f s); %ld simulations\n",
-          now_s() - D->t0, D->wall_nominal, D->wall_screen, D->nsim_screen, D->wall_refine, D->nsim_refine,
-          D->wall_fits, D->nsim_total);
+  fprintf(o, "time: %.1f s, CPU %.1f s (nominal simulation %.2f s, screening %.1f s with %ld simulations, "
+          "refinement %.1f s with %ld, fits %.1f s); %ld simulations\n",
+          now_s() - D->t0, cpu_s() - D->cpu0, D->wall_nominal, D->wall_screen, D->nsim_screen, D->wall_refine,
+          D->nsim_refine, D->wall_fits, D->nsim_total);
 }
 
 static int write_augmented(Diag *D, dtError *err) {
@@ -1768,6 +1859,7 @@ static void diag_free(Diag *D) {
   free(D->win_after);
   free(D->sev);
   union_free(D->uni);
+  dt_sim_pool_free(D->pool);
 }
 
 int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
@@ -1782,6 +1874,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   if (D->o.max_fits <= 0) D->o.max_fits = 3;
   if (!(D->o.holdout > 0 && D->o.holdout < 0.9)) D->o.holdout = 0.25;
   int rc = 0;
+  D->pool = dt_sim_pool_new(D->o.nthreads);
   D->base = dt_doc_clone(doc);
   if (!D->base) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
   D->model = dt_model_compile(D->base, err);
@@ -1881,7 +1974,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     dtDoc *vd = val_doc(D, D->base);
     if (!vd) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
     dtSimJob j = {.doc = vd, .rec = D->val, .nrows = D->val->n, .yhat = D->yhat_val_nom};
-    dt_sim_jobs(&j, 1, 1);
+    dt_sim_pool_run(D->pool, &j, 1, 1);
     D->nsim_total++;
     dt_doc_free(vd);
     if (j.rc) {
@@ -1905,6 +1998,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     fit_hypotheses(D);
   }
   rank(D);
+  LOG(D, "done: %ld simulations\n", D->nsim_total);
   /* time windows after the change */
   if (D->verdict >= 0 && D->hyp[D->verdict].yhat_full) {
     double *e = row_energy(D, D->hyp[D->verdict].yhat_full);

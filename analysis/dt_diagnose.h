@@ -36,17 +36,29 @@
  *    best are fitted (dt_fit_run, with the user's free parameters) on the
  *    fit window, a spline clearance from the best point of a (backlash,
  *    alpha) grid with a Gauss-Newton step per alpha (the objective has local
- *    minima along a curved valley).  Gain: BIC_nominal - BIC_hypothesis on
+ *    minima along a curved valley).  Racing: a spline candidate whose
+ *    grid optimum on the screening window is still worse than another fit
+ *    candidate's best chi2 there (by 1 % of that one's gain and by more than
+ *    4 sqrt(delta)) is not fitted on the fit window (it cannot win: the fits
+ *    change the chi2 by a small fraction of the gain); it is listed in the
+ *    screening table with the reason.  Gain: BIC_nominal - BIC_hypothesis on
  *    the fit window (= delta chi2 - p ln N).  Validation: chi2 on held-out
  *    data (the --validate recording, else the last 25 % of the record, not
  *    used in the fit) must drop by more than 2 per added parameter.  The
  *    verdict is the best hypothesis with BIC gain >= 10 that validates,
  *    else `none`.
- * 5. Time budget (45-50 s on 2 cores): counted in CPU seconds per thread, so
- *    the same work is done however loaded the machine is: the screening gets
- *    a quarter, the fits what is left (two run at a time, the cores of a
- *    finished one go to the other); the best refined candidate is always
- *    fitted.
+ * 5. Time budget (50 CPU seconds per thread): counted in CPU seconds (cost
+ *    estimates from the CPU time of the nominal run), so the same work is
+ *    done however loaded the machine is: the screening gets 30 %, the fits
+ *    what is left; the best refined candidate is always fitted.  Every
+ *    simulation runs on one pool of nthreads threads (dtSimPool, dt_fit.h)
+ *    shared by all stages and by the fits, which run at the same time: a
+ *    thread takes the next job of the caller with the fewest running, so
+ *    both cores stay busy while any fit has work queued.  The simulations
+ *    start at t = 0 (the model's initial state; the solver has no start
+ *    time), so each one repeats the run-up before the recording (the first
+ *    0.5 s of the generated cases: 71 % of a screening run, 33 % of a fit
+ *    run).
  * 6. Outputs: ranked table (stdout), JSON, the augmented model YAML (the
  *    nominal model plus the change, runnable), and with a report directory
  *    PNG plots (PLplot): measured vs simulated before/after per channel,
@@ -138,6 +150,11 @@ typedef struct dtHypothesis {
   double *nrmse_val;          /* per channel, held-out data */
   double *yhat_full;          /* predictions over the whole record (for plots) */
   long nsim;                  /* simulations (probes + fit + validation) */
+  long nsim_grid, nsim_lm;    /* of them: spline grid, Levenberg-Marquardt */
+  int lm_nfev, lm_njev, lm_info; /* lmder's evaluations, Jacobians and exit code */
+  double chi2_lm_start;       /* chi2 (fit window) at the start of the LM */
+  double chi2_s_best;         /* best chi2 on the screening window known (start or grid) */
+  int grid_state;             /* spline grid: 0 not started, 1 running, 2 done */
   double wall;                /* seconds (probes share + fit + validation) */
   char note[256];             /* why not fitted / failed */
 } dtHypothesis;

@@ -591,6 +591,113 @@ int dt_sim_jobs(dtSimJob *jobs, int njobs, int nthreads) {
   return nfail;
 }
 
+/* ================================================================ pool */
+
+typedef struct PoolBatch {
+  dtSimJob *jobs;
+  int n, next, running, done;
+  long seq;                 /* submission order */
+  struct PoolBatch *link;
+} PoolBatch;
+
+struct dtSimPool {
+  pthread_mutex_t lock;
+  pthread_cond_t work, done;
+  PoolBatch *head;
+  long seq;
+  int nthreads, stop;
+  pthread_t th[64];
+};
+
+/* The batch to serve next: fewest jobs running, the oldest at a tie. */
+static PoolBatch *pool_pick(dtSimPool *p) {
+  PoolBatch *best = NULL;
+  for (PoolBatch *b = p->head; b; b = b->link) {
+    if (b->next >= b->n) continue;
+    if (!best || b->running < best->running || (b->running == best->running && b->seq < best->seq)) best = b;
+  }
+  return best;
+}
+
+static void *pool_worker(void *arg) {
+  dtSimPool *p = arg;
+  pthread_mutex_lock(&p->lock);
+  for (;;) {
+    PoolBatch *b = pool_pick(p);
+    if (!b) {
+      if (p->stop) break;
+      pthread_cond_wait(&p->work, &p->lock);
+      continue;
+    }
+    int k = b->next++;
+    b->running++;
+    pthread_mutex_unlock(&p->lock);
+    run_job(&b->jobs[k]);
+    pthread_mutex_lock(&p->lock);
+    b->running--;
+    b->done++;
+    if (b->done == b->n) pthread_cond_broadcast(&p->done);
+  }
+  pthread_mutex_unlock(&p->lock);
+  return NULL;
+}
+
+dtSimPool *dt_sim_pool_new(int nthreads) {
+  if (nthreads < 1) nthreads = 1;
+  if (nthreads > 64) nthreads = 64;
+  dtSimPool *p = calloc(1, sizeof *p);
+  if (!p) return NULL;
+  if (pthread_mutex_init(&p->lock, NULL)) { free(p); return NULL; }
+  if (pthread_cond_init(&p->work, NULL)) { pthread_mutex_destroy(&p->lock); free(p); return NULL; }
+  if (pthread_cond_init(&p->done, NULL)) {
+    pthread_cond_destroy(&p->work);
+    pthread_mutex_destroy(&p->lock);
+    free(p);
+    return NULL;
+  }
+  for (int i = 0; i < nthreads; i++)
+    if (pthread_create(&p->th[p->nthreads], NULL, pool_worker, p) == 0) p->nthreads++;
+  if (p->nthreads == 0) {
+    dt_sim_pool_free(p);
+    return NULL;
+  }
+  return p;
+}
+
+int dt_sim_pool_threads(const dtSimPool *pool) { return pool ? pool->nthreads : 0; }
+
+int dt_sim_pool_run(dtSimPool *p, dtSimJob *jobs, int njobs, int nthreads_fallback) {
+  if (njobs <= 0) return 0;
+  if (!p) return dt_sim_jobs(jobs, njobs, nthreads_fallback);
+  PoolBatch b = {.jobs = jobs, .n = njobs};
+  pthread_mutex_lock(&p->lock);
+  b.seq = p->seq++;
+  b.link = p->head;
+  p->head = &b;
+  pthread_cond_broadcast(&p->work);
+  while (b.done < b.n) pthread_cond_wait(&p->done, &p->lock);
+  PoolBatch **pp = &p->head;
+  while (*pp && *pp != &b) pp = &(*pp)->link;
+  if (*pp) *pp = b.link;
+  pthread_mutex_unlock(&p->lock);
+  int nfail = 0;
+  for (int i = 0; i < njobs; i++) nfail += jobs[i].rc != 0;
+  return nfail;
+}
+
+void dt_sim_pool_free(dtSimPool *p) {
+  if (!p) return;
+  pthread_mutex_lock(&p->lock);
+  p->stop = 1;
+  pthread_cond_broadcast(&p->work);
+  pthread_mutex_unlock(&p->lock);
+  for (int i = 0; i < p->nthreads; i++) pthread_join(p->th[i], NULL);
+  pthread_cond_destroy(&p->work);
+  pthread_cond_destroy(&p->done);
+  pthread_mutex_destroy(&p->lock);
+  free(p);
+}
+
 /* ================================================================ statistics */
 
 int dt_fit_noffset(const dtRecording *rec) {
@@ -750,6 +857,11 @@ typedef struct {
   double *best_x, *best_yhat;
   double *last_x, *last_f;  /* the last evaluation (lmder starts by evaluating the start again) */
   int have_last;
+  /* the Jacobian at the start, simulated in one batch with the function
+   * there (lmder asks for it next) */
+  int batch_start;
+  int have_jac0;
+  double *jac0, *jac0_x;
   long nsim;
   int first_failed;
   dtError err;
@@ -781,8 +893,43 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
       return 0;
     }
     set_job(L, 0, x);
-    dt_sim_jobs(L->jobs, 1, 1);
-    L->nsim++;
+    int nb = 1;
+    double hs = L->o->fd_step > 0 ? L->o->fd_step : 1e-3;
+    if (L->batch_start && L->jac0 && L->jac0_x) {
+      /* the forward-difference columns at the start go with the function */
+      double *xs = malloc((size_t)n * sizeof *xs);
+      if (xs) {
+        for (int a = 0; a < n; a++) {
+          memcpy(xs, x, (size_t)n * sizeof *xs);
+          xs[a] += hs;
+          set_job(L, a + 1, xs);
+        }
+        nb = n + 1;
+        free(xs);
+      }
+    }
+    L->batch_start = 0;
+    int nth = L->o->pool ? 1 : (L->o->nthreads > 0 ? L->o->nthreads : 2);
+    dt_sim_pool_run(L->o->pool, L->jobs, nb, nb > 1 ? nth : 1);
+    L->nsim += nb;
+    if (nb > 1 && !L->jobs[0].rc) {
+      int ok = 1;
+      for (int a = 0; a < n; a++) ok &= L->jobs[a + 1].rc == 0;
+      if (ok) {
+        double *f0 = malloc((size_t)m * sizeof *f0);
+        if (f0) {
+          dt_fit_chi2(L->rec, L->yh[0], L->i0, L->i1, f0, NULL);
+          for (int a = 0; a < n; a++) {
+            double *col = L->jac0 + (size_t)a * (size_t)m;
+            dt_fit_chi2(L->rec, L->yh[a + 1], L->i0, L->i1, L->rv[a], NULL);
+            for (int i = 0; i < m; i++) col[i] = (L->rv[a][i] - f0[i]) / hs;
+          }
+          memcpy(L->jac0_x, x, (size_t)n * sizeof *x);
+          L->have_jac0 = 1;
+          free(f0);
+        }
+      }
+    }
     if (L->jobs[0].rc) {
       if (!isfinite(L->best_chi2)) {
         L->err = L->jobs[0].err;
@@ -808,6 +955,13 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
     return 0;
   }
   /* Jacobian: forward differences, columns in parallel */
+  if (L->have_jac0 && memcmp(x, L->jac0_x, (size_t)n * sizeof *x) == 0) {
+    for (int a = 0; a < n; a++)
+      memcpy(fjac + (size_t)a * (size_t)ldfjac, L->jac0 + (size_t)a * (size_t)m, (size_t)m * sizeof *fjac);
+    L->have_jac0 = 0;
+    return 0;
+  }
+  L->have_jac0 = 0;
   double h = L->o->fd_step > 0 ? L->o->fd_step : 1e-3;
   double *xs = malloc((size_t)n * sizeof *xs);
   if (!xs) return -1;
@@ -816,8 +970,8 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
     xs[a] += h;
     set_job(L, a + 1, xs);
   }
-  int nth = L->o->threads_now ? L->o->threads_now(L->o->threads_ctx) : (L->o->nthreads > 0 ? L->o->nthreads : 2);
-  dt_sim_jobs(L->jobs + 1, n, nth);
+  int nth = L->o->pool ? 1 : L->o->threads_now ? L->o->threads_now(L->o->threads_ctx) : (L->o->nthreads > 0 ? L->o->nthreads : 2);
+  dt_sim_pool_run(L->o->pool, L->jobs + 1, n, nth);
   L->nsim += n;
   for (int a = 0; a < n; a++) {
     double *col = fjac + (size_t)a * (size_t)ldfjac;
@@ -826,7 +980,7 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
       memcpy(xs, x, (size_t)n * sizeof *xs);
       xs[a] -= h;
       set_job(L, a + 1, xs);
-      dt_sim_jobs(L->jobs + a + 1, 1, 1);
+      dt_sim_pool_run(L->o->pool, L->jobs + a + 1, 1, 1);
       L->nsim++;
       if (L->jobs[a + 1].rc) {
         for (int i = 0; i < m; i++) col[i] = 0;
@@ -876,7 +1030,7 @@ static int central_jacobian(LmCtx *L, const double *x, double *jac) {
                          .rec = L->rec, .nrows = L->i1, .rtol = L->o->rtol, .atol = L->o->atol,
                          .yhat = yh[k]};
   }
-  dt_sim_jobs(jobs, 2 * n, L->o->nthreads > 0 ? L->o->nthreads : 2);
+  dt_sim_pool_run(L->o->pool, jobs, 2 * n, L->o->nthreads > 0 ? L->o->nthreads : 2);
   L->nsim += 2 * n;
   for (int a = 0; a < n; a++) {
     double *col = jac + (size_t)a * (size_t)L->m;
@@ -934,6 +1088,11 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   L.last_x = calloc((size_t)np + 1, sizeof *L.last_x);
   L.last_f = malloc((size_t)m * sizeof *L.last_f);
   L.best_yhat = res->yhat;
+  if (np > 0) {
+    L.jac0 = malloc((size_t)m * (size_t)np * sizeof *L.jac0);
+    L.jac0_x = calloc((size_t)np, sizeof *L.jac0_x);
+    L.batch_start = 1; /* optional: without the buffers the start is evaluated alone */
+  }
   double *x = calloc((size_t)np + 1, sizeof *x), *fvec = malloc((size_t)m * sizeof *fvec);
   double *fjac = malloc((size_t)m * (size_t)(np > 0 ? np : 1) * sizeof *fjac);
   double *diag = calloc((size_t)np + 1, sizeof *diag), *qtf = calloc((size_t)np + 1, sizeof *qtf);
@@ -1009,6 +1168,8 @@ done:
   free(L.best_x);
   free(L.last_x);
   free(L.last_f);
+  free(L.jac0);
+  free(L.jac0_x);
   free(x);
   free(fvec);
   free(fjac);

@@ -27,8 +27,10 @@
  * variables x (log for positive scale parameters, logistic between bounds,
  * plain for phases), with a forward finite-difference Jacobian whose columns
  * are simulated in parallel (one compiled model and one dtData per
- * simulation, POSIX threads).  Finite differences, not sensitivities,
- * because a parameter such as a backlash moves a kink.
+ * simulation, POSIX threads, or a shared dtSimPool); the columns at the
+ * start run in one batch with the function there (lmder asks for that
+ * Jacobian next).  Finite differences, not sensitivities, because a
+ * parameter such as a backlash moves a kink.
  *
  * Statistics.  Covariance (J^T J)^-1 s^2, s^2 = chi2/(N - k), from a
  * central-difference Jacobian at the optimum (LAPACKE eigen-decomposition,
@@ -142,6 +144,21 @@ typedef struct dtSimJob {
  * jobs that failed (each job has its rc and err). */
 int dt_sim_jobs(dtSimJob *jobs, int njobs, int nthreads);
 
+/* A pool of simulation threads shared by several callers (the fits of a
+ * diagnosis run at the same time): a caller hands a batch of jobs over and
+ * waits for them; the threads take the next job from the batch with the
+ * fewest jobs running (oldest first at a tie), so every caller gets its share
+ * of the cores while it has work queued, and one caller gets them all when
+ * it is alone.  Callers never compute themselves: the pool's threads are the
+ * only ones simulating.  No global state: one pool per diagnosis. */
+typedef struct dtSimPool dtSimPool;
+dtSimPool *dt_sim_pool_new(int nthreads); /* NULL on failure (callers fall back to dt_sim_jobs) */
+/* Run njobs on the pool (pool NULL: dt_sim_jobs on nthreads_fallback threads).
+ * Thread-safe; returns the number of jobs that failed. */
+int dt_sim_pool_run(dtSimPool *pool, dtSimJob *jobs, int njobs, int nthreads_fallback);
+int dt_sim_pool_threads(const dtSimPool *pool);
+void dt_sim_pool_free(dtSimPool *pool);
+
 /* Counters of the simulations run by a fit (or a diagnosis). */
 typedef struct dtFitCounter {
   long nsim;       /* simulations */
@@ -180,6 +197,7 @@ typedef struct dtFitOptions {
    * others); NULL: nthreads */
   int (*threads_now)(void *ctx);
   void *threads_ctx;
+  dtSimPool *pool;    /* optional: run the simulations on this pool (threads_now is not used) */
 } dtFitOptions;
 
 typedef struct dtFitResult {

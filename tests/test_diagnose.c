@@ -195,6 +195,23 @@ static void test_clearance_found(void **state) {
     assert_true(cJSON_GetObjectItem(na, c->string)->valuedouble < c->valuedouble);
   assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "noise_rms"), "motor_speed"));
   assert_non_null(cJSON_GetObjectItem(j, "localisation"));
+  /* the cost is accounted: CPU time, simulations in total and per hypothesis
+   * (grid and Levenberg-Marquardt simulations are part of its count) */
+  cJSON *ti = cJSON_GetObjectItem(j, "timing");
+  assert_non_null(ti);
+  assert_true(cJSON_GetObjectItem(ti, "cpu_s")->valuedouble > 0);
+  assert_true(cJSON_GetObjectItem(ti, "screening_cpu_s")->valuedouble > 0);
+  double nsim = cJSON_GetObjectItem(ti, "simulations")->valuedouble, nsum = 0;
+  for (int k = 0; k < cJSON_GetArraySize(hs); k++) {
+    cJSON *hk = cJSON_GetArrayItem(hs, k);
+    double n = cJSON_GetObjectItem(hk, "simulations")->valuedouble;
+    double ng = cJSON_GetObjectItem(hk, "grid_simulations")->valuedouble;
+    double nl = cJSON_GetObjectItem(hk, "lm_simulations")->valuedouble;
+    assert_true(nl >= 1 && ng >= 0 && ng + nl < n);
+    assert_true(cJSON_GetObjectItem(hk, "lm_evaluations")->valuedouble >= 1);
+    nsum += n;
+  }
+  assert_true(nsum <= nsim);
   /* the augmented model runs */
   const char *aug = cJSON_GetObjectItem(j, "augmented_model")->valuestring;
   dtModel *am = dt_model_load(aug, NULL, 0, &err);

@@ -13,6 +13,7 @@
 #include "tests/dt_test_util.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -335,6 +336,77 @@ static void test_jobs_parallel(void **state) {
   remove("test_fit_jobs.csv");
 }
 
+/* The shared simulation pool: batches from two caller threads at once, and
+ * a fit through it, give the same answers as serial runs. */
+typedef struct {
+  dtSimPool *pool;
+  dtSimJob *jobs;
+  int n;
+  int nfail;
+} PoolCaller;
+
+static void *pool_caller(void *arg) {
+  PoolCaller *c = arg;
+  c->nfail = dt_sim_pool_run(c->pool, c->jobs, c->n, 1);
+  return NULL;
+}
+
+static void test_sim_pool(void **state) {
+  (void)state;
+  dtDoc *doc = parse_yaml(small_yaml);
+  dtModel *m = compile_doc(doc);
+  const double sig[2] = {0.01, 0.05};
+  write_recording(doc, "test_fit_pool.csv", sig, 0);
+  dtError err;
+  dtRecording *rec = dt_recording_load("test_fit_pool.csv", m, doc, 20, &err);
+  assert_non_null(rec);
+  dtFitParam par;
+  assert_int_equal(dt_fit_param_init(&par, "sh.k", 1e4, NULL, NULL, &err), 0);
+  enum { NJ = 6 };
+  double th[NJ];
+  dtSimJob jobs[NJ], one[NJ];
+  double *y[2 * NJ];
+  for (int k = 0; k < 2 * NJ; k++) y[k] = malloc((size_t)rec->n * 2 * sizeof(double));
+  for (int k = 0; k < NJ; k++) {
+    th[k] = 1e4 * (1 + 0.05 * k);
+    jobs[k] = (dtSimJob){.doc = doc, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
+    one[k] = jobs[k];
+    one[k].yhat = y[NJ + k];
+  }
+  dtSimPool *pool = dt_sim_pool_new(2);
+  assert_non_null(pool);
+  assert_int_equal(dt_sim_pool_threads(pool), 2);
+  PoolCaller a = {.pool = pool, .jobs = jobs, .n = 2}, b = {.pool = pool, .jobs = jobs + 2, .n = NJ - 2};
+  pthread_t ta;
+  assert_int_equal(pthread_create(&ta, NULL, pool_caller, &a), 0);
+  pool_caller(&b);
+  pthread_join(ta, NULL);
+  assert_int_equal(a.nfail + b.nfail, 0);
+  assert_int_equal(dt_sim_pool_run(NULL, one, NJ, 1), 0); /* no pool: dt_sim_jobs */
+  for (int k = 0; k < NJ; k++) assert_memory_equal(y[k], y[NJ + k], (size_t)rec->n * 2 * sizeof(double));
+  assert_int_equal(dt_sim_pool_run(pool, jobs, 0, 1), 0);
+  /* a fit on the pool: the same estimate as without it */
+  dtFitParam fp;
+  assert_int_equal(dt_fit_param_init(&fp, "sh.k", 1.3e4, NULL, NULL, &err), 0);
+  dtFitOptions o1 = {.nthreads = 2, .max_fev = 20}, o2 = o1;
+  o2.pool = pool;
+  dtFitResult r1, r2;
+  assert_int_equal(dt_fit_run(doc, rec, 1, &fp, &o1, &r1, &err), 0);
+  assert_int_equal(dt_fit_run(doc, rec, 1, &fp, &o2, &r2, &err), 0);
+  assert_true(r1.theta[0] == r2.theta[0]);
+  assert_true(r1.chi2 == r2.chi2);
+  assert_int_equal(r1.nsim, r2.nsim);
+  dt_fit_result_free(&r1);
+  dt_fit_result_free(&r2);
+  dt_sim_pool_free(pool);
+  dt_sim_pool_free(NULL);
+  for (int k = 0; k < 2 * NJ; k++) free(y[k]);
+  dt_recording_free(rec);
+  dt_model_free(m);
+  dt_doc_free(doc);
+  remove("test_fit_pool.csv");
+}
+
 /* ---------------------------------------------------- bad recordings */
 
 static void expect_refused(const char *csv, const char *needle) {
@@ -393,7 +465,8 @@ int main(void) {
       cmocka_unit_test(test_noise_white),      cmocka_unit_test(test_noise_with_signal),
       cmocka_unit_test(test_noise_quantised),  cmocka_unit_test(test_stats_helpers),
       cmocka_unit_test(test_transforms),       cmocka_unit_test(test_fit_recovers),
-      cmocka_unit_test(test_jobs_parallel),    cmocka_unit_test(test_bad_recordings),
+      cmocka_unit_test(test_jobs_parallel),    cmocka_unit_test(test_sim_pool),
+      cmocka_unit_test(test_bad_recordings),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
