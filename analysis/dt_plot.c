@@ -15,8 +15,9 @@
 
 #include <plplot/plplot.h>
 
+#include "dt_plot_impl.h"
+
 #define DT_PLOT_MAX_SERIES 64
-#define DT_PLOT_NCOLORS 8
 
 /* Series colours (colour-blind friendly); cmap0 0 = background, 1 = ink,
  * 2 = grid, 3.. = series. */
@@ -49,7 +50,7 @@ const char *__lsan_default_options(void) { return "print_suppressions=0"; }
 #endif
 
 /* PLplot treats '#' as the start of an escape sequence; "##" prints '#'. */
-static char *plain_text(const char *s) {
+char *dt_plot_plain(const char *s) {
   if (!s) s = "";
   size_t n = 0;
   for (const char *p = s; *p; p++) n += (*p == '#') ? 2 : 1;
@@ -80,12 +81,50 @@ static long finite_range(int nseries, const int *npts, const double *const *x,
 }
 
 /* Widen a range by a margin (and a degenerate one to a usable width). */
-static void pad_range(double *lo, double *hi, double frac) {
+void dt_plot_pad(double *lo, double *hi, double frac) {
   double w = *hi - *lo;
   if (!(w > 1e-300 * (1.0 + fabs(*lo)))) w = (fabs(*lo) > 0.0) ? 0.1 * fabs(*lo) : 1.0;
   *lo -= frac * w;
   *hi += frac * w;
   if (*hi - *lo <= 0.0) { *lo -= 1.0; *hi += 1.0; }
+}
+
+int dt_plot_open(const char *png_path, int w, int h, int *prev, dtError *err) {
+  /* PLplot reports an unwritable file late (or by exiting): check first. */
+  FILE *f = fopen(png_path, "wb");
+  if (!f)
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s",
+                        png_path, strerror(errno));
+  fclose(f);
+  PLINT pv = 0, strm = -1;
+  plgstrm(&pv);
+  plmkstrm(&strm);
+  if (strm < 0) return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot open a PLplot stream");
+  *prev = (int)pv;
+  plsdev("pngcairo");
+  plsfnam(png_path);
+  plspage(0.0, 0.0, w, h, 0, 0);
+  plscmap0n(3 + DT_PLOT_NCOLORS);
+  plscol0(0, 255, 255, 255); /* white background */
+  plscol0(1, 0, 0, 0);
+  plscol0(2, 215, 215, 215);
+  for (int c = 0; c < DT_PLOT_NCOLORS; c++)
+    plscol0(3 + c, series_rgb[c][0], series_rgb[c][1], series_rgb[c][2]);
+  plinit();
+  return 0;
+}
+
+int dt_plot_close(const char *png_path, int prev, dtError *err) {
+  plend1(); /* writes the PNG and frees the stream */
+  plsstrm(prev);
+  FILE *f = fopen(png_path, "rb");
+  long size = -1;
+  if (f && fseek(f, 0, SEEK_END) == 0) size = ftell(f);
+  if (f) fclose(f);
+  if (size <= 0)
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'",
+                        png_path);
+  return 0;
 }
 
 int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
@@ -106,25 +145,18 @@ int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
     return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
                         "plot: no finite points to plot");
   double xmin = r[0], xmax = r[1], ymin = r[2], ymax = r[3];
-  pad_range(&xmin, &xmax, 0.0);
-  pad_range(&ymin, &ymax, 0.05);
-
-  /* PLplot reports an unwritable file late (or by exiting): check first. */
-  FILE *f = fopen(png_path, "wb");
-  if (!f)
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s",
-                        png_path, strerror(errno));
-  fclose(f);
+  dt_plot_pad(&xmin, &xmax, 0.0);
+  dt_plot_pad(&ymin, &ymax, 0.05);
 
   int rc = DT_OK;
-  char *t_title = plain_text(title), *t_x = plain_text(xlabel), *t_y = plain_text(ylabel);
+  char *t_title = dt_plot_plain(title), *t_x = dt_plot_plain(xlabel), *t_y = dt_plot_plain(ylabel);
   char **t_lab = calloc((size_t)nseries, sizeof *t_lab);
   PLINT *opt = calloc((size_t)nseries, sizeof *opt), *tcol = calloc((size_t)nseries, sizeof *tcol);
   PLINT *lcol = calloc((size_t)nseries, sizeof *lcol), *lsty = calloc((size_t)nseries, sizeof *lsty);
   PLFLT *lwid = calloc((size_t)nseries, sizeof *lwid);
   int ok = t_title && t_x && t_y && t_lab && opt && tcol && lcol && lsty && lwid;
   for (int i = 0; ok && i < nseries; i++) {
-    t_lab[i] = plain_text(labels ? labels[i] : "");
+    t_lab[i] = dt_plot_plain(labels ? labels[i] : "");
     ok = t_lab[i] != NULL;
     opt[i] = PL_LEGEND_LINE;
     tcol[i] = 1;
@@ -137,23 +169,8 @@ int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
     goto done;
   }
 
-  PLINT prev = 0, strm = -1;
-  plgstrm(&prev);
-  plmkstrm(&strm);
-  if (strm < 0) {
-    rc = dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot open a PLplot stream");
-    goto done;
-  }
-  plsdev("pngcairo");
-  plsfnam(png_path);
-  plspage(0.0, 0.0, 900, 600, 0, 0);
-  plscmap0n(3 + DT_PLOT_NCOLORS);
-  plscol0(0, 255, 255, 255); /* white background */
-  plscol0(1, 0, 0, 0);
-  plscol0(2, 215, 215, 215);
-  for (int c = 0; c < DT_PLOT_NCOLORS; c++)
-    plscol0(3 + c, series_rgb[c][0], series_rgb[c][1], series_rgb[c][2]);
-  plinit();
+  int prev = 0;
+  if ((rc = dt_plot_open(png_path, 900, 600, &prev, err))) goto done;
   pladv(0);
   plsyax(7, 0); /* plain y numbers up to 7 digits: no (x10^k) label to clip at the top left */
   plvpor(0.12, 0.96, 0.12, 0.91);
@@ -187,16 +204,7 @@ int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
              1, 0, 0, nseries, opt, 1.0, 0.9, 2.0, 0.0, tcol, (const char *const *)t_lab,
              NULL, NULL, NULL, NULL, lcol, lsty, lwid, NULL, NULL, NULL, NULL);
   }
-  plend1(); /* writes the PNG and frees the stream */
-  plsstrm(prev);
-
-  f = fopen(png_path, "rb");
-  long size = -1;
-  if (f && fseek(f, 0, SEEK_END) == 0) size = ftell(f);
-  if (f) fclose(f);
-  if (size <= 0)
-    rc = dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'",
-                      png_path);
+  rc = dt_plot_close(png_path, prev, err);
 done:
   for (int i = 0; t_lab && i < nseries; i++) free(t_lab[i]);
   free(t_lab);

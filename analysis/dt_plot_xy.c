@@ -3,7 +3,6 @@
  * PLplot stream per plot, closed with plend1, the caller's stream restored. */
 #include "dt_plot_xy.h"
 
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,47 +10,13 @@
 
 #include <plplot/plplot.h>
 
-#include "dt_plot.h"
-
-/* Keep dt_plot.o (its LeakSanitizer suppressions of the font caches that
- * cairo leaves behind) in every binary that plots through this file. */
-static int (*const xy_keep_dt_plot)(const char *, const char *, const char *, const char *, int,
-                                    const int *, const double *const *, const double *const *,
-                                    const char *const *, dtError *) __attribute__((used)) =
-    dt_plot_lines;
+#include "dt_plot_impl.h"
 
 #define XY_MAX_SERIES 256
-#define XY_NCOLORS 8
 #define XY_MARK "#(728)" /* Hershey glyph of PLplot's examples: a small filled square */
-
-static const int xy_rgb[XY_NCOLORS][3] = {
-    {0, 114, 178}, {213, 94, 0}, {0, 158, 115}, {204, 121, 167},
-    {86, 180, 233}, {230, 159, 0}, {0, 0, 0}, {120, 120, 120}};
-
-/* '#' is PLplot's escape character: "##" prints it. */
-static char *xy_plain(const char *s) {
-  if (!s) s = "";
-  size_t n = 0;
-  for (const char *p = s; *p; p++) n += (*p == '#') ? 2 : 1;
-  char *out = malloc(n + 1), *q = out;
-  if (!out) return NULL;
-  for (const char *p = s; *p; p++) {
-    *q++ = *p;
-    if (*p == '#') *q++ = '#';
-  }
-  *q = '\0';
-  return out;
-}
 
 static int usable(const dtPlotFrame *fr, double x, double y) {
   return isfinite(x) && isfinite(y) && (!fr->logy || y > 0.0);
-}
-
-static void pad(double *lo, double *hi, double frac) {
-  double w = *hi - *lo;
-  if (!(w > 1e-300 * (1.0 + fabs(*lo)))) w = (fabs(*lo) > 0.0) ? 0.1 * fabs(*lo) : 1.0;
-  *lo -= frac * w;
-  *hi += frac * w;
 }
 
 int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
@@ -88,20 +53,13 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   if (!(isfinite(xmin) && isfinite(xmax) && isfinite(ymin) && isfinite(ymax) && xmax >= xmin &&
         ymax >= ymin))
     return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: bad axis range");
-  if (!fr->fixed_x) pad(&xmin, &xmax, 0.0);
-  else if (xmax <= xmin) pad(&xmin, &xmax, 0.0);
-  if (!fr->fixed_y) pad(&ymin, &ymax, 0.05);
-  else if (ymax <= ymin) pad(&ymin, &ymax, 0.05);
-
-  /* PLplot reports an unwritable file late (or by exiting): check first. */
-  FILE *f = fopen(png_path, "wb");
-  if (!f)
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s",
-                        png_path, strerror(errno));
-  fclose(f);
+  if (!fr->fixed_x) dt_plot_pad(&xmin, &xmax, 0.0);
+  else if (xmax <= xmin) dt_plot_pad(&xmin, &xmax, 0.0);
+  if (!fr->fixed_y) dt_plot_pad(&ymin, &ymax, 0.05);
+  else if (ymax <= ymin) dt_plot_pad(&ymin, &ymax, 0.05);
 
   int rc = DT_OK, nleg = 0;
-  char *t_title = xy_plain(fr->title), *t_x = xy_plain(fr->xlabel), *t_y = xy_plain(fr->ylabel);
+  char *t_title = dt_plot_plain(fr->title), *t_x = dt_plot_plain(fr->xlabel), *t_y = dt_plot_plain(fr->ylabel);
   size_t ns = (size_t)nseries;
   char **lab = calloc(ns, sizeof *lab);
   PLINT *opt = calloc(ns, sizeof *opt), *tcol = calloc(ns, sizeof *tcol);
@@ -117,8 +75,8 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
            sscale && sym && (!fr->logy || ly);
   for (int i = 0; ok && i < nseries; i++) {
     if (!s[i].label || !s[i].label[0]) continue;
-    int col = 3 + (s[i].color >= 0 ? s[i].color : i) % XY_NCOLORS;
-    lab[nleg] = xy_plain(s[i].label);
+    int col = 3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS;
+    lab[nleg] = dt_plot_plain(s[i].label);
     ok = lab[nleg] != NULL;
     tcol[nleg] = 1;
     lcol[nleg] = scol[nleg] = col;
@@ -135,22 +93,8 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     goto done;
   }
 
-  PLINT prev = 0, strm = -1;
-  plgstrm(&prev);
-  plmkstrm(&strm);
-  if (strm < 0) {
-    rc = dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot open a PLplot stream");
-    goto done;
-  }
-  plsdev("pngcairo");
-  plsfnam(png_path);
-  plspage(0.0, 0.0, 1000, 650, 0, 0);
-  plscmap0n(3 + XY_NCOLORS);
-  plscol0(0, 255, 255, 255);
-  plscol0(1, 0, 0, 0);
-  plscol0(2, 215, 215, 215);
-  for (int c = 0; c < XY_NCOLORS; c++) plscol0(3 + c, xy_rgb[c][0], xy_rgb[c][1], xy_rgb[c][2]);
-  plinit();
+  int prev = 0;
+  if ((rc = dt_plot_open(png_path, 1000, 650, &prev, err))) goto done;
   pladv(0);
   plsyax(7, 0); /* plain y numbers up to 7 digits: no (x10^k) label to clip at the top left */
   plvpor(0.12, fr->legend_outside && nleg ? 0.64 : 0.96, 0.11, 0.91);
@@ -167,7 +111,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
       for (int k = 0; k < s[i].n; k++) ly[k] = s[i].y[k] > 0.0 ? log10(s[i].y[k]) : NAN;
       yv = ly;
     }
-    plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % XY_NCOLORS);
+    plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS);
     pllsty(s[i].style == DT_PLOT_DASHED ? 2 : 1);
     plwidth(2.0);
     if (s[i].style == DT_PLOT_MARKS) {
@@ -195,16 +139,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
              fr->legend_outside ? 0.72 : (nleg > 12 ? 0.7 : 0.85), 2.0, 0.0, tcol, (const char *const *)lab, NULL, NULL, NULL,
              NULL, lcol, lsty, lwid, scol, sscale, snum, sym);
   }
-  plend1();
-  plsstrm(prev);
-
-  f = fopen(png_path, "rb");
-  long size = -1;
-  if (f && fseek(f, 0, SEEK_END) == 0) size = ftell(f);
-  if (f) fclose(f);
-  if (size <= 0)
-    rc = dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'",
-                      png_path);
+  rc = dt_plot_close(png_path, prev, err);
 done:
   for (int i = 0; lab && i < nseries; i++) free(lab[i]);
   free(lab);
