@@ -333,31 +333,23 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
                         "with teeth_from%s)", o->mesh_orders ? "" : ", and mesh orders are off");
 
   if (c->load_exp != 0.0) return campbell_law(m, c, err);
-  dtOpOptions oo = {.load_scale = ls, .speed = NAN};
-  dtOpPoint op;
-  dtModes md;
-  memset(&op, 0, sizeof op);
-  memset(&md, 0, sizeof md);
-  dtModesOptions mo = {0};
-  rc = dt_operating_point(m, &oo, &op, err);
-  if (!rc) rc = dt_modes(m, &op, &mo, &md, err);
-  if (!rc) {
-    snprintf(c->method, sizeof c->method, "%s", md.method);
-    c->mode = calloc((size_t)(md.nmodes ? md.nmodes : 1), sizeof *c->mode);
-    if (!c->mode) rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-    for (int k = 0; !rc && k < md.nmodes; k++) {
-      if (md.rigid[k]) continue;
-      dtCampbellMode *q = &c->mode[c->nmode++];
-      q->index = c->nmode;
-      q->freq_hz = md.freq_hz[k];
-      q->zeta = md.zeta ? md.zeta[k] : NAN;
-      q->govern = (k < md.nshape && md.govern) ? md.govern[k] : -1;
-      snprintf(q->govern_name, sizeof q->govern_name, "%s",
-               q->govern >= 0 && q->govern < m->nelem ? m->elem[q->govern].name : "-");
-    }
+  int cap = m->nbody + 1;
+  double *f = malloc((size_t)cap * sizeof *f), *z = malloc((size_t)cap * sizeof *z);
+  int *gov = malloc((size_t)cap * sizeof *gov);
+  c->mode = calloc((size_t)cap, sizeof *c->mode);
+  if (!f || !z || !gov || !c->mode) rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  int n = rc ? 0 : modes_at(m, ls, cap, f, z, gov, NULL, c->method, sizeof c->method, err);
+  if (!rc && n < 0) rc = err->code ? err->code : DT_ERR_SOLVER;
+  for (int k = 0; !rc && k < n; k++) {
+    dtCampbellMode *q = &c->mode[c->nmode++];
+    q->index = c->nmode;
+    q->freq_hz = f[k];
+    q->zeta = z[k];
+    q->govern = gov[k];
+    snprintf(q->govern_name, sizeof q->govern_name, "%s",
+             q->govern >= 0 && q->govern < m->nelem ? m->elem[q->govern].name : "-");
   }
-  dt_modes_free(&md);
-  dt_op_free(&op);
+  free(f); free(z); free(gov);
   if (!rc) rc = dt_campbell_points(c, err);
   return rc;
 }

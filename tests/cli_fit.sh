@@ -8,30 +8,7 @@
 # clearance case and a noise-only case (JSON contract).
 #
 # usage: bash tests/cli_fit.sh DTSIM SOURCE_ROOT
-set -u
-
-if [ $# -ne 2 ]; then
-  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
-  exit 2
-fi
-dtsim=$1
-src=$2
-
-pass=0
-fail=0
-work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_fit.XXXXXX") || exit 1
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-
-report() { # name, problems ("" = pass)
-  if [ -z "$2" ]; then
-    echo "PASS $1"
-    pass=$((pass + 1))
-  else
-    echo "FAIL $1:$2"
-    fail=$((fail + 1))
-  fi
-}
+. "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
 
 # Gaussian pseudo-noise (Box-Muller on awk's seeded rand): column i gets s_i.
 noise() { # seed s2 s3 [s4] < in > out

@@ -4,12 +4,25 @@
 #ifndef DT_TEST_UTIL_H
 #define DT_TEST_UTIL_H
 
+#include <math.h>
+#include <stdint.h>
+
 #include "core/dt_model.h"
 #include "core/dt_node.h"
 #include "models/dt_loader.h"
 
 #ifndef DT_TEST_NAME
 #define DT_TEST_NAME "test.yaml"
+/* Deterministic pseudo-noise: 64-bit LCG (state *s) and Box-Muller. */
+static inline double dt_test_urand(uint64_t *s) {
+  *s = *s * 6364136223846793005ULL + 1442695040888963407ULL;
+  return ((double)(*s >> 11) + 0.5) / 9007199254740992.0;
+}
+static inline double dt_test_grand(uint64_t *s) {
+  double u1 = dt_test_urand(s), u2 = dt_test_urand(s);
+  return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
+}
+
 #endif
 
 static inline dtDoc *parse_yaml(const char *yaml) {
@@ -48,6 +61,16 @@ static inline void set_path(dtDoc *doc, const char *path, const char *value) {
     char buf[2048];
     fail_msg("cannot set %s=%s: %s", path, value, dt_error_format(&err, buf, sizeof buf));
   }
+}
+
+/* Deterministic pseudo-noise: 64-bit LCG (state *s) and Box-Muller. */
+static inline double dt_test_urand(uint64_t *s) {
+  *s = *s * 6364136223846793005ULL + 1442695040888963407ULL;
+  return ((double)(*s >> 11) + 0.5) / 9007199254740992.0;
+}
+static inline double dt_test_grand(uint64_t *s) {
+  double u1 = dt_test_urand(s), u2 = dt_test_urand(s);
+  return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
 }
 
 #endif

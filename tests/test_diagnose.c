@@ -13,6 +13,9 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#define DT_TEST_NAME "test_diagnose.yaml"
+#include "tests/dt_test_util.h"
+
 #include <cjson/cJSON.h>
 #include <dirent.h>
 #include <math.h>
@@ -27,14 +30,7 @@
 #include "solver/dt_sim.h"
 
 static uint64_t rng_state = 0x9E3779B97F4A7C15ULL;
-static double urand(void) {
-  rng_state = rng_state * 6364136223846793005ULL + 1442695040888963407ULL;
-  return ((double)(rng_state >> 11) + 0.5) / 9007199254740992.0;
-}
-static double grand(void) {
-  double u1 = urand(), u2 = urand();
-  return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
-}
+static double grand(void) { return dt_test_grand(&rng_state); }
 
 static const char *nominal_yaml =
     "model: tiny\n"

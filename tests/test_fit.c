@@ -25,16 +25,9 @@
 
 /* ------------------------------------------------------------------ helpers */
 
-/* Deterministic pseudo-noise: 64-bit LCG + Box-Muller. */
+/* Deterministic pseudo-noise (tests/dt_test_util.h), one sequence per file. */
 static uint64_t rng_state = 88172645463325252ULL;
-static double urand(void) {
-  rng_state = rng_state * 6364136223846793005ULL + 1442695040888963407ULL;
-  return ((double)(rng_state >> 11) + 0.5) / 9007199254740992.0;
-}
-static double grand(void) {
-  double u1 = urand(), u2 = urand();
-  return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
-}
+static double grand(void) { return dt_test_grand(&rng_state); }
 
 /* Two inertias, a shaft, a damper to ground, a harmonic drive torque. */
 static const char *small_yaml =
