@@ -1479,6 +1479,45 @@ static void fit_hypotheses(Diag *D) {
 }
 
 /* Ranked order: accepted first, then fitted by BIC gain, then by score. */
+/* How well the record determines the verdict's parameters: the fit
+ * window's chi2 with each moved by -+10 % (phases -+0.15 rad), the others
+ * held (dt_fit_determination).  A parameter whose move changes chi2 by less
+ * than 1 on a side is reported as not determined (its value is then a bound,
+ * not an estimate). */
+#define DET_REL 0.10
+#define DET_ANGLE 0.15
+static void determine(Diag *D) {
+  if (D->verdict < 0) return;
+  dtHypothesis *h = &D->hyp[D->verdict];
+  int np = h->np + D->nfree;
+  dtFitParam *par = calloc((size_t)np, sizeof *par);
+  double *th = calloc((size_t)np, sizeof *th), *dc = calloc((size_t)(2 * h->np) + 1, sizeof *dc);
+  if (par && th && dc) {
+    for (int a = 0; a < h->np; a++) { par[a] = h->par[a]; th[a] = h->theta[a]; }
+    for (int a = 0; a < D->nfree; a++) {
+      par[h->np + a] = D->freep[a];
+      th[h->np + a] = h->free_theta ? h->free_theta[a] : D->free_theta[a];
+    }
+    double t0 = now_s();
+    long ns = dt_fit_determination(h->doc, D->rec, np, par, th, h->np, 0, D->n_fit, DET_REL, DET_ANGLE,
+                                   h->chi2_fit, D->pool, D->o.nthreads, dc);
+    for (int a = 0; a < h->np; a++) { h->det[a][0] = dc[2 * a]; h->det[a][1] = dc[2 * a + 1]; }
+    h->det_done = 1;
+    h->nsim += ns;
+    D->nsim_total += ns;
+    h->wall += now_s() - t0;
+  }
+  free(par);
+  free(th);
+  free(dc);
+}
+
+/* 1: parameter k of h changes chi2 by at least 1 on both sides of +-10 %. */
+static int determined(const dtHypothesis *h, int k) {
+  return h->det_done && isfinite(h->det[k][0]) && isfinite(h->det[k][1]) && h->det[k][0] >= 1.0 &&
+         h->det[k][1] >= 1.0;
+}
+
 static void rank(Diag *D) {
   D->order = malloc((size_t)D->nhyp * sizeof *D->order + 1);
   if (!D->order) return;
@@ -1561,6 +1600,17 @@ static int write_json(const Diag *D, dtError *err) {
     cJSON_AddNumberToObject(o, "lm_evaluations", h->lm_nfev);
     cJSON_AddNumberToObject(o, "lm_jacobians", h->lm_njev);
     add_num(o, "wall_s", h->wall);
+    if (h->det_done) {
+      cJSON *dt = cJSON_AddObjectToObject(o, "determination");
+      for (int k = 0; k < h->np; k++) {
+        cJSON *e = cJSON_AddObjectToObject(dt, h->key[k]);
+        add_num(e, "step", h->par[k].tr == DT_TR_ANGLE ? DET_ANGLE : DET_REL);
+        cJSON_AddStringToObject(e, "step_kind", h->par[k].tr == DT_TR_ANGLE ? "absolute (rad)" : "relative");
+        add_num(e, "dchi2_down", h->det[k][0]);
+        add_num(e, "dchi2_up", h->det[k][1]);
+        cJSON_AddBoolToObject(e, "determined", determined(h, k));
+      }
+    }
     cJSON_AddItemToArray(hs, o);
   }
   cJSON *v = cJSON_AddObjectToObject(j, "verdict");
@@ -1771,6 +1821,19 @@ static void print_summary(const Diag *D) {
     const dtHypothesis *h = &D->hyp[D->verdict];
     fprintf(o, "\nverdict: %s at %s (BIC gain %.1f, held-out chi2 drop %.1f)\n", dt_effect_name(h->effect),
             h->element, h->bic_gain, h->dchi2_val);
+    for (int k = 0; k < h->np && h->det_done; k++) {
+      const char *step = h->par[k].tr == DT_TR_ANGLE ? "0.15 rad" : "10 %";
+      if (determined(h, k)) {
+        fprintf(o, "  %s = %.5g: determined (chi2 +%.1f / +%.1f for -/+ %s)\n", h->key[k], dt_diag_reported(h, k),
+                h->det[k][0], h->det[k][1], step);
+      } else {
+        int flat_up = !(h->det[k][1] >= 1.0), flat_dn = !(h->det[k][0] >= 1.0);
+        fprintf(o, "  %s = %.5g: NOT determined by the record (chi2 %+.2f / %+.2f for -/+ %s)%s\n", h->key[k],
+                dt_diag_reported(h, k), h->det[k][0], h->det[k][1], step,
+                flat_up && !flat_dn ? ": only a lower bound"
+                                    : (flat_dn && !flat_up ? ": only an upper bound" : ""));
+      }
+    }
   } else {
     fprintf(o, "\nverdict: none\n");
   }
@@ -1998,6 +2061,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     fit_hypotheses(D);
   }
   rank(D);
+  determine(D);
   LOG(D, "done: %ld simulations\n", D->nsim_total);
   /* time windows after the change */
   if (D->verdict >= 0 && D->hyp[D->verdict].yhat_full) {

@@ -59,7 +59,14 @@
  *    time), so each one repeats the run-up before the recording (the first
  *    0.5 s of the generated cases: 71 % of a screening run, 33 % of a fit
  *    run).
- * 6. Outputs: ranked table (stdout), JSON, the augmented model YAML (the
+ * 6. Determination of the verdict's parameters: the fit window's chi2 with
+ *    each moved by -+10 % (phases -+0.15 rad), the others held
+ *    (dt_fit_determination, 2 simulations per parameter).  A side that
+ *    changes chi2 by less than 1 means the record does not resolve the
+ *    parameter there (a spline's spacing error when only the first tooth
+ *    engages): it is reported as not determined (a bound, not an estimate)
+ *    in the summary and in the hypothesis' "determination" in the JSON.
+ * 7. Outputs: ranked table (stdout), JSON, the augmented model YAML (the
  *    nominal model plus the change, runnable), and with a report directory
  *    PNG plots (PLplot): measured vs simulated before/after per channel,
  *    residuals, residual spectrum before/after, and the localisation
@@ -156,6 +163,8 @@ typedef struct dtHypothesis {
   double chi2_s_best;         /* best chi2 on the screening window known (start or grid) */
   int grid_state;             /* spline grid: 0 not started, 1 running, 2 done */
   double wall;                /* seconds (probes share + fit + validation) */
+  int det_done;               /* determination check run (the verdict only) */
+  double det[DT_HYP_MAXP][2]; /* chi2 change with the parameter -10 % / +10 % (angles -+0.15 rad) */
   char note[256];             /* why not fitted / failed */
 } dtHypothesis;
 

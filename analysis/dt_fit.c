@@ -1191,3 +1191,48 @@ done:
   }
   return rc;
 }
+
+/* ================================================================ determination */
+
+long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+                          const double *theta, int nprobe, long i0, long i1, double rel, double dangle,
+                          double chi2_ref, dtSimPool *pool, int nthreads, double *dchi2) {
+  if (nprobe > np) nprobe = np;
+  for (int k = 0; k < 2 * nprobe; k++) dchi2[k] = NAN;
+  if (nprobe <= 0 || i1 <= i0 || i1 > rec->n) return 0;
+  const size_t nr = (size_t)i1 * (size_t)rec->nch;
+  dtSimJob *jobs = calloc((size_t)(2 * nprobe), sizeof *jobs);
+  double *th = malloc((size_t)(2 * nprobe) * (size_t)np * sizeof *th);
+  double *y = malloc((size_t)(2 * nprobe) * nr * sizeof *y);
+  int *slot = malloc((size_t)(2 * nprobe) * sizeof *slot);
+  long nsim = 0;
+  if (!jobs || !th || !y || !slot) goto done;
+  int nj = 0;
+  for (int a = 0; a < nprobe; a++)
+    for (int side = 0; side < 2; side++) {
+      double s = side ? 1.0 : -1.0, v;
+      if (par[a].tr == DT_TR_ANGLE) v = theta[a] + s * dangle;
+      else v = theta[a] * (1.0 + s * rel);
+      if (par[a].tr == DT_TR_LOGISTIC || par[a].tr == DT_TR_LOGLOGISTIC) v = fmin(fmax(v, par[a].lo), par[a].hi);
+      if (par[a].tr == DT_TR_LOG || par[a].tr == DT_TR_LOGLOGISTIC) {
+        if (!(v > 0)) continue;
+      }
+      if (!(fabs(v - theta[a]) > 1e-12 * fmax(fabs(theta[a]), 1e-300))) continue; /* pinned at a bound */
+      double *t = th + (size_t)nj * (size_t)np;
+      memcpy(t, theta, (size_t)np * sizeof *t);
+      t[a] = v;
+      jobs[nj] = (dtSimJob){.doc = doc, .np = np, .par = par, .theta = t, .rec = rec, .nrows = i1,
+                            .yhat = y + (size_t)nj * nr};
+      slot[nj++] = 2 * a + side;
+    }
+  dt_sim_pool_run(pool, jobs, nj, nthreads);
+  nsim = nj;
+  for (int k = 0; k < nj; k++)
+    if (!jobs[k].rc) dchi2[slot[k]] = dt_fit_chi2(rec, jobs[k].yhat, i0, i1, NULL, NULL) - chi2_ref;
+done:
+  free(jobs);
+  free(th);
+  free(y);
+  free(slot);
+  return nsim;
+}

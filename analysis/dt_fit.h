@@ -231,4 +231,18 @@ void dt_fit_result_free(dtFitResult *r);
 int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const double *jac,
                       long m, double s2, double *se, double *corr, int *at_bound);
 
+/* How well the record determines each parameter, without the local
+ * curvature a covariance assumes: chi2 over rows [i0, i1) with parameter a
+ * (a < nprobe) moved to theta_a (1 -+ rel) (an angle: theta_a -+ dangle),
+ * the others held at theta, minus chi2_ref (the optimum's chi2): dchi2[2a]
+ * down, dchi2[2a+1] up (NaN where the move leaves the bounds or the run
+ * fails).  A step that changes chi2 by less than 1 is not resolved by the
+ * data: e.g. the spacing error of a spline clearance of which only the first
+ * tooth engages, where one side is flat and the other rises (a kink that a
+ * local covariance reads as a well-determined minimum).  Returns the
+ * simulations run (2 nprobe at most, on pool or nthreads threads). */
+long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+                          const double *theta, int nprobe, long i0, long i1, double rel, double dangle,
+                          double chi2_ref, dtSimPool *pool, int nthreads, double *dchi2);
+
 #endif

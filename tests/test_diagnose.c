@@ -179,6 +179,19 @@ static void test_clearance_found(void **state) {
   print_message("backlash %.4g (true 1e-3), alpha %.4g (true 0.2), BIC gain %.1f\n", a, al, gain0);
   assert_true(fabs(a / 1e-3 - 1) < 0.10);
   assert_true(fabs(al / 0.2 - 1) < 0.15);
+  /* the verdict's parameters are checked for determination (-+10 %): here
+   * several teeth engage, so both are resolved on both sides */
+  cJSON *det = cJSON_GetObjectItem(h0, "determination");
+  assert_non_null(det);
+  for (int k = 0; k < 2; k++) {
+    cJSON *e = cJSON_GetObjectItem(det, k ? "alpha" : "backlash");
+    assert_non_null(e);
+    print_message("%s: dchi2 %.1f / %.1f\n", k ? "alpha" : "backlash",
+                  cJSON_GetObjectItem(e, "dchi2_down")->valuedouble, cJSON_GetObjectItem(e, "dchi2_up")->valuedouble);
+    assert_true(cJSON_GetObjectItem(e, "dchi2_down")->valuedouble >= 1.0);
+    assert_true(cJSON_GetObjectItem(e, "dchi2_up")->valuedouble >= 1.0);
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(e, "determined")));
+  }
   /* ranked best first; the NRMSE after is below the one before on every channel */
   for (int k = 1; k < cJSON_GetArraySize(hs); k++) {
     cJSON *hk = cJSON_GetArrayItem(hs, k);

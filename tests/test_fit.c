@@ -276,6 +276,19 @@ static void test_fit_recovers(void **state) {
   assert_true(fabs(res.aic - (2 * 2 - 2 * res.loglik)) < 1e-6);
   assert_true(fabs(res.bic - (2 * log((double)res.nobs) - 2 * res.loglik)) < 1e-6);
   assert_true(res.nsim > 3);
+  /* determination: -+10 % of each parameter raises chi2 on both sides, by at
+   * least what the standard error implies (a conditional change: the other
+   * parameter held, so at least (0.1 theta / se)^2, up to the correlation) */
+  double dc[4];
+  long ns = dt_fit_determination(doc, rec, 2, par, res.theta, 2, 0, rec->n, 0.1, 0.15, res.chi2, NULL, 2, dc);
+  assert_int_equal(ns, 4);
+  for (int a = 0; a < 2; a++) {
+    double q = pow(0.1 * res.theta[a] / res.se[a], 2);
+    print_message("param %d: dchi2 -10 %% %.1f, +10 %% %.1f, (0.1 theta/se)^2 %.1f\n", a, dc[2 * a], dc[2 * a + 1], q);
+    assert_true(dc[2 * a] > 0.5 * q && dc[2 * a + 1] > 0.5 * q);
+    assert_true(dc[2 * a] < 3.0 * q / (1 - res.corr[1] * res.corr[1]) &&
+                dc[2 * a + 1] < 3.0 * q / (1 - res.corr[1] * res.corr[1]));
+  }
   double ll = dt_fit_loglik(rec, 0, rec->n, res.chi2);
   assert_true(fabs(ll - res.loglik) < 1e-6);
 
@@ -294,6 +307,60 @@ static void test_fit_recovers(void **state) {
   dt_doc_free(doc);
   remove("test_fit_fitted.yaml");
   remove("test_fit_rec.csv");
+}
+
+/* A parameter the record does not resolve: a spline clearance whose load
+ * never reaches the second tooth (penetration < alpha backlash) makes the
+ * spacing error alpha invisible, on both sides of its value, while the
+ * backlash is resolved; a local covariance cannot tell (the first tooth's
+ * kink), the determination check must. */
+static void test_determination_flat(void **state) {
+  (void)state;
+  const char *y =
+      "model: one_tooth\n"
+      "inertias:\n"
+      "  motor: {J: 0.01}\n"
+      "  hub:   {J: 1.0e-3}\n"
+      "  load:  {J: 0.05}\n"
+      "elements:\n"
+      "  sh:   {type: shaft, from: motor, to: hub, k: 2.0e3, c: 0.5}\n"
+      "  sp:   {type: spline, from: hub, to: load, teeth: 20, k_tooth: 2.0e4, c: 0.5, G: exact,\n"
+      "         backlash: 1.0e-3, spacing_errors: {pattern: linear, alpha: 0.8}}\n"
+      "  drag: {type: damper, from: load, to: ground, c: 0.1}\n"
+      "loads:\n"
+      "  - {on: motor, torque: {mean: 2.0, harmonics: [{freq: 30.0, amp: 4.0, phase: 0.0}]}}\n"
+      "sensors:\n"
+      "  motor_speed: {quantity: speed, of: motor}\n"
+      "  sp_torque:   {quantity: torque, of: sp}\n"
+      "simulation: {t_end: 0.6, dt_out: 5.0e-4, rtol: 1.0e-8, atol: 1.0e-10}\n"
+      "initial: {speed: 20.0}\n";
+  dtDoc *doc = parse_yaml(y);
+  const double sig[2] = {0.002, 0.01};
+  write_recording(doc, "test_fit_det.csv", sig, 0.1);
+  dtModel *m = compile_doc(doc);
+  dtError err;
+  dt_error_clear(&err);
+  dtRecording *rec = dt_recording_load("test_fit_det.csv", m, doc, 20, &err);
+  assert_non_null(rec);
+  dtFitParam par[2];
+  assert_int_equal(dt_fit_param_init(&par[0], "sp.backlash", 1.0e-3, NULL, NULL, &err), 0);
+  assert_int_equal(dt_fit_param_init(&par[1], "sp.spacing_errors.alpha", 0.8, NULL, NULL, &err), 0);
+  const double th[2] = {1.0e-3, 0.8};
+  double *yh = malloc((size_t)rec->n * (size_t)rec->nch * sizeof *yh);
+  assert_non_null(yh);
+  dtSimJob j = {.doc = doc, .np = 2, .par = par, .theta = th, .rec = rec, .nrows = rec->n, .yhat = yh};
+  assert_int_equal(dt_sim_jobs(&j, 1, 1), 0);
+  double chi2 = dt_fit_chi2(rec, yh, 0, rec->n, NULL, NULL);
+  double dc[4];
+  assert_int_equal(dt_fit_determination(doc, rec, 2, par, th, 2, 0, rec->n, 0.1, 0.15, chi2, NULL, 2, dc), 4);
+  print_message("backlash: %.3g / %.3g, alpha: %.3g / %.3g\n", dc[0], dc[1], dc[2], dc[3]);
+  assert_true(dc[0] > 100 && dc[1] > 100);           /* the backlash is resolved */
+  assert_true(fabs(dc[2]) < 1e-3 && fabs(dc[3]) < 1e-3); /* alpha: flat on both sides */
+  free(yh);
+  dt_recording_free(rec);
+  dt_model_free(m);
+  dt_doc_free(doc);
+  remove("test_fit_det.csv");
 }
 
 /* Parallel simulation jobs give the same answer as serial ones. */
@@ -459,7 +526,7 @@ int main(void) {
       cmocka_unit_test(test_noise_quantised),  cmocka_unit_test(test_stats_helpers),
       cmocka_unit_test(test_transforms),       cmocka_unit_test(test_fit_recovers),
       cmocka_unit_test(test_jobs_parallel),    cmocka_unit_test(test_sim_pool),
-      cmocka_unit_test(test_bad_recordings),
+      cmocka_unit_test(test_bad_recordings),   cmocka_unit_test(test_determination_flat),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
