@@ -6,45 +6,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-static void swapd(double *a, double *b) {
-  double t = *a;
-  *a = *b;
-  *b = t;
-}
+#include <gsl/gsl_cdf.h>
+#include <gsl/gsl_fft_real.h>
+#include <gsl/gsl_statistics_double.h>
 
-/* k-th smallest (0-based) by quickselect (v reordered). */
-static double select_k(double *v, long n, long k) {
-  long lo = 0, hi = n - 1;
-  while (hi > lo) {
-    /* median of three as pivot */
-    long mid = lo + (hi - lo) / 2;
-    if (v[mid] < v[lo]) swapd(&v[mid], &v[lo]);
-    if (v[hi] < v[lo]) swapd(&v[hi], &v[lo]);
-    if (v[hi] < v[mid]) swapd(&v[hi], &v[mid]);
-    double piv = v[mid];
-    long i = lo, j = hi;
-    while (i <= j) {
-      while (v[i] < piv) i++;
-      while (v[j] > piv) j--;
-      if (i <= j) {
-        swapd(&v[i], &v[j]);
-        i++;
-        j--;
-      }
-    }
-    if (k <= j) hi = j;
-    else if (k >= i) lo = i;
-    else return v[k];
-  }
-  return v[k];
-}
+/* k-th smallest (0-based; v reordered): GSL's quickselect. */
+static double select_k(double *v, long n, long k) { return gsl_stats_select(v, 1, (size_t)n, (size_t)k); }
 
-double dt_median(double *v, long n) {
-  if (n <= 0) return 0;
-  if (n % 2) return select_k(v, n, n / 2);
-  double a = select_k(v, n, n / 2), b = select_k(v, n / 2, n / 2 - 1);
-  return 0.5 * (a + b);
-}
+double dt_median(double *v, long n) { return n > 0 ? gsl_stats_median(v, 1, (size_t)n) : 0; }
 
 /* Values on a grid: the smallest clearly non-zero first difference q0 and
  * (almost) every value a multiple of q0 away from the first.  Differences
@@ -138,11 +107,8 @@ double dt_noise_sigma(const double *x, long n, long stride, double *qstep) {
 }
 
 double dt_chi2_sf(double q, int k) {
-  if (k <= 0) return 1;
-  if (!(q > 0)) return 1;
-  double v = 2.0 / (9.0 * k);
-  double z = (cbrt(q / k) - (1 - v)) / sqrt(v);
-  return 0.5 * erfc(z / sqrt(2.0));
+  if (k <= 0 || !(q > 0)) return 1;
+  return gsl_cdf_chisq_Q(q, (double)k);
 }
 
 double dt_ljung_box(const double *x, long n, int L, double *pvalue) {
@@ -166,49 +132,18 @@ double dt_ljung_box(const double *x, long n, int L, double *pvalue) {
   return Q;
 }
 
-void dt_fft(double *re, double *im, long n, int inverse) {
-  for (long i = 1, j = 0; i < n; i++) {
-    long bit = n >> 1;
-    for (; j & bit; bit >>= 1) j ^= bit;
-    j ^= bit;
-    if (i < j) {
-      swapd(&re[i], &re[j]);
-      swapd(&im[i], &im[j]);
-    }
-  }
-  for (long len = 2; len <= n; len <<= 1) {
-    double ang = 2 * M_PI / (double)len * (inverse ? 1 : -1);
-    double wr = cos(ang), wi = sin(ang);
-    for (long i = 0; i < n; i += len) {
-      double cr = 1, ci = 0;
-      for (long j = 0; j < len / 2; j++) {
-        long a = i + j, b = i + j + len / 2;
-        double ur = re[a], ui = im[a];
-        double vr = re[b] * cr - im[b] * ci, vi = re[b] * ci + im[b] * cr;
-        re[a] = ur + vr;
-        im[a] = ui + vi;
-        re[b] = ur - vr;
-        im[b] = ui - vi;
-        double nr = cr * wr - ci * wi;
-        ci = cr * wi + ci * wr;
-        cr = nr;
-      }
-    }
-  }
-}
-
 long dt_psd_welch(const double *x, long n, double dt, long maxseg, double **f, double **p) {
   *f = *p = NULL;
   long seg = 16;
   while (seg * 2 <= maxseg && seg * 2 <= n / 2) seg *= 2;
   if (n < 32 || !(dt > 0)) return 0;
   long nf = seg / 2 + 1, step = seg / 2;
-  double *re = malloc((size_t)seg * sizeof *re), *im = malloc((size_t)seg * sizeof *im);
+  double *re = malloc((size_t)seg * sizeof *re);
   double *w = malloc((size_t)seg * sizeof *w);
   *f = calloc((size_t)nf, sizeof **f);
   *p = calloc((size_t)nf, sizeof **p);
-  if (!re || !im || !w || !*f || !*p) {
-    free(re); free(im); free(w); free(*f); free(*p);
+  if (!re || !w || !*f || !*p) {
+    free(re); free(w); free(*f); free(*p);
     *f = *p = NULL;
     return 0;
   }
@@ -222,12 +157,13 @@ long dt_psd_welch(const double *x, long n, double dt, long maxseg, double **f, d
     double mean = 0;
     for (long i = 0; i < seg; i++) mean += x[s0 + i];
     mean /= (double)seg;
-    for (long i = 0; i < seg; i++) {
-      re[i] = (x[s0 + i] - mean) * w[i];
-      im[i] = 0;
-    }
-    dt_fft(re, im, seg, 0);
-    for (long k = 0; k < nf; k++) (*p)[k] += re[k] * re[k] + im[k] * im[k];
+    for (long i = 0; i < seg; i++) re[i] = (x[s0 + i] - mean) * w[i];
+    /* GSL's real radix-2 FFT, in place, half-complex: re[k] and re[seg-k]
+     * are the real and imaginary parts of bin k (0 < k < seg/2) */
+    gsl_fft_real_radix2_transform(re, 1, (size_t)seg);
+    (*p)[0] += re[0] * re[0];
+    for (long k = 1; k < seg / 2; k++) (*p)[k] += re[k] * re[k] + re[seg - k] * re[seg - k];
+    (*p)[seg / 2] += re[seg / 2] * re[seg / 2];
     nseg++;
   }
   double fs = 1.0 / dt;
@@ -237,7 +173,6 @@ long dt_psd_welch(const double *x, long n, double dt, long maxseg, double **f, d
     (*f)[k] = (double)k * fs / (double)seg;
   }
   free(re);
-  free(im);
   free(w);
   return nf;
 }

@@ -37,12 +37,8 @@ double dt_median(double *v, long n);
 
 /* Ljung-Box statistic of x (mean removed) over lags 1..L, and its p-value. */
 double dt_ljung_box(const double *x, long n, int L, double *pvalue);
-/* Upper tail of chi-square with k degrees of freedom at q (Wilson-Hilferty). */
+/* Upper tail of chi-square with k degrees of freedom at q (GSL). */
 double dt_chi2_sf(double q, int k);
-
-/* In-place radix-2 complex FFT of length n (a power of two); inverse != 0
- * for the inverse transform (unscaled). */
-void dt_fft(double *re, double *im, long n, int inverse);
 
 /* Welch PSD of x (n samples at sampling interval dt).  Segment length is the
  * largest power of two <= min(maxseg, n/2) (at least 16).  Returns the

@@ -157,11 +157,25 @@ static void test_stats_helpers(void **state) {
   /* chi-square tail: median of chi2(20) is about 19.34 */
   assert_true(fabs(dt_chi2_sf(19.337, 20) - 0.5) < 0.01);
   assert_true(dt_chi2_sf(50, 20) < 0.001);
-  /* FFT of a pure tone */
-  double re[64], im[64];
-  for (int i = 0; i < 64; i++) { re[i] = cos(2 * M_PI * 5 * i / 64.0); im[i] = 0; }
-  dt_fft(re, im, 64, 0);
-  assert_true(fabs(re[5] - 32) < 1e-9 && fabs(re[59] - 32) < 1e-9 && fabs(re[4]) < 1e-9);
+  /* Welch PSD of a pure tone (on a bin): all of its power A^2/2 in the bins
+   * around it (Hann: within one bin), at the right frequency */
+  {
+    double tone[4096], *ft, *pt;
+    for (int i = 0; i < 4096; i++) tone[i] = 2.0 * cos(2 * M_PI * 125.0 * i * 1e-3);
+    long nt = dt_psd_welch(tone, 4096, 1e-3, 512, &ft, &pt);
+    assert_int_equal(nt, 257);
+    double pw = 0, df = ft[1] - ft[0];
+    long kmax = 0;
+    for (long k = 0; k < nt; k++) {
+      if (pt[k] > pt[kmax]) kmax = k;
+      if (fabs(ft[k] - 125.0) <= 2 * df) pw += pt[k] * df;
+    }
+    assert_true(fabs(ft[kmax] - 125.0) < 1e-9);
+    /* a density (Parseval): the bins around it integrate to A^2/2 = 2 */
+    assert_true(fabs(pw / 2.0 - 1) < 1e-9);
+    free(ft);
+    free(pt);
+  }
   /* Welch PSD of white noise: level 2 sigma^2 / fs */
   const long n = 16384;
   double *x = malloc((size_t)n * sizeof *x);
