@@ -239,6 +239,8 @@ static void nominal_free(dtDiagNominal *nm) {
   free(nm->ename); free(nm->etype); free(nm->T); free(nm->rel); free(nm->wrel);
   free(nm->peak_f);
   free(nm->peak_unexplained);
+  free(nm->mesh_z);
+  free(nm->mesh_zpow);
   memset(nm, 0, sizeof *nm);
 }
 
@@ -692,6 +694,81 @@ static void state_evidence(Diag *D) {
   }
   free(res);
   free(e);
+}
+
+/* Mesh orders.  A mesh whose model gives no tooth count (teeth_from is
+ * optional without a stiffness variation) may still vary its stiffness at
+ * z times its `from` shaft's angle.  Order scan: for z = 4 .. 400 the power
+ * of each channel's weighted residual r along that shaft's (nominal) angle q,
+ * P_c(z) = |sum_i r_ci exp(i z q_i)|^2 / sum_i r_ci^2 x 2 (chance level 1
+ * for white noise, exponentially distributed), tracks the mesh frequency
+ * through speed fluctuations that smear a spectral line into sidebands.  The
+ * best z counts when its power (the largest over the channels) exceeds 25
+ * (the chance maximum over 400 orders is about ln 400 = 6). */
+#define MESH_ZMIN 4
+#define MESH_ZMAX 400
+static void mesh_orders(Diag *D) {
+  dtDiagNominal *nm = &D->nom;
+  nm->mesh_z = calloc((size_t)nm->nelem + 1, sizeof *nm->mesh_z);
+  nm->mesh_zpow = calloc((size_t)nm->nelem + 1, sizeof *nm->mesh_zpow);
+  const dtRecording *r = D->rec;
+  long n = D->n;
+  double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res);
+  double *cr = malloc((size_t)n * sizeof *cr), *ci = malloc((size_t)n * sizeof *ci);
+  double *sr = malloc((size_t)n * sizeof *sr), *si = malloc((size_t)n * sizeof *si);
+  const dtNode *els = dt_node_get(D->base->root, "elements");
+  if (!nm->mesh_z || !nm->mesh_zpow || !res || !cr || !ci || !sr || !si || !els) goto done;
+  dt_fit_chi2(r, D->yhat_nom, 0, n, res, NULL);
+  for (int k = 0; k < nm->nelem; k++) {
+    if (strcmp(nm->etype[k], "gear_mesh")) continue;
+    const dtNode *en = dt_node_get(els, nm->ename[k]);
+    const dtNode *fr = en ? dt_node_get(en, "from") : NULL;
+    if (!en || dt_node_get(en, "teeth_from") || !fr || fr->kind != DT_NODE_SCALAR) continue;
+    const double *q = NULL;
+    for (int i = 0; i < nm->ninertia; i++)
+      if (strcmp(nm->iname[i], fr->str) == 0) q = nm->q[i];
+    if (!q) continue;
+    /* exp(i z q) by recurrence from exp(i q) (renormalised every order) */
+    for (long i = 0; i < n; i++) {
+      sr[i] = cos(q[i]);
+      si[i] = sin(q[i]);
+      cr[i] = cos(MESH_ZMIN * q[i]);
+      ci[i] = sin(MESH_ZMIN * q[i]);
+    }
+    double best = 0;
+    long bz = 0;
+    for (long z = MESH_ZMIN; z <= MESH_ZMAX; z++) {
+      for (int c = 0; c < r->nch; c++) {
+        const double *x = res + (size_t)c * (size_t)n;
+        double a = 0, b = 0, e = 0;
+        for (long i = 0; i < n; i++) {
+          a += x[i] * cr[i];
+          b += x[i] * ci[i];
+          e += x[i] * x[i];
+        }
+        double pw = e > 0 ? 2.0 * (a * a + b * b) / e : 0;
+        if (pw > best) { best = pw; bz = z; }
+      }
+      for (long i = 0; i < n; i++) {
+        double re = cr[i] * sr[i] - ci[i] * si[i], im = cr[i] * si[i] + ci[i] * sr[i];
+        double g = 1.0 / sqrt(re * re + im * im);
+        cr[i] = re * g;
+        ci[i] = im * g;
+      }
+    }
+    if (best > 25) {
+      nm->mesh_z[k] = bz;
+      nm->mesh_zpow[k] = best;
+      LOG(D, "%s has no teeth_from: the residual's strongest order on %s is %ld (%.0f x chance)\n", nm->ename[k],
+          fr->str, bz, best);
+    }
+  }
+done:
+  free(res);
+  free(cr);
+  free(ci);
+  free(sr);
+  free(si);
 }
 
 /* ------------------------------------------------------------ screening */
@@ -2053,6 +2130,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   spectral_peaks(D);
   time_windows(D);
   state_evidence(D);
+  mesh_orders(D);
   if (!D->noise_only) {
     int nh = dt_diag_candidates(&D->nom, &D->hyp, err);
     if (nh < 0) { rc = -nh; goto done; }

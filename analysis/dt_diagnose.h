@@ -20,7 +20,11 @@
  *    screening scores below, per element and channel).
  * 4. Hypotheses: a catalogue of (place, effect) candidates generated from
  *    the model tree: spline_clearance (every spline), mesh_backlash and
- *    mesh_stiffness_variation (meshes without them), coulomb_friction (to
+ *    mesh_stiffness_variation (meshes without them; a mesh without
+ *    teeth_from gets the order z at which the residual, projected on
+ *    exp(i z angle) of its pinion for z = 4 .. 400, has the most power, if
+ *    that is well above chance: an order scan that follows the speed, so a
+ *    mesh line smeared by speed fluctuations still counts), coulomb_friction (to
  *    ground at one inertia of every rigid body, across every shaft, spline
  *    and damper), missing_compliance (rigid splines), excitation_harmonic
  *    (every load, at the residual's strongest unexplained spectral peaks) and
@@ -185,6 +189,9 @@ typedef struct dtDiagNominal {
   int *peak_unexplained;      /* 1: not a multiple of a known frequency */
   int npeak;
   double df;                  /* frequency resolution 1/T of the fit window */
+  long *mesh_z;               /* per element: a mesh without teeth_from, the order z on its `from`
+                                 shaft at which the residual has most power (0: none / given) */
+  double *mesh_zpow;          /* that power / chance level */
 } dtDiagNominal;
 
 /* Build the candidate list (hypotheses with augmented docs and probes) from

@@ -318,10 +318,13 @@ static int add_mesh(HypList *L, const dtDiagNominal *nom, const char *name, dtNo
       snprintf(h->label, sizeof h->label, "mesh_backlash at %s", name);
     }
   }
-  if (tz && !(amp0 > 0)) {
+  /* without teeth_from: the mesh order the residual shows (dt_diagnose.c) */
+  long z_spec = !tz && ti >= 0 && nom->mesh_z ? nom->mesh_z[ti] : 0;
+  if ((tz || z_spec > 0) && !(amp0 > 0)) {
     dtHypothesis *h = push(L, nom, DT_FX_MESH_STIFFNESS, name);
     if (!h) return -1;
     dtNode *e = elem_node(h->doc, name);
+    if (!tz && nset(e, "teeth_from", (double)z_spec)) return -1;
     dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
     if (!sm || dt_node_map_set(e, "stiffness_variation", sm)) { dt_node_free(sm); return -1; }
     char pa[300], pp[300];
@@ -335,7 +338,12 @@ static int add_mesh(HypList *L, const dtDiagNominal *nom, const char *name, dtNo
       set_probe(h, 1, 1, M_PI / 2);
       h->probe_mode = 1;
       h->init_kind = IK_PHASOR;
-      snprintf(h->label, sizeof h->label, "mesh_stiffness_variation at %s (amplitude, phase)", name);
+      if (tz)
+        snprintf(h->label, sizeof h->label, "mesh_stiffness_variation at %s (amplitude, phase)", name);
+      else
+        snprintf(h->label, sizeof h->label,
+                 "mesh_stiffness_variation at %s (amplitude, phase; teeth_from %ld: the residual's mesh order)", name,
+                 z_spec);
     }
   }
   return add_recalibrate(L, nom, name, "gear_mesh");

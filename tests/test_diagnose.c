@@ -4,7 +4,8 @@
  * recording comes from G: exact with backlash and spacing errors, plus
  * deterministic pseudo-noise at 1 % of each channel's fluctuation) must be
  * found with its parameters, validated, and written as a runnable augmented
- * model with the report plots; a noise-only recording must give `none`;
+ * model with the report plots; a mesh stiffness variation on a mesh without
+ * a tooth count (found from the residual's mesh order); a noise-only recording must give `none`;
  * bad recordings and a model that cannot be simulated are refused with
  * the right error codes. */
 #include <setjmp.h>
@@ -256,6 +257,81 @@ static void test_clearance_found(void **state) {
   remove("tdiag_rec.csv");
 }
 
+/* A mesh stiffness variation on a mesh whose model gives no tooth count
+ * (teeth_from is optional without a variation): the tooth count comes from
+ * the residual's order scan along the pinion's angle, and the amplitude and
+ * phase are fitted. */
+static const char *mesh_yaml =
+    "model: tiny_mesh\n"
+    "inertias:\n"
+    "  motor:  {J: 0.02}\n"
+    "  pinion: {J: 0.002}\n"
+    "  gear:   {J: 0.01}\n"
+    "  load:   {J: 0.1}\n"
+    "elements:\n"
+    "  sh1:  {type: shaft, from: motor, to: pinion, k: 2.0e3, c: 0.5}\n"
+    "  m:    {type: gear_mesh, from: pinion, to: gear, r_from: 0.02, r_to: 0.04, k: 2.0e6, c: 20.0}\n"
+    "  sh2:  {type: shaft, from: gear, to: load, k: 4.0e3, c: 0.5}\n"
+    "  drag: {type: damper, from: load, to: ground, c: 0.5}\n"
+    "loads:\n"
+    "  - {on: motor, torque: {mean: 10.0, harmonics: [{freq: 7.0, amp: 4.0, phase: 0.0}]}}\n"
+    "sensors:\n"
+    "  motor_speed: {quantity: speed, of: motor}\n"
+    "  load_speed:  {quantity: speed, of: load}\n"
+    "  sh2_torque:  {quantity: torque, of: sh2}\n"
+    "simulation: {t_end: 2.0, dt_out: 1.0e-3, rtol: 1.0e-7, atol: 1.0e-9}\n"
+    "initial: {speed: 80.0}\n";
+
+static void test_mesh_teeth_from_orders(void **state) {
+  (void)state;
+  write_text("tdiag_mesh.yaml", mesh_yaml);
+  {
+    const char *from = "c: 20.0}", *to = "c: 20.0, teeth_from: 20, stiffness_variation: {amplitude: 0.08, phase: 0.7}}";
+    const char *at = strstr(mesh_yaml, from);
+    assert_non_null(at);
+    char *truth = malloc(strlen(mesh_yaml) + strlen(to) + 1);
+    assert_non_null(truth);
+    sprintf(truth, "%.*s%s%s", (int)(at - mesh_yaml), mesh_yaml, to, at + strlen(from));
+    write_text("tdiag_mesh_truth.yaml", truth);
+    free(truth);
+  }
+  make_recording("tdiag_mesh_truth.yaml", "tdiag_mesh_rec.csv", 0.3, 0.01);
+  dtError err;
+  int rc = run_diagnose("tdiag_mesh.yaml", "tdiag_mesh_rec.csv", "tdiag_mesh.json", NULL, &err);
+  if (rc) {
+    char buf[2048];
+    fail_msg("diagnose failed: %s", dt_error_format(&err, buf, sizeof buf));
+  }
+  cJSON *j = read_json("tdiag_mesh.json");
+  cJSON *v = cJSON_GetObjectItem(j, "verdict");
+  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "mesh_stiffness_variation");
+  assert_string_equal(cJSON_GetObjectItem(v, "element")->valuestring, "m");
+  cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
+  cJSON *p = cJSON_GetObjectItem(h0, "params");
+  double amp = cJSON_GetObjectItem(p, "amplitude")->valuedouble, ph = cJSON_GetObjectItem(p, "phase")->valuedouble;
+  print_message("%s: amplitude %.4g (true 0.08), phase %.4g (true 0.7)\n",
+                cJSON_GetObjectItem(h0, "label")->valuestring, amp, ph);
+  assert_non_null(strstr(cJSON_GetObjectItem(h0, "label")->valuestring, "teeth_from 20"));
+  assert_true(fabs(amp / 0.08 - 1) < 0.15);
+  assert_true(fabs(remainder(ph - 0.7, 2 * M_PI)) < 0.15);
+  /* the augmented model carries the tooth count and runs */
+  const char *aug = cJSON_GetObjectItem(j, "augmented_model")->valuestring;
+  dtDoc *ad = load_doc(aug);
+  double z;
+  assert_int_equal(dt_doc_get_number(ad, "m.teeth_from", &z, &err), 0);
+  assert_true(z == 20);
+  dt_doc_free(ad);
+  dtModel *am = dt_model_load(aug, NULL, 0, &err);
+  assert_non_null(am);
+  dt_model_free(am);
+  remove(aug);
+  cJSON_Delete(j);
+  remove("tdiag_mesh.json");
+  remove("tdiag_mesh.yaml");
+  remove("tdiag_mesh_truth.yaml");
+  remove("tdiag_mesh_rec.csv");
+}
+
 static void test_noise_only(void **state) {
   (void)state;
   write_text("tdiag_nominal.yaml", nominal_yaml);
@@ -310,6 +386,7 @@ static void test_refusals(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_clearance_found),
+      cmocka_unit_test(test_mesh_teeth_from_orders),
       cmocka_unit_test(test_noise_only),
       cmocka_unit_test(test_refusals),
   };
