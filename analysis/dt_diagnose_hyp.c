@@ -192,6 +192,37 @@ static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *nam
   return 0;
 }
 
+/* The softest torsional stiffness of the shafts and compliant splines next
+ * to element `self` (sharing its `from` or `to` inertia); 0: none. */
+static double neighbour_stiffness(const dtDiagNominal *nom, const char *self, const char *from, const char *to) {
+  const dtNode *els = dt_node_get(nom->doc->root, "elements");
+  double kmin = 0;
+  for (size_t i = 0; els && els->kind == DT_NODE_MAP && i < els->n; i++) {
+    const char *nm = els->keys[i]->str, *type = sget(els->items[i], "type");
+    const char *f = sget(els->items[i], "from"), *t = sget(els->items[i], "to"), *G = sget(els->items[i], "G");
+    if (!type || strcmp(nm, self) == 0) continue;
+    int touches = 0;
+    for (int q = 0; q < 2; q++) {
+      const char *x = q ? to : from;
+      if (x && strcmp(x, "ground") && ((f && strcmp(f, x) == 0) || (t && strcmp(t, x) == 0))) touches = 1;
+    }
+    if (!touches) continue;
+    char p[300];
+    double k = 0;
+    if (strcmp(type, "shaft") == 0) {
+      snprintf(p, sizeof p, "%s.k", nm);
+      k = num_at((dtDoc *)nom->doc, p, 0);
+    } else if (strcmp(type, "spline") == 0 && !(G && strcmp(G, "rigid") == 0)) {
+      snprintf(p, sizeof p, "%s.k_tooth", nm);
+      k = num_at((dtDoc *)nom->doc, p, 0);
+      snprintf(p, sizeof p, "%s.teeth", nm);
+      k *= num_at((dtDoc *)nom->doc, p, 0);
+    }
+    if (k > 0 && (kmin == 0 || k < kmin)) kmin = k;
+  }
+  return kmin;
+}
+
 static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dtNode *e0) {
   const char *G = sget(e0, "G");
   if (!G) G = "exact";
@@ -278,6 +309,12 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
       set_probe(h, 0, 0, 4 * kt);
       set_probe(h, 1, 0, kt);
       set_probe(h, 2, 0, kt / 4);
+      /* and where the joint is 10 x stiffer than its softest neighbour, when
+       * the model's k_tooth (a rigid joint's is often a placeholder) is far
+       * from that: a compliance hidden in the record is of that order */
+      double knb = neighbour_stiffness(nom, name, sget(e0, "from"), sget(e0, "to"));
+      double kp = knb > 0 && teeth > 0 ? 10 * knb / teeth : 0;
+      if (kp > 0 && (kp > 16 * kt || kp < kt / 16)) set_probe(h, 3, 0, kp);
       h->probe_mode = 0;
       h->init_kind = IK_INV;
       snprintf(h->label, sizeof h->label, "missing_compliance at %s (G rigid -> linear, k = teeth x k_tooth)", name);
