@@ -28,7 +28,7 @@
  *    ground at one inertia of every rigid body, across every shaft, spline
  *    and damper), missing_compliance (rigid splines), excitation_harmonic
  *    (every load, at the residual's strongest unexplained spectral peaks) and
- *    recalibrate (each existing c, k, k_tooth, friction torque).
+ *    recalibrate (each existing c, k, k_tooth, friction torque, inertia J).
  *    Screening (a score test) on the first 20 % of the fit window: each
  *    candidate is simulated at one to four probe values (kinks: a ladder of
  *    decades around the element's elastic motion); the change of the

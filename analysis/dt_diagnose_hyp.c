@@ -164,12 +164,13 @@ static void set_probe(dtHypothesis *h, int k, int j, double v) {
   if (k + 1 > h->nprobe) h->nprobe = k + 1;
 }
 
-/* Recalibration of the existing c/k-type parameters of element name. */
+/* Recalibration of the existing c/k-type parameters of element name (type
+ * "inertia": the inertia's J). */
 static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *name, const char *type) {
   static const struct { const char *type, *keys[3]; } tab[] = {
       {"shaft", {"c", "k", NULL}},       {"damper", {"c", NULL, NULL}},
       {"spline", {"c", "k_tooth", NULL}}, {"gear_mesh", {"c", "k", NULL}},
-      {"friction", {"torque", NULL, NULL}},
+      {"friction", {"torque", NULL, NULL}}, {"inertia", {"J", NULL, NULL}},
   };
   const char *const *keys = NULL;
   for (size_t i = 0; i < sizeof tab / sizeof tab[0]; i++)
@@ -516,6 +517,9 @@ int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *er
       rc = add_friction(&L, nom, name, from, to, ts);
     }
   }
+  /* recalibration of every inertia */
+  for (size_t i = 0; !rc && ins && ins->kind == DT_NODE_MAP && i < ins->n; i++)
+    rc = add_recalibrate(&L, nom, ins->keys[i]->str, "inertia");
   /* friction to ground at every inertia without one (one per rigid body:
    * inertias joined rigidly feel the same friction torque) */
   for (size_t i = 0; !rc && ins && ins->kind == DT_NODE_MAP && i < ins->n; i++) {

@@ -5,7 +5,8 @@
  * deterministic pseudo-noise at 1 % of each channel's fluctuation) must be
  * found with its parameters, validated, and written as a runnable augmented
  * model with the report plots; a mesh stiffness variation on a mesh without
- * a tooth count (found from the residual's mesh order); a noise-only recording must give `none`;
+ * a tooth count (found from the residual's mesh order); an inertia off by
+ * 30 % (recalibrate J); a noise-only recording must give `none`;
  * bad recordings and a model that cannot be simulated are refused with
  * the right error codes. */
 #include <setjmp.h>
@@ -332,6 +333,44 @@ static void test_mesh_teeth_from_orders(void **state) {
   remove("tdiag_mesh_rec.csv");
 }
 
+/* An inertia off by 30 % is a recalibration of that inertia's J, not new
+ * physics. */
+static void test_recalibrate_inertia(void **state) {
+  (void)state;
+  write_text("tdiag_j.yaml", mesh_yaml);
+  {
+    const char *from = "gear:   {J: 0.01}", *to = "gear:   {J: 0.013}";
+    const char *at = strstr(mesh_yaml, from);
+    assert_non_null(at);
+    char *truth = malloc(strlen(mesh_yaml) + strlen(to) + 1);
+    assert_non_null(truth);
+    sprintf(truth, "%.*s%s%s", (int)(at - mesh_yaml), mesh_yaml, to, at + strlen(from));
+    write_text("tdiag_j_truth.yaml", truth);
+    free(truth);
+  }
+  make_recording("tdiag_j_truth.yaml", "tdiag_j_rec.csv", 0.3, 0.01);
+  dtError err;
+  int rc = run_diagnose("tdiag_j.yaml", "tdiag_j_rec.csv", "tdiag_j.json", NULL, &err);
+  if (rc) {
+    char buf[2048];
+    fail_msg("diagnose failed: %s", dt_error_format(&err, buf, sizeof buf));
+  }
+  cJSON *j = read_json("tdiag_j.json");
+  cJSON *v = cJSON_GetObjectItem(j, "verdict");
+  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "recalibrate");
+  assert_string_equal(cJSON_GetObjectItem(v, "element")->valuestring, "gear");
+  cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
+  double J = cJSON_GetObjectItem(cJSON_GetObjectItem(h0, "params"), "J")->valuedouble;
+  print_message("gear J %.5g (true 0.013)\n", J);
+  assert_true(fabs(J / 0.013 - 1) < 0.05);
+  remove(cJSON_GetObjectItem(j, "augmented_model")->valuestring);
+  cJSON_Delete(j);
+  remove("tdiag_j.json");
+  remove("tdiag_j.yaml");
+  remove("tdiag_j_truth.yaml");
+  remove("tdiag_j_rec.csv");
+}
+
 static void test_noise_only(void **state) {
   (void)state;
   write_text("tdiag_nominal.yaml", nominal_yaml);
@@ -387,6 +426,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_clearance_found),
       cmocka_unit_test(test_mesh_teeth_from_orders),
+      cmocka_unit_test(test_recalibrate_inertia),
       cmocka_unit_test(test_noise_only),
       cmocka_unit_test(test_refusals),
   };
