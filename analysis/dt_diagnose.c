@@ -781,7 +781,10 @@ static int effect_priority(const dtHypothesis *h) {
     case DT_FX_MESH_BACKLASH:
     case DT_FX_MESH_STIFFNESS: return 0;
     case DT_FX_HARMONIC: return 1;
-    case DT_FX_RECALIBRATE: return strcmp(h->key[0], "c") == 0 || strcmp(h->key[0], "torque") == 0 ? 1 : 2;
+    case DT_FX_RECALIBRATE:
+      /* an inertia's J last: usually known better than damping or stiffness */
+      if (strcmp(h->key[0], "J") == 0) return 4;
+      return strcmp(h->key[0], "c") == 0 || strcmp(h->key[0], "torque") == 0 ? 1 : 2;
     case DT_FX_FRICTION: return strstr(h->label, "to ground") ? 1 : 3;
     default: return 4;
   }
