@@ -214,5 +214,24 @@ noise 12 0.014 0.016 0.075 <tiny_nom.csv | awk -F, 'NR == 1 || $1 >= 0.3' >tiny_
   report diagnose_bad_input "$p"
 }
 
+# the same bad recordings given to diagnose: exit 2, the message, no JSON, no
+# augmented model
+diag_bad_case() { # name, csv file, expected message part
+  local p=""
+  rm -rf dbad && mkdir dbad
+  "$dtsim" diagnose data/small.yaml --data "$2" --json dbad/d.json >/dev/null 2>dbad/err
+  local rc=$?
+  [ "$rc" -eq 2 ] || p+=" exit status $rc (expected 2);"
+  grep -qi -- "$3" dbad/err || p+=" message '$(head -c 200 dbad/err)' lacks '$3';"
+  grep -q -- "$2" dbad/err || p+=" message does not name the file $2;"
+  [ ! -e dbad/d.json ] || p+=" a JSON was written;"
+  [ -z "$(ls dbad | grep -v '^err$')" ] && [ ! -e data/small.diagnosed.yaml ] || p+=" an output was written;"
+  report "$1" "$p"
+}
+diag_bad_case diagnose_bad_columns bad_columns.csv "no column of the recording matches"
+diag_bad_case diagnose_nonmonotonic_time bad_time.csv "not strictly increasing"
+diag_bad_case diagnose_nan bad_nan.csv "nan"
+diag_bad_case diagnose_too_short bad_short.csv "too short"
+
 echo "cli_fit: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
