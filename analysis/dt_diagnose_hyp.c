@@ -193,8 +193,9 @@ static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *nam
   return 0;
 }
 
-/* The softest torsional stiffness of the shafts and compliant splines next
- * to element `self` (sharing its `from` or `to` inertia); 0: none. */
+/* The softest torsional stiffness of the shafts, compliant splines and gear
+ * meshes (k r^2 on the shared wheel) next to element `self` (sharing its
+ * `from` or `to` inertia); 0: none. */
 static double neighbour_stiffness(const dtDiagNominal *nom, const char *self, const char *from, const char *to) {
   const dtNode *els = dt_node_get(nom->doc->root, "elements");
   double kmin = 0;
@@ -218,6 +219,13 @@ static double neighbour_stiffness(const dtDiagNominal *nom, const char *self, co
       k = num_at((dtDoc *)nom->doc, p, 0);
       snprintf(p, sizeof p, "%s.teeth", nm);
       k *= num_at((dtDoc *)nom->doc, p, 0);
+    } else if (strcmp(type, "gear_mesh") == 0) {
+      /* torsional at the shared wheel: k r^2 with that wheel's radius */
+      int on_from = (f && ((from && strcmp(f, from) == 0) || (to && strcmp(f, to) == 0)));
+      snprintf(p, sizeof p, "%s.%s", nm, on_from ? "r_from" : "r_to");
+      double r = num_at((dtDoc *)nom->doc, p, 0);
+      snprintf(p, sizeof p, "%s.k", nm);
+      k = num_at((dtDoc *)nom->doc, p, 0) * r * r;
     }
     if (k > 0 && (kmin == 0 || k < kmin)) kmin = k;
   }
@@ -309,13 +317,14 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
     } else {
       set_probe(h, 0, 0, 4 * kt);
       set_probe(h, 1, 0, kt);
-      set_probe(h, 2, 0, kt / 4);
-      /* and where the joint is 10 x stiffer than its softest neighbour, when
-       * the model's k_tooth (a rigid joint's is often a placeholder) is far
-       * from that: a compliance hidden in the record is of that order */
+      set_probe(h, 2, 0, kt / 5);
+      /* and where the joint is as stiff as its softest neighbour, when the
+       * model's k_tooth (a rigid joint's is often a placeholder) is far from
+       * that, else a decade further down: the probes must reach a compliance
+       * far softer than the model says */
       double knb = neighbour_stiffness(nom, name, sget(e0, "from"), sget(e0, "to"));
-      double kp = knb > 0 && teeth > 0 ? 10 * knb / teeth : 0;
-      if (kp > 0 && (kp > 16 * kt || kp < kt / 16)) set_probe(h, 3, 0, kp);
+      double kp = knb > 0 && teeth > 0 ? knb / teeth : 0;
+      set_probe(h, 3, 0, kp > 0 && (kp > 16 * kt || kp < kt / 16) ? kp : kt / 25);
       h->probe_mode = 0;
       h->init_kind = IK_INV;
       snprintf(h->label, sizeof h->label, "missing_compliance at %s (G rigid -> linear, k = teeth x k_tooth)", name);
