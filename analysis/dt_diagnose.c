@@ -2107,6 +2107,10 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     }
     goto done;
   }
+  /* noise levels from the nominal residual where that is smaller (signal
+   * content the model explains no longer inflates them) */
+  dt_recording_refine_sigma(D->rec, D->yhat_nom, D->n, NULL);
+  if (D->val && D->uni) dt_recording_refine_sigma(D->val, D->yhat_val_nom, D->val->n, NULL);
   D->chi2_full_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n, NULL, NULL);
   D->chi2_fit_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_fit, NULL, NULL);
   D->chi2_s_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_s, NULL, NULL);
@@ -2125,6 +2129,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
       rc = j.rc;
       goto done;
     }
+    dt_recording_refine_sigma(D->val, D->yhat_val_nom, D->val->n, NULL);
     D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
   } else {
     D->chi2_val_nom = dt_fit_chi2(D->rec, D->yhat_nom, D->v0, D->v1, NULL, NULL);

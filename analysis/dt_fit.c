@@ -367,6 +367,22 @@ fail:
   return NULL;
 }
 
+void dt_recording_refine_sigma(dtRecording *r, const double *yhat, long n, double *before) {
+  if (!r || !yhat || n < 8 || n > r->n) return;
+  double *e = malloc((size_t)n * sizeof *e);
+  if (!e) return;
+  for (int c = 0; c < r->nch; c++) {
+    if (before) before[c] = r->sigma[c];
+    for (long i = 0; i < n; i++)
+      e[i] = r->y[(size_t)i * (size_t)r->nch + (size_t)c] - yhat[(size_t)i * (size_t)r->nch + (size_t)c];
+    double s = dt_noise_sigma(e, n, 1, NULL);
+    /* the quantiser's error is part of the noise however smooth the residual */
+    if (r->qstep[c] > 0) s = fmax(s, r->qstep[c] / sqrt(12.0));
+    if (s > 0 && s < r->sigma[c]) r->sigma[c] = s;
+  }
+  free(e);
+}
+
 /* ================================================================ parameters */
 
 static const char *last_key(const char *path) {

@@ -74,6 +74,13 @@ typedef struct dtRecording {
 dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc,
                                long min_rows, dtError *err);
 void dt_recording_free(dtRecording *r);
+/* Noise levels again, from the residual y - yhat of a model over the first n
+ * rows: most of a signal's high-frequency content (mesh harmonics, impacts)
+ * that inflates the estimate from the data alone is in the model too, so the
+ * residual's differences are closer to the noise.  Both estimates can only
+ * be inflated by signal, so each channel keeps the smaller (at least the
+ * quantiser's q/sqrt(12)).  before (may be NULL): the levels it had. */
+void dt_recording_refine_sigma(dtRecording *r, const double *yhat, long n, double *before);
 
 /* ------------------------------------------------------------ parameters */
 
