@@ -121,6 +121,43 @@ static void test_noise_with_signal(void **state) {
   free(x);
 }
 
+/* A signal with broadband high-frequency content (60 mesh-like lines over
+ * the upper 60 % of the band, as a speed-modulated mesh gives) inflates the
+ * estimate from the data alone; from the residual of a model that has them
+ * it is the noise again. */
+static void test_noise_refined(void **state) {
+  (void)state;
+  const long n = 8192;
+  const double dt = 2e-4, sigma = 0.002;
+  dtRecording r = {.n = n, .nch = 1};
+  double *sig = malloc((size_t)n * sizeof *sig), *y = malloc((size_t)n * sizeof *y);
+  double sg = 0, q = 0;
+  assert_non_null(sig);
+  assert_non_null(y);
+  for (long i = 0; i < n; i++) {
+    double t = (double)i * dt;
+    sig[i] = 80 + 0.5 * cos(2 * M_PI * 37 * t);
+    for (int k = 0; k < 60; k++) sig[i] += 0.0015 * cos(2 * M_PI * (1000.0 + 25.0 * k) * t + 0.7 * k * k);
+    y[i] = sig[i] + sigma * grand();
+  }
+  r.y = y;
+  r.sigma = &sg;
+  r.qstep = &q;
+  sg = dt_noise_sigma(y, n, 1, &q);
+  double before;
+  dt_recording_refine_sigma(&r, sig, n, &before);
+  print_message("noise %.4g: from the data %.4g, from the residual %.4g\n", sigma, before, sg);
+  assert_true(before > 1.5 * sigma);        /* the impacts inflate it */
+  assert_true(fabs(sg / sigma - 1) < 0.05); /* the residual's is the noise */
+  /* never raised: a worse model leaves the smaller estimate */
+  double keep = sg;
+  for (long i = 0; i < n; i++) sig[i] = 0;
+  dt_recording_refine_sigma(&r, sig, n, NULL);
+  assert_true(sg == keep);
+  free(sig);
+  free(y);
+}
+
 static void test_noise_quantised(void **state) {
   (void)state;
   const long n = 10000;
@@ -537,7 +574,7 @@ static void test_bad_recordings(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_noise_white),      cmocka_unit_test(test_noise_with_signal),
-      cmocka_unit_test(test_noise_quantised),  cmocka_unit_test(test_stats_helpers),
+      cmocka_unit_test(test_noise_quantised),  cmocka_unit_test(test_noise_refined),  cmocka_unit_test(test_stats_helpers),
       cmocka_unit_test(test_transforms),       cmocka_unit_test(test_fit_recovers),
       cmocka_unit_test(test_jobs_parallel),    cmocka_unit_test(test_sim_pool),
       cmocka_unit_test(test_bad_recordings),   cmocka_unit_test(test_determination_flat),
