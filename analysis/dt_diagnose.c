@@ -1078,9 +1078,15 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
   dt_sim_pool_run(D->pool, jobs, NG, threads_now(D));
   h->nsim += NG;
   h->nsim_grid += NG;
+  /* every point with its screening chi2: the grid, then the Gauss-Newton steps */
+  enum { MAXC = MAXG + 12 };
+  double ct[MAXC][DT_HYP_MAXP], cc[MAXC];
+  int nc = 0;
   double best = D->chi2_s_nom - h->score2, cg[MAXG];
   for (int q = 0; q < NG; q++) {
     cg[q] = (jobs[q].rc || !yh[q]) ? HUGE_VAL : dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
+    memcpy(ct[nc], theta[q], sizeof ct[nc]);
+    cc[nc++] = cg[q];
     if (cg[q] < best) {
       best = cg[q];
       memcpy(h->init, theta[q], sizeof h->init);
@@ -1156,6 +1162,10 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       for (int k = 0; k < nl + n3; k++) {
         if (j2[k].rc || !y2[k]) continue;
         double c = dt_fit_chi2(D->rec, y2[k], 0, D->n_s, NULL, NULL);
+        if (nc < MAXC) {
+          memcpy(ct[nc], th2[k], sizeof ct[nc]);
+          cc[nc++] = c;
+        }
         if (D->o.verbose && D->o.log)
           fprintf(D->o.log, "gn %s a=%g alpha=%g chi2=%g\n", h->label, th2[k][0], th2[k][1], c);
         if (c < best) {
@@ -1171,6 +1181,119 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
     free(r2);
   }
   for (int q = 0; q < NG; q++) free(yh[q]);
+  /* The screening window is short: a plateau (alpha so large that only the
+   * first tooth ever engages, where alpha has no gradient) or another
+   * alpha's valley can beat the true one there by less than the noise.  The
+   * best points of the three best distinct alphas (within 30 of the best:
+   * more is a real difference) are simulated on the fit window, five times
+   * longer, and the start is the best of them there. */
+  {
+    enum { K = 5 };
+    int pick[K], np_ = 0;
+    for (int r = 0; r < 3; r++) {
+      int bq = -1;
+      for (int q = 0; q < nc; q++) {
+        if (!isfinite(cc[q]) || cc[q] > best + 30) continue;
+        int dup = 0;
+        for (int u = 0; u < np_; u++) dup |= fabs(ct[pick[u]][1] - ct[q][1]) <= 1e-9 * fabs(ct[q][1]);
+        if (!dup && (bq < 0 || cc[q] < cc[bq])) bq = q;
+      }
+      if (bq < 0) break;
+      pick[np_++] = bq;
+    }
+    /* Plateau: with one tooth of a flank carrying the torque the
+     * penetration beyond the backlash is T / (k_tooth a), so above alpha* =
+     * max|T| / (k_tooth a) the second tooth never engages and alpha has no
+     * gradient.  A start there also tries 0.5 and 0.85 alpha*, where it has. */
+    int nbase = np_;
+    int ti = -1;
+    for (int k = 0; k < D->nom.nelem; k++)
+      if (strcmp(D->nom.ename[k], h->element) == 0) ti = k;
+    char kp[300];
+    snprintf(kp, sizeof kp, "%s.k_tooth", h->element);
+    double kt = 0, tmax = 0;
+    if (ti >= 0 && D->nom.T[ti] && dt_doc_get_number(h->doc, kp, &kt, NULL) == 0 && kt > 0) {
+      for (long i = 0; i < D->n_fit; i++) tmax = fmax(tmax, fabs(D->nom.T[ti][i]));
+      double astar = tmax / (kt * h->init[0]);
+      if (astar > 0 && h->init[1] >= 0.9 * astar && nc + 2 <= MAXC)
+        for (int u = 0; u < 2 && np_ < K; u++) {
+          memcpy(ct[nc], h->init, sizeof ct[nc]);
+          ct[nc][1] = (u ? 0.85 : 0.5) * astar;
+          cc[nc] = best;
+          pick[np_++] = nc++;
+        }
+    }
+    if (np_ > 1) {
+      /* the picks on the fit window; each plateau-edge point also at a 5 %
+       * larger backlash, for a Gauss-Newton step along the backlash (the
+       * valley is curved: a smaller alpha needs another backlash), then at
+       * that step */
+      enum { KJ = 3 * K };
+      dtSimJob jf[KJ];
+      double *yf[KJ], tf[KJ][DT_HYP_MAXP], cf[KJ];
+      int nf = 0;
+      for (int u = 0; u < np_; u++) memcpy(tf[nf++], ct[pick[u]], sizeof tf[0]);
+      for (int u = nbase; u < np_; u++) {
+        memcpy(tf[nf], ct[pick[u]], sizeof tf[0]);
+        tf[nf++][0] *= 1.05;
+      }
+      for (int u = 0; u < KJ; u++) yf[u] = NULL;
+      for (int u = 0; u < nf; u++) {
+        yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
+        jf[u] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = tf[u], .rec = D->rec,
+                           .nrows = yf[u] ? D->n_fit : 0, .yhat = yf[u]};
+      }
+      dt_sim_pool_run(D->pool, jf, nf, threads_now(D));
+      h->nsim += nf;
+      h->nsim_grid += nf;
+      for (int u = 0; u < nf; u++)
+        cf[u] = (jf[u].rc || !yf[u]) ? HUGE_VAL : dt_fit_chi2(D->rec, yf[u], 0, D->n_fit, NULL, NULL);
+      int ne = np_ - nbase, n1 = nf;
+      long m = dt_fit_nres(D->rec, D->n_fit);
+      double *r1 = ne > 0 ? malloc((size_t)m * sizeof *r1) : NULL, *r2 = ne > 0 ? malloc((size_t)m * sizeof *r2) : NULL;
+      for (int e = 0; r1 && r2 && e < ne; e++) {
+        int u = nbase + e, v = np_ + e;
+        if (!isfinite(cf[u]) || !isfinite(cf[v])) continue;
+        dt_fit_chi2(D->rec, yf[u], 0, D->n_fit, r1, NULL);
+        dt_fit_chi2(D->rec, yf[v], 0, D->n_fit, r2, NULL);
+        double dr = 0, dd = 0;
+        for (long i = 0; i < m; i++) {
+          double d = r2[i] - r1[i];
+          dr += d * r1[i];
+          dd += d * d;
+        }
+        double beta = dd > 0 ? fmin(fmax(-dr / dd, -6.0), 6.0) : 0;
+        if (fabs(beta) > 0.2 && nf < KJ) {
+          memcpy(tf[nf], tf[u], sizeof tf[0]);
+          tf[nf++][0] *= pow(1.05, beta);
+        }
+      }
+      free(r1);
+      free(r2);
+      if (nf > n1) {
+        for (int u = n1; u < nf; u++) {
+          yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
+          jf[u] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = tf[u], .rec = D->rec,
+                             .nrows = yf[u] ? D->n_fit : 0, .yhat = yf[u]};
+        }
+        dt_sim_pool_run(D->pool, jf + n1, nf - n1, threads_now(D));
+        h->nsim += nf - n1;
+        h->nsim_grid += nf - n1;
+        for (int u = n1; u < nf; u++)
+          cf[u] = (jf[u].rc || !yf[u]) ? HUGE_VAL : dt_fit_chi2(D->rec, yf[u], 0, D->n_fit, NULL, NULL);
+      }
+      double bf = HUGE_VAL;
+      for (int u = 0; u < nf; u++) {
+        if (D->o.verbose && D->o.log)
+          fprintf(D->o.log, "start %s a=%g alpha=%g chi2 fit window %g\n", h->label, tf[u][0], tf[u][1], cf[u]);
+        if (cf[u] < bf) {
+          bf = cf[u];
+          memcpy(h->init, tf[u], sizeof h->init);
+        }
+        free(yf[u]);
+      }
+    }
+  }
   return best;
 }
 
@@ -1290,7 +1413,7 @@ typedef struct {
  * evaluations) on the fit window, one run over the whole record. */
 static double fit_cost(const Diag *D, const dtHypothesis *h, int mf) {
   double t_s = sim_cost(D, D->rec->t[D->n_s - 1]), t_fit = sim_cost(D, D->rec->t[D->n_fit - 1]);
-  double grid = (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2) ? 20 * t_s : 0;
+  double grid = (h->effect == DT_FX_SPLINE_CLEARANCE && h->np >= 2) ? 20 * t_s + 3 * t_fit : 0;
   return grid + (double)mf * (1 + 0.75 * (h->np + D->nfree)) * t_fit + D->cpu_nominal;
 }
 
