@@ -2,7 +2,7 @@
 """Generate concealed-effect test cases for `dtsim diagnose`.
 
     /usr/bin/python3 tests/diagnose/gen_cases.py OUTDIR [--seeds 3] [--quick]
-                     [--dtsim build/dtsim] [--jobs 2]
+                     [--dtsim build/dtsim] [--jobs 2] [--topology a|b]
 
 For every case a TRUE model (the nominal gearbox plus one effect) is simulated with `dtsim run`;
 the recorded channels get Gaussian noise at a stated level and the speed channels an encoder
@@ -15,6 +15,12 @@ the effect is adjusted automatically until the case is *concealed*:
 
 Every case directory holds nominal.yaml (+ load_torque.csv it refers to), REC.csv,
 REC_validate.csv, true_model.yaml (for the record; not for diagnose) and case.json.
+After sizing, every scored parameter is changed by -10 % and +10 % (noise-free, the others
+unchanged); the record must move by delta chi2 >= 9 on both sides (`identifiability` in
+case.json).  A spline case whose alpha fails is redrawn with a smaller alpha and re-sized.
+
+Topology a (default) is the gearbox below; topology b (`--topology b`, topology_b.py) is a
+transaxle with other sensors, a measured motor torque and a later, 5 kHz recording.
 See tests/diagnose/README.md.
 """
 import argparse
@@ -120,6 +126,8 @@ REF_LEVEL, REF_RATIO = 0.01, 6.5
 
 
 def _spline_clearance(name, a_ref, k):
+    el = ("elements", name)
+
     def apply(m, s, p):
         e = m["elements"][name]
         a = a_ref * s
@@ -131,72 +139,81 @@ def _spline_clearance(name, a_ref, k):
     def params(rng):
         return {"alpha": float(round(rng.uniform(0.2, 0.4), 4))}
     return {"effect": "spline_clearance", "element": name, "apply": apply, "params": params,
-            "k": k, "scale_of": "backlash a [rad] (linear spacing errors alpha fixed)"}
+            "k": k, "scale_of": "backlash a [rad] (linear spacing errors alpha fixed)",
+            "scored": {"backlash": el + ("backlash",),
+                       "alpha": el + ("spacing_errors", "alpha")}}
 
 
-def _mesh_backlash(b_ref=1.5e-5):
+def _mesh_backlash(b_ref=1.5e-5, mesh="m1", k=1.0):
     def apply(m, s, p):
         b = b_ref * s
-        m["elements"]["m1"]["backlash"] = float(b)
+        m["elements"][mesh]["backlash"] = float(b)
         return {"backlash": float(b)}
-    return {"effect": "mesh_backlash", "element": "m1", "apply": apply, "k": 1.0,
-            "params": lambda rng: {}, "scale_of": "backlash b [m] (half-width)"}
+    return {"effect": "mesh_backlash", "element": mesh, "apply": apply, "k": k,
+            "params": lambda rng: {}, "scale_of": "backlash b [m] (half-width)",
+            "scored": {"backlash": ("elements", mesh, "backlash")}}
 
 
-def _mesh_stiffness_variation(a_ref=0.47):
+def _mesh_stiffness_variation(a_ref=0.47, mesh="m1", k=1.1):
     def apply(m, s, p):
         amp = min(a_ref * s, 0.95)
-        m["elements"]["m1"]["stiffness_variation"] = {"amplitude": float(amp),
+        m["elements"][mesh]["stiffness_variation"] = {"amplitude": float(amp),
                                                      "phase": float(p["phase"])}
         return {"amplitude": float(amp), "phase": float(p["phase"])}
 
     def params(rng):
         return {"phase": float(round(rng.uniform(-math.pi, math.pi), 4)), "s_max": 0.95 / a_ref}
-    return {"effect": "mesh_stiffness_variation", "element": "m1", "apply": apply, "k": 1.1,
-            "params": params, "scale_of": "amplitude (phase fixed)"}
+    return {"effect": "mesh_stiffness_variation", "element": mesh, "apply": apply, "k": k,
+            "params": params, "scale_of": "amplitude (phase fixed)",
+            "scored": {"amplitude": ("elements", mesh, "stiffness_variation", "amplitude")}}
 
 
-def _coulomb_friction(t_ref=0.25):
+def _coulomb_friction(t_ref=0.25, inertia="gear", k=1.0):
     def apply(m, s, p):
         tc = t_ref * s
-        m["elements"]["brg"] = {"type": "friction", "from": "gear", "to": "ground",
+        m["elements"]["brg"] = {"type": "friction", "from": inertia, "to": "ground",
                                 "torque": float(tc)}
         return {"torque": float(tc)}
-    return {"effect": "coulomb_friction", "element": "gear", "apply": apply, "k": 1.0,
-            "params": lambda rng: {}, "scale_of": "friction torque T_c [N.m] (gear to ground)"}
+    return {"effect": "coulomb_friction", "element": inertia, "apply": apply, "k": k,
+            "params": lambda rng: {},
+            "scale_of": "friction torque T_c [N.m] (%s to ground)" % inertia,
+            "scored": {"torque": ("elements", "brg", "torque")}}
 
 
-def _missing_compliance(k_ref=8.0e5):
+def _missing_compliance(k_ref=8.0e5, joint="cpl", k=1.0):
     def apply(m, s, p):
-        e = m["elements"]["cpl"]
+        e = m["elements"][joint]
         kt = k_ref / s / e["teeth"]      # scale = compliance factor
         e["G"] = "linear"
         e["k_tooth"] = float(kt)
         return {"k": float(kt * e["teeth"]), "k_tooth": float(kt), "teeth": e["teeth"]}
-    return {"effect": "missing_compliance", "element": "cpl", "apply": apply, "k": 1.0,
+    return {"effect": "missing_compliance", "element": joint, "apply": apply, "k": k,
             "params": lambda rng: {},
-            "scale_of": "compliance 1/k (k = teeth*k_tooth of the G: linear joint)"}
+            "scale_of": "compliance 1/k (k = teeth*k_tooth of the G: linear joint)",
+            # k = teeth * k_tooth: a factor on k_tooth is the same factor on k
+            "scored": {"k": ("elements", joint, "k_tooth")}}
 
 
-def _excitation_harmonic(amp_ref=2.0):
+def _excitation_harmonic(amp_ref=2.0, on="motor", f_base=37.0, ratios=(2.2, 3.8), k=1.0):
     def apply(m, s, p):
         amp = amp_ref * s
         h = {"freq": float(p["freq"]), "amp": float(amp), "phase": float(p["phase"])}
-        # a separate load on the motor: the nominal motor torque is left untouched
-        m["loads"].append({"on": "motor", "torque": {"mean": 0.0, "harmonics": [h]}})
+        # a separate load on `on`: the nominal loads are left untouched
+        m["loads"].append({"on": on, "torque": {"mean": 0.0, "harmonics": [h]}})
         return dict(h)
 
     def params(rng):
-        r = rng.uniform(2.2, 3.8)
-        if abs(r - round(r)) < 0.15:      # keep it a clearly non-integer multiple of 37 Hz
+        r = rng.uniform(*ratios)
+        if abs(r - round(r)) < 0.15:      # keep it a clearly non-integer multiple of f_base
             r += 0.3
-        return {"freq": float(round(37.0 * r, 3)),
+        return {"freq": float(round(f_base * r, 3)),
                 "phase": float(round(rng.uniform(-math.pi, math.pi), 4))}
-    return {"effect": "excitation_harmonic", "element": "motor", "apply": apply, "k": 1.0,
-            "params": params, "scale_of": "harmonic amplitude [N.m] (freq, phase fixed)"}
+    return {"effect": "excitation_harmonic", "element": on, "apply": apply, "k": k,
+            "params": params, "scale_of": "harmonic amplitude [N.m] (freq, phase fixed)",
+            "scored": {"amp": ("loads", -1, "torque", "harmonics", 0, "amp")}}
 
 
-def _recalibrate(shaft="gear_shaft", f_ref=7.3):
+def _recalibrate(shaft="gear_shaft", f_ref=7.3, k=0.93):
     def apply(m, s, p):
         e = m["elements"][shaft]
         f = 1.0 + (f_ref - 1.0) * s
@@ -204,14 +221,15 @@ def _recalibrate(shaft="gear_shaft", f_ref=7.3):
         e["c"] = float(c0 * f)
         return {"element": shaft, "c": float(e["c"]), "c_nominal": float(c0),
                 "c_factor": float(f)}
-    return {"effect": "recalibrate", "element": None, "apply": apply, "k": 0.93,
+    return {"effect": "recalibrate", "element": None, "apply": apply, "k": k,
             "params": lambda rng: {}, "recal_element": shaft,
-            "scale_of": "(damping factor - 1) of %s.c" % shaft}
+            "scale_of": "(damping factor - 1) of %s.c" % shaft,
+            "scored": {"c": ("elements", shaft, "c")}}
 
 
 def _none():
     return {"effect": "none", "element": None, "apply": lambda m, s, p: {}, "k": 1.0,
-            "params": lambda rng: {}, "scale_of": None}
+            "params": lambda rng: {}, "scale_of": None, "scored": {}}
 
 
 CATALOGUE = [_spline_clearance("sp1", 4.4e-4, 0.8), _spline_clearance("sp2", 9.0e-5, 0.75),
@@ -221,6 +239,52 @@ CATALOGUE = [_spline_clearance("sp1", 4.4e-4, 0.8), _spline_clearance("sp2", 9.0
 
 
 # --------------------------------------------------------------------------- simulation
+
+
+def inputs_a(seed, t_end):
+    """Topology a's input table: the random load torque (load_torque.csv); no recorded input."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 999]))
+    tt, x = load_table(rng, t_end)
+    text = "time,load_torque\n" + "".join("%.4f,%.6f\n" % (a, b) for a, b in zip(tt, x))
+    return {"load_torque.csv": text}, {}
+
+
+class Topology:
+    """One gearbox: its nominal model, the effects placed on it, the recorded channels, the
+    input tables and the timing of the recordings.
+
+    make_inputs(seed, t_end) -> ({table file: CSV text}, {REC column: (times, values)}): the
+    tables the model reads and the measured inputs that are also written into REC.csv and
+    REC_validate.csv (interpolated at the recorded times)."""
+
+    def __init__(self, name, base_model, catalogue, sensors, speed_channels, make_inputs,
+                 dt_out, windows, windows_quick, seed_tag=()):
+        self.name = name
+        self.base_model = base_model
+        self.catalogue = catalogue
+        self.sensors = sensors
+        self.speed_channels = speed_channels
+        self.make_inputs = make_inputs
+        self.dt_out = dt_out
+        self.windows = windows            # (t_rec, t_val)
+        self.windows_quick = windows_quick
+        self.seed_tag = list(seed_tag)     # extra entropy of the per-case streams
+
+
+TOPOLOGY_A = Topology("a", base_model, CATALOGUE, SENSORS, SPEED_CHANNELS, inputs_a, 1.0e-4,
+                      ((0.5, 1.5), (1.5, 2.5)), ((0.5, 1.0), (1.0, 1.5)))
+
+
+def get_topology(name):
+    if name == "a":
+        return TOPOLOGY_A
+    # topology_b imports this module: make sure it finds this copy when run as a script
+    sys.modules.setdefault("gen_cases", sys.modules[__name__])
+    sys.path.insert(0, HERE)
+    import topology_b
+    return topology_b.TOPOLOGY_B
+
+
 class Sim:
     def __init__(self, dtsim):
         self.dtsim = dtsim
@@ -258,13 +322,15 @@ def write_yaml(path, model):
 
 
 # --------------------------------------------------------------------------- cases
+# --------------------------------------------------------------------------- cases
 class Setup:
     """Timing of the windows and encoder; shared by all cases."""
 
-    def __init__(self, quick, encoder_counts):
-        self.dt_out = 1.0e-4
-        self.t_rec = (0.5, 1.5) if not quick else (0.5, 1.0)
-        self.t_val = (1.5, 2.5) if not quick else (1.0, 1.5)
+    def __init__(self, quick, encoder_counts, topo=TOPOLOGY_A):
+        self.topo = topo
+        self.sensors = topo.sensors
+        self.dt_out = topo.dt_out
+        self.t_rec, self.t_val = topo.windows_quick if quick else topo.windows
         self.t_end = self.t_val[1]
         self.encoder_counts = encoder_counts
         self.check_equivalence = True
@@ -281,10 +347,10 @@ def noise_sigma(nom_rec, level, setup):
     """Gaussian noise std per channel (level x the nominal channel's fluctuation std in the
     REC window) and the total noise RMS including the encoder quantisation q^2/12."""
     sig, tot = {}, {}
-    for c in SENSORS:
+    for c in setup.sensors:
         s = level * float(np.std(nom_rec[c]))
         sig[c] = s
-        q = setup.q_speed if c in SPEED_CHANNELS else 0.0
+        q = setup.q_speed if c in setup.topo.speed_channels else 0.0
         tot[c] = math.sqrt(s * s + q * q / 12.0)
     return sig, tot
 
@@ -292,7 +358,7 @@ def noise_sigma(nom_rec, level, setup):
 def compare(true_rec, nom_rec, tot):
     """Mean deviation (relative) and error/noise ratio per channel."""
     md, ratio, err = {}, {}, {}
-    for c in SENSORS:
+    for c in nom_rec:
         mn = float(np.mean(nom_rec[c]))
         ref = abs(mn) if abs(mn) > 1e-12 else max(float(np.std(nom_rec[c])), 1e-30)
         md[c] = abs(float(np.mean(true_rec[c])) - mn) / ref
@@ -303,18 +369,23 @@ def compare(true_rec, nom_rec, tot):
 
 def make_recording(t, chans, sig, setup, rng):
     out = {}
-    for c in SENSORS:
+    for c in setup.sensors:
         y = chans[c] + rng.normal(0.0, sig[c], size=chans[c].shape)
-        if c in SPEED_CHANNELS:
+        if c in setup.topo.speed_channels:
             y = setup.q_speed * np.round(y / setup.q_speed)
         out[c] = y
     return out
 
 
-def write_rec(path, t, rec):
+def write_rec(path, t, rec, inputs=None):
+    """time, the sensors, then the measured inputs (exact, interpolated at t)."""
+    names = list(rec)
+    cols = [rec[c] for c in names]
+    for c, (ti, xi) in (inputs or {}).items():
+        names.append(c)
+        cols.append(np.interp(t, ti, xi))
     with open(path, "w") as f:
-        f.write("time," + ",".join(SENSORS) + "\n")
-        cols = [rec[c] for c in SENSORS]
+        f.write("time," + ",".join(names) + "\n")
         for i in range(len(t)):
             f.write("%.10g" % t[i])
             for col in cols:
@@ -343,6 +414,15 @@ def kinematic_speeds(model):
     return w
 
 
+def rms_diff(ch, ref, mask, sensors):
+    return {c: float(np.sqrt(np.mean((ch[c] - ref[c])[mask] ** 2))) for c in sensors}
+
+
+def delta_chi2(rms, noise_rms, n):
+    """sum over channels of N * (rms difference / noise rms)^2."""
+    return float(sum(n * (rms[c] / noise_rms[c]) ** 2 for c in rms))
+
+
 def friction_equivalents(best, eff, setup, sim, cdir, rec_mask, noise_rms, rtol=1e-9):
     """Coulomb friction on a running drive is a constant torque: its location is observable only
     through the torque sensor (upstream or downstream of it).  Simulate the friction at every
@@ -365,11 +445,63 @@ def friction_equivalents(best, eff, setup, sim, cdir, rec_mask, noise_rms, rtol=
         m["elements"]["brg"]["from"] = alt
         m["elements"]["brg"]["torque"] = float(tc * w[el] / w[alt])
         _, ch = sim.run(m, cdir, "_eq_" + alt)
-        r = {c: float(np.sqrt(np.mean((ch[c] - ref[c])[rec_mask] ** 2)) / noise_rms[c])
-             for c in SENSORS}
-        d2 = float(sum(n * v * v for v in r.values()))
+        rd = rms_diff(ch, ref, rec_mask, setup.sensors)
+        r = {c: rd[c] / noise_rms[c] for c in setup.sensors}
+        d2 = delta_chi2(rd, noise_rms, n)
         out[alt] = {"torque_factor": w[el] / w[alt], "error_noise_ratio": r,
                     "delta_chi2": d2, "equivalent": d2 < 2.0 * math.log(n)}
+    return out
+
+
+# --------------------------------------------------------------------------- identifiability
+IDENT_FACTORS = (0.9, 1.1)     # each scored parameter is changed by -10 % and +10 %
+IDENT_DCHI2 = 9.0              # ... and must move the record by >= 3 sigma: delta chi2 >= 9
+AMPLITUDE_MAX = 0.99           # stiffness variation amplitude must stay < 1
+
+
+def _path_get(m, path):
+    for k in path:
+        m = m[k]
+    return m
+
+
+def _path_set(m, path, v):
+    for k in path[:-1]:
+        m = m[k]
+    m[path[-1]] = v
+
+
+def identifiability_runs(best, eff, setup, sim, cdir, rec_mask, rtol=1e-9):
+    """Simulate TRUE with each scored parameter x0.9 and x1.1 (noise-free, the others
+    unchanged), against TRUE itself, all at a tight rtol so that solver error does not count.
+    Returns {param: [{"factor", "rms_diff": {channel: rms}}, ...]}."""
+    m0 = copy.deepcopy(best["model"])
+    m0["simulation"]["rtol"] = rtol
+    _, ref = sim.run(m0, cdir, "_id_true")
+    out = {}
+    for key, path in eff["scored"].items():
+        rows = []
+        for f in IDENT_FACTORS:
+            m = copy.deepcopy(m0)
+            v0 = float(_path_get(m, path))
+            v = v0 * f
+            if key == "amplitude":
+                v = min(v, AMPLITUDE_MAX)
+            _path_set(m, path, float(v))
+            _, ch = sim.run(m, cdir, "_id_%s" % key)
+            rows.append({"factor": v / v0 if v0 else f,
+                         "rms_diff": rms_diff(ch, ref, rec_mask, setup.sensors)})
+        out[key] = rows
+    return out
+
+
+def identifiability_table(runs, noise_rms, n):
+    """dchi2 of each side and whether both reach IDENT_DCHI2."""
+    out = {}
+    for key, rows in runs.items():
+        d2 = [delta_chi2(r["rms_diff"], noise_rms, n) for r in rows]
+        out[key] = {"factors": [r["factor"] for r in rows], "dchi2": d2,
+                    "identifiable": min(d2) >= IDENT_DCHI2}
     return out
 
 
@@ -378,25 +510,83 @@ def case_id(eff, level, seed):
     return "%s__%s__n%gpct__s%d" % (eff["effect"], el, level * 100, seed)
 
 
+def size_effect(eff, p, level, target, trial, log, cid):
+    """Search the scale of the effect until the case is concealed at the target ratio.
+    Returns (best trial, history, concealed)."""
+    lo_ok, hi_ok = max(RATIO_MIN + 0.5, target / 1.4), min(RATIO_MAX - 1.0, target * 1.4)
+    history = []
+    concealed = True
+    # log-space secant / bisection on the scale factor until lo_ok <= ratio <= hi_ok
+    kexp = eff["k"]
+    s_max = p.get("s_max", 1e6)
+    s = min(((level / REF_LEVEL) * (target / REF_RATIO)) ** (1.0 / kexp), s_max)
+    lo = hi = None            # brackets: (s, ratio) below / above the window
+    best = None
+    for it in range(14):
+        r = trial(s)
+        history.append({"scale": s, "ratio": r["rmax"], "mean_dev": max(r["md"].values())})
+        ok_mean = max(r["md"].values()) <= MEAN_TOL
+        if lo_ok <= r["rmax"] <= hi_ok and ok_mean:
+            best = r
+            break
+        if r["rmax"] < lo_ok and ok_mean:
+            lo = (s, r["rmax"])
+        else:
+            hi = (s, r["rmax"])
+        if best is None or abs(math.log(max(r["rmax"], 1e-12) / target)) < \
+                abs(math.log(max(best["rmax"], 1e-12) / target)):
+            best = r
+        # next guess: power law through the two nearest points, else assume ratio ~ s
+        pts = [x for x in (lo, hi) if x is not None]
+        if lo and hi and lo[1] > 0:
+            k = math.log(hi[1] / lo[1]) / math.log(hi[0] / lo[0])
+            k = min(max(k, 0.3), 4.0)
+            s_new = lo[0] * (target / lo[1]) ** (1.0 / k)
+            if not (min(lo[0], hi[0]) < s_new < max(lo[0], hi[0])):
+                s_new = math.sqrt(lo[0] * hi[0])
+        else:
+            x = pts[0]
+            if x[1] <= 1e-9:
+                s_new = x[0] * 30.0
+            else:
+                s_new = x[0] * min(max((target / x[1]) ** (1.0 / kexp), 1e-3), 30.0)
+        s = min(s_new, s_max)
+    else:
+        concealed = False
+        log("WARNING: %s not concealed after %d trials (best ratio %.2f)"
+            % (cid, len(history), best["rmax"]))
+    if not (RATIO_MIN <= best["rmax"] <= RATIO_MAX and max(best["md"].values()) <= MEAN_TOL):
+        concealed = False
+    return best, history, concealed
+
+
+ALPHA_SHRINK, ALPHA_MIN, ALPHA_TRIES = 0.7, 0.05, 4
+
+
 def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
     """Generate one case; nominal = per-seed dict with model, load table, simulated channels."""
+    topo = setup.topo
+    sensors = setup.sensors
     cid = case_id(eff, level, seed)
     cdir = os.path.join(outdir, cid)
     os.makedirs(cdir, exist_ok=True)
     t_start = time.time()
     # deterministic per-case stream: seed, effect index, noise level
-    ss = np.random.SeedSequence([seed, CATALOGUE.index(eff), int(round(level * 1e4))])
+    ss = np.random.SeedSequence([seed, topo.catalogue.index(eff), int(round(level * 1e4))]
+                                + topo.seed_tag)
     rng_p, rng_n1, rng_n2 = [np.random.default_rng(s) for s in ss.spawn(3)]
     p = eff["params"](rng_p)
     target = float(math.exp(rng_p.uniform(math.log(4.5), math.log(10.0))))
     lo_ok, hi_ok = max(RATIO_MIN + 0.5, target / 1.4), min(RATIO_MAX - 1.0, target * 1.4)
-    with open(os.path.join(cdir, "load_torque.csv"), "w") as f:
-        f.write(nominal["table_text"])
+    for fname, text in nominal["tables"].items():
+        with open(os.path.join(cdir, fname), "w") as f:
+            f.write(text)
     write_yaml(os.path.join(cdir, "nominal.yaml"), nominal["model"])
     t = nominal["t"]
     rec_mask, val_mask = setup.window(t, setup.t_rec), setup.window(t, setup.t_val)
-    nom_rec = {c: nominal["chans"][c][rec_mask] for c in SENSORS}
-    nom_val = {c: nominal["chans"][c][val_mask] for c in SENSORS}
+    n_rec = int(rec_mask.sum())
+    nom_rec = {c: nominal["chans"][c][rec_mask] for c in sensors}
+    nom_val = {c: nominal["chans"][c][val_mask] for c in sensors}
     sig, tot = noise_sigma(nom_rec, level, setup)
 
     def trial(s):
@@ -405,78 +595,58 @@ def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
         tt, ch = sim.run(m, cdir, "_trial")
         if len(tt) != len(t) or np.max(np.abs(tt - t)) > 1e-9:
             raise RuntimeError("%s: time grids differ" % cid)
-        md, ratio, err = compare({c: ch[c][rec_mask] for c in SENSORS}, nom_rec, tot)
+        md, ratio, err = compare({c: ch[c][rec_mask] for c in sensors}, nom_rec, tot)
         return {"s": s, "model": m, "true": truep, "chans": ch, "md": md, "ratio": ratio,
                 "err": err, "rmax": max(ratio.values())}
 
     history = []
     concealed = True
+    ident_runs = {}
+    redraws = []
     if eff["effect"] == "none":
         best = {"s": 0.0, "model": copy.deepcopy(nominal["model"]), "true": {},
-                "chans": nominal["chans"], "md": {c: 0.0 for c in SENSORS},
-                "ratio": {c: 0.0 for c in SENSORS}, "err": {c: 0.0 for c in SENSORS},
+                "chans": nominal["chans"], "md": {c: 0.0 for c in sensors},
+                "ratio": {c: 0.0 for c in sensors}, "err": {c: 0.0 for c in sensors},
                 "rmax": 0.0}
     else:
-        # log-space secant / bisection on the scale factor until lo_ok <= ratio <= hi_ok
-        kexp = eff["k"]
-        s_max = p.get("s_max", 1e6)
-        s = min(((level / REF_LEVEL) * (target / REF_RATIO)) ** (1.0 / kexp), s_max)
-        lo = hi = None            # brackets: (s, ratio) below / above the window
-        best = None
-        for it in range(14):
-            r = trial(s)
-            history.append({"scale": s, "ratio": r["rmax"], "mean_dev": max(r["md"].values())})
-            ok_mean = max(r["md"].values()) <= MEAN_TOL
-            if lo_ok <= r["rmax"] <= hi_ok and ok_mean:
-                best = r
+        while True:
+            best, hist, concealed = size_effect(eff, p, level, target, trial, log, cid)
+            history += hist
+            # identifiability of every scored parameter (against the expected noise here)
+            ident_runs = identifiability_runs(best, eff, setup, sim, cdir, rec_mask)
+            idt = identifiability_table(ident_runs, tot, n_rec)
+            if eff["effect"] != "spline_clearance" or idt["alpha"]["identifiable"] or \
+                    len(redraws) >= ALPHA_TRIES or p["alpha"] <= ALPHA_MIN:
                 break
-            if r["rmax"] < lo_ok and ok_mean:
-                lo = (s, r["rmax"])
-            else:
-                hi = (s, r["rmax"])
-            if best is None or abs(math.log(max(r["rmax"], 1e-12) / target)) < \
-                    abs(math.log(max(best["rmax"], 1e-12) / target)):
-                best = r
-            # next guess: power law through the two nearest points, else assume ratio ~ s
-            pts = [x for x in (lo, hi) if x is not None]
-            if lo and hi and lo[1] > 0:
-                k = math.log(hi[1] / lo[1]) / math.log(hi[0] / lo[0])
-                k = min(max(k, 0.3), 4.0)
-                s_new = lo[0] * (target / lo[1]) ** (1.0 / k)
-                if not (min(lo[0], hi[0]) < s_new < max(lo[0], hi[0])):
-                    s_new = math.sqrt(lo[0] * hi[0])
-            else:
-                x = pts[0]
-                if x[1] <= 1e-9:
-                    s_new = x[0] * 30.0
-                else:
-                    s_new = x[0] * min(max((target / x[1]) ** (1.0 / kexp), 1e-3), 30.0)
-            s = min(s_new, s_max)
-        else:
-            concealed = False
-            log("WARNING: %s not concealed after %d trials (best ratio %.2f)"
-                % (cid, len(history), best["rmax"]))
-        if not (RATIO_MIN <= best["rmax"] <= RATIO_MAX and max(best["md"].values()) <= MEAN_TOL):
-            concealed = False
+            # only the first teeth touch: alpha has (almost) no effect.  Smaller spacing errors
+            # bring more teeth into contact; re-size the backlash for them.
+            a_new = float(round(max(ALPHA_MIN, p["alpha"] * ALPHA_SHRINK), 4))
+            redraws.append({"alpha": p["alpha"], "backlash": best["true"]["backlash"],
+                            "dchi2_alpha": idt["alpha"]["dchi2"], "trials": len(hist)})
+            log("%s: alpha %.4g not identifiable (dchi2 %.3g / %.3g): redrawn at %.4g"
+                % (cid, p["alpha"], idt["alpha"]["dchi2"][0], idt["alpha"]["dchi2"][1], a_new))
+            p["alpha"] = a_new
 
     # recordings from the accepted TRUE simulation
     ch = best["chans"]
-    true_rec = {c: ch[c][rec_mask] for c in SENSORS}
-    true_val = {c: ch[c][val_mask] for c in SENSORS}
+    true_rec = {c: ch[c][rec_mask] for c in sensors}
+    true_val = {c: ch[c][val_mask] for c in sensors}
     rec = make_recording(t[rec_mask], true_rec, sig, setup, rng_n1)
     val = make_recording(t[val_mask], true_val, sig, setup, rng_n2)
-    write_rec(os.path.join(cdir, "REC.csv"), t[rec_mask], rec)
-    write_rec(os.path.join(cdir, "REC_validate.csv"), t[val_mask], val)
+    write_rec(os.path.join(cdir, "REC.csv"), t[rec_mask], rec, nominal["rec_inputs"])
+    write_rec(os.path.join(cdir, "REC_validate.csv"), t[val_mask], val, nominal["rec_inputs"])
     write_yaml(os.path.join(cdir, "true_model.yaml"), best["model"])
 
-    noise_rms = {c: float(np.sqrt(np.mean((rec[c] - true_rec[c]) ** 2))) for c in SENSORS}
-    ratio_meas = {c: best["err"][c] / noise_rms[c] for c in SENSORS}
+    noise_rms = {c: float(np.sqrt(np.mean((rec[c] - true_rec[c]) ** 2))) for c in sensors}
+    ratio_meas = {c: best["err"][c] / noise_rms[c] for c in sensors}
     resid_ratio = {c: float(np.sqrt(np.mean((rec[c] - nom_rec[c]) ** 2))) / noise_rms[c]
-                   for c in SENSORS}
+                   for c in sensors}
     md_v, ratio_v, _ = compare(true_val, nom_val, tot)
-    worst = max(SENSORS, key=lambda c: ratio_meas[c])
+    worst = max(sensors, key=lambda c: ratio_meas[c])
     if eff["effect"] != "none" and not (RATIO_MIN <= ratio_meas[worst] <= RATIO_MAX):
         concealed = False
+    identifiability = identifiability_table(ident_runs, noise_rms, n_rec)
+    identifiable = all(v["identifiable"] for v in identifiability.values())
     # what run_cases.py accepts: (element, factor on the location-dependent parameter)
     accept = [{"element": eff["element"], "factor": 1.0}]
     equivalents = None
@@ -491,11 +661,15 @@ def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
                                                              "coulomb_friction") else 0.15}
     info = {
         "case": cid,
+        "topology": topo.name,
         "effect": eff["effect"],
         "element": eff["element"],
         "true_params": best["true"],
         "expected": expected,
         "friction_equivalents": equivalents,
+        "identifiability": identifiability,
+        "identifiable": identifiable,
+        "alpha_redraws": redraws,
         "scale_of": eff["scale_of"],
         "scale": best["s"],
         "noise_level": level,
@@ -514,38 +688,40 @@ def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
         "max_ratio": ratio_meas[worst],
         "most_affected": worst if eff["effect"] != "none" else None,
         "residual_noise_ratio": resid_ratio,
-        "validate_error_noise_ratio": {c: ratio_v[c] * tot[c] / noise_rms[c] for c in SENSORS},
+        "validate_error_noise_ratio": {c: ratio_v[c] * tot[c] / noise_rms[c] for c in sensors},
         "validate_mean_dev": md_v,
         "concealed": concealed,
         "trials": history,
         "rec_window": list(setup.t_rec),
         "validate_window": list(setup.t_val),
+        "dt_out": setup.dt_out,
+        "recorded_inputs": list(nominal["rec_inputs"]),
         "files": {"nominal": "nominal.yaml", "data": "REC.csv", "validate": "REC_validate.csv",
-                  "true_model": "true_model.yaml", "load_table": "load_torque.csv"},
+                  "true_model": "true_model.yaml", "load_table": next(iter(nominal["tables"]))},
         "gen_seconds": time.time() - t_start,
     }
     with open(os.path.join(cdir, "case.json"), "w") as f:
         json.dump(info, f, indent=1)
-    log("%-52s scale %-10.4g ratio %6.2f (%s) mean_dev %.2e  %s  %.1fs"
+    log("%-52s scale %-10.4g ratio %6.2f (%s) mean_dev %.2e  %s%s  %.1fs"
         % (cid, best["s"], ratio_meas[worst], worst, info["max_mean_dev"],
-           "ok" if concealed else "NOT CONCEALED", info["gen_seconds"]))
+           "ok" if concealed else "NOT CONCEALED",
+           "" if identifiable else " NOT IDENTIFIABLE (%s)" % ", ".join(
+               k for k, v in identifiability.items() if not v["identifiable"]),
+           info["gen_seconds"]))
     return info
 
 
 def make_nominal(seed, outdir, setup, sim):
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 999]))
-    tt, x = load_table(rng, setup.t_end)
-    text = "time,load_torque\n" + "".join("%.4f,%.6f\n" % (a, b) for a, b in zip(tt, x))
-    model = base_model(setup.t_end, setup.dt_out)
+    tables, rec_inputs = setup.topo.make_inputs(seed, setup.t_end)
+    model = setup.topo.base_model(setup.t_end, setup.dt_out)
     work = os.path.join(outdir, "_nominal_s%d" % seed)
     os.makedirs(work, exist_ok=True)
-    with open(os.path.join(work, "load_torque.csv"), "w") as f:
-        f.write(text)
+    for fname, text in tables.items():
+        with open(os.path.join(work, fname), "w") as f:
+            f.write(text)
     t, ch = sim.run(model, work, "nominal")
     shutil.rmtree(work)
-    return {"model": model, "table_text": text, "t": t, "chans": ch}
-
-
+    return {"model": model, "tables": tables, "rec_inputs": rec_inputs, "t": t, "chans": ch}
 def fmt_params(d, effect):
     tp = d
     if effect == "spline_clearance":
@@ -565,25 +741,36 @@ def fmt_params(d, effect):
     return "-"
 
 
-def summary_md(infos, seconds, sim):
-    order = [(e["effect"], e["element"]) for e in CATALOGUE]
+def fmt_ident(i):
+    """min(dchi2 at x0.9, x1.1) of each scored parameter; '!' below IDENT_DCHI2."""
+    idt = i.get("identifiability") or {}
+    return ", ".join("%s %.3g%s" % (k, min(v["dchi2"]), "" if v["identifiable"] else " !")
+                     for k, v in idt.items()) or "-"
+
+
+def summary_md(infos, seconds, sim, catalogue=CATALOGUE):
+    order = [(e["effect"], e["element"]) for e in catalogue]
     infos = sorted(infos, key=lambda i: (order.index((i["effect"], i["element"])),
                                          i["noise_level"], i["seed"]))
     lines = ["| effect @ element | noise | seed | true effect size | max mean dev | "
-             "error/noise (channel) | validate | trials |",
-             "|---|---|---|---|---|---|---|---|"]
+             "error/noise (channel) | validate | trials | identifiability (min dchi2) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for i in infos:
         w = i["most_affected"]
-        lines.append("| %s @ %s | %g %% | %d | %s | %.1e | %s | %s | %d%s |" % (
+        redrawn = len(i.get("alpha_redraws") or [])
+        lines.append("| %s @ %s | %g %% | %d | %s | %.1e | %s | %s | %d%s | %s%s |" % (
             i["effect"], i["element"] or "-", 100 * i["noise_level"], i["seed"],
             fmt_params(i["true_params"], i["effect"]), i["max_mean_dev"],
             "%.2f (%s)" % (i["max_ratio"], w) if w else
             "- (record/noise %.2f)" % max(i["residual_noise_ratio"].values()),
             "%.2f" % i["validate_error_noise_ratio"][w] if w else "-", len(i["trials"]),
-            "" if i["concealed"] else " NOT CONCEALED"))
+            "" if i["concealed"] else " NOT CONCEALED", fmt_ident(i),
+            " (alpha redrawn %dx)" % redrawn if redrawn else ""))
     lines.append("")
-    lines.append("%d cases, %d concealed; %d dtsim runs (%.1f s of simulation), wall time %.1f s"
-                 % (len(infos), sum(i["concealed"] for i in infos), sim.count, sim.seconds,
+    lines.append("%d cases, %d concealed, %d identifiable; %d dtsim runs (%.1f s of simulation), "
+                 "wall time %.1f s"
+                 % (len(infos), sum(i["concealed"] for i in infos),
+                    sum(i.get("identifiable", True) for i in infos), sim.count, sim.seconds,
                     seconds))
     return "\n".join(lines) + "\n"
 
@@ -603,17 +790,21 @@ def main():
                     help="skip the friction-location equivalence simulations")
     ap.add_argument("--only", default=None,
                     help="comma-separated effects (or effect@element) to generate")
+    ap.add_argument("--topology", default="a", choices=["a", "b"],
+                    help="a: the 8-inertia gearbox (default); b: a transaxle with a clutch "
+                         "damper, two meshes and a measured motor torque (topology_b.py)")
     a = ap.parse_args()
     if not os.access(a.dtsim, os.X_OK):
         sys.exit("gen_cases: %s is not an executable (build dtsim or pass --dtsim)" % a.dtsim)
-    setup = Setup(a.quick, a.encoder_counts)
+    topo = get_topology(a.topology)
+    setup = Setup(a.quick, a.encoder_counts, topo)
     setup.check_equivalence = not a.no_equivalence
     seeds = list(range(1 if a.quick else a.seeds))
     levels = [0.01] if a.quick else NOISE_LEVELS
-    cat = CATALOGUE
+    cat = topo.catalogue
     if a.only:
         want = a.only.split(",")
-        cat = [e for e in CATALOGUE if e["effect"] in want or
+        cat = [e for e in topo.catalogue if e["effect"] in want or
                "%s@%s" % (e["effect"], e["element"]) in want]
     os.makedirs(a.outdir, exist_ok=True)
     sim = Sim(os.path.abspath(a.dtsim))
@@ -634,14 +825,14 @@ def main():
                 for (e, lv, s) in jobs]
         infos = [f.result() for f in futs]
     wall = time.time() - t0
-    index = {"cases": [i["case"] for i in infos], "wall_seconds": wall,
+    index = {"topology": topo.name, "cases": [i["case"] for i in infos], "wall_seconds": wall,
              "dtsim_runs": sim.count, "dtsim_seconds": sim.seconds,
              "dt_out": setup.dt_out, "rec_window": setup.t_rec, "validate_window": setup.t_val,
              "encoder_counts_per_rev": setup.encoder_counts, "noise_levels": levels,
              "seeds": seeds}
     with open(os.path.join(a.outdir, "cases.json"), "w") as f:
         json.dump(index, f, indent=1)
-    md = summary_md(infos, wall, sim)
+    md = summary_md(infos, wall, sim, topo.catalogue)
     with open(os.path.join(a.outdir, "cases.md"), "w") as f:
         f.write(md)
     print()

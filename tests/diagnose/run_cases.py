@@ -106,6 +106,9 @@ def check_params(case, factor, got):
             notes.append("%s %.4g (true %.4g, %+.1f%%)%s" % (key, g, w, 100 * (g - w) / w
                                                               if w else 0.0, "" if good else
                                                               " FAIL"))
+        if not good and not ((case.get("identifiability") or {}).get(key) or {}).get(
+                "identifiable", True):
+            notes.append("%s not identifiable (gen_cases)" % key)
         ok = ok and good
     return ok, notes
 
