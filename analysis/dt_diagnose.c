@@ -1045,6 +1045,24 @@ static int threads_now(void *ctx) {
  * window: 5 backlash values across the decade of the probe ladder that
  * brackets the start, times alpha 0.04 .. 0.8; the fit starts from the best
  * point. */
+/* Gauss-Newton step along one parameter from two simulations y1 (at the
+ * point) and y2 (the parameter one step further) over rows [0, n): beta in
+ * steps (limited to +-lim) minimising the linearised chi2; r1, r2 are
+ * dt_fit_nres(rec, n) work arrays. */
+static double gn_step(const dtRecording *rec, const double *y1, const double *y2, long n, double *r1, double *r2,
+                      double lim) {
+  long m = dt_fit_nres(rec, n);
+  dt_fit_chi2(rec, y1, 0, n, r1, NULL);
+  dt_fit_chi2(rec, y2, 0, n, r2, NULL);
+  double dr = 0, dd = 0;
+  for (long i = 0; i < m; i++) {
+    double d = r2[i] - r1[i];
+    dr += d * r1[i];
+    dd += d * d;
+  }
+  return dd > 0 ? fmin(fmax(-dr / dd, -lim), lim) : 0;
+}
+
 static double spline_grid(Diag *D, dtHypothesis *h) {
   /* as dense as a tenth of the budget allows: 7 x 6, 6 x 5 or 5 x 4 */
   enum { MAXG = 42 };
@@ -1132,15 +1150,7 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
         if (bi[j] < 0) continue;
         int q = bi[j];
         if (!j2[l].rc && y2[l]) {
-          dt_fit_chi2(D->rec, yh[q], 0, D->n_s, r1, NULL);
-          dt_fit_chi2(D->rec, y2[l], 0, D->n_s, r2, NULL);
-          double dr = 0, dd = 0;
-          for (long i = 0; i < m; i++) {
-            double d = r2[i] - r1[i];
-            dr += d * r1[i];
-            dd += d * d;
-          }
-          double beta = dd > 0 ? fmin(fmax(-dr / dd, -15.0), 15.0) : 0;
+          double beta = gn_step(D->rec, yh[q], y2[l], D->n_s, r1, r2, 15.0);
           if (fabs(beta) > 0.2) {
             memcpy(th2[nl + n3], theta[q], sizeof th2[0]);
             th2[nl + n3][0] = theta[q][0] * pow(1.05, beta);
@@ -1254,15 +1264,7 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       for (int e = 0; r1 && r2 && e < ne; e++) {
         int u = nbase + e, v = np_ + e;
         if (!isfinite(cf[u]) || !isfinite(cf[v])) continue;
-        dt_fit_chi2(D->rec, yf[u], 0, D->n_fit, r1, NULL);
-        dt_fit_chi2(D->rec, yf[v], 0, D->n_fit, r2, NULL);
-        double dr = 0, dd = 0;
-        for (long i = 0; i < m; i++) {
-          double d = r2[i] - r1[i];
-          dr += d * r1[i];
-          dd += d * d;
-        }
-        double beta = dd > 0 ? fmin(fmax(-dr / dd, -6.0), 6.0) : 0;
+        double beta = gn_step(D->rec, yf[u], yf[v], D->n_fit, r1, r2, 6.0);
         if (fabs(beta) > 0.2 && nf < KJ) {
           memcpy(tf[nf], tf[u], sizeof tf[0]);
           tf[nf++][0] *= pow(1.05, beta);

@@ -60,6 +60,17 @@ static void write_text(const char *path, const char *text) {
   fclose(f);
 }
 
+/* Write base with the first `from` replaced by `to` (the TRUE model of a case). */
+static void write_variant(const char *base, const char *from, const char *to, const char *path) {
+  const char *at = strstr(base, from);
+  assert_non_null(at);
+  char *v = malloc(strlen(base) + strlen(to) + 1);
+  assert_non_null(v);
+  sprintf(v, "%.*s%s%s", (int)(at - base), base, to, at + strlen(from));
+  write_text(path, v);
+  free(v);
+}
+
 static dtDoc *load_doc(const char *path) {
   dtError err;
   dt_error_clear(&err);
@@ -147,16 +158,8 @@ static void test_clearance_found(void **state) {
   (void)state;
   write_text("tdiag_nominal.yaml", nominal_yaml);
   /* the truth: the spline has a clearance of 1 mrad and spacing errors 0.2 */
-  {
-    const char *from = "G: linear}", *to = "G: exact, backlash: 1.0e-3, spacing_errors: {pattern: linear, alpha: 0.2}}";
-    const char *at = strstr(nominal_yaml, from);
-    assert_non_null(at);
-    char *truth = malloc(strlen(nominal_yaml) + strlen(to) + 1);
-    assert_non_null(truth);
-    sprintf(truth, "%.*s%s%s", (int)(at - nominal_yaml), nominal_yaml, to, at + strlen(from));
-    write_text("tdiag_truth.yaml", truth);
-    free(truth);
-  }
+  write_variant(nominal_yaml, "G: linear}",
+                "G: exact, backlash: 1.0e-3, spacing_errors: {pattern: linear, alpha: 0.2}}", "tdiag_truth.yaml");
   dtError err;
   make_recording("tdiag_truth.yaml", "tdiag_rec.csv", 0.3, 0.01);
   mkdir("tdiag_report", 0777);
@@ -286,16 +289,8 @@ static const char *mesh_yaml =
 static void test_mesh_teeth_from_orders(void **state) {
   (void)state;
   write_text("tdiag_mesh.yaml", mesh_yaml);
-  {
-    const char *from = "c: 20.0}", *to = "c: 20.0, teeth_from: 20, stiffness_variation: {amplitude: 0.08, phase: 0.7}}";
-    const char *at = strstr(mesh_yaml, from);
-    assert_non_null(at);
-    char *truth = malloc(strlen(mesh_yaml) + strlen(to) + 1);
-    assert_non_null(truth);
-    sprintf(truth, "%.*s%s%s", (int)(at - mesh_yaml), mesh_yaml, to, at + strlen(from));
-    write_text("tdiag_mesh_truth.yaml", truth);
-    free(truth);
-  }
+  write_variant(mesh_yaml, "c: 20.0}",
+                "c: 20.0, teeth_from: 20, stiffness_variation: {amplitude: 0.08, phase: 0.7}}", "tdiag_mesh_truth.yaml");
   make_recording("tdiag_mesh_truth.yaml", "tdiag_mesh_rec.csv", 0.3, 0.01);
   dtError err;
   int rc = run_diagnose("tdiag_mesh.yaml", "tdiag_mesh_rec.csv", "tdiag_mesh.json", NULL, &err);
@@ -338,16 +333,8 @@ static void test_mesh_teeth_from_orders(void **state) {
 static void test_recalibrate_inertia(void **state) {
   (void)state;
   write_text("tdiag_j.yaml", mesh_yaml);
-  {
-    const char *from = "gear:   {J: 0.01}", *to = "gear:   {J: 0.013}";
-    const char *at = strstr(mesh_yaml, from);
-    assert_non_null(at);
-    char *truth = malloc(strlen(mesh_yaml) + strlen(to) + 1);
-    assert_non_null(truth);
-    sprintf(truth, "%.*s%s%s", (int)(at - mesh_yaml), mesh_yaml, to, at + strlen(from));
-    write_text("tdiag_j_truth.yaml", truth);
-    free(truth);
-  }
+  write_variant(mesh_yaml, "gear:   {J: 0.01}",
+                "gear:   {J: 0.013}", "tdiag_j_truth.yaml");
   make_recording("tdiag_j_truth.yaml", "tdiag_j_rec.csv", 0.3, 0.01);
   dtError err;
   int rc = run_diagnose("tdiag_j.yaml", "tdiag_j_rec.csv", "tdiag_j.json", NULL, &err);
