@@ -6,21 +6,9 @@
 # usage: bash tests/cli_bad_input.sh DTSIM SOURCE_ROOT
 # Fixtures: tests/bad/*.yaml (each opens with a comment saying what is wrong),
 # tests/cli/rpm.yaml (a correct model, for --set and unit checks).
-set -u
-
-if [ $# -ne 2 ]; then
-  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
-  exit 2
-fi
-dtsim=$1
-src=$2
+. "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
 bad=$src/tests/bad
 good=$src/tests/cli/rpm.yaml
-
-pass=0
-fail=0
-work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_bad_input.XXXXXX") || exit 1
-trap 'rm -rf "$work"' EXIT
 
 # Run dtsim in a fresh empty directory $work/NAME; sets rc, err (stderr text)
 # and left (files left in the directory).
@@ -35,6 +23,7 @@ run_in() {
   left=$(ls -A "$dir")
 }
 
+# lib_cli.sh's report, plus the stderr of a failed case
 report() { # name, problems ("" = pass)
   if [ -z "$2" ]; then
     echo "PASS $1"

@@ -16,14 +16,7 @@
 # Examples in the known-failing list below are expected failures (reported,
 # not fatal); the exit status is non-zero if any other example or any
 # parse-error check fails.
-set -u
-
-if [ $# -ne 2 ]; then
-  echo "usage: $0 DTSIM SOURCE_ROOT" >&2
-  exit 2
-fi
-dtsim=$1
-src=$2
+. "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
 ref=${MSL_REF:-$src/../shared/reference/msl}
 sigdir=$ref/comparisonSignals_in_MSL_repo/v4.1.0
 tol=2e-3
@@ -41,18 +34,12 @@ declare -A known_fail=()
 # Keep empty when every example is modelled.
 declare -A not_modelled=()
 
-py=$(command -v python3 || echo /usr/bin/python3)
 if [ ! -f "$ref/tube_check.py" ] || [ ! -d "$sigdir" ]; then
   echo "FAIL: MSL reference data not found at $ref (expected tube_check.py and $sigdir)" >&2
   echo "0 passed, 1 failed"
   exit 1
 fi
 
-work=$(mktemp -d "${TMPDIR:-/tmp}/dtsim_cli_msl.XXXXXX") || exit 1
-trap 'rm -rf "$work"' EXIT
-
-pass=0
-fail=0
 xfail=0
 unexpected=0
 

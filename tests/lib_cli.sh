@@ -7,8 +7,9 @@ if [ $# -ne 2 ]; then
   echo "usage: $0 DTSIM SOURCE_ROOT" >&2
   exit 2
 fi
-dtsim=$1
-src=$2
+# absolute paths: the scripts run in their work directory
+dtsim=$(cd "$(dirname "$1")" && pwd)/$(basename "$1")
+src=$(cd "$2" && pwd)
 py=/usr/bin/python3
 [ -x "$py" ] || py=python3
 pass=0
