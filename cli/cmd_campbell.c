@@ -82,16 +82,11 @@ int dt_cmd_campbell(int argc, char **argv) {
   dtCampbell c;
   memset(&c, 0, sizeof c);
   if (!sets) return 5;
+  static const char *const valued[] = {"--orders", "--rpm", "--shaft", "--points", "--load-scale", "--json",
+                                        "--plot", "--mesh-orders", "--set", "--load-law", "--rpm-ref", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
-    int takes = strcmp(a, "--orders") == 0 || strcmp(a, "--rpm") == 0 ||
-                strcmp(a, "--shaft") == 0 || strcmp(a, "--points") == 0 ||
-                strcmp(a, "--load-scale") == 0 || strcmp(a, "--json") == 0 ||
-                strcmp(a, "--plot") == 0 || strcmp(a, "--mesh-orders") == 0 ||
-                strcmp(a, "--set") == 0 || strcmp(a, "--load-law") == 0 ||
-                strcmp(a, "--rpm-ref") == 0;
-    if (takes && i + 1 >= argc) {
-      fprintf(stderr, "dtsim campbell: %s needs a value\n%s", a, usage);
+    if (dt_cli_missing_value("campbell", usage, valued, argc, argv, i)) {
       status = 2;
       goto done;
     }

@@ -66,12 +66,10 @@ int dt_cmd_compare(int argc, char **argv) {
   dtCompare c;
   memset(&c, 0, sizeof c);
   if (!sets) return 5;
+  static const char *const valued[] = {"--splines", "--json", "--plot", "--set", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
-    int takes = strcmp(a, "--splines") == 0 || strcmp(a, "--json") == 0 ||
-                strcmp(a, "--plot") == 0 || strcmp(a, "--set") == 0;
-    if (takes && i + 1 >= argc) {
-      fprintf(stderr, "dtsim compare: %s needs a value\n%s", a, usage);
+    if (dt_cli_missing_value("compare", usage, valued, argc, argv, i)) {
       status = 2;
       goto done;
     }

@@ -28,14 +28,11 @@ int dt_cmd_diagnose(int argc, char **argv) {
   dtError err;
   dt_error_clear(&err);
   if (!sets || !freep) { free(sets); free(freep); return 5; }
+  static const char *const valued[] = {"--data", "--validate", "--json", "--report", "-o", "--output",
+                                        "--free", "--set", "--threads", "--budget", "--max-fits", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-    int takes = strcmp(a, "--data") == 0 || strcmp(a, "--validate") == 0 || strcmp(a, "--json") == 0 ||
-                strcmp(a, "--report") == 0 || strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0 ||
-                strcmp(a, "--free") == 0 || strcmp(a, "--set") == 0 || strcmp(a, "--threads") == 0 ||
-                strcmp(a, "--budget") == 0 || strcmp(a, "--max-fits") == 0;
-    if (takes && !v) {
-      fprintf(stderr, "dtsim diagnose: %s needs a value\n%s", a, diag_usage);
+    if (dt_cli_missing_value("diagnose", diag_usage, valued, argc, argv, i)) {
       status = 2;
       goto done;
     }

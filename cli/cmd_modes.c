@@ -206,12 +206,14 @@ int dt_cmd_modes(int argc, char **argv) {
   dtError err;
   dt_error_clear(&err);
   if (!sets) return 5;
+  static const char *const valued[] = {"--load-scale", "--load-sweep", "--json", "--plot", "--set",
+                                        "--speed", "--shapes", "--solver", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-    int needs = strcmp(a, "--load-scale") == 0 || strcmp(a, "--load-sweep") == 0 ||
-                strcmp(a, "--json") == 0 || strcmp(a, "--plot") == 0 || strcmp(a, "--set") == 0 ||
-                strcmp(a, "--speed") == 0 || strcmp(a, "--shapes") == 0 || strcmp(a, "--solver") == 0;
-    if (needs && !v) { fprintf(stderr, "dtsim modes: %s needs a value\n%s", a, modes_usage); status = 2; goto done; }
+    if (dt_cli_missing_value("modes", modes_usage, valued, argc, argv, i)) {
+      status = 2;
+      goto done;
+    }
     if (strcmp(a, "--load-scale") == 0) {
       if ((status = dt_cli_double("modes", a, v, &scale))) goto done;
       have_scale = 1; i++;

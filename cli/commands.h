@@ -18,6 +18,10 @@ int dt_cmd_campbell(int argc, char **argv);
 int dt_cli_report(const dtError *err);
 /* Parse a double option value; 0 ok, 2 bad (message printed). */
 int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out);
+/* 1 (message and usage printed) when argv[i] is one of the options in
+ * valued (NULL-terminated) and no value follows it; else 0. */
+int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *valued, int argc, char **argv,
+                         int i);
 /* Write text to path through a temporary file and a rename (no partial file).
  * 0 or -1. */
 int dt_cli_write_text(const char *path, const char *text);

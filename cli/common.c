@@ -27,6 +27,17 @@ int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out) 
   return 0;
 }
 
+int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *valued, int argc, char **argv,
+                         int i) {
+  if (i + 1 < argc) return 0;
+  for (int k = 0; valued[k]; k++)
+    if (strcmp(argv[i], valued[k]) == 0) {
+      fprintf(stderr, "dtsim %s: %s needs a value\n%s", cmd, argv[i], usage);
+      return 1;
+    }
+  return 0;
+}
+
 int dt_cli_write_text(const char *path, const char *text) {
   size_t n = strlen(path) + 32;
   char *tmp = malloc(n);

@@ -154,24 +154,45 @@ static int file_exists(const char *p) {
   return stat(p, &st) == 0 && st.st_size > 0;
 }
 
-static void test_clearance_found(void **state) {
-  (void)state;
-  write_text("tdiag_nominal.yaml", nominal_yaml);
-  /* the truth: the spline has a clearance of 1 mrad and spacing errors 0.2 */
-  write_variant(nominal_yaml, "G: linear}",
-                "G: exact, backlash: 1.0e-3, spacing_errors: {pattern: linear, alpha: 0.2}}", "tdiag_truth.yaml");
+/* A concealed case end to end: NOMINAL is `base` (written to stem.yaml),
+ * TRUE is base with `from` replaced by `to`; its recording from t = 0.3 s
+ * with 1 % noise is diagnosed (report in report_dir, may be NULL) and the
+ * verdict must be effect at element.  Returns the JSON (caller deletes). */
+static cJSON *diagnose_variant(const char *base, const char *from, const char *to, const char *stem,
+                               const char *report_dir, const char *effect, const char *element) {
+  char nom[256], truth[256], rec[256], json[256];
+  snprintf(nom, sizeof nom, "%s.yaml", stem);
+  snprintf(truth, sizeof truth, "%s_truth.yaml", stem);
+  snprintf(rec, sizeof rec, "%s_rec.csv", stem);
+  snprintf(json, sizeof json, "%s.json", stem);
+  write_text(nom, base);
+  write_variant(base, from, to, truth);
+  make_recording(truth, rec, 0.3, 0.01);
   dtError err;
-  make_recording("tdiag_truth.yaml", "tdiag_rec.csv", 0.3, 0.01);
-  mkdir("tdiag_report", 0777);
-  int rc = run_diagnose("tdiag_nominal.yaml", "tdiag_rec.csv", "tdiag.json", "tdiag_report", &err);
+  int rc = run_diagnose(nom, rec, json, report_dir, &err);
   if (rc) {
     char buf[2048];
     fail_msg("diagnose failed: %s", dt_error_format(&err, buf, sizeof buf));
   }
-  cJSON *j = read_json("tdiag.json");
+  cJSON *j = read_json(json);
   cJSON *v = cJSON_GetObjectItem(j, "verdict");
-  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "spline_clearance");
-  assert_string_equal(cJSON_GetObjectItem(v, "element")->valuestring, "sp");
+  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, effect);
+  assert_string_equal(cJSON_GetObjectItem(v, "element")->valuestring, element);
+  remove(truth);
+  remove(rec);
+  remove(json);
+  return j;
+}
+
+static void test_clearance_found(void **state) {
+  (void)state;
+  /* the truth: the spline has a clearance of 1 mrad and spacing errors 0.2 */
+  mkdir("tdiag_report", 0777);
+  cJSON *j = diagnose_variant(nominal_yaml, "G: linear}",
+                              "G: exact, backlash: 1.0e-3, spacing_errors: {pattern: linear, alpha: 0.2}}",
+                              "tdiag_nominal", "tdiag_report", "spline_clearance", "sp");
+  dtError err;
+  dt_error_clear(&err);
   cJSON *hs = cJSON_GetObjectItem(j, "hypotheses");
   assert_true(cJSON_GetArraySize(hs) >= 1);
   cJSON *h0 = cJSON_GetArrayItem(hs, 0);
@@ -256,9 +277,6 @@ static void test_clearance_found(void **state) {
   }
   closedir(dir);
   rmdir("tdiag_report");
-  remove("tdiag.json");
-  remove("tdiag_truth.yaml");
-  remove("tdiag_rec.csv");
 }
 
 /* A mesh stiffness variation on a mesh whose model gives no tooth count
@@ -288,20 +306,11 @@ static const char *mesh_yaml =
 
 static void test_mesh_teeth_from_orders(void **state) {
   (void)state;
-  write_text("tdiag_mesh.yaml", mesh_yaml);
-  write_variant(mesh_yaml, "c: 20.0}",
-                "c: 20.0, teeth_from: 20, stiffness_variation: {amplitude: 0.08, phase: 0.7}}", "tdiag_mesh_truth.yaml");
-  make_recording("tdiag_mesh_truth.yaml", "tdiag_mesh_rec.csv", 0.3, 0.01);
+  cJSON *j = diagnose_variant(mesh_yaml, "c: 20.0}",
+                              "c: 20.0, teeth_from: 20, stiffness_variation: {amplitude: 0.08, phase: 0.7}}",
+                              "tdiag_mesh", NULL, "mesh_stiffness_variation", "m");
   dtError err;
-  int rc = run_diagnose("tdiag_mesh.yaml", "tdiag_mesh_rec.csv", "tdiag_mesh.json", NULL, &err);
-  if (rc) {
-    char buf[2048];
-    fail_msg("diagnose failed: %s", dt_error_format(&err, buf, sizeof buf));
-  }
-  cJSON *j = read_json("tdiag_mesh.json");
-  cJSON *v = cJSON_GetObjectItem(j, "verdict");
-  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "mesh_stiffness_variation");
-  assert_string_equal(cJSON_GetObjectItem(v, "element")->valuestring, "m");
+  dt_error_clear(&err);
   cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
   cJSON *p = cJSON_GetObjectItem(h0, "params");
   double amp = cJSON_GetObjectItem(p, "amplitude")->valuedouble, ph = cJSON_GetObjectItem(p, "phase")->valuedouble;
@@ -322,40 +331,22 @@ static void test_mesh_teeth_from_orders(void **state) {
   dt_model_free(am);
   remove(aug);
   cJSON_Delete(j);
-  remove("tdiag_mesh.json");
   remove("tdiag_mesh.yaml");
-  remove("tdiag_mesh_truth.yaml");
-  remove("tdiag_mesh_rec.csv");
 }
 
 /* An inertia off by 30 % is a recalibration of that inertia's J, not new
  * physics. */
 static void test_recalibrate_inertia(void **state) {
   (void)state;
-  write_text("tdiag_j.yaml", mesh_yaml);
-  write_variant(mesh_yaml, "gear:   {J: 0.01}",
-                "gear:   {J: 0.013}", "tdiag_j_truth.yaml");
-  make_recording("tdiag_j_truth.yaml", "tdiag_j_rec.csv", 0.3, 0.01);
-  dtError err;
-  int rc = run_diagnose("tdiag_j.yaml", "tdiag_j_rec.csv", "tdiag_j.json", NULL, &err);
-  if (rc) {
-    char buf[2048];
-    fail_msg("diagnose failed: %s", dt_error_format(&err, buf, sizeof buf));
-  }
-  cJSON *j = read_json("tdiag_j.json");
-  cJSON *v = cJSON_GetObjectItem(j, "verdict");
-  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "recalibrate");
-  assert_string_equal(cJSON_GetObjectItem(v, "element")->valuestring, "gear");
+  cJSON *j = diagnose_variant(mesh_yaml, "gear:   {J: 0.01}", "gear:   {J: 0.013}", "tdiag_j", NULL,
+                              "recalibrate", "gear");
   cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
   double J = cJSON_GetObjectItem(cJSON_GetObjectItem(h0, "params"), "J")->valuedouble;
   print_message("gear J %.5g (true 0.013)\n", J);
   assert_true(fabs(J / 0.013 - 1) < 0.05);
   remove(cJSON_GetObjectItem(j, "augmented_model")->valuestring);
   cJSON_Delete(j);
-  remove("tdiag_j.json");
   remove("tdiag_j.yaml");
-  remove("tdiag_j_truth.yaml");
-  remove("tdiag_j_rec.csv");
 }
 
 static void test_noise_only(void **state) {

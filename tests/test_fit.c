@@ -414,18 +414,30 @@ static void test_determination_flat(void **state) {
   remove("test_fit_det.csv");
 }
 
+/* small_yaml, its compiled model, a noisy recording of it at path (read
+ * back) and the parameter sh.k at 1e4: the set-up of the simulation-job tests. */
+static dtRecording *small_recording(const char *path, dtDoc **doc, dtModel **m, dtFitParam *par) {
+  *doc = parse_yaml(small_yaml);
+  *m = compile_doc(*doc);
+  const double sig[2] = {0.01, 0.05};
+  write_recording(*doc, path, sig, 0);
+  dtError err;
+  dt_error_clear(&err);
+  dtRecording *rec = dt_recording_load(path, *m, *doc, 20, &err);
+  assert_non_null(rec);
+  assert_int_equal(dt_fit_param_init(par, "sh.k", 1e4, NULL, NULL, &err), 0);
+  return rec;
+}
+
 /* Parallel simulation jobs give the same answer as serial ones. */
 static void test_jobs_parallel(void **state) {
   (void)state;
-  dtDoc *doc = parse_yaml(small_yaml);
-  dtModel *m = compile_doc(doc);
-  const double sig[2] = {0.01, 0.05};
-  write_recording(doc, "test_fit_jobs.csv", sig, 0);
-  dtError err;
-  dtRecording *rec = dt_recording_load("test_fit_jobs.csv", m, doc, 20, &err);
-  assert_non_null(rec);
+  dtDoc *doc;
+  dtModel *m;
   dtFitParam par;
-  assert_int_equal(dt_fit_param_init(&par, "sh.k", 1e4, NULL, NULL, &err), 0);
+  dtRecording *rec = small_recording("test_fit_jobs.csv", &doc, &m, &par);
+  dtError err;
+  dt_error_clear(&err);
   double th[4] = {1e4, 1.1e4, 1.2e4, 1.3e4};
   dtSimJob jobs[4], one[4];
   double *y[8];
@@ -464,15 +476,12 @@ static void *pool_caller(void *arg) {
 
 static void test_sim_pool(void **state) {
   (void)state;
-  dtDoc *doc = parse_yaml(small_yaml);
-  dtModel *m = compile_doc(doc);
-  const double sig[2] = {0.01, 0.05};
-  write_recording(doc, "test_fit_pool.csv", sig, 0);
-  dtError err;
-  dtRecording *rec = dt_recording_load("test_fit_pool.csv", m, doc, 20, &err);
-  assert_non_null(rec);
+  dtDoc *doc;
+  dtModel *m;
   dtFitParam par;
-  assert_int_equal(dt_fit_param_init(&par, "sh.k", 1e4, NULL, NULL, &err), 0);
+  dtRecording *rec = small_recording("test_fit_pool.csv", &doc, &m, &par);
+  dtError err;
+  dt_error_clear(&err);
   enum { NJ = 6 };
   double th[NJ];
   dtSimJob jobs[NJ], one[NJ];
