@@ -16,4 +16,6 @@ foreach(sh ${DT_CLI_TESTS})
   get_filename_component(name ${sh} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${sh} $<TARGET_FILE:dtsim> ${CMAKE_SOURCE_DIR}
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # 77: skipped (cli_msl without the reference data outside the repository)
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()

@@ -10,7 +10,8 @@
 # the largest deviation relative to the tube (<= 1 inside it).
 #
 # usage: bash tests/cli_msl.sh DTSIM SOURCE_ROOT
-# Reference data: SOURCE_ROOT/../shared/reference/msl/ (MSL_REF overrides).
+# Reference data: SOURCE_ROOT/../shared/reference/msl/ (MSL_REF overrides);
+# without it the script exits with 77, which ctest reports as skipped.
 # Prints one line per example, a summary of the parse-error checks of the
 # element types (tests/msl/bad/*.yaml), then "N passed, M failed" (examples).
 # Examples in the known-failing list below are expected failures (reported,
@@ -35,9 +36,11 @@ declare -A known_fail=()
 declare -A not_modelled=()
 
 if [ ! -f "$ref/tube_check.py" ] || [ ! -d "$sigdir" ]; then
-  echo "FAIL: MSL reference data not found at $ref (expected tube_check.py and $sigdir)" >&2
-  echo "0 passed, 1 failed"
-  exit 1
+  # the reference lives outside the repository (../shared): without it the
+  # comparison cannot run; ctest reports the test as skipped (not passed)
+  echo "SKIPPED: MSL reference data not found at $ref (expected tube_check.py and $sigdir);" \
+       "set MSL_REF to its directory" >&2
+  exit 77
 fi
 
 xfail=0
