@@ -15,7 +15,7 @@
 #include "dt_plot_xy.h"
 
 static int add_note(dtCampbell *c, const char *fmt, const char *a, const char *b) {
-  char (*nn)[300] = realloc(c->note, (size_t)(c->nnote + 1) * sizeof *nn);
+  char(*nn)[300] = realloc(c->note, (size_t)(c->nnote + 1) * sizeof *nn);
   if (!nn) return DT_ERR_MEMORY;
   c->note = nn;
   snprintf(c->note[c->nnote++], sizeof c->note[0], fmt, a, b);
@@ -55,8 +55,8 @@ int dt_campbell_points(dtCampbell *c, dtError *err) {
             if (g0 != 0.0) continue;
           }
           double u = g0 == g1 ? 0.0 : g0 / (g0 - g1), rpm = r0 + u * (r1 - r0);
-          c->pt[c->npoint++] = (dtCampbellPoint){.rpm = rpm, .freq_hz = c->ord[q].order * rpm / 60.0,
-                                                 .order = q, .mode = k};
+          c->pt[c->npoint++] =
+              (dtCampbellPoint){.rpm = rpm, .freq_hz = c->ord[q].order * rpm / 60.0, .order = q, .mode = k};
         }
     }
     qsort(c->pt, (size_t)c->npoint, sizeof *c->pt, cmp_point);
@@ -104,8 +104,10 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
     int from = el->node[0];
     double r = from >= 0 ? fabs(ratio[from]) : 0.0;
     if (!(r > 0)) {
-      rc = add_note(c, "%s: its 'from' inertia does not turn with shaft '%s' in steady "
-                    "rotation: no mesh order", el->name, m->inertia[shaft].name);
+      rc = add_note(c,
+                    "%s: its 'from' inertia does not turn with shaft '%s' in steady "
+                    "rotation: no mesh order",
+                    el->name, m->inertia[shaft].name);
       continue;
     }
     for (int h = 1; h <= 2; h++) {
@@ -113,8 +115,10 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
       q->order = h * z * r;
       q->elem = e;
       q->harmonic = h;
-      if (h == 1) snprintf(q->label, sizeof q->label, "%s mesh", el->name);
-      else snprintf(q->label, sizeof q->label, "%s mesh x2", el->name);
+      if (h == 1)
+        snprintf(q->label, sizeof q->label, "%s mesh", el->name);
+      else
+        snprintf(q->label, sizeof q->label, "%s mesh x2", el->name);
     }
   }
   free(ratio);
@@ -125,8 +129,8 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
 /* Elastic modes at a load scale: frequencies (ascending), zeta, governing
  * element and, if sh is not NULL, the shapes at the inertias (ninertia each;
  * zeros where dt_modes gave none); returns their number (<= cap) or -1. */
-static int modes_at(const dtModel *m, double scale, int cap, double *f, double *z, int *gov,
-                    double *sh, char *method, size_t mlen, dtError *err) {
+static int modes_at(const dtModel *m, double scale, int cap, double *f, double *z, int *gov, double *sh,
+                    char *method, size_t mlen, dtError *err) {
   dtOpOptions oo = {.load_scale = scale, .speed = NAN};
   dtOpPoint op;
   dtModes md;
@@ -163,7 +167,11 @@ static double law_scale(const dtCampbell *c, double rpm) {
 /* modal assurance criterion of two shapes */
 static double mac(const double *a, const double *b, int n) {
   double ab = 0, aa = 0, bb = 0;
-  for (int i = 0; i < n; i++) { ab += a[i] * b[i]; aa += a[i] * a[i]; bb += b[i] * b[i]; }
+  for (int i = 0; i < n; i++) {
+    ab += a[i] * b[i];
+    aa += a[i] * a[i];
+    bb += b[i] * b[i];
+  }
   return aa > 0 && bb > 0 ? ab * ab / (aa * bb) : 0.0;
 }
 
@@ -188,10 +196,17 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     goto out;
   }
-  for (size_t i = 0; i < (size_t)tcap * P; i++) { c->fgrid[i] = NAN; tgov[i] = -1; tz[i] = NAN; }
+  for (size_t i = 0; i < (size_t)tcap * P; i++) {
+    c->fgrid[i] = NAN;
+    tgov[i] = -1;
+    tz[i] = NAN;
+  }
   for (int i = 0; i < P && !rc; i++) {
     int n = modes_at(m, law_scale(c, grid_rpm(c, i)), cap, f, z, gov, sh, c->method, sizeof c->method, err);
-    if (n < 0) { rc = err->code ? err->code : DT_ERR_SOLVER; break; }
+    if (n < 0) {
+      rc = err->code ? err->code : DT_ERR_SOLVER;
+      break;
+    }
     for (int k = 0; k < n; k++) used[k] = -1;
     /* greedy: the best (track, mode) pairs by MAC, above 0.5 */
     for (;;) {
@@ -202,7 +217,11 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
         for (int k = 0; k < n; k++) {
           if (used[k] >= 0) continue;
           double v = mac(tsh + (size_t)t * N, sh + (size_t)k * N, N);
-          if (v > best) { best = v; bt = t; bk = k; }
+          if (v > best) {
+            best = v;
+            bt = t;
+            bk = k;
+          }
         }
       }
       if (bt < 0) break;
@@ -229,8 +248,10 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
   for (int t = 0; t < ntr; t++) {
     int ii = -1;
     for (int d = 0; d < P && ii < 0; d++) {
-      if (iref - d >= 0 && isfinite(c->fgrid[(size_t)t * P + iref - d])) ii = iref - d;
-      else if (iref + d < P && isfinite(c->fgrid[(size_t)t * P + iref + d])) ii = iref + d;
+      if (iref - d >= 0 && isfinite(c->fgrid[(size_t)t * P + iref - d]))
+        ii = iref - d;
+      else if (iref + d < P && isfinite(c->fgrid[(size_t)t * P + iref + d]))
+        ii = iref + d;
     }
     dtCampbellMode *q = &c->mode[t];
     q->index = t + 1;
@@ -243,11 +264,19 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
   /* sort tracks by that frequency (insertion sort on small arrays, rows moved along) */
   for (int a2 = 1; a2 < ntr; a2++)
     for (int b2 = a2; b2 > 0 && c->mode[b2].freq_hz < c->mode[b2 - 1].freq_hz; b2--) {
-      dtCampbellMode tm = c->mode[b2]; c->mode[b2] = c->mode[b2 - 1]; c->mode[b2 - 1] = tm;
+      dtCampbellMode tm = c->mode[b2];
+      c->mode[b2] = c->mode[b2 - 1];
+      c->mode[b2 - 1] = tm;
       for (int i = 0; i < P; i++) {
         size_t x = (size_t)b2 * P + i, y = (size_t)(b2 - 1) * P + i;
-        double tf = c->fgrid[x]; c->fgrid[x] = c->fgrid[y]; c->fgrid[y] = tf;
-        for (int j = 0; j < N; j++) { double ts = tshg[x * N + j]; tshg[x * N + j] = tshg[y * N + j]; tshg[y * N + j] = ts; }
+        double tf = c->fgrid[x];
+        c->fgrid[x] = c->fgrid[y];
+        c->fgrid[y] = tf;
+        for (int j = 0; j < N; j++) {
+          double ts = tshg[x * N + j];
+          tshg[x * N + j] = tshg[y * N + j];
+          tshg[y * N + j] = ts;
+        }
       }
     }
   c->nmode = ntr;
@@ -268,16 +297,29 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
     for (int it = 0; it < 40 && b - a > 1e-9 * (1 + b); it++) {
       double mid = 0.5 * (a + b);
       int nn = modes_at(m, law_scale(c, mid), cap, f, NULL, NULL, sh, NULL, 0, err);
-      if (nn < 0) { rc = err->code ? err->code : DT_ERR_SOLVER; break; }
+      if (nn < 0) {
+        rc = err->code ? err->code : DT_ERR_SOLVER;
+        break;
+      }
       int kb = -1;
       double bm = 0.5;
       for (int k = 0; k < nn; k++) {
         double v = mac(ref, sh + (size_t)k * N, N);
-        if (v > bm) { bm = v; kb = k; }
+        if (v > bm) {
+          bm = v;
+          kb = k;
+        }
       }
       if (kb < 0) break;
       double gm = f[kb] - q * mid / 60.0;
-      if ((gm > 0) == (ga > 0)) { a = mid; ga = gm; fa = f[kb]; } else { b = mid; fb = f[kb]; }
+      if ((gm > 0) == (ga > 0)) {
+        a = mid;
+        ga = gm;
+        fa = f[kb];
+      } else {
+        b = mid;
+        fb = f[kb];
+      }
     }
     pt->rpm = 0.5 * (a + b);
     pt->freq_hz = q * pt->rpm / 60.0;
@@ -287,12 +329,21 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
   }
   if (!rc) {
     int k = 0;
-    for (int p = 0; p < c->npoint; p++) if (c->pt[p].mode >= 0) c->pt[k++] = c->pt[p];
+    for (int p = 0; p < c->npoint; p++)
+      if (c->pt[p].mode >= 0) c->pt[k++] = c->pt[p];
     c->npoint = k;
     qsort(c->pt, (size_t)c->npoint, sizeof *c->pt, cmp_point);
   }
 out:
-  free(f); free(z); free(gov); free(used); free(sh); free(tsh); free(tshg); free(tgov); free(tz);
+  free(f);
+  free(z);
+  free(gov);
+  free(used);
+  free(sh);
+  free(tsh);
+  free(tshg);
+  free(tgov);
+  free(tz);
   return rc;
 }
 
@@ -301,12 +352,11 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
   if (!o) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "campbell: no options");
   if (!(isfinite(o->rpm0) && isfinite(o->rpm1) && o->rpm0 >= 0 && o->rpm1 > o->rpm0))
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
-                        "campbell: the speed range must be 0 <= rpm0 < rpm1, got %g:%g", o->rpm0,
-                        o->rpm1);
+                        "campbell: the speed range must be 0 <= rpm0 < rpm1, got %g:%g", o->rpm0, o->rpm1);
   for (int k = 0; k < o->norders; k++)
     if (!(isfinite(o->orders[k]) && o->orders[k] > 0))
-      return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
-                          "campbell: order %d is %g; orders must be > 0", k + 1, o->orders[k]);
+      return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "campbell: order %d is %g; orders must be > 0",
+                          k + 1, o->orders[k]);
   if (o->points < 0 || o->points > 100000)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
                         "campbell: points must be between 2 and 100000, got %d", o->points);
@@ -330,7 +380,8 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
   if (c->norder == 0)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
                         "campbell: no excitation orders (give orders; the model has no gear mesh "
-                        "with teeth_from%s)", o->mesh_orders ? "" : ", and mesh orders are off");
+                        "with teeth_from%s)",
+                        o->mesh_orders ? "" : ", and mesh orders are off");
 
   if (c->load_exp != 0.0) return campbell_law(m, c, err);
   int cap = m->nbody + 1;
@@ -349,7 +400,9 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
     snprintf(q->govern_name, sizeof q->govern_name, "%s",
              q->govern >= 0 && q->govern < m->nelem ? m->elem[q->govern].name : "-");
   }
-  free(f); free(z); free(gov);
+  free(f);
+  free(z);
+  free(gov);
   if (!rc) rc = dt_campbell_points(c, err);
   return rc;
 }
@@ -367,15 +420,19 @@ void dt_campbell_free(dtCampbell *c) {
 /* ------------------------------------------------------------ reports */
 
 void dt_campbell_print(const dtCampbell *c, FILE *f) {
-  fprintf(f, "dtsim campbell: shaft %s, %g to %g rpm, operating point at %g x the mean loads\n",
-          c->shaft, c->rpm0, c->rpm1, c->load_scale);
+  fprintf(f, "dtsim campbell: shaft %s, %g to %g rpm, operating point at %g x the mean loads\n", c->shaft,
+          c->rpm0, c->rpm1, c->load_scale);
   if (c->fgrid)
-    fprintf(f, "load law: mean loads x %g x (rpm / %g)^%g; natural frequencies at %g rpm (they move "
-            "with the load; %s):\n", c->load_scale, c->rpm_ref, c->load_exp,
-            fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1), c->method[0] ? c->method : "dt_modes");
+    fprintf(f,
+            "load law: mean loads x %g x (rpm / %g)^%g; natural frequencies at %g rpm (they move "
+            "with the load; %s):\n",
+            c->load_scale, c->rpm_ref, c->load_exp, fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1),
+            c->method[0] ? c->method : "dt_modes");
   else
-    fprintf(f, "natural frequencies at the operating point (constant with speed for the linearised "
-            "model; %s):\n", c->method[0] ? c->method : "dt_modes");
+    fprintf(f,
+            "natural frequencies at the operating point (constant with speed for the linearised "
+            "model; %s):\n",
+            c->method[0] ? c->method : "dt_modes");
   fprintf(f, "%6s %14s %10s  %s\n", "mode", "f [Hz]", "zeta", "governed by");
   for (int k = 0; k < c->nmode; k++)
     fprintf(f, "%6d %14.6g %10.4g  %s\n", c->mode[k].index, c->mode[k].freq_hz, c->mode[k].zeta,
@@ -385,23 +442,23 @@ void dt_campbell_print(const dtCampbell *c, FILE *f) {
   for (int q = 0; q < c->norder; q++) fprintf(f, "%s %s", q ? "," : "", c->ord[q].label);
   fputc('\n', f);
   for (int q = 0; q < c->norder; q++)
-    if (c->ord[q].elem >= 0)
-      fprintf(f, "  %s = order %.6g\n", c->ord[q].label, c->ord[q].order);
+    if (c->ord[q].elem >= 0) fprintf(f, "  %s = order %.6g\n", c->ord[q].label, c->ord[q].order);
   for (int k = 0; k < c->nnote; k++) fprintf(f, "note: %s\n", c->note[k]);
   fprintf(f, "\ninterference points (%d):\n", c->npoint);
   fprintf(f, "%12s %12s %-18s %6s %14s  %s\n", "rpm", "order", "label", "mode", "f [Hz]", "governed by");
   for (int p = 0; p < c->npoint; p++) {
     const dtCampbellPoint *pt = &c->pt[p];
     fprintf(f, "%12.6g %12.6g %-18s %6d %14.6g  %s\n", pt->rpm, c->ord[pt->order].order,
-            c->ord[pt->order].label, c->mode[pt->mode].index, pt->freq_hz,
-            c->mode[pt->mode].govern_name);
+            c->ord[pt->order].label, c->mode[pt->mode].index, pt->freq_hz, c->mode[pt->mode].govern_name);
   }
   if (!c->npoint) fprintf(f, "  none in %g..%g rpm\n", c->rpm0, c->rpm1);
 }
 
 static void add_num(cJSON *o, const char *k, double v) {
-  if (isfinite(v)) cJSON_AddNumberToObject(o, k, v);
-  else cJSON_AddNullToObject(o, k);
+  if (isfinite(v))
+    cJSON_AddNumberToObject(o, k, v);
+  else
+    cJSON_AddNullToObject(o, k);
 }
 
 int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) {
@@ -424,8 +481,10 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
     cJSON_AddNumberToObject(o, "mode", c->mode[k].index);
     add_num(o, "freq_hz", c->mode[k].freq_hz);
     add_num(o, "zeta", c->mode[k].zeta);
-    if (c->mode[k].govern >= 0) cJSON_AddStringToObject(o, "govern", c->mode[k].govern_name);
-    else cJSON_AddNullToObject(o, "govern");
+    if (c->mode[k].govern >= 0)
+      cJSON_AddStringToObject(o, "govern", c->mode[k].govern_name);
+    else
+      cJSON_AddNullToObject(o, "govern");
     if (c->fgrid) {
       cJSON *fa = cJSON_AddArrayToObject(o, "freq_hz_by_rpm");
       for (int i = 0; i < c->points; i++) {
@@ -460,8 +519,10 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
     cJSON_AddStringToObject(o, "label", c->ord[pt->order].label);
     cJSON_AddNumberToObject(o, "mode", c->mode[pt->mode].index);
     add_num(o, "freq_hz", pt->freq_hz);
-    if (c->mode[pt->mode].govern >= 0) cJSON_AddStringToObject(o, "govern", c->mode[pt->mode].govern_name);
-    else cJSON_AddNullToObject(o, "govern");
+    if (c->mode[pt->mode].govern >= 0)
+      cJSON_AddStringToObject(o, "govern", c->mode[pt->mode].govern_name);
+    else
+      cJSON_AddNullToObject(o, "govern");
     cJSON_AddItemToArray(pa, o);
   }
   cJSON *na = cJSON_AddArrayToObject(j, "notes");
@@ -508,10 +569,13 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
   int ns = c->nmode + c->norder + 1;
   dtPlotSeries *s = calloc((size_t)ns, sizeof *s);
   double *buf = malloc((size_t)(4 * (c->nmode + c->norder) + 2 * c->npoint + 2 +
-                                (c->fgrid ? 2 * (size_t)c->nmode * c->points : 0)) * sizeof *buf);
-  char (*lab)[200] = calloc((size_t)ns, sizeof *lab);
+                                (c->fgrid ? 2 * (size_t)c->nmode * c->points : 0)) *
+                       sizeof *buf);
+  char(*lab)[200] = calloc((size_t)ns, sizeof *lab);
   if (!s || !buf || !lab) {
-    free(s); free(buf); free(lab);
+    free(s);
+    free(buf);
+    free(lab);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
   int n = 0;
@@ -525,31 +589,32 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
     }
     if (!(lo <= ftop)) continue;
     snprintf(lab[n], sizeof lab[0], "mode %d (%s)", c->mode[k].index, c->mode[k].govern_name);
-    s[n] = (dtPlotSeries){.n = c->points, .x = b, .y = b + c->points, .label = lab[n],
-                          .style = DT_PLOT_DASHED, .color = 7};
+    s[n] = (dtPlotSeries){
+        .n = c->points, .x = b, .y = b + c->points, .label = lab[n], .style = DT_PLOT_DASHED, .color = 7};
     n++;
     b += 2 * c->points;
   }
   for (int k = 0; k < c->nmode && !c->fgrid; k++) {
     if (c->mode[k].freq_hz > ftop) continue;
-    b[0] = c->rpm0; b[1] = c->rpm1; b[2] = b[3] = c->mode[k].freq_hz;
+    b[0] = c->rpm0;
+    b[1] = c->rpm1;
+    b[2] = b[3] = c->mode[k].freq_hz;
     snprintf(lab[n], sizeof lab[0], "mode %d %.4g Hz (%s)", c->mode[k].index, c->mode[k].freq_hz,
              c->mode[k].govern_name);
-    s[n] = (dtPlotSeries){.n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_DASHED,
-                          .color = 7};
+    s[n] = (dtPlotSeries){.n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_DASHED, .color = 7};
     n++;
     b += 4;
   }
   for (int q = 0; q < c->norder; q++) {
-    b[0] = c->rpm0; b[1] = c->rpm1;
+    b[0] = c->rpm0;
+    b[1] = c->rpm1;
     b[2] = c->ord[q].order * c->rpm0 / 60.0;
     b[3] = c->ord[q].order * c->rpm1 / 60.0;
     if (c->ord[q].elem >= 0)
       snprintf(lab[n], sizeof lab[0], "%s (order %.4g)", c->ord[q].label, c->ord[q].order);
     else
       snprintf(lab[n], sizeof lab[0], "order %s", c->ord[q].label);
-    s[n] = (dtPlotSeries){.n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_LINE,
-                          .color = q % 7};
+    s[n] = (dtPlotSeries){.n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_LINE, .color = q % 7};
     n++;
     b += 4;
   }
@@ -558,8 +623,12 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
       b[p] = c->pt[p].rpm;
       b[c->npoint + p] = c->pt[p].freq_hz;
     }
-    s[n] = (dtPlotSeries){.n = c->npoint, .x = b, .y = b + c->npoint, .label = "interference",
-                          .style = DT_PLOT_MARKS, .color = 6};
+    s[n] = (dtPlotSeries){.n = c->npoint,
+                          .x = b,
+                          .y = b + c->npoint,
+                          .label = "interference",
+                          .style = DT_PLOT_MARKS,
+                          .color = 6};
     n++;
   }
   char path[2048], title[400];
@@ -567,8 +636,15 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
   snprintf(title, sizeof title, "Campbell diagram, orders of shaft %s", c->shaft);
   char xl[200];
   snprintf(xl, sizeof xl, "speed of %s [rpm]", c->shaft);
-  dtPlotFrame fr = {.title = title, .xlabel = xl, .ylabel = "frequency [Hz]", .fixed_x = 1,
-                    .xmin = c->rpm0, .xmax = c->rpm1, .fixed_y = 1, .ymin = 0.0, .ymax = ftop,
+  dtPlotFrame fr = {.title = title,
+                    .xlabel = xl,
+                    .ylabel = "frequency [Hz]",
+                    .fixed_x = 1,
+                    .xmin = c->rpm0,
+                    .xmax = c->rpm1,
+                    .fixed_y = 1,
+                    .ymin = 0.0,
+                    .ymax = ftop,
                     .legend_outside = 1};
   int rc = dt_plot_xy(path, &fr, n, s, err);
   free(s);

@@ -21,41 +21,41 @@
 #include "../core/dt_model.h"
 
 typedef struct dtCampbellOptions {
-  const double *orders;    /* user orders (events per revolution of the shaft), each > 0 */
+  const double *orders; /* user orders (events per revolution of the shaft), each > 0 */
   int norders;
-  double rpm0, rpm1;       /* speed range of the shaft [rpm], 0 <= rpm0 < rpm1 */
-  int shaft;               /* reference inertia; < 0: the model's `initial` inertia */
-  int mesh_orders;         /* 1: add every mesh order and its 2x harmonic */
-  int points;              /* speeds of the rpm grid in the JSON order lines; 0: 61 */
-  double load_scale;       /* operating point under the mean loads times this; 0: 1 */
-  double load_exp;         /* load law: the mean loads scale with (rpm / rpm_ref)^load_exp (e.g. 2
+  double rpm0, rpm1; /* speed range of the shaft [rpm], 0 <= rpm0 < rpm1 */
+  int shaft;         /* reference inertia; < 0: the model's `initial` inertia */
+  int mesh_orders;   /* 1: add every mesh order and its 2x harmonic */
+  int points;        /* speeds of the rpm grid in the JSON order lines; 0: 61 */
+  double load_scale; /* operating point under the mean loads times this; 0: 1 */
+  double load_exp;   /* load law: the mean loads scale with (rpm / rpm_ref)^load_exp (e.g. 2
                               for a fan or propeller); 0: the same load at every speed */
-  double rpm_ref;          /* speed where the load is load_scale x the model's; 0: rpm1 */
+  double rpm_ref;    /* speed where the load is load_scale x the model's; 0: rpm1 */
 } dtCampbellOptions;
 
 typedef struct dtCampbellOrder {
-  double order;            /* events per revolution of the shaft */
-  char label[160];         /* "2" or "m1 mesh", "m1 mesh x2" */
-  int elem;                /* mesh element, -1 for a user order */
-  int harmonic;            /* 1 or 2 for a mesh order, 0 for a user order */
+  double order;    /* events per revolution of the shaft */
+  char label[160]; /* "2" or "m1 mesh", "m1 mesh x2" */
+  int elem;        /* mesh element, -1 for a user order */
+  int harmonic;    /* 1 or 2 for a mesh order, 0 for a user order */
 } dtCampbellOrder;
 
 typedef struct dtCampbellMode {
-  int index;               /* 1-based among the elastic modes */
-  double freq_hz;          /* undamped natural frequency [Hz] */
-  double zeta;             /* damping ratio (NAN if unknown) */
-  int govern;              /* governing element (-1 unknown) */
+  int index;      /* 1-based among the elastic modes */
+  double freq_hz; /* undamped natural frequency [Hz] */
+  double zeta;    /* damping ratio (NAN if unknown) */
+  int govern;     /* governing element (-1 unknown) */
   char govern_name[128];
 } dtCampbellMode;
 
 typedef struct dtCampbellPoint {
-  double rpm;              /* shaft speed of the crossing [rpm] */
-  double freq_hz;          /* = the mode's frequency */
-  int order, mode;         /* indices into ord / mode */
+  double rpm;      /* shaft speed of the crossing [rpm] */
+  double freq_hz;  /* = the mode's frequency */
+  int order, mode; /* indices into ord / mode */
 } dtCampbellPoint;
 
 typedef struct dtCampbell {
-  char shaft[128];         /* reference inertia */
+  char shaft[128]; /* reference inertia */
   double rpm0, rpm1, load_scale;
   int points;
   int norder;
@@ -63,13 +63,13 @@ typedef struct dtCampbell {
   int nmode;
   dtCampbellMode *mode;
   int npoint;
-  dtCampbellPoint *pt;     /* ascending rpm */
-  char method[96];         /* eigen-solver used (dt_modes) */
-  double load_exp, rpm_ref;/* load law (load_exp 0: none) */
-  double *fgrid;           /* with a load law: nmode x points, frequency of each elastic mode at
+  dtCampbellPoint *pt;      /* ascending rpm */
+  char method[96];          /* eigen-solver used (dt_modes) */
+  double load_exp, rpm_ref; /* load law (load_exp 0: none) */
+  double *fgrid;            /* with a load law: nmode x points, frequency of each elastic mode at
                               each grid speed (NAN where the mode does not exist); else NULL */
   int nnote;
-  char (*note)[300];       /* e.g. a mesh not tied to the shaft */
+  char (*note)[300]; /* e.g. a mesh not tied to the shaft */
 } dtCampbell;
 
 /* Campbell analysis of m.  0, DT_ERR_INPUT (bad options: range, orders,

@@ -15,9 +15,7 @@
 
 static const char *const assume_names[DT_NASSUME] = {"rigid", "linear", "approximate", "exact"};
 
-const char *dt_compare_assume_name(int a) {
-  return a >= 0 && a < DT_NASSUME ? assume_names[a] : "?";
-}
+const char *dt_compare_assume_name(int a) { return a >= 0 && a < DT_NASSUME ? assume_names[a] : "?"; }
 
 int dt_compare_assume_parse(const char *s) {
   for (int a = 0; a < DT_NASSUME; a++)
@@ -33,12 +31,18 @@ static int add_sensor(dtNode *sensors, const char *name, const char *quantity, c
   dtNode *q = dt_node_new_scalar(quantity, sensors->file, sensors->line, sensors->column);
   dtNode *o = dt_node_new_scalar(of, sensors->file, sensors->line, sensors->column);
   int rc = (q && o) ? 0 : DT_ERR_MEMORY;
-  if (!rc) rc = dt_node_map_set(s, "quantity", q) ? DT_ERR_MEMORY : 0;
-  else dt_node_free(q);
-  if (!rc) rc = dt_node_map_set(s, "of", o) ? DT_ERR_MEMORY : 0;
-  else dt_node_free(o);
-  if (!rc) rc = dt_node_map_set(sensors, name, s) ? DT_ERR_MEMORY : 0;
-  else dt_node_free(s);
+  if (!rc)
+    rc = dt_node_map_set(s, "quantity", q) ? DT_ERR_MEMORY : 0;
+  else
+    dt_node_free(q);
+  if (!rc)
+    rc = dt_node_map_set(s, "of", o) ? DT_ERR_MEMORY : 0;
+  else
+    dt_node_free(o);
+  if (!rc)
+    rc = dt_node_map_set(sensors, name, s) ? DT_ERR_MEMORY : 0;
+  else
+    dt_node_free(s);
   return rc;
 }
 
@@ -86,8 +90,10 @@ static int scan_splines(dtDoc *doc, dtCompare *c, dtError *err) {
     snprintf(ncn, sizeof ncn, "__%s_contact", s->name);
     const dtNode *clash = dt_node_get(sens, nt) ? dt_node_get(sens, nt) : dt_node_get(sens, ncn);
     if (clash)
-      return dt_node_error(clash, err, s->name, "sensor names '%s' and '%s' are reserved for "
-                           "compare's own measurements; rename the sensor", nt, ncn);
+      return dt_node_error(clash, err, s->name,
+                           "sensor names '%s' and '%s' are reserved for "
+                           "compare's own measurements; rename the sensor",
+                           nt, ncn);
     int rc = add_sensor(sens, nt, "torque", s->name);
     if (!rc) rc = add_sensor(sens, ncn, "teeth_in_contact", s->name);
     if (rc) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -97,12 +103,12 @@ static int scan_splines(dtDoc *doc, dtCompare *c, dtError *err) {
 
 static const char *quantity_unit(const dtModel *m, const dtSensor *s) {
   switch (s->q) {
-    case DT_Q_SPEED: case DT_Q_RELSPEED: return "rad/s";
+    case DT_Q_SPEED:
+    case DT_Q_RELSPEED: return "rad/s";
     case DT_Q_ANGLE: return "rad";
     case DT_Q_ACCEL: return "rad/s2";
     case DT_Q_TORQUE: return "N.m";
-    case DT_Q_RELANGLE:
-      return strcmp(m->elem[s->index].type->name, "gear_mesh") == 0 ? "m" : "rad";
+    case DT_Q_RELANGLE: return strcmp(m->elem[s->index].type->name, "gear_mesh") == 0 ? "m" : "rad";
     default: return "-";
   }
 }
@@ -183,8 +189,7 @@ static int alloc_run(dtCmpRun *r, int nspline, int ncol) {
   r->c_sep = calloc(ns, sizeof(double));
   r->c_full = calloc(ns, sizeof(double));
   r->ncol = ncol;
-  return (r->G && r->st && r->c_min && r->c_max && r->c_partial && r->c_sep && r->c_full)
-             ? 0 : DT_ERR_MEMORY;
+  return (r->G && r->st && r->c_min && r->c_max && r->c_partial && r->c_sep && r->c_full) ? 0 : DT_ERR_MEMORY;
 }
 
 /* Elastic modes of m at its operating point into r. */
@@ -223,8 +228,7 @@ static void run_modes(const dtModel *m, dtCmpRun *r) {
         r->govern[j] = (k < md.nshape && md.govern) ? md.govern[k] : -1;
         for (int i = 0; i < m->ninertia; i++)
           r->shape[(size_t)j * (size_t)m->ninertia + (size_t)i] =
-              (k < md.nshape && md.shape) ? md.shape[(size_t)k * (size_t)md.ninertia + (size_t)i]
-                                          : NAN;
+              (k < md.nshape && md.shape) ? md.shape[(size_t)k * (size_t)md.ninertia + (size_t)i] : NAN;
       }
     }
   }
@@ -289,9 +293,12 @@ static int do_run(const dtDoc *base, dtCompare *c, const dtCompareOptions *o, dt
         double x = r->v[(size_t)q * (size_t)nc + (size_t)(1 + s->col_contact)];
         if (!isfinite(x)) continue;
         cnt++;
-        if (x <= tol) nsep++;
-        else if (x >= n - tol) nfull++;
-        else np++;
+        if (x <= tol)
+          nsep++;
+        else if (x >= n - tol)
+          nfull++;
+        else
+          np++;
       }
       r->c_min[i] = r->st[s->col_contact].min;
       r->c_max[i] = r->st[s->col_contact].max;
@@ -406,8 +413,10 @@ static void verdict(const dtCompare *c, dtCmpSpline *s, const dtCmpVariant *vv, 
       double pct = (pv - pr) / pr * 100.0;
       if (!isfinite(vd->torque_pct) || fabs(pct) > fabs(vd->torque_pct)) {
         vd->torque_pct = pct;
-        if (k == s->col_torque) snprintf(vd->torque, sizeof vd->torque, "%s torque", s->name);
-        else snprintf(vd->torque, sizeof vd->torque, "%s", c->col[k]);
+        if (k == s->col_torque)
+          snprintf(vd->torque, sizeof vd->torque, "%s torque", s->name);
+        else
+          snprintf(vd->torque, sizeof vd->torque, "%s", c->col[k]);
       }
     }
   vd->compliant = (isfinite(vd->shift_pct) && fabs(vd->shift_pct) > c->shift_tol) || vd->removed ||
@@ -416,8 +425,8 @@ static void verdict(const dtCompare *c, dtCmpSpline *s, const dtCmpVariant *vv, 
   char part[3][200] = {"", "", ""};
   int np = 0;
   if (vd->mode >= 0)
-    snprintf(part[np++], sizeof part[0], "shifts mode %d (%.4g Hz) by %+.1f %%", vd->mode + 1,
-             vd->f_ref, vd->shift_pct);
+    snprintf(part[np++], sizeof part[0], "shifts mode %d (%.4g Hz) by %+.1f %%", vd->mode + 1, vd->f_ref,
+             vd->shift_pct);
   else if (!vd->have_modes)
     snprintf(part[np++], sizeof part[0], "(modes unavailable)");
   if (vd->removed_mode >= 0)
@@ -433,8 +442,7 @@ static void verdict(const dtCompare *c, dtCmpSpline *s, const dtCmpVariant *vv, 
   char body[640] = "";
   for (int q = 0; q < np; q++) {
     size_t L = strlen(body);
-    snprintf(body + L, sizeof body - L, "%s%s", q == 0 ? "" : (q == np - 1 ? " and " : ", "),
-             part[q]);
+    snprintf(body + L, sizeof body - L, "%s%s", q == 0 ? "" : (q == np - 1 ? " and " : ", "), part[q]);
   }
   const char *advice;
   char ok[120];
@@ -449,8 +457,8 @@ static void verdict(const dtCompare *c, dtCmpSpline *s, const dtCmpVariant *vv, 
     advice = "use G: exact";
   }
   snprintf(vd->text, sizeof vd->text, "%s: %s %s (against %s%s): %s", s->name,
-           dt_compare_assume_name(vd->assume), np ? body : "agrees",
-           dt_compare_assume_name(vd->against), note, advice);
+           dt_compare_assume_name(vd->assume), np ? body : "agrees", dt_compare_assume_name(vd->against),
+           note, advice);
 }
 
 static void conclude(dtCompare *c, dtCmpSpline *s) {
@@ -469,15 +477,16 @@ static void conclude(dtCompare *c, dtCmpSpline *s) {
     if (R->modes_status == 0 && V->modes_status == 0) {
       vv->match = malloc((size_t)(R->nfreq ? R->nfreq : 1) * sizeof *vv->match);
       if (vv->match)
-        dt_compare_match_modes(R->nfreq, R->freq, R->shape, V->nfreq, V->freq, V->shape,
-                               c->ninertia, vv->match);
+        dt_compare_match_modes(R->nfreq, R->freq, R->shape, V->nfreq, V->freq, V->shape, c->ninertia,
+                               vv->match);
     }
     if (v < s->ref) verdict(c, s, vv, &s->verdict[s->nverdict++]);
   }
-  if (s->nverdict) snprintf(s->summary, sizeof s->summary, "%s", s->verdict[0].text);
+  if (s->nverdict)
+    snprintf(s->summary, sizeof s->summary, "%s", s->verdict[0].text);
   else
-    snprintf(s->summary, sizeof s->summary, "%s: only %s could be run: nothing to compare",
-             s->name, dt_compare_assume_name(s->var[s->ref].assume));
+    snprintf(s->summary, sizeof s->summary, "%s: only %s could be run: nothing to compare", s->name,
+             dt_compare_assume_name(s->var[s->ref].assume));
 }
 
 /* ------------------------------------------------------------ driver */
@@ -518,7 +527,10 @@ int dt_compare_run(const char *path, const dtCompareOptions *o, dtCompare *c, dt
   if ((rc = dt_doc_apply_sets(doc, o->sets, o->nsets, err))) goto cleanup;
   if ((rc = scan_splines(doc, c, err))) goto cleanup;
   /* the model as given (with the measuring sensors) must compile */
-  if (!(m0 = dt_model_compile(doc, err))) { rc = err->code ? err->code : DT_ERR_INPUT; goto cleanup; }
+  if (!(m0 = dt_model_compile(doc, err))) {
+    rc = err->code ? err->code : DT_ERR_INPUT;
+    goto cleanup;
+  }
   if (c->nspline == 0) {
     rc = dt_error_set(err, DT_ERR_INPUT, doc->file, 0, 0, NULL,
                       "compare: the model has no spline joint (type: spline): nothing to compare");
@@ -530,15 +542,18 @@ int dt_compare_run(const char *path, const dtCompareOptions *o, dtCompare *c, dt
   c->steady_from = (isfinite(o->steady_from) && o->steady_from >= 0) ? o->steady_from : 0.5 * c->t_end;
   if (!(c->steady_from < c->t_end)) {
     rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
-                      "compare: the steady window starts at %g s, at or after t_end = %g s",
-                      c->steady_from, c->t_end);
+                      "compare: the steady window starts at %g s, at or after t_end = %g s", c->steady_from,
+                      c->t_end);
     goto cleanup;
   }
   /* variants: one spline at a time; the same model is one run */
   size_t maxrun = (size_t)c->nspline * DT_NASSUME;
   c->run = calloc(maxrun, sizeof *c->run);
   G = malloc((size_t)c->nspline * sizeof *G);
-  if (!c->run || !G) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+  if (!c->run || !G) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto cleanup;
+  }
   for (int i = 0; i < c->nspline; i++) {
     dtCmpSpline *s = &c->sp[i];
     for (int a = 0; a < DT_NASSUME; a++) {
@@ -548,7 +563,8 @@ int dt_compare_run(const char *path, const dtCompareOptions *o, dtCompare *c, dt
       vv->run = -1;
       if (a == DT_G_EXACT_A && s->sample) {
         vv->skipped = 1;
-        snprintf(vv->why, sizeof vv->why, "its spacing_errors are a sample of inspected teeth: "
+        snprintf(vv->why, sizeof vv->why,
+                 "its spacing_errors are a sample of inspected teeth: "
                  "exact G needs the error of every tooth (approximate only)");
         continue;
       }
@@ -571,8 +587,8 @@ int dt_compare_run(const char *path, const dtCompareOptions *o, dtCompare *c, dt
           goto cleanup;
         }
         if (o->progress)
-          fprintf(o->progress, " %s (%.2f s, %ld steps)\n",
-                  c->run[r].status ? "failed" : "done", c->run[r].wall_s, c->run[r].steps);
+          fprintf(o->progress, " %s (%.2f s, %ld steps)\n", c->run[r].status ? "failed" : "done",
+                  c->run[r].wall_s, c->run[r].steps);
       }
       vv->run = r;
       if (c->run[r].status == DT_ERR_INPUT) {
@@ -594,9 +610,18 @@ void dt_compare_free(dtCompare *c) {
   if (!c) return;
   for (int r = 0; r < c->nrun; r++) {
     dtCmpRun *R = &c->run[r];
-    free(R->G); free(R->v); free(R->st);
-    free(R->c_min); free(R->c_max); free(R->c_partial); free(R->c_sep); free(R->c_full);
-    free(R->freq); free(R->zeta); free(R->govern); free(R->shape);
+    free(R->G);
+    free(R->v);
+    free(R->st);
+    free(R->c_min);
+    free(R->c_max);
+    free(R->c_partial);
+    free(R->c_sep);
+    free(R->c_full);
+    free(R->freq);
+    free(R->zeta);
+    free(R->govern);
+    free(R->shape);
   }
   free(c->run);
   for (int i = 0; i < c->nspline; i++) {
@@ -608,7 +633,11 @@ void dt_compare_free(dtCompare *c) {
   for (int e = 0; c->elem && e < c->nelem; e++) free(c->elem[e]);
   for (int k = 0; c->col && k < c->ncol; k++) free(c->col[k]);
   for (int k = 0; c->col_unit && k < c->ncol; k++) free(c->col_unit[k]);
-  free(c->inertia); free(c->elem); free(c->col); free(c->col_unit); free(c->col_torque);
+  free(c->inertia);
+  free(c->elem);
+  free(c->col);
+  free(c->col_unit);
+  free(c->col_torque);
   free(c->model);
   memset(c, 0, sizeof *c);
 }

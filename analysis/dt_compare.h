@@ -39,93 +39,93 @@ typedef struct dtCompareOptions {
   int assume[DT_NASSUME];  /* DT_G_*_A, in any order (reported from simplest to exact) */
   const char *const *sets; /* overrides "path=value" applied to the model first */
   int nsets;
-  double t_end;            /* > 0: instead of the model's simulation.t_end [s] */
-  double steady_from;      /* start of the steady window [s]; NAN or < 0: t_end / 2 */
-  double shift_tol;        /* mode shift that condemns a simplification [%]; 0: 5 */
-  double torque_tol;       /* peak-torque difference that condemns it [%]; 0: 10 */
-  double band_hz;          /* modes judged: f <= band_hz; 0: the output's Nyquist frequency
+  double t_end;       /* > 0: instead of the model's simulation.t_end [s] */
+  double steady_from; /* start of the steady window [s]; NAN or < 0: t_end / 2 */
+  double shift_tol;   /* mode shift that condemns a simplification [%]; 0: 5 */
+  double torque_tol;  /* peak-torque difference that condemns it [%]; 0: 10 */
+  double band_hz;     /* modes judged: f <= band_hz; 0: the output's Nyquist frequency
                               1 / (2 dt_out) (a mode above it cannot show in the output) */
-  FILE *progress;          /* if not NULL: one line per simulation (stderr in the CLI) */
+  FILE *progress;     /* if not NULL: one line per simulation (stderr in the CLI) */
 } dtCompareOptions;
 
 /* Steady-window statistics of one signal. */
 typedef struct dtCmpStats {
   double mean, rms, min, max;
-  double peak;             /* max |x| */
-  double p2p;              /* max - min */
+  double peak; /* max |x| */
+  double p2p;  /* max - min */
 } dtCmpStats;
 
 /* One distinct simulation (shared by the variants that are the same model). */
 typedef struct dtCmpRun {
-  int *G;                  /* per spline: its assumption in this run (DT_G_*_A) */
-  int status;              /* 0 ok; DT_ERR_INPUT (does not compile), DT_ERR_SOLVER, ... */
-  char error[1200];        /* why it failed */
-  int ncol;                /* sensors = model's, then per spline torque and contact */
-  long nrow;               /* samples (time in column 0 of v) */
-  double *v;               /* nrow x (1 + ncol), row major (owned) */
-  long steady0;            /* first steady row */
-  dtCmpStats *st;          /* per sensor column */
-  double *c_min, *c_max;   /* per spline: least / most teeth in contact (steady) */
+  int *G;                             /* per spline: its assumption in this run (DT_G_*_A) */
+  int status;                         /* 0 ok; DT_ERR_INPUT (does not compile), DT_ERR_SOLVER, ... */
+  char error[1200];                   /* why it failed */
+  int ncol;                           /* sensors = model's, then per spline torque and contact */
+  long nrow;                          /* samples (time in column 0 of v) */
+  double *v;                          /* nrow x (1 + ncol), row major (owned) */
+  long steady0;                       /* first steady row */
+  dtCmpStats *st;                     /* per sensor column */
+  double *c_min, *c_max;              /* per spline: least / most teeth in contact (steady) */
   double *c_partial, *c_sep, *c_full; /* per spline: shares of steady samples (sum 1) */
-  long steps;              /* integrator steps */
-  double wall_s;           /* wall time of the simulation [s] */
-  int modes_status;        /* 0 ok; else the error below */
+  long steps;                         /* integrator steps */
+  double wall_s;                      /* wall time of the simulation [s] */
+  int modes_status;                   /* 0 ok; else the error below */
   char modes_error[600];
-  int nfreq;               /* elastic (non-rigid-body) modes, ascending */
-  double *freq;            /* [Hz] */
-  double *zeta;            /* damping ratios (NAN unknown) */
-  int *govern;             /* element governing each mode (-1 unknown) */
-  double *shape;           /* nfreq x ninertia (NULL for modes without a shape: row of NANs) */
+  int nfreq;     /* elastic (non-rigid-body) modes, ascending */
+  double *freq;  /* [Hz] */
+  double *zeta;  /* damping ratios (NAN unknown) */
+  int *govern;   /* element governing each mode (-1 unknown) */
+  double *shape; /* nfreq x ninertia (NULL for modes without a shape: row of NANs) */
 } dtCmpRun;
 
 /* One spline under one assumption. */
 typedef struct dtCmpVariant {
-  int assume;              /* DT_G_*_A */
-  int skipped;             /* 1: not run (why says why) */
+  int assume;  /* DT_G_*_A */
+  int skipped; /* 1: not run (why says why) */
   char why[1200];
-  int run;                 /* index into dtCompare.run (-1 when skipped) */
-  int *match;              /* per mode of the reference variant: this variant's mode (-1 none) */
+  int run;    /* index into dtCompare.run (-1 when skipped) */
+  int *match; /* per mode of the reference variant: this variant's mode (-1 none) */
 } dtCmpVariant;
 
 /* A simpler assumption against the reference. */
 typedef struct dtCmpVerdict {
-  int assume, against;     /* DT_G_*_A */
-  int mode;                /* most shifted mode, 0-based in the reference (-1: none matched) */
-  double f_ref, f_var;     /* its frequencies [Hz] */
-  double shift_pct;        /* (f_var - f_ref) / f_ref * 100 */
-  int removed;             /* reference modes in the band without a match (a rigid link
+  int assume, against; /* DT_G_*_A */
+  int mode;            /* most shifted mode, 0-based in the reference (-1: none matched) */
+  double f_ref, f_var; /* its frequencies [Hz] */
+  double shift_pct;    /* (f_var - f_ref) / f_ref * 100 */
+  int removed;         /* reference modes in the band without a match (a rigid link
                               removes one): condemns the simplification */
-  int removed_mode;        /* the lowest of them, 0-based (-1 none) */
-  int above_band;          /* reference modes above band_hz (not judged) */
-  char torque[160];        /* where the largest peak-torque difference is ("sp1 torque", sensor) */
-  double torque_pct;       /* (peak_var - peak_ref) / peak_ref * 100 */
-  int compliant;           /* 1: the simplification is condemned */
-  int have_modes;          /* 0: frequency part unavailable (modes failed) */
-  char text[1000];         /* the verdict line */
+  int removed_mode;    /* the lowest of them, 0-based (-1 none) */
+  int above_band;      /* reference modes above band_hz (not judged) */
+  char torque[160];    /* where the largest peak-torque difference is ("sp1 torque", sensor) */
+  double torque_pct;   /* (peak_var - peak_ref) / peak_ref * 100 */
+  int compliant;       /* 1: the simplification is condemned */
+  int have_modes;      /* 0: frequency part unavailable (modes failed) */
+  char text[1000];     /* the verdict line */
 } dtCmpVerdict;
 
 typedef struct dtCmpSpline {
   char *name;
-  int elem;                /* element index in the models */
-  int teeth;               /* n */
-  int G_file;              /* assumption in the file (DT_G_*_A) */
-  int sample;              /* spacing_errors: sample (exact impossible) */
+  int elem;                    /* element index in the models */
+  int teeth;                   /* n */
+  int G_file;                  /* assumption in the file (DT_G_*_A) */
+  int sample;                  /* spacing_errors: sample (exact impossible) */
   int col_torque, col_contact; /* its sensor columns */
   int nvar;
   dtCmpVariant var[DT_NASSUME]; /* in ascending detail (rigid .. exact) */
-  int ref;                 /* index into var of the reference (-1: none) */
+  int ref;                      /* index into var of the reference (-1: none) */
   int nverdict;
   dtCmpVerdict verdict[DT_NASSUME];
-  char summary[1000];       /* the verdict line of the spline (the simplest assumption's) */
+  char summary[1000]; /* the verdict line of the spline (the simplest assumption's) */
 } dtCmpSpline;
 
 typedef struct dtCompare {
-  char *model;             /* model file */
+  char *model; /* model file */
   double t_end, steady_from;
   double shift_tol, torque_tol;
-  double band_hz;          /* modes above it are reported, not judged [Hz] */
+  double band_hz; /* modes above it are reported, not judged [Hz] */
   int ninertia;
-  char **inertia;          /* inertia names */
+  char **inertia; /* inertia names */
   int nelem;
   char **elem;             /* element names (mode governors) */
   int ncol, nsensor_model; /* sensor columns; the first nsensor_model are the model's */
@@ -136,7 +136,7 @@ typedef struct dtCompare {
   dtCmpSpline *sp;
   int nrun;
   dtCmpRun *run;
-  int nfail;               /* runs whose simulation failed */
+  int nfail; /* runs whose simulation failed */
 } dtCompare;
 
 /* Run the comparison of the model file at path.  0, or DT_ERR_INPUT (model
@@ -169,7 +169,7 @@ void dt_compare_match_modes(int na, const double *fa, const double *sa, int nb, 
  * two of samples, mean removed, Hann window.  Fills *nf bins of f [Hz] and
  * amp (same unit as x), malloc'd (caller frees both).  0 or DT_ERR_MEMORY /
  * DT_ERR_INPUT (fewer than 8 samples). */
-int dt_compare_spectrum(const double *x, long n, long stride, double dt, double **f, double **amp,
-                        long *nf, dtError *err);
+int dt_compare_spectrum(const double *x, long n, long stride, double dt, double **f, double **amp, long *nf,
+                        dtError *err);
 
 #endif

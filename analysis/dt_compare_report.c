@@ -14,7 +14,7 @@
 #include "dt_plot_xy.h"
 
 #define MAX_MODE_ROWS 12
-#define TRACE_MAX 2000 /* samples of a time trace plot */
+#define TRACE_MAX     2000 /* samples of a time trace plot */
 
 static const dtCmpRun *var_run(const dtCompare *c, const dtCmpVariant *v) {
   return (v->skipped || v->run < 0 || c->run[v->run].status) ? NULL : &c->run[v->run];
@@ -29,8 +29,12 @@ static void fft(double *re, double *im, long n) {
     for (; j & bit; bit >>= 1) j ^= bit;
     j ^= bit;
     if (i < j) {
-      double t = re[i]; re[i] = re[j]; re[j] = t;
-      t = im[i]; im[i] = im[j]; im[j] = t;
+      double t = re[i];
+      re[i] = re[j];
+      re[j] = t;
+      t = im[i];
+      im[i] = im[j];
+      im[j] = t;
     }
   }
   for (long len = 2; len <= n; len <<= 1) {
@@ -41,8 +45,10 @@ static void fft(double *re, double *im, long n) {
       for (long k = 0; k < len / 2; k++) {
         long a = i + k, b = i + k + len / 2;
         double xr = re[b] * cr - im[b] * ci, xi = re[b] * ci + im[b] * cr;
-        re[b] = re[a] - xr; im[b] = im[a] - xi;
-        re[a] += xr; im[a] += xi;
+        re[b] = re[a] - xr;
+        im[b] = im[a] - xi;
+        re[a] += xr;
+        im[a] += xi;
         double t = cr * wr - ci * wi;
         ci = cr * wi + ci * wr;
         cr = t;
@@ -51,8 +57,8 @@ static void fft(double *re, double *im, long n) {
   }
 }
 
-int dt_compare_spectrum(const double *x, long n, long stride, double dt, double **f, double **amp,
-                        long *nf, dtError *err) {
+int dt_compare_spectrum(const double *x, long n, long stride, double dt, double **f, double **amp, long *nf,
+                        dtError *err) {
   *f = *amp = NULL;
   *nf = 0;
   if (n < 8 || !(dt > 0))
@@ -66,7 +72,10 @@ int dt_compare_spectrum(const double *x, long n, long stride, double dt, double 
   *f = malloc((size_t)nb * sizeof **f);
   *amp = malloc((size_t)nb * sizeof **amp);
   if (!re || !im || !*f || !*amp) {
-    free(re); free(im); free(*f); free(*amp);
+    free(re);
+    free(im);
+    free(*f);
+    free(*amp);
     *f = *amp = NULL;
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
@@ -96,8 +105,10 @@ int dt_compare_spectrum(const double *x, long n, long stride, double dt, double 
 static void row_label(FILE *f, const char *s) { fprintf(f, "%-34.34s", s); }
 
 static void cell(FILE *f, double v) {
-  if (isfinite(v)) fprintf(f, " %13.6g", v);
-  else fprintf(f, " %13s", "-");
+  if (isfinite(v))
+    fprintf(f, " %13.6g", v);
+  else
+    fprintf(f, " %13s", "-");
 }
 
 /* The frequency of reference mode i in variant v ("-" when unmatched). */
@@ -109,8 +120,7 @@ static double mode_cell(const dtCompare *c, const dtCmpSpline *s, int v, int i) 
   return j >= 0 ? V->freq[j] : NAN;
 }
 
-static void stat_rows(FILE *f, const dtCompare *c, const dtCmpSpline *s, int k, const char *name,
-                      int p2p) {
+static void stat_rows(FILE *f, const dtCompare *c, const dtCmpSpline *s, int k, const char *name, int p2p) {
   static const char *const what[3] = {"rms", "peak", "p2p"};
   for (int w = 0; w < (p2p ? 3 : 2); w++) {
     char lab[300];
@@ -125,11 +135,12 @@ static void stat_rows(FILE *f, const dtCompare *c, const dtCmpSpline *s, int k, 
 }
 
 void dt_compare_print(const dtCompare *c, FILE *f) {
-  fprintf(f, "dtsim compare: %s, t_end %g s, steady state t >= %g s\n", c->model, c->t_end,
-          c->steady_from);
-  fprintf(f, "verdict rule: against the most detailed variant, a shift above %g %% of a mode up "
+  fprintf(f, "dtsim compare: %s, t_end %g s, steady state t >= %g s\n", c->model, c->t_end, c->steady_from);
+  fprintf(f,
+          "verdict rule: against the most detailed variant, a shift above %g %% of a mode up "
           "to %g Hz, a mode lost there, or a peak torque difference above %g %% condemns a "
-          "simplification\n", c->shift_tol, c->band_hz, c->torque_tol);
+          "simplification\n",
+          c->shift_tol, c->band_hz, c->torque_tol);
   for (int si = 0; si < c->nspline; si++) {
     const dtCmpSpline *s = &c->sp[si];
     fprintf(f, "\nspline %s: %d teeth, G %s in the file; reference: %s\n", s->name, s->teeth,
@@ -165,16 +176,19 @@ void dt_compare_print(const dtCompare *c, FILE *f) {
     char nm[300];
     snprintf(nm, sizeof nm, "%s torque", s->name);
     stat_rows(f, c, s, s->col_torque, nm, 1);
-    static const char *const cl[5] = {"teeth in contact min", "teeth in contact max",
-                                      "partial contact [%]", "separated [%]", "full contact [%]"};
+    static const char *const cl[5] = {"teeth in contact min", "teeth in contact max", "partial contact [%]",
+                                      "separated [%]", "full contact [%]"};
     for (int w = 0; w < 5; w++) {
       snprintf(nm, sizeof nm, "%s %s", s->name, cl[w]);
       row_label(f, nm);
       for (int v = 0; v < s->nvar; v++) {
         const dtCmpRun *V = var_run(c, &s->var[v]);
-        double x = !V ? NAN : w == 0 ? V->c_min[si] : w == 1 ? V->c_max[si]
-                 : w == 2 ? 100.0 * V->c_partial[si] : w == 3 ? 100.0 * V->c_sep[si]
-                 : 100.0 * V->c_full[si];
+        double x = !V       ? NAN
+                   : w == 0 ? V->c_min[si]
+                   : w == 1 ? V->c_max[si]
+                   : w == 2 ? 100.0 * V->c_partial[si]
+                   : w == 3 ? 100.0 * V->c_sep[si]
+                            : 100.0 * V->c_full[si];
         cell(f, x);
       }
       fputc('\n', f);
@@ -182,8 +196,10 @@ void dt_compare_print(const dtCompare *c, FILE *f) {
     for (int v = 0; v < s->nvar; v++) {
       const dtCmpVariant *vv = &s->var[v];
       const char *a = dt_compare_assume_name(vv->assume);
-      if (vv->skipped) fprintf(f, "%s skipped: %s\n", a, vv->why);
-      else if (c->run[vv->run].status) fprintf(f, "%s failed: %s\n", a, c->run[vv->run].error);
+      if (vv->skipped)
+        fprintf(f, "%s skipped: %s\n", a, vv->why);
+      else if (c->run[vv->run].status)
+        fprintf(f, "%s failed: %s\n", a, c->run[vv->run].error);
       else if (c->run[vv->run].modes_status)
         fprintf(f, "%s: no modes: %s\n", a, c->run[vv->run].modes_error);
     }
@@ -197,8 +213,10 @@ void dt_compare_print(const dtCompare *c, FILE *f) {
 /* ------------------------------------------------------------ JSON */
 
 static void add_num(cJSON *o, const char *k, double v) {
-  if (isfinite(v)) cJSON_AddNumberToObject(o, k, v);
-  else cJSON_AddNullToObject(o, k);
+  if (isfinite(v))
+    cJSON_AddNumberToObject(o, k, v);
+  else
+    cJSON_AddNullToObject(o, k);
 }
 
 static cJSON *num_item(double v) { return isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull(); }
@@ -239,7 +257,8 @@ static cJSON *variant_json(const dtCompare *c, const dtCmpSpline *s, int si, con
       cJSON_AddItemToArray(fa, num_item(R->freq[j]));
       cJSON_AddItemToArray(za, num_item(R->zeta[j]));
       cJSON_AddItemToArray(ga, R->govern[j] >= 0 && R->govern[j] < c->nelem
-                                   ? cJSON_CreateString(c->elem[R->govern[j]]) : cJSON_CreateNull());
+                                   ? cJSON_CreateString(c->elem[R->govern[j]])
+                                   : cJSON_CreateNull());
     }
     if (vv->match && s->ref >= 0) {
       const dtCmpRun *RR = &c->run[s->var[s->ref].run];
@@ -303,8 +322,10 @@ int dt_compare_write_json(const dtCompare *c, const char *path, dtError *err) {
     cJSON_AddStringToObject(o, "name", s->name);
     cJSON_AddNumberToObject(o, "teeth", s->teeth);
     cJSON_AddStringToObject(o, "G_in_file", dt_compare_assume_name(s->G_file));
-    if (s->ref >= 0) cJSON_AddStringToObject(o, "reference", dt_compare_assume_name(s->var[s->ref].assume));
-    else cJSON_AddNullToObject(o, "reference");
+    if (s->ref >= 0)
+      cJSON_AddStringToObject(o, "reference", dt_compare_assume_name(s->var[s->ref].assume));
+    else
+      cJSON_AddNullToObject(o, "reference");
     cJSON *va = cJSON_AddArrayToObject(o, "variants");
     for (int v = 0; v < s->nvar; v++) cJSON_AddItemToArray(va, variant_json(c, s, si, &s->var[v]));
     cJSON *vd = cJSON_AddArrayToObject(o, "verdicts");
@@ -313,15 +334,19 @@ int dt_compare_write_json(const dtCompare *c, const char *path, dtError *err) {
       cJSON *x = cJSON_CreateObject();
       cJSON_AddStringToObject(x, "G", dt_compare_assume_name(d->assume));
       cJSON_AddStringToObject(x, "against", dt_compare_assume_name(d->against));
-      if (d->mode >= 0) cJSON_AddNumberToObject(x, "mode", d->mode + 1);
-      else cJSON_AddNullToObject(x, "mode");
+      if (d->mode >= 0)
+        cJSON_AddNumberToObject(x, "mode", d->mode + 1);
+      else
+        cJSON_AddNullToObject(x, "mode");
       add_num(x, "ref_freq_hz", d->f_ref);
       add_num(x, "freq_hz", d->f_var);
       add_num(x, "shift_pct", d->shift_pct);
       cJSON_AddNumberToObject(x, "removed_modes", d->removed);
       cJSON_AddNumberToObject(x, "modes_above_band", d->above_band);
-      if (d->torque[0]) cJSON_AddStringToObject(x, "torque", d->torque);
-      else cJSON_AddNullToObject(x, "torque");
+      if (d->torque[0])
+        cJSON_AddStringToObject(x, "torque", d->torque);
+      else
+        cJSON_AddNullToObject(x, "torque");
       add_num(x, "torque_pct", d->torque_pct);
       cJSON_AddBoolToObject(x, "compliant", d->compliant);
       cJSON_AddStringToObject(x, "text", d->text);
@@ -356,16 +381,16 @@ static void file_part(char *out, size_t n, const char *s) {
   size_t k = 0;
   for (; *s && k + 1 < n; s++, k++) {
     char ch = *s;
-    int ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-             ch == '-' || ch == '_' || ch == '.';
+    int ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '-' ||
+             ch == '_' || ch == '.';
     out[k] = ok ? ch : '_';
   }
   out[k] = '\0';
 }
 
 /* Time traces and spectra of column k for the variants of spline s. */
-static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const char *dir,
-                       int *nfiles, dtError *err) {
+static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const char *dir, int *nfiles,
+                       dtError *err) {
   int nv = 0, rc = 0;
   double t0 = 0.0;
   int npts[DT_NASSUME];
@@ -381,7 +406,8 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
     xs[nv] = malloc((size_t)n * sizeof(double));
     ys[nv] = malloc((size_t)n * sizeof(double));
     if (!xs[nv] || !ys[nv]) {
-      free(xs[nv]); free(ys[nv]);
+      free(xs[nv]);
+      free(ys[nv]);
       rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
       goto done;
     }
@@ -392,8 +418,7 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
     }
     double dt = n > 1 ? (xs[nv][n - 1] - xs[nv][0]) / (double)(n - 1) : 0.0;
     dtError e2;
-    if (n >= 8 && dt > 0 && dt_compare_spectrum(ys[nv], n, 1, dt, &fs[nv], &as[nv], &nf[nv], &e2))
-      nf[nv] = 0;
+    if (n >= 8 && dt > 0 && dt_compare_spectrum(ys[nv], n, 1, dt, &fs[nv], &as[nv], &nf[nv], &e2)) nf[nv] = 0;
     /* the traces: the last TRACE_MAX samples (legible overlays) */
     if (first > R->steady0) {
       long sh = first - R->steady0;
@@ -427,21 +452,30 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
     if (nf[v] < 2) continue;
     for (long q = 0; q < nf[v]; q++)
       if (!(as[v][q] > 1e-9 * amax)) as[v][q] = NAN;
-    ser[ns] = (dtPlotSeries){.n = (int)nf[v] - 1, .x = fs[v] + 1, .y = as[v] + 1, .label = lab[v],
-                             .style = v % 2 ? DT_PLOT_DASHED : DT_PLOT_LINE, .color = v};
+    ser[ns] = (dtPlotSeries){.n = (int)nf[v] - 1,
+                             .x = fs[v] + 1,
+                             .y = as[v] + 1,
+                             .label = lab[v],
+                             .style = v % 2 ? DT_PLOT_DASHED : DT_PLOT_LINE,
+                             .color = v};
     ns++;
   }
   if (ns && amax > 0.0) {
     snprintf(path, sizeof path, "%s/%s_spectrum_%s.png", dir, fsp, fcol);
-    snprintf(title, sizeof title, "spectrum of %s, spline %s under each G (Hann, t >= %.4g s)",
-             cn, s->name, c->steady_from);
+    snprintf(title, sizeof title, "spectrum of %s, spline %s under each G (Hann, t >= %.4g s)", cn, s->name,
+             c->steady_from);
     snprintf(ylab, sizeof ylab, "amplitude of %s [%s]", cn, c->col_unit[k]);
     dtPlotFrame fr = {.title = title, .xlabel = "frequency [Hz]", .ylabel = ylab, .logy = 1};
     rc = dt_plot_xy(path, &fr, ns, ser, err);
     if (rc == 0) (*nfiles)++;
   }
 done:
-  for (int v = 0; v < DT_NASSUME; v++) { free(xs[v]); free(ys[v]); free(fs[v]); free(as[v]); }
+  for (int v = 0; v < DT_NASSUME; v++) {
+    free(xs[v]);
+    free(ys[v]);
+    free(fs[v]);
+    free(as[v]);
+  }
   return rc;
 }
 

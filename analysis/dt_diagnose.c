@@ -31,53 +31,54 @@ static double cpu_s(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-#define LOG(D, ...)                               \
-  do {                                            \
-    if ((D)->o.log) {                             \
-      fprintf((D)->o.log, "dtsim diagnose [%5.1f s, cpu %5.1f s]: ", now_s() - (D)->t0, cpu_s() - (D)->cpu0); \
-      fprintf((D)->o.log, __VA_ARGS__);             \
-      fflush((D)->o.log);                         \
-    }                                             \
+#define LOG(D, ...)                                                                     \
+  do {                                                                                  \
+    if ((D)->o.log) {                                                                   \
+      fprintf((D)->o.log, "dtsim diagnose [%5.1f s, cpu %5.1f s]: ", now_s() - (D)->t0, \
+              cpu_s() - (D)->cpu0);                                                     \
+      fprintf((D)->o.log, __VA_ARGS__);                                                 \
+      fflush((D)->o.log);                                                               \
+    }                                                                                   \
   } while (0)
 
 #define BIC_THRESHOLD 10.0
 
 typedef struct {
   double level, lb_p, lag1, chi2n;
-  double dcz;           /* DC mismatch of a speed channel in units of its uncertainty */
+  double dcz; /* DC mismatch of a speed channel in units of its uncertainty */
 } ChanTest;
 
 typedef struct {
-  double f, power;      /* Hz, combined residual power / noise floor */
+  double f, power; /* Hz, combined residual power / noise floor */
   char match[160];
 } Peak;
 
 typedef struct {
   char element[128];
   int ntrev, nwrev;
-  double trev, wrev;    /* residual energy ratio just after reversals (NAN: none) */
-  double mesh_r2;       /* chance-normalised residual variance explained by mesh angle (NAN: n/a) */
+  double trev, wrev; /* residual energy ratio just after reversals (NAN: none) */
+  double mesh_r2;    /* chance-normalised residual variance explained by mesh angle (NAN: n/a) */
 } StateEv;
 
 /* Everything of one diagnosis. */
 typedef struct {
   dtDiagOptions o;
   double t0, cpu0;
-  dtDoc *base;               /* nominal tree (with fitted user-free parameters) */
+  dtDoc *base; /* nominal tree (with fitted user-free parameters) */
   dtModel *model;
-  dtRecording *rec, *val;    /* data, validation (NULL) */
-  long n, n_fit;             /* rows, fit window [0, n_fit) */
-  long n_s;                  /* screening window [0, n_s) */
-  dtRecording *uni;          /* times of data + validation in one run (NULL: separate runs) */
-  double t_nom_end;          /* last simulated time of the nominal run */
-  double chi2_s_nom;         /* nominal chi2 over the screening window */
-  long v0, v1;               /* held-out rows in the data (no --validate) */
+  dtRecording *rec, *val; /* data, validation (NULL) */
+  long n, n_fit;          /* rows, fit window [0, n_fit) */
+  long n_s;               /* screening window [0, n_s) */
+  dtRecording *uni;       /* times of data + validation in one run (NULL: separate runs) */
+  double t_nom_end;       /* last simulated time of the nominal run */
+  double chi2_s_nom;      /* nominal chi2 over the screening window */
+  long v0, v1;            /* held-out rows in the data (no --validate) */
   int nch;
-  dtFitParam *freep;         /* user-free parameters */
+  dtFitParam *freep; /* user-free parameters */
   int nfree;
   double *free_theta;
-  double *yhat_nom;          /* whole record */
-  double *yhat_val_nom;      /* validation record (--validate) */
+  double *yhat_nom;     /* whole record */
+  double *yhat_val_nom; /* validation record (--validate) */
   double chi2_fit_nom, chi2_full_nom, chi2_val_nom;
   double *nrmse_nom, *nrmse_val_nom;
   ChanTest *ct;
@@ -91,24 +92,24 @@ typedef struct {
   int nsev;
   dtHypothesis *hyp;
   int nhyp;
-  int *order;                /* hypotheses ranked */
-  int nfit;                  /* fitted */
+  int *order; /* hypotheses ranked */
+  int nfit;   /* fitted */
   long nsim_total, nsim_screen, nsim_refine;
   double wall_nominal, wall_screen, wall_refine, wall_fits;
-  double cpu_nominal;        /* CPU seconds of the nominal run (the unit of the cost estimates) */
+  double cpu_nominal; /* CPU seconds of the nominal run (the unit of the cost estimates) */
   double cpu_screen, cpu_refine, cpu_fits;
   char swap_from[PATH_MAX], swap_to[PATH_MAX];
   int swap;
   char aug_path[PATH_MAX];
-  int verdict;               /* index into hyp, -1 none */
-  dtSimPool *pool;           /* the simulation threads (NULL: each stage starts its own) */
+  int verdict;     /* index into hyp, -1 none */
+  dtSimPool *pool; /* the simulation threads (NULL: each stage starts its own) */
   pthread_mutex_t lock;
-  pthread_cond_t grid_cv;    /* a spline grid finished */
+  pthread_cond_t grid_cv; /* a spline grid finished */
   int next_fit;
   int fit_started;
-  int must_fit;              /* hypothesis fitted whatever the budget (-1 none) */
-  int idle;                  /* fit workers with nothing left to do */
-  double committed;          /* estimated CPU seconds of the fits running */
+  int must_fit;     /* hypothesis fitted whatever the budget (-1 none) */
+  int idle;         /* fit workers with nothing left to do */
+  double committed; /* estimated CPU seconds of the fits running */
   int *fit_list;
   int nfit_list;
 } Diag;
@@ -123,11 +124,17 @@ static int swap_tables(dtNode *n, const char *dir, const char *from_real, const 
       dtNode *v = n->items[i];
       if (strcmp(n->keys[i]->str, "table") == 0 && v->kind == DT_NODE_SCALAR) {
         char joined[PATH_MAX], real[PATH_MAX];
-        if (v->str[0] == '/') snprintf(joined, sizeof joined, "%s", v->str);
-        else snprintf(joined, sizeof joined, "%s/%s", dir, v->str);
+        if (v->str[0] == '/')
+          snprintf(joined, sizeof joined, "%s", v->str);
+        else
+          snprintf(joined, sizeof joined, "%s/%s", dir, v->str);
         if (realpath(joined, real) && strcmp(real, from_real) == 0) {
           char *s = strdup(to);
-          if (s) { free(v->str); v->str = s; k++; }
+          if (s) {
+            free(v->str);
+            v->str = s;
+            k++;
+          }
         }
       } else {
         k += swap_tables(v, dir, from_real, to);
@@ -167,7 +174,10 @@ static dtRecording *union_times(const dtRecording *a, const dtRecording *b) {
   if (!u) return NULL;
   u->n = a->n + b->n;
   u->t = malloc((size_t)u->n * sizeof *u->t);
-  if (!u->t) { free(u); return NULL; }
+  if (!u->t) {
+    free(u);
+    return NULL;
+  }
   memcpy(u->t, a->t, (size_t)a->n * sizeof *u->t);
   memcpy(u->t + a->n, b->t, (size_t)b->n * sizeof *u->t);
   u->nch = a->nch;
@@ -189,8 +199,9 @@ static dtDoc *loc_doc(const dtDoc *base) {
   dtNode *root = d->root, *sens = dt_node_get(root, "sensors");
   if (!sens || sens->kind != DT_NODE_MAP) return d;
   const dtNode *els = dt_node_get(root, "elements"), *ins = dt_node_get(root, "inertias");
-  static const struct { const char *pre, *q; } eq[] = {
-      {"__T_", "torque"}, {"__P_", "relative_angle"}, {"__W_", "relative_speed"}};
+  static const struct {
+    const char *pre, *q;
+  } eq[] = {{"__T_", "torque"}, {"__P_", "relative_angle"}, {"__W_", "relative_speed"}};
   static const struct { const char *pre, *q; } iq[] = {{"__w_", "speed"}, {"__q_", "angle"}};
   for (size_t i = 0; els && els->kind == DT_NODE_MAP && i < els->n; i++)
     for (int k = 0; k < 3; k++) {
@@ -198,9 +209,19 @@ static dtDoc *loc_doc(const dtDoc *base) {
       snprintf(nm, sizeof nm, "%s%s", eq[k].pre, els->keys[i]->str);
       dtNode *m = dt_node_new_map(sens->file, sens->line, sens->column);
       if (!m) continue;
-      dtNode *q = dt_node_new_scalar(eq[k].q, NULL, 0, 0), *of = dt_node_new_scalar(els->keys[i]->str, NULL, 0, 0);
-      if (!q || !of || dt_node_map_set(m, "quantity", q)) { dt_node_free(q); dt_node_free(of); dt_node_free(m); continue; }
-      if (dt_node_map_set(m, "of", of)) { dt_node_free(of); dt_node_free(m); continue; }
+      dtNode *q = dt_node_new_scalar(eq[k].q, NULL, 0, 0),
+             *of = dt_node_new_scalar(els->keys[i]->str, NULL, 0, 0);
+      if (!q || !of || dt_node_map_set(m, "quantity", q)) {
+        dt_node_free(q);
+        dt_node_free(of);
+        dt_node_free(m);
+        continue;
+      }
+      if (dt_node_map_set(m, "of", of)) {
+        dt_node_free(of);
+        dt_node_free(m);
+        continue;
+      }
       if (dt_node_map_set(sens, nm, m)) dt_node_free(m);
     }
   for (size_t i = 0; ins && ins->kind == DT_NODE_MAP && i < ins->n; i++)
@@ -209,9 +230,19 @@ static dtDoc *loc_doc(const dtDoc *base) {
       snprintf(nm, sizeof nm, "%s%s", iq[k].pre, ins->keys[i]->str);
       dtNode *m = dt_node_new_map(sens->file, sens->line, sens->column);
       if (!m) continue;
-      dtNode *q = dt_node_new_scalar(iq[k].q, NULL, 0, 0), *of = dt_node_new_scalar(ins->keys[i]->str, NULL, 0, 0);
-      if (!q || !of || dt_node_map_set(m, "quantity", q)) { dt_node_free(q); dt_node_free(of); dt_node_free(m); continue; }
-      if (dt_node_map_set(m, "of", of)) { dt_node_free(of); dt_node_free(m); continue; }
+      dtNode *q = dt_node_new_scalar(iq[k].q, NULL, 0, 0),
+             *of = dt_node_new_scalar(ins->keys[i]->str, NULL, 0, 0);
+      if (!q || !of || dt_node_map_set(m, "quantity", q)) {
+        dt_node_free(q);
+        dt_node_free(of);
+        dt_node_free(m);
+        continue;
+      }
+      if (dt_node_map_set(m, "of", of)) {
+        dt_node_free(of);
+        dt_node_free(m);
+        continue;
+      }
       if (dt_node_map_set(sens, nm, m)) dt_node_free(m);
     }
   return d;
@@ -231,12 +262,26 @@ static double *trace_of(const dtSimJob *j, const char *sensor, long nrows) {
 }
 
 static void nominal_free(dtDiagNominal *nm) {
-  for (int i = 0; i < nm->ninertia; i++) { free(nm->iname[i]); free(nm->w[i]); free(nm->q[i]); }
-  for (int i = 0; i < nm->nelem; i++) {
-    free(nm->ename[i]); free(nm->etype[i]); free(nm->T[i]); free(nm->rel[i]); free(nm->wrel[i]);
+  for (int i = 0; i < nm->ninertia; i++) {
+    free(nm->iname[i]);
+    free(nm->w[i]);
+    free(nm->q[i]);
   }
-  free(nm->iname); free(nm->w); free(nm->q);
-  free(nm->ename); free(nm->etype); free(nm->T); free(nm->rel); free(nm->wrel);
+  for (int i = 0; i < nm->nelem; i++) {
+    free(nm->ename[i]);
+    free(nm->etype[i]);
+    free(nm->T[i]);
+    free(nm->rel[i]);
+    free(nm->wrel[i]);
+  }
+  free(nm->iname);
+  free(nm->w);
+  free(nm->q);
+  free(nm->ename);
+  free(nm->etype);
+  free(nm->T);
+  free(nm->rel);
+  free(nm->wrel);
   free(nm->peak_f);
   free(nm->peak_unexplained);
   free(nm->mesh_z);
@@ -251,7 +296,10 @@ static int run_nominal(Diag *D, dtError *err) {
   if (!ld) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   const dtRecording *rr = D->uni ? D->uni : D->rec;
   double *yu = D->uni ? alloc_y(D->uni) : D->yhat_nom;
-  if (!yu) { dt_doc_free(ld); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  if (!yu) {
+    dt_doc_free(ld);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
   dtSimJob j = {.doc = ld, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
   dt_sim_pool_run(D->pool, &j, 1, 1);
   D->nsim_total++;
@@ -284,7 +332,8 @@ static int run_nominal(Diag *D, dtError *err) {
   nm->t_span = D->rec->t[D->n_fit - 1] - D->rec->t[0];
   nm->df = nm->t_span > 0 ? 1.0 / nm->t_span : 1.0;
   const dtNode *els = dt_node_get(D->base->root, "elements"), *ins = dt_node_get(D->base->root, "inertias");
-  int ne = els && els->kind == DT_NODE_MAP ? (int)els->n : 0, ni = ins && ins->kind == DT_NODE_MAP ? (int)ins->n : 0;
+  int ne = els && els->kind == DT_NODE_MAP ? (int)els->n : 0,
+      ni = ins && ins->kind == DT_NODE_MAP ? (int)ins->n : 0;
   nm->nelem = ne;
   nm->ninertia = ni;
   nm->ename = calloc((size_t)ne + 1, sizeof *nm->ename);
@@ -305,16 +354,21 @@ static int run_nominal(Diag *D, dtError *err) {
       nm->ename[i] = strdup(nmn);
       nm->etype[i] = strdup(tn && tn->kind == DT_NODE_SCALAR ? tn->str : "");
       char s[300];
-      snprintf(s, sizeof s, "__T_%s", nmn); nm->T[i] = trace_of(&j, s, D->n);
-      snprintf(s, sizeof s, "__P_%s", nmn); nm->rel[i] = trace_of(&j, s, D->n);
-      snprintf(s, sizeof s, "__W_%s", nmn); nm->wrel[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__T_%s", nmn);
+      nm->T[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__P_%s", nmn);
+      nm->rel[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__W_%s", nmn);
+      nm->wrel[i] = trace_of(&j, s, D->n);
     }
     for (int i = 0; i < ni; i++) {
       const char *nmn = ins->keys[i]->str;
       nm->iname[i] = strdup(nmn);
       char s[300];
-      snprintf(s, sizeof s, "__w_%s", nmn); nm->w[i] = trace_of(&j, s, D->n);
-      snprintf(s, sizeof s, "__q_%s", nmn); nm->q[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__w_%s", nmn);
+      nm->w[i] = trace_of(&j, s, D->n);
+      snprintf(s, sizeof s, "__q_%s", nmn);
+      nm->q[i] = trace_of(&j, s, D->n);
     }
   }
   dt_result_free(&j.res);
@@ -331,9 +385,14 @@ static int run_nominal(Diag *D, dtError *err) {
 static void channel_tests(Diag *D) {
   const dtRecording *r = D->rec;
   long n = D->n;
-  double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res), *chi2c = calloc((size_t)r->nch, sizeof *chi2c);
+  double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res),
+         *chi2c = calloc((size_t)r->nch, sizeof *chi2c);
   D->ct = calloc((size_t)r->nch, sizeof *D->ct);
-  if (!res || !chi2c || !D->ct) { free(res); free(chi2c); return; }
+  if (!res || !chi2c || !D->ct) {
+    free(res);
+    free(chi2c);
+    return;
+  }
   dt_fit_chi2(r, D->yhat_nom, 0, n, res, chi2c);
   int all = 1;
   for (int c = 0; c < r->nch; c++) {
@@ -481,7 +540,12 @@ static void spectral_peaks(Diag *D) {
     free(f);
     free(p);
   }
-  if (!comb || nf < 16) { free(comb); free(freq); free(res); return; }
+  if (!comb || nf < 16) {
+    free(comb);
+    free(freq);
+    free(res);
+    return;
+  }
   double df = freq[1] - freq[0];
   Peak cand[64];
   int nc = 0;
@@ -493,10 +557,12 @@ static void spectral_peaks(Diag *D) {
       if (j >= 1 && j < nf && labs(j - k) > 1) win[m++] = comb[j];
     double med = m ? dt_median(win, m) : 0;
     if (comb[k] < 4 * med) continue;
-    if (nc < 64) cand[nc++] = (Peak){.f = freq[k], .power = comb[k]};
+    if (nc < 64)
+      cand[nc++] = (Peak){.f = freq[k], .power = comb[k]};
     else {
       int w = 0;
-      for (int q = 1; q < nc; q++) if (cand[q].power < cand[w].power) w = q;
+      for (int q = 1; q < nc; q++)
+        if (cand[q].power < cand[w].power) w = q;
       if (cand[w].power < comb[k]) cand[w] = (Peak){.f = freq[k], .power = comb[k]};
     }
   }
@@ -504,7 +570,11 @@ static void spectral_peaks(Diag *D) {
   /* strongest first */
   for (int a = 0; a < nc; a++)
     for (int b = a + 1; b < nc; b++)
-      if (cand[b].power > cand[a].power) { Peak t = cand[a]; cand[a] = cand[b]; cand[b] = t; }
+      if (cand[b].power > cand[a].power) {
+        Peak t = cand[a];
+        cand[a] = cand[b];
+        cand[b] = t;
+      }
   Known known[64];
   int nk = known_freqs(D, known, 64);
   for (int a = 0; a < nc && D->npeak < 6; a++) {
@@ -515,7 +585,10 @@ static void spectral_peaks(Diag *D) {
       if (f <= 0) continue;
       double pw = 0;
       for (int c = 0; c < nch; c++) pw += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, f);
-      if (pw > bp) { bp = pw; best = f; }
+      if (pw > bp) {
+        bp = pw;
+        best = f;
+      }
     }
     /* golden-section search for the maximum within one grid step: a line
      * with a high signal-to-noise ratio is located far below the bin width */
@@ -529,10 +602,18 @@ static void spectral_peaks(Diag *D) {
       }
       for (int it = 0; it < 30 && b - a > 1e-6 * best; it++) {
         if (p1 > p2) {
-          b = x2; x2 = x1; p2 = p1; x1 = b - g * (b - a); p1 = 0;
+          b = x2;
+          x2 = x1;
+          p2 = p1;
+          x1 = b - g * (b - a);
+          p1 = 0;
           for (int c = 0; c < nch; c++) p1 += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, x1);
         } else {
-          a = x1; x1 = x2; p1 = p2; x2 = a + g * (b - a); p2 = 0;
+          a = x1;
+          x1 = x2;
+          p1 = p2;
+          x2 = a + g * (b - a);
+          p2 = 0;
           for (int c = 0; c < nch; c++) p2 += dt_dft_power(res + (size_t)c * (size_t)n, r->t, n, x2);
         }
       }
@@ -576,10 +657,15 @@ static double *row_energy(const Diag *D, const double *yhat) {
   const dtRecording *r = D->rec;
   long n = D->n;
   double *res = malloc((size_t)dt_fit_nres(r, n) * sizeof *res), *e = calloc((size_t)n, sizeof *e);
-  if (!res || !e) { free(res); free(e); return NULL; }
+  if (!res || !e) {
+    free(res);
+    free(e);
+    return NULL;
+  }
   dt_fit_chi2(r, yhat, 0, n, res, NULL);
   for (int c = 0; c < r->nch; c++)
-    for (long i = 0; i < n; i++) e[i] += res[(size_t)c * (size_t)n + (size_t)i] * res[(size_t)c * (size_t)n + (size_t)i];
+    for (long i = 0; i < n; i++)
+      e[i] += res[(size_t)c * (size_t)n + (size_t)i] * res[(size_t)c * (size_t)n + (size_t)i];
   free(res);
   return e;
 }
@@ -590,7 +676,11 @@ static void time_windows(Diag *D) {
   D->win_ratio = calloc((size_t)D->nwin, sizeof *D->win_ratio);
   D->win_after = calloc((size_t)D->nwin, sizeof *D->win_after);
   double *e = row_energy(D, D->yhat_nom);
-  if (!e || !D->win_t || !D->win_ratio || !D->win_after) { free(e); D->nwin = 0; return; }
+  if (!e || !D->win_t || !D->win_ratio || !D->win_after) {
+    free(e);
+    D->nwin = 0;
+    return;
+  }
   for (int w = 0; w < D->nwin; w++) {
     long a = D->n * w / D->nwin, b = D->n * (w + 1) / D->nwin;
     double s = 0;
@@ -620,7 +710,10 @@ static double reversal_alignment(const double *v, const double *e, const double 
     if (s != 0 && ns != s) rv[(*nrev)++] = i;
     s = ns;
   }
-  if (*nrev == 0) { free(rv); return NAN; }
+  if (*nrev == 0) {
+    free(rv);
+    return NAN;
+  }
   double span = t[n - 1] - t[0];
   double w = 0.1 * span / (double)(*nrev + 1);
   double dtm = (t[n - 1] - t[0]) / (double)(n - 1);
@@ -628,12 +721,18 @@ static double reversal_alignment(const double *v, const double *e, const double 
   double sin_ = 0, sall = 0;
   long cin = 0;
   char *near = calloc((size_t)n, 1);
-  if (!near) { free(rv); return NAN; }
+  if (!near) {
+    free(rv);
+    return NAN;
+  }
   for (int k = 0; k < *nrev; k++)
     for (long i = rv[k]; i < n && t[i] <= t[rv[k]] + w; i++) near[i] = 1;
   for (long i = 0; i < n; i++) {
     sall += e[i];
-    if (near[i]) { sin_ += e[i]; cin++; }
+    if (near[i]) {
+      sin_ += e[i];
+      cin++;
+    }
   }
   free(near);
   free(rv);
@@ -645,7 +744,10 @@ static void state_evidence(Diag *D) {
   const dtDiagNominal *nm = &D->nom;
   double *e = row_energy(D, D->yhat_nom);
   D->sev = calloc((size_t)nm->nelem + 1, sizeof *D->sev);
-  if (!e || !D->sev) { free(e); return; }
+  if (!e || !D->sev) {
+    free(e);
+    return;
+  }
   const dtNode *els = dt_node_get(D->base->root, "elements");
   long n = D->n;
   const dtRecording *r = D->rec;
@@ -747,7 +849,10 @@ static void mesh_orders(Diag *D) {
           e += x[i] * x[i];
         }
         double pw = e > 0 ? 2.0 * (a * a + b * b) / e : 0;
-        if (pw > best) { best = pw; bz = z; }
+        if (pw > best) {
+          best = pw;
+          bz = z;
+        }
       }
       for (long i = 0; i < n; i++) {
         double re = cr[i] * sr[i] - ci[i] * si[i], im = cr[i] * si[i] + ci[i] * sr[i];
@@ -759,8 +864,8 @@ static void mesh_orders(Diag *D) {
     if (best > 25) {
       nm->mesh_z[k] = bz;
       nm->mesh_zpow[k] = best;
-      LOG(D, "%s has no teeth_from: the residual's strongest order on %s is %ld (%.0f x chance)\n", nm->ename[k],
-          fr->str, bz, best);
+      LOG(D, "%s has no teeth_from: the residual's strongest order on %s is %ld (%.0f x chance)\n",
+          nm->ename[k], fr->str, bz, best);
     }
   }
 done:
@@ -815,8 +920,14 @@ static int screen(Diag *D, dtError *err) {
   dtSimJob *jobs = calloc((size_t)nj + 1, sizeof *jobs);
   int *owner = calloc((size_t)nj + 1, sizeof *owner), *pidx = calloc((size_t)nj + 1, sizeof *pidx);
   double **yh = calloc((size_t)nj + 1, sizeof *yh);
-  if (!jobs || !owner || !pidx || !yh) { free(keep); free(jobs); free(owner); free(pidx); free(yh);
-    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  if (!jobs || !owner || !pidx || !yh) {
+    free(keep);
+    free(jobs);
+    free(owner);
+    free(pidx);
+    free(yh);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
   int j = 0;
   for (int k = 0; k < D->nhyp; k++) {
     if (!keep[k]) continue;
@@ -824,8 +935,13 @@ static int screen(Diag *D, dtError *err) {
     for (int p = 0; p < h->nprobe; p++) {
       yh[j] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
       /* user-free parameters at their fitted values are in the base tree already */
-      jobs[j] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = h->probe[p],
-                           .rec = D->rec, .nrows = D->n_s, .yhat = yh[j]};
+      jobs[j] = (dtSimJob){.doc = h->doc,
+                           .np = h->np,
+                           .par = h->par,
+                           .theta = h->probe[p],
+                           .rec = D->rec,
+                           .nrows = D->n_s,
+                           .yhat = yh[j]};
       if (!yh[j]) jobs[j].rec = NULL;
       owner[j] = k;
       pidx[j] = p;
@@ -841,7 +957,10 @@ static int screen(Diag *D, dtError *err) {
   double *dv[DT_HYP_MAXPROBE];
   for (int p = 0; p < DT_HYP_MAXPROBE; p++) dv[p] = malloc((size_t)m * sizeof *dv[p]);
   int rc = 0;
-  if (!r0 || !rk || !dv[0] || !dv[1] || !dv[2]) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+  if (!r0 || !rk || !dv[0] || !dv[1] || !dv[2]) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto done;
+  }
   dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_s, r0, NULL);
   double share = (now_s() - t0) / (nj > 0 ? nj : 1);
   for (int k = 0; k < D->nhyp; k++) {
@@ -876,7 +995,10 @@ static int screen(Diag *D, dtError *err) {
     for (int p = 0; p < h->nprobe; p++) {
       double direct = -(2 * b[p] + G[p][p]);
       h->direct[p] = ok[p] ? direct : NAN;
-      if (ok[p] && direct > h->direct_best) { h->direct_best = direct; h->direct_probe = p; }
+      if (ok[p] && direct > h->direct_best) {
+        h->direct_best = direct;
+        h->direct_probe = p;
+      }
     }
     int best = -1;
     if (h->probe_mode == 0) {
@@ -889,10 +1011,15 @@ static int screen(Diag *D, dtError *err) {
         double direct = -(2 * b[p] + G[p][p]);
         h->beta[p] = beta;
         double s = direct;
-        if (beta > 0) s = fmax(direct, lin * fmin(1.0, 2.0 / beta));
-        else if (direct <= 0) continue; /* the change would have to go the impossible way */
+        if (beta > 0)
+          s = fmax(direct, lin * fmin(1.0, 2.0 / beta));
+        else if (direct <= 0)
+          continue; /* the change would have to go the impossible way */
         if (beta <= 0) h->beta[p] = 1.0;
-        if (s > bs) { bs = s; best = p; }
+        if (s > bs) {
+          bs = s;
+          best = p;
+        }
       }
       h->score = bs;
       h->best_probe = best >= 0 ? best : 0;
@@ -929,7 +1056,8 @@ static int screen(Diag *D, dtError *err) {
         double s = 0;
         for (long i = 0; i < D->n_s; i++) {
           double v = 0;
-          if (h->probe_mode == 0) v = scale * dv[best][(size_t)c * (size_t)D->n_s + (size_t)i];
+          if (h->probe_mode == 0)
+            v = scale * dv[best][(size_t)c * (size_t)D->n_s + (size_t)i];
           else
             for (int p = 0; p < h->nprobe; p++)
               if (ok[p]) v += h->beta[p] * dv[p][(size_t)c * (size_t)D->n_s + (size_t)i];
@@ -970,7 +1098,8 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
     /* one run over data and validation times */
     double *yu = alloc_y(D->uni);
     if (!yu) goto fail;
-    dtSimJob j = {.doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->uni, .nrows = D->uni->n, .yhat = yu};
+    dtSimJob j = {
+        .doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->uni, .nrows = D->uni->n, .yhat = yu};
     dt_sim_pool_run(D->pool, &j, 1, 1);
     h->nsim++;
     if (!j.rc) {
@@ -985,7 +1114,13 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
       memcpy(h->yhat_full, yfit, (size_t)D->n * (size_t)D->nch * sizeof *h->yhat_full);
       ok_full = 1;
     } else {
-      dtSimJob j = {.doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->rec, .nrows = D->n, .yhat = h->yhat_full};
+      dtSimJob j = {.doc = h->doc,
+                    .np = np,
+                    .par = par,
+                    .theta = th,
+                    .rec = D->rec,
+                    .nrows = D->n,
+                    .yhat = h->yhat_full};
       dt_sim_pool_run(D->pool, &j, 1, 1);
       h->nsim++;
       ok_full = !j.rc;
@@ -993,7 +1128,8 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
     if (D->val && ok_full) {
       dtDoc *vd = val_doc(D, h->doc);
       if (vd) {
-        dtSimJob j = {.doc = vd, .np = np, .par = par, .theta = th, .rec = D->val, .nrows = D->val->n, .yhat = yv};
+        dtSimJob j = {
+            .doc = vd, .np = np, .par = par, .theta = th, .rec = D->val, .nrows = D->val->n, .yhat = yv};
         dt_sim_pool_run(D->pool, &j, 1, 1);
         h->nsim++;
         ok_val = !j.rc;
@@ -1049,8 +1185,8 @@ static int threads_now(void *ctx) {
  * point) and y2 (the parameter one step further) over rows [0, n): beta in
  * steps (limited to +-lim) minimising the linearised chi2; r1, r2 are
  * dt_fit_nres(rec, n) work arrays. */
-static double gn_step(const dtRecording *rec, const double *y1, const double *y2, long n, double *r1, double *r2,
-                      double lim) {
+static double gn_step(const dtRecording *rec, const double *y1, const double *y2, long n, double *r1,
+                      double *r2, double lim) {
   long m = dt_fit_nres(rec, n);
   dt_fit_chi2(rec, y1, 0, n, r1, NULL);
   dt_fit_chi2(rec, y2, 0, n, r2, NULL);
@@ -1081,7 +1217,10 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
   }
   if (!(lo > 0)) lo = a0 / 3.16;
   if (!isfinite(hi)) hi = a0 * 3.16;
-  if (hi / lo < 4) { lo = fmin(lo, a0 / 2); hi = fmax(hi, a0 * 2); }
+  if (hi / lo < 4) {
+    lo = fmin(lo, a0 / 2);
+    hi = fmax(hi, a0 * 2);
+  }
   double theta[MAXG][DT_HYP_MAXP];
   dtSimJob jobs[MAXG];
   double *yh[MAXG];
@@ -1090,8 +1229,13 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
     theta[q][0] = lo * pow(hi / lo, (double)(q / NL) / (NA - 1));
     theta[q][1] = al[q % NL];
     yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
-    jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
-                         .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
+    jobs[q] = (dtSimJob){.doc = h->doc,
+                         .np = h->np,
+                         .par = h->par,
+                         .theta = theta[q],
+                         .rec = D->rec,
+                         .nrows = yh[q] ? D->n_s : 0,
+                         .yhat = yh[q]};
   }
   dt_sim_pool_run(D->pool, jobs, NG, threads_now(D));
   h->nsim += NG;
@@ -1137,8 +1281,13 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       memcpy(th2[nl], theta[bi[j]], sizeof th2[nl]);
       th2[nl][0] *= 1.05;
       y2[nl] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
-      j2[nl] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = th2[nl], .rec = D->rec,
-                          .nrows = y2[nl] ? D->n_s : 0, .yhat = y2[nl]};
+      j2[nl] = (dtSimJob){.doc = h->doc,
+                          .np = h->np,
+                          .par = h->par,
+                          .theta = th2[nl],
+                          .rec = D->rec,
+                          .nrows = y2[nl] ? D->n_s : 0,
+                          .yhat = y2[nl]};
       nl++;
     }
     if (r1 && r2 && nl > 0) {
@@ -1161,8 +1310,13 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       }
       for (int k = 0; k < n3; k++) {
         y2[nl + k] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
-        j2[nl + k] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = th2[nl + k], .rec = D->rec,
-                                .nrows = y2[nl + k] ? D->n_s : 0, .yhat = y2[nl + k]};
+        j2[nl + k] = (dtSimJob){.doc = h->doc,
+                                .np = h->np,
+                                .par = h->par,
+                                .theta = th2[nl + k],
+                                .rec = D->rec,
+                                .nrows = y2[nl + k] ? D->n_s : 0,
+                                .yhat = y2[nl + k]};
       }
       if (n3 > 0) {
         dt_sim_pool_run(D->pool, j2 + nl, n3, threads_now(D));
@@ -1250,8 +1404,13 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       for (int u = 0; u < KJ; u++) yf[u] = NULL;
       for (int u = 0; u < nf; u++) {
         yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
-        jf[u] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = tf[u], .rec = D->rec,
-                           .nrows = yf[u] ? D->n_fit : 0, .yhat = yf[u]};
+        jf[u] = (dtSimJob){.doc = h->doc,
+                           .np = h->np,
+                           .par = h->par,
+                           .theta = tf[u],
+                           .rec = D->rec,
+                           .nrows = yf[u] ? D->n_fit : 0,
+                           .yhat = yf[u]};
       }
       dt_sim_pool_run(D->pool, jf, nf, threads_now(D));
       h->nsim += nf;
@@ -1260,7 +1419,8 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
         cf[u] = (jf[u].rc || !yf[u]) ? HUGE_VAL : dt_fit_chi2(D->rec, yf[u], 0, D->n_fit, NULL, NULL);
       int ne = np_ - nbase, n1 = nf;
       long m = dt_fit_nres(D->rec, D->n_fit);
-      double *r1 = ne > 0 ? malloc((size_t)m * sizeof *r1) : NULL, *r2 = ne > 0 ? malloc((size_t)m * sizeof *r2) : NULL;
+      double *r1 = ne > 0 ? malloc((size_t)m * sizeof *r1) : NULL,
+             *r2 = ne > 0 ? malloc((size_t)m * sizeof *r2) : NULL;
       for (int e = 0; r1 && r2 && e < ne; e++) {
         int u = nbase + e, v = np_ + e;
         if (!isfinite(cf[u]) || !isfinite(cf[v])) continue;
@@ -1275,8 +1435,13 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       if (nf > n1) {
         for (int u = n1; u < nf; u++) {
           yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
-          jf[u] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = tf[u], .rec = D->rec,
-                             .nrows = yf[u] ? D->n_fit : 0, .yhat = yf[u]};
+          jf[u] = (dtSimJob){.doc = h->doc,
+                             .np = h->np,
+                             .par = h->par,
+                             .theta = tf[u],
+                             .rec = D->rec,
+                             .nrows = yf[u] ? D->n_fit : 0,
+                             .yhat = yf[u]};
         }
         dt_sim_pool_run(D->pool, jf + n1, nf - n1, threads_now(D));
         h->nsim += nf - n1;
@@ -1287,7 +1452,8 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       double bf = HUGE_VAL;
       for (int u = 0; u < nf; u++) {
         if (D->o.verbose && D->o.log)
-          fprintf(D->o.log, "start %s a=%g alpha=%g chi2 fit window %g\n", h->label, tf[u][0], tf[u][1], cf[u]);
+          fprintf(D->o.log, "start %s a=%g alpha=%g chi2 fit window %g\n", h->label, tf[u][0], tf[u][1],
+                  cf[u]);
         if (cf[u] < bf) {
           bf = cf[u];
           memcpy(h->init, tf[u], sizeof h->init);
@@ -1344,8 +1510,9 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
     pthread_mutex_unlock(&D->lock);
     int k = h != &D->hyp[D->must_fit] ? dominated_by(D, h, chi2_s) : -1;
     if (k >= 0) {
-      snprintf(h->note, sizeof h->note, "not fitted: dominated on the screening window by %.120s (chi2 %.1f vs %.1f)",
-               D->hyp[k].label, chi2_s, D->hyp[k].chi2_s_best);
+      snprintf(h->note, sizeof h->note,
+               "not fitted: dominated on the screening window by %.120s (chi2 %.1f vs %.1f)", D->hyp[k].label,
+               chi2_s, D->hyp[k].chi2_s_best);
       LOG(D, "%s: %s\n", h->label, h->note);
       h->wall += now_s() - t0;
       return;
@@ -1354,7 +1521,12 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   int np = h->np + D->nfree;
   dtFitParam *par = calloc((size_t)np, sizeof *par);
   double *th = calloc((size_t)np, sizeof *th);
-  if (!par || !th) { free(par); free(th); snprintf(h->note, sizeof h->note, "out of memory"); return; }
+  if (!par || !th) {
+    free(par);
+    free(th);
+    snprintf(h->note, sizeof h->note, "out of memory");
+    return;
+  }
   for (int a = 0; a < h->np; a++) {
     par[a] = h->par[a];
     par[a].start = h->init[a];
@@ -1363,11 +1535,19 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   for (int a = 0; a < D->nfree; a++) {
     par[h->np + a] = D->freep[a];
     par[h->np + a].start = D->free_theta[a];
-    if (par[h->np + a].tr == DT_TR_LOG || par[h->np + a].tr == DT_TR_ANGLE) par[h->np + a].ref = D->free_theta[a];
+    if (par[h->np + a].tr == DT_TR_LOG || par[h->np + a].tr == DT_TR_ANGLE)
+      par[h->np + a].ref = D->free_theta[a];
   }
   /* a 1 % step in the transformed parameters: well above the solver noise in the outputs */
-  dtFitOptions fo = {.i1 = D->n_fit, .nthreads = 1, .max_fev = max_fev, .fd_step = 1e-2, .ftol = 3e-5, .xtol = 1e-4,
-                     .threads_now = threads_now, .threads_ctx = D, .pool = D->pool};
+  dtFitOptions fo = {.i1 = D->n_fit,
+                     .nthreads = 1,
+                     .max_fev = max_fev,
+                     .fd_step = 1e-2,
+                     .ftol = 3e-5,
+                     .xtol = 1e-4,
+                     .threads_now = threads_now,
+                     .threads_ctx = D,
+                     .pool = D->pool};
   dtFitResult res;
   dtError err;
   dt_error_clear(&err);
@@ -1384,8 +1564,8 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
   h->lm_info = res.info;
   h->chi2_lm_start = res.chi2_start;
   if (D->o.verbose && D->o.log)
-    fprintf(D->o.log, "lm %s: %d evaluations, %d Jacobians, %ld simulations, info %d, chi2 %.1f -> %.1f\n", h->label,
-            res.nfev, res.njev, res.nsim, res.info, res.chi2_start, res.chi2);
+    fprintf(D->o.log, "lm %s: %d evaluations, %d Jacobians, %ld simulations, info %d, chi2 %.1f -> %.1f\n",
+            h->label, res.nfev, res.njev, res.nsim, res.info, res.chi2_start, res.chi2);
   if (rc) {
     char buf[600];
     snprintf(h->note, sizeof h->note, "fit failed: %s", dt_error_format(&err, buf, sizeof buf));
@@ -1426,7 +1606,11 @@ static void *fit_worker(void *arg) {
   for (;;) {
     pthread_mutex_lock(&D->lock);
     int k = D->next_fit < D->nfit_list ? D->fit_list[D->next_fit++] : -1;
-    if (k < 0) { D->idle++; pthread_mutex_unlock(&D->lock); break; }
+    if (k < 0) {
+      D->idle++;
+      pthread_mutex_unlock(&D->lock);
+      break;
+    }
     dtHypothesis *h = &D->hyp[k];
     int first = !D->fit_started || k == D->must_fit;
     /* spent + what running fits will still take + this one within the
@@ -1498,8 +1682,13 @@ static void refine(Diag *D, int *ord, int nord) {
   for (int q = 0; q < nt; q++) {
     dtHypothesis *h = &D->hyp[owner[q]];
     yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
-    jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta[q], .rec = D->rec,
-                         .nrows = D->n_s, .yhat = yh[q]};
+    jobs[q] = (dtSimJob){.doc = h->doc,
+                         .np = h->np,
+                         .par = h->par,
+                         .theta = theta[q],
+                         .rec = D->rec,
+                         .nrows = D->n_s,
+                         .yhat = yh[q]};
     if (!yh[q]) jobs[q].nrows = 0;
   }
   LOG(D, "refining %d candidates with %d simulations\n", nord, nt);
@@ -1544,19 +1733,38 @@ static void refine(Diag *D, int *ord, int nord) {
     double xs[16], cs[16];
     int np = 0;
     for (int k = 0; k < h->nprobe && np < 16; k++)
-      if (isfinite(h->direct[k])) { xs[np] = dt_fit_to_internal(p, h->probe[k][0]); cs[np++] = D->chi2_s_nom - h->direct[k]; }
-    if (h->init_kind == IK_LOGSTEP) { xs[np] = 0; cs[np++] = D->chi2_s_nom; } /* the start is the nominal model */
+      if (isfinite(h->direct[k])) {
+        xs[np] = dt_fit_to_internal(p, h->probe[k][0]);
+        cs[np++] = D->chi2_s_nom - h->direct[k];
+      }
+    if (h->init_kind == IK_LOGSTEP) {
+      xs[np] = 0;
+      cs[np++] = D->chi2_s_nom;
+    } /* the start is the nominal model */
     for (int q = 0; q < nt && np < 16; q++)
-      if (owner[q] == ord[a] && isfinite(tchi2[q])) { xs[np] = dt_fit_to_internal(p, theta[q][0]); cs[np++] = tchi2[q]; }
+      if (owner[q] == ord[a] && isfinite(tchi2[q])) {
+        xs[np] = dt_fit_to_internal(p, theta[q][0]);
+        cs[np++] = tchi2[q];
+      }
     if (np < 2) continue;
     for (int i = 0; i < np; i++) /* sort by x */
       for (int j = i + 1; j < np; j++)
-        if (xs[j] < xs[i]) { double t = xs[i]; xs[i] = xs[j]; xs[j] = t; t = cs[i]; cs[i] = cs[j]; cs[j] = t; }
+        if (xs[j] < xs[i]) {
+          double t = xs[i];
+          xs[i] = xs[j];
+          xs[j] = t;
+          t = cs[i];
+          cs[i] = cs[j];
+          cs[j] = t;
+        }
     int ib = 0;
-    for (int i = 1; i < np; i++) if (cs[i] < cs[ib]) ib = i;
+    for (int i = 1; i < np; i++)
+      if (cs[i] < cs[ib]) ib = i;
     double xn;
-    if (ib == 0) xn = xs[0] - (xs[1] - xs[0]);
-    else if (ib == np - 1) xn = xs[np - 1] + (xs[np - 1] - xs[np - 2]);
+    if (ib == 0)
+      xn = xs[0] - (xs[1] - xs[0]);
+    else if (ib == np - 1)
+      xn = xs[np - 1] + (xs[np - 1] - xs[np - 2]);
     else {
       double x0 = xs[ib - 1], x1 = xs[ib], x2 = xs[ib + 1], c0 = cs[ib - 1], c1 = cs[ib], c2 = cs[ib + 1];
       double den = (x1 - x0) * (c1 - c2) - (x1 - x2) * (c1 - c0);
@@ -1565,7 +1773,8 @@ static void refine(Diag *D, int *ord, int nord) {
       if (!(xn > x0 && xn < x2)) continue;
     }
     int near = 0;
-    for (int i = 0; i < np; i++) if (fabs(xs[i] - xn) < 0.03) near = 1;
+    for (int i = 0; i < np; i++)
+      if (fabs(xs[i] - xn) < 0.03) near = 1;
     if (near || !isfinite(xn)) continue;
     owner2[n2] = ord[a];
     memcpy(theta2[n2], h->init, sizeof theta2[n2]);
@@ -1576,8 +1785,13 @@ static void refine(Diag *D, int *ord, int nord) {
     for (int q = 0; q < n2; q++) {
       dtHypothesis *h = &D->hyp[owner2[q]];
       yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
-      jobs[q] = (dtSimJob){.doc = h->doc, .np = h->np, .par = h->par, .theta = theta2[q], .rec = D->rec,
-                           .nrows = yh[q] ? D->n_s : 0, .yhat = yh[q]};
+      jobs[q] = (dtSimJob){.doc = h->doc,
+                           .np = h->np,
+                           .par = h->par,
+                           .theta = theta2[q],
+                           .rec = D->rec,
+                           .nrows = yh[q] ? D->n_s : 0,
+                           .yhat = yh[q]};
     }
     dt_sim_pool_run(D->pool, jobs, n2, D->o.nthreads);
     for (int q = 0; q < n2; q++) {
@@ -1611,28 +1825,40 @@ static void fit_hypotheses(Diag *D) {
   }
   for (int a = 0; a < D->nhyp; a++)
     for (int b = a + 1; b < D->nhyp; b++)
-      if (D->hyp[ord[b]].score > D->hyp[ord[a]].score) { int t = ord[a]; ord[a] = ord[b]; ord[b] = t; }
+      if (D->hyp[ord[b]].score > D->hyp[ord[a]].score) {
+        int t = ord[a];
+        ord[a] = ord[b];
+        ord[b] = t;
+      }
   /* candidates whose screening gain could reach the threshold, the best
    * 2 x max_fits of them refined */
   int nref = 0;
   double top = D->nhyp > 0 ? D->hyp[ord[0]].score : 0;
-  while (nref < D->nhyp && nref < 2 * D->o.max_fits && nref < 8 && D->hyp[ord[nref]].score >= 0.5 * BIC_THRESHOLD &&
-         D->hyp[ord[nref]].score >= 1e-3 * top)
+  while (nref < D->nhyp && nref < 2 * D->o.max_fits && nref < 8 &&
+         D->hyp[ord[nref]].score >= 0.5 * BIC_THRESHOLD && D->hyp[ord[nref]].score >= 1e-3 * top)
     nref++;
   if (nref > 0) refine(D, ord, nref);
   for (int a = 0; a < nref; a++)
     for (int b = a + 1; b < nref; b++)
-      if (D->hyp[ord[b]].score2 > D->hyp[ord[a]].score2) { int t = ord[a]; ord[a] = ord[b]; ord[b] = t; }
+      if (D->hyp[ord[b]].score2 > D->hyp[ord[a]].score2) {
+        int t = ord[a];
+        ord[a] = ord[b];
+        ord[b] = t;
+      }
   D->fit_list = malloc((size_t)D->nhyp * sizeof *D->fit_list + 1);
   D->nfit_list = 0;
-  if (!D->fit_list) { free(ord); return; }
+  if (!D->fit_list) {
+    free(ord);
+    return;
+  }
   for (int a = 0; a < nref && D->nfit_list < D->o.max_fits; a++) {
     dtHypothesis *h = &D->hyp[ord[a]];
     if (!(h->score2 > 0.5 * BIC_THRESHOLD)) break;
     D->fit_list[D->nfit_list++] = ord[a];
   }
   for (int a = D->nfit_list; a < nref; a++)
-    if (!D->hyp[ord[a]].note[0]) snprintf(D->hyp[ord[a]].note, sizeof D->hyp[0].note, "not fitted: ranked below the fitted ones");
+    if (!D->hyp[ord[a]].note[0])
+      snprintf(D->hyp[ord[a]].note, sizeof D->hyp[0].note, "not fitted: ranked below the fitted ones");
   /* Occam under a time budget: of the candidates chosen, those within 10 %
    * of the best refined gain and with fewer parameters are fitted first (at
    * equal fit they win on BIC, and they cost less) */
@@ -1644,10 +1870,15 @@ static void fit_hypotheses(Diag *D) {
     while (m < nf && D->hyp[fl[m]].score2 >= 0.9 * top2) m++;
     for (int a = 0; a < m; a++)
       for (int b = a + 1; b < m; b++)
-        if (D->hyp[fl[b]].np < D->hyp[fl[a]].np) { int t = fl[a]; fl[a] = fl[b]; fl[b] = t; }
+        if (D->hyp[fl[b]].np < D->hyp[fl[a]].np) {
+          int t = fl[a];
+          fl[a] = fl[b];
+          fl[b] = t;
+        }
   }
   free(ord);
-  for (int a = 0; a < D->nfit_list; a++) LOG(D, "to fit: %s (refined %.1f)\n", D->hyp[fl[a]].label, D->hyp[fl[a]].score2);
+  for (int a = 0; a < D->nfit_list; a++)
+    LOG(D, "to fit: %s (refined %.1f)\n", D->hyp[fl[a]].label, D->hyp[fl[a]].score2);
   D->next_fit = 0;
   D->fit_started = 0;
   D->committed = 0;
@@ -1689,7 +1920,7 @@ static void fit_hypotheses(Diag *D) {
  * held (dt_fit_determination).  A parameter whose move changes chi2 by less
  * than 1 on a side is reported as not determined (its value is then a bound,
  * not an estimate). */
-#define DET_REL 0.10
+#define DET_REL   0.10
 #define DET_ANGLE 0.15
 static void determine(Diag *D) {
   if (D->verdict < 0) return;
@@ -1698,7 +1929,10 @@ static void determine(Diag *D) {
   dtFitParam *par = calloc((size_t)np, sizeof *par);
   double *th = calloc((size_t)np, sizeof *th), *dc = calloc((size_t)(2 * h->np) + 1, sizeof *dc);
   if (par && th && dc) {
-    for (int a = 0; a < h->np; a++) { par[a] = h->par[a]; th[a] = h->theta[a]; }
+    for (int a = 0; a < h->np; a++) {
+      par[a] = h->par[a];
+      th[a] = h->theta[a];
+    }
     for (int a = 0; a < D->nfree; a++) {
       par[h->np + a] = D->freep[a];
       th[h->np + a] = h->free_theta ? h->free_theta[a] : D->free_theta[a];
@@ -1706,7 +1940,10 @@ static void determine(Diag *D) {
     double t0 = now_s();
     long ns = dt_fit_determination(h->doc, D->rec, np, par, th, h->np, 0, D->n_fit, DET_REL, DET_ANGLE,
                                    h->chi2_fit, D->pool, D->o.nthreads, dc);
-    for (int a = 0; a < h->np; a++) { h->det[a][0] = dc[2 * a]; h->det[a][1] = dc[2 * a + 1]; }
+    for (int a = 0; a < h->np; a++) {
+      h->det[a][0] = dc[2 * a];
+      h->det[a][1] = dc[2 * a + 1];
+    }
     h->det_done = 1;
     h->nsim += ns;
     D->nsim_total += ns;
@@ -1731,11 +1968,19 @@ static void rank(Diag *D) {
     for (int b = a + 1; b < D->nhyp; b++) {
       const dtHypothesis *x = &D->hyp[D->order[a]], *y = &D->hyp[D->order[b]];
       int better;
-      if (y->accepted != x->accepted) better = y->accepted;
-      else if (y->fitted != x->fitted) better = y->fitted;
-      else if (x->fitted) better = y->bic_gain > x->bic_gain;
-      else better = y->score > x->score;
-      if (better) { int t = D->order[a]; D->order[a] = D->order[b]; D->order[b] = t; }
+      if (y->accepted != x->accepted)
+        better = y->accepted;
+      else if (y->fitted != x->fitted)
+        better = y->fitted;
+      else if (x->fitted)
+        better = y->bic_gain > x->bic_gain;
+      else
+        better = y->score > x->score;
+      if (better) {
+        int t = D->order[a];
+        D->order[a] = D->order[b];
+        D->order[b] = t;
+      }
     }
   D->verdict = (D->nhyp > 0 && D->hyp[D->order[0]].accepted) ? D->order[0] : -1;
 }
@@ -1745,14 +1990,18 @@ static void rank(Diag *D) {
 static void json_channels(cJSON *obj, const char *key, const dtRecording *r, const double *v) {
   cJSON *o = cJSON_AddObjectToObject(obj, key);
   for (int c = 0; c < r->nch; c++) {
-    if (v && isfinite(v[c])) cJSON_AddNumberToObject(o, r->name[c], v[c]);
-    else cJSON_AddNullToObject(o, r->name[c]);
+    if (v && isfinite(v[c]))
+      cJSON_AddNumberToObject(o, r->name[c], v[c]);
+    else
+      cJSON_AddNullToObject(o, r->name[c]);
   }
 }
 
 static void add_num(cJSON *o, const char *k, double v) {
-  if (isfinite(v)) cJSON_AddNumberToObject(o, k, v);
-  else cJSON_AddNullToObject(o, k);
+  if (isfinite(v))
+    cJSON_AddNumberToObject(o, k, v);
+  else
+    cJSON_AddNullToObject(o, k);
 }
 
 static int write_json(const Diag *D, dtError *err) {
@@ -1760,8 +2009,10 @@ static int write_json(const Diag *D, dtError *err) {
   const dtRecording *r = D->rec;
   cJSON_AddStringToObject(j, "data", D->o.data_path);
   cJSON_AddStringToObject(j, "model", D->o.model_path ? D->o.model_path : "");
-  if (D->o.validate_path) cJSON_AddStringToObject(j, "validate", D->o.validate_path);
-  else cJSON_AddNullToObject(j, "validate");
+  if (D->o.validate_path)
+    cJSON_AddStringToObject(j, "validate", D->o.validate_path);
+  else
+    cJSON_AddNullToObject(j, "validate");
   json_channels(j, "noise_rms", r, r->sigma);
   cJSON *fb = cJSON_AddObjectToObject(j, "fit_before");
   json_channels(fb, "nrmse", r, D->nrmse_nom);
@@ -1860,13 +2111,14 @@ static int write_json(const Diag *D, dtError *err) {
   }
   /* network: best screening score per element and its per-channel sensitivity */
   cJSON *nw = cJSON_AddArrayToObject(lo, "network");
-  char (*seen)[128] = calloc((size_t)D->nhyp + 1, sizeof *seen);
+  char(*seen)[128] = calloc((size_t)D->nhyp + 1, sizeof *seen);
   int nseen = 0;
   for (int pass = 0; seen && pass < D->nhyp; pass++) {
     int best = -1;
     for (int k = 0; k < D->nhyp; k++) {
       int dup = 0;
-      for (int s = 0; s < nseen; s++) if (strcmp(seen[s], D->hyp[k].element) == 0) dup = 1;
+      for (int s = 0; s < nseen; s++)
+        if (strcmp(seen[s], D->hyp[k].element) == 0) dup = 1;
       if (dup) continue;
       if (best < 0 || D->hyp[k].score > D->hyp[best].score) best = k;
     }
@@ -1911,7 +2163,8 @@ static int write_json(const Diag *D, dtError *err) {
   cJSON *fw = cJSON_AddArrayToObject(win, "fit");
   cJSON_AddItemToArray(fw, cJSON_CreateNumber(r->t[0]));
   cJSON_AddItemToArray(fw, cJSON_CreateNumber(r->t[D->n_fit - 1]));
-  if (D->val) cJSON_AddStringToObject(win, "heldout", D->o.validate_path);
+  if (D->val)
+    cJSON_AddStringToObject(win, "heldout", D->o.validate_path);
   else {
     cJSON *hw = cJSON_AddArrayToObject(win, "heldout");
     cJSON_AddItemToArray(hw, cJSON_CreateNumber(r->t[D->v0]));
@@ -1946,7 +2199,8 @@ static void print_summary(const Diag *D) {
   if (D->npeak) {
     fprintf(o, "\nresidual spectrum peaks:\n");
     for (int q = 0; q < D->npeak; q++)
-      fprintf(o, "  %9.3f Hz  %10.1f x noise floor  %s\n", D->peaks[q].f, D->peaks[q].power, D->peaks[q].match);
+      fprintf(o, "  %9.3f Hz  %10.1f x noise floor  %s\n", D->peaks[q].f, D->peaks[q].power,
+              D->peaks[q].match);
   }
   if (D->nwin > 0) {
     /* localisation in time: the three windows with the largest residual */
@@ -1965,7 +2219,9 @@ static void print_summary(const Diag *D) {
     fprintf(o, "\n");
   }
   if (D->nsev > 0) {
-    fprintf(o, "residual conditioned on state (mean residual energy just after reversals / overall; mesh angle: x chance):\n");
+    fprintf(
+        o,
+        "residual conditioned on state (mean residual energy just after reversals / overall; mesh angle: x chance):\n");
     for (int k = 0; k < D->nsev; k++) {
       const StateEv *e = &D->sev[k];
       if (!isfinite(e->trev) && !isfinite(e->wrev) && !isfinite(e->mesh_r2)) continue;
@@ -1992,8 +2248,8 @@ static void print_summary(const Diag *D) {
       fprintf(o, " %s %.3g;", D->hyp[best].element, D->hyp[best].score);
     }
     fprintf(o, "\n");
-    fprintf(o, "\n%-4s %-70s %12s %12s %9s %8s %7s\n", "rank", "hypothesis", "BIC gain", "held-out", "accepted",
-            "sims", "time s");
+    fprintf(o, "\n%-4s %-70s %12s %12s %9s %8s %7s\n", "rank", "hypothesis", "BIC gain", "held-out",
+            "accepted", "sims", "time s");
     int shown = 0;
     for (int a = 0; a < D->nhyp && shown < 12; a++) {
       const dtHypothesis *h = &D->hyp[D->order[a]];
@@ -2005,7 +2261,8 @@ static void print_summary(const Diag *D) {
       fprintf(o, "     params:");
       for (int k = 0; k < h->np; k++) fprintf(o, " %s=%.5g", h->key[k], dt_diag_reported(h, k));
       fprintf(o, "   NRMSE after:");
-      for (int c = 0; c < r->nch && h->nrmse_after; c++) fprintf(o, " %s %.4f", r->name[c], h->nrmse_after[c]);
+      for (int c = 0; c < r->nch && h->nrmse_after; c++)
+        fprintf(o, " %s %.4f", r->name[c], h->nrmse_after[c]);
       fprintf(o, "\n");
       shown++;
     }
@@ -2015,7 +2272,11 @@ static void print_summary(const Diag *D) {
       for (int k = 0; k < D->nhyp; k++) ord[k] = k;
       for (int a = 0; a < D->nhyp; a++)
         for (int b = a + 1; b < D->nhyp; b++)
-          if (D->hyp[ord[b]].score > D->hyp[ord[a]].score) { int t = ord[a]; ord[a] = ord[b]; ord[b] = t; }
+          if (D->hyp[ord[b]].score > D->hyp[ord[a]].score) {
+            int t = ord[a];
+            ord[a] = ord[b];
+            ord[b] = t;
+          }
       for (int a = 0; a < D->nhyp && a < 8; a++)
         fprintf(o, "  %12.1f  %s%s%s\n", D->hyp[ord[a]].score, D->hyp[ord[a]].label,
                 D->hyp[ord[a]].note[0] ? "  -- " : "", D->hyp[ord[a]].note);
@@ -2029,8 +2290,8 @@ static void print_summary(const Diag *D) {
     for (int k = 0; k < h->np && h->det_done; k++) {
       const char *step = h->par[k].tr == DT_TR_ANGLE ? "0.15 rad" : "10 %";
       if (determined(h, k)) {
-        fprintf(o, "  %s = %.5g: determined (chi2 +%.1f / +%.1f for -/+ %s)\n", h->key[k], dt_diag_reported(h, k),
-                h->det[k][0], h->det[k][1], step);
+        fprintf(o, "  %s = %.5g: determined (chi2 +%.1f / +%.1f for -/+ %s)\n", h->key[k],
+                dt_diag_reported(h, k), h->det[k][0], h->det[k][1], step);
       } else {
         int flat_up = !(h->det[k][1] >= 1.0), flat_dn = !(h->det[k][0] >= 1.0);
         fprintf(o, "  %s = %.5g: NOT determined by the record (chi2 %+.2f / %+.2f for -/+ %s)%s\n", h->key[k],
@@ -2043,7 +2304,8 @@ static void print_summary(const Diag *D) {
     fprintf(o, "\nverdict: none\n");
   }
   fprintf(o, "augmented model: %s\n", D->aug_path);
-  fprintf(o, "time: %.1f s, CPU %.1f s (nominal simulation %.2f s, screening %.1f s with %ld simulations, "
+  fprintf(o,
+          "time: %.1f s, CPU %.1f s (nominal simulation %.2f s, screening %.1f s with %ld simulations, "
           "refinement %.1f s with %ld, fits %.1f s); %ld simulations\n",
           now_s() - D->t0, cpu_s() - D->cpu0, D->wall_nominal, D->wall_screen, D->nsim_screen, D->wall_refine,
           D->nsim_refine, D->wall_fits, D->nsim_total);
@@ -2059,7 +2321,8 @@ static int write_augmented(Diag *D, dtError *err) {
     for (int k = 0; k < h->np && !rc; k++)
       rc = dt_doc_set_number(d, h->par[k].path, dt_fit_report_value(&h->par[k], h->theta[k]), 0, err);
     for (int k = 0; k < D->nfree && !rc && h->free_theta; k++)
-      rc = dt_doc_set_number(d, D->freep[k].path, dt_fit_report_value(&D->freep[k], h->free_theta[k]), 0, err);
+      rc =
+          dt_doc_set_number(d, D->freep[k].path, dt_fit_report_value(&D->freep[k], h->free_theta[k]), 0, err);
   }
   if (!rc) rc = dt_fit_write_doc(d, D->aug_path, err);
   if (rc && err && err->code != DT_ERR_MEMORY) err->code = DT_ERR_IO;
@@ -2082,8 +2345,10 @@ static void augmented_name(Diag *D) {
   if (D->o.json_path) {
     snprintf(dir, sizeof dir, "%s", D->o.json_path);
     char *s = strrchr(dir, '/');
-    if (s) *(s == dir ? s + 1 : s) = '\0';
-    else snprintf(dir, sizeof dir, ".");
+    if (s)
+      *(s == dir ? s + 1 : s) = '\0';
+    else
+      snprintf(dir, sizeof dir, ".");
   }
   /* assembled piecewise: every part is bounded by the buffer (no truncation
    * warnings from a computed precision) */
@@ -2144,17 +2409,29 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   int rc = 0;
   D->pool = dt_sim_pool_new(D->o.nthreads);
   D->base = dt_doc_clone(doc);
-  if (!D->base) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+  if (!D->base) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto done;
+  }
   D->model = dt_model_compile(D->base, err);
-  if (!D->model) { rc = err && err->code ? err->code : DT_ERR_INPUT; goto done; }
+  if (!D->model) {
+    rc = err && err->code ? err->code : DT_ERR_INPUT;
+    goto done;
+  }
   D->rec = dt_recording_load(D->o.data_path, D->model, D->base, 64, err);
-  if (!D->rec) { rc = err && err->code ? err->code : DT_ERR_INPUT; goto done; }
+  if (!D->rec) {
+    rc = err && err->code ? err->code : DT_ERR_INPUT;
+    goto done;
+  }
   if (D->rec->note[0]) LOG(D, "%s: %s\n", D->o.data_path, D->rec->note);
   D->n = D->rec->n;
   D->nch = D->rec->nch;
   if (D->o.validate_path) {
     D->val = dt_recording_load(D->o.validate_path, D->model, D->base, 32, err);
-    if (!D->val) { rc = err && err->code ? err->code : DT_ERR_INPUT; goto done; }
+    if (!D->val) {
+      rc = err && err->code ? err->code : DT_ERR_INPUT;
+      goto done;
+    }
     if (D->val->note[0]) LOG(D, "%s: %s\n", D->o.validate_path, D->val->note);
     char dreal[PATH_MAX], vreal[PATH_MAX];
     if (realpath(D->o.data_path, dreal) && realpath(D->o.validate_path, vreal)) {
@@ -2162,7 +2439,8 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
       snprintf(D->swap_to, sizeof D->swap_to, "%s", vreal);
       /* only when a table load of the model reads the data file */
       dtDoc *probe = dt_doc_clone(D->base);
-      D->swap = probe && swap_tables(probe->root, D->base->dir ? D->base->dir : ".", D->swap_from, D->swap_to) > 0;
+      D->swap =
+          probe && swap_tables(probe->root, D->base->dir ? D->base->dir : ".", D->swap_from, D->swap_to) > 0;
       dt_doc_free(probe);
     }
     D->n_fit = D->n;
@@ -2189,10 +2467,14 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
       char dir[PATH_MAX];
       snprintf(dir, sizeof dir, "%s", outs[k]);
       char *sl = strrchr(dir, '/');
-      if (sl) *(sl == dir ? sl + 1 : sl) = '\0';
-      else snprintf(dir, sizeof dir, ".");
+      if (sl)
+        *(sl == dir ? sl + 1 : sl) = '\0';
+      else
+        snprintf(dir, sizeof dir, ".");
       if (access(dir, W_OK) != 0) {
-        rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': directory '%s' does not exist or is not writable", outs[k], dir);
+        rc =
+            dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL,
+                         "cannot write '%s': directory '%s' does not exist or is not writable", outs[k], dir);
         goto done;
       }
     }
@@ -2200,13 +2482,19 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   D->yhat_nom = alloc_y(D->rec);
   D->nrmse_nom = calloc((size_t)D->nch, sizeof *D->nrmse_nom);
   if (D->val) D->yhat_val_nom = alloc_y(D->val);
-  if (!D->yhat_nom || !D->nrmse_nom || (D->val && !D->yhat_val_nom)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+  if (!D->yhat_nom || !D->nrmse_nom || (D->val && !D->yhat_val_nom)) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto done;
+  }
   /* user-free parameters: fitted in the nominal model first */
   if (D->o.nfree > 0) {
     D->nfree = D->o.nfree;
     D->freep = calloc((size_t)D->nfree, sizeof *D->freep);
     D->free_theta = calloc((size_t)D->nfree, sizeof *D->free_theta);
-    if (!D->freep || !D->free_theta) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    if (!D->freep || !D->free_theta) {
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto done;
+    }
     for (int k = 0; k < D->nfree; k++) {
       double v;
       if ((rc = dt_doc_get_number(D->base, D->o.free_paths[k], &v, err))) goto done;
@@ -2244,7 +2532,10 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
   } else if (D->val) {
     dtDoc *vd = val_doc(D, D->base);
-    if (!vd) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    if (!vd) {
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto done;
+    }
     dtSimJob j = {.doc = vd, .rec = D->val, .nrows = D->val->n, .yhat = D->yhat_val_nom};
     dt_sim_pool_run(D->pool, &j, 1, 1);
     D->nsim_total++;
@@ -2266,7 +2557,10 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   mesh_orders(D);
   if (!D->noise_only) {
     int nh = dt_diag_candidates(&D->nom, &D->hyp, err);
-    if (nh < 0) { rc = -nh; goto done; }
+    if (nh < 0) {
+      rc = -nh;
+      goto done;
+    }
     D->nhyp = nh;
     if ((rc = screen(D, err))) goto done;
     fit_hypotheses(D);
@@ -2304,9 +2598,15 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
             sel = D->nom.ename[e];
           }
     }
-    dtDiagPlotData pd = {.rec = D->rec, .yhat_nom = D->yhat_nom, .yhat_aug = vh ? vh->yhat_full : NULL,
-                         .aug_label = vh ? vh->label : NULL, .win_t = D->win_t, .win_ratio = D->win_ratio,
-                         .win_ratio_after = D->win_after, .nwin = D->nwin, .state_element = sT ? sel : NULL,
+    dtDiagPlotData pd = {.rec = D->rec,
+                         .yhat_nom = D->yhat_nom,
+                         .yhat_aug = vh ? vh->yhat_full : NULL,
+                         .aug_label = vh ? vh->label : NULL,
+                         .win_t = D->win_t,
+                         .win_ratio = D->win_ratio,
+                         .win_ratio_after = D->win_after,
+                         .nwin = D->nwin,
+                         .state_element = sT ? sel : NULL,
                          .state_T = sT};
     dtError perr;
     dt_error_clear(&perr);

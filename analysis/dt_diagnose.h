@@ -85,21 +85,21 @@
 #include "dt_fit.h"
 
 typedef struct dtDiagOptions {
-  const char *model_path;     /* model file (names the augmented model) */
-  const char *data_path;      /* recording */
-  const char *validate_path;  /* second recording for validation (NULL: hold out the last part) */
-  const char *json_path;      /* NULL: no JSON */
-  const char *report_dir;     /* NULL: no plots */
-  const char *augmented_path; /* NULL: MODEL.diagnosed.yaml next to the JSON, else in "." */
+  const char *model_path;        /* model file (names the augmented model) */
+  const char *data_path;         /* recording */
+  const char *validate_path;     /* second recording for validation (NULL: hold out the last part) */
+  const char *json_path;         /* NULL: no JSON */
+  const char *report_dir;        /* NULL: no plots */
+  const char *augmented_path;    /* NULL: MODEL.diagnosed.yaml next to the JSON, else in "." */
   const char *const *free_paths; /* parameters fitted with every hypothesis (and the nominal) */
   int nfree;
-  int nthreads;               /* 0: 2 */
-  double budget_s;            /* time budget, CPU seconds per thread (0: 50) */
-  int max_fits;               /* hypotheses fitted at most (0: 3) */
-  double holdout;             /* fraction held out without --validate (0: 0.25) */
-  FILE *out;                  /* summary (NULL: none) */
-  FILE *log;                  /* progress (NULL: none) */
-  int verbose;                /* 1: also the intermediate steps (starts, grids) on log */
+  int nthreads;    /* 0: 2 */
+  double budget_s; /* time budget, CPU seconds per thread (0: 50) */
+  int max_fits;    /* hypotheses fitted at most (0: 3) */
+  double holdout;  /* fraction held out without --validate (0: 0.25) */
+  FILE *out;       /* summary (NULL: none) */
+  FILE *log;       /* progress (NULL: none) */
+  int verbose;     /* 1: also the intermediate steps (starts, grids) on log */
 } dtDiagOptions;
 
 /* Run the diagnosis of doc (the model tree, not modified).  Returns 0, or
@@ -130,68 +130,68 @@ enum { IK_SCALE = 1, IK_INV, IK_LOGSTEP, IK_MIXED, IK_PHASOR };
 
 typedef struct dtHypothesis {
   dtEffect effect;
-  char element[128];          /* where the effect sits (contract: see the README) */
-  char label[256];            /* human-readable description */
-  dtDoc *doc;                 /* augmented model (owned) */
+  char element[128]; /* where the effect sits (contract: see the README) */
+  char label[256];   /* human-readable description */
+  dtDoc *doc;        /* augmented model (owned) */
   int np;
   dtFitParam par[DT_HYP_MAXP];
   char key[DT_HYP_MAXP][32];  /* contract keys of the reported parameters */
   double kscale[DT_HYP_MAXP]; /* reported value = kscale * theta (compliance: k = n k_tooth) */
   /* screening */
   int nprobe;
-  int probe_mode;             /* 0: each probe alone (best one), 1: joint (span of the probes) */
+  int probe_mode; /* 0: each probe alone (best one), 1: joint (span of the probes) */
   double probe[DT_HYP_MAXPROBE][DT_HYP_MAXP]; /* probe parameter values */
-  int init_kind;              /* how the start follows from the probe coefficients */
-  double score;               /* screening: linearised / achieved chi2 reduction (screening window) */
-  double score2;              /* refinement: chi2 reduction achieved at the start values (-1: not refined) */
+  int init_kind;                              /* how the start follows from the probe coefficients */
+  double score;  /* screening: linearised / achieved chi2 reduction (screening window) */
+  double score2; /* refinement: chi2 reduction achieved at the start values (-1: not refined) */
   double beta[DT_HYP_MAXPROBE];
   int best_probe;
-  double init[DT_HYP_MAXP];   /* start values for the fit */
+  double init[DT_HYP_MAXP];       /* start values for the fit */
   double direct[DT_HYP_MAXPROBE]; /* chi2 reduction each probe achieved (NAN: failed) */
-  double direct_best;         /* the largest chi2 reduction a probe itself achieved */
-  int direct_probe;           /* which probe (-1: none) */
-  double *chsens;             /* per channel: chi2 of the best probe's output change */
+  double direct_best;             /* the largest chi2 reduction a probe itself achieved */
+  int direct_probe;               /* which probe (-1: none) */
+  double *chsens;                 /* per channel: chi2 of the best probe's output change */
   /* fit */
   int fitted;
   double theta[DT_HYP_MAXP];
-  double *free_theta;         /* fitted user-free parameters (nfree) */
+  double *free_theta; /* fitted user-free parameters (nfree) */
   double chi2_fit, bic_gain, dchi2_val;
   int validated, accepted;
-  double *nrmse_after;        /* per channel, whole record */
-  double *nrmse_val;          /* per channel, held-out data */
-  double *yhat_full;          /* predictions over the whole record (for plots) */
-  long nsim;                  /* simulations (probes + fit + validation) */
-  long nsim_grid, nsim_lm;    /* of them: spline grid, Levenberg-Marquardt */
+  double *nrmse_after;           /* per channel, whole record */
+  double *nrmse_val;             /* per channel, held-out data */
+  double *yhat_full;             /* predictions over the whole record (for plots) */
+  long nsim;                     /* simulations (probes + fit + validation) */
+  long nsim_grid, nsim_lm;       /* of them: spline grid, Levenberg-Marquardt */
   int lm_nfev, lm_njev, lm_info; /* lmder's evaluations, Jacobians and exit code */
-  double chi2_lm_start;       /* chi2 (fit window) at the start of the LM */
-  double chi2_s_best;         /* best chi2 on the screening window known (start or grid) */
-  int grid_state;             /* spline grid: 0 not started, 1 running, 2 done */
-  double wall;                /* seconds (probes share + fit + validation) */
-  int det_done;               /* determination check run (the verdict only) */
-  double det[DT_HYP_MAXP][2]; /* chi2 change with the parameter -10 % / +10 % (angles -+0.15 rad) */
-  char note[256];             /* why not fitted / failed */
+  double chi2_lm_start;          /* chi2 (fit window) at the start of the LM */
+  double chi2_s_best;            /* best chi2 on the screening window known (start or grid) */
+  int grid_state;                /* spline grid: 0 not started, 1 running, 2 done */
+  double wall;                   /* seconds (probes share + fit + validation) */
+  int det_done;                  /* determination check run (the verdict only) */
+  double det[DT_HYP_MAXP][2];    /* chi2 change with the parameter -10 % / +10 % (angles -+0.15 rad) */
+  char note[256];                /* why not fitted / failed */
 } dtHypothesis;
 
 /* What the nominal simulation with extra sensors gives the catalogue. */
 typedef struct dtDiagNominal {
-  const dtDoc *doc;           /* nominal model tree */
+  const dtDoc *doc; /* nominal model tree */
   const dtRecording *rec;
-  long n_fit;                 /* rows in the fit window */
-  double t_span;              /* duration of the fit window [s] */
+  long n_fit;    /* rows in the fit window */
+  double t_span; /* duration of the fit window [s] */
   /* per inertia / element traces over the whole record (NULL if absent) */
   int ninertia, nelem;
   char **iname, **ename;
-  char **etype;               /* element type names */
-  double **w, **q;            /* inertia speed, angle */
-  double **T, **rel, **wrel;  /* element torque, relative angle, relative speed */
-  const dtModel *model;       /* the compiled nominal model */
-  double *peak_f;             /* residual spectral peaks [Hz] (strongest first) */
-  int *peak_unexplained;      /* 1: not a multiple of a known frequency */
+  char **etype;              /* element type names */
+  double **w, **q;           /* inertia speed, angle */
+  double **T, **rel, **wrel; /* element torque, relative angle, relative speed */
+  const dtModel *model;      /* the compiled nominal model */
+  double *peak_f;            /* residual spectral peaks [Hz] (strongest first) */
+  int *peak_unexplained;     /* 1: not a multiple of a known frequency */
   int npeak;
-  double df;                  /* frequency resolution 1/T of the fit window */
-  long *mesh_z;               /* per element: a mesh without teeth_from, the order z on its `from`
+  double df;         /* frequency resolution 1/T of the fit window */
+  long *mesh_z;      /* per element: a mesh without teeth_from, the order z on its `from`
                                  shaft at which the residual has most power (0: none / given) */
-  double *mesh_zpow;          /* that power / chance level */
+  double *mesh_zpow; /* that power / chance level */
 } dtDiagNominal;
 
 /* Build the candidate list (hypotheses with augmented docs and probes) from
@@ -206,14 +206,14 @@ double dt_diag_reported(const dtHypothesis *h, int k);
 /* Plots of the report directory (analysis/dt_diagnose_report.c). */
 typedef struct dtDiagPlotData {
   const dtRecording *rec;
-  const double *yhat_nom;     /* whole record */
-  const double *yhat_aug;     /* whole record (NULL: none) */
+  const double *yhat_nom; /* whole record */
+  const double *yhat_aug; /* whole record (NULL: none) */
   const char *aug_label;
   const double *win_t, *win_ratio; /* time windows: centre, rms/sigma (before) */
   const double *win_ratio_after;
   int nwin;
-  const char *state_element;  /* element of the state evidence plot (NULL: none) */
-  const double *state_T;      /* its torque over the whole record */
+  const char *state_element; /* element of the state evidence plot (NULL: none) */
+  const double *state_T;     /* its torque over the whole record */
 } dtDiagPlotData;
 int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err);
 

@@ -9,7 +9,6 @@
 
 #include "dt_diagnose.h"
 
-
 #define PROBE_FACTOR 1.5 /* recalibration probes: value x 1.5 */
 
 const char *dt_effect_name(dtEffect e) {
@@ -56,7 +55,10 @@ static const char *sget(const dtNode *map, const char *key) {
 static int sset(dtNode *map, const char *key, const char *text) {
   dtNode *v = dt_node_new_scalar(text, map->file, map->line, map->column);
   if (!v) return -1;
-  if (dt_node_map_set(map, key, v)) { dt_node_free(v); return -1; }
+  if (dt_node_map_set(map, key, v)) {
+    dt_node_free(v);
+    return -1;
+  }
   return 0;
 }
 
@@ -105,8 +107,10 @@ static double torque_scale(const dtDiagNominal *nom, const char *inertia) {
 static void unique_name(const dtDoc *d, const char *base, char *out, size_t size) {
   const dtNode *els = dt_node_get(d->root, "elements"), *ins = dt_node_get(d->root, "inertias");
   for (int k = 0; k < 1000; k++) {
-    if (k == 0) snprintf(out, size, "%s", base);
-    else snprintf(out, size, "%s_%d", base, k);
+    if (k == 0)
+      snprintf(out, size, "%s", base);
+    else
+      snprintf(out, size, "%s_%d", base, k);
     if ((!els || !dt_node_get(els, out)) && (!ins || !dt_node_get(ins, out))) return;
   }
 }
@@ -167,9 +171,11 @@ static void set_probe(dtHypothesis *h, int k, int j, double v) {
 /* Recalibration of the existing c/k-type parameters of element name (type
  * "inertia": the inertia's J). */
 static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *name, const char *type) {
-  static const struct { const char *type, *keys[3]; } tab[] = {
-      {"shaft", {"c", "k", NULL}},       {"damper", {"c", NULL, NULL}},
-      {"spline", {"c", "k_tooth", NULL}}, {"gear_mesh", {"c", "k", NULL}},
+  static const struct {
+    const char *type, *keys[3];
+  } tab[] = {
+      {"shaft", {"c", "k", NULL}},          {"damper", {"c", NULL, NULL}},
+      {"spline", {"c", "k_tooth", NULL}},   {"gear_mesh", {"c", "k", NULL}},
       {"friction", {"torque", NULL, NULL}}, {"inertia", {"J", NULL, NULL}},
   };
   const char *const *keys = NULL;
@@ -184,7 +190,10 @@ static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *nam
     if (!(v > 0)) continue;
     dtHypothesis *h = push(L, nom, DT_FX_RECALIBRATE, name);
     if (!h) return -1;
-    if (add_par(h, path, keys[i], v, 1.0, NULL, NULL)) { drop_last(L); continue; }
+    if (add_par(h, path, keys[i], v, 1.0, NULL, NULL)) {
+      drop_last(L);
+      continue;
+    }
     set_probe(h, 0, 0, v * PROBE_FACTOR);
     h->probe_mode = 1;
     h->init_kind = IK_LOGSTEP;
@@ -196,12 +205,14 @@ static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *nam
 /* The softest torsional stiffness of the shafts, compliant splines and gear
  * meshes (k r^2 on the shared wheel) next to element `self` (sharing its
  * `from` or `to` inertia); 0: none. */
-static double neighbour_stiffness(const dtDiagNominal *nom, const char *self, const char *from, const char *to) {
+static double neighbour_stiffness(const dtDiagNominal *nom, const char *self, const char *from,
+                                  const char *to) {
   const dtNode *els = dt_node_get(nom->doc->root, "elements");
   double kmin = 0;
   for (size_t i = 0; els && els->kind == DT_NODE_MAP && i < els->n; i++) {
     const char *nm = els->keys[i]->str, *type = sget(els->items[i], "type");
-    const char *f = sget(els->items[i], "from"), *t = sget(els->items[i], "to"), *G = sget(els->items[i], "G");
+    const char *f = sget(els->items[i], "from"), *t = sget(els->items[i], "to"),
+               *G = sget(els->items[i], "G");
     if (!type || strcmp(nm, self) == 0) continue;
     int touches = 0;
     for (int q = 0; q < 2; q++) {
@@ -263,10 +274,14 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
     /* the joint has a clearance the model lacks: G exact, backlash a, linear spacing errors alpha */
     if (sset(e, "G", "exact") || nset(e, "backlash", phis)) return -1;
     dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
-    if (!sm || dt_node_map_set(e, "spacing_errors", sm)) { dt_node_free(sm); return -1; }
+    if (!sm || dt_node_map_set(e, "spacing_errors", sm)) {
+      dt_node_free(sm);
+      return -1;
+    }
     if (sset(sm, "pattern", "linear") || nset(sm, "alpha", 0.05)) return -1;
     if (kt <= 0 && nset(e, "k_tooth", Trms > 0 ? Trms / (teeth * phis) : 1e5)) return -1;
-    if (add_par(h, pa, "backlash", phis, 1.0, NULL, NULL) || add_par(h, pal, "alpha", 0.05, 1.0, NULL, NULL)) {
+    if (add_par(h, pa, "backlash", phis, 1.0, NULL, NULL) ||
+        add_par(h, pal, "alpha", 0.05, 1.0, NULL, NULL)) {
       drop_last(L);
     } else {
       /* a clearance may act below or far beyond the elastic twist: probes over three decades */
@@ -276,16 +291,21 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
       set_probe(h, 3, 0, 100 * phis);
       h->probe_mode = 0;
       h->init_kind = IK_SCALE;
-      snprintf(h->label, sizeof h->label, "spline_clearance at %s (G %s -> exact, backlash + spacing errors)", name, G);
+      snprintf(h->label, sizeof h->label, "spline_clearance at %s (G %s -> exact, backlash + spacing errors)",
+               name, G);
     }
   } else {
     /* the model has a clearance: refit it (and the spacing errors of a linear pattern) */
     double al = 0.01;
     if (!has_list) {
-      if (se && se->kind == DT_NODE_MAP && dt_node_get(se, "alpha")) al = num_at(h->doc, pal, 0.01);
+      if (se && se->kind == DT_NODE_MAP && dt_node_get(se, "alpha"))
+        al = num_at(h->doc, pal, 0.01);
       else {
         dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
-        if (!sm || dt_node_map_set(e, "spacing_errors", sm)) { dt_node_free(sm); return -1; }
+        if (!sm || dt_node_map_set(e, "spacing_errors", sm)) {
+          dt_node_free(sm);
+          return -1;
+        }
         if (sset(sm, "pattern", "linear") || nset(sm, "alpha", al)) return -1;
       }
       if (!(al > 0)) al = 0.01;
@@ -298,7 +318,8 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
       if (h->np > 1) set_probe(h, 1, 1, fmin(h->par[1].start + 0.1, 4.5));
       h->probe_mode = 1;
       h->init_kind = IK_MIXED;
-      snprintf(h->label, sizeof h->label, "spline_clearance at %s (refit backlash%s)", name, h->np > 1 ? " and alpha" : "");
+      snprintf(h->label, sizeof h->label, "spline_clearance at %s (refit backlash%s)", name,
+               h->np > 1 ? " and alpha" : "");
     }
   }
 
@@ -327,7 +348,8 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
       set_probe(h, 3, 0, kp > 0 && (kp > 16 * kt || kp < kt / 16) ? kp : kt / 25);
       h->probe_mode = 0;
       h->init_kind = IK_INV;
-      snprintf(h->label, sizeof h->label, "missing_compliance at %s (G rigid -> linear, k = teeth x k_tooth)", name);
+      snprintf(h->label, sizeof h->label, "missing_compliance at %s (G rigid -> linear, k = teeth x k_tooth)",
+               name);
     }
   }
   if (!rigid && add_recalibrate(L, nom, name, "spline")) return -1;
@@ -373,7 +395,10 @@ static int add_mesh(HypList *L, const dtDiagNominal *nom, const char *name, dtNo
     dtNode *e = elem_node(h->doc, name);
     if (!tz && nset(e, "teeth_from", (double)z_spec)) return -1;
     dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
-    if (!sm || dt_node_map_set(e, "stiffness_variation", sm)) { dt_node_free(sm); return -1; }
+    if (!sm || dt_node_map_set(e, "stiffness_variation", sm)) {
+      dt_node_free(sm);
+      return -1;
+    }
     char pa[300], pp[300];
     snprintf(pa, sizeof pa, "%s.stiffness_variation.amplitude", name);
     snprintf(pp, sizeof pp, "%s.stiffness_variation.phase", name);
@@ -388,9 +413,10 @@ static int add_mesh(HypList *L, const dtDiagNominal *nom, const char *name, dtNo
       if (tz)
         snprintf(h->label, sizeof h->label, "mesh_stiffness_variation at %s (amplitude, phase)", name);
       else
-        snprintf(h->label, sizeof h->label,
-                 "mesh_stiffness_variation at %s (amplitude, phase; teeth_from %ld: the residual's mesh order)", name,
-                 z_spec);
+        snprintf(
+            h->label, sizeof h->label,
+            "mesh_stiffness_variation at %s (amplitude, phase; teeth_from %ld: the residual's mesh order)",
+            name, z_spec);
     }
   }
   return add_recalibrate(L, nom, name, "gear_mesh");
@@ -405,16 +431,25 @@ static int add_friction(HypList *L, const dtDiagNominal *nom, const char *elemen
   snprintf(base, sizeof base, "friction_%s", element);
   unique_name(h->doc, base, fname, sizeof fname);
   dtNode *els = dt_node_get(h->doc->root, "elements");
-  if (!els || els->kind != DT_NODE_MAP) { drop_last(L); return 0; }
+  if (!els || els->kind != DT_NODE_MAP) {
+    drop_last(L);
+    return 0;
+  }
   double tp = 0.02 * tscale;
   if (!(tp > 0)) tp = 0.01;
   dtNode *fm = dt_node_new_map(els->file, els->line, els->column);
-  if (!fm || dt_node_map_set(els, fname, fm)) { dt_node_free(fm); return -1; }
+  if (!fm || dt_node_map_set(els, fname, fm)) {
+    dt_node_free(fm);
+    return -1;
+  }
   if (sset(fm, "type", "friction") || sset(fm, "from", from) || sset(fm, "to", to) || nset(fm, "torque", tp))
     return -1;
   char path[300];
   snprintf(path, sizeof path, "%s.torque", fname);
-  if (add_par(h, path, "torque", tp, 1.0, NULL, NULL)) { drop_last(L); return 0; }
+  if (add_par(h, path, "torque", tp, 1.0, NULL, NULL)) {
+    drop_last(L);
+    return 0;
+  }
   set_probe(h, 0, -1, 0);
   h->probe_mode = 0;
   h->init_kind = IK_SCALE;
@@ -433,7 +468,10 @@ static int add_harmonic(HypList *L, const dtDiagNominal *nom, int l, const char 
   dtNode *loads = dt_node_get(h->doc->root, "loads");
   dtNode *ld = loads && loads->kind == DT_NODE_SEQ && (size_t)l < loads->n ? loads->items[l] : NULL;
   dtNode *tq = ld && ld->kind == DT_NODE_MAP ? dt_node_get(ld, "torque") : NULL;
-  if (!tq) { drop_last(L); return 0; }
+  if (!tq) {
+    drop_last(L);
+    return 0;
+  }
   char prefix[200];
   dtNode *hm = dt_node_new_map(tq->file, tq->line, tq->column);
   if (!hm) return -1;
@@ -450,7 +488,11 @@ static int add_harmonic(HypList *L, const dtDiagNominal *nom, int l, const char 
       seq = dt_node_new_seq(tq->file, tq->line, tq->column);
       if (!seq || dt_node_map_set(tq, "harmonics", seq)) return -1;
     }
-    if (seq->kind != DT_NODE_SEQ) { dt_node_free(hm); drop_last(L); return 0; }
+    if (seq->kind != DT_NODE_SEQ) {
+      dt_node_free(hm);
+      drop_last(L);
+      return 0;
+    }
     if (dt_node_seq_append(seq, hm)) return -1;
     snprintf(prefix, sizeof prefix, "loads.%d.torque.harmonics.%zu", l, seq->n - 1);
   } else {
@@ -513,9 +555,12 @@ int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *er
     const char *type = sget(e, "type");
     if (!type) continue;
     const char *from = sget(e, "from"), *to = sget(e, "to");
-    if (strcmp(type, "spline") == 0) rc = add_spline(&L, nom, name, e);
-    else if (strcmp(type, "gear_mesh") == 0) rc = add_mesh(&L, nom, name, e);
-    else rc = add_recalibrate(&L, nom, name, type);
+    if (strcmp(type, "spline") == 0)
+      rc = add_spline(&L, nom, name, e);
+    else if (strcmp(type, "gear_mesh") == 0)
+      rc = add_mesh(&L, nom, name, e);
+    else
+      rc = add_recalibrate(&L, nom, name, type);
     /* friction across a two-inertia element (not across a mesh: different speeds) */
     const char *G = sget(e, "G");
     int across = (strcmp(type, "shaft") == 0 || strcmp(type, "damper") == 0 ||
@@ -545,7 +590,8 @@ int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *er
       const char *type = sget(els->items[k], "type"), *f = sget(els->items[k], "from"),
                  *t = sget(els->items[k], "to");
       if (type && strcmp(type, "friction") == 0 && f && t &&
-          ((strcmp(f, name) == 0 && strcmp(t, "ground") == 0) || (strcmp(t, name) == 0 && strcmp(f, "ground") == 0)))
+          ((strcmp(f, name) == 0 && strcmp(t, "ground") == 0) ||
+           (strcmp(t, name) == 0 && strcmp(f, "ground") == 0)))
         has = 1;
     }
     if (!has) rc = add_friction(&L, nom, name, name, "ground", torque_scale(nom, name));
@@ -553,23 +599,23 @@ int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *er
   /* a missing harmonic of a load at the residual's spectral peaks */
   int nh = 0, npk = 0;
   for (int pass = 0; pass < 2; pass++)
-  for (int k = 0; !rc && k < nom->npeak && npk < 2; k++) {
-    /* a missing input shows as a line the model does not explain: those first */
-    if ((pass == 0) != (nom->peak_unexplained && nom->peak_unexplained[k])) continue;
-    npk++;
-    double f = nom->peak_f[k];
-    for (size_t l = 0; !rc && loads && loads->kind == DT_NODE_SEQ && l < loads->n && nh < 6; l++) {
-      const char *on = sget(loads->items[l], "on");
-      if (!on) continue;
-      double fh[64];
-      int n = load_harmonics(dt_node_get(loads->items[l], "torque"), fh, 64), dup = 0;
-      for (int q = 0; q < n; q++)
-        if (fabs(fh[q] - f) <= fmax(1.5 * nom->df, 0.005 * f)) dup = 1;
-      if (dup) continue;
-      rc = add_harmonic(&L, nom, (int)l, on, f, torque_scale(nom, on));
-      nh++;
+    for (int k = 0; !rc && k < nom->npeak && npk < 2; k++) {
+      /* a missing input shows as a line the model does not explain: those first */
+      if ((pass == 0) != (nom->peak_unexplained && nom->peak_unexplained[k])) continue;
+      npk++;
+      double f = nom->peak_f[k];
+      for (size_t l = 0; !rc && loads && loads->kind == DT_NODE_SEQ && l < loads->n && nh < 6; l++) {
+        const char *on = sget(loads->items[l], "on");
+        if (!on) continue;
+        double fh[64];
+        int n = load_harmonics(dt_node_get(loads->items[l], "torque"), fh, 64), dup = 0;
+        for (int q = 0; q < n; q++)
+          if (fabs(fh[q] - f) <= fmax(1.5 * nom->df, 0.005 * f)) dup = 1;
+        if (dup) continue;
+        rc = add_harmonic(&L, nom, (int)l, on, f, torque_scale(nom, on));
+        nh++;
+      }
     }
-  }
   if (rc) {
     for (int k = 0; k < L.n; k++) dt_diag_hyp_free(&L.h[k]);
     free(L.h);

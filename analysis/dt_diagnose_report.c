@@ -16,7 +16,8 @@
 /* File-name-safe copy of a sensor name. */
 static void safe_name(const char *s, char *out, size_t size) {
   size_t k = 0;
-  for (; *s && k + 1 < size; s++) out[k++] = (isalnum((unsigned char)*s) || *s == '_' || *s == '-') ? *s : '_';
+  for (; *s && k + 1 < size; s++)
+    out[k++] = (isalnum((unsigned char)*s) || *s == '_' || *s == '-') ? *s : '_';
   out[k] = '\0';
 }
 
@@ -34,7 +35,8 @@ int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err) {
   int nch = r->nch, rc = 0;
   double *ym = malloc((size_t)n * sizeof *ym), *y0 = malloc((size_t)n * sizeof *y0),
          *y1 = malloc((size_t)n * sizeof *y1);
-  double *res0 = malloc((size_t)dt_fit_nres(r, n) * sizeof *res0), *res1 = malloc((size_t)dt_fit_nres(r, n) * sizeof *res1);
+  double *res0 = malloc((size_t)dt_fit_nres(r, n) * sizeof *res0),
+         *res1 = malloc((size_t)dt_fit_nres(r, n) * sizeof *res1);
   if (!ym || !y0 || !y1 || !res0 || !res1) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     goto done;
@@ -56,7 +58,10 @@ int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err) {
     }
     off0 = r->offset[c] ? off0 / (double)n : 0;
     off1 = r->offset[c] ? off1 / (double)n : 0;
-    for (long i = 0; i < n; i++) { y0[i] += off0; y1[i] += off1; }
+    for (long i = 0; i < n; i++) {
+      y0[i] += off0;
+      y1[i] += off1;
+    }
     const double *xs[3] = {r->t, r->t, r->t}, *ys[3] = {ym, y0, y1};
     const int np[3] = {npn, npn, npn};
     const char *lab[3] = {"measured", "nominal model", pd->yhat_aug ? "augmented model" : NULL};
@@ -85,9 +90,13 @@ int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err) {
       const int fn[2] = {(int)nf - 1, (int)nf1 - 1};
       snprintf(file, sizeof file, "spectrum_%s.png", nm);
       snprintf(title, sizeof title, "%s: residual spectrum (0 = noise floor)", r->name[c]);
-      rc = plot(dir, file, title, "frequency [Hz]", "log10 power / noise floor", nf1 > 2 ? 2 : 1, fn, fx, fy, rl, err);
+      rc = plot(dir, file, title, "frequency [Hz]", "log10 power / noise floor", nf1 > 2 ? 2 : 1, fn, fx, fy,
+                rl, err);
     }
-    free(f0); free(p0); free(f1); free(p1);
+    free(f0);
+    free(p0);
+    free(f1);
+    free(p1);
   }
   /* localisation in time */
   if (!rc && pd->nwin > 1) {
@@ -105,11 +114,17 @@ int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err) {
     for (long i = 0; i < n; i++) rms += pd->state_T[i] * pd->state_T[i];
     rms = sqrt(rms / (double)n);
     double tmin = HUGE_VAL, tmax = -HUGE_VAL;
-    for (long i = 0; i < n; i++) { tmin = fmin(tmin, pd->state_T[i]); tmax = fmax(tmax, pd->state_T[i]); }
+    for (long i = 0; i < n; i++) {
+      tmin = fmin(tmin, pd->state_T[i]);
+      tmax = fmax(tmax, pd->state_T[i]);
+    }
     if (rms > 0 && tmax > tmin) {
       double bx[NB], b0[NB], b1[NB];
       long cnt[NB] = {0};
-      for (int b = 0; b < NB; b++) { b0[b] = b1[b] = 0; bx[b] = tmin + (tmax - tmin) * (b + 0.5) / NB; }
+      for (int b = 0; b < NB; b++) {
+        b0[b] = b1[b] = 0;
+        bx[b] = tmin + (tmax - tmin) * (b + 0.5) / NB;
+      }
       for (long i = 0; i < n; i++) {
         int b = (int)((pd->state_T[i] - tmin) / (tmax - tmin) * NB);
         if (b >= NB) b = NB - 1;

@@ -70,13 +70,14 @@ static const char *si_unit_of(const dtDoc *d, const char *path) {
   const char *dot = strrchr(path, '.');
   const char *key = dot ? dot + 1 : path;
   int mesh = strcmp(path_elem_type(d, path), "gear_mesh") == 0;
-  static const struct { const char *key, *unit; } tab[] = {
-      {"J", "kg.m2"},    {"speed", "rad/s"}, {"angle", "rad"},  {"k_tooth", "N.m/rad"},
-      {"torque", "N.m"}, {"r_from", "m"},    {"r_to", "m"},     {"alpha", "1"},
-      {"amplitude", "1"}, {"phase", "rad"},  {"freq", "Hz"},    {"amp", "N.m"},
-      {"mean", "N.m"},   {"offset", "N.m"},  {"height", "N.m"}, {"t_end", "s"},
-      {"dt_out", "s"},   {"t0", "s"},        {"duration", "s"}, {"period", "s"},
-      {"b", "rad"},      {"phi0", "rad"},    {"max_step", "s"},
+  static const struct {
+    const char *key, *unit;
+  } tab[] = {
+      {"J", "kg.m2"},  {"speed", "rad/s"}, {"angle", "rad"},  {"k_tooth", "N.m/rad"}, {"torque", "N.m"},
+      {"r_from", "m"}, {"r_to", "m"},      {"alpha", "1"},    {"amplitude", "1"},     {"phase", "rad"},
+      {"freq", "Hz"},  {"amp", "N.m"},     {"mean", "N.m"},   {"offset", "N.m"},      {"height", "N.m"},
+      {"t_end", "s"},  {"dt_out", "s"},    {"t0", "s"},       {"duration", "s"},      {"period", "s"},
+      {"b", "rad"},    {"phi0", "rad"},    {"max_step", "s"},
   };
   if (strcmp(key, "k") == 0) return mesh ? "N/m" : "N.m/rad";
   if (strcmp(key, "c") == 0) return mesh ? "N.s/m" : "N.m.s/rad";
@@ -143,8 +144,10 @@ int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err) {
   char dir[PATH_MAX];
   snprintf(dir, sizeof dir, "%s", path);
   char *slash = strrchr(dir, '/');
-  if (slash) *(slash == dir ? slash + 1 : slash) = '\0';
-  else snprintf(dir, sizeof dir, ".");
+  if (slash)
+    *(slash == dir ? slash + 1 : slash) = '\0';
+  else
+    snprintf(dir, sizeof dir, ".");
   if (same_dir(dir, d->dir ? d->dir : ".")) return dt_doc_write(d, path, err);
   dtDoc *c = dt_doc_clone(d);
   if (!c || absolutise_tables(c->root, d->dir ? d->dir : ".")) {
@@ -188,12 +191,15 @@ void dt_recording_free(dtRecording *r) {
 static void note_add(dtRecording *r, const char *fmt, const char *a, const char *b) {
   size_t len = strlen(r->note);
   if (len + 8 >= sizeof r->note) return;
-  if (len) { strcat(r->note, "; "); len += 2; }
+  if (len) {
+    strcat(r->note, "; ");
+    len += 2;
+  }
   snprintf(r->note + len, sizeof r->note - len, fmt, a, b);
 }
 
-dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc,
-                               long min_rows, dtError *err) {
+dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc, long min_rows,
+                               dtError *err) {
   dtError terr;
   dt_error_clear(&terr);
   dtTable *tb = dt_table_read(path, &terr);
@@ -236,8 +242,7 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
       }
       for (int k = 0; k < nch; k++)
         if (strcmp(tb->names[col[k]], tb->names[c]) == 0) {
-          dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL, "recording has column '%s' twice",
-                       tb->names[c]);
+          dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL, "recording has column '%s' twice", tb->names[c]);
           goto fail;
         }
       col[nch++] = c;
@@ -250,8 +255,8 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
     const char *dym = dt_did_you_mean(tb->names[c], snames);
     if (dym) {
       dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL,
-                   "recording column '%s' is not a sensor of the model (did you mean '%s'?)",
-                   tb->names[c], dym);
+                   "recording column '%s' is not a sensor of the model (did you mean '%s'?)", tb->names[c],
+                   dym);
       goto fail;
     }
     note_add(r, "column '%s' is not a sensor of the model%s: left out", tb->names[c], "");
@@ -264,7 +269,8 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
     }
     dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL,
                  "no column of the recording matches a (continuous) sensor of the model "
-                 "(sensors: %s)", list[0] ? list : "none");
+                 "(sensors: %s)",
+                 list[0] ? list : "none");
     goto fail;
   }
   long n = tb->nrow;
@@ -327,7 +333,10 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
     if (!d) goto oom;
     for (long i = 1; i < n; i++) d[i - 1] = r->t[i] - r->t[i - 1];
     double lo = d[0], hi = d[0];
-    for (long i = 0; i < n - 1; i++) { lo = fmin(lo, d[i]); hi = fmax(hi, d[i]); }
+    for (long i = 0; i < n - 1; i++) {
+      lo = fmin(lo, d[i]);
+      hi = fmax(hi, d[i]);
+    }
     r->dt = dt_median(d, n - 1);
     r->uniform = hi - lo <= 0.01 * r->dt;
     free(d);
@@ -350,8 +359,10 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
     if (!(floor_ > 0)) floor_ = 1e-12;
     r->sigma[c] = fmax(s, floor_);
     /* offset prior: angles free, speeds 20 ppm of the mean speed */
-    if (r->quantity[c] == DT_Q_ANGLE) r->tau[c] = HUGE_VAL;
-    else if (r->quantity[c] == DT_Q_SPEED) r->tau[c] = fmax(2e-5 * fabs(mean), 1e-300);
+    if (r->quantity[c] == DT_Q_ANGLE)
+      r->tau[c] = HUGE_VAL;
+    else if (r->quantity[c] == DT_Q_SPEED)
+      r->tau[c] = fmax(2e-5 * fabs(mean), 1e-300);
   }
   free(col);
   free(snames);
@@ -390,8 +401,8 @@ static const char *last_key(const char *path) {
   return dot ? dot + 1 : path;
 }
 
-int dt_fit_param_init(dtFitParam *p, const char *path, double start, const double *lo,
-                      const double *hi, dtError *err) {
+int dt_fit_param_init(dtFitParam *p, const char *path, double start, const double *lo, const double *hi,
+                      dtError *err) {
   memset(p, 0, sizeof *p);
   if (strlen(path) >= sizeof p->path)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "parameter path too long: '%s'", path);
@@ -400,7 +411,8 @@ int dt_fit_param_init(dtFitParam *p, const char *path, double start, const doubl
   p->start = start;
   const char *k = p->key;
   if (!isfinite(start))
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "parameter '%s': start value is not finite", path);
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "parameter '%s': start value is not finite",
+                        path);
   if (lo && hi) {
     if (!(*lo < *hi))
       return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
@@ -411,9 +423,12 @@ int dt_fit_param_init(dtFitParam *p, const char *path, double start, const doubl
     if (!(start > *lo && start < *hi)) {
       /* start strictly inside: pull it in */
       double mid = p->tr == DT_TR_LOGLOGISTIC ? sqrt(*lo * *hi) : 0.5 * (*lo + *hi);
-      if (start <= *lo) p->start = p->tr == DT_TR_LOGLOGISTIC ? *lo * pow(*hi / *lo, 0.05) : *lo + 0.05 * (*hi - *lo);
-      else if (start >= *hi) p->start = p->tr == DT_TR_LOGLOGISTIC ? *hi / pow(*hi / *lo, 0.05) : *hi - 0.05 * (*hi - *lo);
-      else p->start = mid;
+      if (start <= *lo)
+        p->start = p->tr == DT_TR_LOGLOGISTIC ? *lo * pow(*hi / *lo, 0.05) : *lo + 0.05 * (*hi - *lo);
+      else if (start >= *hi)
+        p->start = p->tr == DT_TR_LOGLOGISTIC ? *hi / pow(*hi / *lo, 0.05) : *hi - 0.05 * (*hi - *lo);
+      else
+        p->start = mid;
     }
     return 0;
   }
@@ -429,8 +444,8 @@ int dt_fit_param_init(dtFitParam *p, const char *path, double start, const doubl
     if (!(start > p->lo && start < p->hi)) p->start = start <= p->lo ? 0.02 * p->hi : 0.98 * p->hi;
     return 0;
   }
-  static const char *const pos[] = {"J",        "k",      "c",    "k_tooth", "backlash", "torque",
-                                    "freq",     "amp",    "r_from", "r_to", "b", "fn_max", NULL};
+  static const char *const pos[] = {"J",   "k",      "c",    "k_tooth", "backlash", "torque", "freq",
+                                    "amp", "r_from", "r_to", "b",       "fn_max",   NULL};
   for (int i = 0; pos[i]; i++)
     if (strcmp(k, pos[i]) == 0) {
       if (!(start > 0))
@@ -525,7 +540,10 @@ static void run_job(dtSimJob *j) {
   dtData *d = NULL;
   if (j->np > 0) {
     copy = dt_doc_clone(j->doc);
-    if (!copy) { j->rc = dt_error_set(&j->err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto out; }
+    if (!copy) {
+      j->rc = dt_error_set(&j->err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto out;
+    }
     for (int k = 0; k < j->np; k++)
       if ((j->rc = dt_doc_set_number(copy, j->par[k].path, j->theta[k], 0, &j->err))) goto out;
     doc = copy;
@@ -533,9 +551,15 @@ static void run_job(dtSimJob *j) {
   pthread_mutex_lock(&compile_lock);
   m = dt_model_compile(doc, &j->err);
   pthread_mutex_unlock(&compile_lock);
-  if (!m) { j->rc = j->err.code ? j->err.code : DT_ERR_INPUT; goto out; }
+  if (!m) {
+    j->rc = j->err.code ? j->err.code : DT_ERR_INPUT;
+    goto out;
+  }
   d = dt_data_new(m, &j->err);
-  if (!d) { j->rc = j->err.code ? j->err.code : DT_ERR_MEMORY; goto out; }
+  if (!d) {
+    j->rc = j->err.code ? j->err.code : DT_ERR_MEMORY;
+    goto out;
+  }
   dtSimOptions so = {.rtol = j->rtol, .atol = j->atol, .t_out = j->rec->t, .n_out = j->nrows};
   j->rc = dt_simulate(m, d, &so, &j->res, &j->err);
   j->steps = dt_data_stats(d)->steps;
@@ -547,7 +571,10 @@ static void run_job(dtSimJob *j) {
     for (int c = 0; c < r->nch && !j->rc; c++) {
       int s = -1;
       for (int k = 0; k < m->nsensor; k++)
-        if (strcmp(m->sensor[k].name, r->name[c]) == 0) { s = k; break; }
+        if (strcmp(m->sensor[k].name, r->name[c]) == 0) {
+          s = k;
+          break;
+        }
       if (s < 0) {
         j->rc = dt_error_set(&j->err, DT_ERR_INPUT, m->file, 0, 0, NULL,
                              "the model has no sensor '%s' (a column of the recording)", r->name[c]);
@@ -612,7 +639,7 @@ int dt_sim_jobs(dtSimJob *jobs, int njobs, int nthreads) {
 typedef struct PoolBatch {
   dtSimJob *jobs;
   int n, next, running, done;
-  long seq;                 /* submission order */
+  long seq; /* submission order */
   struct PoolBatch *link;
 } PoolBatch;
 
@@ -663,8 +690,15 @@ dtSimPool *dt_sim_pool_new(int nthreads) {
   if (nthreads > 64) nthreads = 64;
   dtSimPool *p = calloc(1, sizeof *p);
   if (!p) return NULL;
-  if (pthread_mutex_init(&p->lock, NULL)) { free(p); return NULL; }
-  if (pthread_cond_init(&p->work, NULL)) { pthread_mutex_destroy(&p->lock); free(p); return NULL; }
+  if (pthread_mutex_init(&p->lock, NULL)) {
+    free(p);
+    return NULL;
+  }
+  if (pthread_cond_init(&p->work, NULL)) {
+    pthread_mutex_destroy(&p->lock);
+    free(p);
+    return NULL;
+  }
   if (pthread_cond_init(&p->done, NULL)) {
     pthread_cond_destroy(&p->work);
     pthread_mutex_destroy(&p->lock);
@@ -728,8 +762,7 @@ long dt_fit_nres(const dtRecording *rec, long len) {
   return n;
 }
 
-double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r,
-                   double *chi2c) {
+double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r, double *chi2c) {
   const int nch = rec->nch;
   long len = i1 - i0, kdc = (long)nch * len;
   double chi2 = 0;
@@ -743,7 +776,8 @@ double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1,
     }
     double w = 1.0 / rec->sigma[c], cc = 0;
     for (long i = i0; i < i1; i++) {
-      double v = (rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c] - m) * w;
+      double v =
+          (rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c] - m) * w;
       if (r) r[(size_t)c * (size_t)len + (size_t)(i - i0)] = v;
       cc += v * v;
     }
@@ -798,8 +832,8 @@ void dt_fit_nrmse(const dtRecording *rec, const double *yhat, long i0, long i1, 
   }
 }
 
-int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const double *jac,
-                      long m, double s2, double *se, double *corr, int *at_bound) {
+int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const double *jac, long m,
+                      double s2, double *se, double *corr, int *at_bound) {
   int rank = 0;
   double *A = calloc((size_t)np * (size_t)np, sizeof *A), *w = calloc((size_t)np, sizeof *w);
   double *dsc = calloc((size_t)np, sizeof *dsc), *cx = calloc((size_t)np * (size_t)np, sizeof *cx);
@@ -865,13 +899,13 @@ typedef struct {
   const dtFitParam *par;
   const dtFitOptions *o;
   long i0, i1, m;
-  double **yh;      /* np + 1 prediction buffers */
-  double **rv;      /* np residual buffers */
-  double *theta;    /* (np+1) * np */
-  dtSimJob *jobs;   /* np + 1 */
+  double **yh;    /* np + 1 prediction buffers */
+  double **rv;    /* np residual buffers */
+  double *theta;  /* (np+1) * np */
+  dtSimJob *jobs; /* np + 1 */
   double best_chi2;
   double *best_x, *best_yhat;
-  double *last_x, *last_f;  /* the last evaluation (lmder starts by evaluating the start again) */
+  double *last_x, *last_f; /* the last evaluation (lmder starts by evaluating the start again) */
   int have_last;
   /* the Jacobian at the start, simulated in one batch with the function
    * there (lmder asks for it next) */
@@ -899,8 +933,7 @@ static void set_job(LmCtx *L, int k, const double *x) {
   j->yhat = L->yh[k];
 }
 
-static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *fjac, int ldfjac,
-                  int iflag) {
+static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *fjac, int ldfjac, int iflag) {
   LmCtx *L = p;
   if (iflag == 0) return 0;
   if (iflag == 1) {
@@ -986,7 +1019,9 @@ static int lm_fcn(void *p, int m, int n, const double *x, double *fvec, double *
     xs[a] += h;
     set_job(L, a + 1, xs);
   }
-  int nth = L->o->pool ? 1 : L->o->threads_now ? L->o->threads_now(L->o->threads_ctx) : (L->o->nthreads > 0 ? L->o->nthreads : 2);
+  int nth = L->o->pool          ? 1
+            : L->o->threads_now ? L->o->threads_now(L->o->threads_ctx)
+                                : (L->o->nthreads > 0 ? L->o->nthreads : 2);
   dt_sim_pool_run(L->o->pool, L->jobs + 1, n, nth);
   L->nsim += n;
   for (int a = 0; a < n; a++) {
@@ -1035,15 +1070,27 @@ static int central_jacobian(LmCtx *L, const double *x, double *jac) {
   double *xs = malloc((size_t)n * sizeof *xs);
   double *r1 = malloc((size_t)L->m * sizeof *r1), *r2 = malloc((size_t)L->m * sizeof *r2);
   int rc = 0;
-  if (!jobs || !yh || !th || !xs || !r1 || !r2) { rc = DT_ERR_MEMORY; goto done; }
+  if (!jobs || !yh || !th || !xs || !r1 || !r2) {
+    rc = DT_ERR_MEMORY;
+    goto done;
+  }
   for (int k = 0; k < 2 * n; k++) {
     yh[k] = malloc((size_t)L->i1 * (size_t)L->rec->nch * sizeof **yh);
-    if (!yh[k]) { rc = DT_ERR_MEMORY; goto done; }
+    if (!yh[k]) {
+      rc = DT_ERR_MEMORY;
+      goto done;
+    }
     memcpy(xs, x, (size_t)n * sizeof *xs);
     xs[k / 2] += (k % 2) ? -h : h;
     for (int a = 0; a < n; a++) th[(size_t)k * (size_t)n + (size_t)a] = dt_fit_to_physical(&L->par[a], xs[a]);
-    jobs[k] = (dtSimJob){.doc = L->doc, .np = n, .par = L->par, .theta = th + (size_t)k * (size_t)n,
-                         .rec = L->rec, .nrows = L->i1, .rtol = L->o->rtol, .atol = L->o->atol,
+    jobs[k] = (dtSimJob){.doc = L->doc,
+                         .np = n,
+                         .par = L->par,
+                         .theta = th + (size_t)k * (size_t)n,
+                         .rec = L->rec,
+                         .nrows = L->i1,
+                         .rtol = L->o->rtol,
+                         .atol = L->o->atol,
                          .yhat = yh[k]};
   }
   dt_sim_pool_run(L->o->pool, jobs, 2 * n, L->o->nthreads > 0 ? L->o->nthreads : 2);
@@ -1083,9 +1130,17 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   if (m <= np + noff)
     return dt_error_set(err, DT_ERR_INPUT, rec->path, 0, 0, NULL,
                         "recording too short to fit: %ld residuals for %d parameters", m, np + noff);
-  if (m > INT_MAX / 2) return dt_error_set(err, DT_ERR_INPUT, rec->path, 0, 0, NULL, "recording too long to fit");
+  if (m > INT_MAX / 2)
+    return dt_error_set(err, DT_ERR_INPUT, rec->path, 0, 0, NULL, "recording too long to fit");
   const int nch = rec->nch;
-  LmCtx L = {.doc = doc, .rec = rec, .np = np, .par = par, .o = &o, .i0 = i0, .i1 = i1, .m = m,
+  LmCtx L = {.doc = doc,
+             .rec = rec,
+             .np = np,
+             .par = par,
+             .o = &o,
+             .i0 = i0,
+             .i1 = i1,
+             .m = m,
              .best_chi2 = HUGE_VAL};
   dt_error_clear(&L.err);
   res->np = np;
@@ -1117,15 +1172,18 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   int *ipvt = calloc((size_t)np + 1, sizeof *ipvt);
   int rc = 0;
   if (!res->theta || !res->se || !res->corr || !res->at_bound || !res->nrmse_start || !res->nrmse ||
-      !res->yhat || !L.yh || !L.rv || !L.theta || !L.jobs || !L.best_x || !x || !fvec || !fjac ||
-      !diag || !qtf || !wa1 || !wa2 || !wa3 || !wa4 || !ipvt) {
+      !res->yhat || !L.yh || !L.rv || !L.theta || !L.jobs || !L.best_x || !x || !fvec || !fjac || !diag ||
+      !qtf || !wa1 || !wa2 || !wa3 || !wa4 || !ipvt) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     goto done;
   }
   for (int k = 0; k <= np; k++) {
     L.yh[k] = malloc((size_t)i1 * (size_t)nch * sizeof **L.yh);
     L.rv[k] = malloc((size_t)m * sizeof **L.rv);
-    if (!L.yh[k] || !L.rv[k]) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    if (!L.yh[k] || !L.rv[k]) {
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto done;
+    }
   }
   for (int a = 0; a < np; a++) {
     x[a] = dt_fit_to_internal(&par[a], par[a].start);
@@ -1147,8 +1205,8 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
     int nfev = 0, njev = 0;
     int maxfev = o.max_fev > 0 ? o.max_fev : 60;
     double ftol = o.ftol > 0 ? o.ftol : 1e-6, xtol = o.xtol > 0 ? o.xtol : 1e-6;
-    res->info = lmder(lm_fcn, &L, (int)m, np, x, fvec, fjac, (int)m, ftol, xtol, 0.0, maxfev, diag,
-                      2, 1.0, 0, &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
+    res->info = lmder(lm_fcn, &L, (int)m, np, x, fvec, fjac, (int)m, ftol, xtol, 0.0, maxfev, diag, 2, 1.0, 0,
+                      &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
     res->nfev = nfev + 1;
     res->njev = njev;
     if (res->info == 0) {
@@ -1169,8 +1227,7 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   for (int a = 0; a < np * np; a++) res->corr[a] = NAN;
   if (np > 0 && o.covariance) {
     if (central_jacobian(&L, x, fjac) == 0)
-      res->rank = dt_fit_covariance(np, par, res->theta, fjac, m, res->s2, res->se, res->corr,
-                                    res->at_bound);
+      res->rank = dt_fit_covariance(np, par, res->theta, fjac, m, res->s2, res->se, res->corr, res->at_bound);
   }
 done:
   if (L.yh)
@@ -1227,9 +1284,12 @@ long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, cons
   for (int a = 0; a < nprobe; a++)
     for (int side = 0; side < 2; side++) {
       double s = side ? 1.0 : -1.0, v;
-      if (par[a].tr == DT_TR_ANGLE) v = theta[a] + s * dangle;
-      else v = theta[a] * (1.0 + s * rel);
-      if (par[a].tr == DT_TR_LOGISTIC || par[a].tr == DT_TR_LOGLOGISTIC) v = fmin(fmax(v, par[a].lo), par[a].hi);
+      if (par[a].tr == DT_TR_ANGLE)
+        v = theta[a] + s * dangle;
+      else
+        v = theta[a] * (1.0 + s * rel);
+      if (par[a].tr == DT_TR_LOGISTIC || par[a].tr == DT_TR_LOGLOGISTIC)
+        v = fmin(fmax(v, par[a].lo), par[a].hi);
       if (par[a].tr == DT_TR_LOG || par[a].tr == DT_TR_LOGLOGISTIC) {
         if (!(v > 0)) continue;
       }
@@ -1237,8 +1297,8 @@ long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, cons
       double *t = th + (size_t)nj * (size_t)np;
       memcpy(t, theta, (size_t)np * sizeof *t);
       t[a] = v;
-      jobs[nj] = (dtSimJob){.doc = doc, .np = np, .par = par, .theta = t, .rec = rec, .nrows = i1,
-                            .yhat = y + (size_t)nj * nr};
+      jobs[nj] = (dtSimJob){
+          .doc = doc, .np = np, .par = par, .theta = t, .rec = rec, .nrows = i1, .yhat = y + (size_t)nj * nr};
       slot[nj++] = 2 * a + side;
     }
   dt_sim_pool_run(pool, jobs, nj, nthreads);

@@ -49,20 +49,20 @@
 /* ------------------------------------------------------------ recordings */
 
 typedef struct dtRecording {
-  char *path;        /* file name as given (owned) */
-  long n;            /* rows */
-  double *t;         /* n times [s], strictly increasing, >= 0 */
-  int nch;           /* channels: recording columns that are (continuous) model sensors */
-  char **name;       /* sensor names (owned) */
-  int *quantity;     /* dtQuantity of each channel's sensor */
-  int *offset;       /* 1: a per-channel offset (speed, angle; see above) */
-  double *tau;       /* offset prior width: 0 none, HUGE_VAL profiled (angle), > 0 speed */
-  double *y;         /* n x nch values, row major */
-  double *sigma;     /* noise standard deviation per channel */
-  double *qstep;     /* detected quantisation step per channel (0: none) */
-  double dt;         /* median sampling interval [s] */
-  int uniform;       /* 1: sampling interval constant within 1 % */
-  char note[1024];   /* columns left out, and why ("" if none): a warning for the CLI */
+  char *path;      /* file name as given (owned) */
+  long n;          /* rows */
+  double *t;       /* n times [s], strictly increasing, >= 0 */
+  int nch;         /* channels: recording columns that are (continuous) model sensors */
+  char **name;     /* sensor names (owned) */
+  int *quantity;   /* dtQuantity of each channel's sensor */
+  int *offset;     /* 1: a per-channel offset (speed, angle; see above) */
+  double *tau;     /* offset prior width: 0 none, HUGE_VAL profiled (angle), > 0 speed */
+  double *y;       /* n x nch values, row major */
+  double *sigma;   /* noise standard deviation per channel */
+  double *qstep;   /* detected quantisation step per channel (0: none) */
+  double dt;       /* median sampling interval [s] */
+  int uniform;     /* 1: sampling interval constant within 1 % */
+  char note[1024]; /* columns left out, and why ("" if none): a warning for the CLI */
 } dtRecording;
 
 /* Read a recording and align it with model m (doc: the model's tree, for the
@@ -71,8 +71,8 @@ typedef struct dtRecording {
  * is a sensor of the model; a column that looks like a misspelt sensor;
  * time not strictly increasing, negative or not finite; a NaN or infinite
  * value; fewer than min_rows rows. */
-dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc,
-                               long min_rows, dtError *err);
+dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc, long min_rows,
+                               dtError *err);
 void dt_recording_free(dtRecording *r);
 /* Noise levels again, from the residual y - yhat of a model over the first n
  * rows: most of a signal's high-frequency content (mesh harmonics, impacts)
@@ -106,8 +106,8 @@ typedef struct dtFitParam {
  * amplitude (stiffness variation) logistic in [0, 0.95]; alpha logistic in
  * [0, 5]; scale parameters (J, k, c, k_tooth, backlash, torque, freq, amp,
  * r_from, r_to) log; anything else linear.  A log parameter needs start > 0. */
-int dt_fit_param_init(dtFitParam *p, const char *path, double start, const double *lo,
-                      const double *hi, dtError *err);
+int dt_fit_param_init(dtFitParam *p, const char *path, double start, const double *lo, const double *hi,
+                      dtError *err);
 double dt_fit_to_internal(const dtFitParam *p, double theta);
 double dt_fit_to_physical(const dtFitParam *p, double x);
 double dt_fit_dtheta_dx(const dtFitParam *p, double x);
@@ -130,20 +130,20 @@ int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err);
 /* ------------------------------------------------------------ simulation */
 
 typedef struct dtSimJob {
-  const dtDoc *doc;          /* model tree (not modified) */
-  int np;                    /* parameters to set before compiling (0: none) */
+  const dtDoc *doc; /* model tree (not modified) */
+  int np;           /* parameters to set before compiling (0: none) */
   const dtFitParam *par;
-  const double *theta;       /* np physical values */
-  const dtRecording *rec;    /* output at rec->t[0 .. nrows) */
+  const double *theta;    /* np physical values */
+  const dtRecording *rec; /* output at rec->t[0 .. nrows) */
   long nrows;
-  double rtol, atol;         /* > 0: override the model's tolerances */
-  double *yhat;              /* out (caller allocated, nrows x rec->nch), may be NULL */
-  int keep_result;           /* 1: leave all sensors in res (caller frees with dt_result_free) */
+  double rtol, atol; /* > 0: override the model's tolerances */
+  double *yhat;      /* out (caller allocated, nrows x rec->nch), may be NULL */
+  int keep_result;   /* 1: leave all sensors in res (caller frees with dt_result_free) */
   dtResult res;
-  dtModel *model;            /* with keep_result: the compiled model (caller frees) */
-  int rc;                    /* 0, DT_ERR_INPUT (does not compile), DT_ERR_SOLVER, ... */
+  dtModel *model; /* with keep_result: the compiled model (caller frees) */
+  int rc;         /* 0, DT_ERR_INPUT (does not compile), DT_ERR_SOLVER, ... */
   dtError err;
-  double wall;               /* seconds */
+  double wall; /* seconds */
   long steps;
 } dtSimJob;
 
@@ -168,8 +168,8 @@ void dt_sim_pool_free(dtSimPool *pool);
 
 /* Counters of the simulations run by a fit (or a diagnosis). */
 typedef struct dtFitCounter {
-  long nsim;       /* simulations */
-  double sim_s;    /* their summed wall time [s] */
+  long nsim;    /* simulations */
+  double sim_s; /* their summed wall time [s] */
 } dtFitCounter;
 
 /* ------------------------------------------------------------ statistics */
@@ -182,8 +182,7 @@ long dt_fit_nres(const dtRecording *rec, long len);
 /* chi2 over rows [i0, i1) (see above).  r (may be NULL): dt_fit_nres
  * residuals, the rows of channel after channel, then the DC residuals of
  * the speed channels; chi2c (may be NULL): per channel. */
-double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r,
-                   double *chi2c);
+double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r, double *chi2c);
 /* Gaussian log-likelihood of chi2 over rows [i0, i1) with the recording's sigmas. */
 double dt_fit_loglik(const dtRecording *rec, long i0, long i1, double chi2);
 /* NRMSE per channel over rows [i0, i1) (see above). */
@@ -192,39 +191,39 @@ void dt_fit_nrmse(const dtRecording *rec, const double *yhat, long i0, long i1, 
 /* ------------------------------------------------------------ fitting */
 
 typedef struct dtFitOptions {
-  long i0, i1;        /* rows of the recording in the objective (i1 = 0: all) */
-  int nthreads;       /* 0: 2 */
-  int max_fev;        /* function evaluations of lmder (0: 60) */
-  double fd_step;     /* forward-difference step in x (0: 1e-3) */
-  int covariance;     /* 1: central-difference Jacobian at the optimum and covariance */
-  double rtol, atol;  /* > 0: override the model's tolerances */
-  double ftol, xtol;  /* MINPACK tolerances (0: 1e-6) */
+  long i0, i1;       /* rows of the recording in the objective (i1 = 0: all) */
+  int nthreads;      /* 0: 2 */
+  int max_fev;       /* function evaluations of lmder (0: 60) */
+  double fd_step;    /* forward-difference step in x (0: 1e-3) */
+  int covariance;    /* 1: central-difference Jacobian at the optimum and covariance */
+  double rtol, atol; /* > 0: override the model's tolerances */
+  double ftol, xtol; /* MINPACK tolerances (0: 1e-6) */
   /* optional: threads for the next Jacobian, asked at every Jacobian (a
    * caller running several fits hands the cores of finished ones to the
    * others); NULL: nthreads */
   int (*threads_now)(void *ctx);
   void *threads_ctx;
-  dtSimPool *pool;    /* optional: run the simulations on this pool (threads_now is not used) */
+  dtSimPool *pool; /* optional: run the simulations on this pool (threads_now is not used) */
 } dtFitOptions;
 
 typedef struct dtFitResult {
   int np;
-  double *theta;      /* fitted physical values */
-  double *se;         /* standard errors (NaN when not identifiable) */
-  double *corr;       /* np x np correlations */
-  int *at_bound;      /* 1: the estimate sits at a bound (its se is not meaningful) */
+  double *theta; /* fitted physical values */
+  double *se;    /* standard errors (NaN when not identifiable) */
+  double *corr;  /* np x np correlations */
+  int *at_bound; /* 1: the estimate sits at a bound (its se is not meaningful) */
   double chi2_start, chi2;
-  long nobs;          /* N: residuals in the objective */
-  int k;              /* parameters counted: np + offsets */
+  long nobs;                                                   /* N: residuals in the objective */
+  int k;                                                       /* parameters counted: np + offsets */
   double loglik_start, loglik, aic, bic, aic_start, bic_start; /* start: offsets only */
-  double s2;          /* chi2 / (N - k) */
-  double *nrmse_start, *nrmse; /* per channel over the window */
-  double *yhat;       /* predictions at the optimum, rows [0, i1) x nch */
-  int info;           /* MINPACK info */
+  double s2;                                                   /* chi2 / (N - k) */
+  double *nrmse_start, *nrmse;                                 /* per channel over the window */
+  double *yhat; /* predictions at the optimum, rows [0, i1) x nch */
+  int info;     /* MINPACK info */
   int nfev, njev;
-  long nsim;          /* simulations run */
-  double wall;        /* seconds */
-  int rank;           /* numerical rank of J */
+  long nsim;   /* simulations run */
+  double wall; /* seconds */
+  int rank;    /* numerical rank of J */
 } dtFitResult;
 
 /* Fit par (np) of doc to rec.  Returns 0; DT_ERR_SOLVER when the model
@@ -235,8 +234,8 @@ void dt_fit_result_free(dtFitResult *r);
 
 /* Covariance of par at theta from a Jacobian (m x np, column major, in x)
  * and chi2: fills se, corr, at_bound and returns the rank. */
-int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const double *jac,
-                      long m, double s2, double *se, double *corr, int *at_bound);
+int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const double *jac, long m,
+                      double s2, double *se, double *corr, int *at_bound);
 
 /* How well the record determines each parameter, without the local
  * curvature a covariance assumes: chi2 over rows [i0, i1) with parameter a

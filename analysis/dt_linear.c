@@ -15,25 +15,34 @@
  * Bodies joined by locked clutches share one linear coordinate:
  * q_b = g_b * p_{pc_b}.  An inertia's angle is then theta_i = sum_k c_k p_{j_k}. */
 typedef struct Lin {
-  int n;                   /* linear coordinates */
-  int *pc;                 /* per body: coordinate */
-  double *g;               /* per body: factor */
-  int *tn;                 /* per inertia: terms */
-  int (*tj)[DT_MAXTERM];   /* per inertia: coordinates */
-  double (*tc)[DT_MAXTERM];/* per inertia: factors */
-  int *locked;             /* per element */
-  int *slipping;           /* per element: stick-slip element that slips (or holds nothing) */
+  int n;                    /* linear coordinates */
+  int *pc;                  /* per body: coordinate */
+  double *g;                /* per body: factor */
+  int *tn;                  /* per inertia: terms */
+  int (*tj)[DT_MAXTERM];    /* per inertia: coordinates */
+  double (*tc)[DT_MAXTERM]; /* per inertia: factors */
+  int *locked;              /* per element */
+  int *slipping;            /* per element: stick-slip element that slips (or holds nothing) */
 } Lin;
 
 static void lin_free(Lin *L) {
-  free(L->pc); free(L->g); free(L->tn); free(L->tj); free(L->tc); free(L->locked); free(L->slipping);
+  free(L->pc);
+  free(L->g);
+  free(L->tn);
+  free(L->tj);
+  free(L->tc);
+  free(L->locked);
+  free(L->slipping);
   memset(L, 0, sizeof *L);
 }
 
 static int uf_find(int *par, double *f, int a, double *fa) {
   /* returns root r with q_a = fa * q_r */
   double acc = 1.0;
-  while (par[a] != a) { acc *= f[a]; a = par[a]; }
+  while (par[a] != a) {
+    acc *= f[a];
+    a = par[a];
+  }
   *fa = acc;
   return a;
 }
@@ -65,10 +74,15 @@ static int lin_build(const dtModel *m, Lin *L, dtError *err, const int *lock) {
   int *par = malloc(((size_t)B + 1) * sizeof *par);
   double *f = malloc(((size_t)B + 1) * sizeof *f);
   if (!L->pc || !L->g || !L->tn || !L->tj || !L->tc || !L->locked || !L->slipping || !par || !f) {
-    free(par); free(f); lin_free(L);
+    free(par);
+    free(f);
+    lin_free(L);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
-  for (int b = 0; b < B; b++) { par[b] = b; f[b] = 1.0; }
+  for (int b = 0; b < B; b++) {
+    par[b] = b;
+    f[b] = 1.0;
+  }
   for (int e = 0; e < E; e++) {
     const dtElem *el = &m->elem[e];
     if (!el->stickslip || el->rigid) continue;
@@ -76,7 +90,10 @@ static int lin_build(const dtModel *m, Lin *L, dtError *err, const int *lock) {
     int want = lock ? lock[e] : ss_can_lock(m, el);
     if (want && lock && (a < 0 || c < 0)) {
       int i = a >= 0 ? a : c;
-      if (i >= 0 && m->inertia[i].nt == 1) { L->locked[e] = 1; continue; } /* held: below */
+      if (i >= 0 && m->inertia[i].nt == 1) {
+        L->locked[e] = 1;
+        continue;
+      } /* held: below */
     }
     if (a >= 0 && c >= 0 && m->inertia[a].nt == 1 && m->inertia[c].nt == 1 && want) {
       /* s_a q_ba = s_c q_bc */
@@ -96,7 +113,12 @@ static int lin_build(const dtModel *m, Lin *L, dtError *err, const int *lock) {
   }
   int n = 0;
   int *root_id = malloc(((size_t)B + 1) * sizeof *root_id);
-  if (!root_id) { free(par); free(f); lin_free(L); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  if (!root_id) {
+    free(par);
+    free(f);
+    lin_free(L);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
   for (int b = 0; b < B; b++) root_id[b] = -1;
   for (int e = 0; e < E; e++) {
     const dtElem *el = &m->elem[e];
@@ -108,7 +130,11 @@ static int lin_build(const dtModel *m, Lin *L, dtError *err, const int *lock) {
   for (int b = 0; b < B; b++) {
     double fb;
     int r = uf_find(par, f, b, &fb);
-    if (root_id[r] == -2) { L->pc[b] = -1; L->g[b] = 0.0; continue; }
+    if (root_id[r] == -2) {
+      L->pc[b] = -1;
+      L->g[b] = 0.0;
+      continue;
+    }
     if (root_id[r] < 0) root_id[r] = n++;
     L->pc[b] = root_id[r];
     L->g[b] = fb;
@@ -123,12 +149,21 @@ static int lin_build(const dtModel *m, Lin *L, dtError *err, const int *lock) {
       double c = in->ts[k] * L->g[in->tb[k]];
       int found = 0;
       for (int q = 0; q < nt; q++)
-        if (L->tj[i][q] == j) { L->tc[i][q] += c; found = 1; }
-      if (!found) { L->tj[i][nt] = j; L->tc[i][nt] = c; nt++; }
+        if (L->tj[i][q] == j) {
+          L->tc[i][q] += c;
+          found = 1;
+        }
+      if (!found) {
+        L->tj[i][nt] = j;
+        L->tc[i][nt] = c;
+        nt++;
+      }
     }
     L->tn[i] = nt;
   }
-  free(par); free(f); free(root_id);
+  free(par);
+  free(f);
+  free(root_id);
   return 0;
 }
 
@@ -139,7 +174,11 @@ static inline double lin_val(const Lin *L, int i, const double *p) {
 }
 
 /* ---- triplets -> CSC ---- */
-typedef struct Trip { int n, cap; int *r, *c; double *v; } Trip;
+typedef struct Trip {
+  int n, cap;
+  int *r, *c;
+  double *v;
+} Trip;
 
 static int trip_add(Trip *t, int r, int c, double v) {
   if (t->n == t->cap) {
@@ -155,10 +194,18 @@ static int trip_add(Trip *t, int r, int c, double v) {
     t->v = nv;
     t->cap = nc;
   }
-  t->r[t->n] = r; t->c[t->n] = c; t->v[t->n] = v; t->n++;
+  t->r[t->n] = r;
+  t->c[t->n] = c;
+  t->v[t->n] = v;
+  t->n++;
   return 0;
 }
-static void trip_free(Trip *t) { free(t->r); free(t->c); free(t->v); memset(t, 0, sizeof *t); }
+static void trip_free(Trip *t) {
+  free(t->r);
+  free(t->c);
+  free(t->v);
+  memset(t, 0, sizeof *t);
+}
 
 /* CSC of an n x n matrix from triplets, duplicates summed, diagonal always present. */
 static int csc_build(const Trip *t, int n, int **Ap, int **Ai, double **Ax) {
@@ -168,32 +215,65 @@ static int csc_build(const Trip *t, int n, int **Ap, int **Ai, double **Ax) {
   int *ri = malloc((size_t)tot * sizeof *ri);
   double *rv = malloc((size_t)tot * sizeof *rv);
   int *mark = malloc((size_t)n * sizeof *mark);
-  if (!cnt || !p || !ri || !rv || !mark) { free(cnt); free(p); free(ri); free(rv); free(mark); return -1; }
+  if (!cnt || !p || !ri || !rv || !mark) {
+    free(cnt);
+    free(p);
+    free(ri);
+    free(rv);
+    free(mark);
+    return -1;
+  }
   for (int k = 0; k < t->n; k++) cnt[t->c[k]]++;
   for (int j = 0; j < n; j++) cnt[j]++;
   p[0] = 0;
   for (int j = 0; j < n; j++) p[j + 1] = p[j] + cnt[j];
   int *pos = cnt;
   for (int j = 0; j < n; j++) pos[j] = p[j];
-  for (int j = 0; j < n; j++) { ri[pos[j]] = j; rv[pos[j]] = 0.0; pos[j]++; }
-  for (int k = 0; k < t->n; k++) { int j = t->c[k]; ri[pos[j]] = t->r[k]; rv[pos[j]] = t->v[k]; pos[j]++; }
+  for (int j = 0; j < n; j++) {
+    ri[pos[j]] = j;
+    rv[pos[j]] = 0.0;
+    pos[j]++;
+  }
+  for (int k = 0; k < t->n; k++) {
+    int j = t->c[k];
+    ri[pos[j]] = t->r[k];
+    rv[pos[j]] = t->v[k];
+    pos[j]++;
+  }
   /* sum duplicates per column */
   for (int i = 0; i < n; i++) mark[i] = -1;
   int w = 0;
   int *np_ = malloc(((size_t)n + 1) * sizeof *np_);
-  if (!np_) { free(cnt); free(p); free(ri); free(rv); free(mark); return -1; }
+  if (!np_) {
+    free(cnt);
+    free(p);
+    free(ri);
+    free(rv);
+    free(mark);
+    return -1;
+  }
   for (int j = 0; j < n; j++) {
     np_[j] = w;
     int start = w;
     for (int k = p[j]; k < p[j + 1]; k++) {
       int r = ri[k];
-      if (mark[r] >= start) rv[mark[r]] += rv[k];
-      else { mark[r] = w; ri[w] = r; rv[w] = rv[k]; w++; }
+      if (mark[r] >= start)
+        rv[mark[r]] += rv[k];
+      else {
+        mark[r] = w;
+        ri[w] = r;
+        rv[w] = rv[k];
+        w++;
+      }
     }
   }
   np_[n] = w;
-  free(cnt); free(p); free(mark);
-  *Ap = np_; *Ai = ri; *Ax = rv;
+  free(cnt);
+  free(p);
+  free(mark);
+  *Ap = np_;
+  *Ai = ri;
+  *Ax = rv;
   return 0;
 }
 
@@ -201,12 +281,12 @@ static int csc_build(const Trip *t, int n, int **Ap, int **Ai, double **Ax) {
 typedef struct Ev {
   const dtModel *m;
   const Lin *L;
-  double *ms;      /* element discrete state scratch */
-  double *th, *w;  /* per inertia */
-  double *tau;     /* per inertia */
+  double *ms;     /* element discrete state scratch */
+  double *th, *w; /* per inertia */
+  double *tau;    /* per inertia */
   double load_scale;
-  int side;        /* 1: evaluate tangents on the loaded side of kinks */
-  double *eT, *erel, *econ; /* per element outputs */
+  int side;                  /* 1: evaluate tangents on the loaded side of kinks */
+  double *eT, *erel, *econ;  /* per element outputs */
   double (*Ke)[4], (*Ce)[4]; /* per element 2x2 tangents (row major, inertia angles / speeds) */
 } Ev;
 
@@ -219,7 +299,9 @@ static int ev_elems(Ev *v) {
     const dtElem *el = &m->elem[e];
     memset(v->Ke[e], 0, sizeof v->Ke[e]);
     memset(v->Ce[e], 0, sizeof v->Ce[e]);
-    v->eT[e] = 0; v->erel[e] = 0; v->econ[e] = NAN;
+    v->eT[e] = 0;
+    v->erel[e] = 0;
+    v->econ[e] = NAN;
     if (el->rigid || v->L->locked[e]) continue;
     dtKin k;
     k.t = t;
@@ -238,8 +320,13 @@ static int ev_elems(Ev *v) {
       if (eng && el->type->friction && wr != 0.0) {
         el->type->friction(el, t, fabs(wr), &ts, &dts, &fwd, &bwd);
         double T = wr > 0 ? ts : -ts;
-        o.Q[0] = -T; o.Q[1] = T; o.torque = T;
-        v->Ce[e][0] = dts; v->Ce[e][1] = -dts; v->Ce[e][2] = -dts; v->Ce[e][3] = dts;
+        o.Q[0] = -T;
+        o.Q[1] = T;
+        o.torque = T;
+        v->Ce[e][0] = dts;
+        v->Ce[e][1] = -dts;
+        v->Ce[e][2] = -dts;
+        v->Ce[e][3] = dts;
       }
       o.rel = k.th[0] - k.th[1];
     } else {
@@ -356,14 +443,17 @@ static double elem_ratio(const dtElem *el) {
 
 /* Components over linear coordinates: comp[j], grounded flags, ratio rho[j]
  * (speed of p_j per unit speed of the component's reference coordinate). */
-static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int **grounded,
-                      double *rho, int **ref) {
+static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int **grounded, double *rho,
+                      int **ref) {
   int n = L->n;
   int *par = malloc((size_t)n * sizeof *par);
   if (!par) return -1;
   for (int j = 0; j < n; j++) par[j] = j;
   int *gr_coord = calloc((size_t)n, sizeof *gr_coord);
-  if (!gr_coord) { free(par); return -1; }
+  if (!gr_coord) {
+    free(par);
+    return -1;
+  }
   for (int i = 0; i < m->ninertia; i++)
     for (int k = 1; k < L->tn[i]; k++) {
       int a = L->tj[i][0], b = L->tj[i][k];
@@ -380,7 +470,8 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
     if (f < 0 && t < 0) continue;
     if (f < 0 || t < 0) {
       int i = f >= 0 ? f : t;
-      if (i >= 0) for (int k = 0; k < L->tn[i]; k++) gr_coord[L->tj[i][k]] = 1;
+      if (i >= 0)
+        for (int k = 0; k < L->tn[i]; k++) gr_coord[L->tj[i][k]] = 1;
       continue;
     }
     int a = L->tj[f][0], b = L->tj[t][0];
@@ -389,7 +480,11 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
     if (a != b) par[a] = b;
   }
   int *id = malloc((size_t)n * sizeof *id);
-  if (!id) { free(par); free(gr_coord); return -1; }
+  if (!id) {
+    free(par);
+    free(gr_coord);
+    return -1;
+  }
   for (int j = 0; j < n; j++) id[j] = -1;
   int nc = 0;
   for (int j = 0; j < n; j++) {
@@ -399,16 +494,35 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
     comp[j] = id[r];
   }
   int *g = calloc((size_t)nc + 1, sizeof *g), *rf = malloc(((size_t)nc + 1) * sizeof *rf);
-  if (!g || !rf) { free(par); free(gr_coord); free(id); free(g); free(rf); return -1; }
-  for (int j = 0; j < n; j++) if (gr_coord[j]) g[comp[j]] = 1;
+  if (!g || !rf) {
+    free(par);
+    free(gr_coord);
+    free(id);
+    free(g);
+    free(rf);
+    return -1;
+  }
+  for (int j = 0; j < n; j++)
+    if (gr_coord[j]) g[comp[j]] = 1;
   /* speed ratios by propagation through ratio elements, from each component's
    * first coordinate */
   int *set = calloc((size_t)n, sizeof *set);
-  if (!set) { free(par); free(gr_coord); free(id); free(g); free(rf); return -1; }
+  if (!set) {
+    free(par);
+    free(gr_coord);
+    free(id);
+    free(g);
+    free(rf);
+    return -1;
+  }
   for (int c = 0; c < nc; c++) rf[c] = -1;
   for (int j = 0; j < n; j++) {
     rho[j] = 0.0;
-    if (rf[comp[j]] < 0) { rf[comp[j]] = j; rho[j] = 1.0; set[j] = 1; }
+    if (rf[comp[j]] < 0) {
+      rf[comp[j]] = j;
+      rho[j] = 1.0;
+      set[j] = 1;
+    }
   }
   for (int pass = 0, progress = 1; progress && pass < 4 * n + 4; pass++) {
     progress = 0;
@@ -420,19 +534,26 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
       /* w_t = r w_f, each a sum of terms; solve for a single unknown term */
       for (int side = 0; side < 2; side++) {
         int a = side ? t : f, b = side ? f : t; /* know a, find b */
-        double ra = side ? 1.0 / r : r;          /* w_b = ra * w_a */
+        double ra = side ? 1.0 / r : r;         /* w_b = ra * w_a */
         int ok = 1;
         double wa = 0;
         for (int k = 0; k < L->tn[a]; k++) {
-          if (!set[L->tj[a][k]]) { ok = 0; break; }
+          if (!set[L->tj[a][k]]) {
+            ok = 0;
+            break;
+          }
           wa += L->tc[a][k] * rho[L->tj[a][k]];
         }
         if (!ok) continue;
         int unk = -1, nunk = 0;
         double known = 0;
         for (int k = 0; k < L->tn[b]; k++) {
-          if (set[L->tj[b][k]]) known += L->tc[b][k] * rho[L->tj[b][k]];
-          else { unk = k; nunk++; }
+          if (set[L->tj[b][k]])
+            known += L->tc[b][k] * rho[L->tj[b][k]];
+          else {
+            unk = k;
+            nunk++;
+          }
         }
         if (nunk != 1 || L->tc[b][unk] == 0.0) continue;
         int j = L->tj[b][unk];
@@ -442,18 +563,31 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
       }
     }
   }
-  for (int c = 0; c < nc; c++) if (g[c]) for (int j = 0; j < n; j++) if (comp[j] == c) rho[j] = 0.0;
+  for (int c = 0; c < nc; c++)
+    if (g[c])
+      for (int j = 0; j < n; j++)
+        if (comp[j] == c) rho[j] = 0.0;
   /* A component holding an inertia on several coordinates (a gear on a
    * supported housing) may turn freely although part of it is held: its
    * steady speed pattern is the null space of the speed ties, by SVD. */
   int *multi = calloc((size_t)nc + 1, sizeof *multi);
-  if (!multi) { free(par); free(gr_coord); free(id); free(set); free(g); free(rf); return -1; }
-  for (int i = 0; i < m->ninertia; i++) if (L->tn[i] > 1) multi[comp[L->tj[i][0]]] = 1;
+  if (!multi) {
+    free(par);
+    free(gr_coord);
+    free(id);
+    free(set);
+    free(g);
+    free(rf);
+    return -1;
+  }
+  for (int i = 0; i < m->ninertia; i++)
+    if (L->tn[i] > 1) multi[comp[L->tj[i][0]]] = 1;
   int bad = 0;
   for (int c = 0; c < nc && !bad; c++) {
     if (!multi[c]) continue;
     int nj = 0;
-    for (int j = 0; j < n; j++) if (comp[j] == c) id[j] = nj++;
+    for (int j = 0; j < n; j++)
+      if (comp[j] == c) id[j] = nj++;
     int nr = 0;
     for (int e = 0; e < m->nelem; e++) {
       const dtElem *el = &m->elem[e];
@@ -464,7 +598,14 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
     int rows = nr > nj ? nr : nj;
     double *A = calloc((size_t)rows * nj + 1, sizeof *A), *S = calloc((size_t)nj + 1, sizeof *S);
     double *VT = calloc((size_t)nj * nj + 1, sizeof *VT), *sup = calloc((size_t)nj + 1, sizeof *sup);
-    if (!A || !S || !VT || !sup) { free(A); free(S); free(VT); free(sup); bad = -1; break; }
+    if (!A || !S || !VT || !sup) {
+      free(A);
+      free(S);
+      free(VT);
+      free(sup);
+      bad = -1;
+      break;
+    }
     int r = 0;
     for (int e = 0; e < m->nelem; e++) {
       const dtElem *el = &m->elem[e];
@@ -482,12 +623,27 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
       r++;
     }
     lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', rows, nj, A, nj, S, NULL, 1, VT, nj, sup);
-    if (info != 0) { free(A); free(S); free(VT); free(sup); bad = -1; break; }
+    if (info != 0) {
+      free(A);
+      free(S);
+      free(VT);
+      free(sup);
+      bad = -1;
+      break;
+    }
     double smax = nj ? S[0] : 0;
     int rank = 0;
-    for (int k = 0; k < nj; k++) if (S[k] > 1e-10 * smax && smax > 0) rank++;
+    for (int k = 0; k < nj; k++)
+      if (S[k] > 1e-10 * smax && smax > 0) rank++;
     int nul = nj - rank;
-    if (nul > 1) { free(A); free(S); free(VT); free(sup); bad = -2; break; }
+    if (nul > 1) {
+      free(A);
+      free(S);
+      free(VT);
+      free(sup);
+      bad = -2;
+      break;
+    }
     g[c] = nul == 0;
     int best = -1;
     for (int j = 0; j < n; j++) {
@@ -497,14 +653,32 @@ static int components(const dtModel *m, const Lin *L, int *comp, int *ncomp, int
     }
     if (nul && best >= 0) {
       double s0 = rho[best];
-      for (int j = 0; j < n; j++) if (comp[j] == c) { rho[j] /= s0; if (fabs(rho[j]) < 1e-13) rho[j] = 0.0; }
+      for (int j = 0; j < n; j++)
+        if (comp[j] == c) {
+          rho[j] /= s0;
+          if (fabs(rho[j]) < 1e-13) rho[j] = 0.0;
+        }
       rf[c] = best;
     }
-    free(A); free(S); free(VT); free(sup);
+    free(A);
+    free(S);
+    free(VT);
+    free(sup);
   }
   free(multi);
-  if (bad) { free(par); free(gr_coord); free(id); free(set); free(g); free(rf); return bad; }
-  free(par); free(gr_coord); free(id); free(set);
+  if (bad) {
+    free(par);
+    free(gr_coord);
+    free(id);
+    free(set);
+    free(g);
+    free(rf);
+    return bad;
+  }
+  free(par);
+  free(gr_coord);
+  free(id);
+  free(set);
   *ncomp = nc;
   *grounded = g;
   *ref = rf;
@@ -519,7 +693,9 @@ int dt_speed_ratios(const dtModel *m, int ref, double *ratio, dtError *err) {
   int *comp = malloc(((size_t)n + 1) * sizeof *comp);
   double *rho = malloc(((size_t)n + 1) * sizeof *rho);
   if (!comp || !rho || components(m, &L, comp, &nc, &g, rho, &rf)) {
-    free(comp); free(rho); lin_free(&L);
+    free(comp);
+    free(rho);
+    lin_free(&L);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
   double wr = lin_val(&L, ref, rho);
@@ -528,7 +704,11 @@ int dt_speed_ratios(const dtModel *m, int ref, double *ratio, dtError *err) {
     int ci = L.tn[i] ? comp[L.tj[i][0]] : -2;
     ratio[i] = (ci == cref && wr != 0.0) ? lin_val(&L, i, rho) / wr : 0.0;
   }
-  free(comp); free(rho); free(g); free(rf); lin_free(&L);
+  free(comp);
+  free(rho);
+  free(g);
+  free(rf);
+  lin_free(&L);
   return 0;
 }
 
@@ -536,8 +716,16 @@ int dt_speed_ratios(const dtModel *m, int ref, double *ratio, dtError *err) {
 
 void dt_op_free(dtOpPoint *op) {
   if (!op) return;
-  free(op->y); free(op->comp_of); free(op->comp_kind); free(op->comp_ref); free(op->comp_speed);
-  free(op->comp_accel); free(op->ratio); free(op->torque); free(op->rel); free(op->contact);
+  free(op->y);
+  free(op->comp_of);
+  free(op->comp_kind);
+  free(op->comp_ref);
+  free(op->comp_speed);
+  free(op->comp_accel);
+  free(op->ratio);
+  free(op->torque);
+  free(op->rel);
+  free(op->contact);
   free(op->locked);
   memset(op, 0, sizeof *op);
 }
@@ -571,8 +759,15 @@ static int ev_alloc(Ev *v, const dtModel *m, const Lin *L) {
 }
 
 static void ev_free(Ev *v) {
-  free(v->ms); free(v->th); free(v->w); free(v->tau); free(v->eT); free(v->erel); free(v->econ);
-  free(v->Ke); free(v->Ce);
+  free(v->ms);
+  free(v->th);
+  free(v->w);
+  free(v->tau);
+  free(v->eT);
+  free(v->erel);
+  free(v->econ);
+  free(v->Ke);
+  free(v->Ce);
 }
 
 /* unknown vector x -> p and accelerations (a floating component's gauge slot
@@ -582,8 +777,12 @@ static void op_unpack(OpWork *w, const double *x) {
   for (int c = 0; c < w->nc; c++) {
     int r = w->cref[c];
     w->acc[c] = 0.0;
-    if (w->kind[c] == DT_OP_STEADY) w->p[r] = 0.0;
-    else if (w->kind[c] == DT_OP_ACCEL) { w->acc[c] = x[r]; w->p[r] = 0.0; }
+    if (w->kind[c] == DT_OP_STEADY)
+      w->p[r] = 0.0;
+    else if (w->kind[c] == DT_OP_ACCEL) {
+      w->acc[c] = x[r];
+      w->p[r] = 0.0;
+    }
   }
 }
 
@@ -609,7 +808,8 @@ static int op_resid(OpWork *w, const double *x, const double *Omega, double *R) 
 
 static double vmaxabs(const double *a, int n) {
   double v = 0;
-  for (int i = 0; i < n; i++) if (fabs(a[i]) > v) v = fabs(a[i]);
+  for (int i = 0; i < n; i++)
+    if (fabs(a[i]) > v) v = fabs(a[i]);
   return v;
 }
 
@@ -625,7 +825,9 @@ static int klu_solve_trip(int n, const Trip *t, double *rhs) {
   int ok = Nm && klu_solve(S, Nm, n, 1, rhs, &C);
   if (Nm) klu_free_numeric(&Nm, &C);
   if (S) klu_free_symbolic(&S, &C);
-  free(Ap); free(Ai); free(Ax);
+  free(Ap);
+  free(Ai);
+  free(Ax);
   return ok ? 0 : -1;
 }
 
@@ -635,7 +837,10 @@ static int klu_solve_trip(int n, const Trip *t, double *rhs) {
  * d).  A first solve uses the mean of the two sides' stiffness to see which
  * way the element is pushed; the Newton step then uses the affine model of
  * that side, Q(u + du) ~ Q_p + dQ_p (du - d e_from). */
-typedef struct DeadSide { int found; double d, Q[2], dQ[2][2]; } DeadSide;
+typedef struct DeadSide {
+  int found;
+  double d, Q[2], dQ[2][2];
+} DeadSide;
 
 static int dead_probe(OpWork *w, int e, DeadSide side[2]) {
   const dtModel *m = w->v.m;
@@ -718,7 +923,10 @@ static int newton_step(OpWork *w, Trip *tr, double *dx) {
   int *dead = calloc((size_t)m->nelem + 1, sizeof *dead);
   DeadSide(*sides)[2] = calloc((size_t)m->nelem + 1, sizeof *sides);
   double *rhs0 = malloc(((size_t)n + 1) * sizeof *rhs0), *tmp = malloc(((size_t)n + 1) * sizeof *tmp);
-  if (!dead || !sides || !rhs0 || !tmp) { rc = -1; goto out; }
+  if (!dead || !sides || !rhs0 || !tmp) {
+    rc = -1;
+    goto out;
+  }
   memcpy(rhs0, dx, (size_t)n * sizeof *dx);
   int nd = 0;
   for (int e = 0; e < m->nelem; e++) {
@@ -726,14 +934,20 @@ static int newton_step(OpWork *w, Trip *tr, double *dx) {
     if (el->rigid || el->stickslip || w->L.locked[e]) continue; /* (a zero-backlash mesh has no roots) */
     const double *x = w->v.Ke[e];
     if (x[0] != 0 || x[1] != 0 || x[2] != 0 || x[3] != 0) continue;
-    if (dead_probe(w, e, sides[e])) { dead[e] = 1; nd++; }
+    if (dead_probe(w, e, sides[e])) {
+      dead[e] = 1;
+      nd++;
+    }
   }
   if (nd) {
     /* which way is each dead element pushed? solve with both sides' mean stiffness */
     for (int e = 0; e < m->nelem; e++)
       if (dead[e]) {
         const double wm[2] = {0.5, 0.5};
-        if (dead_add(w, e, sides[e], wm, 0, tr, NULL)) { rc = -1; goto out; }
+        if (dead_add(w, e, sides[e], wm, 0, tr, NULL)) {
+          rc = -1;
+          goto out;
+        }
       }
     memcpy(tmp, rhs0, (size_t)n * sizeof *tmp);
     int ls = klu_solve_trip(n, tr, tmp);
@@ -755,13 +969,19 @@ static int newton_step(OpWork *w, Trip *tr, double *dx) {
       double push = du[0] - du[1];
       double wsd[2] = {push > 0 ? 1.0 : 0.0, push < 0 ? 1.0 : 0.0};
       if (push == 0.0) continue;
-      if (dead_add(w, e, sides[e], wsd, 1, tr, dx)) { rc = -1; goto out; }
+      if (dead_add(w, e, sides[e], wsd, 1, tr, dx)) {
+        rc = -1;
+        goto out;
+      }
     }
   }
   rc = klu_solve_trip(n, tr, dx) ? 1 : 0;
 out:
   tr->n = base;
-  free(dead); free(sides); free(rhs0); free(tmp);
+  free(dead);
+  free(sides);
+  free(rhs0);
+  free(tmp);
   return rc;
 }
 
@@ -775,7 +995,9 @@ int dt_operating_point(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dt
   if (!lock) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   int rc = op_solve(m, o, op, err, lock, 0);
   if (rc == OP_HELD) rc = op_solve(m, o, op, err, lock, 1);
-  if (rc == OP_HELD) rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: friction lock did not settle");
+  if (rc == OP_HELD)
+    rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                      "operating point: friction lock did not settle");
   free(lock);
   return rc;
 }
@@ -785,7 +1007,8 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   memset(op, 0, sizeof *op);
   dtOpOptions opt = o ? *o : (dtOpOptions){.load_scale = 1.0, .speed = NAN};
   if (!isfinite(opt.load_scale))
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "operating point: the load scale must be finite");
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+                        "operating point: the load scale must be finite");
   double tol = opt.tol > 0 ? opt.tol : 1e-10;
   int maxit = opt.max_iter > 0 ? opt.max_iter : 200;
   double speed0 = isfinite(opt.speed) ? opt.speed : m->init_speed;
@@ -806,8 +1029,8 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   w.dx = calloc((size_t)n + 1, sizeof *w.dx);
   w.Mr_rho = calloc((size_t)n + 1, sizeof *w.Mr_rho);
   w.Cr_rho = calloc((size_t)n + 1, sizeof *w.Cr_rho);
-  if (!w.comp || !w.rho || !w.p || !w.pw || !w.R || !w.Rt || !w.x || !w.dx || !w.Mr_rho ||
-      !w.Cr_rho || ev_alloc(&w.v, m, &w.L)) {
+  if (!w.comp || !w.rho || !w.p || !w.pw || !w.R || !w.Rt || !w.x || !w.dx || !w.Mr_rho || !w.Cr_rho ||
+      ev_alloc(&w.v, m, &w.L)) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     goto done;
   }
@@ -823,7 +1046,10 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   w.kind = calloc((size_t)w.nc + 1, sizeof *w.kind);
   w.acc = calloc((size_t)w.nc + 1, sizeof *w.acc);
   Omega = calloc((size_t)w.nc + 1, sizeof *Omega);
-  if (!w.kind || !w.acc || !Omega) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+  if (!w.kind || !w.acc || !Omega) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto done;
+  }
   /* reference speed of each component from the given speed at the initial inertia */
   {
     int ia = m->init_at >= 0 && m->init_at < m->ninertia ? m->init_at : 0;
@@ -834,16 +1060,34 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   /* mass and drag seen by each component's uniform motion */
   {
     Trip tm = {0};
-    if (assemble_mass(m, &w.L, &tm)) { trip_free(&tm); rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    if (assemble_mass(m, &w.L, &tm)) {
+      trip_free(&tm);
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto done;
+    }
     for (int k = 0; k < tm.n; k++) w.Mr_rho[tm.r[k]] += tm.v[k] * w.rho[tm.c[k]];
     trip_free(&tm);
     for (int j = 0; j < n; j++) w.pw[j] = w.rho[j] * Omega[w.comp[j]];
     ev_kin(&w.v, w.p, w.pw);
-    if ((rc = ev_elems(&w.v))) { rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: an element failed to evaluate"); goto done; }
+    if ((rc = ev_elems(&w.v))) {
+      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                        "operating point: an element failed to evaluate");
+      goto done;
+    }
     Trip tc = {0};
-    if (assemble(&w.v, w.v.Ce, 1.0, &tc)) { trip_free(&tc); rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    if (assemble(&w.v, w.v.Ce, 1.0, &tc)) {
+      trip_free(&tc);
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto done;
+    }
     double *drag = calloc((size_t)w.nc + 1, sizeof *drag), *dsc = calloc((size_t)w.nc + 1, sizeof *dsc);
-    if (!drag || !dsc) { free(drag); free(dsc); trip_free(&tc); rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto done; }
+    if (!drag || !dsc) {
+      free(drag);
+      free(dsc);
+      trip_free(&tc);
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto done;
+    }
     for (int k = 0; k < tc.n; k++) {
       int c = w.comp[tc.r[k]];
       drag[c] += w.rho[tc.r[k]] * tc.v[k] * w.rho[tc.c[k]];
@@ -852,11 +1096,14 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
     /* a slipping Coulomb friction has no drag: a friction-only component is
      * accelerated unless its friction makes it steady (checked below) */
     for (int c = 0; c < w.nc; c++) {
-      if (w.grounded[c]) w.kind[c] = DT_OP_STATIC;
-      else w.kind[c] = drag[c] > 1e-12 * dsc[c] && drag[c] > 0 ? DT_OP_STEADY : DT_OP_ACCEL;
+      if (w.grounded[c])
+        w.kind[c] = DT_OP_STATIC;
+      else
+        w.kind[c] = drag[c] > 1e-12 * dsc[c] && drag[c] > 0 ? DT_OP_STEADY : DT_OP_ACCEL;
       if (w.kind[c] == DT_OP_STEADY) w.x[w.cref[c]] = Omega[c];
     }
-    free(drag); free(dsc);
+    free(drag);
+    free(dsc);
     trip_free(&tc);
   }
   /* a moving component whose drive cannot overcome its Coulomb friction to
@@ -865,7 +1112,11 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
     int held = 0;
     double t = m->sim.t_end > 0 ? m->sim.t_end : 1.0;
     double *L0 = calloc((size_t)w.nc + 1, sizeof *L0), *Fc = calloc((size_t)w.nc + 1, sizeof *Fc);
-    if (!L0 || !Fc) { free(L0); free(Fc); goto oom; }
+    if (!L0 || !Fc) {
+      free(L0);
+      free(Fc);
+      goto oom;
+    }
     for (int l = 0; l < m->nload; l++) {
       int i = m->load[l].inertia;
       double T = opt.load_scale * dt_signal_mean(&m->load[l].torque);
@@ -889,11 +1140,17 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
       int i = el->node[0] >= 0 ? el->node[0] : el->node[1];
       if (el->lossy || i < 0 || !w.L.tn[i] || (el->node[0] >= 0 && el->node[1] >= 0)) continue;
       int c = w.comp[w.L.tj[i][0]];
-      if (w.kind[c] != DT_OP_STATIC && Fc[c] > 0 && fabs(L0[c]) <= Fc[c]) { lock[e] = 1; held = 1; }
+      if (w.kind[c] != DT_OP_STATIC && Fc[c] > 0 && fabs(L0[c]) <= Fc[c]) {
+        lock[e] = 1;
+        held = 1;
+      }
     }
     free(L0);
     free(Fc);
-    if (held) { rc = OP_HELD; goto done; }
+    if (held) {
+      rc = OP_HELD;
+      goto done;
+    }
   }
   /* Newton / Levenberg-Marquardt */
   double Tscale = 0.0;
@@ -910,7 +1167,10 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   if ((rc = op_resid(&w, w.x, Omega, w.R))) goto evalfail;
   res = vmaxabs(w.R, n);
   for (it = 0; it < maxit; it++) {
-    if (res <= tol * Tscale) { conv = 1; break; }
+    if (res <= tol * Tscale) {
+      conv = 1;
+      break;
+    }
     /* Jacobian: dR/dp = -K (tangent), columns of gauge slots replaced */
     tr.n = 0;
     double dmax = 0.0;
@@ -922,20 +1182,30 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
         int c = w.comp[tr.c[k]];
         if (w.kind[c] != DT_OP_STATIC && tr.c[k] == w.cref[c]) continue;
         if (fabs(tr.v[k]) > dmax && tr.r[k] == tr.c[k]) dmax = fabs(tr.v[k]);
-        tr.r[k2] = tr.r[k]; tr.c[k2] = tr.c[k]; tr.v[k2] = tr.v[k]; k2++;
+        tr.r[k2] = tr.r[k];
+        tr.c[k2] = tr.c[k];
+        tr.v[k2] = tr.v[k];
+        k2++;
       }
       tr.n = k2;
       Trip tc = {0};
-      if (assemble(&w.v, w.v.Ce, -1.0, &tc)) { trip_free(&tc); goto oom; }
+      if (assemble(&w.v, w.v.Ce, -1.0, &tc)) {
+        trip_free(&tc);
+        goto oom;
+      }
       for (int k = 0; k < tc.n; k++) {
         int c = w.comp[tc.c[k]];
         if (w.kind[c] != DT_OP_STEADY) continue;
-        if (trip_add(&tr, tc.r[k], w.cref[c], tc.v[k] * w.rho[tc.c[k]])) { trip_free(&tc); goto oom; }
+        if (trip_add(&tr, tc.r[k], w.cref[c], tc.v[k] * w.rho[tc.c[k]])) {
+          trip_free(&tc);
+          goto oom;
+        }
       }
       trip_free(&tc);
       for (int j = 0; j < n; j++) {
         int c = w.comp[j];
-        if (w.kind[c] == DT_OP_ACCEL && w.Mr_rho[j] != 0.0 && trip_add(&tr, j, w.cref[c], -w.Mr_rho[j])) goto oom;
+        if (w.kind[c] == DT_OP_ACCEL && w.Mr_rho[j] != 0.0 && trip_add(&tr, j, w.cref[c], -w.Mr_rho[j]))
+          goto oom;
       }
     }
     if (dmax == 0.0) dmax = 1.0;
@@ -944,12 +1214,16 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
       int base = tr.n;
       double reg = mu * dmax;
       if (reg > 0)
-        for (int j = 0; j < n; j++) if (trip_add(&tr, j, j, -reg)) goto oom;
+        for (int j = 0; j < n; j++)
+          if (trip_add(&tr, j, j, -reg)) goto oom;
       for (int j = 0; j < n; j++) w.dx[j] = -w.R[j];
       int ls = newton_step(&w, &tr, w.dx);
       tr.n = base;
       if (ls < 0) goto oom;
-      if (ls || !isfinite(vmaxabs(w.dx, n))) { mu = mu > 0 ? mu * 10 : 1e-12; continue; }
+      if (ls || !isfinite(vmaxabs(w.dx, n))) {
+        mu = mu > 0 ? mu * 10 : 1e-12;
+        continue;
+      }
       /* backtracking on max |R| */
       double lam = 1.0;
       for (int bt = 0; bt < 12; bt++, lam *= 0.5) {
@@ -976,13 +1250,16 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   if (!conv) {
     /* element with the largest imbalance */
     int worst = 0;
-    for (int j = 0; j < n; j++) if (fabs(w.R[j]) > fabs(w.R[worst])) worst = j;
+    for (int j = 0; j < n; j++)
+      if (fabs(w.R[j]) > fabs(w.R[worst])) worst = j;
     const char *nm = NULL;
     for (int i = 0; i < m->ninertia && !nm; i++)
-      for (int k = 0; k < w.L.tn[i]; k++) if (w.L.tj[i][k] == worst) nm = m->inertia[i].name;
+      for (int k = 0; k < w.L.tn[i]; k++)
+        if (w.L.tj[i][k] == worst) nm = m->inertia[i].name;
     rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
                       "operating point: no convergence after %d iterations (torque residual "
-                      "%.3g N.m at inertia '%s')", it, res, nm ? nm : "?");
+                      "%.3g N.m at inertia '%s')",
+                      it, res, nm ? nm : "?");
     goto done;
   }
   /* outputs */
@@ -1001,8 +1278,8 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   op->rel = calloc((size_t)m->nelem + 1, sizeof *op->rel);
   op->contact = calloc((size_t)m->nelem + 1, sizeof *op->contact);
   op->locked = calloc((size_t)m->nelem + 1, sizeof *op->locked);
-  if (!op->y || !op->comp_of || !op->comp_kind || !op->comp_ref || !op->comp_speed ||
-      !op->comp_accel || !op->ratio || !op->torque || !op->rel || !op->contact || !op->locked)
+  if (!op->y || !op->comp_of || !op->comp_kind || !op->comp_ref || !op->comp_speed || !op->comp_accel ||
+      !op->ratio || !op->torque || !op->rel || !op->contact || !op->locked)
     goto oom;
   if ((rc = op_resid(&w, w.x, Omega, w.R))) goto evalfail;
   /* element outputs on the loaded side */
@@ -1029,7 +1306,11 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
       double *yc = malloc(((size_t)m->nstate + 1) * sizeof *yc);
       dtDrive dr = {.mean_loads = 1, .load_scale = opt.load_scale, .x_inertia = -1};
       double t = m->sim.t_end > 0 ? m->sim.t_end : 1.0;
-      if (!d || !yc || dt_data_set_drive(d, &dr, err)) { dt_data_free(d); free(yc); goto oom; }
+      if (!d || !yc || dt_data_set_drive(d, &dr, err)) {
+        dt_data_free(d);
+        free(yc);
+        goto oom;
+      }
       memcpy(yc, op->y, (size_t)m->nstate * sizeof *yc);
       dt_ss_engage(m, d, t, yc);
       dt_ss_resolve(m, d, t, yc);
@@ -1070,7 +1351,8 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   rc = 0;
   goto done;
 evalfail:
-  rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: an element failed to evaluate");
+  rc =
+      dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: an element failed to evaluate");
   goto done;
 oom:
   rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -1080,8 +1362,20 @@ done:
   trip_free(&tr);
   ev_free(&w.v);
   lin_free(&w.L);
-  free(w.comp); free(w.rho); free(w.p); free(w.pw); free(w.R); free(w.Rt); free(w.x); free(w.dx);
-  free(w.Mr_rho); free(w.Cr_rho); free(w.grounded); free(w.cref); free(w.kind); free(w.acc);
+  free(w.comp);
+  free(w.rho);
+  free(w.p);
+  free(w.pw);
+  free(w.R);
+  free(w.Rt);
+  free(w.x);
+  free(w.dx);
+  free(w.Mr_rho);
+  free(w.Cr_rho);
+  free(w.grounded);
+  free(w.cref);
+  free(w.kind);
+  free(w.acc);
   free(Omega);
   return rc;
 }
@@ -1090,8 +1384,17 @@ done:
 
 void dt_modes_free(dtModes *md) {
   if (!md) return;
-  free(md->freq_hz); free(md->rigid); free(md->zeta); free(md->dfreq_hz); free(md->shape);
-  free(md->energy); free(md->govern); free(md->K); free(md->C); free(md->M); free(md->T);
+  free(md->freq_hz);
+  free(md->rigid);
+  free(md->zeta);
+  free(md->dfreq_hz);
+  free(md->shape);
+  free(md->energy);
+  free(md->govern);
+  free(md->K);
+  free(md->C);
+  free(md->M);
+  free(md->T);
   memset(md, 0, sizeof *md);
 }
 
@@ -1099,12 +1402,18 @@ void dt_modes_free(dtModes *md) {
 static int rcm(int n, const int *Ap, const int *Ai, int *perm) {
   int *deg = malloc((size_t)n * sizeof *deg), *seen = calloc((size_t)n, sizeof *seen);
   int *q = malloc((size_t)n * sizeof *q);
-  if (!deg || !seen || !q) { free(deg); free(seen); free(q); return -1; }
+  if (!deg || !seen || !q) {
+    free(deg);
+    free(seen);
+    free(q);
+    return -1;
+  }
   for (int j = 0; j < n; j++) deg[j] = Ap[j + 1] - Ap[j];
   int nq = 0;
   while (nq < n) {
     int s = -1;
-    for (int j = 0; j < n; j++) if (!seen[j] && (s < 0 || deg[j] < deg[s])) s = j;
+    for (int j = 0; j < n; j++)
+      if (!seen[j] && (s < 0 || deg[j] < deg[s])) s = j;
     int head = nq;
     q[nq++] = s;
     seen[s] = 1;
@@ -1113,18 +1422,26 @@ static int rcm(int n, const int *Ap, const int *Ai, int *perm) {
       int start = nq;
       for (int k = Ap[u]; k < Ap[u + 1]; k++) {
         int v = Ai[k];
-        if (!seen[v]) { seen[v] = 1; q[nq++] = v; }
+        if (!seen[v]) {
+          seen[v] = 1;
+          q[nq++] = v;
+        }
       }
       /* neighbours by ascending degree (insertion sort: rows are short) */
       for (int a = start + 1; a < nq; a++) {
         int x = q[a], b = a - 1;
-        while (b >= start && deg[q[b]] > deg[x]) { q[b + 1] = q[b]; b--; }
+        while (b >= start && deg[q[b]] > deg[x]) {
+          q[b + 1] = q[b];
+          b--;
+        }
         q[b + 1] = x;
       }
     }
   }
   for (int k = 0; k < n; k++) perm[k] = q[n - 1 - k];
-  free(deg); free(seen); free(q);
+  free(deg);
+  free(seen);
+  free(q);
   return 0;
 }
 
@@ -1134,10 +1451,19 @@ static int damped_ss(int n, const double *K, const double *C, const double *M, d
   double *A = calloc((size_t)N2 * N2, sizeof *A), *Mf = malloc((size_t)n * n * sizeof *Mf);
   double *X = malloc((size_t)n * 2 * n * sizeof *X);
   lapack_int *ipiv = malloc((size_t)n * sizeof *ipiv);
-  if (!A || !Mf || !X || !ipiv) { free(A); free(Mf); free(X); free(ipiv); return -1; }
+  if (!A || !Mf || !X || !ipiv) {
+    free(A);
+    free(Mf);
+    free(X);
+    free(ipiv);
+    return -1;
+  }
   memcpy(Mf, M, (size_t)n * n * sizeof *Mf);
   for (int i = 0; i < n; i++)
-    for (int j = 0; j < n; j++) { X[i * 2 * n + j] = K[i * n + j]; X[i * 2 * n + n + j] = C[i * n + j]; }
+    for (int j = 0; j < n; j++) {
+      X[i * 2 * n + j] = K[i * n + j];
+      X[i * 2 * n + n + j] = C[i * n + j];
+    }
   int info = LAPACKE_dgesv(LAPACK_ROW_MAJOR, n, 2 * n, Mf, n, ipiv, X, 2 * n);
   if (info == 0) {
     for (int i = 0; i < n; i++) A[(size_t)i * N2 + n + i] = 1.0;
@@ -1145,12 +1471,14 @@ static int damped_ss(int n, const double *K, const double *C, const double *M, d
       for (int j = 0; j < 2 * n; j++) A[(size_t)(n + i) * N2 + j] = -X[i * 2 * n + j];
     info = LAPACKE_dgeev(LAPACK_ROW_MAJOR, 'N', 'N', N2, A, N2, wr, wi, NULL, 1, NULL, 1);
   }
-  free(A); free(Mf); free(X); free(ipiv);
+  free(A);
+  free(Mf);
+  free(X);
+  free(ipiv);
   return info == 0 ? 0 : -1;
 }
 
-int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtModes *md,
-             dtError *err) {
+int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtModes *md, dtError *err) {
   memset(md, 0, sizeof *md);
   dtModesOptions opt = o ? *o : (dtModesOptions){0};
   int dense_limit = opt.dense_limit > 0 ? opt.dense_limit : opt.dense_limit < 0 ? 0 : 1000;
@@ -1169,12 +1497,18 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
   if (!p || !pw || ev_alloc(&v, m, &L)) goto oom;
   for (int b = 0; b < m->nbody; b++) {
     int j = L.pc[b];
-    if (j >= 0 && L.g[b] != 0.0) { p[j] = op->y[2 * b] / L.g[b]; pw[j] = op->y[2 * b + 1] / L.g[b]; }
+    if (j >= 0 && L.g[b] != 0.0) {
+      p[j] = op->y[2 * b] / L.g[b];
+      pw[j] = op->y[2 * b + 1] / L.g[b];
+    }
   }
   v.load_scale = 1.0;
   v.side = 1;
   ev_kin(&v, p, pw);
-  if (ev_elems(&v)) { rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: an element failed to evaluate"); goto done; }
+  if (ev_elems(&v)) {
+    rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: an element failed to evaluate");
+    goto done;
+  }
   if (assemble(&v, v.Ke, 1.0, &tk) || assemble(&v, v.Ce, 1.0, &tc) || assemble_mass(m, &L, &tm)) goto oom;
   md->n = n;
   md->ninertia = N;
@@ -1201,8 +1535,10 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     /* symmetric parts (a mesh's tangent is symmetric once averaged; guard round-off) */
     for (int i = 0; i < n; i++)
       for (int j = i + 1; j < n; j++) {
-        double a = 0.5 * (K[i * n + j] + K[j * n + i]); K[i * n + j] = K[j * n + i] = a;
-        double c = 0.5 * (C[i * n + j] + C[j * n + i]); C[i * n + j] = C[j * n + i] = c;
+        double a = 0.5 * (K[i * n + j] + K[j * n + i]);
+        K[i * n + j] = K[j * n + i] = a;
+        double c = 0.5 * (C[i * n + j] + C[j * n + i]);
+        C[i * n + j] = C[j * n + i] = c;
       }
     md->K = malloc((size_t)n * n * sizeof *md->K);
     md->C = malloc((size_t)n * n * sizeof *md->C);
@@ -1218,7 +1554,8 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     keep = malloc((size_t)n * sizeof *keep);
     if (!keep) goto oom;
     double mmax = 0;
-    for (int i = 0; i < n; i++) if (M[i * n + i] > mmax) mmax = M[i * n + i];
+    for (int i = 0; i < n; i++)
+      if (M[i * n + i] > mmax) mmax = M[i * n + i];
     int nm = 0, nz = 0;
     for (int i = 0; i < n; i++) {
       int zero = M[i * n + i] <= 1e-14 * mmax;
@@ -1227,23 +1564,36 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     }
     Tg = calloc((size_t)n * (nm ? nm : 1), sizeof *Tg); /* n x nm */
     if (!Tg) goto oom;
-    for (int i = 0; i < n; i++) if (keep[i] >= 0) Tg[(size_t)i * nm + keep[i]] = 1.0;
+    for (int i = 0; i < n; i++)
+      if (keep[i] >= 0) Tg[(size_t)i * nm + keep[i]] = 1.0;
     if (nz) {
-      double *Kzz = malloc((size_t)nz * nz * sizeof *Kzz), *Kzm = malloc((size_t)nz * (nm ? nm : 1) * sizeof *Kzm);
+      double *Kzz = malloc((size_t)nz * nz * sizeof *Kzz),
+             *Kzm = malloc((size_t)nz * (nm ? nm : 1) * sizeof *Kzm);
       int *zi = malloc((size_t)nz * sizeof *zi);
       lapack_int *ip = malloc((size_t)nz * sizeof *ip);
-      if (!Kzz || !Kzm || !zi || !ip) { free(Kzz); free(Kzm); free(zi); free(ip); goto oom; }
+      if (!Kzz || !Kzm || !zi || !ip) {
+        free(Kzz);
+        free(Kzm);
+        free(zi);
+        free(ip);
+        goto oom;
+      }
       int a = 0;
-      for (int i = 0; i < n; i++) if (keep[i] < 0) zi[a++] = i;
+      for (int i = 0; i < n; i++)
+        if (keep[i] < 0) zi[a++] = i;
       for (int r = 0; r < nz; r++) {
         for (int c2 = 0; c2 < nz; c2++) Kzz[r * nz + c2] = K[(size_t)zi[r] * n + zi[c2]];
-        for (int j = 0; j < n; j++) if (keep[j] >= 0) Kzm[(size_t)r * nm + keep[j]] = -K[(size_t)zi[r] * n + j];
+        for (int j = 0; j < n; j++)
+          if (keep[j] >= 0) Kzm[(size_t)r * nm + keep[j]] = -K[(size_t)zi[r] * n + j];
       }
       int info = nm ? LAPACKE_dgesv(LAPACK_ROW_MAJOR, nz, nm, Kzz, nz, ip, Kzm, nm) : 0;
       if (info == 0)
         for (int r = 0; r < nz; r++)
           for (int j = 0; j < nm; j++) Tg[(size_t)zi[r] * nm + j] = Kzm[(size_t)r * nm + j];
-      free(Kzz); free(Kzm); free(zi); free(ip);
+      free(Kzz);
+      free(Kzm);
+      free(zi);
+      free(ip);
       if (info != 0) {
         rc = dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
                           "modes: massless inertias (J = 0) must be held by stiffness (singular "
@@ -1253,12 +1603,22 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     }
     /* reduced Kr = Tg' K Tg, Mr, Cr (nm x nm) */
     double *Kr = calloc((size_t)nm * nm + 1, sizeof *Kr), *Mr = calloc((size_t)nm * nm + 1, sizeof *Mr);
-    double *Cr = calloc((size_t)nm * nm + 1, sizeof *Cr), *tmp = calloc((size_t)n * (nm ? nm : 1), sizeof *tmp);
-    if (!Kr || !Mr || !Cr || !tmp) { free(Kr); free(Mr); free(Cr); free(tmp); goto oom; }
+    double *Cr = calloc((size_t)nm * nm + 1, sizeof *Cr),
+           *tmp = calloc((size_t)n * (nm ? nm : 1), sizeof *tmp);
+    if (!Kr || !Mr || !Cr || !tmp) {
+      free(Kr);
+      free(Mr);
+      free(Cr);
+      free(tmp);
+      goto oom;
+    }
     const double *src[3] = {K, M, C};
     double *dst[3] = {Kr, Mr, Cr};
     for (int s = 0; s < 3; s++) {
-      if (nz == 0) { memcpy(dst[s], src[s], (size_t)n * n * sizeof *dst[s]); continue; }
+      if (nz == 0) {
+        memcpy(dst[s], src[s], (size_t)n * n * sizeof *dst[s]);
+        continue;
+      }
       for (int i = 0; i < n; i++)
         for (int j = 0; j < nm; j++) {
           double acc = 0;
@@ -1274,13 +1634,25 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     }
     free(tmp);
     double *Kw = malloc((size_t)nm * nm * sizeof *Kw + 1), *Mw = malloc((size_t)nm * nm * sizeof *Mw + 1);
-    if (!Kw || !Mw) { free(Kr); free(Mr); free(Cr); free(Kw); free(Mw); goto oom; }
+    if (!Kw || !Mw) {
+      free(Kr);
+      free(Mr);
+      free(Cr);
+      free(Kw);
+      free(Mw);
+      goto oom;
+    }
     memcpy(Kw, Kr, (size_t)nm * nm * sizeof *Kw);
     memcpy(Mw, Mr, (size_t)nm * nm * sizeof *Mw);
     int info = nm ? LAPACKE_dsygv(LAPACK_ROW_MAJOR, 1, 'V', 'U', nm, Kw, nm, Mw, nm, lam) : 0;
     if (info != 0) {
-      free(Kr); free(Mr); free(Cr); free(Kw); free(Mw);
-      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: LAPACKE_dsygv failed (info %d)", info);
+      free(Kr);
+      free(Mr);
+      free(Cr);
+      free(Kw);
+      free(Mw);
+      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: LAPACKE_dsygv failed (info %d)",
+                        info);
       goto done;
     }
     md->nmodes = n = nm; /* massless coordinates carry no mode */
@@ -1288,14 +1660,17 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     for (int k = 0; k < nshape; k++)
       for (int i = 0; i < md->n; i++) {
         double acc = 0;
-        if (nz == 0) acc = Kw[(size_t)i * nm + k];
-        else for (int j = 0; j < nm; j++) acc += Tg[(size_t)i * nm + j] * Kw[(size_t)j * nm + k];
+        if (nz == 0)
+          acc = Kw[(size_t)i * nm + k];
+        else
+          for (int j = 0; j < nm; j++) acc += Tg[(size_t)i * nm + j] * Kw[(size_t)j * nm + k];
         phi[(size_t)k * md->n + i] = acc;
       }
     snprintf(md->method, sizeof md->method, "dense dsygv%s", nz ? " (massless coordinates condensed)" : "");
     /* damped problem */
     double lmax = 0;
-    for (int k = 0; k < nm; k++) if (fabs(lam[k]) > lmax) lmax = fabs(lam[k]);
+    for (int k = 0; k < nm; k++)
+      if (fabs(lam[k]) > lmax) lmax = fabs(lam[k]);
     for (int k = 0; k < nm; k++) md->rigid[k] = lam[k] <= 1e-10 * lmax || lmax == 0;
     int done_damped = 0;
     if (nm <= damped_limit && nm > 0) {
@@ -1311,7 +1686,10 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
           for (int q = 0; q < 2 * nm; q++) {
             if (used[q] || wi[q] <= 0) continue;
             double dd = fabs(hypot(wr[q], wi[q]) - om);
-            if (dd < bd) { bd = dd; best = q; }
+            if (dd < bd) {
+              bd = dd;
+              best = q;
+            }
           }
           if (best >= 0 && bd < 0.5 * om) {
             used[best] = 1;
@@ -1324,13 +1702,21 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
         done_damped = 1;
         snprintf(md->damped_method, sizeof md->damped_method, "state-space dgeev");
       }
-      free(wr); free(wi); free(used);
+      free(wr);
+      free(wi);
+      free(used);
     }
     /* modal estimate where the state space gave no pair (overdamped) or was not solved */
     for (int k = 0; k < nm; k++) {
-      if (md->rigid[k]) { md->zeta[k] = md->dfreq_hz[k] = NAN; continue; }
+      if (md->rigid[k]) {
+        md->zeta[k] = md->dfreq_hz[k] = NAN;
+        continue;
+      }
       if (done_damped && isfinite(md->zeta[k])) continue;
-      if (!done_damped && k >= nshape) { md->zeta[k] = md->dfreq_hz[k] = NAN; continue; } /* O(n^2) each */
+      if (!done_damped && k >= nshape) {
+        md->zeta[k] = md->dfreq_hz[k] = NAN;
+        continue;
+      } /* O(n^2) each */
       double om = sqrt(lam[k]), num = 0, den = 0;
       for (int i = 0; i < nm; i++)
         for (int j = 0; j < nm; j++) {
@@ -1343,16 +1729,32 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     if (!done_damped)
       snprintf(md->damped_method, sizeof md->damped_method,
                "modal estimate phi'C phi / (2 w phi'M phi), lowest %d modes", nshape);
-    free(Kr); free(Mr); free(Cr); free(Kw); free(Mw);
+    free(Kr);
+    free(Mr);
+    free(Cr);
+    free(Kw);
+    free(Mw);
     n = L.n;
   } else {
     /* banded: RCM order of the K + M pattern, then dsbgvx */
     Trip ta = {0};
-    for (int k = 0; k < tk.n; k++) if (trip_add(&ta, tk.r[k], tk.c[k], 1.0)) { trip_free(&ta); goto oom; }
-    for (int k = 0; k < tm.n; k++) if (trip_add(&ta, tm.r[k], tm.c[k], 1.0)) { trip_free(&ta); goto oom; }
+    for (int k = 0; k < tk.n; k++)
+      if (trip_add(&ta, tk.r[k], tk.c[k], 1.0)) {
+        trip_free(&ta);
+        goto oom;
+      }
+    for (int k = 0; k < tm.n; k++)
+      if (trip_add(&ta, tm.r[k], tm.c[k], 1.0)) {
+        trip_free(&ta);
+        goto oom;
+      }
     perm = malloc((size_t)n * sizeof *perm);
     int *inv = malloc((size_t)n * sizeof *inv);
-    if (!perm || !inv || csc_build(&ta, n, &Ap, &Ai, &Ax) || rcm(n, Ap, Ai, perm)) { free(inv); trip_free(&ta); goto oom; }
+    if (!perm || !inv || csc_build(&ta, n, &Ap, &Ai, &Ax) || rcm(n, Ap, Ai, perm)) {
+      free(inv);
+      trip_free(&ta);
+      goto oom;
+    }
     trip_free(&ta);
     for (int k = 0; k < n; k++) inv[perm[k]] = k;
     int kd = 0;
@@ -1363,14 +1765,20 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
       }
     /* mass must be positive definite here */
     double *Mdiag = calloc((size_t)n, sizeof *Mdiag);
-    if (!Mdiag) { free(inv); goto oom; }
-    for (int k = 0; k < tm.n; k++) if (tm.r[k] == tm.c[k]) Mdiag[tm.r[k]] += tm.v[k];
+    if (!Mdiag) {
+      free(inv);
+      goto oom;
+    }
+    for (int k = 0; k < tm.n; k++)
+      if (tm.r[k] == tm.c[k]) Mdiag[tm.r[k]] += tm.v[k];
     for (int j = 0; j < n; j++)
       if (!(Mdiag[j] > 0)) {
-        free(Mdiag); free(inv);
+        free(Mdiag);
+        free(inv);
         rc = dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
                           "modes: massless inertias (J = 0) need the dense solver (%d coordinates "
-                          "> %d)", n, dense_limit);
+                          "> %d)",
+                          n, dense_limit);
         goto done;
       }
     free(Mdiag);
@@ -1380,35 +1788,61 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     double *Q = NULL;
     lapack_int *ifail = calloc((size_t)n, sizeof *ifail), mfound = 0;
     vec = calloc((size_t)n * nshape + 1, sizeof *vec);
-    if (!AB || !BB || !AB2 || !BB2 || !ifail || !vec) { free(AB); free(BB); free(AB2); free(BB2); free(ifail); free(inv); goto oom; }
+    if (!AB || !BB || !AB2 || !BB2 || !ifail || !vec) {
+      free(AB);
+      free(BB);
+      free(AB2);
+      free(BB2);
+      free(ifail);
+      free(inv);
+      goto oom;
+    }
     /* column-major upper band: AB[(kd + i - j) + j*ld] = A(i, j) for i <= j */
     for (int k = 0; k < tk.n; k++) {
       int i = inv[tk.r[k]], j = inv[tk.c[k]];
-      if (i <= j) AB[(size_t)(kd + i - j) + (size_t)j * ld] += i == j ? tk.v[k] : 0.5 * tk.v[k];
-      else AB[(size_t)(kd + j - i) + (size_t)i * ld] += 0.5 * tk.v[k];
+      if (i <= j)
+        AB[(size_t)(kd + i - j) + (size_t)j * ld] += i == j ? tk.v[k] : 0.5 * tk.v[k];
+      else
+        AB[(size_t)(kd + j - i) + (size_t)i * ld] += 0.5 * tk.v[k];
     }
     for (int k = 0; k < tm.n; k++) {
       int i = inv[tm.r[k]], j = inv[tm.c[k]];
-      if (i <= j) BB[(size_t)(kd + i - j) + (size_t)j * ld] += i == j ? tm.v[k] : 0.5 * tm.v[k];
-      else BB[(size_t)(kd + j - i) + (size_t)i * ld] += 0.5 * tm.v[k];
+      if (i <= j)
+        BB[(size_t)(kd + i - j) + (size_t)j * ld] += i == j ? tm.v[k] : 0.5 * tm.v[k];
+      else
+        BB[(size_t)(kd + j - i) + (size_t)i * ld] += 0.5 * tm.v[k];
     }
     memcpy(AB2, AB, (size_t)ld * n * sizeof *AB);
     memcpy(BB2, BB, (size_t)ld * n * sizeof *BB);
-    int info = LAPACKE_dsbgvx(LAPACK_COL_MAJOR, 'N', 'A', 'U', n, kd, kd, AB, ld, BB, ld, NULL, n,
-                              0, 0, 0, 0, 0.0, &mfound, lam, NULL, n, ifail);
+    int info = LAPACKE_dsbgvx(LAPACK_COL_MAJOR, 'N', 'A', 'U', n, kd, kd, AB, ld, BB, ld, NULL, n, 0, 0, 0, 0,
+                              0.0, &mfound, lam, NULL, n, ifail);
     if (info == 0 && nshape > 0) {
       /* the lowest nshape vectors by shifted inverse iteration on the band
        * pencil (banded LU, M-orthogonalised): O(n kd^2) each, where the
        * eigenvector option of dsbgvx would form an n x n matrix */
       double lmx = 0;
-      for (int k = 0; k < n; k++) if (fabs(lam[k]) > lmx) lmx = fabs(lam[k]);
+      for (int k = 0; k < n; k++)
+        if (fabs(lam[k]) > lmx) lmx = fabs(lam[k]);
       int ldg = 3 * kd + 1;
       double *G = malloc((size_t)ldg * n * sizeof *G), *xv = malloc((size_t)n * sizeof *xv);
       double *bv = malloc((size_t)n * sizeof *bv);
       lapack_int *ipv = malloc((size_t)n * sizeof *ipv);
-      if (!G || !xv || !bv || !ipv) { free(G); free(xv); free(bv); free(ipv); free(AB); free(BB); free(AB2); free(BB2); free(ifail); free(inv); goto oom; }
-#define SYMB(A_, i_, j_) ((i_) <= (j_) ? (A_)[(size_t)(kd + (i_) - (j_)) + (size_t)(j_) * ld] \
-                                       : (A_)[(size_t)(kd + (j_) - (i_)) + (size_t)(i_) * ld])
+      if (!G || !xv || !bv || !ipv) {
+        free(G);
+        free(xv);
+        free(bv);
+        free(ipv);
+        free(AB);
+        free(BB);
+        free(AB2);
+        free(BB2);
+        free(ifail);
+        free(inv);
+        goto oom;
+      }
+#define SYMB(A_, i_, j_)                                             \
+  ((i_) <= (j_) ? (A_)[(size_t)(kd + (i_) - (j_)) + (size_t)(j_)*ld] \
+                : (A_)[(size_t)(kd + (j_) - (i_)) + (size_t)(i_)*ld])
       for (int k = 0; k < nshape && info == 0; k++) {
         double sig = lam[k] - 1e-9 * (fabs(lam[k]) + 1e-6 * lmx) - 1e-12 * lmx;
         memset(G, 0, (size_t)ldg * n * sizeof *G);
@@ -1432,14 +1866,16 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
             if (f) {
               for (int i = 0; i < n; i++) {
                 double acc = 0;
-                for (int j = i - kd < 0 ? 0 : i - kd; j <= i + kd && j < n; j++) acc += SYMB(BB2, i, j) * y[j];
+                for (int j = i - kd < 0 ? 0 : i - kd; j <= i + kd && j < n; j++)
+                  acc += SYMB(BB2, i, j) * y[j];
                 mn += f[i] * acc;
               }
               for (int i = 0; i < n; i++) y[i] -= mn * f[i];
             } else {
               for (int i = 0; i < n; i++) {
                 double acc = 0;
-                for (int j = i - kd < 0 ? 0 : i - kd; j <= i + kd && j < n; j++) acc += SYMB(BB2, i, j) * y[j];
+                for (int j = i - kd < 0 ? 0 : i - kd; j <= i + kd && j < n; j++)
+                  acc += SYMB(BB2, i, j) * y[j];
                 mn += y[i] * acc;
               }
               double sc = mn > 0 ? 1.0 / sqrt(mn) : 1.0;
@@ -1451,23 +1887,38 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
         memcpy(vec + (size_t)k * n, xv, (size_t)n * sizeof *xv);
       }
 #undef SYMB
-      free(G); free(xv); free(bv); free(ipv);
+      free(G);
+      free(xv);
+      free(bv);
+      free(ipv);
       if (info == 0)
         for (int k = 0; k < nshape; k++)
           for (int i = 0; i < n; i++) phi[(size_t)k * n + perm[i]] = vec[(size_t)k * n + i];
     }
-    free(Q); free(AB); free(BB); free(AB2); free(BB2); free(ifail); free(inv);
+    free(Q);
+    free(AB);
+    free(BB);
+    free(AB2);
+    free(BB2);
+    free(ifail);
+    free(inv);
     if (info != 0) {
-      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: LAPACKE_dsbgvx failed (info %d)", info);
+      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: LAPACKE_dsbgvx failed (info %d)",
+                        info);
       goto done;
     }
     snprintf(md->method, sizeof md->method, "banded dsbgvx (bandwidth %d after RCM)", kd);
     double lmax = 0;
-    for (int k = 0; k < n; k++) if (fabs(lam[k]) > lmax) lmax = fabs(lam[k]);
+    for (int k = 0; k < n; k++)
+      if (fabs(lam[k]) > lmax) lmax = fabs(lam[k]);
     for (int k = 0; k < n; k++) md->rigid[k] = lam[k] <= 1e-10 * lmax || lmax == 0;
     /* modal damping estimate for the shaped modes */
     double *Cp = calloc((size_t)n, sizeof *Cp), *Mp = calloc((size_t)n, sizeof *Mp);
-    if (!Cp || !Mp) { free(Cp); free(Mp); goto oom; }
+    if (!Cp || !Mp) {
+      free(Cp);
+      free(Mp);
+      goto oom;
+    }
     for (int k = 0; k < n; k++) {
       md->zeta[k] = md->dfreq_hz[k] = NAN;
       if (k >= nshape || md->rigid[k]) continue;
@@ -1479,7 +1930,8 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
       md->zeta[k] = den > 0 ? num / (2 * om * den) : NAN;
       md->dfreq_hz[k] = md->zeta[k] < 1 ? om * sqrt(1 - md->zeta[k] * md->zeta[k]) / (2 * M_PI) : NAN;
     }
-    free(Cp); free(Mp);
+    free(Cp);
+    free(Mp);
     snprintf(md->damped_method, sizeof md->damped_method,
              "modal estimate phi'C phi / (2 w phi'M phi), lowest %d modes", nshape);
   }
@@ -1497,7 +1949,10 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     int ib = -1;
     for (int i = 0; i < N; i++) {
       th[i] = lin_val(&L, i, f);
-      if (fabs(th[i]) > big) { big = fabs(th[i]); ib = i; }
+      if (fabs(th[i]) > big) {
+        big = fabs(th[i]);
+        ib = i;
+      }
     }
     if (ib >= 0 && big > 0) {
       double s = th[ib] > 0 ? 1.0 / big : -1.0 / big;
@@ -1518,7 +1973,10 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
       double best = -1;
       for (int e = 0; e < E; e++) {
         en[e] /= tot;
-        if (en[e] > best) { best = en[e]; md->govern[k] = e; }
+        if (en[e] > best) {
+          best = en[e];
+          md->govern[k] = e;
+        }
       }
     } else {
       for (int e = 0; e < E; e++) en[e] = 0.0;
@@ -1530,10 +1988,24 @@ oom:
   rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
 done:
   if (rc) dt_modes_free(md);
-  trip_free(&tk); trip_free(&tc); trip_free(&tm);
+  trip_free(&tk);
+  trip_free(&tc);
+  trip_free(&tm);
   ev_free(&v);
   lin_free(&L);
-  free(p); free(pw); free(K); free(C); free(M); free(Tg); free(lam); free(vec); free(phi);
-  free(keep); free(perm); free(Ap); free(Ai); free(Ax);
+  free(p);
+  free(pw);
+  free(K);
+  free(C);
+  free(M);
+  free(Tg);
+  free(lam);
+  free(vec);
+  free(phi);
+  free(keep);
+  free(perm);
+  free(Ap);
+  free(Ai);
+  free(Ax);
   return rc;
 }

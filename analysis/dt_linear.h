@@ -25,11 +25,11 @@
 #include "../core/dt_model.h"
 
 typedef struct dtOpOptions {
-  double load_scale;  /* mean loads times this (set it: 1 for the model's loads) */
-  double speed;       /* speed guess of the model's `initial` inertia [rad/s] for floating
+  double load_scale; /* mean loads times this (set it: 1 for the model's loads) */
+  double speed;      /* speed guess of the model's `initial` inertia [rad/s] for floating
                          components; NAN: the model's initial speed (0 if none) */
-  double tol;         /* torque residual tolerance relative to the load scale; 0: 1e-10 */
-  int max_iter;       /* 0: 200 */
+  double tol;        /* torque residual tolerance relative to the load scale; 0: 1e-10 */
+  int max_iter;      /* 0: 200 */
 } dtOpOptions;
 
 enum { DT_OP_STATIC = 0, DT_OP_STEADY = 1, DT_OP_ACCEL = 2 };
@@ -51,7 +51,7 @@ typedef struct dtOpPoint {
                          mesh or clearance in contact or not; NAN where it means nothing */
   int *locked;        /* per element: 1 if a stick-slip element is locked at the point */
   int iterations;
-  double residual;    /* max |torque residual| [N·m] */
+  double residual; /* max |torque residual| [N·m] */
 } dtOpPoint;
 
 /* Operating point of m.  0, DT_ERR_INPUT (bad options) or DT_ERR_SOLVER
@@ -61,36 +61,35 @@ int dt_operating_point(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dt
 void dt_op_free(dtOpPoint *op);
 
 typedef struct dtModesOptions {
-  int max_shapes;     /* shapes and energy shares for the lowest k modes;
+  int max_shapes;   /* shapes and energy shares for the lowest k modes;
                          0: all modes when n <= 500, else the lowest 20 */
-  int dense_limit;    /* coordinates above which the banded solver is used; 0: 1000;
+  int dense_limit;  /* coordinates above which the banded solver is used; 0: 1000;
                          < 0: always banded */
-  int damped_limit;   /* coordinates up to which the damped problem is solved in
+  int damped_limit; /* coordinates up to which the damped problem is solved in
                          state space (dgeev); above: modal estimate; 0: 500 */
 } dtModesOptions;
 
 typedef struct dtModes {
-  int n;              /* linear coordinates */
-  int nmodes;         /* modes (all n), ascending frequency */
-  double *freq_hz;    /* undamped natural frequencies [Hz] (0 for rigid-body modes) */
-  int *rigid;         /* 1: rigid-body mode */
-  double *zeta;       /* damping ratio of each mode (NAN for rigid-body modes) */
-  double *dfreq_hz;   /* damped natural frequency [Hz] (NAN where overdamped / rigid) */
-  int nshape;         /* modes with shapes: the lowest nshape */
+  int n;            /* linear coordinates */
+  int nmodes;       /* modes (all n), ascending frequency */
+  double *freq_hz;  /* undamped natural frequencies [Hz] (0 for rigid-body modes) */
+  int *rigid;       /* 1: rigid-body mode */
+  double *zeta;     /* damping ratio of each mode (NAN for rigid-body modes) */
+  double *dfreq_hz; /* damped natural frequency [Hz] (NAN where overdamped / rigid) */
+  int nshape;       /* modes with shapes: the lowest nshape */
   int ninertia, nelem;
-  double *shape;      /* nshape x ninertia: angle of every inertia, max |.| = 1, largest > 0 */
-  double *energy;     /* nshape x nelem: strain-energy share of every element (sums to 1) */
-  int *govern;        /* per shaped mode: element with the largest share (-1: rigid mode) */
-  char method[96];    /* "dense dsygv" | "banded dsbgvx (bandwidth b after RCM)" */
+  double *shape;          /* nshape x ninertia: angle of every inertia, max |.| = 1, largest > 0 */
+  double *energy;         /* nshape x nelem: strain-energy share of every element (sums to 1) */
+  int *govern;            /* per shaped mode: element with the largest share (-1: rigid mode) */
+  char method[96];        /* "dense dsygv" | "banded dsbgvx (bandwidth b after RCM)" */
   char damped_method[96]; /* "state-space dgeev" | "modal estimate phi'C phi / (2 w phi'M phi)" */
-  double *K, *C, *M;  /* dense n x n linear matrices (row major) when n <= dense_limit, else NULL */
-  double *T;          /* ninertia x n: inertia angles from linear coordinates (dense path) */
+  double *K, *C, *M;      /* dense n x n linear matrices (row major) when n <= dense_limit, else NULL */
+  double *T;              /* ninertia x n: inertia angles from linear coordinates (dense path) */
 } dtModes;
 
 /* Modes of m linearised at op.  0 or an error (DT_ERR_SOLVER if LAPACK
  * fails, DT_ERR_MEMORY).  Free with dt_modes_free. */
-int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtModes *md,
-             dtError *err);
+int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtModes *md, dtError *err);
 void dt_modes_free(dtModes *md);
 
 /* Speed ratio w_i / w_ref of every inertia tied to ref in steady rotation

@@ -21,9 +21,9 @@
 
 /* Series colours (colour-blind friendly); cmap0 0 = background, 1 = ink,
  * 2 = grid, 3.. = series. */
-static const int series_rgb[DT_PLOT_NCOLORS][3] = {
-    {0, 114, 178}, {213, 94, 0}, {0, 158, 115}, {204, 121, 167},
-    {86, 180, 233}, {230, 159, 0}, {0, 0, 0}, {120, 120, 120}};
+static const int series_rgb[DT_PLOT_NCOLORS][3] = {{0, 114, 178},   {213, 94, 0},   {0, 158, 115},
+                                                   {204, 121, 167}, {86, 180, 233}, {230, 159, 0},
+                                                   {0, 0, 0},       {120, 120, 120}};
 
 /* Under -fsanitize=address (DT_SANITIZE), LeakSanitizer reports the font
  * caches that fontconfig/pango keep for the life of the process once cairo
@@ -65,16 +65,18 @@ char *dt_plot_plain(const char *s) {
 }
 
 /* Ranges of the points with finite x and y; returns how many there are. */
-static long finite_range(int nseries, const int *npts, const double *const *x,
-                         const double *const *y, double r[4]) {
+static long finite_range(int nseries, const int *npts, const double *const *x, const double *const *y,
+                         double r[4]) {
   long cnt = 0;
   r[0] = r[2] = HUGE_VAL;
   r[1] = r[3] = -HUGE_VAL;
   for (int i = 0; i < nseries; i++)
     for (int k = 0; k < npts[i]; k++)
       if (isfinite(x[i][k]) && isfinite(y[i][k])) {
-        r[0] = fmin(r[0], x[i][k]); r[1] = fmax(r[1], x[i][k]);
-        r[2] = fmin(r[2], y[i][k]); r[3] = fmax(r[3], y[i][k]);
+        r[0] = fmin(r[0], x[i][k]);
+        r[1] = fmax(r[1], x[i][k]);
+        r[2] = fmin(r[2], y[i][k]);
+        r[3] = fmax(r[3], y[i][k]);
         cnt++;
       }
   return cnt;
@@ -86,15 +88,18 @@ void dt_plot_pad(double *lo, double *hi, double frac) {
   if (!(w > 1e-300 * (1.0 + fabs(*lo)))) w = (fabs(*lo) > 0.0) ? 0.1 * fabs(*lo) : 1.0;
   *lo -= frac * w;
   *hi += frac * w;
-  if (*hi - *lo <= 0.0) { *lo -= 1.0; *hi += 1.0; }
+  if (*hi - *lo <= 0.0) {
+    *lo -= 1.0;
+    *hi += 1.0;
+  }
 }
 
 int dt_plot_open(const char *png_path, int w, int h, int *prev, dtError *err) {
   /* PLplot reports an unwritable file late (or by exiting): check first. */
   FILE *f = fopen(png_path, "wb");
   if (!f)
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s",
-                        png_path, strerror(errno));
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s", png_path,
+                        strerror(errno));
   fclose(f);
   PLINT pv = 0, strm = -1;
   plgstrm(&pv);
@@ -122,28 +127,27 @@ int dt_plot_close(const char *png_path, int prev, dtError *err) {
   if (f && fseek(f, 0, SEEK_END) == 0) size = ftell(f);
   if (f) fclose(f);
   if (size <= 0)
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'",
-                        png_path);
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'", png_path);
   return 0;
 }
 
-int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
-                  const char *ylabel, int nseries, const int *npts, const double *const *x,
-                  const double *const *y, const char *const *labels, dtError *err) {
+int dt_plot_lines(const char *png_path, const char *title, const char *xlabel, const char *ylabel,
+                  int nseries, const int *npts, const double *const *x, const double *const *y,
+                  const char *const *labels, dtError *err) {
   if (!png_path || !png_path[0])
     return dt_error_set(err, DT_ERR_INPUT, "", 0, 0, "", "plot: no output file name");
   if (nseries < 1 || nseries > DT_PLOT_MAX_SERIES || !npts || !x || !y)
     return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
                         "plot: need 1 to %d series with point counts and x, y arrays "
-                        "(got %d)", DT_PLOT_MAX_SERIES, nseries);
+                        "(got %d)",
+                        DT_PLOT_MAX_SERIES, nseries);
   for (int i = 0; i < nseries; i++)
     if (npts[i] < 0 || (npts[i] > 0 && (!x[i] || !y[i])))
       return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
                           "plot: series %d has a negative point count or no data", i + 1);
   double r[4];
   if (finite_range(nseries, npts, x, y, r) == 0)
-    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
-                        "plot: no finite points to plot");
+    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: no finite points to plot");
   double xmin = r[0], xmax = r[1], ymin = r[2], ymax = r[3];
   dt_plot_pad(&xmin, &xmax, 0.0);
   dt_plot_pad(&ymin, &ymax, 0.05);
@@ -191,8 +195,10 @@ int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
       while (k < npts[i] && !(isfinite(x[i][k]) && isfinite(y[i][k]))) k++;
       int start = k;
       while (k < npts[i] && isfinite(x[i][k]) && isfinite(y[i][k])) k++;
-      if (k - start >= 2) plline(k - start, x[i] + start, y[i] + start);
-      else if (k - start == 1) plpoin(1, x[i] + start, y[i] + start, 17);
+      if (k - start >= 2)
+        plline(k - start, x[i] + start, y[i] + start);
+      else if (k - start == 1)
+        plpoin(1, x[i] + start, y[i] + start, 17);
     }
   }
   pllsty(1);
@@ -200,15 +206,21 @@ int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
   if (labels) {
     PLFLT lw = 0.0, lh = 0.0;
     pllegend(&lw, &lh, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX,
-             PL_POSITION_INSIDE | PL_POSITION_TOP | PL_POSITION_LEFT, 0.02, 0.03, 0.08, 0, 1,
-             1, 0, 0, nseries, opt, 1.0, 0.9, 2.0, 0.0, tcol, (const char *const *)t_lab,
-             NULL, NULL, NULL, NULL, lcol, lsty, lwid, NULL, NULL, NULL, NULL);
+             PL_POSITION_INSIDE | PL_POSITION_TOP | PL_POSITION_LEFT, 0.02, 0.03, 0.08, 0, 1, 1, 0, 0,
+             nseries, opt, 1.0, 0.9, 2.0, 0.0, tcol, (const char *const *)t_lab, NULL, NULL, NULL, NULL, lcol,
+             lsty, lwid, NULL, NULL, NULL, NULL);
   }
   rc = dt_plot_close(png_path, prev, err);
 done:
   for (int i = 0; t_lab && i < nseries; i++) free(t_lab[i]);
   free(t_lab);
-  free(t_title); free(t_x); free(t_y);
-  free(opt); free(tcol); free(lcol); free(lsty); free(lwid);
+  free(t_title);
+  free(t_x);
+  free(t_y);
+  free(opt);
+  free(tcol);
+  free(lcol);
+  free(lsty);
+  free(lwid);
   return rc;
 }

@@ -15,8 +15,8 @@
  * Text is plain: '#' (PLplot's escape character) is shown literally.
  * Returns 0, DT_ERR_INPUT (bad arguments, no finite point) or DT_ERR_IO
  * (cannot write png_path), with a message in err. */
-int dt_plot_lines(const char *png_path, const char *title, const char *xlabel,
-                  const char *ylabel, int nseries, const int *npts, const double *const *x,
-                  const double *const *y, const char *const *labels, dtError *err);
+int dt_plot_lines(const char *png_path, const char *title, const char *xlabel, const char *ylabel,
+                  int nseries, const int *npts, const double *const *x, const double *const *y,
+                  const char *const *labels, dtError *err);
 
 #endif

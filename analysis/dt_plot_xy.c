@@ -13,7 +13,7 @@
 #include "dt_plot_impl.h"
 
 #define XY_MAX_SERIES 256
-#define XY_MARK "#(728)" /* Hershey glyph of PLplot's examples: a small filled square */
+#define XY_MARK       "#(728)" /* Hershey glyph of PLplot's examples: a small filled square */
 
 static int usable(const dtPlotFrame *fr, double x, double y) {
   return isfinite(x) && isfinite(y) && (!fr->logy || y > 0.0);
@@ -24,8 +24,8 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   if (!png_path || !png_path[0] || !fr)
     return dt_error_set(err, DT_ERR_INPUT, "", 0, 0, "", "plot: no output file name or frame");
   if (nseries < 1 || nseries > XY_MAX_SERIES || !s)
-    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "",
-                        "plot: need 1 to %d series (got %d)", XY_MAX_SERIES, nseries);
+    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: need 1 to %d series (got %d)",
+                        XY_MAX_SERIES, nseries);
   double xmin = HUGE_VAL, xmax = -HUGE_VAL, ymin = HUGE_VAL, ymax = -HUGE_VAL;
   long cnt = 0;
   for (int i = 0; i < nseries; i++) {
@@ -34,13 +34,21 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
                           "plot: series %d has a negative point count or no data", i + 1);
     for (int k = 0; k < s[i].n; k++)
       if (usable(fr, s[i].x[k], s[i].y[k])) {
-        xmin = fmin(xmin, s[i].x[k]); xmax = fmax(xmax, s[i].x[k]);
-        ymin = fmin(ymin, s[i].y[k]); ymax = fmax(ymax, s[i].y[k]);
+        xmin = fmin(xmin, s[i].x[k]);
+        xmax = fmax(xmax, s[i].x[k]);
+        ymin = fmin(ymin, s[i].y[k]);
+        ymax = fmax(ymax, s[i].y[k]);
         cnt++;
       }
   }
-  if (fr->fixed_x) { xmin = fr->xmin; xmax = fr->xmax; }
-  if (fr->fixed_y) { ymin = fr->ymin; ymax = fr->ymax; }
+  if (fr->fixed_x) {
+    xmin = fr->xmin;
+    xmax = fr->xmax;
+  }
+  if (fr->fixed_y) {
+    ymin = fr->ymin;
+    ymax = fr->ymax;
+  }
   if (!cnt && !(fr->fixed_x && fr->fixed_y))
     return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: no finite points to plot");
   if (fr->logy) {
@@ -50,16 +58,20 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     ymin = log10(ymin);
     ymax = log10(ymax);
   }
-  if (!(isfinite(xmin) && isfinite(xmax) && isfinite(ymin) && isfinite(ymax) && xmax >= xmin &&
-        ymax >= ymin))
+  if (!(isfinite(xmin) && isfinite(xmax) && isfinite(ymin) && isfinite(ymax) && xmax >= xmin && ymax >= ymin))
     return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: bad axis range");
-  if (!fr->fixed_x) dt_plot_pad(&xmin, &xmax, 0.0);
-  else if (xmax <= xmin) dt_plot_pad(&xmin, &xmax, 0.0);
-  if (!fr->fixed_y) dt_plot_pad(&ymin, &ymax, 0.05);
-  else if (ymax <= ymin) dt_plot_pad(&ymin, &ymax, 0.05);
+  if (!fr->fixed_x)
+    dt_plot_pad(&xmin, &xmax, 0.0);
+  else if (xmax <= xmin)
+    dt_plot_pad(&xmin, &xmax, 0.0);
+  if (!fr->fixed_y)
+    dt_plot_pad(&ymin, &ymax, 0.05);
+  else if (ymax <= ymin)
+    dt_plot_pad(&ymin, &ymax, 0.05);
 
   int rc = DT_OK, nleg = 0;
-  char *t_title = dt_plot_plain(fr->title), *t_x = dt_plot_plain(fr->xlabel), *t_y = dt_plot_plain(fr->ylabel);
+  char *t_title = dt_plot_plain(fr->title), *t_x = dt_plot_plain(fr->xlabel),
+       *t_y = dt_plot_plain(fr->ylabel);
   size_t ns = (size_t)nseries;
   char **lab = calloc(ns, sizeof *lab);
   PLINT *opt = calloc(ns, sizeof *opt), *tcol = calloc(ns, sizeof *tcol);
@@ -71,8 +83,8 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   int maxn = 0;
   for (int i = 0; i < nseries; i++) maxn = s[i].n > maxn ? s[i].n : maxn;
   if (fr->logy) ly = malloc((size_t)(maxn > 0 ? maxn : 1) * sizeof *ly);
-  int ok = t_title && t_x && t_y && lab && opt && tcol && lcol && lsty && scol && snum && lwid &&
-           sscale && sym && (!fr->logy || ly);
+  int ok = t_title && t_x && t_y && lab && opt && tcol && lcol && lsty && scol && snum && lwid && sscale &&
+           sym && (!fr->logy || ly);
   for (int i = 0; ok && i < nseries; i++) {
     if (!s[i].label || !s[i].label[0]) continue;
     int col = 3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS;
@@ -134,17 +146,27 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     PLFLT lw = 0.0, lh = 0.0;
     PLINT pos = fr->legend_outside ? (PL_POSITION_OUTSIDE | PL_POSITION_RIGHT)
                                    : (PL_POSITION_INSIDE | PL_POSITION_TOP | PL_POSITION_RIGHT);
-    pllegend(&lw, &lh, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX, pos,
-             fr->legend_outside ? 0.015 : 0.02, 0.0, 0.06, 0, 1, 1, 0, 0, nleg, opt, 1.0,
-             fr->legend_outside ? 0.72 : (nleg > 12 ? 0.7 : 0.85), 2.0, 0.0, tcol, (const char *const *)lab, NULL, NULL, NULL,
-             NULL, lcol, lsty, lwid, scol, sscale, snum, sym);
+    pllegend(&lw, &lh, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX, pos, fr->legend_outside ? 0.015 : 0.02,
+             0.0, 0.06, 0, 1, 1, 0, 0, nleg, opt, 1.0, fr->legend_outside ? 0.72 : (nleg > 12 ? 0.7 : 0.85),
+             2.0, 0.0, tcol, (const char *const *)lab, NULL, NULL, NULL, NULL, lcol, lsty, lwid, scol, sscale,
+             snum, sym);
   }
   rc = dt_plot_close(png_path, prev, err);
 done:
   for (int i = 0; lab && i < nseries; i++) free(lab[i]);
   free(lab);
-  free(t_title); free(t_x); free(t_y);
-  free(opt); free(tcol); free(lcol); free(lsty); free(scol); free(snum);
-  free(lwid); free(sscale); free(sym); free(ly);
+  free(t_title);
+  free(t_x);
+  free(t_y);
+  free(opt);
+  free(tcol);
+  free(lcol);
+  free(lsty);
+  free(scol);
+  free(snum);
+  free(lwid);
+  free(sscale);
+  free(sym);
+  free(ly);
   return rc;
 }

@@ -18,16 +18,16 @@ enum {
 };
 
 typedef struct dtPlotSeries {
-  int n;              /* points */
+  int n; /* points */
   const double *x, *y;
-  const char *label;  /* legend text; NULL or "": not in the legend */
-  int style;          /* DT_PLOT_LINE, DT_PLOT_DASHED or DT_PLOT_MARKS */
-  int color;          /* colour index 0..7 of the palette; < 0: by series number */
+  const char *label; /* legend text; NULL or "": not in the legend */
+  int style;         /* DT_PLOT_LINE, DT_PLOT_DASHED or DT_PLOT_MARKS */
+  int color;         /* colour index 0..7 of the palette; < 0: by series number */
 } dtPlotSeries;
 
 typedef struct dtPlotFrame {
-  const char *title, *xlabel, *ylabel;  /* plain text ('#' shown literally) */
-  int fixed_x, fixed_y;                 /* 1: use xmin..xmax / ymin..ymax as given */
+  const char *title, *xlabel, *ylabel; /* plain text ('#' shown literally) */
+  int fixed_x, fixed_y;                /* 1: use xmin..xmax / ymin..ymax as given */
   double xmin, xmax, ymin, ymax;
   int logy;           /* 1: logarithmic y axis (points with y <= 0 are left out) */
   int legend_outside; /* 1: legend to the right of the frame (many entries) */
@@ -37,7 +37,6 @@ typedef struct dtPlotFrame {
  * ranges cover all finite (and, with logy, positive) points.  Returns 0,
  * DT_ERR_INPUT (bad arguments, nothing to plot) or DT_ERR_IO (cannot write
  * png_path), with a message in err. */
-int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
-               dtError *err);
+int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s, dtError *err);
 
 #endif

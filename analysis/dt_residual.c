@@ -75,7 +75,10 @@ double dt_noise_sigma(const double *x, long n, long stride, double *qstep) {
       double ss = 0;
       long cnt = 0;
       for (long i = 0; i < m; i++)
-        if (d[i] <= lim && cnt < keep) { ss += d[i]; cnt++; }
+        if (d[i] <= lim && cnt < keep) {
+          ss += d[i];
+          cnt++;
+        }
       sk = sqrt(ss / (double)cnt / 0.92475 / binom[k]);
     } else {
       double med = dt_median(d, m);
@@ -143,7 +146,10 @@ long dt_psd_welch(const double *x, long n, double dt, long maxseg, double **f, d
   *f = calloc((size_t)nf, sizeof **f);
   *p = calloc((size_t)nf, sizeof **p);
   if (!re || !w || !*f || !*p) {
-    free(re); free(w); free(*f); free(*p);
+    free(re);
+    free(w);
+    free(*f);
+    free(*p);
     *f = *p = NULL;
     return 0;
   }

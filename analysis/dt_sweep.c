@@ -20,7 +20,7 @@
 #include "dt_linear.h"
 
 #define DT_SWEEP_MAX_THREADS 64
-#define DT_SWEEP_GUESS_MAX 600 /* states up to which the linear start is computed (dense) */
+#define DT_SWEEP_GUESS_MAX   600 /* states up to which the linear start is computed (dense) */
 
 static double now_s(void) {
   struct timespec ts;
@@ -34,8 +34,16 @@ const char *dt_sweep_branch_name(int branch) {
 
 void dt_sweep_free(dtSweepResult *r) {
   if (!r) return;
-  free(r->freq); free(r->branch); free(r->converged); free(r->periods); free(r->change);
-  free(r->mean); free(r->p2p); free(r->amp); free(r->phase); free(r->compared);
+  free(r->freq);
+  free(r->branch);
+  free(r->converged);
+  free(r->periods);
+  free(r->change);
+  free(r->mean);
+  free(r->p2p);
+  free(r->amp);
+  free(r->phase);
+  free(r->compared);
   memset(r, 0, sizeof *r);
 }
 
@@ -47,26 +55,26 @@ static int is_compared(dtQuantity q) { return q != DT_Q_CONTACT && q != DT_Q_MOD
 /* Everything a worker needs for one point. */
 typedef struct sweepJob {
   const dtModel *m;
-  dtSweepOptions o;      /* defaults filled in */
+  dtSweepOptions o; /* defaults filled in */
   dtSweepResult *r;
-  const double *ystart;  /* start state (m->nstate) */
-  int *drift;            /* per sensor: 1 if it grows with the rotation at ystart (an angle of
+  const double *ystart; /* start state (m->nstate) */
+  int *drift;           /* per sensor: 1 if it grows with the rotation at ystart (an angle of
                             a rotating inertia, the relative angle of a slipping element):
                             compared without the offset between periods, harmonics of the
                             signal less its linear drift */
-  int guess;             /* 1: add the linear periodic response (Jl, Bl) to ystart */
-  double *Jl;            /* n x n dense Jacobian of ydot at ystart (row major) */
-  double *Bl;            /* n: d ydot / d(excitation torque) */
+  int guess;            /* 1: add the linear periodic response (Jl, Bl) to ystart */
+  double *Jl;           /* n x n dense Jacobian of ydot at ystart (row major) */
+  double *Bl;           /* n: d ydot / d(excitation torque) */
   /* re-gauging of rotating components (from the operating point): before each
    * run the angles of a rotating component are shifted back by a rigid
    * rotation, so that they stay small and the relative angles (differences
    * of absolute angles) keep their precision under CVODE's relative
    * tolerance; NULL: none */
-  double *g_ratio;       /* per body: angle shift per unit shift of its reference (0: none) */
-  int *g_comp;           /* per body: its component (-1: not shifted) */
-  int *g_refbody;        /* per component: body of the reference inertia */
-  double *g_refs;        /* per component: theta_ref = s * q_refbody */
-  double *g_period;      /* per component: shifts are multiples of this (0: any) */
+  double *g_ratio;  /* per body: angle shift per unit shift of its reference (0: none) */
+  int *g_comp;      /* per body: its component (-1: not shifted) */
+  int *g_refbody;   /* per component: body of the reference inertia */
+  double *g_refs;   /* per component: theta_ref = s * q_refbody */
+  double *g_period; /* per component: shifts are multiples of this (0: any) */
   int g_ncomp;
 } sweepJob;
 
@@ -160,7 +168,10 @@ static int linearise(sweepJob *j, dtError *err) {
   /* a unit torque (cos 0) on the excited inertia, minus none */
   dr.x_inertia = j->o.excite;
   dr.x_amp = 1.0;
-  if (dt_data_set_drive(d, &dr, &e2) || dt_rhs_eval(m, d, 0.0, j->ystart, f1)) { rc = 1; goto cleanup; }
+  if (dt_data_set_drive(d, &dr, &e2) || dt_rhs_eval(m, d, 0.0, j->ystart, f1)) {
+    rc = 1;
+    goto cleanup;
+  }
   for (int r = 0; r < n; r++) j->Bl[r] = f1[r] - j->Bl[r];
   for (int r = 0; r < n * n && rc == 0; r++)
     if (!isfinite(j->Jl[r])) rc = 1;
@@ -182,7 +193,7 @@ static int analyse(const sweepJob *j, const dtResult *res, int i, double rtol) {
   if (!b) return -1;
   for (int s = 0; s < m->nsensor; s++) {
     int ang = j->drift[s];
-    const double *v = res->v + 1 + s;  /* column s, stride ncol */
+    const double *v = res->v + 1 + s; /* column s, stride ncol */
     long st = res->ncol;
     double off = 0.0, slope = 0.0;
     if (ang) {
@@ -229,8 +240,7 @@ static int analyse(const sweepJob *j, const dtResult *res, int i, double rtol) {
 
 /* One frequency point i from state y; yend (m->nstate, may be y) receives
  * the final state.  0 or an error. */
-static int run_point(const sweepJob *j, int i, const double *y, double *yend, long *steps,
-                     dtError *err) {
+static int run_point(const sweepJob *j, int i, const double *y, double *yend, long *steps, dtError *err) {
   const dtModel *m = j->m;
   const dtSweepOptions *o = &j->o;
   dtSweepResult *r = j->r;
@@ -244,8 +254,12 @@ static int run_point(const sweepJob *j, int i, const double *y, double *yend, lo
     rc = d ? dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory") : err->code;
     goto cleanup;
   }
-  dtDrive dr = {.mean_loads = 1, .load_scale = 1.0, .x_inertia = o->excite, .x_amp = r->amp_used,
-                .x_freq = f, .x_phase = 0.0};
+  dtDrive dr = {.mean_loads = 1,
+                .load_scale = 1.0,
+                .x_inertia = o->excite,
+                .x_amp = r->amp_used,
+                .x_freq = f,
+                .x_phase = 0.0};
   if ((rc = dt_data_set_drive(d, &dr, err))) goto cleanup;
   r->converged[i] = 0;
   r->periods[i] = 0;
@@ -259,14 +273,13 @@ static int run_point(const sweepJob *j, int i, const double *y, double *yend, lo
      * whole periods keep the excitation's phase) */
     for (int k = 0; k <= 2 * N; k++) tout[k] = ((double)(P - 2) + (double)k / N) * T;
     tout[2 * N] = P * T;
-    dtSimOptions so = {.rtol = rtol, .atol = o->atol, .t_out = tout, .n_out = 2 * N + 1,
-                       .y0 = ybuf};
+    dtSimOptions so = {.rtol = rtol, .atol = o->atol, .t_out = tout, .n_out = 2 * N + 1, .y0 = ybuf};
     dtResult res = {0};
     rc = dt_simulate(m, d, &so, &res, err);
     *steps += dt_data_stats(d)->steps;
     if (rc == 0 && res.nrow != 2 * N + 1)
-      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "%ld output rows, expected %d",
-                        res.nrow, 2 * N + 1);
+      rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "%ld output rows, expected %d", res.nrow,
+                        2 * N + 1);
     if (rc) {
       char msg[sizeof err->msg];
       snprintf(msg, sizeof msg, "%s", err->msg);
@@ -280,7 +293,10 @@ static int run_point(const sweepJob *j, int i, const double *y, double *yend, lo
     r->periods[i] += P;
     int conv = analyse(j, &res, i, rtol);
     dt_result_free(&res);
-    if (conv < 0) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+    if (conv < 0) {
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto cleanup;
+    }
     dt_data_final_state(d, ybuf, NULL);
     r->converged[i] = conv;
     done = conv || r->periods[i] >= o->max_periods;
@@ -299,8 +315,8 @@ typedef struct sweepQueue {
   const sweepJob *job;
   pthread_mutex_t lock;
   int next, stop;
-  int *rc;          /* per point: its status */
-  dtError *errs;    /* per point */
+  int *rc;       /* per point: its status */
+  dtError *errs; /* per point */
   long steps;
 } sweepQueue;
 
@@ -370,18 +386,15 @@ static int run_parallel(const sweepJob *j, int nthreads, long *steps, dtError *e
 
 /* ---- set-up ---- */
 
-static int fill_defaults(const dtModel *m, const dtSweepOptions *in, dtSweepOptions *o,
-                         dtError *err) {
+static int fill_defaults(const dtModel *m, const dtSweepOptions *in, dtSweepOptions *o, dtError *err) {
   *o = *in;
   if (o->excite < 0 || o->excite >= m->ninertia)
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "sweep: no inertia %d to excite",
-                        o->excite);
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "sweep: no inertia %d to excite", o->excite);
   if (!(isfinite(o->f0) && isfinite(o->f1) && o->f0 > 0 && o->f1 > o->f0))
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
                         "sweep: frequency range must be 0 < F0 < F1, got %g:%g Hz", o->f0, o->f1);
   if (o->points < 2)
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "sweep: points must be >= 2, got %d",
-                        o->points);
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "sweep: points must be >= 2, got %d", o->points);
   if (!(isfinite(o->amp) && o->amp >= 0))
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
                         "sweep: amplitude must be > 0 (0: default), got %g", o->amp);
@@ -392,18 +405,16 @@ static int fill_defaults(const dtModel *m, const dtSweepOptions *in, dtSweepOpti
   if (o->harmonics == 0) o->harmonics = 3;
   if (o->harmonics < 1 || o->harmonics > o->samples / 2 - 1)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
-                        "sweep: harmonics must be 1..%d (samples/2 - 1), got %d",
-                        o->samples / 2 - 1, o->harmonics);
+                        "sweep: harmonics must be 1..%d (samples/2 - 1), got %d", o->samples / 2 - 1,
+                        o->harmonics);
   if (o->tol == 0) o->tol = 1e-4;
   if (!(isfinite(o->tol) && o->tol > 0))
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "sweep: tolerance must be > 0, got %g",
-                        o->tol);
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "sweep: tolerance must be > 0, got %g", o->tol);
   if (o->chunk == 0) o->chunk = 4;
   if (o->max_periods == 0) o->max_periods = 1000;
   if (o->chunk < 2 || o->max_periods < 2)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
-                        "sweep: chunk and max periods must be >= 2, got %d and %d", o->chunk,
-                        o->max_periods);
+                        "sweep: chunk and max periods must be >= 2, got %d and %d", o->chunk, o->max_periods);
   if (o->threads == 0) o->threads = 2;
   if (o->threads < 1 || o->threads > DT_SWEEP_MAX_THREADS)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "sweep: threads must be 1..%d, got %d",
@@ -433,13 +444,15 @@ static void choose_amp(const dtModel *m, const dtSweepOptions *o, dtSweepResult 
   int at = -1;
   for (int l = 0; l < m->nload; l++) {
     double v = fabs(dt_signal_mean(&m->load[l].torque));
-    if (v > big) { big = v; at = l; }
+    if (v > big) {
+      big = v;
+      at = l;
+    }
   }
   if (at >= 0) {
     r->amp_used = 0.1 * big;
-    snprintf(r->amp_note, sizeof r->amp_note,
-             "default: 10 %% of the largest mean load (%.6g N.m on '%s')", big,
-             m->inertia[m->load[at].inertia].name);
+    snprintf(r->amp_note, sizeof r->amp_note, "default: 10 %% of the largest mean load (%.6g N.m on '%s')",
+             big, m->inertia[m->load[at].inertia].name);
   } else {
     r->amp_used = 1.0;
     snprintf(r->amp_note, sizeof r->amp_note, "default: 1 N.m (every mean load is 0)");
@@ -475,11 +488,17 @@ static int gauge_setup(sweepJob *j, const dtOpPoint *op) {
     int c = op->comp_of[i];
     if (j->g_period[c] < 0 || op->ratio[i] == 0) continue;
     double u = 2 * M_PI / (ord * fabs(op->ratio[i])), P = j->g_period[c];
-    if (P == 0) { j->g_period[c] = u; continue; }
+    if (P == 0) {
+      j->g_period[c] = u;
+      continue;
+    }
     int found = 0;
     for (int k = 1; k <= 1000 && !found; k++) {
       double q = k * P / u;
-      if (fabs(q - floor(q + 0.5)) < 1e-9 * q) { j->g_period[c] = k * P; found = 1; }
+      if (fabs(q - floor(q + 0.5)) < 1e-9 * q) {
+        j->g_period[c] = k * P;
+        found = 1;
+      }
     }
     if (!found) j->g_period[c] = -1;
   }
@@ -534,7 +553,8 @@ static void time_note(const dtModel *m, dtSweepResult *r) {
     if (varies) {
       snprintf(r->time_note, sizeof r->time_note,
                "element '%.60s' has time-dependent inputs: every run of periods starts at t = 0 "
-               "(the excitation's phase runs on), so it sees only their start", el->name);
+               "(the excitation's phase runs on), so it sees only their start",
+               el->name);
       return;
     }
   }
@@ -544,7 +564,8 @@ static int initial_state(const dtModel *m, double **y, dtError *err) {
   dtData *d = dt_data_new(m, err);
   *y = malloc((size_t)m->nstate * sizeof **y);
   int rc = d && *y ? dt_initial_state(m, d, *y, err)
-                   : d ? dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory") : err->code;
+           : d     ? dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory")
+                   : err->code;
   dt_data_free(d);
   return rc;
 }
@@ -598,8 +619,10 @@ static int start_state(sweepJob *j, double **y, dtError *err) {
     if (err) *err = e2;
     return rc;
   }
-  snprintf(r->start_note, sizeof r->start_note, "operating point not found (%.200s): from the "
-           "model's initial state", e2.msg);
+  snprintf(r->start_note, sizeof r->start_note,
+           "operating point not found (%.200s): from the "
+           "model's initial state",
+           e2.msg);
   return initial_state(m, y, err);
 }
 
@@ -630,8 +653,8 @@ int dt_sweep(const dtModel *m, const dtSweepOptions *opt, dtSweepResult *r, dtEr
   r->phase = calloc((size_t)n * (size_t)S * (size_t)H + 1, sizeof *r->phase);
   r->compared = calloc((size_t)S + 1, sizeof *r->compared);
   double *ystart = NULL, *ycur = malloc((size_t)m->nstate * sizeof *ycur);
-  if (!r->freq || !r->branch || !r->converged || !r->periods || !r->change || !r->mean ||
-      !r->p2p || !r->amp || !r->phase || !r->compared || !ycur) {
+  if (!r->freq || !r->branch || !r->converged || !r->periods || !r->change || !r->mean || !r->p2p ||
+      !r->amp || !r->phase || !r->compared || !ycur) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     goto cleanup;
   }
@@ -662,7 +685,10 @@ int dt_sweep(const dtModel *m, const dtSweepOptions *opt, dtSweepResult *r, dtEr
   j.guess = 0;
   if (!o->no_guess) {
     int lr = linearise(&j, err);
-    if (lr == DT_ERR_MEMORY) { rc = lr; goto cleanup; }
+    if (lr == DT_ERR_MEMORY) {
+      rc = lr;
+      goto cleanup;
+    }
     j.guess = lr == 0;
   }
   r->guess_used = j.guess;
@@ -702,8 +728,7 @@ cleanup:
 
 int dt_sweep_band(const dtSweepResult *r, int s, double rel, double *f_lo, double *f_hi) {
   int np = r->npts / 2;
-  if (r->npts < 4 || r->npts % 2 || r->branch[0] != DT_SWEEP_UP || s < 0 || s >= r->nsensor)
-    return 0;
+  if (r->npts < 4 || r->npts % 2 || r->branch[0] != DT_SWEEP_UP || s < 0 || s >= r->nsensor) return 0;
   int lo = -1, hi = -1;
   for (int k = 0; k < np; k++) {
     double a = r->amp[dt_sweep_idx(r, k, s, 0)], b = r->amp[dt_sweep_idx(r, r->npts - 1 - k, s, 0)];

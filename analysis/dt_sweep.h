@@ -56,54 +56,54 @@ enum { DT_SWEEP_START_AUTO = 0, DT_SWEEP_START_INITIAL = 1, DT_SWEEP_START_OP = 
 enum { DT_SWEEP_SINGLE = 0, DT_SWEEP_UP = 1, DT_SWEEP_DOWN = 2 }; /* branch of a point */
 
 typedef struct dtSweepOptions {
-  int excite;          /* inertia that receives the excitation torque (index) */
-  double amp;          /* excitation amplitude [N·m]; 0: 10 % of the largest |mean load|,
+  int excite;    /* inertia that receives the excitation torque (index) */
+  double amp;    /* excitation amplitude [N·m]; 0: 10 % of the largest |mean load|,
                           or 1 N·m if every mean load is 0 (amp_note says which) */
-  double f0, f1;       /* frequency range [Hz], 0 < f0 < f1 */
-  int points;          /* frequencies, >= 2, spaced linearly (log_spacing: geometrically) */
+  double f0, f1; /* frequency range [Hz], 0 < f0 < f1 */
+  int points;    /* frequencies, >= 2, spaced linearly (log_spacing: geometrically) */
   int log_spacing;
-  int up_down;         /* 1: continuation up then down (in order, one thread) */
-  int harmonics;       /* H, harmonics per sensor; 0: 3 (at most samples/2 - 1) */
-  double tol;          /* periodicity tolerance relative to each sensor's p2p; 0: 1e-4 */
-  int chunk;           /* periods simulated per integration run; 0: 4 (>= 2) */
-  int max_periods;     /* periods per frequency before giving up; 0: 1000 */
-  int samples;         /* samples per period; 0: 64 (>= 8) */
-  int threads;         /* worker threads for independent frequencies; 0: 2 (max 64) */
-  double rtol, atol;   /* integrator tolerances; 0: the model's, rtol tightened to at most
+  int up_down;       /* 1: continuation up then down (in order, one thread) */
+  int harmonics;     /* H, harmonics per sensor; 0: 3 (at most samples/2 - 1) */
+  double tol;        /* periodicity tolerance relative to each sensor's p2p; 0: 1e-4 */
+  int chunk;         /* periods simulated per integration run; 0: 4 (>= 2) */
+  int max_periods;   /* periods per frequency before giving up; 0: 1000 */
+  int samples;       /* samples per period; 0: 64 (>= 8) */
+  int threads;       /* worker threads for independent frequencies; 0: 2 (max 64) */
+  double rtol, atol; /* integrator tolerances; 0: the model's, rtol tightened to at most
                           1e-10 (atol scaled by the same factor): the periodicity test
                           compares differences of order tol * p2p, which for a small
                           response on a large mean needs a tight integration */
-  int start;           /* DT_SWEEP_START_AUTO (operating point, else initial state),
+  int start;         /* DT_SWEEP_START_AUTO (operating point, else initial state),
                           _INITIAL (the model's initial state) or _OP (operating point or
                           an error) */
-  const double *y0;    /* if not NULL: start from this state (m->nstate values) instead */
-  int no_guess;        /* 1: start exactly at the start state; 0 (default): add the periodic
+  const double *y0;  /* if not NULL: start from this state (m->nstate values) instead */
+  int no_guess;      /* 1: start exactly at the start state; 0 (default): add the periodic
                           response of the model linearised there (independent points and a
                           continuation's first point), so that mainly the nonlinear part of
                           the response has to settle */
 } dtSweepOptions;
 
 typedef struct dtSweepResult {
-  dtSweepOptions opt;  /* the options used, defaults filled in (opt.y0 not kept) */
-  int npts;            /* points (2 * points with up_down) in sweep order */
+  dtSweepOptions opt; /* the options used, defaults filled in (opt.y0 not kept) */
+  int npts;           /* points (2 * points with up_down) in sweep order */
   int nsensor, nharm;
-  double *freq;        /* npts [Hz] */
-  int *branch;         /* npts: DT_SWEEP_SINGLE, _UP or _DOWN */
-  int *converged;      /* npts: 1 when periodic within tol */
-  int *periods;        /* npts: periods simulated */
-  double *change;      /* npts: largest period-to-period change / p2p over the compared sensors */
-  double *mean, *p2p;  /* npts x nsensor: mean and peak-to-peak over the last period */
-  double *amp, *phase; /* npts x nsensor x nharm: harmonic h+1 amplitude, phase [rad] */
-  int *compared;       /* nsensor: 1 if the sensor enters the periodicity test */
-  double amp_used;     /* excitation amplitude [N·m] */
-  char amp_note[160];  /* how amp_used was chosen */
-  int start_used;      /* DT_SWEEP_START_INITIAL or _OP (or -1: the caller's y0) */
-  char start_note[300];/* why the operating point was not used, if it was not */
-  char time_note[256]; /* set if an element has time-dependent inputs (each run restarts t) */
-  int guess_used;      /* 1 if the linear periodic response was added to the start */
+  double *freq;         /* npts [Hz] */
+  int *branch;          /* npts: DT_SWEEP_SINGLE, _UP or _DOWN */
+  int *converged;       /* npts: 1 when periodic within tol */
+  int *periods;         /* npts: periods simulated */
+  double *change;       /* npts: largest period-to-period change / p2p over the compared sensors */
+  double *mean, *p2p;   /* npts x nsensor: mean and peak-to-peak over the last period */
+  double *amp, *phase;  /* npts x nsensor x nharm: harmonic h+1 amplitude, phase [rad] */
+  int *compared;        /* nsensor: 1 if the sensor enters the periodicity test */
+  double amp_used;      /* excitation amplitude [N·m] */
+  char amp_note[160];   /* how amp_used was chosen */
+  int start_used;       /* DT_SWEEP_START_INITIAL or _OP (or -1: the caller's y0) */
+  char start_note[300]; /* why the operating point was not used, if it was not */
+  char time_note[256];  /* set if an element has time-dependent inputs (each run restarts t) */
+  int guess_used;       /* 1 if the linear periodic response was added to the start */
   int threads_used;
-  long steps;          /* integrator steps, all points */
-  double wall_s;       /* wall time [s] */
+  long steps;    /* integrator steps, all points */
+  double wall_s; /* wall time [s] */
 } dtSweepResult;
 
 /* Run the sweep.  res is filled (free with dt_sweep_free, also after an

@@ -30,17 +30,17 @@
 #include <sunmatrix/sunmatrix_sparse.h>
 #include <sunlinsol/sunlinsol_klu.h>
 
-#define J_IN 2.0e-3
-#define K_SH 1.0e5
-#define C_SH 1.0
+#define J_IN   2.0e-3
+#define K_SH   1.0e5
+#define C_SH   1.0
 #define C_DRAG 2.0
 #define T_MEAN 100.0
-#define T_AMP 50.0
+#define T_AMP  50.0
 #define T_FREQ 50.0
-#define T_END 0.2
+#define T_END  0.2
 #define DT_OUT 1.0e-4
-#define RTOL 1.0e-6
-#define ATOL 1.0e-9
+#define RTOL   1.0e-6
+#define ATOL   1.0e-9
 
 typedef struct {
   sunindextype n; /* inertias */
@@ -78,13 +78,16 @@ static int rhs(sunrealtype t, N_Vector yv, N_Vector ydotv, void *user) {
 
 /* Number of nonzeros of the pattern. Row 2i (theta_i): (2i, 2i) explicit zero
  * and (2i, 2i+1) = 1.  Row 2i+1 (w_i): theta/w of neighbours i-1, i, i+1. */
-static sunindextype jac_nnz(sunindextype n) {
-  return n == 1 ? 4 : 8 * n - 4;
-}
+static sunindextype jac_nnz(sunindextype n) { return n == 1 ? 4 : 8 * n - 4; }
 
-static int jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, void *user, N_Vector t1,
-               N_Vector t2, N_Vector t3) {
-  (void)t; (void)y; (void)fy; (void)t1; (void)t2; (void)t3;
+static int jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, void *user, N_Vector t1, N_Vector t2,
+               N_Vector t3) {
+  (void)t;
+  (void)y;
+  (void)fy;
+  (void)t1;
+  (void)t2;
+  (void)t3;
   const Chain *ch = (const Chain *)user;
   const sunindextype n = ch->n;
   sunindextype *rp = SUNSparseMatrix_IndexPointers(A);
@@ -96,22 +99,30 @@ static int jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix A, void *user, 
   for (sunindextype i = 0; i < n; i++) {
     /* theta_i row */
     rp[2 * i] = p;
-    ci[p] = 2 * i;     v[p++] = 0.0;
-    ci[p] = 2 * i + 1; v[p++] = 1.0;
+    ci[p] = 2 * i;
+    v[p++] = 0.0;
+    ci[p] = 2 * i + 1;
+    v[p++] = 1.0;
     /* w_i row */
     rp[2 * i + 1] = p;
     int left = i > 0, right = i + 1 < n;
     double kd = (double)(left + right) * kj;
     double cd = (double)(left + right) * cj + (right ? 0.0 : C_DRAG / J_IN);
     if (left) {
-      ci[p] = 2 * i - 2; v[p++] = kj;
-      ci[p] = 2 * i - 1; v[p++] = cj;
+      ci[p] = 2 * i - 2;
+      v[p++] = kj;
+      ci[p] = 2 * i - 1;
+      v[p++] = cj;
     }
-    ci[p] = 2 * i;     v[p++] = -kd;
-    ci[p] = 2 * i + 1; v[p++] = -cd;
+    ci[p] = 2 * i;
+    v[p++] = -kd;
+    ci[p] = 2 * i + 1;
+    v[p++] = -cd;
     if (right) {
-      ci[p] = 2 * i + 2; v[p++] = kj;
-      ci[p] = 2 * i + 3; v[p++] = cj;
+      ci[p] = 2 * i + 2;
+      v[p++] = kj;
+      ci[p] = 2 * i + 3;
+      v[p++] = cj;
     }
   }
   rp[2 * n] = p;
@@ -167,12 +178,18 @@ int main(int argc, char **argv) {
   double t0 = now_s();
   y = N_VNew_Serial(neq, ctx);
   yout = N_VNew_Serial(neq, ctx);
-  if (!y || !yout) { fprintf(stderr, "ref_cvode_klu: out of memory\n"); goto done; }
+  if (!y || !yout) {
+    fprintf(stderr, "ref_cvode_klu: out of memory\n");
+    goto done;
+  }
   N_VConst(0.0, y);
   N_VConst(0.0, yout);
 
   mem = CVodeCreate(CV_BDF, ctx);
-  if (!mem) { fprintf(stderr, "ref_cvode_klu: CVodeCreate failed\n"); goto done; }
+  if (!mem) {
+    fprintf(stderr, "ref_cvode_klu: CVodeCreate failed\n");
+    goto done;
+  }
   if (check_flag(CVodeInit(mem, rhs, 0.0, y), "CVodeInit")) goto done;
   if (check_flag(CVodeSetUserData(mem, &ch), "CVodeSetUserData")) goto done;
   if (check_flag(CVodeSStolerances(mem, RTOL, ATOL), "CVodeSStolerances")) goto done;
@@ -180,9 +197,15 @@ int main(int argc, char **argv) {
   if (check_flag(CVodeSetStopTime(mem, T_END), "CVodeSetStopTime")) goto done;
 
   A = SUNSparseMatrix(neq, neq, jac_nnz(n), CSR_MAT, ctx);
-  if (!A) { fprintf(stderr, "ref_cvode_klu: SUNSparseMatrix failed\n"); goto done; }
+  if (!A) {
+    fprintf(stderr, "ref_cvode_klu: SUNSparseMatrix failed\n");
+    goto done;
+  }
   LS = SUNLinSol_KLU(y, A, ctx);
-  if (!LS) { fprintf(stderr, "ref_cvode_klu: SUNLinSol_KLU failed\n"); goto done; }
+  if (!LS) {
+    fprintf(stderr, "ref_cvode_klu: SUNLinSol_KLU failed\n");
+    goto done;
+  }
   if (check_flag(CVodeSetLinearSolver(mem, LS, A), "CVodeSetLinearSolver")) goto done;
   if (check_flag(CVodeSetJacFn(mem, jac), "CVodeSetJacFn")) goto done;
 
@@ -218,10 +241,10 @@ int main(int argc, char **argv) {
   CVodeGetNumLinSolvSetups(mem, &nsetups);
   CVodeGetNumNonlinSolvIters(mem, &nni);
 
-  printf("N=%ld steps=%ld wall_s=%.6f ns_per_step_per_inertia=%.3f final_w1=%.10g "
-         "final_wN=%.10g rhs_evals=%ld jac_evals=%ld lin_setups=%ld nonlin_iters=%ld\n",
-         nl, nst, wall, nst > 0 ? 1e9 * wall / ((double)nst * (double)nl) : 0.0, w1, wn, nfe,
-         nje, nsetups, nni);
+  printf(
+      "N=%ld steps=%ld wall_s=%.6f ns_per_step_per_inertia=%.3f final_w1=%.10g "
+      "final_wN=%.10g rhs_evals=%ld jac_evals=%ld lin_setups=%ld nonlin_iters=%ld\n",
+      nl, nst, wall, nst > 0 ? 1e9 * wall / ((double)nst * (double)nl) : 0.0, w1, wn, nfe, nje, nsetups, nni);
   rc = 0;
 
 done:

@@ -82,8 +82,9 @@ int dt_cmd_campbell(int argc, char **argv) {
   dtCampbell c;
   memset(&c, 0, sizeof c);
   if (!sets) return 5;
-  static const char *const valued[] = {"--orders", "--rpm", "--shaft", "--points", "--load-scale", "--json",
-                                        "--plot", "--mesh-orders", "--set", "--load-law", "--rpm-ref", NULL};
+  static const char *const valued[] = {"--orders",     "--rpm",      "--shaft",   "--points",
+                                       "--load-scale", "--json",     "--plot",    "--mesh-orders",
+                                       "--set",        "--load-law", "--rpm-ref", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     if (dt_cli_missing_value("campbell", usage, valued, argc, argv, i)) {
@@ -109,9 +110,14 @@ int dt_cmd_campbell(int argc, char **argv) {
       sets[nsets++] = a + 6;
     } else if (strcmp(a, "--mesh-orders") == 0) {
       const char *v = argv[++i];
-      if (strcmp(v, "yes") == 0) o.mesh_orders = 1;
-      else if (strcmp(v, "no") == 0) o.mesh_orders = 0;
-      else { status = fail("--mesh-orders expects yes or no, got '%s'", v); goto done; }
+      if (strcmp(v, "yes") == 0)
+        o.mesh_orders = 1;
+      else if (strcmp(v, "no") == 0)
+        o.mesh_orders = 0;
+      else {
+        status = fail("--mesh-orders expects yes or no, got '%s'", v);
+        goto done;
+      }
     } else if (strcmp(a, "--points") == 0) {
       char *end = NULL;
       long n = strtol(argv[++i], &end, 10);
@@ -124,10 +130,16 @@ int dt_cmd_campbell(int argc, char **argv) {
       if ((status = dt_cli_double("campbell", a, argv[++i], &o.load_exp))) goto done;
     } else if (strcmp(a, "--rpm-ref") == 0) {
       if ((status = dt_cli_double("campbell", a, argv[++i], &o.rpm_ref))) goto done;
-      if (!(o.rpm_ref > 0)) { status = fail("--rpm-ref must be > 0, got '%s'", argv[i]); goto done; }
+      if (!(o.rpm_ref > 0)) {
+        status = fail("--rpm-ref must be > 0, got '%s'", argv[i]);
+        goto done;
+      }
     } else if (strcmp(a, "--load-scale") == 0) {
       if ((status = dt_cli_double("campbell", a, argv[++i], &o.load_scale))) goto done;
-      if (o.load_scale == 0) { status = fail("--load-scale must not be 0%s", ""); goto done; }
+      if (o.load_scale == 0) {
+        status = fail("--load-scale must not be 0%s", "");
+        goto done;
+      }
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "dtsim campbell: unknown option '%s'\n%s", a, usage);
       status = 2;
@@ -144,14 +156,20 @@ int dt_cmd_campbell(int argc, char **argv) {
     status = 2;
     goto done;
   }
-  if (!rpm) { status = fail("missing --rpm R0:R1 (the shaft's speed range)%s", ""); goto done; }
+  if (!rpm) {
+    status = fail("missing --rpm R0:R1 (the shaft's speed range)%s", "");
+    goto done;
+  }
   if ((status = parse_range(rpm, &o.rpm0, &o.rpm1))) goto done;
   if (orders && (status = parse_orders(orders, &ord, &o.norders))) goto done;
   o.orders = ord;
   dtError err;
   dt_error_clear(&err);
   m = dt_model_load(model, sets, nsets, &err);
-  if (!m) { status = dt_cli_report(&err); goto done; }
+  if (!m) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   if (shaft) {
     o.shaft = dt_model_inertia(m, shaft);
     if (o.shaft < 0) {
@@ -168,12 +186,21 @@ int dt_cmd_campbell(int argc, char **argv) {
       goto done;
     }
   }
-  if (dt_campbell(m, &o, &c, &err)) { status = dt_cli_report(&err); goto done; }
+  if (dt_campbell(m, &o, &c, &err)) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   dt_campbell_print(&c, stdout);
   fflush(stdout);
-  if (json && dt_campbell_write_json(&c, json, &err)) { status = dt_cli_report(&err); goto done; }
+  if (json && dt_campbell_write_json(&c, json, &err)) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   if (plot) {
-    if (dt_campbell_plot(&c, plot, &err)) { status = dt_cli_report(&err); goto done; }
+    if (dt_campbell_plot(&c, plot, &err)) {
+      status = dt_cli_report(&err);
+      goto done;
+    }
     fprintf(stderr, "dtsim campbell: plot in '%s/campbell.png'\n", plot);
   }
 done:

@@ -33,16 +33,20 @@ static int parse_splines(const char *s, dtCompareOptions *o) {
     size_t n = q ? (size_t)(q - p) : strlen(p);
     char w[32];
     if (n == 0 || n >= sizeof w) {
-      fprintf(stderr, "dtsim compare: --splines expects a comma-separated list of rigid, linear, "
-              "approximate, exact; got '%s'\n", s);
+      fprintf(stderr,
+              "dtsim compare: --splines expects a comma-separated list of rigid, linear, "
+              "approximate, exact; got '%s'\n",
+              s);
       return 2;
     }
     memcpy(w, p, n);
     w[n] = '\0';
     int a = dt_compare_assume_parse(w);
     if (a < 0) {
-      fprintf(stderr, "dtsim compare: --splines: unknown assumption '%s' (expected rigid, linear, "
-              "approximate or exact)\n", w);
+      fprintf(stderr,
+              "dtsim compare: --splines: unknown assumption '%s' (expected rigid, linear, "
+              "approximate or exact)\n",
+              w);
       return 2;
     }
     if (!seen[a]) o->assume[o->nassume++] = a;
@@ -89,8 +93,7 @@ int dt_cmd_compare(int argc, char **argv) {
     } else if (strcmp(a, "--quiet") == 0) {
       quiet = 1;
     } else if (strcmp(a, "--t-end") == 0 || strcmp(a, "--steady-from") == 0 ||
-               strcmp(a, "--shift-tol") == 0 || strcmp(a, "--torque-tol") == 0 ||
-               strcmp(a, "--band") == 0) {
+               strcmp(a, "--shift-tol") == 0 || strcmp(a, "--torque-tol") == 0 || strcmp(a, "--band") == 0) {
       double v;
       if ((status = dt_cli_double("compare", a, i + 1 < argc ? argv[i + 1] : NULL, &v))) goto done;
       i++;
@@ -100,11 +103,16 @@ int dt_cmd_compare(int argc, char **argv) {
         status = 2;
         goto done;
       }
-      if (a[2] == 'b') o.band_hz = v;
-      else if (a[2] == 't' && a[3] == '-') o.t_end = v;
-      else if (a[2] == 's' && a[3] == 't') o.steady_from = v;
-      else if (a[2] == 's') o.shift_tol = v;
-      else o.torque_tol = v;
+      if (a[2] == 'b')
+        o.band_hz = v;
+      else if (a[2] == 't' && a[3] == '-')
+        o.t_end = v;
+      else if (a[2] == 's' && a[3] == 't')
+        o.steady_from = v;
+      else if (a[2] == 's')
+        o.shift_tol = v;
+      else
+        o.torque_tol = v;
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "dtsim compare: unknown option '%s'\n%s", a, usage);
       status = 2;

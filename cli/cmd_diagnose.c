@@ -27,24 +27,39 @@ int dt_cmd_diagnose(int argc, char **argv) {
   dtDoc *doc = NULL;
   dtError err;
   dt_error_clear(&err);
-  if (!sets || !freep) { free(sets); free(freep); return 5; }
-  static const char *const valued[] = {"--data", "--validate", "--json", "--report", "-o", "--output",
-                                        "--free", "--set", "--threads", "--budget", "--max-fits", NULL};
+  if (!sets || !freep) {
+    free(sets);
+    free(freep);
+    return 5;
+  }
+  static const char *const valued[] = {"--data",    "--validate", "--json",     "--report",
+                                       "-o",        "--output",   "--free",     "--set",
+                                       "--threads", "--budget",   "--max-fits", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     if (dt_cli_missing_value("diagnose", diag_usage, valued, argc, argv, i)) {
       status = 2;
       goto done;
     }
-    if (strcmp(a, "--data") == 0) o.data_path = argv[++i];
-    else if (strcmp(a, "--validate") == 0) o.validate_path = argv[++i];
-    else if (strcmp(a, "--json") == 0) o.json_path = argv[++i];
-    else if (strcmp(a, "--report") == 0) o.report_dir = argv[++i];
-    else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) o.augmented_path = argv[++i];
-    else if (strcmp(a, "--set") == 0) sets[nsets++] = argv[++i];
+    if (strcmp(a, "--data") == 0)
+      o.data_path = argv[++i];
+    else if (strcmp(a, "--validate") == 0)
+      o.validate_path = argv[++i];
+    else if (strcmp(a, "--json") == 0)
+      o.json_path = argv[++i];
+    else if (strcmp(a, "--report") == 0)
+      o.report_dir = argv[++i];
+    else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0)
+      o.augmented_path = argv[++i];
+    else if (strcmp(a, "--set") == 0)
+      sets[nsets++] = argv[++i];
     else if (strcmp(a, "--free") == 0) {
       char *b = strdup(argv[++i]);
-      if (!b || nbuf >= 64) { free(b); status = 5; goto done; }
+      if (!b || nbuf >= 64) {
+        free(b);
+        status = 5;
+        goto done;
+      }
       freebuf[nbuf++] = b;
       for (char *t = strtok(b, ","); t; t = strtok(NULL, ","))
         if (*t) freep[nfree++] = t;
@@ -52,10 +67,17 @@ int dt_cmd_diagnose(int argc, char **argv) {
       double x;
       if ((status = dt_cli_double("diagnose", a, v, &x))) goto done;
       i++;
-      if (!(x > 0)) { fprintf(stderr, "dtsim diagnose: %s must be > 0\n", a); status = 2; goto done; }
-      if (a[2] == 't') o.nthreads = (int)fmin(x, 64);
-      else if (a[2] == 'b') o.budget_s = x;
-      else o.max_fits = (int)fmin(x, 1000);
+      if (!(x > 0)) {
+        fprintf(stderr, "dtsim diagnose: %s must be > 0\n", a);
+        status = 2;
+        goto done;
+      }
+      if (a[2] == 't')
+        o.nthreads = (int)fmin(x, 64);
+      else if (a[2] == 'b')
+        o.budget_s = x;
+      else
+        o.max_fits = (int)fmin(x, 1000);
     } else if (strcmp(a, "--quiet") == 0) {
       o.log = NULL;
     } else if (strcmp(a, "--verbose") == 0) {
@@ -73,7 +95,8 @@ int dt_cmd_diagnose(int argc, char **argv) {
     }
   }
   if (!model || !o.data_path) {
-    fprintf(stderr, "dtsim diagnose: %s\n%s", !model ? "missing MODEL.yaml" : "missing --data REC.csv", diag_usage);
+    fprintf(stderr, "dtsim diagnose: %s\n%s", !model ? "missing MODEL.yaml" : "missing --data REC.csv",
+            diag_usage);
     status = 2;
     goto done;
   }
@@ -81,7 +104,10 @@ int dt_cmd_diagnose(int argc, char **argv) {
   o.free_paths = freep;
   o.nfree = nfree;
   doc = dt_doc_load(model, &err);
-  if (!doc || dt_doc_apply_sets(doc, sets, nsets, &err)) { status = dt_cli_report(&err); goto done; }
+  if (!doc || dt_doc_apply_sets(doc, sets, nsets, &err)) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   int rc = dt_diagnose(doc, &o, &err);
   if (rc) status = dt_cli_report(&err);
 done:

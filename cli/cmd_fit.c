@@ -25,10 +25,16 @@ static int split_list(const char *s, char ***items, int *n) {
     while (*tok == ' ') tok++;
     if (!*tok) continue;
     char **ni = realloc(*items, (size_t)(*n + 2) * sizeof *ni);
-    if (!ni) { free(buf); return -1; }
+    if (!ni) {
+      free(buf);
+      return -1;
+    }
     *items = ni;
     (*items)[*n] = strdup(tok);
-    if (!(*items)[*n]) { free(buf); return -1; }
+    if (!(*items)[*n]) {
+      free(buf);
+      return -1;
+    }
     (*n)++;
     (*items)[*n] = NULL;
   }
@@ -61,7 +67,9 @@ static const char *minpack_info(int info) {
     case 3: return "converged: chi2 and parameters";
     case 4: return "converged: gradient orthogonal to residuals";
     case 5: return "stopped: evaluation limit reached";
-    case 6: case 7: case 8: return "stopped: no further reduction possible at this tolerance";
+    case 6:
+    case 7:
+    case 8: return "stopped: no further reduction possible at this tolerance";
     case -1: return "stopped: the model failed to simulate";
     default: return "";
   }
@@ -86,22 +94,41 @@ int dt_cmd_fit(int argc, char **argv) {
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-#define NEED_VALUE()                                                        \
-  do {                                                                      \
-    if (!v) {                                                               \
-      fprintf(stderr, "dtsim fit: %s needs a value\n%s", a, fit_usage);     \
-      status = 2;                                                           \
-      goto done;                                                            \
-    }                                                                       \
-    i++;                                                                    \
+#define NEED_VALUE()                                                    \
+  do {                                                                  \
+    if (!v) {                                                           \
+      fprintf(stderr, "dtsim fit: %s needs a value\n%s", a, fit_usage); \
+      status = 2;                                                       \
+      goto done;                                                        \
+    }                                                                   \
+    i++;                                                                \
   } while (0)
-    if (strcmp(a, "--data") == 0) { NEED_VALUE(); data = v; }
-    else if (strcmp(a, "--free") == 0) { NEED_VALUE(); if (split_list(v, &freep, &nfree)) { status = 5; goto done; } }
-    else if (strcmp(a, "--bounds") == 0) { NEED_VALUE(); if (split_list(v, &bounds, &nbounds)) { status = 5; goto done; } }
-    else if (strcmp(a, "--set") == 0) { NEED_VALUE(); sets[nsets++] = v; }
-    else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) { NEED_VALUE(); out = v; }
-    else if (strcmp(a, "--json") == 0) { NEED_VALUE(); json = v; }
-    else if (strcmp(a, "--quiet") == 0) quiet = 1;
+    if (strcmp(a, "--data") == 0) {
+      NEED_VALUE();
+      data = v;
+    } else if (strcmp(a, "--free") == 0) {
+      NEED_VALUE();
+      if (split_list(v, &freep, &nfree)) {
+        status = 5;
+        goto done;
+      }
+    } else if (strcmp(a, "--bounds") == 0) {
+      NEED_VALUE();
+      if (split_list(v, &bounds, &nbounds)) {
+        status = 5;
+        goto done;
+      }
+    } else if (strcmp(a, "--set") == 0) {
+      NEED_VALUE();
+      sets[nsets++] = v;
+    } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
+      NEED_VALUE();
+      out = v;
+    } else if (strcmp(a, "--json") == 0) {
+      NEED_VALUE();
+      json = v;
+    } else if (strcmp(a, "--quiet") == 0)
+      quiet = 1;
     else if (strcmp(a, "--window") == 0) {
       NEED_VALUE();
       char *end;
@@ -111,16 +138,24 @@ int dt_cmd_fit(int argc, char **argv) {
         status = 2;
         goto done;
       }
-    } else if (strcmp(a, "--threads") == 0 || strcmp(a, "--max-evals") == 0 ||
-               strcmp(a, "--rtol") == 0 || strcmp(a, "--atol") == 0) {
+    } else if (strcmp(a, "--threads") == 0 || strcmp(a, "--max-evals") == 0 || strcmp(a, "--rtol") == 0 ||
+               strcmp(a, "--atol") == 0) {
       double x;
       if ((status = dt_cli_double("fit", a, v, &x))) goto done;
       i++;
-      if (!(x > 0)) { fprintf(stderr, "dtsim fit: %s must be > 0\n", a); status = 2; goto done; }
-      if (a[2] == 't') fo.nthreads = (int)fmin(x, 64);
-      else if (a[2] == 'm') fo.max_fev = (int)fmin(x, 100000);
-      else if (a[2] == 'r') fo.rtol = x;
-      else fo.atol = x;
+      if (!(x > 0)) {
+        fprintf(stderr, "dtsim fit: %s must be > 0\n", a);
+        status = 2;
+        goto done;
+      }
+      if (a[2] == 't')
+        fo.nthreads = (int)fmin(x, 64);
+      else if (a[2] == 'm')
+        fo.max_fev = (int)fmin(x, 100000);
+      else if (a[2] == 'r')
+        fo.rtol = x;
+      else
+        fo.atol = x;
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "dtsim fit: unknown option '%s'\n%s", a, fit_usage);
       status = 2;
@@ -135,21 +170,35 @@ int dt_cmd_fit(int argc, char **argv) {
   }
   if (!model || !data || nfree == 0) {
     fprintf(stderr, "dtsim fit: %s\n%s",
-            !model ? "missing MODEL.yaml" : !data ? "missing --data REC.csv" : "missing --free PATH[,PATH...]",
+            !model  ? "missing MODEL.yaml"
+            : !data ? "missing --data REC.csv"
+                    : "missing --free PATH[,PATH...]",
             fit_usage);
     status = 2;
     goto done;
   }
   doc = dt_doc_load(model, &err);
-  if (!doc || dt_doc_apply_sets(doc, sets, nsets, &err)) { status = dt_cli_report(&err); goto done; }
+  if (!doc || dt_doc_apply_sets(doc, sets, nsets, &err)) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   m = dt_model_compile(doc, &err);
-  if (!m) { status = dt_cli_report(&err); goto done; }
+  if (!m) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   rec = dt_recording_load(data, m, doc, 20, &err);
-  if (!rec) { status = dt_cli_report(&err); goto done; }
+  if (!rec) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   if (rec->note[0]) fprintf(stderr, "dtsim fit: %s: %s\n", data, rec->note);
   /* parameters */
   par = calloc((size_t)nfree, sizeof *par);
-  if (!par) { status = 5; goto done; }
+  if (!par) {
+    status = 5;
+    goto done;
+  }
   for (int k = 0; k < nfree; k++) {
     for (int q = 0; q < k; q++)
       if (strcmp(freep[q], freep[k]) == 0) {
@@ -168,7 +217,8 @@ int dt_cmd_fit(int argc, char **argv) {
     int hasb = 0;
     for (int b = 0; b < nbounds; b++) {
       const char *eq = strchr(bounds[b], '=');
-      if (!eq || (size_t)(eq - bounds[b]) != strlen(freep[k]) || strncmp(bounds[b], freep[k], (size_t)(eq - bounds[b])))
+      if (!eq || (size_t)(eq - bounds[b]) != strlen(freep[k]) ||
+          strncmp(bounds[b], freep[k], (size_t)(eq - bounds[b])))
         continue;
       char *end;
       lo = strtod(eq + 1, &end);
@@ -188,7 +238,8 @@ int dt_cmd_fit(int argc, char **argv) {
     const char *eq = strchr(bounds[b], '=');
     int found = 0;
     for (int k = 0; k < nfree && eq; k++)
-      found |= (size_t)(eq - bounds[b]) == strlen(freep[k]) && strncmp(bounds[b], freep[k], (size_t)(eq - bounds[b])) == 0;
+      found |= (size_t)(eq - bounds[b]) == strlen(freep[k]) &&
+               strncmp(bounds[b], freep[k], (size_t)(eq - bounds[b])) == 0;
     if (!found) {
       fprintf(stderr, "dtsim fit: --bounds '%s' is not for a --free parameter (PATH=LO:HI)\n", bounds[b]);
       status = 2;
@@ -201,7 +252,8 @@ int dt_cmd_fit(int argc, char **argv) {
     i1 = i0;
     while (i1 < rec->n && rec->t[i1] <= w1) i1++;
     if (i1 - i0 < 20) {
-      fprintf(stderr, "dtsim fit: --window %g:%g holds %ld rows of the recording (at least 20 needed)\n", w0, w1, i1 - i0);
+      fprintf(stderr, "dtsim fit: --window %g:%g holds %ld rows of the recording (at least 20 needed)\n", w0,
+              w1, i1 - i0);
       status = 2;
       goto done;
     }
@@ -224,19 +276,27 @@ int dt_cmd_fit(int argc, char **argv) {
       wrc = dt_doc_set_number(fd, par[k].path, dt_fit_report_value(&par[k], res.theta[k]), 0, &err);
     if (!wrc) wrc = dt_fit_write_doc(fd, out, &err);
     dt_doc_free(fd);
-    if (wrc) { status = dt_cli_report(&err); if (status == 2 || status == 1) status = 4; goto done; }
+    if (wrc) {
+      status = dt_cli_report(&err);
+      if (status == 2 || status == 1) status = 4;
+      goto done;
+    }
   }
   if (!quiet) {
-    printf("dtsim fit: %s vs %s: %d channels x %ld rows (t = %g .. %g s), N = %ld residuals\n", model,
-           data, rec->nch, i1 - i0, rec->t[i0], rec->t[i1 - 1], res.nobs);
+    printf("dtsim fit: %s vs %s: %d channels x %ld rows (t = %g .. %g s), N = %ld residuals\n", model, data,
+           rec->nch, i1 - i0, rec->t[i0], rec->t[i1 - 1], res.nobs);
     printf("noise sigma (from the data, differences estimator):");
-    for (int c = 0; c < rec->nch; c++) printf("  %s %.4g%s", rec->name[c], rec->sigma[c], rec->qstep[c] > 0 ? " (quantised)" : "");
+    for (int c = 0; c < rec->nch; c++)
+      printf("  %s %.4g%s", rec->name[c], rec->sigma[c], rec->qstep[c] > 0 ? " (quantised)" : "");
     printf("\n");
     int noff = dt_fit_noffset(rec);
     for (int c = 0; c < rec->nch; c++) {
       if (!rec->offset[c]) continue;
-      if (isinf(rec->tau[c])) printf("offset of %s profiled out (an angle's zero is arbitrary)\n", rec->name[c]);
-      else printf("offset of %s: prior N(0, %.3g^2) (20 ppm of its mean), marginalised\n", rec->name[c], rec->tau[c]);
+      if (isinf(rec->tau[c]))
+        printf("offset of %s profiled out (an angle's zero is arbitrary)\n", rec->name[c]);
+      else
+        printf("offset of %s: prior N(0, %.3g^2) (20 ppm of its mean), marginalised\n", rec->name[c],
+               rec->tau[c]);
     }
     printf("\n%-34s %13s %13s %11s %8s\n", "parameter", "start", "estimate", "std.error", "rel.err");
     for (int k = 0; k < nfree; k++) {
@@ -264,8 +324,9 @@ int dt_cmd_fit(int argc, char **argv) {
     printf("%-24s %16.2f %16.2f\n", "BIC", res.bic_start, res.bic);
     printf("%-24s %16.4f %16.4f\n", "chi2/(N-k)", res.chi2_start / (double)(res.nobs - noff), res.s2);
     printf("k = %d (%d parameters + %d free offsets), N = %ld residuals\n", res.k, nfree, noff, res.nobs);
-    printf("\nminimiser: MINPACK lmder (%s, info %d), %d evaluations, %d Jacobians; %ld simulations in %.2f s\n",
-           minpack_info(res.info), res.info, res.nfev, res.njev, res.nsim, res.wall);
+    printf(
+        "\nminimiser: MINPACK lmder (%s, info %d), %d evaluations, %d Jacobians; %ld simulations in %.2f s\n",
+        minpack_info(res.info), res.info, res.nfev, res.njev, res.nsim, res.wall);
     printf("fitted model: %s\n", out);
   }
   if (json) {
@@ -281,8 +342,10 @@ int dt_cmd_fit(int argc, char **argv) {
       cJSON_AddStringToObject(p, "path", par[k].path);
       cJSON_AddNumberToObject(p, "start", par[k].start);
       cJSON_AddNumberToObject(p, "estimate", v);
-      if (isfinite(res.se[k])) cJSON_AddNumberToObject(p, "se", res.se[k]);
-      else cJSON_AddNullToObject(p, "se");
+      if (isfinite(res.se[k]))
+        cJSON_AddNumberToObject(p, "se", res.se[k]);
+      else
+        cJSON_AddNullToObject(p, "se");
       cJSON_AddBoolToObject(p, "at_bound", res.at_bound[k]);
       cJSON_AddItemToArray(pa, p);
     }
@@ -320,7 +383,10 @@ int dt_cmd_fit(int argc, char **argv) {
     int ok = f && fputs(s, f) >= 0 && fputc('\n', f) != EOF;
     if (f && fclose(f)) ok = 0;
     free(s);
-    if (!ok) { fprintf(stderr, "dtsim fit: cannot write '%s'\n", json); status = 4; }
+    if (!ok) {
+      fprintf(stderr, "dtsim fit: cannot write '%s'\n", json);
+      status = 4;
+    }
   }
 done:
   dt_fit_result_free(&res);

@@ -60,16 +60,25 @@ static int parse_list(const char *s, double **out) {
     char *end;
     errno = 0;
     double d = strtod(p, &end);
-    if (end == p || errno == ERANGE || !isfinite(d)) { free(v); return -1; }
+    if (end == p || errno == ERANGE || !isfinite(d)) {
+      free(v);
+      return -1;
+    }
     while (*end == ' ') end++;
     if (n == cap) {
       double *nv = (cap > 1000000) ? NULL : realloc(v, sizeof *v * (size_t)(cap *= 2));
-      if (!nv) { free(v); return -1; }
+      if (!nv) {
+        free(v);
+        return -1;
+      }
       v = nv;
     }
     v[n++] = d;
     if (*end == '\0') break;
-    if (*end != ',') { free(v); return -1; }
+    if (*end != ',') {
+      free(v);
+      return -1;
+    }
     p = end + 1;
   }
   *out = v;
@@ -81,7 +90,10 @@ int dt_cmd_g(int argc, char **argv) {
   const char *values = NULL, *plot = NULL;
   for (int i = 1; i < argc; i++) {
     const char *opt = argv[i], *val = NULL;
-    if (!strcmp(opt, "--help") || !strcmp(opt, "-h")) { usage(stdout); return 0; }
+    if (!strcmp(opt, "--help") || !strcmp(opt, "-h")) {
+      usage(stdout);
+      return 0;
+    }
     if (strncmp(opt, "--", 2) != 0) return bad("unexpected argument '%s'", opt);
     const char *eq = strchr(opt, '=');
     char name[32];
@@ -89,14 +101,20 @@ int dt_cmd_g(int argc, char **argv) {
     if (len >= sizeof name) return bad("unknown option '%s'", opt);
     memcpy(name, opt, len);
     name[len] = '\0';
-    int known = !strcmp(name, "--teeth") || !strcmp(name, "--alpha") ||
-                !strcmp(name, "--from") || !strcmp(name, "--to") || !strcmp(name, "--step") ||
-                !strcmp(name, "--values") || !strcmp(name, "--plot");
+    int known = !strcmp(name, "--teeth") || !strcmp(name, "--alpha") || !strcmp(name, "--from") ||
+                !strcmp(name, "--to") || !strcmp(name, "--step") || !strcmp(name, "--values") ||
+                !strcmp(name, "--plot");
     if (!known) return bad("unknown option '%s'", opt);
-    if (eq) val = eq + 1;
-    else if (i + 1 < argc) val = argv[++i];
-    else return bad("option %s needs a value", name);
-    if (!strcmp(name, "--values")) { values = val; continue; }
+    if (eq)
+      val = eq + 1;
+    else if (i + 1 < argc)
+      val = argv[++i];
+    else
+      return bad("option %s needs a value", name);
+    if (!strcmp(name, "--values")) {
+      values = val;
+      continue;
+    }
     if (!strcmp(name, "--plot")) {
       if (!val[0]) return bad("option %s needs a file name", name);
       plot = val;
@@ -104,11 +122,16 @@ int dt_cmd_g(int argc, char **argv) {
     }
     double d;
     if (!parse_double(val, &d)) return bad("%s expects a number, got '%s'", name, val);
-    if (!strcmp(name, "--teeth")) teeth_d = d;
-    else if (!strcmp(name, "--alpha")) alpha = d;
-    else if (!strcmp(name, "--from")) from = d;
-    else if (!strcmp(name, "--to")) to = d;
-    else step = d;
+    if (!strcmp(name, "--teeth"))
+      teeth_d = d;
+    else if (!strcmp(name, "--alpha"))
+      alpha = d;
+    else if (!strcmp(name, "--from"))
+      from = d;
+    else if (!strcmp(name, "--to"))
+      to = d;
+    else
+      step = d;
   }
   if (teeth_d != floor(teeth_d) || teeth_d < 1 || teeth_d > 100000)
     return bad("--teeth %g is out of range (expected a whole number 1..100000)", teeth_d);
@@ -165,7 +188,11 @@ int dt_cmd_g(int argc, char **argv) {
     if (fabs(x) < 1e-9 * step) x = 0.0;
     double e = dt_spline_g_eval(&ge, x, NULL), a = dt_spline_g_eval(&ga, x, NULL);
     printf("%.10g,%.10g,%.10g\n", x, e, a);
-    if (plot) { xs[i] = x; gx[i] = e; gy[i] = a; }
+    if (plot) {
+      xs[i] = x;
+      gx[i] = e;
+      gy[i] = a;
+    }
   }
   if (fflush(stdout) != 0 || ferror(stdout)) {
     fprintf(stderr, "dtsim g: error writing the table to stdout\n");
@@ -175,21 +202,21 @@ int dt_cmd_g(int argc, char **argv) {
   if (plot) {
     const int np[2] = {(int)rows, (int)rows};
     const double *px[2] = {xs, xs}, *py[2] = {gx, gy};
-    const char *labels[2] = {"exact, eq. (9b)",
-                             values ? "approximate, eq. (10)" : "approximate, eq. (13)"};
+    const char *labels[2] = {"exact, eq. (9b)", values ? "approximate, eq. (10)" : "approximate, eq. (13)"};
     char title[128];
-    snprintf(title, sizeof title, "Spline joint G(x): n = %d%s", n,
-             values ? ", tooth values" : "");
+    snprintf(title, sizeof title, "Spline joint G(x): n = %d%s", n, values ? ", tooth values" : "");
     if (!values) {
       size_t l = strlen(title);
       snprintf(title + l, sizeof title - l, ", alpha = %g", alpha);
     }
-    rc = dt_plot_lines(plot, title, "x = relative angle / smallest clearance", "G(x)", 2, np,
-                       px, py, labels, &err);
+    rc = dt_plot_lines(plot, title, "x = relative angle / smallest clearance", "G(x)", 2, np, px, py, labels,
+                       &err);
     if (rc) fprintf(stderr, "dtsim g: %s\n", err.msg);
   }
 done:
-  free(xs); free(gx); free(gy);
+  free(xs);
+  free(gx);
+  free(gy);
   dt_spline_g_free(&ge);
   dt_spline_g_free(&ga);
   return rc;

@@ -53,11 +53,15 @@ static cJSON *op_json(const dtModel *m, const dtOpPoint *op) {
     cJSON_AddStringToObject(je, "type", el->type->name);
     cJSON_AddNumberToObject(je, "torque", op->torque[e]);
     cJSON_AddNumberToObject(je, "rel", op->rel[e]);
-    if (!el->rigid && strcmp(el->type->name, "spline") == 0) cJSON_AddItemToObject(je, "teeth_in_contact", num_or_null(op->contact[e]));
-    else if (!el->rigid && (strcmp(el->type->name, "gear_mesh") == 0 || strcmp(el->type->name, "clearance") == 0))
+    if (!el->rigid && strcmp(el->type->name, "spline") == 0)
+      cJSON_AddItemToObject(je, "teeth_in_contact", num_or_null(op->contact[e]));
+    else if (!el->rigid &&
+             (strcmp(el->type->name, "gear_mesh") == 0 || strcmp(el->type->name, "clearance") == 0))
       cJSON_AddStringToObject(je, "contact", op->contact[e] > 0 ? "contact" : "separated");
-    if (el->rigid) cJSON_AddStringToObject(je, "state", "rigid");
-    else if (el->stickslip) cJSON_AddStringToObject(je, "state", op->locked[e] ? "locked" : "slipping");
+    if (el->rigid)
+      cJSON_AddStringToObject(je, "state", "rigid");
+    else if (el->stickslip)
+      cJSON_AddStringToObject(je, "state", op->locked[e] ? "locked" : "slipping");
     cJSON_AddItemToObject(els, el->name, je);
   }
   cJSON_AddNumberToObject(o, "iterations", op->iterations);
@@ -76,8 +80,10 @@ static cJSON *modes_json(const dtModel *m, const dtModes *md) {
     cJSON_AddItemToObject(jm, "zeta", num_or_null(md->zeta[k]));
     if (k < md->nshape) {
       int g = md->govern[k];
-      if (g >= 0) cJSON_AddStringToObject(jm, "governing_element", m->elem[g].name);
-      else cJSON_AddNullToObject(jm, "governing_element");
+      if (g >= 0)
+        cJSON_AddStringToObject(jm, "governing_element", m->elem[g].name);
+      else
+        cJSON_AddNullToObject(jm, "governing_element");
       cJSON *es = cJSON_AddObjectToObject(jm, "energy_share");
       for (int e = 0; e < md->nelem; e++)
         if (md->energy[(size_t)k * md->nelem + e] > 0)
@@ -96,7 +102,8 @@ static void print_op(const dtModel *m, const dtOpPoint *op, double scale) {
          op->iterations, op->residual);
   for (int c = 0; c < op->ncomp; c++) {
     const char *ref = m->inertia[op->comp_ref[c]].name;
-    if (op->comp_kind[c] == DT_OP_STATIC) printf("  component %d (%s ...): static equilibrium\n", c + 1, ref);
+    if (op->comp_kind[c] == DT_OP_STATIC)
+      printf("  component %d (%s ...): static equilibrium\n", c + 1, ref);
     else if (op->comp_kind[c] == DT_OP_STEADY && op->comp_speed[c] == 0.0)
       printf("  component %d (%s ...): at rest (no mean drive against its drag)\n", c + 1, ref);
     else if (op->comp_kind[c] == DT_OP_STEADY)
@@ -105,19 +112,25 @@ static void print_op(const dtModel *m, const dtOpPoint *op, double scale) {
     else if (op->comp_accel[c] == 0.0)
       printf("  component %d (%s ...): free, no net load\n", c + 1, ref);
     else
-      printf("  component %d (%s ...): uniform acceleration, %s at %.6g rad/s^2 (no drag balances "
-             "the drive)\n", c + 1, ref, ref, op->comp_accel[c]);
+      printf(
+          "  component %d (%s ...): uniform acceleration, %s at %.6g rad/s^2 (no drag balances "
+          "the drive)\n",
+          c + 1, ref, ref, op->comp_accel[c]);
   }
   printf("  %-16s %-15s %14s %14s  %s\n", "element", "type", "torque [N.m]", "rel [rad|m]", "contact");
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     char ct[64] = "";
-    if (el->rigid) snprintf(ct, sizeof ct, "rigid");
-    else if (strcmp(el->type->name, "spline") == 0) snprintf(ct, sizeof ct, "%g teeth", op->contact[e]);
+    if (el->rigid)
+      snprintf(ct, sizeof ct, "rigid");
+    else if (strcmp(el->type->name, "spline") == 0)
+      snprintf(ct, sizeof ct, "%g teeth", op->contact[e]);
     else if (strcmp(el->type->name, "gear_mesh") == 0 || strcmp(el->type->name, "clearance") == 0)
       snprintf(ct, sizeof ct, "%s", op->contact[e] > 0 ? "in contact" : "separated");
-    else if (el->rigid) snprintf(ct, sizeof ct, "rigid");
-    else if (el->stickslip) snprintf(ct, sizeof ct, "%s", op->locked[e] ? "locked" : "slipping");
+    else if (el->rigid)
+      snprintf(ct, sizeof ct, "rigid");
+    else if (el->stickslip)
+      snprintf(ct, sizeof ct, "%s", op->locked[e] ? "locked" : "slipping");
     printf("  %-16s %-15s %14.6g %14.6g  %s\n", el->name, el->type->name, op->torque[e], op->rel[e], ct);
   }
 }
@@ -126,7 +139,10 @@ static void print_modes(const dtModel *m, const dtModes *md, int limit) {
   printf("modes: %d coordinates, %s; damping: %s\n", md->n, md->method, md->damped_method);
   printf("  %4s %14s %14s %10s  %s\n", "mode", "f [Hz]", "f_d [Hz]", "zeta", "governed by (energy share)");
   for (int k = 0; k < md->nmodes && k < limit; k++) {
-    if (md->rigid[k]) { printf("  %4d %14s %14s %10s  rigid-body mode\n", k + 1, "0", "-", "-"); continue; }
+    if (md->rigid[k]) {
+      printf("  %4d %14s %14s %10s  rigid-body mode\n", k + 1, "0", "-", "-");
+      continue;
+    }
     char gov[160] = "";
     if (k < md->nshape && md->govern[k] >= 0)
       snprintf(gov, sizeof gov, "%s (%.0f %%)", m->elem[md->govern[k]].name,
@@ -165,7 +181,8 @@ static int plot_shapes(const char *dir, const dtModel *m, const dtModes *md, dtE
   int rc = 0;
   if (ns) {
     char title[256];
-    snprintf(title, sizeof title, "%s: mode shapes (inertias in file order 1..%d)", m->name ? m->name : "model", md->ninertia);
+    snprintf(title, sizeof title, "%s: mode shapes (inertias in file order 1..%d)",
+             m->name ? m->name : "model", md->ninertia);
     char xl[512] = "inertia (file order)";
     if (md->ninertia <= 8) {
       size_t o = (size_t)snprintf(xl, sizeof xl, "inertia:");
@@ -179,7 +196,9 @@ static int plot_shapes(const char *dir, const dtModel *m, const dtModes *md, dtE
   return rc;
 }
 
-typedef struct Range { double a, b, step; } Range;
+typedef struct Range {
+  double a, b, step;
+} Range;
 
 static int parse_range(const char *v, Range *r) {
   char *end;
@@ -206,8 +225,8 @@ int dt_cmd_modes(int argc, char **argv) {
   dtError err;
   dt_error_clear(&err);
   if (!sets) return 5;
-  static const char *const valued[] = {"--load-scale", "--load-sweep", "--json", "--plot", "--set",
-                                        "--speed", "--shapes", "--solver", NULL};
+  static const char *const valued[] = {"--load-scale", "--load-sweep", "--json",   "--plot", "--set",
+                                       "--speed",      "--shapes",     "--solver", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     if (dt_cli_missing_value("modes", modes_usage, valued, argc, argv, i)) {
@@ -216,46 +235,97 @@ int dt_cmd_modes(int argc, char **argv) {
     }
     if (strcmp(a, "--load-scale") == 0) {
       if ((status = dt_cli_double("modes", a, v, &scale))) goto done;
-      have_scale = 1; i++;
+      have_scale = 1;
+      i++;
     } else if (strcmp(a, "--load-sweep") == 0) {
       if (parse_range(v, &rg)) {
         fprintf(stderr, "dtsim modes: --load-sweep expects A:B:STEP with B >= A and STEP > 0, got '%s'\n", v);
-        status = 2; goto done;
+        status = 2;
+        goto done;
       }
-      if ((rg.b - rg.a) / rg.step > 10000) { fprintf(stderr, "dtsim modes: --load-sweep has more than 10000 points\n"); status = 2; goto done; }
-      sweep = 1; i++;
+      if ((rg.b - rg.a) / rg.step > 10000) {
+        fprintf(stderr, "dtsim modes: --load-sweep has more than 10000 points\n");
+        status = 2;
+        goto done;
+      }
+      sweep = 1;
+      i++;
     } else if (strcmp(a, "--speed") == 0) {
       if ((status = dt_cli_double("modes", a, v, &speed))) goto done;
       i++;
     } else if (strcmp(a, "--shapes") == 0) {
       double x;
       if ((status = dt_cli_double("modes", a, v, &x))) goto done;
-      if (!(x >= 1)) { fprintf(stderr, "dtsim modes: --shapes must be >= 1\n"); status = 2; goto done; }
-      shapes = (int)fmin(x, 1e6); i++;
-    } else if (strcmp(a, "--solver") == 0) {
-      if (strcmp(v, "auto") == 0) dense_limit = 0;
-      else if (strcmp(v, "dense") == 0) dense_limit = 1 << 30;
-      else if (strcmp(v, "banded") == 0) dense_limit = -1;
-      else { fprintf(stderr, "dtsim modes: --solver expects auto, dense or banded, got '%s'\n", v); status = 2; goto done; }
+      if (!(x >= 1)) {
+        fprintf(stderr, "dtsim modes: --shapes must be >= 1\n");
+        status = 2;
+        goto done;
+      }
+      shapes = (int)fmin(x, 1e6);
       i++;
-    } else if (strcmp(a, "--json") == 0) { json = v; i++; }
-    else if (strcmp(a, "--plot") == 0) { plot = v; i++; }
-    else if (strcmp(a, "--set") == 0) { sets[nsets++] = v; i++; }
-    else if (a[0] == '-' && a[1]) { fprintf(stderr, "dtsim modes: unknown option '%s'\n%s", a, modes_usage); status = 2; goto done; }
-    else if (!model) model = a;
-    else { fprintf(stderr, "dtsim modes: unexpected argument '%s'\n%s", a, modes_usage); status = 2; goto done; }
+    } else if (strcmp(a, "--solver") == 0) {
+      if (strcmp(v, "auto") == 0)
+        dense_limit = 0;
+      else if (strcmp(v, "dense") == 0)
+        dense_limit = 1 << 30;
+      else if (strcmp(v, "banded") == 0)
+        dense_limit = -1;
+      else {
+        fprintf(stderr, "dtsim modes: --solver expects auto, dense or banded, got '%s'\n", v);
+        status = 2;
+        goto done;
+      }
+      i++;
+    } else if (strcmp(a, "--json") == 0) {
+      json = v;
+      i++;
+    } else if (strcmp(a, "--plot") == 0) {
+      plot = v;
+      i++;
+    } else if (strcmp(a, "--set") == 0) {
+      sets[nsets++] = v;
+      i++;
+    } else if (a[0] == '-' && a[1]) {
+      fprintf(stderr, "dtsim modes: unknown option '%s'\n%s", a, modes_usage);
+      status = 2;
+      goto done;
+    } else if (!model)
+      model = a;
+    else {
+      fprintf(stderr, "dtsim modes: unexpected argument '%s'\n%s", a, modes_usage);
+      status = 2;
+      goto done;
+    }
   }
-  if (!model) { fprintf(stderr, "dtsim modes: missing MODEL.yaml\n%s", modes_usage); status = 2; goto done; }
-  if (sweep && have_scale) { fprintf(stderr, "dtsim modes: --load-scale and --load-sweep exclude each other\n"); status = 2; goto done; }
+  if (!model) {
+    fprintf(stderr, "dtsim modes: missing MODEL.yaml\n%s", modes_usage);
+    status = 2;
+    goto done;
+  }
+  if (sweep && have_scale) {
+    fprintf(stderr, "dtsim modes: --load-scale and --load-sweep exclude each other\n");
+    status = 2;
+    goto done;
+  }
   m = dt_model_load(model, sets, nsets, &err);
-  if (!m) { status = dt_cli_report(&err); goto done; }
-  if (plot && ensure_dir(plot)) { fprintf(stderr, "dtsim modes: cannot create plot directory '%s'\n", plot); status = 4; goto done; }
+  if (!m) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
+  if (plot && ensure_dir(plot)) {
+    fprintf(stderr, "dtsim modes: cannot create plot directory '%s'\n", plot);
+    status = 4;
+    goto done;
+  }
   dtModesOptions mo = {.max_shapes = shapes, .dense_limit = dense_limit};
   root = cJSON_CreateObject();
   cJSON_AddStringToObject(root, "model", model);
   if (!sweep) {
     dtOpOptions oo = {.load_scale = scale, .speed = speed};
-    if (dt_operating_point(m, &oo, &op, &err) || dt_modes(m, &op, &mo, &md, &err)) { status = dt_cli_report(&err); goto done; }
+    if (dt_operating_point(m, &oo, &op, &err) || dt_modes(m, &op, &mo, &md, &err)) {
+      status = dt_cli_report(&err);
+      goto done;
+    }
     print_op(m, &op, scale);
     print_modes(m, &md, 50);
     cJSON_AddNumberToObject(root, "load_scale", scale);
@@ -263,7 +333,10 @@ int dt_cmd_modes(int argc, char **argv) {
     cJSON_AddStringToObject(root, "method", md.method);
     cJSON_AddStringToObject(root, "damped_method", md.damped_method);
     cJSON_AddItemToObject(root, "modes", modes_json(m, &md));
-    if (plot && (status = plot_shapes(plot, m, &md, &err))) { status = dt_cli_report(&err); goto done; }
+    if (plot && (status = plot_shapes(plot, m, &md, &err))) {
+      status = dt_cli_report(&err);
+      goto done;
+    }
   } else {
     int np = (int)floor((rg.b - rg.a) / rg.step * (1 + 1e-12) + 1e-9) + 1;
     int nsp = 0;
@@ -276,7 +349,10 @@ int dt_cmd_modes(int argc, char **argv) {
     for (int e = 0; e < m->nelem; e++)
       if (strcmp(m->elem[e].type->name, "spline") == 0) printf(" %12s %6s", m->elem[e].name, "teeth");
     printf("  frequencies [Hz]\n");
-    if (!sc) { status = 5; goto done; }
+    if (!sc) {
+      status = 5;
+      goto done;
+    }
     for (int k = 0; k < np; k++) {
       double s = rg.a + k * rg.step;
       sc[k] = s;
@@ -284,18 +360,24 @@ int dt_cmd_modes(int argc, char **argv) {
       dt_op_free(&op);
       dt_modes_free(&md);
       if (dt_operating_point(m, &oo, &op, &err) || dt_modes(m, &op, &mo, &md, &err)) {
-        free(sc); free(fr);
+        free(sc);
+        free(fr);
         status = dt_cli_report(&err);
         goto done;
       }
       if (!fr) {
         nmax = m->nbody; /* at most one mode per body (locks remove some) */
         fr = malloc((size_t)np * nmax * sizeof *fr + 1);
-        if (!fr) { free(sc); status = 5; goto done; }
+        if (!fr) {
+          free(sc);
+          status = 5;
+          goto done;
+        }
       }
       cJSON *pt = cJSON_CreateObject();
       cJSON_AddNumberToObject(pt, "load_scale", s);
-      cJSON *st = cJSON_AddObjectToObject(pt, "spline_torque"), *tc = cJSON_AddObjectToObject(pt, "teeth_in_contact");
+      cJSON *st = cJSON_AddObjectToObject(pt, "spline_torque"),
+            *tc = cJSON_AddObjectToObject(pt, "teeth_in_contact");
       printf("  %8.4g", s);
       for (int e = 0; e < m->nelem; e++)
         if (strcmp(m->elem[e].type->name, "spline") == 0) {
@@ -329,14 +411,17 @@ int dt_cmd_modes(int argc, char **argv) {
         int any = 0;
         for (int k = 0; k < np; k++) any |= isfinite(fr[(size_t)q * np + k]);
         if (!any) continue;
-        npts[used] = np; xs[used] = sc; ys[used] = fr + (size_t)q * np;
+        npts[used] = np;
+        xs[used] = sc;
+        ys[used] = fr + (size_t)q * np;
         snprintf(lab[used], sizeof lab[used], "mode %d", q + 1);
         labels[used] = lab[used];
         used++;
       }
       if (used && dt_plot_lines(path, "natural frequencies against mean load", "mean-load scale [-]",
                                 "frequency [Hz]", used, npts, xs, ys, labels, &err)) {
-        free(sc); free(fr);
+        free(sc);
+        free(fr);
         status = dt_cli_report(&err);
         goto done;
       }
@@ -346,7 +431,11 @@ int dt_cmd_modes(int argc, char **argv) {
   }
   if (json) {
     text = cJSON_Print(root);
-    if (!text || dt_cli_write_text(json, text)) { fprintf(stderr, "dtsim modes: cannot write '%s'\n", json); status = 4; goto done; }
+    if (!text || dt_cli_write_text(json, text)) {
+      fprintf(stderr, "dtsim modes: cannot write '%s'\n", json);
+      status = 4;
+      goto done;
+    }
   }
 done:
   free(text);

@@ -58,10 +58,18 @@ int dt_cmd_run(int argc, char **argv) {
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-      if (i + 1 >= argc) { fprintf(stderr, "dtsim run: %s needs a file name\n", a); status = 2; goto done; }
+      if (i + 1 >= argc) {
+        fprintf(stderr, "dtsim run: %s needs a file name\n", a);
+        status = 2;
+        goto done;
+      }
       out = argv[++i];
     } else if (strcmp(a, "--set") == 0) {
-      if (i + 1 >= argc) { fprintf(stderr, "dtsim run: --set needs PATH=VALUE\n"); status = 2; goto done; }
+      if (i + 1 >= argc) {
+        fprintf(stderr, "dtsim run: --set needs PATH=VALUE\n");
+        status = 2;
+        goto done;
+      }
       sets[nsets++] = argv[++i];
     } else if (strncmp(a, "--set=", 6) == 0) {
       sets[nsets++] = a + 6;
@@ -73,8 +81,17 @@ int dt_cmd_run(int argc, char **argv) {
       double v;
       if ((status = dt_cli_double("run", a, i + 1 < argc ? argv[i + 1] : NULL, &v))) goto done;
       i++;
-      if (!(v > 0)) { fprintf(stderr, "dtsim run: %s must be > 0\n", a); status = 2; goto done; }
-      if (a[2] == 'r') opt.rtol = v; else if (a[2] == 'a') opt.atol = v; else opt.t_end = v;
+      if (!(v > 0)) {
+        fprintf(stderr, "dtsim run: %s must be > 0\n", a);
+        status = 2;
+        goto done;
+      }
+      if (a[2] == 'r')
+        opt.rtol = v;
+      else if (a[2] == 'a')
+        opt.atol = v;
+      else
+        opt.t_end = v;
     } else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "dtsim run: unknown option '%s'\n", a);
       status = 2;
@@ -88,20 +105,28 @@ int dt_cmd_run(int argc, char **argv) {
     }
   }
   if (!model) {
-    fprintf(stderr, "dtsim run: missing MODEL.yaml\nusage: dtsim run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats]\n");
+    fprintf(
+        stderr,
+        "dtsim run: missing MODEL.yaml\nusage: dtsim run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats]\n");
     status = 2;
     goto done;
   }
   dtError err;
   dt_error_clear(&err);
   dtModel *m = dt_model_load(model, sets, nsets, &err);
-  if (!m) { status = dt_cli_report(&err); goto done; }
+  if (!m) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   dtData *d = dt_data_new(m, &err);
   dtResult res = {0};
   int rc = d ? dt_simulate(m, d, &opt, &res, &err) : err.code;
   if (rc == 0) {
     int wrc = out ? write_file(out, m, &res, NULL) : write_csv(stdout, m, &res, NULL);
-    if (wrc) { fprintf(stderr, "dtsim run: cannot write '%s'\n", out ? out : "stdout"); status = 4; }
+    if (wrc) {
+      fprintf(stderr, "dtsim run: cannot write '%s'\n", out ? out : "stdout");
+      status = 4;
+    }
   } else {
     status = dt_cli_report(&err);
     if (rc == DT_ERR_SOLVER && res.nrow > 0) {
@@ -120,10 +145,11 @@ int dt_cmd_run(int argc, char **argv) {
   }
   if (stats && d) {
     const dtStats *st = dt_data_stats(d);
-    fprintf(stderr, "steps: %ld\nrhs_evals: %ld\njac_evals: %ld\nevents: %ld\nreinits: %ld\n"
+    fprintf(stderr,
+            "steps: %ld\nrhs_evals: %ld\njac_evals: %ld\nevents: %ld\nreinits: %ld\n"
             "err_test_fails: %ld\nconv_fails: %ld\nwall_time_s: %.6f\n",
-            st->steps, st->rhs_evals, st->jac_evals, st->events, st->reinits, st->err_fails,
-            st->conv_fails, st->wall_s);
+            st->steps, st->rhs_evals, st->jac_evals, st->events, st->reinits, st->err_fails, st->conv_fails,
+            st->wall_s);
   }
   dt_result_free(&res);
   dt_data_free(d);

@@ -45,7 +45,10 @@ static void unknown_inertia(const dtModel *m, const char *name) {
   int best = -1, bd = 99;
   for (int i = 0; i < m->ninertia; i++) {
     int dd = edit_distance(name, m->inertia[i].name);
-    if (dd < bd) { bd = dd; best = i; }
+    if (dd < bd) {
+      bd = dd;
+      best = i;
+    }
   }
   fprintf(stderr, "dtsim sweep: --excite: no inertia '%s'", name);
   if (best >= 0 && bd <= 1 + (int)strlen(name) / 3)
@@ -86,7 +89,10 @@ static char *tmp_name(const char *path) {
 static int writable(const char *path) {
   char *t = tmp_name(path);
   FILE *f = t ? fopen(t, "w") : NULL;
-  if (f) { fclose(f); remove(t); }
+  if (f) {
+    fclose(f);
+    remove(t);
+  }
   free(t);
   return f != NULL;
 }
@@ -121,9 +127,10 @@ static char *json_text(const dtModel *m, const dtSweepResult *r, const char *mod
   cJSON_AddStringToObject(j, "excite", m->inertia[excite].name);
   cJSON_AddNumberToObject(j, "amp", r->amp_used);
   cJSON_AddStringToObject(j, "amp_note", r->amp_note);
-  cJSON_AddStringToObject(j, "start", r->start_used == DT_SWEEP_START_OP ? "operating point"
-                                      : r->start_used < 0               ? "given state"
-                                                                        : "initial state");
+  cJSON_AddStringToObject(j, "start",
+                          r->start_used == DT_SWEEP_START_OP ? "operating point"
+                          : r->start_used < 0                ? "given state"
+                                                             : "initial state");
   cJSON_AddBoolToObject(j, "linear_start", r->guess_used);
   cJSON *notes = cJSON_AddArrayToObject(j, "notes");
   if (r->start_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->start_note));
@@ -189,7 +196,10 @@ static int save(const char *path, const char *text, const dtModel *m, const dtSw
   FILE *f = t ? fopen(t, "w") : NULL;
   int rc = f ? 0 : -1;
   if (f) {
-    if (text) fputs(text, f); else write_csv(f, m, r);
+    if (text)
+      fputs(text, f);
+    else
+      write_csv(f, m, r);
     if (ferror(f)) rc = -1;
     if (fclose(f)) rc = -1;
     if (rc == 0 && rename(t, path)) rc = -1;
@@ -204,19 +214,20 @@ static int save(const char *path, const char *text, const dtModel *m, const dtSw
 
 static void print_table(const dtModel *m, const dtSweepResult *r, const char *model, int excite,
                         const dtSweepOptions *o) {
-  printf("# sweep of %s: %.6g N.m cos(2 pi f t) on '%s' (%s); loads at their means; start: %s\n",
-         model, r->amp_used, m->inertia[excite].name, r->amp_note,
+  printf("# sweep of %s: %.6g N.m cos(2 pi f t) on '%s' (%s); loads at their means; start: %s\n", model,
+         r->amp_used, m->inertia[excite].name, r->amp_note,
          r->start_used == DT_SWEEP_START_OP ? "operating point"
-         : r->start_used < 0               ? "given state"
-                                           : "the model's initial state");
+         : r->start_used < 0                ? "given state"
+                                            : "the model's initial state");
   if (r->start_note[0]) printf("# note: %s\n", r->start_note);
   if (r->time_note[0]) printf("# note: %s\n", r->time_note);
-  printf("# %d points %g..%g Hz%s%s, %d harmonics, periodic within %g of p2p (at most %d "
-         "periods), rtol %g, atol %g; %.3f s wall, %d thread%s, %ld steps\n", r->npts, o->f0, o->f1,
-         o->log_spacing ? " (log)" : "",
-         o->up_down ? ", up then down (continuation)" : ", independent", r->nharm, r->opt.tol,
-         r->opt.max_periods, r->opt.rtol, r->opt.atol, r->wall_s, r->threads_used,
-         r->threads_used == 1 ? "" : "s", r->steps);
+  printf(
+      "# %d points %g..%g Hz%s%s, %d harmonics, periodic within %g of p2p (at most %d "
+      "periods), rtol %g, atol %g; %.3f s wall, %d thread%s, %ld steps\n",
+      r->npts, o->f0, o->f1, o->log_spacing ? " (log)" : "",
+      o->up_down ? ", up then down (continuation)" : ", independent", r->nharm, r->opt.tol,
+      r->opt.max_periods, r->opt.rtol, r->opt.atol, r->wall_s, r->threads_used,
+      r->threads_used == 1 ? "" : "s", r->steps);
   printf("# first-harmonic amplitude per sensor; '*': not periodic within the tolerance\n");
   printf("%10s %6s %4s %7s", "freq_hz", "branch", "conv", "periods");
   for (int s = 0; s < r->nsensor; s++) {
@@ -245,8 +256,10 @@ static void print_table(const dtModel *m, const dtSweepResult *r, const char *mo
            dt_sweep_branch_name(r->branch[best]));
     double lo, hi;
     if (o->up_down && dt_sweep_band(r, s, 0.05, &lo, &hi))
-      printf("; up and down branches differ (> 5 %%) between %.6g and %.6g Hz: jump down near %.6g Hz "
-             "sweeping down, jump up near %.6g Hz sweeping up", lo, hi, lo, hi);
+      printf(
+          "; up and down branches differ (> 5 %%) between %.6g and %.6g Hz: jump down near %.6g Hz "
+          "sweeping down, jump up near %.6g Hz sweeping up",
+          lo, hi, lo, hi);
     putchar('\n');
   }
 }
@@ -258,16 +271,19 @@ static void print_table(const dtModel *m, const dtSweepResult *r, const char *mo
  * per harmonic, up branches solid, down dashed; points that are not
  * periodic within the tolerance marked.  A sensor whose harmonics all
  * vanish (a constant) gets a linear axis. */
-static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, const char *model,
-                    int excite, dtError *err) {
+static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, const char *model, int excite,
+                    dtError *err) {
   int nb = r->branch[0] == DT_SWEEP_UP ? 2 : 1, per = r->npts / nb, H = r->nharm;
   if (H > 8) H = 8;
   int nser = nb * H + 1;
   double *x = malloc((size_t)r->npts * sizeof *x), *y = malloc((size_t)r->npts * (H + 1) * sizeof *y);
   dtPlotSeries *ser = calloc((size_t)nser, sizeof *ser);
-  char (*lab)[48] = calloc((size_t)nser, sizeof *lab);
+  char(*lab)[48] = calloc((size_t)nser, sizeof *lab);
   if (!x || !y || !ser || !lab) {
-    free(x); free(y); free(ser); free(lab);
+    free(x);
+    free(y);
+    free(ser);
+    free(lab);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
   /* both branches in ascending frequency (the down branch is stored descending) */
@@ -288,15 +304,25 @@ static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, c
         }
         const char *hn = h == 0 ? "1st" : h == 1 ? "2nd" : h == 2 ? "3rd" : NULL;
         char hb[16];
-        if (!hn) { snprintf(hb, sizeof hb, "%dth", h + 1); hn = hb; }
+        if (!hn) {
+          snprintf(hb, sizeof hb, "%dth", h + 1);
+          hn = hb;
+        }
         snprintf(lab[k], sizeof lab[k], "%s harmonic%s", hn, nb == 2 ? (b == 0 ? ", up" : ", down") : "");
-        ser[k] = (dtPlotSeries){.n = per, .x = x + b * per, .y = yy, .label = lab[k],
-                                .style = b == 0 ? DT_PLOT_LINE : DT_PLOT_DASHED, .color = h};
+        ser[k] = (dtPlotSeries){.n = per,
+                                .x = x + b * per,
+                                .y = yy,
+                                .label = lab[k],
+                                .style = b == 0 ? DT_PLOT_LINE : DT_PLOT_DASHED,
+                                .color = h};
       }
     /* the first harmonic of the points that did not settle */
     double *yn = y + (long)H * nb * per;
     double *xs = malloc((size_t)r->npts * sizeof *xs);
-    if (!xs) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); break; }
+    if (!xs) {
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      break;
+    }
     for (int i = 0; i < r->npts; i++)
       if (!r->converged[i]) {
         xs[nnc] = r->freq[i];
@@ -304,8 +330,8 @@ static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, c
       }
     if (nnc) {
       snprintf(lab[k], sizeof lab[k], "not periodic within tol");
-      ser[k++] = (dtPlotSeries){.n = nnc, .x = xs, .y = yn, .label = lab[k - 1],
-                                .style = DT_PLOT_MARKS, .color = 6};
+      ser[k++] =
+          (dtPlotSeries){.n = nnc, .x = xs, .y = yn, .label = lab[k - 1], .style = DT_PLOT_MARKS, .color = 6};
     }
     int logy = big > 1e-12 * (1.0 + level);
     char path[4096], title[512], ylab[256];
@@ -313,8 +339,13 @@ static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, c
     snprintf(title, sizeof title, "%s: %s, %.4g N.m cos(2 pi f t) on %s", model, m->sensor[s].name,
              r->amp_used, m->inertia[excite].name);
     snprintf(ylab, sizeof ylab, "%s harmonic amplitude [%s]", m->sensor[s].name, unit_of(m, s));
-    dtPlotFrame fr = {.title = title, .xlabel = "excitation frequency [Hz]", .ylabel = ylab,
-                      .logy = logy, .fixed_y = logy, .ymin = big * 1e-6, .ymax = big * 2.0,
+    dtPlotFrame fr = {.title = title,
+                      .xlabel = "excitation frequency [Hz]",
+                      .ylabel = ylab,
+                      .logy = logy,
+                      .fixed_y = logy,
+                      .ymin = big * 1e-6,
+                      .ymax = big * 2.0,
                       .legend_outside = k > 4};
     rc = dt_plot_xy(path, &fr, k, ser, err);
     free(xs);
@@ -342,7 +373,10 @@ static int parse_int(const char *opt, const char *v, int lo, int hi, int *out) {
 
 static int parse_range(const char *v, double *f0, double *f1) {
   char *end = NULL;
-  if (!v) { fprintf(stderr, "dtsim sweep: --freq needs F0:F1 [Hz]\n"); return 2; }
+  if (!v) {
+    fprintf(stderr, "dtsim sweep: --freq needs F0:F1 [Hz]\n");
+    return 2;
+  }
   *f0 = strtod(v, &end);
   if (end == v || *end != ':') goto bad;
   const char *b = end + 1;
@@ -375,39 +409,74 @@ int dt_cmd_sweep(int argc, char **argv) {
       status = 2;
       goto done;
     }
-    if (strcmp(a, "--up-down") == 0) o.up_down = 1;
-    else if (strcmp(a, "--log") == 0) o.log_spacing = 1;
-    else if (strcmp(a, "--excite") == 0) excite = argv[++i];
-    else if (strcmp(a, "--freq") == 0) { if ((status = parse_range(argv[++i], &o.f0, &o.f1))) goto done; have_freq = 1; }
-    else if (strcmp(a, "--points") == 0) { if ((status = parse_int(a, argv[++i], 2, 1000000, &o.points))) goto done; have_points = 1; }
-    else if (strcmp(a, "--harmonics") == 0) { if ((status = parse_int(a, argv[++i], 1, 1000, &o.harmonics))) goto done; }
-    else if (strcmp(a, "--threads") == 0) { if ((status = parse_int(a, argv[++i], 1, 64, &o.threads))) goto done; }
-    else if (strcmp(a, "--max-periods") == 0) { if ((status = parse_int(a, argv[++i], 2, 100000000, &o.max_periods))) goto done; }
-    else if (strcmp(a, "--chunk") == 0) { if ((status = parse_int(a, argv[++i], 2, 1000000, &o.chunk))) goto done; }
-    else if (strcmp(a, "--samples") == 0) { if ((status = parse_int(a, argv[++i], 8, 100000, &o.samples))) goto done; }
-    else if (strcmp(a, "--amp") == 0 || strcmp(a, "--tol") == 0 || strcmp(a, "--rtol") == 0 ||
-             strcmp(a, "--atol") == 0) {
+    if (strcmp(a, "--up-down") == 0)
+      o.up_down = 1;
+    else if (strcmp(a, "--log") == 0)
+      o.log_spacing = 1;
+    else if (strcmp(a, "--excite") == 0)
+      excite = argv[++i];
+    else if (strcmp(a, "--freq") == 0) {
+      if ((status = parse_range(argv[++i], &o.f0, &o.f1))) goto done;
+      have_freq = 1;
+    } else if (strcmp(a, "--points") == 0) {
+      if ((status = parse_int(a, argv[++i], 2, 1000000, &o.points))) goto done;
+      have_points = 1;
+    } else if (strcmp(a, "--harmonics") == 0) {
+      if ((status = parse_int(a, argv[++i], 1, 1000, &o.harmonics))) goto done;
+    } else if (strcmp(a, "--threads") == 0) {
+      if ((status = parse_int(a, argv[++i], 1, 64, &o.threads))) goto done;
+    } else if (strcmp(a, "--max-periods") == 0) {
+      if ((status = parse_int(a, argv[++i], 2, 100000000, &o.max_periods))) goto done;
+    } else if (strcmp(a, "--chunk") == 0) {
+      if ((status = parse_int(a, argv[++i], 2, 1000000, &o.chunk))) goto done;
+    } else if (strcmp(a, "--samples") == 0) {
+      if ((status = parse_int(a, argv[++i], 8, 100000, &o.samples))) goto done;
+    } else if (strcmp(a, "--amp") == 0 || strcmp(a, "--tol") == 0 || strcmp(a, "--rtol") == 0 ||
+               strcmp(a, "--atol") == 0) {
       double x;
       if ((status = dt_cli_double("sweep", a, argv[++i], &x))) goto done;
-      if (!(x > 0)) { fprintf(stderr, "dtsim sweep: %s must be > 0, got %s\n", a, argv[i]); status = 2; goto done; }
-      if (strcmp(a, "--amp") == 0) o.amp = x; else if (strcmp(a, "--tol") == 0) o.tol = x; else if (strcmp(a, "--rtol") == 0) o.rtol = x; else o.atol = x;
+      if (!(x > 0)) {
+        fprintf(stderr, "dtsim sweep: %s must be > 0, got %s\n", a, argv[i]);
+        status = 2;
+        goto done;
+      }
+      if (strcmp(a, "--amp") == 0)
+        o.amp = x;
+      else if (strcmp(a, "--tol") == 0)
+        o.tol = x;
+      else if (strcmp(a, "--rtol") == 0)
+        o.rtol = x;
+      else
+        o.atol = x;
     } else if (strcmp(a, "--start") == 0) {
       const char *s = argv[++i];
-      if (strcmp(s, "auto") == 0) o.start = DT_SWEEP_START_AUTO;
-      else if (strcmp(s, "op") == 0) o.start = DT_SWEEP_START_OP;
-      else if (strcmp(s, "initial") == 0) o.start = DT_SWEEP_START_INITIAL;
-      else { fprintf(stderr, "dtsim sweep: --start must be auto, op or initial, got '%s'\n", s); status = 2; goto done; }
-    }
-    else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) csv = argv[++i];
-    else if (strcmp(a, "--json") == 0) json = argv[++i];
-    else if (strcmp(a, "--plot") == 0) plot = argv[++i];
-    else if (strcmp(a, "--set") == 0) sets[nsets++] = argv[++i];
-    else if (strncmp(a, "--set=", 6) == 0) sets[nsets++] = a + 6;
+      if (strcmp(s, "auto") == 0)
+        o.start = DT_SWEEP_START_AUTO;
+      else if (strcmp(s, "op") == 0)
+        o.start = DT_SWEEP_START_OP;
+      else if (strcmp(s, "initial") == 0)
+        o.start = DT_SWEEP_START_INITIAL;
+      else {
+        fprintf(stderr, "dtsim sweep: --start must be auto, op or initial, got '%s'\n", s);
+        status = 2;
+        goto done;
+      }
+    } else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0)
+      csv = argv[++i];
+    else if (strcmp(a, "--json") == 0)
+      json = argv[++i];
+    else if (strcmp(a, "--plot") == 0)
+      plot = argv[++i];
+    else if (strcmp(a, "--set") == 0)
+      sets[nsets++] = argv[++i];
+    else if (strncmp(a, "--set=", 6) == 0)
+      sets[nsets++] = a + 6;
     else if (a[0] == '-' && a[1]) {
       fprintf(stderr, "dtsim sweep: unknown option '%s'\n%s", a, sweep_usage);
       status = 2;
       goto done;
-    } else if (!model) model = a;
+    } else if (!model)
+      model = a;
     else {
       fprintf(stderr, "dtsim sweep: unexpected argument '%s' (one model file)\n%s", a, sweep_usage);
       status = 2;
@@ -416,7 +485,10 @@ int dt_cmd_sweep(int argc, char **argv) {
   }
   if (!model || !excite || !have_freq || !have_points) {
     fprintf(stderr, "dtsim sweep: missing %s\n%s",
-            !model ? "MODEL.yaml" : !excite ? "--excite INERTIA" : !have_freq ? "--freq F0:F1" : "--points N",
+            !model       ? "MODEL.yaml"
+            : !excite    ? "--excite INERTIA"
+            : !have_freq ? "--freq F0:F1"
+                         : "--points N",
             sweep_usage);
     status = 2;
     goto done;
@@ -424,12 +496,27 @@ int dt_cmd_sweep(int argc, char **argv) {
   dtError err;
   dt_error_clear(&err);
   m = dt_model_load(model, sets, nsets, &err);
-  if (!m) { status = dt_cli_report(&err); goto done; }
+  if (!m) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   o.excite = dt_model_inertia(m, excite);
-  if (o.excite < 0) { unknown_inertia(m, excite); status = 2; goto done; }
+  if (o.excite < 0) {
+    unknown_inertia(m, excite);
+    status = 2;
+    goto done;
+  }
   /* outputs checked before the (long) sweep */
-  if (csv && !writable(csv)) { fprintf(stderr, "dtsim sweep: cannot write '%s': %s\n", csv, strerror(errno)); status = 4; goto done; }
-  if (json && !writable(json)) { fprintf(stderr, "dtsim sweep: cannot write '%s': %s\n", json, strerror(errno)); status = 4; goto done; }
+  if (csv && !writable(csv)) {
+    fprintf(stderr, "dtsim sweep: cannot write '%s': %s\n", csv, strerror(errno));
+    status = 4;
+    goto done;
+  }
+  if (json && !writable(json)) {
+    fprintf(stderr, "dtsim sweep: cannot write '%s': %s\n", json, strerror(errno));
+    status = 4;
+    goto done;
+  }
   if (plot) {
     struct stat st;
     if (stat(plot, &st) != 0 && mkdir(plot, 0777) != 0) {
@@ -444,15 +531,19 @@ int dt_cmd_sweep(int argc, char **argv) {
     }
   }
   int rc = dt_sweep(m, &o, &r, &err);
-  if (rc) { status = dt_cli_report(&err); goto done; }
+  if (rc) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   print_table(m, &r, model, o.excite, &o);
   fflush(stdout);
   int nc = 0;
   for (int i = 0; i < r.npts; i++) nc += !r.converged[i];
   if (nc)
-    fprintf(stderr, "dtsim sweep: warning: %d of %d points not periodic within the tolerance after "
-            "%d periods (flagged converged=0); try --max-periods or --tol\n", nc, r.npts,
-            r.opt.max_periods);
+    fprintf(stderr,
+            "dtsim sweep: warning: %d of %d points not periodic within the tolerance after "
+            "%d periods (flagged converged=0); try --max-periods or --tol\n",
+            nc, r.npts, r.opt.max_periods);
   if (r.start_note[0]) fprintf(stderr, "dtsim sweep: note: %s\n", r.start_note);
   if (r.time_note[0]) fprintf(stderr, "dtsim sweep: note: %s\n", r.time_note);
   if (csv && save(csv, NULL, m, &r)) status = 4;

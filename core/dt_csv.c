@@ -10,8 +10,8 @@
 static char *trim(char *s) {
   while (*s == ' ' || *s == '\t' || *s == '"') s++;
   size_t n = strlen(s);
-  while (n > 0 && (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\r' || s[n - 1] == '\n' ||
-                   s[n - 1] == '"'))
+  while (n > 0 &&
+         (s[n - 1] == ' ' || s[n - 1] == '\t' || s[n - 1] == '\r' || s[n - 1] == '\n' || s[n - 1] == '"'))
     s[--n] = '\0';
   return s;
 }
@@ -39,13 +39,19 @@ static char *read_line(FILE *f) {
   while ((ch = fgetc(f)) != EOF) {
     if (n + 2 > cap) {
       char *nb = realloc(buf, cap *= 2);
-      if (!nb) { free(buf); return NULL; }
+      if (!nb) {
+        free(buf);
+        return NULL;
+      }
       buf = nb;
     }
     if (ch == '\n') break;
     buf[n++] = (char)ch;
   }
-  if (ch == EOF && n == 0) { free(buf); return NULL; }
+  if (ch == EOF && n == 0) {
+    free(buf);
+    return NULL;
+  }
   buf[n] = '\0';
   return buf;
 }
@@ -89,7 +95,11 @@ dtTable *dt_table_read(const char *path, dtError *err) {
   while ((line = read_line(f)) != NULL) {
     lineno++;
     char *s = trim(line);
-    if (!*s || *s == '#') { free(line); line = NULL; continue; }
+    if (!*s || *s == '#') {
+      free(line);
+      line = NULL;
+      continue;
+    }
     if (t->nrow == rowcap) {
       rowcap = rowcap ? 2 * rowcap : 1024;
       double *nd = realloc(t->data, (size_t)rowcap * (size_t)t->ncol * sizeof *nd);
@@ -121,8 +131,8 @@ dtTable *dt_table_read(const char *path, dtError *err) {
       p = comma + 1;
     }
     if (col != t->ncol) {
-      dt_error_set(err, DT_ERR_INPUT, path, lineno, 1, NULL,
-                   "row has %d values, the header has %d columns", col, t->ncol);
+      dt_error_set(err, DT_ERR_INPUT, path, lineno, 1, NULL, "row has %d values, the header has %d columns",
+                   col, t->ncol);
       goto fail;
     }
     t->nrow++;

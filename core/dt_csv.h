@@ -6,8 +6,8 @@
 
 typedef struct dtTable {
   int ncol, nrow;
-  char **names;     /* ncol column names (owned) */
-  double *data;     /* nrow*ncol, row major (owned) */
+  char **names; /* ncol column names (owned) */
+  double *data; /* nrow*ncol, row major (owned) */
 } dtTable;
 
 /* Read a CSV file with one header row of names and numeric rows. Lines

@@ -18,8 +18,8 @@ void dt_error_clear(dtError *err) {
   err->code = DT_OK;
 }
 
-int dt_error_set(dtError *err, int code, const char *file, int line, int column,
-                 const char *element, const char *fmt, ...) {
+int dt_error_set(dtError *err, int code, const char *file, int line, int column, const char *element,
+                 const char *fmt, ...) {
   if (!err) return code;
   /* Format first: the arguments may point into err itself (e.g. err->msg
    * when a caller adds context to an earlier error). */
@@ -54,8 +54,7 @@ char *dt_error_format(const dtError *err, char *buf, int n) {
   if (err->file[0]) w += (size_t)snprintf(where + w, sizeof where - w, "%s", err->file);
   if (err->line > 0) {
     w += (size_t)snprintf(where + w, sizeof where - w, "%s%d", w ? ":" : "", err->line);
-    if (err->column > 0)
-      w += (size_t)snprintf(where + w, sizeof where - w, ":%d", err->column);
+    if (err->column > 0) w += (size_t)snprintf(where + w, sizeof where - w, ":%d", err->column);
   }
   if (w)
     snprintf(buf, (size_t)n, "%s: %s", where, err->msg);

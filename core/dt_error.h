@@ -16,20 +16,19 @@ enum {
 };
 
 typedef struct dtError {
-  int code;           /* one of DT_ERR_*; DT_OK when no error */
-  char file[512];     /* file the error points at ("" if none) */
-  int line, column;   /* 1-based; 0 when unknown */
-  char element[128];  /* element or inertia name ("" if none) */
-  char msg[1024];     /* what is wrong and what is expected */
+  int code;          /* one of DT_ERR_*; DT_OK when no error */
+  char file[512];    /* file the error points at ("" if none) */
+  int line, column;  /* 1-based; 0 when unknown */
+  char element[128]; /* element or inertia name ("" if none) */
+  char msg[1024];    /* what is wrong and what is expected */
 } dtError;
 
 /* Reset to "no error". */
 void dt_error_clear(dtError *err);
 
 /* Fill err (if not NULL) and return code.  line/column 1-based, 0 = unknown. */
-int dt_error_set(dtError *err, int code, const char *file, int line, int column,
-                 const char *element, const char *fmt, ...)
-    __attribute__((format(printf, 7, 8)));
+int dt_error_set(dtError *err, int code, const char *file, int line, int column, const char *element,
+                 const char *fmt, ...) __attribute__((format(printf, 7, 8)));
 
 /* Format as "file:line:column: msg" (parts that are unknown are left out)
  * into buf of size n.  Returns buf. */

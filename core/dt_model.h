@@ -19,74 +19,80 @@
 
 struct dtElemType;
 
-#define DT_GROUND (-1)
-#define DT_MAXTERM 4  /* body coordinates one inertia's angle may depend on */
+#define DT_GROUND  (-1)
+#define DT_MAXTERM 4 /* body coordinates one inertia's angle may depend on */
 
 typedef struct dtInertia {
   char *name;
-  double J;          /* polar moment of inertia [kg·m²] */
-  int body;          /* body index (first term) */
-  double s;          /* theta_i = s * q_body [-] (first term) */
-  int nt;            /* number of terms: 1, or more when fixed by supported gears */
-  int tb[DT_MAXTERM];    /* theta_i = sum_k ts[k] * q_{tb[k]}; tb[0] = body, ts[0] = s */
+  double J;           /* polar moment of inertia [kg·m²] */
+  int body;           /* body index (first term) */
+  double s;           /* theta_i = s * q_body [-] (first term) */
+  int nt;             /* number of terms: 1, or more when fixed by supported gears */
+  int tb[DT_MAXTERM]; /* theta_i = sum_k ts[k] * q_{tb[k]}; tb[0] = body, ts[0] = s */
   double ts[DT_MAXTERM];
   int has_speed0, has_angle0;
-  double speed0;     /* initial speed override [rad/s] */
-  double angle0;     /* initial angle override [rad] */
+  double speed0; /* initial speed override [rad/s] */
+  double angle0; /* initial angle override [rad] */
   int line, column;
   int jline, jcolumn; /* position of its J value (messages) */
 } dtInertia;
 
 typedef struct dtBody {
-  double J;          /* generalised inertia sum J_i s_i² [kg·m²] (diagonal of M) */
-  int lead;          /* an inertia of the body (one term, s = 1) */
+  double J; /* generalised inertia sum J_i s_i² [kg·m²] (diagonal of M) */
+  int lead; /* an inertia of the body (one term, s = 1) */
 } dtBody;
 
 typedef struct dtElem {
   char *name;
   const struct dtElemType *type;
-  int node[2];       /* from, to: inertia index or DT_GROUND */
-  void *p;           /* type-specific parameters (owned, freed by type->free) */
-  int rigid;         /* 1: a kinematic constraint (joins bodies), not a force */
-  double ratio;      /* rigid: theta_from = ratio * theta_to */
-  int support;       /* rigid with a support inertia (housing): theta_from - theta_s =
+  int node[2];   /* from, to: inertia index or DT_GROUND */
+  void *p;       /* type-specific parameters (owned, freed by type->free) */
+  int rigid;     /* 1: a kinematic constraint (joins bodies), not a force */
+  double ratio;  /* rigid: theta_from = ratio * theta_to */
+  int support;   /* rigid with a support inertia (housing): theta_from - theta_s =
                         ratio (theta_to - theta_s); DT_GROUND: none (on ground) */
-  int stickslip;     /* 1: Coulomb/clutch element handled by the mode machine */
-  int lossy;         /* 1: lossy gear (rigid ratio + loss torque with stuck/rolling modes;
+  int stickslip; /* 1: Coulomb/clutch element handled by the mode machine */
+  int lossy;     /* 1: lossy gear (rigid ratio + loss torque with stuck/rolling modes;
                         also rigid and stickslip) */
-  int multi;         /* 1: a node depends on more than one body coordinate */
-  int nroots;        /* root functions it contributes */
-  int nms;           /* doubles of discrete state it keeps in dtData */
+  int multi;     /* 1: a node depends on more than one body coordinate */
+  int nroots;    /* root functions it contributes */
+  int nms;       /* doubles of discrete state it keeps in dtData */
   int line, column;
 } dtElem;
 
 typedef struct dtLoad {
   int inertia;
-  dtSignal torque;   /* [N·m] */
+  dtSignal torque; /* [N·m] */
 } dtLoad;
 
 typedef enum {
-  DT_Q_SPEED = 1, DT_Q_ANGLE, DT_Q_ACCEL, DT_Q_TORQUE, DT_Q_RELANGLE,
-  DT_Q_CONTACT, DT_Q_RELSPEED, DT_Q_MODE
+  DT_Q_SPEED = 1,
+  DT_Q_ANGLE,
+  DT_Q_ACCEL,
+  DT_Q_TORQUE,
+  DT_Q_RELANGLE,
+  DT_Q_CONTACT,
+  DT_Q_RELSPEED,
+  DT_Q_MODE
 } dtQuantity;
 
 typedef struct dtSensor {
   char *name;
   dtQuantity q;
-  int index;         /* inertia (speed/angle/accel) or element */
+  int index; /* inertia (speed/angle/accel) or element */
 } dtSensor;
 
 typedef struct dtSimSettings {
-  double t_end;      /* [s] */
-  double dt_out;     /* [s] */
+  double t_end;  /* [s] */
+  double dt_out; /* [s] */
   double rtol, atol;
-  double max_step;   /* [s], 0 = no limit */
+  double max_step;      /* [s], 0 = no limit */
   int restart_at_kinks; /* 1: re-initialise CVODE at every contact change too */
 } dtSimSettings;
 
 typedef struct dtModel {
   char *name;
-  char *file;        /* model file (for messages) */
+  char *file; /* model file (for messages) */
   int ninertia, nelem, nbody, nload, nsensor;
   dtInertia *inertia;
   dtElem *elem;
@@ -97,36 +103,36 @@ typedef struct dtModel {
   int init_at;       /* inertia whose speed `initial.speed` sets */
   double init_speed; /* [rad/s] */
   /* sizes */
-  int nstate;        /* 2 * nbody */
-  int nroots;        /* element roots + stick-slip roots */
-  int nms;           /* total discrete doubles */
-  int *ms_off;       /* per element offset into dtData.ms */
-  int *root_off;     /* per element offset into root vector */
-  int nss;           /* number of stick-slip elements */
-  int *ss_elem;      /* their element indices */
+  int nstate;    /* 2 * nbody */
+  int nroots;    /* element roots + stick-slip roots */
+  int nms;       /* total discrete doubles */
+  int *ms_off;   /* per element offset into dtData.ms */
+  int *root_off; /* per element offset into root vector */
+  int nss;       /* number of stick-slip elements */
+  int *ss_elem;  /* their element indices */
   /* Jacobian pattern (CSR over the state), built once */
   int nnz;
-  int *rowptr;       /* nstate+1 */
-  int *colind;       /* nnz */
-  int *eslot;        /* per element: 2 rows x 4 cols = 8 slots (-1 none) */
-  int *diag;         /* per state: slot of the diagonal entry */
-  int *ss_comp;      /* per body: pattern component id if shared with other bodies (-1 none):
+  int *rowptr;  /* nstate+1 */
+  int *colind;  /* nnz */
+  int *eslot;   /* per element: 2 rows x 4 cols = 8 slots (-1 none) */
+  int *diag;    /* per state: slot of the diagonal entry */
+  int *ss_comp; /* per body: pattern component id if shared with other bodies (-1 none):
                         stick-slip elements, mass blocks and supported gears join bodies */
-  int *bcomp;        /* per body: pattern component index 0..ncomp-1 (all bodies) */
+  int *bcomp;   /* per body: pattern component index 0..ncomp-1 (all bodies) */
   int ncomp;
   int *pc_ptr, *pc_in; /* per component: its inertias (CSR) */
   /* generalised mass matrix: blocks of bodies coupled by multi-term inertias */
-  int *mblk;         /* per body: mass block id, -1 if M is diagonal there */
+  int *mblk; /* per body: mass block id, -1 if M is diagonal there */
   int nmblk;
   int *mb_ptr, *mb_mem; /* block members (CSR), in ascending body order */
-  int *mb_off;       /* per block: offset of its dense nb x nb M in mb_M */
+  int *mb_off;          /* per block: offset of its dense nb x nb M in mb_M */
   double *mb_M;
-  int has_multi;     /* some inertia has more than one term */
-  int nlossy;        /* lossy gears */
+  int has_multi; /* some inertia has more than one term */
+  int nlossy;    /* lossy gears */
   /* per inertia: list of element incidences (CSR), for rigid torques */
   int *inc_ptr, *inc_elem;
-  int nrootel;       /* elements with root functions (non-rigid) */
-  int *rootel;       /* their indices */
+  int nrootel; /* elements with root functions (non-rigid) */
+  int *rootel; /* their indices */
 } dtModel;
 
 /* Free a model (NULL ok). */

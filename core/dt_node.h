@@ -11,19 +11,19 @@ typedef enum { DT_NODE_SCALAR = 1, DT_NODE_MAP, DT_NODE_SEQ } dtNodeKind;
 
 typedef struct dtNode {
   dtNodeKind kind;
-  char *str;               /* scalar text (owned); NULL for map/seq */
-  int quoted;              /* scalar was quoted ('..' or "..") in the source */
-  int line, column;        /* 1-based position of the node's start */
-  const char *file;        /* file name (points into the owning dtDoc) */
-  size_t n;                /* number of items (map: pairs) */
+  char *str;        /* scalar text (owned); NULL for map/seq */
+  int quoted;       /* scalar was quoted ('..' or "..") in the source */
+  int line, column; /* 1-based position of the node's start */
+  const char *file; /* file name (points into the owning dtDoc) */
+  size_t n;         /* number of items (map: pairs) */
   size_t cap;
-  struct dtNode **keys;    /* map only: key scalars, n of them */
-  struct dtNode **items;   /* map: values; seq: items */
+  struct dtNode **keys;  /* map only: key scalars, n of them */
+  struct dtNode **items; /* map: values; seq: items */
 } dtNode;
 
 typedef struct dtDoc {
-  char *file;              /* path as given (owned) */
-  char *dir;               /* directory of file, for relative paths (owned) */
+  char *file; /* path as given (owned) */
+  char *dir;  /* directory of file, for relative paths (owned) */
   dtNode *root;
 } dtDoc;
 
@@ -70,8 +70,8 @@ char *dt_doc_write_string(const dtDoc *d);
 /* Check that every key of map is in allowed (NULL-terminated); an unknown key
  * gives "unknown key 'kk' in <what> (did you mean 'k'?); expected one of ...".
  * what is e.g. "element 'sp1' (spline)".  Returns 0 or DT_ERR_INPUT. */
-int dt_node_check_keys(const dtNode *map, const char *const *allowed, const char *what,
-                       const char *elem, dtError *err);
+int dt_node_check_keys(const dtNode *map, const char *const *allowed, const char *what, const char *elem,
+                       dtError *err);
 /* Closest string in list (NULL-terminated) by edit distance, or NULL if none
  * is close (distance > max(2, len/3)). */
 const char *dt_did_you_mean(const char *s, const char *const *list);
@@ -83,13 +83,11 @@ int dt_node_error(const dtNode *n, dtError *err, const char *elem, const char *f
     __attribute__((format(printf, 4, 5)));
 
 /* A scalar as a string (must be a scalar). */
-int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem,
-                   dtError *err);
+int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem, dtError *err);
 /* A scalar as an integer within [lo, hi]. */
-int dt_node_int(const dtNode *n, long *out, long lo, long hi, const char *what,
-                const char *elem, dtError *err);
+int dt_node_int(const dtNode *n, long *out, long lo, long hi, const char *what, const char *elem,
+                dtError *err);
 /* A scalar as a plain number (no unit) */
-int dt_node_number(const dtNode *n, double *out, const char *what, const char *elem,
-                   dtError *err);
+int dt_node_number(const dtNode *n, double *out, const char *what, const char *elem, dtError *err);
 
 #endif

@@ -50,7 +50,10 @@ int dt_signal_copy(dtSignal *dst, const dtSignal *src) {
       size_t nb = (size_t)src->terms[i].nt * sizeof(double);
       dst->terms[i].tt = malloc(nb);
       dst->terms[i].yy = malloc(nb);
-      if (!dst->terms[i].tt || !dst->terms[i].yy) { dt_signal_free(dst); return DT_ERR_MEMORY; }
+      if (!dst->terms[i].tt || !dst->terms[i].yy) {
+        dt_signal_free(dst);
+        return DT_ERR_MEMORY;
+      }
       memcpy(dst->terms[i].tt, src->terms[i].tt, nb);
       memcpy(dst->terms[i].yy, src->terms[i].yy, nb);
     }
@@ -60,9 +63,9 @@ int dt_signal_copy(dtSignal *dst, const dtSignal *src) {
 
 /* Read the fields of a sub-map ({step: {...}} etc.): keys[i] with units[i],
  * defaults dflt[i]; required when req[i]. */
-static int read_fields(const dtNode *n, const char *form, const char *const *keys,
-                       const char *const *units, const double *dflt, const int *req, double *out,
-                       dtUnits *u, const char *elem, dtError *err) {
+static int read_fields(const dtNode *n, const char *form, const char *const *keys, const char *const *units,
+                       const double *dflt, const int *req, double *out, dtUnits *u, const char *elem,
+                       dtError *err) {
   if (n->kind != DT_NODE_MAP)
     return dt_node_error(n, err, elem, "'%s' must be a map of its parameters", form);
   char what[96];
@@ -83,8 +86,7 @@ static int read_fields(const dtNode *n, const char *form, const char *const *key
   return 0;
 }
 
-static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const char *elem,
-                       dtError *err) {
+static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const char *elem, dtError *err) {
   const dtNode *f = dt_node_get(map, "table"), *c = dt_node_get(map, "column");
   const char *fname, *cname;
   int rc;
@@ -92,8 +94,10 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
   if (!c) return dt_node_error(map, err, elem, "a 'table' signal needs 'column: NAME'");
   if ((rc = dt_node_string(c, &cname, "'column'", elem, err))) return rc;
   char path[1024];
-  if (fname[0] == '/' || !dir || !*dir) snprintf(path, sizeof path, "%s", fname);
-  else snprintf(path, sizeof path, "%s/%s", dir, fname);
+  if (fname[0] == '/' || !dir || !*dir)
+    snprintf(path, sizeof path, "%s", fname);
+  else
+    snprintf(path, sizeof path, "%s/%s", dir, fname);
   dtError terr;
   dt_error_clear(&terr);
   dtTable *t = dt_table_read(path, &terr);
@@ -123,21 +127,28 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
   term.tt = malloc((size_t)t->nrow * sizeof(double));
   term.yy = malloc((size_t)t->nrow * sizeof(double));
   if (!term.tt || !term.yy) {
-    free(term.tt); free(term.yy); dt_table_free(t);
+    free(term.tt);
+    free(term.yy);
+    dt_table_free(t);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
   }
   for (int r = 0; r < t->nrow; r++) {
     term.tt[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)it];
     term.yy[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)ic];
     if (r > 0 && term.tt[r] < term.tt[r - 1]) {
-      dt_node_error(f, err, elem, "table '%s': time is not increasing at data row %d (%g after %g)",
-                    path, r + 1, term.tt[r], term.tt[r - 1]);
-      free(term.tt); free(term.yy); dt_table_free(t);
+      dt_node_error(f, err, elem, "table '%s': time is not increasing at data row %d (%g after %g)", path,
+                    r + 1, term.tt[r], term.tt[r - 1]);
+      free(term.tt);
+      free(term.yy);
+      dt_table_free(t);
       return DT_ERR_INPUT;
     }
   }
   dt_table_free(t);
-  if ((rc = add_term(s, term, err))) { free(term.tt); free(term.yy); }
+  if ((rc = add_term(s, term, err))) {
+    free(term.tt);
+    free(term.yy);
+  }
   return rc;
 }
 
@@ -154,8 +165,8 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
       if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, err))) return rc;
     return 0;
   }
-  static const char *const keys[] = {"mean", "harmonics", "step", "sine", "ramp", "pulse",
-                                     "table", "column", NULL};
+  static const char *const keys[] = {"mean",  "harmonics", "step",   "sine", "ramp",
+                                     "pulse", "table",     "column", NULL};
   char w[128];
   snprintf(w, sizeof w, "%s", what);
   if ((rc = dt_node_check_keys(n, keys, w, elem, err))) return rc;
@@ -227,8 +238,8 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
   return 0;
 }
 
-int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit,
-                    const char *dir, const char *what, const char *elem, dtError *err) {
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const char *dir,
+                    const char *what, const char *elem, dtError *err) {
   memset(s, 0, sizeof *s);
   int rc = parse_one(s, n, u, si_unit, dir, what, elem, err);
   if (rc) dt_signal_free(s);
@@ -241,7 +252,10 @@ static double table_eval(const dtSignalTerm *t, double x) {
   int lo = 0, hi = t->nt - 1; /* tt[lo] <= x < tt[hi] */
   while (hi - lo > 1) {
     int mid = (lo + hi) / 2;
-    if (t->tt[mid] <= x) lo = mid; else hi = mid;
+    if (t->tt[mid] <= x)
+      lo = mid;
+    else
+      hi = mid;
   }
   double dt = t->tt[hi] - t->tt[lo];
   if (dt <= 0) return t->yy[hi];

@@ -21,19 +21,19 @@ typedef struct dtSignalTerm {
   dtSignalKind kind;
   double a[6];
   int nt;
-  double *tt, *yy;  /* table samples (owned) */
+  double *tt, *yy; /* table samples (owned) */
 } dtSignalTerm;
 
 typedef struct dtSignal {
   int n;
-  dtSignalTerm *terms;  /* owned */
+  dtSignalTerm *terms; /* owned */
 } dtSignal;
 
 /* Parse node n as a SIGNAL whose values have SI unit si_unit ("N.m", "1").
  * dir: directory for relative table paths. what/elem for messages.
  * Returns 0 or DT_ERR_INPUT (err filled with file:line:column). */
-int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit,
-                    const char *dir, const char *what, const char *elem, dtError *err);
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const char *dir,
+                    const char *what, const char *elem, dtError *err);
 /* A constant signal. */
 int dt_signal_const(dtSignal *s, double v);
 void dt_signal_free(dtSignal *s);

@@ -20,9 +20,7 @@
 
 #include "../elements/dt_element.h"
 
-static int oom(dtError *err) {
-  return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-}
+static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
 
 /* Phase 1: inertias joined by two-node rigid elements (rigid splines, ideal
  * and lossy gears without a support) form primary bodies, theta_i = s_i q_P. */
@@ -30,14 +28,18 @@ static int primary_bodies(dtModel *m, int *nprim, dtError *err) {
   int N = m->ninertia, rc = 0;
   int *adjp = calloc((size_t)N + 1, sizeof *adjp), *adj = NULL, *queue = malloc((size_t)N * sizeof *queue);
   int *seen = calloc((size_t)N, sizeof *seen), *used = NULL;
-  if (!adjp || !queue || !seen) { rc = oom(err); goto done; }
+  if (!adjp || !queue || !seen) {
+    rc = oom(err);
+    goto done;
+  }
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     if (!el->rigid) continue;
     if (el->node[0] < 0 || el->node[1] < 0) {
       rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                         "element '%s': a rigid connection to ground is not supported (it would "
-                        "remove the inertia); use a stiff compliant element", el->name);
+                        "remove the inertia); use a stiff compliant element",
+                        el->name);
       goto done;
     }
     if (el->support >= 0) continue; /* three-node: phase 2 */
@@ -47,7 +49,11 @@ static int primary_bodies(dtModel *m, int *nprim, dtError *err) {
   for (int i = 0; i < N; i++) adjp[i + 1] += adjp[i];
   adj = malloc((size_t)(adjp[N] ? adjp[N] : 1) * sizeof *adj);
   int *fill = calloc((size_t)N, sizeof *fill);
-  if (!adj || !fill) { free(fill); rc = oom(err); goto done; }
+  if (!adj || !fill) {
+    free(fill);
+    rc = oom(err);
+    goto done;
+  }
   for (int e = 0; e < m->nelem; e++) {
     if (!m->elem[e].rigid || m->elem[e].support >= 0) continue;
     for (int k = 0; k < 2; k++) {
@@ -57,7 +63,10 @@ static int primary_bodies(dtModel *m, int *nprim, dtError *err) {
   }
   free(fill);
   used = calloc((size_t)m->nelem + 1, sizeof *used);
-  if (!used) { rc = oom(err); goto done; }
+  if (!used) {
+    rc = oom(err);
+    goto done;
+  }
   int nb = 0;
   for (int i0 = 0; i0 < N; i0++) {
     if (seen[i0]) continue;
@@ -80,7 +89,8 @@ static int primary_bodies(dtModel *m, int *nprim, dtError *err) {
         if (seen[other]) {
           rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                             "element '%s': rigid elements form a closed loop (the torques in it "
-                            "are indeterminate); make one of them compliant", el->name);
+                            "are indeterminate); make one of them compliant",
+                            el->name);
           goto done;
         }
         seen[other] = 1;
@@ -118,7 +128,10 @@ static void comb_add(Comb *q, const Expr *x, double f) {
   for (int k = 0; k < x->n; k++) {
     int j = 0;
     while (j < q->n && q->z[j] != x->z[k]) j++;
-    if (j == q->n) { q->z[q->n] = x->z[k]; q->c[q->n++] = 0.0; }
+    if (j == q->n) {
+      q->z[q->n] = x->z[k];
+      q->c[q->n++] = 0.0;
+    }
     q->c[j] += f * x->c[k];
   }
 }
@@ -134,8 +147,15 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
   int *elim = calloc((size_t)nprim + 1, sizeof *elim), *ssat = calloc((size_t)nprim + 1, sizeof *ssat);
   int *zmap = malloc((size_t)(nprim ? nprim : 1) * sizeof *zmap);
   dtBody *nbody = NULL;
-  if (!ex || !elim || !ssat || !zmap) { rc = oom(err); goto done; }
-  for (int p = 0; p < nprim; p++) { ex[p].n = 1; ex[p].z[0] = p; ex[p].c[0] = 1.0; }
+  if (!ex || !elim || !ssat || !zmap) {
+    rc = oom(err);
+    goto done;
+  }
+  for (int p = 0; p < nprim; p++) {
+    ex[p].n = 1;
+    ex[p].z[0] = p;
+    ex[p].c[0] = 1.0;
+  }
   for (int e = 0; e < m->nelem; e++)
     if (m->elem[e].stickslip)
       for (int k = 0; k < 2; k++)
@@ -145,7 +165,8 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
     const dtElem *el = &m->elem[e];
     if (!el->rigid || el->support < 0) continue;
     any = 1;
-    const dtInertia *f = &m->inertia[el->node[0]], *t = &m->inertia[el->node[1]], *sp = &m->inertia[el->support];
+    const dtInertia *f = &m->inertia[el->node[0]], *t = &m->inertia[el->node[1]],
+                    *sp = &m->inertia[el->support];
     double r = el->ratio;
     Comb q = {0};
     comb_add(&q, &ex[f->body], f->s);
@@ -155,12 +176,16 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
     for (int k = 0; k < q.n; k++) amax = fmax(amax, fabs(q.c[k]));
     int n = 0;
     for (int k = 0; k < q.n; k++)
-      if (fabs(q.c[k]) > 1e-13 * amax) { q.z[n] = q.z[k]; q.c[n++] = q.c[k]; }
+      if (fabs(q.c[k]) > 1e-13 * amax) {
+        q.z[n] = q.z[k];
+        q.c[n++] = q.c[k];
+      }
     q.n = n;
     if (n < 2) {
       rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                         "element '%s': the supported gear closes a loop of rigid elements that "
-                        "leaves no motion (or is redundant); make one element compliant", el->name);
+                        "leaves no motion (or is redundant); make one element compliant",
+                        el->name);
       goto done;
     }
     /* pivot: the coordinate whose own body becomes dependent */
@@ -168,10 +193,16 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
     for (int k = 0; k < n; k++) {
       int z = q.z[k], score = 0;
       if (!ssat[z]) score += 8;
-      if (z == t->body) score += 4;
-      else if (z == f->body) score += 2;
-      else if (z == sp->body) score += 1;
-      if (score > bscore) { bscore = score; best = k; }
+      if (z == t->body)
+        score += 4;
+      else if (z == f->body)
+        score += 2;
+      else if (z == sp->body)
+        score += 1;
+      if (score > bscore) {
+        bscore = score;
+        best = k;
+      }
     }
     int zj = q.z[best];
     double aj = q.c[best];
@@ -183,25 +214,38 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
       double cj = ex[p].c[kj];
       Comb y = {0};
       for (int k = 0; k < ex[p].n; k++)
-        if (k != kj) { y.z[y.n] = ex[p].z[k]; y.c[y.n++] = ex[p].c[k]; }
+        if (k != kj) {
+          y.z[y.n] = ex[p].z[k];
+          y.c[y.n++] = ex[p].c[k];
+        }
       for (int k = 0; k < n; k++) {
         if (k == best) continue;
         int j = 0;
         while (j < y.n && y.z[j] != q.z[k]) j++;
-        if (j == y.n) { y.z[y.n] = q.z[k]; y.c[y.n++] = 0.0; }
+        if (j == y.n) {
+          y.z[y.n] = q.z[k];
+          y.c[y.n++] = 0.0;
+        }
         y.c[j] += -cj * q.c[k] / aj;
       }
       int yn = 0;
       for (int k = 0; k < y.n; k++)
-        if (y.c[k] != 0.0) { y.z[yn] = y.z[k]; y.c[yn++] = y.c[k]; }
+        if (y.c[k] != 0.0) {
+          y.z[yn] = y.z[k];
+          y.c[yn++] = y.c[k];
+        }
       if (yn > DT_MAXTERM) {
         rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                           "element '%s': supported gears chained so that an inertia's angle "
-                          "depends on more than %d coordinates (not supported)", el->name, DT_MAXTERM);
+                          "depends on more than %d coordinates (not supported)",
+                          el->name, DT_MAXTERM);
         goto done;
       }
       ex[p].n = yn;
-      for (int k = 0; k < yn; k++) { ex[p].z[k] = y.z[k]; ex[p].c[k] = y.c[k]; }
+      for (int k = 0; k < yn; k++) {
+        ex[p].z[k] = y.z[k];
+        ex[p].c[k] = y.c[k];
+      }
     }
     elim[zj] = 1;
   }
@@ -210,7 +254,10 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
   for (int p = 0; p < nprim; p++) zmap[p] = elim[p] ? -1 : nb++;
   if (any) {
     nbody = calloc((size_t)(nb ? nb : 1), sizeof *nbody);
-    if (!nbody) { rc = oom(err); goto done; }
+    if (!nbody) {
+      rc = oom(err);
+      goto done;
+    }
     for (int p = 0; p < nprim; p++)
       if (zmap[p] >= 0) nbody[zmap[p]].lead = m->body[p].lead;
     free(m->body);
@@ -223,7 +270,10 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
     const Expr *x = &ex[in->body];
     double s = in->s;
     in->nt = x->n;
-    for (int k = 0; k < x->n; k++) { in->tb[k] = zmap[x->z[k]]; in->ts[k] = s * x->c[k]; }
+    for (int k = 0; k < x->n; k++) {
+      in->tb[k] = zmap[x->z[k]];
+      in->ts[k] = s * x->c[k];
+    }
     in->body = in->tb[0];
     in->s = in->ts[0];
     if (in->nt > 1) m->has_multi = 1;
@@ -250,13 +300,17 @@ static void unite(int *par, int a, int b) {
 static int zero_mass_error(const dtModel *m, int b, dtError *err) {
   int i = m->body[b].lead;
   for (int k = 0; k < m->ninertia; k++)
-    if (m->inertia[k].body == b && m->inertia[k].J == 0.0) { i = k; break; }
+    if (m->inertia[k].body == b && m->inertia[k].J == 0.0) {
+      i = k;
+      break;
+    }
   const dtInertia *in = &m->inertia[i];
   return dt_error_set(err, DT_ERR_INPUT, m->file, in->jline ? in->jline : in->line,
                       in->jline ? in->jcolumn : in->column, in->name,
                       "inertia '%s': 'J' must be > 0 kg.m2, got %g (J = 0 is allowed only for a "
                       "massless node whose motion other inertias fix, e.g. the output of a "
-                      "supported ideal_gear)", in->name, in->J);
+                      "supported ideal_gear)",
+                      in->name, in->J);
 }
 
 /* Generalised mass matrix M = S^T diag(J) S: the diagonal in body[].J, and
@@ -270,7 +324,11 @@ static int mass_matrix(dtModel *m, dtError *err) {
   }
   m->mblk = malloc((size_t)(B ? B : 1) * sizeof *m->mblk);
   int *par = malloc((size_t)(B ? B : 1) * sizeof *par), *cnt = calloc((size_t)B + 1, sizeof *cnt);
-  if (!m->mblk || !par || !cnt) { free(par); free(cnt); return oom(err); }
+  if (!m->mblk || !par || !cnt) {
+    free(par);
+    free(cnt);
+    return oom(err);
+  }
   for (int b = 0; b < B; b++) par[b] = b;
   for (int i = 0; i < N; i++) {
     const dtInertia *in = &m->inertia[i];
@@ -280,11 +338,18 @@ static int mass_matrix(dtModel *m, dtError *err) {
   for (int b = 0; b < B; b++) cnt[find_root(par, b)]++;
   m->nmblk = 0;
   int *id = malloc((size_t)(B ? B : 1) * sizeof *id);
-  if (!id) { free(par); free(cnt); return oom(err); }
+  if (!id) {
+    free(par);
+    free(cnt);
+    return oom(err);
+  }
   for (int b = 0; b < B; b++) id[b] = -1;
   for (int b = 0; b < B; b++) {
     int r = find_root(par, b);
-    if (cnt[r] < 2) { m->mblk[b] = -1; continue; }
+    if (cnt[r] < 2) {
+      m->mblk[b] = -1;
+      continue;
+    }
     if (id[r] < 0) id[r] = m->nmblk++;
     m->mblk[b] = id[r];
   }
@@ -292,13 +357,19 @@ static int mass_matrix(dtModel *m, dtError *err) {
   m->mb_ptr = calloc((size_t)nbk + 1, sizeof *m->mb_ptr);
   m->mb_mem = malloc((size_t)(B ? B : 1) * sizeof *m->mb_mem);
   m->mb_off = calloc((size_t)nbk + 1, sizeof *m->mb_off);
-  if (!m->mb_ptr || !m->mb_mem || !m->mb_off) { rc = oom(err); goto done; }
+  if (!m->mb_ptr || !m->mb_mem || !m->mb_off) {
+    rc = oom(err);
+    goto done;
+  }
   for (int b = 0; b < B; b++)
     if (m->mblk[b] >= 0) m->mb_ptr[m->mblk[b] + 1]++;
   for (int k = 0; k < nbk; k++) m->mb_ptr[k + 1] += m->mb_ptr[k];
   {
     int *f = calloc((size_t)nbk + 1, sizeof *f);
-    if (!f) { rc = oom(err); goto done; }
+    if (!f) {
+      rc = oom(err);
+      goto done;
+    }
     for (int b = 0; b < B; b++)
       if (m->mblk[b] >= 0) m->mb_mem[m->mb_ptr[m->mblk[b]] + f[m->mblk[b]]++] = b;
     free(f);
@@ -311,7 +382,10 @@ static int mass_matrix(dtModel *m, dtError *err) {
   }
   m->mb_off[nbk] = (int)tot;
   m->mb_M = calloc(tot + 1, sizeof *m->mb_M);
-  if (!m->mb_M) { rc = oom(err); goto done; }
+  if (!m->mb_M) {
+    rc = oom(err);
+    goto done;
+  }
   for (int i = 0; i < N; i++) {
     const dtInertia *in = &m->inertia[i];
     if (in->J == 0.0 || m->mblk[in->tb[0]] < 0) continue;
@@ -328,11 +402,17 @@ static int mass_matrix(dtModel *m, dtError *err) {
   /* every body must have inertia; each block must be positive definite
    * (Cholesky on a copy) */
   for (int b = 0; b < B; b++)
-    if (!(m->body[b].J > 0)) { rc = zero_mass_error(m, b, err); goto done; }
+    if (!(m->body[b].J > 0)) {
+      rc = zero_mass_error(m, b, err);
+      goto done;
+    }
   for (int k = 0; k < nbk; k++) {
     int p0 = m->mb_ptr[k], n = m->mb_ptr[k + 1] - p0;
     double *L = malloc((size_t)n * (size_t)n * sizeof *L);
-    if (!L) { rc = oom(err); goto done; }
+    if (!L) {
+      rc = oom(err);
+      goto done;
+    }
     memcpy(L, m->mb_M + m->mb_off[k], (size_t)n * (size_t)n * sizeof *L);
     for (int j = 0; j < n; j++) {
       double dsum = L[j * n + j];
@@ -366,7 +446,8 @@ static int multi_checks(dtModel *m, dtError *err) {
       return dt_error_set(err, DT_ERR_INPUT, m->file, in->line, in->column, in->name,
                           "inertia '%s': its motion is fixed by a supported ideal_gear (it depends "
                           "on %d other coordinates), so it cannot have its own initial 'speed' or "
-                          "'angle'; give them to the gear's other inertias", in->name, in->nt);
+                          "'angle'; give them to the gear's other inertias",
+                          in->name, in->nt);
   }
   for (int e = 0; e < m->nelem; e++) {
     dtElem *el = &m->elem[e];
@@ -378,8 +459,9 @@ static int multi_checks(dtModel *m, dtError *err) {
           return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                               "element '%s' (%s): inertia '%s' moves with %d coordinates (it is fixed "
                               "by supported ideal_gears); friction, clutch and lossy-gear elements "
-                              "on such an inertia are not supported", el->name, el->type->name,
-                              m->inertia[el->node[k]].name, m->inertia[el->node[k]].nt);
+                              "on such an inertia are not supported",
+                              el->name, el->type->name, m->inertia[el->node[k]].name,
+                              m->inertia[el->node[k]].nt);
       }
     if (el->support >= 0 && el->lossy)
       return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
@@ -431,7 +513,10 @@ static int layout(dtModel *m, dtError *err) {
   m->inc_ptr = calloc((size_t)N + 1, sizeof *m->inc_ptr);
   m->inc_elem = malloc((size_t)(3 * m->nelem + 1) * sizeof *m->inc_elem);
   int *fill = calloc((size_t)N, sizeof *fill);
-  if (!m->inc_ptr || !m->inc_elem || !fill) { free(fill); return oom(err); }
+  if (!m->inc_ptr || !m->inc_elem || !fill) {
+    free(fill);
+    return oom(err);
+  }
   for (int e = 0; e < m->nelem; e++)
     for (int k = 0; k < 3; k++) {
       int i = k < 2 ? m->elem[e].node[k] : m->elem[e].support;
@@ -474,8 +559,14 @@ static int pattern(dtModel *m, dtError *err) {
   /* body neighbour lists (including itself; duplicates removed below) */
   int *cnt = calloc((size_t)B + 1, sizeof *cnt), *par = malloc((size_t)(B ? B : 1) * sizeof *par);
   int *nb = NULL, *nbp = NULL, *mark = NULL, *cptr = NULL, *cmem = NULL, *tmp = NULL, *rowcols = NULL;
-  if (!cnt || !par) { rc = oom(err); goto done; }
-  for (int b = 0; b < B; b++) { cnt[b] = 1; par[b] = b; }
+  if (!cnt || !par) {
+    rc = oom(err);
+    goto done;
+  }
+  for (int b = 0; b < B; b++) {
+    cnt[b] = 1;
+    par[b] = b;
+  }
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     if (el->rigid) {
@@ -495,11 +586,20 @@ static int pattern(dtModel *m, dtError *err) {
   for (int b = 0; b < B; b++)
     if (m->mblk[b] >= 0) unite(par, b, m->mb_mem[m->mb_ptr[m->mblk[b]]]);
   nbp = calloc((size_t)B + 1, sizeof *nbp);
-  if (!nbp) { rc = oom(err); goto done; }
+  if (!nbp) {
+    rc = oom(err);
+    goto done;
+  }
   for (int b = 0; b < B; b++) nbp[b + 1] = nbp[b] + cnt[b];
   nb = malloc((size_t)(nbp[B] ? nbp[B] : 1) * sizeof *nb);
-  if (!nb) { rc = oom(err); goto done; }
-  for (int b = 0; b < B; b++) { cnt[b] = 1; nb[nbp[b]] = b; }
+  if (!nb) {
+    rc = oom(err);
+    goto done;
+  }
+  for (int b = 0; b < B; b++) {
+    cnt[b] = 1;
+    nb[nbp[b]] = b;
+  }
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     if (el->rigid) continue;
@@ -512,14 +612,21 @@ static int pattern(dtModel *m, dtError *err) {
   m->ss_comp = malloc((size_t)(B ? B : 1) * sizeof *m->ss_comp);
   m->bcomp = malloc((size_t)(B ? B : 1) * sizeof *m->bcomp);
   int *csize = calloc((size_t)B + 1, sizeof *csize);
-  if (!m->ss_comp || !m->bcomp || !csize) { free(csize); rc = oom(err); goto done; }
+  if (!m->ss_comp || !m->bcomp || !csize) {
+    free(csize);
+    rc = oom(err);
+    goto done;
+  }
   for (int b = 0; b < B; b++) csize[find_root(par, b)]++;
   for (int b = 0; b < B; b++) m->ss_comp[b] = csize[find_root(par, b)] > 1 ? find_root(par, b) : -1;
   free(csize);
   /* component index per body, and the inertias of each component */
   {
     int *cid = malloc((size_t)(B ? B : 1) * sizeof *cid);
-    if (!cid) { rc = oom(err); goto done; }
+    if (!cid) {
+      rc = oom(err);
+      goto done;
+    }
     for (int b = 0; b < B; b++) cid[b] = -1;
     m->ncomp = 0;
     for (int b = 0; b < B; b++) {
@@ -533,7 +640,11 @@ static int pattern(dtModel *m, dtError *err) {
     for (int i = 0; i < N; i++) tot += m->inertia[i].nt;
     m->pc_in = malloc((size_t)(tot ? tot : 1) * sizeof *m->pc_in);
     int *f = calloc((size_t)m->ncomp + 1, sizeof *f);
-    if (!m->pc_ptr || !m->pc_in || !f) { free(f); rc = oom(err); goto done; }
+    if (!m->pc_ptr || !m->pc_in || !f) {
+      free(f);
+      rc = oom(err);
+      goto done;
+    }
     for (int pass = 0; pass < 2; pass++) {
       for (int i = 0; i < N; i++) {
         const dtInertia *in = &m->inertia[i];
@@ -541,8 +652,10 @@ static int pattern(dtModel *m, dtError *err) {
           int c = m->bcomp[in->tb[t]], dup = 0;
           for (int u = 0; u < t; u++) dup |= m->bcomp[in->tb[u]] == c;
           if (dup) continue;
-          if (pass == 0) m->pc_ptr[c + 1]++;
-          else m->pc_in[m->pc_ptr[c] + f[c]++] = i;
+          if (pass == 0)
+            m->pc_ptr[c + 1]++;
+          else
+            m->pc_in[m->pc_ptr[c] + f[c]++] = i;
         }
       }
       if (pass == 0)
@@ -554,18 +667,30 @@ static int pattern(dtModel *m, dtError *err) {
   mark = malloc((size_t)(B ? B : 1) * sizeof *mark);
   size_t rcap = 0;
   m->rowptr = calloc((size_t)m->nstate + 1, sizeof *m->rowptr);
-  if (!mark || !m->rowptr) { rc = oom(err); goto done; }
+  if (!mark || !m->rowptr) {
+    rc = oom(err);
+    goto done;
+  }
   for (int b = 0; b < B; b++) mark[b] = -1;
   cptr = calloc((size_t)B + 1, sizeof *cptr);
   cmem = malloc((size_t)(B ? B : 1) * sizeof *cmem);
   tmp = malloc((size_t)(B ? B : 1) * sizeof *tmp);
-  if (!cptr || !cmem || !tmp) { rc = oom(err); goto done; }
+  if (!cptr || !cmem || !tmp) {
+    rc = oom(err);
+    goto done;
+  }
   for (int b = 0; b < B; b++) cptr[find_root(par, b) + 1]++;
   for (int b = 0; b < B; b++) cptr[b + 1] += cptr[b];
   {
     int *f = calloc((size_t)B + 1, sizeof *f);
-    if (!f) { rc = oom(err); goto done; }
-    for (int b = 0; b < B; b++) { int r = find_root(par, b); cmem[cptr[r] + f[r]++] = b; }
+    if (!f) {
+      rc = oom(err);
+      goto done;
+    }
+    for (int b = 0; b < B; b++) {
+      int r = find_root(par, b);
+      cmem[cptr[r] + f[r]++] = b;
+    }
     free(f);
   }
   size_t nnz = 0;
@@ -573,7 +698,15 @@ static int pattern(dtModel *m, dtError *err) {
     int r = find_root(par, b), nt = 0;
     /* q row */
     size_t need = nnz + 2;
-    if (need > rcap) { rcap = 2 * need + 64; int *nr = realloc(rowcols, rcap * sizeof *nr); if (!nr) { rc = oom(err); goto done; } rowcols = nr; }
+    if (need > rcap) {
+      rcap = 2 * need + 64;
+      int *nr = realloc(rowcols, rcap * sizeof *nr);
+      if (!nr) {
+        rc = oom(err);
+        goto done;
+      }
+      rowcols = nr;
+    }
     rowcols[nnz++] = 2 * b;
     rowcols[nnz++] = 2 * b + 1;
     m->rowptr[2 * b + 1] = (int)nnz;
@@ -582,12 +715,26 @@ static int pattern(dtModel *m, dtError *err) {
     for (int k = lo; k < hi; k++) {
       int bb = m->ss_comp[b] >= 0 ? cmem[k] : b;
       for (int j = nbp[bb]; j < nbp[bb + 1]; j++)
-        if (mark[nb[j]] != b) { mark[nb[j]] = b; tmp[nt++] = nb[j]; }
+        if (mark[nb[j]] != b) {
+          mark[nb[j]] = b;
+          tmp[nt++] = nb[j];
+        }
     }
     qsort(tmp, (size_t)nt, sizeof *tmp, cmp_int);
     need = nnz + 2 * (size_t)nt;
-    if (need > rcap) { rcap = 2 * need + 64; int *nr = realloc(rowcols, rcap * sizeof *nr); if (!nr) { rc = oom(err); goto done; } rowcols = nr; }
-    for (int j = 0; j < nt; j++) { rowcols[nnz++] = 2 * tmp[j]; rowcols[nnz++] = 2 * tmp[j] + 1; }
+    if (need > rcap) {
+      rcap = 2 * need + 64;
+      int *nr = realloc(rowcols, rcap * sizeof *nr);
+      if (!nr) {
+        rc = oom(err);
+        goto done;
+      }
+      rowcols = nr;
+    }
+    for (int j = 0; j < nt; j++) {
+      rowcols[nnz++] = 2 * tmp[j];
+      rowcols[nnz++] = 2 * tmp[j] + 1;
+    }
     m->rowptr[2 * b + 2] = (int)nnz;
   }
   m->nnz = (int)nnz;
@@ -596,7 +743,10 @@ static int pattern(dtModel *m, dtError *err) {
   /* slots */
   m->diag = malloc((size_t)(m->nstate ? m->nstate : 1) * sizeof *m->diag);
   m->eslot = malloc((size_t)(8 * m->nelem + 1) * sizeof *m->eslot);
-  if (!m->diag || !m->eslot) { rc = oom(err); goto done; }
+  if (!m->diag || !m->eslot) {
+    rc = oom(err);
+    goto done;
+  }
   for (int r = 0; r < m->nstate; r++) {
     m->diag[r] = -1;
     for (int k = m->rowptr[r]; k < m->rowptr[r + 1]; k++)
@@ -614,7 +764,10 @@ static int pattern(dtModel *m, dtError *err) {
         if (nd < 0) continue;
         int col = 2 * m->inertia[nd].body + (c >= 2);
         for (int k = m->rowptr[row]; k < m->rowptr[row + 1]; k++)
-          if (m->colind[k] == col) { m->eslot[8 * e + 4 * r + c] = k; break; }
+          if (m->colind[k] == col) {
+            m->eslot[8 * e + 4 * r + c] = k;
+            break;
+          }
       }
     }
   }

@@ -84,8 +84,7 @@ static const char *show_got(const dtNode *n, char *buf, size_t size) {
   return buf;
 }
 
-int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem,
-                   dtError *err) {
+int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem, dtError *err) {
   char wb[300], gb[210];
   const char *w = show_what(what, wb, sizeof wb);
   if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
@@ -128,8 +127,7 @@ static int is_decimal(const char *s) {
   return n > 0 && s[n] == '\0';
 }
 
-int dt_node_number(const dtNode *n, double *out, const char *what, const char *elem,
-                   dtError *err) {
+int dt_node_number(const dtNode *n, double *out, const char *what, const char *elem, dtError *err) {
   char wb[300], gb[210];
   const char *w = show_what(what, wb, sizeof wb);
   if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
@@ -148,9 +146,8 @@ int dt_node_number(const dtNode *n, double *out, const char *what, const char *e
 
 /* Shared by dt_units_value and dt_units_parse.  what is shown as given;
  * file/line/column say where the text came from (0 = unknown). */
-static int convert(dtUnits *u, const char *text, const char *si_unit, double *out,
-                   const char *what, const char *file, int line, int col, const char *elem,
-                   dtError *err) {
+static int convert(dtUnits *u, const char *text, const char *si_unit, double *out, const char *what,
+                   const char *file, int line, int col, const char *elem, dtError *err) {
   const char *s = text;
   while (isspace((unsigned char)*s)) s++;
   size_t nlen = number_prefix(s);
@@ -158,10 +155,9 @@ static int convert(dtUnits *u, const char *text, const char *si_unit, double *ou
   const char *us = s + nlen;
   while (isspace((unsigned char)*us)) us++;
   /* A unit starts like a name ("2.5.3" or "1 2" is not a number with a unit). */
-  if (nlen == 0 || nlen >= sizeof nb || isdigit((unsigned char)*us) ||
-      (*us && strchr(".+-", *us)))
-    return dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s must be a number, got '%s'",
-                        what, text);
+  if (nlen == 0 || nlen >= sizeof nb || isdigit((unsigned char)*us) || (*us && strchr(".+-", *us)))
+    return dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s must be a number, got '%s'", what,
+                        text);
   memcpy(nb, s, nlen); /* strtod on the prefix only: it would also read hex */
   nb[nlen] = '\0';
   double v = strtod(nb, NULL);
@@ -176,8 +172,8 @@ static int convert(dtUnits *u, const char *text, const char *si_unit, double *ou
     return 0;
   }
   if (!u)
-    return dt_error_set(err, DT_ERR_INPUT, file, line, col, elem,
-                        "%s: units are not allowed here, got '%s'", what, text);
+    return dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s: units are not allowed here, got '%s'",
+                        what, text);
   if (!u->sys) {
     u->sys = ut_read_xml(NULL);
     if (!u->sys)
@@ -194,22 +190,21 @@ static int convert(dtUnits *u, const char *text, const char *si_unit, double *ou
   ut_unit *to = from ? parse_unit(u->sys, si_unit ? si_unit : "") : NULL;
   cv_converter *cv = NULL;
   if (!from) {
-    rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s: unknown unit '%s' in '%s'",
-                      what, ustr, text);
+    rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s: unknown unit '%s' in '%s'", what, ustr,
+                      text);
   } else if (!to) { /* a bug in the caller, not in the model */
-    rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem,
-                      "%s: internal error: bad SI unit '%s'", what, si_unit ? si_unit : "");
+    rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s: internal error: bad SI unit '%s'", what,
+                      si_unit ? si_unit : "");
   } else if (!ut_are_convertible(from, to)) {
     rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem,
                       "%s has unit '%s', which is not convertible to '%s'", what, ustr, si_unit);
   } else if (!(cv = ut_get_converter(from, to))) {
-    rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem,
-                      "%s: cannot convert '%s' to '%s'", what, ustr, si_unit);
+    rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s: cannot convert '%s' to '%s'", what, ustr,
+                      si_unit);
   } else {
     double r = cv_convert_double(cv, v);
     if (!isfinite(r))
-      rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem,
-                        "%s: '%s' is out of range", what, text);
+      rc = dt_error_set(err, DT_ERR_INPUT, file, line, col, elem, "%s: '%s' is out of range", what, text);
     else if (out)
       *out = r;
   }
@@ -220,8 +215,8 @@ static int convert(dtUnits *u, const char *text, const char *si_unit, double *ou
   return rc;
 }
 
-int dt_units_value(dtUnits *u, const dtNode *n, const char *si_unit, double *out,
-                   const char *what, const char *elem, dtError *err) {
+int dt_units_value(dtUnits *u, const dtNode *n, const char *si_unit, double *out, const char *what,
+                   const char *elem, dtError *err) {
   char wb[300];
   const char *w = show_what(what, wb, sizeof wb);
   if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
@@ -232,8 +227,7 @@ int dt_units_value(dtUnits *u, const dtNode *n, const char *si_unit, double *out
   return convert(u, n->str, si_unit, out, w, n->file, n->line, n->column, elem, err);
 }
 
-int dt_units_parse(dtUnits *u, const char *text, const char *si_unit, double *out,
-                   dtError *err) {
+int dt_units_parse(dtUnits *u, const char *text, const char *si_unit, double *out, dtError *err) {
   if (!text || !*text)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "value must be a number, got ''");
   return convert(u, text, si_unit, out, "value", NULL, 0, 0, NULL, err);

@@ -5,7 +5,7 @@
 
 #include "dt_node.h"
 
-typedef struct dtUnits dtUnits;   /* opaque; owns a ut_system, loaded lazily */
+typedef struct dtUnits dtUnits; /* opaque; owns a ut_system, loaded lazily */
 
 /* Create a units context (cheap: the UDUNITS-2 database is read on first use
  * of a string with a unit).  Caller frees with dt_units_free. */
@@ -18,11 +18,10 @@ void dt_units_free(dtUnits *u);
  * "Hz"); a unit of the wrong dimension gives "... has unit 'mm', which is not
  * convertible to 'rad/s' (expected <what>)".  u may be NULL only if no unit
  * strings are expected.  Returns 0 or DT_ERR_INPUT with err filled. */
-int dt_units_value(dtUnits *u, const dtNode *n, const char *si_unit, double *out,
-                   const char *what, const char *elem, dtError *err);
+int dt_units_value(dtUnits *u, const dtNode *n, const char *si_unit, double *out, const char *what,
+                   const char *elem, dtError *err);
 
 /* Same on a bare string (for CLI --set values, --bounds): file/line unknown. */
-int dt_units_parse(dtUnits *u, const char *text, const char *si_unit, double *out,
-                   dtError *err);
+int dt_units_parse(dtUnits *u, const char *text, const char *si_unit, double *out, dtError *err);
 
 #endif

@@ -43,9 +43,9 @@
 #include "dt_element.h"
 
 typedef struct {
-  double bh; /* half the total backlash [rad] */
-  double k;  /* stiffness in contact [N.m/rad] */
-  double c;  /* damping in contact [N.m.s/rad] */
+  double bh;   /* half the total backlash [rad] */
+  double k;    /* stiffness in contact [N.m/rad] */
+  double c;    /* damping in contact [N.m.s/rad] */
   double phi0; /* relative angle at the middle of the gap [rad] */
 } Clearance;
 
@@ -76,12 +76,15 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
 static double law(const Clearance *p, double phi, double w, double *dTdphi, double *dTdw) {
   *dTdphi = *dTdw = 0.0;
   double s;
-  if (phi > p->bh) s = 1.0;
-  else if (phi < -p->bh) s = -1.0;
-  else return 0.0;
+  if (phi > p->bh)
+    s = 1.0;
+  else if (phi < -p->bh)
+    s = -1.0;
+  else
+    return 0.0;
   double tc = p->k * (phi - s * p->bh), td = p->c * w;
-  if (s * (tc + td) <= 0) return 0.0;      /* separating: no pull */
-  if (s * tc <= s * td) {                  /* min (s = 1) / max (s = -1) picks tau_c */
+  if (s * (tc + td) <= 0) return 0.0; /* separating: no pull */
+  if (s * tc <= s * td) {             /* min (s = 1) / max (s = -1) picks tau_c */
     *dTdphi = 2.0 * p->k;
     return 2.0 * tc;
   }
@@ -138,17 +141,29 @@ static int update(const dtElem *e, const dtKin *k, double *ms) {
   double phi = k->th[0] - k->th[1] - p->phi0, w = k->w[0] - k->w[1];
   double scale = p->bh + fabs(phi) + 1e-300;
   double s = 0.0;
-  if (side_of(phi - p->bh, w, scale) > 0) s = 1.0;
-  else if (side_of(phi + p->bh, w, scale) < 0) s = -1.0;
+  if (side_of(phi - p->bh, w, scale) > 0)
+    s = 1.0;
+  else if (side_of(phi + p->bh, w, scale) < 0)
+    s = -1.0;
   int changed = s != ms[0];
   ms[0] = s;
   return changed;
 }
 
-static double static_ratio(const dtElem *e) { (void)e; return 1.0; }
+static double static_ratio(const dtElem *e) {
+  (void)e;
+  return 1.0;
+}
 
 const dtElemType dt_clearance_type = {
-    .name = "clearance", .ground_from = 0, .ground_to = 1, .parse = parse, .free = free,
-    .kin_ratio = NULL, .eval = eval, .roots = roots, .update = update,
+    .name = "clearance",
+    .ground_from = 0,
+    .ground_to = 1,
+    .parse = parse,
+    .free = free,
+    .kin_ratio = NULL,
+    .eval = eval,
+    .roots = roots,
+    .update = update,
     .static_ratio = static_ratio,
 };

@@ -33,14 +33,13 @@
 #include "clutch_law.h"
 
 typedef struct dtClutchLaw {
-  double fn_max;  /* largest normal force [N] */
-  double cgeo;    /* geometry constant [m] */
-  double peak;    /* break-away / sliding torque at w = 0 [-], >= 1 */
-  int nmu;        /* rows of the mu table (1: constant mu) */
-  double *w, *mu; /* table: |w_rel| [rad/s] -> mu [-] */
-  dtSignal engage;/* normalised engagement [-] */
+  double fn_max;   /* largest normal force [N] */
+  double cgeo;     /* geometry constant [m] */
+  double peak;     /* break-away / sliding torque at w = 0 [-], >= 1 */
+  int nmu;         /* rows of the mu table (1: constant mu) */
+  double *w, *mu;  /* table: |w_rel| [rad/s] -> mu [-] */
+  dtSignal engage; /* normalised engagement [-] */
 } dtClutchLaw;
-
 
 void dt_clutch_law_free(void *pv) {
   dtClutchLaw *L = pv;
@@ -56,7 +55,8 @@ static int parse_mu_table(dtClutchLaw *L, const dtNode *tn, const dtParseCtx *c,
   if (tn->kind != DT_NODE_SEQ || tn->n == 0)
     return dt_node_error(tn, err, c->name,
                          "%s: 'mu_table' must be a non-empty list of [w, mu] pairs "
-                         "(w in rad/s, increasing)", c->what);
+                         "(w in rad/s, increasing)",
+                         c->what);
   L->nmu = (int)tn->n;
   L->w = malloc(tn->n * sizeof *L->w);
   L->mu = malloc(tn->n * sizeof *L->mu);
@@ -64,8 +64,8 @@ static int parse_mu_table(dtClutchLaw *L, const dtNode *tn, const dtParseCtx *c,
   for (size_t i = 0; i < tn->n; i++) {
     const dtNode *row = tn->items[i];
     if (row->kind != DT_NODE_SEQ || row->n != 2)
-      return dt_node_error(row, err, c->name, "%s: 'mu_table' row %zu must be a pair [w, mu]",
-                           c->what, i + 1);
+      return dt_node_error(row, err, c->name, "%s: 'mu_table' row %zu must be a pair [w, mu]", c->what,
+                           i + 1);
     char w1[320], w2[320];
     snprintf(w1, sizeof w1, "%s: 'mu_table' row %zu speed", c->what, i + 1);
     snprintf(w2, sizeof w2, "%s: 'mu_table' row %zu mu", c->what, i + 1);
@@ -74,23 +74,22 @@ static int parse_mu_table(dtClutchLaw *L, const dtNode *tn, const dtParseCtx *c,
     if (rc) return rc;
     if (L->w[i] < 0)
       return dt_node_error(row->items[0], err, c->name,
-                           "%s: 'mu_table' speeds are |w_rel| and must be >= 0, got %g", c->what,
-                           L->w[i]);
+                           "%s: 'mu_table' speeds are |w_rel| and must be >= 0, got %g", c->what, L->w[i]);
     if (i > 0 && !(L->w[i] > L->w[i - 1]))
       return dt_node_error(row->items[0], err, c->name,
-                           "%s: 'mu_table' speeds must increase strictly (%g after %g)", c->what,
-                           L->w[i], L->w[i - 1]);
+                           "%s: 'mu_table' speeds must increase strictly (%g after %g)", c->what, L->w[i],
+                           L->w[i - 1]);
     if (L->mu[i] < 0)
-      return dt_node_error(row->items[1], err, c->name, "%s: 'mu_table' mu must be >= 0, got %g",
-                           c->what, L->mu[i]);
+      return dt_node_error(row->items[1], err, c->name, "%s: 'mu_table' mu must be >= 0, got %g", c->what,
+                           L->mu[i]);
   }
   return 0;
 }
 
-int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
-                        int fn_required, dtError *err) {
-  static const char *const keys[] = {"type", "from", "to", "fn_max", "mu", "mu_table",
-                                     "peak", "cgeo", "engage", NULL};
+int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c, int fn_required,
+                        dtError *err) {
+  static const char *const keys[] = {"type",     "from", "to",   "fn_max", "mu",
+                                     "mu_table", "peak", "cgeo", "engage", NULL};
   *out = NULL;
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
   if (rc) return rc;
@@ -102,8 +101,8 @@ int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
   if ((rc = dt_elem_param(n, "peak", "1", 0, 1, 1, &L->peak, c, err))) return rc;
   if (L->peak < 1)
     return dt_node_error(dt_node_get(n, "peak"), err, c->name,
-                         "%s: 'peak' (break-away over sliding torque) must be >= 1, got %g",
-                         c->what, L->peak);
+                         "%s: 'peak' (break-away over sliding torque) must be >= 1, got %g", c->what,
+                         L->peak);
   const dtNode *mn = dt_node_get(n, "mu"), *tn = dt_node_get(n, "mu_table");
   if (mn && tn)
     return dt_node_error(tn, err, c->name, "%s: give either 'mu' or 'mu_table', not both", c->what);
@@ -140,7 +139,10 @@ double dt_clutch_law_mu(const dtClutchLaw *L, double w, double *dmu) {
   int i = 0, hi = L->nmu - 1; /* segment i: the last with w[i] <= w (0 below, n-2 above) */
   while (hi - i > 1) {
     int mid = (i + hi) / 2;
-    if (L->w[mid] <= w) i = mid; else hi = mid;
+    if (L->w[mid] <= w)
+      i = mid;
+    else
+      hi = mid;
   }
   double s = (L->mu[i + 1] - L->mu[i]) / (L->w[i + 1] - L->w[i]);
   double mu = L->mu[i] + s * (w - L->w[i]);
@@ -175,7 +177,8 @@ static int parse_brake(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError 
     const dtNode *to = dt_node_get(n, "to");
     return dt_node_error(to ? to : n, err, c->name,
                          "%s: a brake acts from one inertia to ground, so 'to' must be 'ground' "
-                         "(use type clutch between two inertias)", c->what);
+                         "(use type clutch between two inertias)",
+                         c->what);
   }
   return 0;
 }
@@ -205,18 +208,28 @@ static double engagement(const dtElem *e, double t) {
   return g != 0 ? g : -1e-30;
 }
 
-static double next_break(const dtElem *e, double t) {
-  return dt_clutch_law_next_break(e->p, t);
-}
+static double next_break(const dtElem *e, double t) { return dt_clutch_law_next_break(e->p, t); }
 
 const dtElemType dt_clutch_type = {
-    .name = "clutch", .ground_from = 0, .ground_to = 1, .parse = parse_clutch,
-    .free = dt_clutch_law_free, .kin_ratio = NULL, .friction = friction,
-    .engagement = engagement, .next_break = next_break,
+    .name = "clutch",
+    .ground_from = 0,
+    .ground_to = 1,
+    .parse = parse_clutch,
+    .free = dt_clutch_law_free,
+    .kin_ratio = NULL,
+    .friction = friction,
+    .engagement = engagement,
+    .next_break = next_break,
 };
 
 const dtElemType dt_brake_type = {
-    .name = "brake", .ground_from = 0, .ground_to = 1, .parse = parse_brake,
-    .free = dt_clutch_law_free, .kin_ratio = NULL, .friction = friction,
-    .engagement = engagement, .next_break = next_break,
+    .name = "brake",
+    .ground_from = 0,
+    .ground_to = 1,
+    .parse = parse_brake,
+    .free = dt_clutch_law_free,
+    .kin_ratio = NULL,
+    .friction = friction,
+    .engagement = engagement,
+    .next_break = next_break,
 };

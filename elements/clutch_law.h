@@ -9,10 +9,10 @@
 typedef struct dtClutchLaw dtClutchLaw;
 
 /* Parse fn_max, mu | mu_table, peak, cgeo, engage of element map n. */
-int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
-                        int fn_required, dtError *err);
+int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c, int fn_required,
+                        dtError *err);
 void dt_clutch_law_free(void *pv);
-double dt_clutch_law_fn(const dtClutchLaw *L, double t);        /* normal force [N] */
+double dt_clutch_law_fn(const dtClutchLaw *L, double t);              /* normal force [N] */
 double dt_clutch_law_mu(const dtClutchLaw *L, double w, double *dmu); /* mu(|w|), slope */
 double dt_clutch_law_cgeo(const dtClutchLaw *L);
 double dt_clutch_law_peak(const dtClutchLaw *L);

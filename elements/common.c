@@ -4,14 +4,13 @@
 
 #include "dt_element.h"
 
-int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required,
-                  double dflt, int positive, double *out, const dtParseCtx *c, dtError *err) {
+int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required, double dflt, int positive,
+                  double *out, const dtParseCtx *c, dtError *err) {
   const dtNode *v = dt_node_get(n, key);
   *out = dflt;
   if (!v) {
     if (required)
-      return dt_node_error(n, err, c->name, "%s: missing required key '%s' [%s]", c->what, key,
-                           unit);
+      return dt_node_error(n, err, c->name, "%s: missing required key '%s' [%s]", c->what, key, unit);
     return 0;
   }
   char w[320];
@@ -48,11 +47,12 @@ int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtE
   if (!rn && !tn)
     return dt_node_error(n, err, c->name,
                          "%s: missing required key 'ratio' (theta_from = ratio * theta_to) "
-                         "or 'teeth: [z_from, z_to]'", c->what);
+                         "or 'teeth: [z_from, z_to]'",
+                         c->what);
   if (tn) {
     if (tn->kind != DT_NODE_SEQ || tn->n != 2)
-      return dt_node_error(tn, err, c->name,
-                           "%s: 'teeth' must be a pair [z_from, z_to] of tooth counts", c->what);
+      return dt_node_error(tn, err, c->name, "%s: 'teeth' must be a pair [z_from, z_to] of tooth counts",
+                           c->what);
     long z[2];
     for (int i = 0; i < 2; i++) {
       char w[320];
@@ -68,6 +68,7 @@ int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtE
   if (!(*ratio != 0) || !isfinite(*ratio))
     return dt_node_error(rn, err, c->name,
                          "%s: 'ratio' must be a finite non-zero number (theta_from = ratio * "
-                         "theta_to), got %g", c->what, *ratio);
+                         "theta_to), got %g",
+                         c->what, *ratio);
   return 0;
 }

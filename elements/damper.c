@@ -38,6 +38,11 @@ static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o)
 }
 
 const dtElemType dt_damper_type = {
-    .name = "damper", .ground_from = 0, .ground_to = 1, .parse = parse, .free = free,
-    .kin_ratio = NULL, .eval = eval,
+    .name = "damper",
+    .ground_from = 0,
+    .ground_to = 1,
+    .parse = parse,
+    .free = free,
+    .kin_ratio = NULL,
+    .eval = eval,
 };

@@ -9,32 +9,32 @@
 
 /* Kinematics of an element's two nodes (ground: all zero). */
 typedef struct dtKin {
-  double t;        /* time [s] */
-  double th[2];    /* angle of from, to [rad] */
-  double w[2];     /* speed of from, to [rad/s] */
+  double t;     /* time [s] */
+  double th[2]; /* angle of from, to [rad] */
+  double w[2];  /* speed of from, to [rad/s] */
 } dtKin;
 
 /* What an element computes at a state. */
 typedef struct dtElemOut {
-  double Q[2];       /* torque on from, to [N·m] */
-  double dQ[2][4];   /* dQ[i] / d(th_from, th_to, w_from, w_to) */
-  double torque;     /* reported torque [N·m] (T on `to` for 2-node elements) */
-  double rel;        /* relative angle phi [rad] (gear mesh: delta [m]) */
-  double contact;    /* teeth in contact (spline), contact flag (mesh) */
+  double Q[2];     /* torque on from, to [N·m] */
+  double dQ[2][4]; /* dQ[i] / d(th_from, th_to, w_from, w_to) */
+  double torque;   /* reported torque [N·m] (T on `to` for 2-node elements) */
+  double rel;      /* relative angle phi [rad] (gear mesh: delta [m]) */
+  double contact;  /* teeth in contact (spline), contact flag (mesh) */
 } dtElemOut;
 
 /* Context handed to parse: units, directory for files, element name. */
 typedef struct dtParseCtx {
   dtUnits *units;
   const char *dir;
-  const char *name;  /* element name */
-  const char *what;  /* "element 'sp1' (spline)" for messages */
+  const char *name; /* element name */
+  const char *what; /* "element 'sp1' (spline)" for messages */
 } dtParseCtx;
 
 typedef struct dtElemType {
-  const char *name;          /* YAML "type:" value */
-  int ground_from;           /* 1 if `from: ground` is allowed */
-  int ground_to;             /* 1 if `to: ground` is allowed */
+  const char *name; /* YAML "type:" value */
+  int ground_from;  /* 1 if `from: ground` is allowed */
+  int ground_to;    /* 1 if `to: ground` is allowed */
   /* Parse the element's own keys (from/to/type are handled by the loader)
    * into e->p, set e->rigid/ratio/stickslip/nroots/nms.  0 or DT_ERR_INPUT. */
   int (*parse)(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err);
@@ -94,7 +94,7 @@ int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtE
 /* kin_ratio of a rigid ratio constraint: w_to / w_from = 1 / e->ratio. */
 double dt_elem_kin_ratio_rigid(const dtElem *e);
 /* Read a required / optional non-negative (or positive) parameter. */
-int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required,
-                  double dflt, int positive, double *out, const dtParseCtx *c, dtError *err);
+int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required, double dflt, int positive,
+                  double *out, const dtParseCtx *c, dtError *err);
 
 #endif

@@ -35,6 +35,11 @@ static int friction(const dtElem *e, double t, double w_rel, double *t_slip, dou
 }
 
 const dtElemType dt_friction_type = {
-    .name = "friction", .ground_from = 0, .ground_to = 1, .parse = parse, .free = free,
-    .kin_ratio = NULL, .friction = friction,
+    .name = "friction",
+    .ground_from = 0,
+    .ground_to = 1,
+    .parse = parse,
+    .free = free,
+    .kin_ratio = NULL,
+    .friction = friction,
 };

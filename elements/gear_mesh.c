@@ -11,18 +11,19 @@
 #include "dt_element.h"
 
 typedef struct {
-  double r0, r1;   /* base radii of from / to [m] */
-  double k;        /* mean mesh stiffness [N/m] */
-  double c;        /* mesh damping [N·s/m] */
-  double b;        /* backlash half-width along the line of action [m] */
-  double z;        /* teeth on `from` (mesh frequency = z * shaft speed) */
-  double amp;      /* stiffness variation amplitude [-] */
-  double phase;    /* [rad] */
+  double r0, r1; /* base radii of from / to [m] */
+  double k;      /* mean mesh stiffness [N/m] */
+  double c;      /* mesh damping [N·s/m] */
+  double b;      /* backlash half-width along the line of action [m] */
+  double z;      /* teeth on `from` (mesh frequency = z * shaft speed) */
+  double amp;    /* stiffness variation amplitude [-] */
+  double phase;  /* [rad] */
 } Mesh;
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
-  static const char *const keys[] = {"type", "from", "to", "r_from", "r_to", "k", "c",
-                                     "backlash", "teeth_from", "stiffness_variation", NULL};
+  static const char *const keys[] = {"type", "from", "to",       "r_from",     "r_to",
+                                     "k",    "c",    "backlash", "teeth_from", "stiffness_variation",
+                                     NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
   if (rc) return rc;
   Mesh *p = calloc(1, sizeof *p);
@@ -75,8 +76,13 @@ static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o)
   double delta = p->r0 * k->th[0] - p->r1 * k->th[1];
   double dd = p->r0 * k->w[0] - p->r1 * k->w[1];
   double gb = 0.0, dgb = 0.0;
-  if (delta > p->b) { gb = delta - p->b; dgb = 1.0; }
-  else if (delta < -p->b) { gb = delta + p->b; dgb = 1.0; }
+  if (delta > p->b) {
+    gb = delta - p->b;
+    dgb = 1.0;
+  } else if (delta < -p->b) {
+    gb = delta + p->b;
+    dgb = 1.0;
+  }
   double arg = p->z * k->th[0] + p->phase;
   double kk = p->k * (1.0 + p->amp * cos(arg));
   double dkk = -p->k * p->amp * p->z * sin(arg); /* d k / d theta_from */
@@ -118,7 +124,14 @@ static int roots(const dtElem *e, const dtKin *k, const double *ms, double *g) {
 }
 
 const dtElemType dt_gear_mesh_type = {
-    .name = "gear_mesh", .ground_from = 0, .ground_to = 0, .parse = parse, .free = free,
-    .kin_ratio = kin_ratio, .eval = eval, .roots = roots,
-    .eval_mean = eval_mean, .excite_order = excite_order,
+    .name = "gear_mesh",
+    .ground_from = 0,
+    .ground_to = 0,
+    .parse = parse,
+    .free = free,
+    .kin_ratio = kin_ratio,
+    .eval = eval,
+    .roots = roots,
+    .eval_mean = eval_mean,
+    .excite_order = excite_order,
 };

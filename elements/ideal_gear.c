@@ -54,6 +54,11 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
 }
 
 const dtElemType dt_ideal_gear_type = {
-    .name = "ideal_gear", .ground_from = 0, .ground_to = 0, .parse = parse, .free = free,
-    .kin_ratio = dt_elem_kin_ratio_rigid, .eval = dt_elem_eval_constraint,
+    .name = "ideal_gear",
+    .ground_from = 0,
+    .ground_to = 0,
+    .parse = parse,
+    .free = free,
+    .kin_ratio = dt_elem_kin_ratio_rigid,
+    .eval = dt_elem_eval_constraint,
 };

@@ -39,8 +39,8 @@
 typedef struct {
   double ratio;
   int n;
-  double *w;     /* n speeds */
-  double *v;     /* n x 4: eta_mf1, eta_mf2, tau_bf1, tau_bf2 */
+  double *w; /* n speeds */
+  double *v; /* n x 4: eta_mf1, eta_mf2, tau_bf1, tau_bf2 */
 } LossyGear;
 
 static void lg_free(void *pv) {
@@ -55,7 +55,8 @@ static int parse_table(LossyGear *p, const dtNode *tn, const dtParseCtx *c, dtEr
   if (tn->kind != DT_NODE_SEQ || tn->n == 0)
     return dt_node_error(tn, err, c->name,
                          "%s: 'loss_table' must be a non-empty list of rows [w, eta_mf1, eta_mf2, "
-                         "tau_bf1, tau_bf2] (w = |w_from| in rad/s, increasing)", c->what);
+                         "tau_bf1, tau_bf2] (w = |w_from| in rad/s, increasing)",
+                         c->what);
   p->n = (int)tn->n;
   p->w = malloc(tn->n * sizeof *p->w);
   p->v = malloc(4 * tn->n * sizeof *p->v);
@@ -80,18 +81,18 @@ static int parse_table(LossyGear *p, const dtNode *tn, const dtParseCtx *c, dtEr
                            "%s: 'loss_table' speeds are |w_from| and must be >= 0, got %g", c->what, x[0]);
     if (i > 0 && !(x[0] > p->w[i - 1]))
       return dt_node_error(row->items[0], err, c->name,
-                           "%s: 'loss_table' speeds must increase strictly (%g after %g)", c->what,
-                           x[0], p->w[i - 1]);
+                           "%s: 'loss_table' speeds must increase strictly (%g after %g)", c->what, x[0],
+                           p->w[i - 1]);
     for (int j = 1; j <= 2; j++)
       if (!(x[j] > 0 && x[j] <= 1))
         return dt_node_error(row->items[j], err, c->name,
-                             "%s: 'loss_table' row %zu: %s must be in (0, 1], got %g", c->what, i + 1,
-                             col[j], x[j]);
+                             "%s: 'loss_table' row %zu: %s must be in (0, 1], got %g", c->what, i + 1, col[j],
+                             x[j]);
     for (int j = 3; j <= 4; j++)
       if (x[j] < 0)
         return dt_node_error(row->items[j], err, c->name,
-                             "%s: 'loss_table' row %zu: %s must be >= 0 N.m, got %g", c->what, i + 1,
-                             col[j], x[j]);
+                             "%s: 'loss_table' row %zu: %s must be >= 0 N.m, got %g", c->what, i + 1, col[j],
+                             x[j]);
     p->w[i] = x[0];
     for (int j = 0; j < 4; j++) p->v[4 * i + j] = x[j + 1];
   }
@@ -110,7 +111,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   if (!ln)
     return dt_node_error(n, err, c->name,
                          "%s: missing required key 'loss_table' ([[w, eta_mf1, eta_mf2, tau_bf1, "
-                         "tau_bf2], ...]; a gear without losses is an ideal_gear)", c->what);
+                         "tau_bf2], ...]; a gear without losses is an ideal_gear)",
+                         c->what);
   if ((rc = parse_table(p, ln, c, err))) return rc;
   e->rigid = 1;
   e->ratio = p->ratio;
@@ -119,31 +121,50 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return 0;
 }
 
-
-
 static void loss(const dtElem *e, double w, double v[4], double dv[4]) {
   const LossyGear *p = e->p;
   if (p->n == 1) {
-    for (int j = 0; j < 4; j++) { v[j] = p->v[j]; dv[j] = 0.0; }
+    for (int j = 0; j < 4; j++) {
+      v[j] = p->v[j];
+      dv[j] = 0.0;
+    }
     return;
   }
   int i = 0, hi = p->n - 1; /* segment i: the last with w[i] <= w (0 below, n-2 above) */
   while (hi - i > 1) {
     int mid = (i + hi) / 2;
-    if (p->w[mid] <= w) i = mid; else hi = mid;
+    if (p->w[mid] <= w)
+      i = mid;
+    else
+      hi = mid;
   }
   double h = p->w[i + 1] - p->w[i];
   for (int j = 0; j < 4; j++) {
     double sl = (p->v[4 * (i + 1) + j] - p->v[4 * i + j]) / h;
     v[j] = p->v[4 * i + j] + sl * (w - p->w[i]);
     dv[j] = sl;
-    if (j < 2 && v[j] > 1.0) { v[j] = 1.0; dv[j] = 0.0; }
-    if (j < 2 && v[j] < 1e-6) { v[j] = 1e-6; dv[j] = 0.0; }
-    if (j >= 2 && v[j] < 0.0) { v[j] = 0.0; dv[j] = 0.0; }
+    if (j < 2 && v[j] > 1.0) {
+      v[j] = 1.0;
+      dv[j] = 0.0;
+    }
+    if (j < 2 && v[j] < 1e-6) {
+      v[j] = 1e-6;
+      dv[j] = 0.0;
+    }
+    if (j >= 2 && v[j] < 0.0) {
+      v[j] = 0.0;
+      dv[j] = 0.0;
+    }
   }
 }
 
 const dtElemType dt_lossy_gear_type = {
-    .name = "lossy_gear", .ground_from = 0, .ground_to = 0, .parse = parse, .free = lg_free,
-    .kin_ratio = dt_elem_kin_ratio_rigid, .eval = dt_elem_eval_constraint, .loss = loss,
+    .name = "lossy_gear",
+    .ground_from = 0,
+    .ground_to = 0,
+    .parse = parse,
+    .free = lg_free,
+    .kin_ratio = dt_elem_kin_ratio_rigid,
+    .eval = dt_elem_eval_constraint,
+    .loss = loss,
 };

@@ -48,7 +48,6 @@
 
 #include "clutch_law.h"
 
-
 #define OWC_EPS0 1.0e-4 /* MSL's relative hysteresis eps0 */
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
@@ -79,12 +78,16 @@ static int friction(const dtElem *e, double t, double w_rel, double *t_slip, dou
   return 0;
 }
 
-static double next_break(const dtElem *e, double t) {
-  return dt_clutch_law_next_break(e->p, t);
-}
+static double next_break(const dtElem *e, double t) { return dt_clutch_law_next_break(e->p, t); }
 
 const dtElemType dt_one_way_clutch_type = {
-    .name = "one_way_clutch", .ground_from = 1, .ground_to = 1, .parse = parse,
-    .free = dt_clutch_law_free, .kin_ratio = NULL, .friction = friction,
-    .engagement = NULL, .next_break = next_break,
+    .name = "one_way_clutch",
+    .ground_from = 1,
+    .ground_to = 1,
+    .parse = parse,
+    .free = dt_clutch_law_free,
+    .kin_ratio = NULL,
+    .friction = friction,
+    .engagement = NULL,
+    .next_break = next_break,
 };

@@ -21,7 +21,10 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return dt_elem_param(n, "c", "N.m.s/rad", 0, 0, 0, &p->c, c, err);
 }
 
-static double kin_ratio(const dtElem *e) { (void)e; return 1.0; }
+static double kin_ratio(const dtElem *e) {
+  (void)e;
+  return 1.0;
+}
 
 static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
   (void)ms;
@@ -42,6 +45,11 @@ static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o)
 }
 
 const dtElemType dt_shaft_type = {
-    .name = "shaft", .ground_from = 0, .ground_to = 1, .parse = parse, .free = free,
-    .kin_ratio = kin_ratio, .eval = eval,
+    .name = "shaft",
+    .ground_from = 0,
+    .ground_to = 1,
+    .parse = parse,
+    .free = free,
+    .kin_ratio = kin_ratio,
+    .eval = eval,
 };

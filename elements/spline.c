@@ -14,11 +14,11 @@
 #include "spline_g.h"
 
 typedef struct {
-  int n;          /* teeth */
-  double kt;      /* stiffness of one tooth contact [N·m/rad] */
-  double c;       /* damping of the joint [N·m·s/rad] */
-  double a;       /* smallest clearance per flank [rad] */
-  dtSplineG g;    /* displacement function */
+  int n;       /* teeth */
+  double kt;   /* stiffness of one tooth contact [N·m/rad] */
+  double c;    /* damping of the joint [N·m·s/rad] */
+  double a;    /* smallest clearance per flank [rad] */
+  dtSplineG g; /* displacement function */
 } Spline;
 
 static void spline_free(void *pv) {
@@ -47,14 +47,12 @@ static int parse_errors(const dtNode *en, const dtNode *se, Spline *p, dtGKind k
     int nforms = (pat || al) + (va != NULL) + (sa != NULL);
     if (nforms != 1)
       return dt_node_error(se, err, c->name,
-                           "%s: give exactly one of 'pattern: linear' + 'alpha', 'values' or 'sample'",
-                           what);
+                           "%s: give exactly one of 'pattern: linear' + 'alpha', 'values' or 'sample'", what);
     if (pat || al) {
       const char *ps = "linear";
       if (pat && (rc = dt_node_string(pat, &ps, "'pattern'", c->name, err))) return rc;
       if (strcmp(ps, "linear") != 0)
-        return dt_node_error(pat, err, c->name, "%s: unknown pattern '%s' (expected 'linear')",
-                             what, ps);
+        return dt_node_error(pat, err, c->name, "%s: unknown pattern '%s' (expected 'linear')", what, ps);
       if (!al) return dt_node_error(se, err, c->name, "%s: pattern linear needs 'alpha'", what);
       char aw[300];
       snprintf(aw, sizeof aw, "%s: 'alpha'", what);
@@ -72,16 +70,22 @@ static int parse_errors(const dtNode *en, const dtNode *se, Spline *p, dtGKind k
       if (!vals) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
       for (int i = 0; i < m; i++) {
         double b;
-        if ((rc = dt_units_value(c->units, vn->items[i], "rad", &b, va ? "values" : "sample",
-                                 c->name, err))) { free(vals); return rc; }
-        if (b < 0) { free(vals);
-          return dt_node_error(vn->items[i], err, c->name, "%s: spacing errors beta must be >= 0 rad, got %g", what, b); }
+        if ((rc =
+                 dt_units_value(c->units, vn->items[i], "rad", &b, va ? "values" : "sample", c->name, err))) {
+          free(vals);
+          return rc;
+        }
+        if (b < 0) {
+          free(vals);
+          return dt_node_error(vn->items[i], err, c->name, "%s: spacing errors beta must be >= 0 rad, got %g",
+                               what, b);
+        }
         vals[i] = b / p->a; /* alpha = beta / a */
       }
       if (sk == DT_SE_VALUES && m != p->n) {
         free(vals);
-        return dt_node_error(vn, err, c->name, "%s: 'values' needs one beta per tooth (%d), got %d",
-                             what, p->n, m);
+        return dt_node_error(vn, err, c->name, "%s: 'values' needs one beta per tooth (%d), got %d", what,
+                             p->n, m);
       }
     }
   }
@@ -94,8 +98,8 @@ static int parse_errors(const dtNode *en, const dtNode *se, Spline *p, dtGKind k
 }
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
-  static const char *const keys[] = {"type", "from", "to", "teeth", "k_tooth", "c", "backlash",
-                                     "spacing_errors", "G", NULL};
+  static const char *const keys[] = {"type",     "from",           "to", "teeth", "k_tooth", "c",
+                                     "backlash", "spacing_errors", "G",  NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
   if (rc) return rc;
   Spline *p = calloc(1, sizeof *p);
@@ -119,14 +123,17 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
     static const char *const kinds[] = {"exact", "approximate", "linear", "rigid", NULL};
     int found = 0;
     for (int i = 0; kinds[i]; i++)
-      if (strcmp(gs, kinds[i]) == 0) { kind = (dtGKind)i; found = 1; }
+      if (strcmp(gs, kinds[i]) == 0) {
+        kind = (dtGKind)i;
+        found = 1;
+      }
     if (!found) {
       const char *dym = dt_did_you_mean(gs, kinds);
       char hint[64] = "";
       if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
       return dt_node_error(gn, err, c->name,
-                           "%s: 'G' must be exact, approximate, linear or rigid, got '%s'%s",
-                           c->what, gs, hint);
+                           "%s: 'G' must be exact, approximate, linear or rigid, got '%s'%s", c->what, gs,
+                           hint);
     }
   }
   const dtNode *se = dt_node_get(n, "spacing_errors");
@@ -153,7 +160,10 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return 0;
 }
 
-static double kin_ratio(const dtElem *e) { (void)e; return 1.0; }
+static double kin_ratio(const dtElem *e) {
+  (void)e;
+  return 1.0;
+}
 
 static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
   (void)ms;
@@ -203,6 +213,13 @@ static int update(const dtElem *e, const dtKin *k, double *ms) {
 }
 
 const dtElemType dt_spline_type = {
-    .name = "spline", .ground_from = 0, .ground_to = 1, .parse = parse, .free = spline_free,
-    .kin_ratio = kin_ratio, .eval = eval, .roots = roots, .update = update,
+    .name = "spline",
+    .ground_from = 0,
+    .ground_to = 1,
+    .parse = parse,
+    .free = spline_free,
+    .kin_ratio = kin_ratio,
+    .eval = eval,
+    .roots = roots,
+    .update = update,
 };

@@ -28,15 +28,17 @@
 typedef enum { DT_G_EXACT = 0, DT_G_APPROX = 1, DT_G_LINEAR = 2, DT_G_RIGID = 3 } dtGKind;
 
 typedef struct dtSplineG {
-  int n;             /* number of teeth */
-  dtGKind kind;      /* exact | approximate | linear | rigid */
+  int n;        /* number of teeth */
+  dtGKind kind; /* exact | approximate | linear | rigid */
   /* exact: nk distinct kinks on each side, sorted ascending in distance from
    * the backlash edge: positive side x = 1 + ap[j]; negative x = -(1 + an[j]);
    * cp[j] = number of teeth engaged once past kink j (cumulative count), sp[j]
    * = sum of alpha of those teeth (prefix sums) */
   int nkp, nkn;
-  double *ap, *sp; int *cp;
-  double *an, *sn; int *cn;
+  double *ap, *sp;
+  int *cp;
+  double *an, *sn;
+  int *cn;
   /* approximate: piecewise-linear H on each side (nh points s_j, h_j);
    * ip[j] = n*int_0^{s_j} H (prefix integrals) */
   int nhp, nhn;
@@ -55,8 +57,8 @@ typedef enum { DT_SE_NONE = 0, DT_SE_LINEAR, DT_SE_VALUES, DT_SE_SAMPLE } dtSpac
  * kind APPROX, else an error that says exact needs all n teeth).
  * Values are dimensionless (units of a).  Returns 0, or DT_ERR_INPUT with a
  * message in err (no file position).  Free with dt_spline_g_free. */
-int dt_spline_g_init(dtSplineG *g, int n, dtGKind kind, dtSpacingKind se, double step,
-                     const double *vals, int m, dtError *err);
+int dt_spline_g_init(dtSplineG *g, int n, dtGKind kind, dtSpacingKind se, double step, const double *vals,
+                     int m, dtError *err);
 void dt_spline_g_free(dtSplineG *g);
 
 /* G(x) and dG/dx (if dgdx not NULL).  linear: n*x; rigid: n*x too (the

@@ -18,9 +18,7 @@ static char *xstrdup(const char *s) {
   return r;
 }
 
-static int oom(dtError *err) {
-  return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-}
+static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
 
 /* "unknown inertia 'x' (did you mean 'y'?)" against the inertia names. */
 static int unknown_name(const dtModel *m, const dtNode *n, const char *what, const char *elem,
@@ -38,8 +36,9 @@ static int unknown_name(const dtModel *m, const dtNode *n, const char *what, con
 }
 
 static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
-  if (!sec) return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
-                                "missing required section 'inertias' (name -> {J: ...})");
+  if (!sec)
+    return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
+                        "missing required section 'inertias' (name -> {J: ...})");
   if (sec->kind != DT_NODE_MAP || sec->n == 0)
     return dt_node_error(sec, err, NULL, "'inertias' must be a non-empty map of name -> {J: ...}");
   m->inertia = calloc(sec->n, sizeof *m->inertia);
@@ -90,14 +89,14 @@ static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *er
 static int parse_node_ref(const dtModel *m, const dtNode *el, const char *key, int allow_ground,
                           const char *what, const char *elem, int *out, dtError *err) {
   const dtNode *n = dt_node_get(el, key);
-  if (!n) return dt_node_error(el, err, elem, "%s: missing required key '%s' (an inertia name%s)",
-                               what, key, allow_ground ? " or 'ground'" : "");
+  if (!n)
+    return dt_node_error(el, err, elem, "%s: missing required key '%s' (an inertia name%s)", what, key,
+                         allow_ground ? " or 'ground'" : "");
   if (n->kind != DT_NODE_SCALAR)
     return dt_node_error(n, err, elem, "%s: '%s' must be an inertia name", what, key);
   if (strcmp(n->str, "ground") == 0) {
     if (!allow_ground)
-      return dt_node_error(n, err, elem, "%s: '%s: ground' is not allowed for this element type",
-                           what, key);
+      return dt_node_error(n, err, elem, "%s: '%s: ground' is not allowed for this element type", what, key);
     *out = DT_GROUND;
     return 0;
   }
@@ -106,8 +105,7 @@ static int parse_node_ref(const dtModel *m, const dtNode *el, const char *key, i
   return 0;
 }
 
-static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir,
-                          dtError *err) {
+static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_MAP)
     return dt_node_error(sec, err, NULL, "'elements' must be a map of name -> element");
@@ -127,7 +125,11 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
     if (v->kind != DT_NODE_MAP)
       return dt_node_error(v, err, name, "element '%s' must be a map {type: ..., from: ..., to: ...}", name);
     const dtNode *tn = dt_node_get(v, "type");
-    if (!tn) return dt_node_error(v, err, name, "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction, clutch, brake, one_way_clutch, ideal_gear, clearance, lossy_gear)", name);
+    if (!tn)
+      return dt_node_error(
+          v, err, name,
+          "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction, clutch, brake, one_way_clutch, ideal_gear, clearance, lossy_gear)",
+          name);
     if (tn->kind != DT_NODE_SCALAR)
       return dt_node_error(tn, err, name, "element '%s': 'type' must be a name", name);
     e->type = dt_elem_type(tn->str);
@@ -140,8 +142,8 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
         strncat(list, names[k], sizeof list - strlen(list) - 1);
       }
       if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
-      return dt_node_error(tn, err, name, "element '%s': unknown type '%s'%s; expected one of: %s",
-                           name, tn->str, hint, list);
+      return dt_node_error(tn, err, name, "element '%s': unknown type '%s'%s; expected one of: %s", name,
+                           tn->str, hint, list);
     }
     char what[200];
     snprintf(what, sizeof what, "element '%s' (%s)", name, e->type->name);
@@ -183,7 +185,8 @@ static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *di
     const dtNode *on = dt_node_get(v, "on"), *tq = dt_node_get(v, "torque");
     if (!on) return dt_node_error(v, err, NULL, "%s: missing required key 'on' (an inertia name)", what);
     if (!tq) return dt_node_error(v, err, NULL, "%s: missing required key 'torque' (a signal)", what);
-    if (on->kind != DT_NODE_SCALAR) return dt_node_error(on, err, NULL, "%s: 'on' must be an inertia name", what);
+    if (on->kind != DT_NODE_SCALAR)
+      return dt_node_error(on, err, NULL, "%s: 'on' must be an inertia name", what);
     dtLoad *l = &m->load[m->nload];
     l->inertia = dt_model_inertia(m, on->str);
     if (l->inertia < 0) return unknown_name(m, on, what, NULL, 0, err);
@@ -200,9 +203,10 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
   m->sensor = calloc(sec->n ? sec->n : 1, sizeof *m->sensor);
   if (!m->sensor) return oom(err);
   static const char *const keys[] = {"quantity", "of", NULL};
-  static const char *const qn[] = {"speed", "angle", "acceleration", "torque", "relative_angle",
-                                   "teeth_in_contact", "relative_speed", "mode", NULL};
-  static const dtQuantity qv[] = {DT_Q_SPEED, DT_Q_ANGLE, DT_Q_ACCEL, DT_Q_TORQUE,
+  static const char *const qn[] = {"speed",          "angle",          "acceleration",
+                                   "torque",         "relative_angle", "teeth_in_contact",
+                                   "relative_speed", "mode",           NULL};
+  static const dtQuantity qv[] = {DT_Q_SPEED,    DT_Q_ANGLE,   DT_Q_ACCEL,    DT_Q_TORQUE,
                                   DT_Q_RELANGLE, DT_Q_CONTACT, DT_Q_RELSPEED, DT_Q_MODE};
   for (size_t i = 0; i < sec->n; i++) {
     const dtNode *kn = sec->keys[i], *v = sec->items[i];
@@ -210,7 +214,8 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
     snprintf(what, sizeof what, "sensor '%s'", kn->str);
     if (strcmp(kn->str, "time") == 0)
       return dt_node_error(kn, err, kn->str, "sensor name 'time' is reserved for the time column");
-    if (v->kind != DT_NODE_MAP) return dt_node_error(v, err, kn->str, "%s must be a map {quantity, of}", what);
+    if (v->kind != DT_NODE_MAP)
+      return dt_node_error(v, err, kn->str, "%s must be a map {quantity, of}", what);
     int rc = dt_node_check_keys(v, keys, what, kn->str, err);
     if (rc) return rc;
     const dtNode *q = dt_node_get(v, "quantity"), *of = dt_node_get(v, "of");
@@ -228,7 +233,8 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
       return dt_node_error(q, err, kn->str,
                            "%s: unknown quantity '%s'%s; expected one of: speed, angle, "
                            "acceleration, torque, relative_angle, relative_speed, "
-                           "teeth_in_contact, mode", what, q->str, hint);
+                           "teeth_in_contact, mode",
+                           what, q->str, hint);
     }
     dtSensor *s = &m->sensor[m->nsensor];
     s->q = qv[k];
@@ -262,11 +268,11 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
 
 static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
   m->sim = (dtSimSettings){.t_end = 1.0, .dt_out = 1e-3, .rtol = 1e-6, .atol = 1e-9, .max_step = 0};
-  if (!sec) return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
-                                "missing required section 'simulation' ({t_end, dt_out, rtol, atol})");
+  if (!sec)
+    return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
+                        "missing required section 'simulation' ({t_end, dt_out, rtol, atol})");
   if (sec->kind != DT_NODE_MAP) return dt_node_error(sec, err, NULL, "'simulation' must be a map");
-  static const char *const keys[] = {"t_end", "dt_out", "rtol", "atol", "max_step",
-                                     "restart_at_kinks", NULL};
+  static const char *const keys[] = {"t_end", "dt_out", "rtol", "atol", "max_step", "restart_at_kinks", NULL};
   int rc = dt_node_check_keys(sec, keys, "'simulation'", NULL, err);
   if (rc) return rc;
   const dtNode *rk = dt_node_get(sec, "restart_at_kinks");
@@ -292,7 +298,8 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
   }
   if (m->sim.dt_out > m->sim.t_end)
     return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
-                         "'simulation': 'dt_out' (%g s) is longer than 't_end' (%g s)", m->sim.dt_out, m->sim.t_end);
+                         "'simulation': 'dt_out' (%g s) is longer than 't_end' (%g s)", m->sim.dt_out,
+                         m->sim.t_end);
   if (m->sim.t_end / m->sim.dt_out > 5e7)
     return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
                          "'simulation': t_end/dt_out gives more than 5e7 output rows");
@@ -310,7 +317,8 @@ static int parse_initial(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err
   const dtNode *s = dt_node_get(sec, "speed"), *at = dt_node_get(sec, "at");
   if (s && (rc = dt_units_value(u, s, "rad/s", &m->init_speed, "'speed'", NULL, err))) return rc;
   if (at) {
-    if (at->kind != DT_NODE_SCALAR) return dt_node_error(at, err, NULL, "'initial': 'at' must be an inertia name");
+    if (at->kind != DT_NODE_SCALAR)
+      return dt_node_error(at, err, NULL, "'initial': 'at' must be an inertia name");
     m->init_at = dt_model_inertia(m, at->str);
     if (m->init_at < 0) return unknown_name(m, at, "'initial'", NULL, 0, err);
   }
@@ -320,7 +328,10 @@ static int parse_initial(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err
 dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   dtModel *m = calloc(1, sizeof *m);
   dtUnits *u = dt_units_new();
-  if (!m || !u) { oom(err); goto fail; }
+  if (!m || !u) {
+    oom(err);
+    goto fail;
+  }
   m->file = xstrdup(doc->file ? doc->file : "");
   const dtNode *r = doc->root;
   if (!r || r->kind != DT_NODE_MAP) {
@@ -328,8 +339,8 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
                  "a model file must be a map with sections inertias, elements, loads, sensors, simulation");
     goto fail;
   }
-  static const char *const top[] = {"model", "inertias", "elements", "loads", "sensors",
-                                    "simulation", "initial", NULL};
+  static const char *const top[] = {"model",   "inertias",   "elements", "loads",
+                                    "sensors", "simulation", "initial",  NULL};
   if (dt_node_check_keys(r, top, "the model file", NULL, err)) goto fail;
   const dtNode *mn = dt_node_get(r, "model");
   m->name = xstrdup(mn && mn->kind == DT_NODE_SCALAR ? mn->str : "model");

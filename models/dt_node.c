@@ -20,7 +20,7 @@
  * conversion, and nested aliases can expand exponentially ("billion laughs"). */
 #define DT_MAX_DEPTH 400
 #define DT_MAX_NODES 1000000
-#define DT_MAX_PATH 64
+#define DT_MAX_PATH  64
 
 /* ------------------------------------------------------------------ nodes */
 
@@ -164,9 +164,9 @@ int dt_node_map_remove(dtNode *map, const char *key) {
 
 typedef struct {
   yaml_document_t *doc;
-  const char *file;     /* the dtDoc's file string */
-  unsigned char *busy;  /* per libyaml node: conversion in progress (cycle) */
-  size_t count;         /* dtNodes created, bounded by DT_MAX_NODES */
+  const char *file;    /* the dtDoc's file string */
+  unsigned char *busy; /* per libyaml node: conversion in progress (cycle) */
+  size_t count;        /* dtNodes created, bounded by DT_MAX_NODES */
   dtError *err;
 } Loader;
 
@@ -189,14 +189,14 @@ static dtNode *convert_map(Loader *L, yaml_node_t *y, dtNode *m, int depth) {
   for (yaml_node_pair_t *p = y->data.mapping.pairs.start; p < y->data.mapping.pairs.top; p++) {
     yaml_node_t *yk = yaml_document_get_node(L->doc, p->key);
     if (yk && yk->type != YAML_SCALAR_NODE)
-      return load_err(L, DT_ERR_INPUT, (int)yk->start_mark.line + 1,
-                      (int)yk->start_mark.column + 1, "map keys must be scalars");
+      return load_err(L, DT_ERR_INPUT, (int)yk->start_mark.line + 1, (int)yk->start_mark.column + 1,
+                      "map keys must be scalars");
     dtNode *k = convert(L, p->key, depth + 1);
     if (!k) return NULL;
     long first = map_index(m, k->str);
     if (first >= 0) {
-      load_err(L, DT_ERR_INPUT, k->line, k->column, "duplicate key '%s' (first at line %d)",
-               k->str, m->keys[first]->line);
+      load_err(L, DT_ERR_INPUT, k->line, k->column, "duplicate key '%s' (first at line %d)", k->str,
+               m->keys[first]->line);
       dt_node_free(k);
       return NULL;
     }
@@ -221,8 +221,7 @@ static dtNode *convert(Loader *L, int index, int depth) {
     return load_err(L, DT_ERR_INPUT, line, col,
                     "alias refers to a node that contains it (recursive structure)");
   if (++L->count > DT_MAX_NODES)
-    return load_err(L, DT_ERR_INPUT, line, col, "more than %d nodes after expanding aliases",
-                    DT_MAX_NODES);
+    return load_err(L, DT_ERR_INPUT, line, col, "more than %d nodes after expanding aliases", DT_MAX_NODES);
   dtNode *n = NULL;
   if (y->type == YAML_SCALAR_NODE) {
     n = node_alloc(DT_NODE_SCALAR, L->file, line, col);
@@ -257,8 +256,7 @@ static dtNode *convert(Loader *L, int index, int depth) {
   return ok;
 }
 
-static void parse_error(yaml_parser_t *p, const char *text, size_t len, const char *file,
-                        dtError *err) {
+static void parse_error(yaml_parser_t *p, const char *text, size_t len, const char *file, dtError *err) {
   if (p->error == YAML_MEMORY_ERROR) {
     dt_error_set(err, DT_ERR_MEMORY, file, 0, 0, NULL, "out of memory while reading YAML");
     return;
@@ -273,14 +271,12 @@ static void parse_error(yaml_parser_t *p, const char *text, size_t len, const ch
   }
   const char *problem = p->problem ? p->problem : "unknown problem";
   if (p->context)
-    dt_error_set(err, DT_ERR_INPUT, file, line, col, NULL, "YAML syntax error: %s (%s)", problem,
-                 p->context);
+    dt_error_set(err, DT_ERR_INPUT, file, line, col, NULL, "YAML syntax error: %s (%s)", problem, p->context);
   else
     dt_error_set(err, DT_ERR_INPUT, file, line, col, NULL, "YAML syntax error: %s", problem);
 }
 
-static dtDoc *load_text(const char *text, size_t len, const char *name, const char *dir,
-                        dtError *err) {
+static dtDoc *load_text(const char *text, size_t len, const char *name, const char *dir, dtError *err) {
   yaml_parser_t p;
   yaml_document_t doc;
   dtDoc *d = calloc(1, sizeof *d);
@@ -317,9 +313,8 @@ static dtDoc *load_text(const char *text, size_t len, const char *name, const ch
     goto fail_parser;
   }
   if (yaml_document_get_root_node(&doc)) {
-    dt_error_set(err, DT_ERR_INPUT, d->file, (int)doc.start_mark.line + 1,
-                 (int)doc.start_mark.column + 1, NULL,
-                 "more than one YAML document in the file (a model is one document)");
+    dt_error_set(err, DT_ERR_INPUT, d->file, (int)doc.start_mark.line + 1, (int)doc.start_mark.column + 1,
+                 NULL, "more than one YAML document in the file (a model is one document)");
     goto fail_doc;
   }
   yaml_document_delete(&doc);
@@ -448,14 +443,14 @@ static int path_error(const Path *p, int at, const char *const *cands, dtError *
   size_t fl = 0, sl = 0;
   for (int i = 0; i < p->nc; i++) {
     const char *sep = i ? "." : "";
-    fl += (size_t)snprintf(full + fl, fl < sizeof full ? sizeof full - fl : 0, "%s%s", sep,
-                           p->comp[i]);
+    fl += (size_t)snprintf(full + fl, fl < sizeof full ? sizeof full - fl : 0, "%s%s", sep, p->comp[i]);
     sl += (size_t)snprintf(sugg + sl, sl < sizeof sugg ? sizeof sugg - sl : 0, "%s%s", sep,
                            (i == at && best) ? best : p->comp[i]);
     if (fl >= sizeof full || sl >= sizeof sugg) break;
   }
-  if (best) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
-                                "no parameter '%s' (did you mean '%s'?)", full, sugg);
+  if (best)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "no parameter '%s' (did you mean '%s'?)", full,
+                        sugg);
   return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "no parameter '%s'", full);
 }
 
@@ -527,8 +522,8 @@ int dt_doc_set_path(dtDoc *d, const char *path, const char *value, int create, d
   dt_error_clear(&werr);
   dtNode *n = walk(d, &p, &at, &parent, &werr);
   if (n && n->kind != DT_NODE_SCALAR) {
-    rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "parameter '%s' is a %s, not a value",
-                      path, n->kind == DT_NODE_MAP ? "map" : "sequence");
+    rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "parameter '%s' is a %s, not a value", path,
+                      n->kind == DT_NODE_MAP ? "map" : "sequence");
   } else if (n) {
     /* Replace the text only: line/column still point at the source. */
     char *s = strdup(value);
@@ -538,8 +533,7 @@ int dt_doc_set_path(dtDoc *d, const char *path, const char *value, int create, d
       free(n->str);
       n->str = s;
     }
-  } else if (create && werr.code == DT_ERR_INPUT && at == p.nc - 1 && parent &&
-             parent->kind == DT_NODE_MAP) {
+  } else if (create && werr.code == DT_ERR_INPUT && at == p.nc - 1 && parent && parent->kind == DT_NODE_MAP) {
     dtNode *v = dt_node_new_scalar(value, parent->file, parent->line, parent->column);
     if (!v || dt_node_map_set(parent, p.comp[at], v)) {
       dt_node_free(v);
@@ -584,14 +578,13 @@ static int emit_node(yaml_emitter_t *e, const dtNode *n) {
     yaml_scalar_style_t st = n->quoted              ? YAML_SINGLE_QUOTED_SCALAR_STYLE
                              : strchr(n->str, '\n') ? YAML_LITERAL_SCALAR_STYLE
                                                     : YAML_PLAIN_SCALAR_STYLE;
-    return yaml_scalar_event_initialize(&ev, NULL, NULL, (yaml_char_t *)n->str,
-                                        (int)strlen(n->str), 1, 1, st) &&
+    return yaml_scalar_event_initialize(&ev, NULL, NULL, (yaml_char_t *)n->str, (int)strlen(n->str), 1, 1,
+                                        st) &&
            yaml_emitter_emit(e, &ev);
   }
   int ok = n->kind == DT_NODE_MAP
                ? yaml_mapping_start_event_initialize(&ev, NULL, NULL, 1, YAML_BLOCK_MAPPING_STYLE)
-               : yaml_sequence_start_event_initialize(&ev, NULL, NULL, 1,
-                                                      YAML_BLOCK_SEQUENCE_STYLE);
+               : yaml_sequence_start_event_initialize(&ev, NULL, NULL, 1, YAML_BLOCK_SEQUENCE_STYLE);
   if (!ok || !yaml_emitter_emit(e, &ev)) return 0;
   for (size_t i = 0; i < n->n; i++) {
     if (n->kind == DT_NODE_MAP && !emit_node(e, n->keys[i])) return 0;
@@ -616,14 +609,14 @@ static char *emit_doc(const dtDoc *d, const char **problem) {
   dtNode empty = {.kind = DT_NODE_MAP};
   const dtNode *root = d && d->root ? d->root : &empty;
   int ok = yaml_stream_start_event_initialize(&ev, YAML_UTF8_ENCODING) && yaml_emitter_emit(&e, &ev) &&
-           yaml_document_start_event_initialize(&ev, NULL, NULL, NULL, 1) &&
-           yaml_emitter_emit(&e, &ev) && emit_node(&e, root) &&
-           yaml_document_end_event_initialize(&ev, 1) && yaml_emitter_emit(&e, &ev) &&
-           yaml_stream_end_event_initialize(&ev) && yaml_emitter_emit(&e, &ev) &&
-           yaml_emitter_flush(&e);
+           yaml_document_start_event_initialize(&ev, NULL, NULL, NULL, 1) && yaml_emitter_emit(&e, &ev) &&
+           emit_node(&e, root) && yaml_document_end_event_initialize(&ev, 1) && yaml_emitter_emit(&e, &ev) &&
+           yaml_stream_end_event_initialize(&ev) && yaml_emitter_emit(&e, &ev) && yaml_emitter_flush(&e);
   if (!ok) {
-    if (e.problem) *problem = e.problem;
-    else if (e.error == YAML_NO_ERROR) *problem = "invalid text (not UTF-8?)";
+    if (e.problem)
+      *problem = e.problem;
+    else if (e.error == YAML_NO_ERROR)
+      *problem = "invalid text (not UTF-8?)";
     free(o.buf);
     o.buf = NULL;
   } else if (!o.buf) {
@@ -698,12 +691,11 @@ const char *dt_did_you_mean(const char *s, const char *const *list) {
   return bestd <= limit ? best : NULL;
 }
 
-int dt_node_check_keys(const dtNode *map, const char *const *allowed, const char *what,
-                       const char *elem, dtError *err) {
+int dt_node_check_keys(const dtNode *map, const char *const *allowed, const char *what, const char *elem,
+                       dtError *err) {
   if (!map) return 0;
   if (!what) what = "map";
-  if (map->kind != DT_NODE_MAP)
-    return dt_node_error(map, err, elem, "%s must be a map", what);
+  if (map->kind != DT_NODE_MAP) return dt_node_error(map, err, elem, "%s must be a map", what);
   for (size_t i = 0; i < map->n; i++) {
     const char *k = map->keys[i]->str;
     size_t j = 0;
@@ -716,8 +708,8 @@ int dt_node_check_keys(const dtNode *map, const char *const *allowed, const char
     const char *best = dt_did_you_mean(k, allowed);
     char hint[200] = "";
     if (best) snprintf(hint, sizeof hint, " (did you mean '%s'?)", best);
-    return dt_node_error(map->keys[i], err, elem, "unknown key '%s' in %s%s; expected one of: %s",
-                         k, what, hint, list);
+    return dt_node_error(map->keys[i], err, elem, "unknown key '%s' in %s%s; expected one of: %s", k, what,
+                         hint, list);
   }
   return 0;
 }
@@ -728,8 +720,8 @@ int dt_node_error(const dtNode *n, dtError *err, const char *elem, const char *f
   va_start(ap, fmt);
   vsnprintf(msg, sizeof msg, fmt, ap);
   va_end(ap);
-  return dt_error_set(err, DT_ERR_INPUT, n ? n->file : NULL, n ? n->line : 0, n ? n->column : 0,
-                      elem, "%s", msg);
+  return dt_error_set(err, DT_ERR_INPUT, n ? n->file : NULL, n ? n->line : 0, n ? n->column : 0, elem, "%s",
+                      msg);
 }
 
 /* dt_node_string, dt_node_int and dt_node_number live in core/dt_units.c,

@@ -70,8 +70,10 @@ static int eval_forces(const dtModel *m, dtData *d, double t, const double *y) {
       memset(o, 0, sizeof *o);
       o->Q[0] = -T;
       o->Q[1] = T;
-      o->dQ[0][2] = -dT; o->dQ[0][3] = dT;
-      o->dQ[1][2] = dT;  o->dQ[1][3] = -dT;
+      o->dQ[0][2] = -dT;
+      o->dQ[0][3] = dT;
+      o->dQ[1][2] = dT;
+      o->dQ[1][3] = -dT;
       o->torque = T;
       o->rel = k.th[0] - k.th[1];
     } else {
@@ -84,7 +86,8 @@ static int eval_forces(const dtModel *m, dtData *d, double t, const double *y) {
   const dtDrive *dr = &d->drive;
   for (int l = 0; l < m->nload; l++) {
     const dtSignal *sg = &m->load[l].torque;
-    d->tau[m->load[l].inertia] += dr->load_scale * (dr->mean_loads ? dt_signal_mean(sg) : dt_signal_eval(sg, t));
+    d->tau[m->load[l].inertia] +=
+        dr->load_scale * (dr->mean_loads ? dt_signal_mean(sg) : dt_signal_eval(sg, t));
   }
   if (dr->x_inertia >= 0 && dr->x_amp != 0.0)
     d->tau[dr->x_inertia] += dr->x_amp * cos(2.0 * M_PI * dr->x_freq * t + dr->x_phase);
@@ -173,7 +176,10 @@ void dt_eval_links(const dtModel *m, dtData *d) {
       for (int k = m->inc_ptr[i]; k < m->inc_ptr[i + 1]; k++) {
         int e = m->inc_elem[k], kind = link_kind(m, d, e);
         if (!kind) continue;
-        if (pass == 0 && (kind == 2 || kind == 4)) { root = 1; d->tpar[i] = e; }
+        if (pass == 0 && (kind == 2 || kind == 4)) {
+          root = 1;
+          d->tpar[i] = e;
+        }
         if (pass == 1) root = 1;
       }
       if (!root) continue;
@@ -206,8 +212,10 @@ void dt_eval_links(const dtModel *m, dtData *d) {
     int kind = link_kind(m, d, e);
     double X = d->tres[c], T;
     if (kind == 4) { /* stuck lossy gear: from and to held separately */
-      if (c == el->node[1]) d->linkT[e] = X;
-      else d->lgQa[e] = X;
+      if (c == el->node[1])
+        d->linkT[e] = X;
+      else
+        d->lgQa[e] = X;
       continue;
     }
     if (kind == 3) {
@@ -228,7 +236,7 @@ void dt_eval_links(const dtModel *m, dtData *d) {
     if (el->node[1] == c) { /* c is `to`: torque on c is +T */
       T = X;
       p = el->node[0];
-    } else {                /* c is `from`: torque on c is -T/r */
+    } else { /* c is `from`: torque on c is -T/r */
       T = -(el->rigid ? el->ratio : 1.0) * X;
       p = el->node[1];
     }
@@ -263,7 +271,10 @@ int dt_find_slot(const dtModel *m, int row, int col) {
   while (lo <= hi) {
     int mid = (lo + hi) / 2;
     if (m->colind[mid] == col) return mid;
-    if (m->colind[mid] < col) lo = mid + 1; else hi = mid - 1;
+    if (m->colind[mid] < col)
+      lo = mid + 1;
+    else
+      hi = mid - 1;
   }
   return -1;
 }
@@ -302,7 +313,10 @@ int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *
     const dtElem *el = &m->elem[e];
     if (el->rigid) continue;
     const dtElemOut *o = &d->eo[e];
-    if (el->multi) { jac_multi(m, el, o, vals); continue; }
+    if (el->multi) {
+      jac_multi(m, el, o, vals);
+      continue;
+    }
     const int *slot = m->eslot + 8 * e;
     double s[2];
     for (int j = 0; j < 2; j++) s[j] = el->node[j] >= 0 ? m->inertia[el->node[j]].s : 0.0;
@@ -344,7 +358,10 @@ int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *
     for (int k = d->cptr[c]; k < d->cptr[c + 1]; k++) {
       int b = d->cmem[k];
       double *row = vals + m->rowptr[2 * b + 1];
-      if (d->zi[b] < 0) { memset(row, 0, (size_t)len * sizeof *row); continue; }
+      if (d->zi[b] < 0) {
+        memset(row, 0, (size_t)len * sizeof *row);
+        continue;
+      }
       const double *Xz = X + (size_t)d->zi[b] * (size_t)len;
       double f = d->cf[b];
       for (int j = 0; j < len; j++) row[j] = f * Xz[j];
@@ -361,15 +378,19 @@ int dt_sensors_eval(const dtModel *m, dtData *d, double t, const double *y, doub
     double v = 0;
     if (sn->q == DT_Q_SPEED || sn->q == DT_Q_ANGLE || sn->q == DT_Q_ACCEL) {
       const dtInertia *in = &m->inertia[sn->index];
-      if (sn->q == DT_Q_SPEED) v = dt_in_state(in, y, 1);
-      else if (sn->q == DT_Q_ANGLE) v = dt_in_state(in, y, 0);
-      else v = dt_in_accel(in, d->alpha);
+      if (sn->q == DT_Q_SPEED)
+        v = dt_in_state(in, y, 1);
+      else if (sn->q == DT_Q_ANGLE)
+        v = dt_in_state(in, y, 0);
+      else
+        v = dt_in_accel(in, d->alpha);
     } else {
       const dtElem *el = &m->elem[sn->index];
       dtKin k;
       dt_elem_kin(m, el, t, y, &k);
       int ss = el->stickslip ? d->ss_of[sn->index] : -1;
-      if (el->rigid && el->type->eval) el->type->eval(el, &k, d->ms + m->ms_off[sn->index], &d->eo[sn->index]);
+      if (el->rigid && el->type->eval)
+        el->type->eval(el, &k, d->ms + m->ms_off[sn->index], &d->eo[sn->index]);
       switch (sn->q) {
         case DT_Q_TORQUE:
           v = (el->rigid || (ss >= 0 && d->ssmode[ss] == DT_SS_STUCK)) ? d->linkT[sn->index]

@@ -10,58 +10,58 @@ enum { DT_SS_BACKWARD = -1, DT_SS_STUCK = 0, DT_SS_FORWARD = 1, DT_SS_FREE = 2 }
 
 struct dtData {
   const dtModel *m;
-  double *ms;        /* element discrete state (m->nms) */
-  int *ssmode;       /* per stick-slip element: -1, 0, 1, 2 (MSL numbering) */
-  int *ss_of;        /* per element: index into ss arrays, -1 if not stick-slip */
-  int *wsign;        /* per ss element: sign of w_rel when it last was non-zero at an event */
+  double *ms;  /* element discrete state (m->nms) */
+  int *ssmode; /* per stick-slip element: -1, 0, 1, 2 (MSL numbering) */
+  int *ss_of;  /* per element: index into ss arrays, -1 if not stick-slip */
+  int *wsign;  /* per ss element: sign of w_rel when it last was non-zero at an event */
   /* evaluation scratch */
-  double *tau;       /* per inertia: external torque (elements + loads) [N·m] */
-  double *F;         /* per body: generalised force */
-  double *alpha;     /* per body: acceleration */
-  dtElemOut *eo;     /* per element */
-  double *linkT;     /* per element: torque of rigid / stuck elements */
+  double *tau;   /* per inertia: external torque (elements + loads) [N·m] */
+  double *F;     /* per body: generalised force */
+  double *alpha; /* per body: acceleration */
+  dtElemOut *eo; /* per element */
+  double *linkT; /* per element: torque of rigid / stuck elements */
   /* groups of bodies that do not accelerate independently (rebuilt when
    * modes change): stuck clusters (w_b = cf_b * w_cluster) and bodies coupled
    * by the mass matrix.  Group g has nz reduced coordinates z (one per
    * cluster not locked to ground, one per other body); body b moves as
    * w_b = cf_b * z[zi_b] (zi_b = -1: locked to ground), and the group's
    * accelerations are C Mr^-1 C^T F with Mr = C^T M C. */
-  int *clus;         /* per body: group id, -1 if it accelerates alone (F/J) */
-  int *zi;           /* per body: reduced coordinate within its group (-1: held) */
-  double *cf;        /* per body: factor w_b = cf_b * z */
+  int *clus;  /* per body: group id, -1 if it accelerates alone (F/J) */
+  int *zi;    /* per body: reduced coordinate within its group (-1: held) */
+  double *cf; /* per body: factor w_b = cf_b * z */
   int nclus;
-  int *cptr, *cmem;  /* group members (CSR) */
-  int *gz, *goff;    /* per group: nz and offset of its Mr^-1 (nz x nz) in zpool */
-  double *zpool;     /* Mr^-1 of every group */
+  int *cptr, *cmem; /* group members (CSR) */
+  int *gz, *goff;   /* per group: nz and offset of its Mr^-1 (nz x nz) in zpool */
+  double *zpool;    /* Mr^-1 of every group */
   size_t zcap;
-  double *zF, *zA;   /* per body: scratch of reduced forces / accelerations */
-  double *gtmp;      /* Jacobian scratch: nz rows of one group */
+  double *zF, *zA; /* per body: scratch of reduced forces / accelerations */
+  double *gtmp;    /* Jacobian scratch: nz rows of one group */
   size_t gtcap;
-  int oom;           /* a group rebuild ran out of memory: evaluations fail */
+  int oom;                 /* a group rebuild ran out of memory: evaluations fail */
   int *upar, *ugid, *uzid; /* union-find scratch over units (2 * nbody) */
-  int *gfill;        /* per group scratch */
-  int *redundant;    /* per ss element: stuck link closing a loop (torque 0) */
+  int *gfill;              /* per group scratch */
+  int *redundant;          /* per ss element: stuck link closing a loop (torque 0) */
   /* link-tree scratch (per inertia) */
   int *tpar, *tord, *tseen;
   double *tres;
-  double *rowtmp;    /* Jacobian row scratch */
-  size_t rowmax;     /* longest Jacobian row */
-  double *ytmp;      /* state scratch */
+  double *rowtmp; /* Jacobian row scratch */
+  size_t rowmax;  /* longest Jacobian row */
+  double *ytmp;   /* state scratch */
   /* lossy gears (lossy.c) */
-  int *lgq;          /* per ss element: driving-side quadrant +1 / -1 (0: not set) */
-  double *lgL;       /* per element: loss torque tau_loss (rolling) or holding torque (stuck) */
-  double *lgta;      /* per element: torque at flange `from` into the gear, tau_a */
-  double *lgQa;      /* per element: stuck: torque the gear applies on `from` */
-  int nlr;           /* rolling lossy gears (in the current modes) */
-  int *lgr;          /* their element indices */
-  double *lgh;       /* per rolling gear k: h_k over inertias (tau_a0_k = sum_i h_ki tau_i) */
-  int *lghn, *lghi;  /* per k: count, and the inertias with nonzero h (k * ninertia + j) */
+  int *lgq;         /* per ss element: driving-side quadrant +1 / -1 (0: not set) */
+  double *lgL;      /* per element: loss torque tau_loss (rolling) or holding torque (stuck) */
+  double *lgta;     /* per element: torque at flange `from` into the gear, tau_a */
+  double *lgQa;     /* per element: stuck: torque the gear applies on `from` */
+  int nlr;          /* rolling lossy gears (in the current modes) */
+  int *lgr;         /* their element indices */
+  double *lgh;      /* per rolling gear k: h_k over inertias (tau_a0_k = sum_i h_ki tau_i) */
+  int *lghn, *lghi; /* per k: count, and the inertias with nonzero h (k * ninertia + j) */
   double *lgA, *lgW, *lgb, *lgx, *lgc1, *lgdc; /* nlr x nlr system (A, its inverse) and per-gear scratch */
-  double *lgrow;     /* nlossy loss torques, then nlossy Jacobian rows */
-  int *lgset;        /* per inertia scratch */
+  double *lgrow;                               /* nlossy loss torques, then nlossy Jacobian rows */
+  int *lgset;                                  /* per inertia scratch */
   dtStats st;
-  dtDrive drive;     /* load drive (dt_data_set_drive) */
-  double *yfin;      /* state at the end of the last simulation */
+  dtDrive drive; /* load drive (dt_data_set_drive) */
+  double *yfin;  /* state at the end of the last simulation */
   double tfin;
   int has_fin;
 };
@@ -99,9 +99,9 @@ int dt_ss_clusters(const dtModel *m, dtData *d);
 int dt_ss_resolve(const dtModel *m, dtData *d, double t, double *y);
 /* Friction limits of a stick-slip element at t. */
 typedef struct dtSsLim {
-  double ts, dts;    /* slipping torque and its slope in |w_rel| */
-  double fwd, bwd;   /* stuck while -bwd <= T <= fwd */
-  double eng;        /* engagement (<= 0: free) */
+  double ts, dts;  /* slipping torque and its slope in |w_rel| */
+  double fwd, bwd; /* stuck while -bwd <= T <= fwd */
+  double eng;      /* engagement (<= 0: free) */
   int engaged;
 } dtSsLim;
 void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L);

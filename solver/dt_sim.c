@@ -23,7 +23,11 @@
 /* CVODE reports through this handler instead of printing to stderr: the
  * library never prints; the failure is returned as a dtError. */
 static void cv_quiet(int code, const char *module, const char *function, char *msg, void *ud) {
-  (void)code; (void)module; (void)function; (void)msg; (void)ud;
+  (void)code;
+  (void)module;
+  (void)function;
+  (void)msg;
+  (void)ud;
   if (getenv("DT_CVODE_DEBUG")) fprintf(stderr, "[%s] %s: %s\n", module, function, msg);
 }
 
@@ -91,14 +95,17 @@ dtData *dt_data_new(const dtModel *m, dtError *err) {
   d->yfin = calloc(X, sizeof *d->yfin);
   d->drive = (dtDrive){.mean_loads = 0, .load_scale = 1.0, .x_inertia = -1};
   if (!d->ms || !d->ssmode || !d->ss_of || !d->wsign || !d->tau || !d->F || !d->alpha || !d->eo ||
-      !d->linkT || !d->clus || !d->zi || !d->cf || !d->cptr || !d->cmem || !d->gz || !d->goff ||
-      !d->zF || !d->zA || !d->upar || !d->ugid || !d->uzid || !d->gfill || !d->redundant ||
-      !d->tpar || !d->tord || !d->tseen || !d->tres || !d->rowtmp || !d->ytmp || !d->lgq ||
-      !d->lgL || !d->lgta || !d->lgQa || !d->lgr || !d->lgh || !d->lghn || !d->lghi || !d->lgA ||
-      !d->lgW || !d->lgb || !d->lgx || !d->lgc1 || !d->lgdc || !d->lgrow || !d->lgset || !d->yfin)
+      !d->linkT || !d->clus || !d->zi || !d->cf || !d->cptr || !d->cmem || !d->gz || !d->goff || !d->zF ||
+      !d->zA || !d->upar || !d->ugid || !d->uzid || !d->gfill || !d->redundant || !d->tpar || !d->tord ||
+      !d->tseen || !d->tres || !d->rowtmp || !d->ytmp || !d->lgq || !d->lgL || !d->lgta || !d->lgQa ||
+      !d->lgr || !d->lgh || !d->lghn || !d->lghi || !d->lgA || !d->lgW || !d->lgb || !d->lgx || !d->lgc1 ||
+      !d->lgdc || !d->lgrow || !d->lgset || !d->yfin)
     goto oom;
   for (int e = 0; e < m->nelem; e++) d->ss_of[e] = -1;
-  for (int s = 0; s < m->nss; s++) { d->ss_of[m->ss_elem[s]] = s; d->ssmode[s] = DT_SS_FREE; }
+  for (int s = 0; s < m->nss; s++) {
+    d->ss_of[m->ss_elem[s]] = s;
+    d->ssmode[s] = DT_SS_FREE;
+  }
   for (int b = 0; b < m->nbody; b++) d->clus[b] = -1;
   /* the mass blocks are groups from the start (no friction element stuck) */
   if (m->nmblk && dt_ss_clusters(m, d)) goto oom;
@@ -111,14 +118,53 @@ oom:
 
 void dt_data_free(dtData *d) {
   if (!d) return;
-  free(d->ms); free(d->ssmode); free(d->ss_of); free(d->wsign); free(d->tau); free(d->F);
-  free(d->alpha); free(d->eo); free(d->linkT); free(d->clus); free(d->zi); free(d->cf);
-  free(d->cptr); free(d->cmem); free(d->gz); free(d->goff); free(d->zpool); free(d->zF);
-  free(d->zA); free(d->gtmp); free(d->upar); free(d->ugid); free(d->uzid); free(d->gfill);
-  free(d->redundant); free(d->tpar); free(d->tord); free(d->tseen); free(d->tres);
-  free(d->rowtmp); free(d->ytmp); free(d->lgq); free(d->lgL); free(d->lgta); free(d->lgQa);
-  free(d->lgr); free(d->lgh); free(d->lghn); free(d->lghi); free(d->lgA); free(d->lgW);
-  free(d->lgb); free(d->lgx); free(d->lgc1); free(d->lgdc); free(d->lgrow); free(d->lgset);
+  free(d->ms);
+  free(d->ssmode);
+  free(d->ss_of);
+  free(d->wsign);
+  free(d->tau);
+  free(d->F);
+  free(d->alpha);
+  free(d->eo);
+  free(d->linkT);
+  free(d->clus);
+  free(d->zi);
+  free(d->cf);
+  free(d->cptr);
+  free(d->cmem);
+  free(d->gz);
+  free(d->goff);
+  free(d->zpool);
+  free(d->zF);
+  free(d->zA);
+  free(d->gtmp);
+  free(d->upar);
+  free(d->ugid);
+  free(d->uzid);
+  free(d->gfill);
+  free(d->redundant);
+  free(d->tpar);
+  free(d->tord);
+  free(d->tseen);
+  free(d->tres);
+  free(d->rowtmp);
+  free(d->ytmp);
+  free(d->lgq);
+  free(d->lgL);
+  free(d->lgta);
+  free(d->lgQa);
+  free(d->lgr);
+  free(d->lgh);
+  free(d->lghn);
+  free(d->lghi);
+  free(d->lgA);
+  free(d->lgW);
+  free(d->lgb);
+  free(d->lgx);
+  free(d->lgc1);
+  free(d->lgdc);
+  free(d->lgrow);
+  free(d->lgset);
   free(d->yfin);
   free(d);
 }
@@ -126,8 +172,8 @@ void dt_data_free(dtData *d) {
 const dtStats *dt_data_stats(const dtData *d) { return &d->st; }
 
 int dt_data_set_drive(dtData *d, const dtDrive *dr, dtError *err) {
-  if (!isfinite(dr->load_scale) || !isfinite(dr->x_amp) || !isfinite(dr->x_freq) ||
-      !isfinite(dr->x_phase) || dr->x_freq < 0)
+  if (!isfinite(dr->load_scale) || !isfinite(dr->x_amp) || !isfinite(dr->x_freq) || !isfinite(dr->x_phase) ||
+      dr->x_freq < 0)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
                         "load drive: scale, amplitude, frequency (>= 0) and phase must be finite");
   if (dr->x_inertia >= d->m->ninertia || dr->x_inertia < -1)
@@ -160,8 +206,15 @@ void dt_result_free(dtResult *r) {
 static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err) {
   int N = m->ninertia;
   int *seen = calloc((size_t)N, sizeof *seen), *q = malloc((size_t)N * sizeof *q);
-  if (!seen || !q) { free(seen); free(q); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
-  for (int i = 0; i < N; i++) { w[i] = 0; th[i] = 0; }
+  if (!seen || !q) {
+    free(seen);
+    free(q);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
+  for (int i = 0; i < N; i++) {
+    w[i] = 0;
+    th[i] = 0;
+  }
   int qh = 0, qt = 0;
   w[m->init_at] = m->init_speed;
   seen[m->init_at] = 1;
@@ -195,14 +248,19 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
         if (nk == 1 && pass == 0) continue;
         if (nk == 1) {
           if (seen[sp]) continue;
-          w[sp] = 0.0; seen[sp] = 1; q[qt++] = sp;
+          w[sp] = 0.0;
+          seen[sp] = 1;
+          q[qt++] = sp;
           progress = 1;
           continue;
         }
         int v = !seen[f] ? f : !seen[t] ? t : sp;
-        if (v == f) w[f] = w[sp] + r * (w[t] - w[sp]);
-        else if (v == t) w[t] = w[sp] + (w[f] - w[sp]) / r;
-        else w[sp] = (w[f] - r * w[t]) / (1.0 - r);
+        if (v == f)
+          w[f] = w[sp] + r * (w[t] - w[sp]);
+        else if (v == t)
+          w[t] = w[sp] + (w[f] - w[sp]) / r;
+        else
+          w[sp] = (w[f] - r * w[t]) / (1.0 - r);
         seen[v] = 1;
         q[qt++] = v;
         progress = 1;
@@ -231,7 +289,11 @@ static void update_brackets(const dtModel *m, dtData *d, double t, const double 
 int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err) {
   int N = m->ninertia;
   double *w = malloc((size_t)N * sizeof *w), *th = malloc((size_t)N * sizeof *th);
-  if (!w || !th) { free(w); free(th); return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+  if (!w || !th) {
+    free(w);
+    free(th);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
   int rc = initial_speeds(m, w, th, err);
   if (!rc) {
     /* a body takes the state of an overridden member if any, else its lead */
@@ -247,7 +309,11 @@ int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err) {
     }
     memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
     update_brackets(m, d, 0.0, y0);
-    for (int s = 0; s < m->nss; s++) { d->ssmode[s] = DT_SS_FREE; d->wsign[s] = 0; d->lgq[s] = 0; }
+    for (int s = 0; s < m->nss; s++) {
+      d->ssmode[s] = DT_SS_FREE;
+      d->wsign[s] = 0;
+      d->lgq[s] = 0;
+    }
     dt_ss_engage(m, d, 0.0, y0);
     dt_ss_resolve(m, d, 0.0, y0);
   }
@@ -265,9 +331,12 @@ static int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *ud) {
   return rc ? 1 : 0;
 }
 
-static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1,
-                  N_Vector t2, N_Vector t3) {
-  (void)fy; (void)t1; (void)t2; (void)t3;
+static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1, N_Vector t2,
+                  N_Vector t3) {
+  (void)fy;
+  (void)t1;
+  (void)t2;
+  (void)t3;
   dtData *d = ud;
   const dtModel *m = d->m;
   d->st.jac_evals++;
@@ -365,7 +434,10 @@ static int fastest_element(const dtModel *m, dtData *d, double t, const double *
     }
     double r = 0;
     for (int c = 0; c < 4; c++) r += d->eo[e].dQ[1][c] * xd[c];
-    if (fabs(r) > *rate || best < 0) { *rate = fabs(r); best = e; }
+    if (fabs(r) > *rate || best < 0) {
+      *rate = fabs(r);
+      best = e;
+    }
   }
   return best;
 }
@@ -425,21 +497,37 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     }
     t_end = o.t_out[nout - 1] > 0 ? o.t_out[nout - 1] : dt_out;
   }
-  if (!svals) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
-  if (SUNContext_Create(NULL, &ctx)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "cannot create SUNContext"); goto cleanup; }
+  if (!svals) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto cleanup;
+  }
+  if (SUNContext_Create(NULL, &ctx)) {
+    rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "cannot create SUNContext");
+    goto cleanup;
+  }
   y = N_VNew_Serial(m->nstate, ctx);
   ydky = N_VNew_Serial(m->nstate, ctx);
   rootsfound = calloc((size_t)m->nroots + 1, sizeof *rootsfound);
-  if (!y || !ydky || !rootsfound) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+  if (!y || !ydky || !rootsfound) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto cleanup;
+  }
   double *yv = N_VGetArrayPointer(y);
   if ((rc = dt_initial_state(m, d, yv, err))) goto cleanup;
   if (o.y0) {
     for (int i = 0; i < m->nstate; i++)
-      if (!isfinite(o.y0[i])) { rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "start state: value %d is not finite", i); goto cleanup; }
+      if (!isfinite(o.y0[i])) {
+        rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "start state: value %d is not finite", i);
+        goto cleanup;
+      }
     memcpy(yv, o.y0, (size_t)m->nstate * sizeof *yv);
     memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
     update_brackets(m, d, 0.0, yv);
-    for (int s = 0; s < m->nss; s++) { d->ssmode[s] = DT_SS_FREE; d->wsign[s] = 0; d->lgq[s] = 0; }
+    for (int s = 0; s < m->nss; s++) {
+      d->ssmode[s] = DT_SS_FREE;
+      d->wsign[s] = 0;
+      d->lgq[s] = 0;
+    }
     dt_ss_engage(m, d, 0.0, yv);
     dt_ss_resolve(m, d, 0.0, yv);
   }
@@ -447,12 +535,15 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   /* rows at t = 0 */
   dt_sensors_eval(m, d, 0.0, yv, svals);
   while (k_out < nout && (o.t_out ? o.t_out[k_out] <= 0.0 : k_out == 0)) {
-    if (append_row(res, 0.0, svals, m->nsensor)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+    if (append_row(res, 0.0, svals, m->nsensor)) {
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto cleanup;
+    }
     k_out++;
   }
   cv = CVodeCreate(CV_BDF, ctx);
-  if (!cv || CVodeInit(cv, cv_rhs, 0.0, y) || CVodeSStolerances(cv, rtol, atol) ||
-      CVodeSetUserData(cv, d) || CVodeSetErrHandlerFn(cv, cv_quiet, NULL)) {
+  if (!cv || CVodeInit(cv, cv_rhs, 0.0, y) || CVodeSStolerances(cv, rtol, atol) || CVodeSetUserData(cv, d) ||
+      CVodeSetErrHandlerFn(cv, cv_quiet, NULL)) {
     rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVODE setup failed");
     goto cleanup;
   }
@@ -474,7 +565,10 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     /* a slip-speed root only counts when the slip ends (falls through 0): a
      * round-off sign of w_rel just after a break-away must not re-stick it */
     int *rdir = calloc((size_t)m->nroots, sizeof *rdir);
-    if (!rdir) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+    if (!rdir) {
+      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      goto cleanup;
+    }
     for (int s = 0; s < m->nss; s++) rdir[m->root_off[m->ss_elem[s]] + m->elem[m->ss_elem[s]].nroots] = -1;
     CVodeSetRootDirection(cv, rdir);
     free(rdir);
@@ -498,11 +592,11 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       if (e >= 0)
         rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, m->elem[e].name,
                           "solver failure at t = %.9g s (%s): element '%s' (%s) was changing "
-                          "fastest (|dT/dt| = %.3g N.m/s)", tc,
-                          fname ? fname : "?", m->elem[e].name, m->elem[e].type->name, rate);
+                          "fastest (|dT/dt| = %.3g N.m/s)",
+                          tc, fname ? fname : "?", m->elem[e].name, m->elem[e].type->name, rate);
       else
-        rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "solver failure at t = %.9g s (%s)",
-                          tc, fname ? fname : "?");
+        rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "solver failure at t = %.9g s (%s)", tc,
+                          fname ? fname : "?");
       free(fname);
       res->t_fail = tc;
       goto cleanup;
@@ -514,7 +608,10 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       if (tk > t * (1 + 1e-15) + 1e-300) break;
       if (CVodeGetDky(cv, tk, 0, ydky) < 0) break;
       dt_sensors_eval(m, d, tk, N_VGetArrayPointer(ydky), svals);
-      if (append_row(res, tk, svals, m->nsensor)) { rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); goto cleanup; }
+      if (append_row(res, tk, svals, m->nsensor)) {
+        rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+        goto cleanup;
+      }
       k_out++;
     }
     if (flag == CV_ROOT_RETURN || (flag == CV_TSTOP_RETURN && t < t_end)) {
@@ -581,10 +678,10 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
         if (burst_n > 1000) {
           double rate;
           int e = fastest_element(m, d, t, yv, &rate);
-          rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, e >= 0 ? m->elem[e].name : NULL,
-                            "chattering: %ld events within %.3g s at t = %.9g s%s%s%s", burst_n,
-                            t - burst_t, t, e >= 0 ? " (element '" : "", e >= 0 ? m->elem[e].name : "",
-                            e >= 0 ? "')" : "");
+          rc =
+              dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, e >= 0 ? m->elem[e].name : NULL,
+                           "chattering: %ld events within %.3g s at t = %.9g s%s%s%s", burst_n, t - burst_t,
+                           t, e >= 0 ? " (element '" : "", e >= 0 ? m->elem[e].name : "", e >= 0 ? "')" : "");
           res->t_fail = t;
           goto cleanup;
         }
@@ -604,7 +701,10 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       }
       if (!hard) {
         add_counters(cv, &d->st, -1); /* no restart: CVODE's counters go on */
-      } else if (CVodeReInit(cv, t, y)) { rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t); goto cleanup; }
+      } else if (CVodeReInit(cv, t, y)) {
+        rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t);
+        goto cleanup;
+      }
       if (hard) {
         d->st.reinits++;
         tstop = next_stop(m, d, t, t_end);
@@ -623,7 +723,7 @@ cleanup:
     CVodeGetCurrentTime(cv, &tc);
     if (res->complete) {
       const double *yf = ydky && CVodeGetDky(cv, t_end, 0, ydky) == CV_SUCCESS ? N_VGetArrayPointer(ydky)
-                                                                                : N_VGetArrayPointer(y);
+                                                                               : N_VGetArrayPointer(y);
       memcpy(d->yfin, yf, (size_t)m->nstate * sizeof *d->yfin);
       d->tfin = t_end;
       d->has_fin = 1;

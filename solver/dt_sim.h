@@ -8,34 +8,34 @@
 #include "../elements/dt_element.h"
 
 typedef struct dtStats {
-  long steps;        /* integrator steps */
-  long rhs_evals;    /* right-hand side evaluations (incl. for roots) */
-  long jac_evals;    /* Jacobian evaluations */
-  long events;       /* contact changes and stick/slip switches */
-  long reinits;      /* integrator restarts (events, signal breaks) */
-  long err_fails;    /* local error test failures */
-  long conv_fails;   /* nonlinear convergence failures */
-  double wall_s;     /* wall time of the simulation [s] */
+  long steps;      /* integrator steps */
+  long rhs_evals;  /* right-hand side evaluations (incl. for roots) */
+  long jac_evals;  /* Jacobian evaluations */
+  long events;     /* contact changes and stick/slip switches */
+  long reinits;    /* integrator restarts (events, signal breaks) */
+  long err_fails;  /* local error test failures */
+  long conv_fails; /* nonlinear convergence failures */
+  double wall_s;   /* wall time of the simulation [s] */
 } dtStats;
 
 typedef struct dtResult {
-  int ncol;          /* 1 + number of sensors: time, sensors... */
+  int ncol; /* 1 + number of sensors: time, sensors... */
   long nrow, cap;
-  double *v;         /* nrow * ncol values, row major (owned) */
-  int complete;      /* 1 when t_end was reached */
-  double t_fail;     /* time of a solver failure */
+  double *v;     /* nrow * ncol values, row major (owned) */
+  int complete;  /* 1 when t_end was reached */
+  double t_fail; /* time of a solver failure */
 } dtResult;
 
 /* Options of one simulation (zero = model's settings). */
 typedef struct dtSimOptions {
-  double rtol, atol;     /* override tolerances when > 0 */
-  double t_end;          /* override t_end when > 0 */
-  double dt_out;         /* override dt_out when > 0 */
-  int dense_lsolver;     /* 1: SUNDIALS dense LU instead of KLU (benchmarks only) */
-  const double *t_out;   /* if not NULL: output at these n_out ascending times >= 0 instead of
+  double rtol, atol;   /* override tolerances when > 0 */
+  double t_end;        /* override t_end when > 0 */
+  double dt_out;       /* override dt_out when > 0 */
+  int dense_lsolver;   /* 1: SUNDIALS dense LU instead of KLU (benchmarks only) */
+  const double *t_out; /* if not NULL: output at these n_out ascending times >= 0 instead of
                             every dt_out; the run ends at the last one (fits, recordings) */
   long n_out;
-  const double *y0;      /* if not NULL: start from this state (m->nstate values, e.g. an
+  const double *y0; /* if not NULL: start from this state (m->nstate values, e.g. an
                             operating point or the end of a previous run, dt_data_final_state)
                             instead of the model's initial state; modes follow from it */
 } dtSimOptions;
@@ -60,8 +60,7 @@ void dt_data_free(dtData *d);
  * sampled rows (caller frees with dt_result_free).  Returns 0, or
  * DT_ERR_SOLVER with err saying at what time and which element was changing
  * fastest; res then holds the rows computed so far (complete = 0). */
-int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res,
-                dtError *err);
+int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res, dtError *err);
 const dtStats *dt_data_stats(const dtData *d);
 /* Set / read the load drive of d (see dtDrive).  The set is checked: an
  * x_inertia out of range or a non-finite value gives DT_ERR_INPUT. */

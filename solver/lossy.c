@@ -28,8 +28,14 @@ typedef struct {
 static void lv_eval(const dtElem *el, double w, LV *v) {
   double x[4], dx[4];
   el->type->loss(el, w, x, dx);
-  v->e1 = x[0]; v->e2 = x[1]; v->b1 = x[2]; v->b2 = x[3];
-  v->de1 = dx[0]; v->de2 = dx[1]; v->db1 = dx[2]; v->db2 = dx[3];
+  v->e1 = x[0];
+  v->e2 = x[1];
+  v->b1 = x[2];
+  v->b2 = x[3];
+  v->de1 = dx[0];
+  v->de2 = dx[1];
+  v->db1 = dx[2];
+  v->db2 = dx[3];
   if (fabs(v->e1 - 1.0) <= DBL_EPSILON && fabs(v->e2 - 1.0) <= DBL_EPSILON) {
     v->ba = 0.5 * v->b1;
     v->dba = 0.5 * v->db1;
@@ -73,7 +79,10 @@ void dt_lg_prepare(const dtModel *m, dtData *d) {
   for (int k = 0; k < n; k++) {
     int c = m->bcomp[m->inertia[m->elem[d->lgr[k]].node[0]].body];
     for (int p = m->pc_ptr[c]; p < m->pc_ptr[c + 1]; p++)
-      if (!mark[m->pc_in[p]]) { mark[m->pc_in[p]] = 1; set[nset++] = m->pc_in[p]; }
+      if (!mark[m->pc_in[p]]) {
+        mark[m->pc_in[p]] = 1;
+        set[nset++] = m->pc_in[p];
+      }
   }
   for (int q = 0; q < nset; q++) {
     int i = set[q];
@@ -233,7 +242,11 @@ void dt_lg_roots(const dtModel *m, const dtData *d, int e, const double *y, doub
   int s = d->ss_of[e];
   int mode = d->ssmode[s];
   if (mode == DT_SS_STUCK) {
-    if (d->redundant[s]) { g[0] = 1.0; g[1] = 1.0; return; }
+    if (d->redundant[s]) {
+      g[0] = 1.0;
+      g[1] = 1.0;
+      return;
+    }
     double L, Lmax, Lmin;
     dt_lg_stuck(m, d, e, &L, &Lmax, &Lmin);
     double a = Lmax - L + 1e-9 * fabs(Lmax), b = L - Lmin + 1e-9 * fabs(Lmin);
@@ -252,7 +265,10 @@ int dt_lg_quadrants(const dtModel *m, dtData *d, double t, const double *y, int 
   int changes = 0, any = 0;
   for (int k = 0; k < d->nlr; k++) {
     int s = d->ss_of[d->lgr[k]];
-    if (force || d->lgq[s] == 0) { d->lgq[s] = 1; any = 1; }
+    if (force || d->lgq[s] == 0) {
+      d->lgq[s] = 1;
+      any = 1;
+    }
   }
   if (!any) return 0;
   for (int iter = 0; iter <= d->nlr + 1; iter++) {
@@ -262,7 +278,10 @@ int dt_lg_quadrants(const dtModel *m, dtData *d, double t, const double *y, int 
       int e = d->lgr[k], s = d->ss_of[e];
       double eps, te = tau_eta(m, d, e, y, &eps);
       int want = te >= 0 ? 1 : -1;
-      if (want != d->lgq[s] && fabs(te) > eps) { flip = s; break; }
+      if (want != d->lgq[s] && fabs(te) > eps) {
+        flip = s;
+        break;
+      }
     }
     if (flip < 0) break;
     d->lgq[flip] = -d->lgq[flip];

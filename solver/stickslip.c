@@ -49,7 +49,9 @@ int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y) {
     int mode = d->ssmode[s];
     if (el->lossy) { /* always engaged */
       if (mode == DT_SS_FREE) {
-        d->ssmode[s] = fabs(wr) <= 1e-12 * (1.0 + scale) ? DT_SS_STUCK : wr > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
+        d->ssmode[s] = fabs(wr) <= 1e-12 * (1.0 + scale) ? DT_SS_STUCK
+                       : wr > 0                          ? DT_SS_FORWARD
+                                                         : DT_SS_BACKWARD;
         d->lgq[s] = 0;
         changes++;
       }
@@ -62,8 +64,8 @@ int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y) {
       changes++;
     } else if (L.engaged && mode == DT_SS_FREE) {
       d->ssmode[s] = fabs(wr) <= 1e-12 * (1.0 + scale) ? DT_SS_STUCK
-                     : wr > 0                         ? DT_SS_FORWARD
-                                                      : DT_SS_BACKWARD;
+                     : wr > 0                          ? DT_SS_FORWARD
+                                                       : DT_SS_BACKWARD;
       changes++;
     }
   }
@@ -83,15 +85,25 @@ int dt_small_inverse(int n, double *A, double *X) {
     if (A[p * n + c] == 0.0) return -1;
     if (p != c)
       for (int j = 0; j < n; j++) {
-        double t = A[c * n + j]; A[c * n + j] = A[p * n + j]; A[p * n + j] = t;
-        t = X[c * n + j]; X[c * n + j] = X[p * n + j]; X[p * n + j] = t;
+        double t = A[c * n + j];
+        A[c * n + j] = A[p * n + j];
+        A[p * n + j] = t;
+        t = X[c * n + j];
+        X[c * n + j] = X[p * n + j];
+        X[p * n + j] = t;
       }
     double inv = 1.0 / A[c * n + c];
-    for (int j = 0; j < n; j++) { A[c * n + j] *= inv; X[c * n + j] *= inv; }
+    for (int j = 0; j < n; j++) {
+      A[c * n + j] *= inv;
+      X[c * n + j] *= inv;
+    }
     for (int r = 0; r < n; r++) {
       if (r == c || A[r * n + c] == 0.0) continue;
       double f = A[r * n + c];
-      for (int j = 0; j < n; j++) { A[r * n + j] -= f * A[c * n + j]; X[r * n + j] -= f * X[c * n + j]; }
+      for (int j = 0; j < n; j++) {
+        A[r * n + j] -= f * A[c * n + j];
+        X[r * n + j] -= f * X[c * n + j];
+      }
     }
   }
   return 0;
@@ -111,7 +123,10 @@ static double mass_entry(const dtModel *m, int k, int ia, int ib) {
 int dt_ss_clusters(const dtModel *m, dtData *d) {
   int B = m->nbody;
   int *cg = d->tseen; /* per provisional cluster id: locked to ground */
-  for (int b = 0; b < B; b++) { d->clus[b] = -1; d->cf[b] = 1.0; }
+  for (int b = 0; b < B; b++) {
+    d->clus[b] = -1;
+    d->cf[b] = 1.0;
+  }
   int nprov = 0;
   /* one pass of union by relabelling: an element that joins two clusters is a
    * tree link; one inside a cluster closes a loop (redundant: torque 0, or
@@ -120,35 +135,42 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
    * lossy gears are taken first, so that they are the holding links. */
   for (int s = 0; s < m->nss; s++) d->redundant[s] = 0;
   for (int pass = 0; pass < 2; pass++)
-  for (int s = 0; s < m->nss; s++) {
-    if (d->ssmode[s] != DT_SS_STUCK) continue;
-    const dtElem *el = &m->elem[m->ss_elem[s]];
-    if (el->lossy != (pass == 0)) continue; /* lossy gears first: they hold */
-    int u = el->node[0], v = el->lossy ? DT_GROUND : el->node[1];
-    int bu = u >= 0 ? m->inertia[u].body : -1, bv = v >= 0 ? m->inertia[v].body : -1;
-    for (int k = 0; k < 2; k++) {
-      int b = k ? bv : bu;
-      if (b >= 0 && d->clus[b] < 0) { cg[nprov] = 0; d->clus[b] = nprov++; d->cf[b] = 1.0; }
+    for (int s = 0; s < m->nss; s++) {
+      if (d->ssmode[s] != DT_SS_STUCK) continue;
+      const dtElem *el = &m->elem[m->ss_elem[s]];
+      if (el->lossy != (pass == 0)) continue; /* lossy gears first: they hold */
+      int u = el->node[0], v = el->lossy ? DT_GROUND : el->node[1];
+      int bu = u >= 0 ? m->inertia[u].body : -1, bv = v >= 0 ? m->inertia[v].body : -1;
+      for (int k = 0; k < 2; k++) {
+        int b = k ? bv : bu;
+        if (b >= 0 && d->clus[b] < 0) {
+          cg[nprov] = 0;
+          d->clus[b] = nprov++;
+          d->cf[b] = 1.0;
+        }
+      }
+      if (bu < 0 || bv < 0) {
+        int c = d->clus[bu >= 0 ? bu : bv];
+        if (cg[c]) d->redundant[s] = 1;
+        cg[c] = 1;
+        continue;
+      }
+      int cu = d->clus[bu], cv = d->clus[bv];
+      double su = m->inertia[u].s, sv = m->inertia[v].s;
+      if (cu == cv) {
+        /* inconsistent speed ratios around a loop allow only standstill */
+        if (fabs(su * d->cf[bu] - sv * d->cf[bv]) > 1e-12 * fabs(su * d->cf[bu])) cg[cu] = 1;
+        d->redundant[s] = 1;
+        continue;
+      }
+      double scale = su * d->cf[bu] / (sv * d->cf[bv]);
+      for (int b = 0; b < B; b++)
+        if (d->clus[b] == cv) {
+          d->clus[b] = cu;
+          d->cf[b] *= scale;
+        }
+      if (cg[cv]) cg[cu] = 1;
     }
-    if (bu < 0 || bv < 0) {
-      int c = d->clus[bu >= 0 ? bu : bv];
-      if (cg[c]) d->redundant[s] = 1;
-      cg[c] = 1;
-      continue;
-    }
-    int cu = d->clus[bu], cv = d->clus[bv];
-    double su = m->inertia[u].s, sv = m->inertia[v].s;
-    if (cu == cv) {
-      /* inconsistent speed ratios around a loop allow only standstill */
-      if (fabs(su * d->cf[bu] - sv * d->cf[bv]) > 1e-12 * fabs(su * d->cf[bu])) cg[cu] = 1;
-      d->redundant[s] = 1;
-      continue;
-    }
-    double scale = su * d->cf[bu] / (sv * d->cf[bv]);
-    for (int b = 0; b < B; b++)
-      if (d->clus[b] == cv) { d->clus[b] = cu; d->cf[b] *= scale; }
-    if (cg[cv]) cg[cu] = 1;
-  }
   /* groups: clusters joined by mass blocks.  Units: provisional clusters
    * 0..nprov-1, then every body nprov + b. */
   int *par = d->upar;
@@ -164,7 +186,10 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
   }
   /* group ids (compact), reduced coordinates */
   int *gid = d->ugid, *zid = d->uzid; /* per unit */
-  for (int u = 0; u < nprov + B; u++) { gid[u] = -1; zid[u] = -1; }
+  for (int u = 0; u < nprov + B; u++) {
+    gid[u] = -1;
+    zid[u] = -1;
+  }
   int ng = 0;
   for (int b = 0; b < B; b++) {
     int pc = d->clus[b];
@@ -176,9 +201,13 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
   for (int g = 0; g < ng; g++) d->gz[g] = 0;
   for (int b = 0; b < B; b++) {
     int pc = d->clus[b];
-    if (pc < 0 && m->mblk[b] < 0) { d->zi[b] = -1; continue; }
+    if (pc < 0 && m->mblk[b] < 0) {
+      d->zi[b] = -1;
+      continue;
+    }
     int unit = pc >= 0 ? pc : nprov + b, g = gid[ufind(par, unit)];
-    if (pc >= 0 && cg[pc]) d->zi[b] = -1;
+    if (pc >= 0 && cg[pc])
+      d->zi[b] = -1;
     else {
       if (zid[unit] < 0) zid[unit] = d->gz[g]++;
       d->zi[b] = zid[unit];
@@ -205,13 +234,21 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
   }
   if (need + 1 > d->zcap) {
     double *np = realloc(d->zpool, (need + 1) * sizeof *np);
-    if (!np) { d->oom = 1; d->nclus = 0; return -1; }
+    if (!np) {
+      d->oom = 1;
+      d->nclus = 0;
+      return -1;
+    }
     d->zpool = np;
     d->zcap = need + 1;
   }
   if (gt + 1 > d->gtcap) {
     double *np = realloc(d->gtmp, (gt + 1) * sizeof *np);
-    if (!np) { d->oom = 1; d->nclus = 0; return -1; }
+    if (!np) {
+      d->oom = 1;
+      d->nclus = 0;
+      return -1;
+    }
     d->gtmp = np;
     d->gtcap = gt + 1;
   }
@@ -235,7 +272,10 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
         Mr[za * nz + zb] += d->cf[b] * d->cf[b2] * mass_entry(m, blk, ia, ib);
       }
     }
-    if (nz > 0 && dt_small_inverse(nz, Mr, Mi)) { d->oom = 1; return -1; } /* cannot happen: M > 0 */
+    if (nz > 0 && dt_small_inverse(nz, Mr, Mi)) {
+      d->oom = 1;
+      return -1;
+    } /* cannot happen: M > 0 */
   }
   if (m->nlossy) dt_lg_prepare(m, d);
   return 0;
@@ -321,7 +361,11 @@ int dt_ss_resolve(const dtModel *m, dtData *d, double t, double *y) {
       if (d->ssmode[s] != DT_SS_STUCK || (d->redundant[s] && !dt_ss_local(m, d, s))) continue;
       int dir;
       double ratio = overload(m, d, s, t, &dir);
-      if (ratio > wr) { wr = ratio; worst = s; wdir = dir; }
+      if (ratio > wr) {
+        wr = ratio;
+        worst = s;
+        wdir = dir;
+      }
     }
     if (worst >= 0) {
       d->ssmode[worst] = wdir;
@@ -340,7 +384,10 @@ int dt_ss_resolve(const dtModel *m, dtData *d, double t, double *y) {
       double a = ss_arel(m, d, el), scale = 0;
       for (int j = 0; j < 2; j++)
         if (el->node[j] >= 0) scale += fabs(dt_in_accel(&m->inertia[el->node[j]], d->alpha));
-      if (mode * a < -1e-12 * (1.0 + scale)) { stick = s; break; }
+      if (mode * a < -1e-12 * (1.0 + scale)) {
+        stick = s;
+        break;
+      }
     }
     if (stick < 0) break;
     d->ssmode[stick] = DT_SS_STUCK;

@@ -225,8 +225,10 @@ static void test_contact_shares_and_sample(void **state) {
   for (long q = R->steady0; q < R->nrow; q++) {
     double x = R->v[q * nc + 1]; /* the model's sensor n */
     cnt++;
-    if (x <= 1e-9 * 8) ns++;
-    else if (x < 8 - 1e-9 * 8) np++;
+    if (x <= 1e-9 * 8)
+      ns++;
+    else if (x < 8 - 1e-9 * 8)
+      np++;
   }
   assert_true(fabs(R->c_partial[0] - (double)np / cnt) < 1e-12);
   assert_true(fabs(R->c_sep[0] - (double)ns / cnt) < 1e-12);
@@ -234,8 +236,8 @@ static void test_contact_shares_and_sample(void **state) {
   dt_compare_free(&c);
 
   /* spacing errors as a sample: exact is skipped for that spline */
-  char *y2 = three_inertia(2.0e4, 0.1, ",\n        spacing_errors: {sample: [0.0, 2.0e-5, 5.0e-5]}",
-                           "approximate");
+  char *y2 =
+      three_inertia(2.0e4, 0.1, ",\n        spacing_errors: {sample: [0.0, 2.0e-5, 5.0e-5]}", "approximate");
   write_model("sample.yaml", y2, path, sizeof path);
   free(y2);
   const int as2[2] = {DT_G_APPROX_A, DT_G_EXACT_A};
@@ -278,7 +280,8 @@ static void test_spectrum(void **state) {
   assert_int_equal(dt_compare_spectrum(x, N, 1, dt, &f, &a, &nf, &err), 0);
   assert_int_equal(nf, 1025); /* the last 2048 samples */
   long best = 0;
-  for (long k = 1; k < nf; k++) if (a[k] > a[best]) best = k;
+  for (long k = 1; k < nf; k++)
+    if (a[k] > a[best]) best = k;
   assert_true(fabs(f[best] - f0) < 1e-9);
   assert_true(fabs(a[best] - A) < 1e-3 * A);
   assert_true(a[0] < 1e-9); /* mean removed */
@@ -300,11 +303,12 @@ static void test_campbell(void **state) {
            "       teeth_from: 17}\n"
            "  drag: {type: damper, from: motor, to: ground, c: 0.5}\n"
            "loads:\n  - {on: motor, torque: 5.0}\n  - {on: gear, torque: -3.0}\n"
-           "simulation: {t_end: 1.0, dt_out: 1.0e-3}\n", Ja, Jb, k);
+           "simulation: {t_end: 1.0, dt_out: 1.0e-3}\n",
+           Ja, Jb, k);
   dtModel *m = compile_yaml(yaml);
   const double orders[2] = {1.0, 3.0};
-  dtCampbellOptions o = {.orders = orders, .norders = 2, .rpm0 = 100, .rpm1 = 60000,
-                         .shaft = -1, .mesh_orders = 1};
+  dtCampbellOptions o = {
+      .orders = orders, .norders = 2, .rpm0 = 100, .rpm1 = 60000, .shaft = -1, .mesh_orders = 1};
   dtCampbell c;
   dtError err;
   dt_error_clear(&err);
@@ -385,8 +389,14 @@ static void test_campbell_load_law(void **state) {
       "loads:\n  - {on: motor, torque: 400.0}\n"
       "simulation: {t_end: 1.0, dt_out: 1.0e-3}\n");
   const double orders[2] = {1.0, 2.0};
-  dtCampbellOptions o = {.orders = orders, .norders = 2, .rpm0 = 100, .rpm1 = 20000, .shaft = -1,
-                         .mesh_orders = 1, .points = 41, .load_exp = 2.0};
+  dtCampbellOptions o = {.orders = orders,
+                         .norders = 2,
+                         .rpm0 = 100,
+                         .rpm1 = 20000,
+                         .shaft = -1,
+                         .mesh_orders = 1,
+                         .points = 41,
+                         .load_exp = 2.0};
   dtCampbell c;
   dtError err;
   dt_error_clear(&err);

@@ -141,8 +141,12 @@ static cJSON *read_json(const char *path) {
 static int run_diagnose(const char *model, const char *data, const char *json, const char *report,
                         dtError *err) {
   dtDoc *doc = load_doc(model);
-  dtDiagOptions o = {.model_path = model, .data_path = data, .json_path = json, .report_dir = report,
-                     .nthreads = 2, .budget_s = 60};
+  dtDiagOptions o = {.model_path = model,
+                     .data_path = data,
+                     .json_path = json,
+                     .report_dir = report,
+                     .nthreads = 2,
+                     .budget_s = 60};
   dt_error_clear(err);
   int rc = dt_diagnose(doc, &o, err);
   dt_doc_free(doc);
@@ -201,7 +205,8 @@ static void test_clearance_found(void **state) {
   double gain0 = cJSON_GetObjectItem(h0, "bic_gain")->valuedouble;
   assert_true(gain0 >= 10);
   cJSON *p = cJSON_GetObjectItem(h0, "params");
-  double a = cJSON_GetObjectItem(p, "backlash")->valuedouble, al = cJSON_GetObjectItem(p, "alpha")->valuedouble;
+  double a = cJSON_GetObjectItem(p, "backlash")->valuedouble,
+         al = cJSON_GetObjectItem(p, "alpha")->valuedouble;
   print_message("backlash %.4g (true 1e-3), alpha %.4g (true 0.2), BIC gain %.1f\n", a, al, gain0);
   assert_true(fabs(a / 1e-3 - 1) < 0.10);
   assert_true(fabs(al / 0.2 - 1) < 0.15);
@@ -213,7 +218,8 @@ static void test_clearance_found(void **state) {
     cJSON *e = cJSON_GetObjectItem(det, k ? "alpha" : "backlash");
     assert_non_null(e);
     print_message("%s: dchi2 %.1f / %.1f\n", k ? "alpha" : "backlash",
-                  cJSON_GetObjectItem(e, "dchi2_down")->valuedouble, cJSON_GetObjectItem(e, "dchi2_up")->valuedouble);
+                  cJSON_GetObjectItem(e, "dchi2_down")->valuedouble,
+                  cJSON_GetObjectItem(e, "dchi2_up")->valuedouble);
     assert_true(cJSON_GetObjectItem(e, "dchi2_down")->valuedouble >= 1.0);
     assert_true(cJSON_GetObjectItem(e, "dchi2_up")->valuedouble >= 1.0);
     assert_true(cJSON_IsTrue(cJSON_GetObjectItem(e, "determined")));
@@ -313,7 +319,8 @@ static void test_mesh_teeth_from_orders(void **state) {
   dt_error_clear(&err);
   cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
   cJSON *p = cJSON_GetObjectItem(h0, "params");
-  double amp = cJSON_GetObjectItem(p, "amplitude")->valuedouble, ph = cJSON_GetObjectItem(p, "phase")->valuedouble;
+  double amp = cJSON_GetObjectItem(p, "amplitude")->valuedouble,
+         ph = cJSON_GetObjectItem(p, "phase")->valuedouble;
   print_message("%s: amplitude %.4g (true 0.08), phase %.4g (true 0.7)\n",
                 cJSON_GetObjectItem(h0, "label")->valuestring, amp, ph);
   assert_non_null(strstr(cJSON_GetObjectItem(h0, "label")->valuestring, "teeth_from 20"));

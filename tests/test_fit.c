@@ -310,7 +310,8 @@ static void test_fit_recovers(void **state) {
   const double truev[2] = {1.3e4, 0.5};
   for (int a = 0; a < 2; a++) {
     double e = res.theta[a] - truev[a];
-    print_message("param %d: %.6g (true %.6g) se %.3g, s2 %.3f, nsim %ld, info %d\n", a, res.theta[a], truev[a], res.se[a], res.s2, res.nsim, res.info);
+    print_message("param %d: %.6g (true %.6g) se %.3g, s2 %.3f, nsim %ld, info %d\n", a, res.theta[a],
+                  truev[a], res.se[a], res.s2, res.nsim, res.info);
     /* within 2 % and within 4 standard errors; the standard error is sane
      * (positive, below 5 % of the value) */
     assert_true(fabs(e) / truev[a] < 0.02);
@@ -335,7 +336,8 @@ static void test_fit_recovers(void **state) {
   assert_int_equal(ns, 4);
   for (int a = 0; a < 2; a++) {
     double q = pow(0.1 * res.theta[a] / res.se[a], 2);
-    print_message("param %d: dchi2 -10 %% %.1f, +10 %% %.1f, (0.1 theta/se)^2 %.1f\n", a, dc[2 * a], dc[2 * a + 1], q);
+    print_message("param %d: dchi2 -10 %% %.1f, +10 %% %.1f, (0.1 theta/se)^2 %.1f\n", a, dc[2 * a],
+                  dc[2 * a + 1], q);
     assert_true(dc[2 * a] > 0.5 * q && dc[2 * a + 1] > 0.5 * q);
     assert_true(dc[2 * a] < 3.0 * q / (1 - res.corr[1] * res.corr[1]) &&
                 dc[2 * a + 1] < 3.0 * q / (1 - res.corr[1] * res.corr[1]));
@@ -405,7 +407,7 @@ static void test_determination_flat(void **state) {
   double dc[4];
   assert_int_equal(dt_fit_determination(doc, rec, 2, par, th, 2, 0, rec->n, 0.1, 0.15, chi2, NULL, 2, dc), 4);
   print_message("backlash: %.3g / %.3g, alpha: %.3g / %.3g\n", dc[0], dc[1], dc[2], dc[3]);
-  assert_true(dc[0] > 100 && dc[1] > 100);           /* the backlash is resolved */
+  assert_true(dc[0] > 100 && dc[1] > 100);               /* the backlash is resolved */
   assert_true(fabs(dc[2]) < 1e-3 && fabs(dc[3]) < 1e-3); /* alpha: flat on both sides */
   free(yh);
   dt_recording_free(rec);
@@ -443,7 +445,8 @@ static void test_jobs_parallel(void **state) {
   double *y[8];
   for (int k = 0; k < 8; k++) y[k] = malloc((size_t)rec->n * 2 * sizeof(double));
   for (int k = 0; k < 4; k++) {
-    jobs[k] = (dtSimJob){.doc = doc, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
+    jobs[k] = (dtSimJob){
+        .doc = doc, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
     one[k] = jobs[k];
     one[k].yhat = y[4 + k];
   }
@@ -489,7 +492,8 @@ static void test_sim_pool(void **state) {
   for (int k = 0; k < 2 * NJ; k++) y[k] = malloc((size_t)rec->n * 2 * sizeof(double));
   for (int k = 0; k < NJ; k++) {
     th[k] = 1e4 * (1 + 0.05 * k);
-    jobs[k] = (dtSimJob){.doc = doc, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
+    jobs[k] = (dtSimJob){
+        .doc = doc, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
     one[k] = jobs[k];
     one[k].yhat = y[NJ + k];
   }
@@ -549,8 +553,10 @@ static char *rows_csv(const char *header, int n, int bad_row, const char *bad) {
   char *s = malloc(cap);
   size_t len = (size_t)snprintf(s, cap, "%s\n", header);
   for (int i = 0; i < n; i++) {
-    if (i == bad_row) len += (size_t)snprintf(s + len, cap - len, "%s\n", bad);
-    else len += (size_t)snprintf(s + len, cap - len, "%g,%g,%g\n", 0.001 * i, 20.0 + 0.01 * i, 1.0);
+    if (i == bad_row)
+      len += (size_t)snprintf(s + len, cap - len, "%s\n", bad);
+    else
+      len += (size_t)snprintf(s + len, cap - len, "%g,%g,%g\n", 0.001 * i, 20.0 + 0.01 * i, 1.0);
   }
   return s;
 }
@@ -582,11 +588,12 @@ static void test_bad_recordings(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_noise_white),      cmocka_unit_test(test_noise_with_signal),
-      cmocka_unit_test(test_noise_quantised),  cmocka_unit_test(test_noise_refined),  cmocka_unit_test(test_stats_helpers),
-      cmocka_unit_test(test_transforms),       cmocka_unit_test(test_fit_recovers),
-      cmocka_unit_test(test_jobs_parallel),    cmocka_unit_test(test_sim_pool),
-      cmocka_unit_test(test_bad_recordings),   cmocka_unit_test(test_determination_flat),
+      cmocka_unit_test(test_noise_white),        cmocka_unit_test(test_noise_with_signal),
+      cmocka_unit_test(test_noise_quantised),    cmocka_unit_test(test_noise_refined),
+      cmocka_unit_test(test_stats_helpers),      cmocka_unit_test(test_transforms),
+      cmocka_unit_test(test_fit_recovers),       cmocka_unit_test(test_jobs_parallel),
+      cmocka_unit_test(test_sim_pool),           cmocka_unit_test(test_bad_recordings),
+      cmocka_unit_test(test_determination_flat),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -25,7 +25,8 @@ static void op_and_modes(const dtModel *m, double scale, dtModesOptions *mo, dtO
   dt_error_clear(&err);
   dtOpOptions oo = {.load_scale = scale, .speed = NAN};
   char buf[2048];
-  if (dt_operating_point(m, &oo, op, &err)) fail_msg("operating point: %s", dt_error_format(&err, buf, sizeof buf));
+  if (dt_operating_point(m, &oo, op, &err))
+    fail_msg("operating point: %s", dt_error_format(&err, buf, sizeof buf));
   if (dt_modes(m, op, mo, md, &err)) fail_msg("modes: %s", dt_error_format(&err, buf, sizeof buf));
 }
 
@@ -110,16 +111,17 @@ static void test_friswell_963(void **state) {
   double G = 68e9;
   double k1 = G * M_PI * pow(0.2, 4) / 32 / 2.5, k2 = G * M_PI * pow(0.25, 4) / 32 / 3.5;
   char y[2048];
-  snprintf(y, sizeof y,
-           "model: ex963\ninertias:\n  d0: {J: 3200}\n  g1: {J: 200}\n  g2: {J: 200}\n  g3: {J: 800}\n"
-           "  g4: {J: 800}\n  d5: {J: 450}\n  d6: {J: 450}\nelements:\n"
-           "  s1: {type: shaft, from: d0, to: g1, k: %.17g}\n"
-           "  p12: {type: ideal_gear, from: g1, to: g2, teeth: [50, 50]}\n"
-           "  p13: {type: ideal_gear, from: g1, to: g3, ratio: -1.6}\n"
-           "  p24: {type: ideal_gear, from: g2, to: g4, ratio: -1.6}\n"
-           "  s2: {type: shaft, from: g3, to: d5, k: %.17g}\n  s3: {type: shaft, from: g4, to: d6, k: %.17g}\n"
-           "sensors: {s: {quantity: speed, of: d0}}\nsimulation: {t_end: 0.1, dt_out: 1.0e-3}\n",
-           k1, k2, k2);
+  snprintf(
+      y, sizeof y,
+      "model: ex963\ninertias:\n  d0: {J: 3200}\n  g1: {J: 200}\n  g2: {J: 200}\n  g3: {J: 800}\n"
+      "  g4: {J: 800}\n  d5: {J: 450}\n  d6: {J: 450}\nelements:\n"
+      "  s1: {type: shaft, from: d0, to: g1, k: %.17g}\n"
+      "  p12: {type: ideal_gear, from: g1, to: g2, teeth: [50, 50]}\n"
+      "  p13: {type: ideal_gear, from: g1, to: g3, ratio: -1.6}\n"
+      "  p24: {type: ideal_gear, from: g2, to: g4, ratio: -1.6}\n"
+      "  s2: {type: shaft, from: g3, to: d5, k: %.17g}\n  s3: {type: shaft, from: g4, to: d6, k: %.17g}\n"
+      "sensors: {s: {quantity: speed, of: d0}}\nsimulation: {t_end: 0.1, dt_out: 1.0e-3}\n",
+      k1, k2, k2);
   const double want[] = {10.304, 20.479, 24.423};
   check_published(y, want, 3, 3, 1);
 }
@@ -323,11 +325,12 @@ static void test_banded_equals_dense(void **state) {
   char *y = malloc(cap);
   assert_non_null(y);
   size_t o = (size_t)snprintf(y, cap, "model: chain\ninertias:\n");
-  for (int i = 0; i < N; i++) o += (size_t)snprintf(y + o, cap - o, "  j%d: {J: %g}\n", i, 0.01 * (1 + (i % 7)));
+  for (int i = 0; i < N; i++)
+    o += (size_t)snprintf(y + o, cap - o, "  j%d: {J: %g}\n", i, 0.01 * (1 + (i % 7)));
   o += (size_t)snprintf(y + o, cap - o, "elements:\n");
   for (int i = 0; i + 1 < N; i++)
-    o += (size_t)snprintf(y + o, cap - o, "  k%d: {type: shaft, from: j%d, to: j%d, k: %g, c: 0.1}\n", i, i, i + 1,
-                          1e4 * (1 + (i % 3)));
+    o += (size_t)snprintf(y + o, cap - o, "  k%d: {type: shaft, from: j%d, to: j%d, k: %g, c: 0.1}\n", i, i,
+                          i + 1, 1e4 * (1 + (i % 3)));
   snprintf(y + o, cap - o, TAIL, "j0");
   dtModel *m = compile_yaml(y);
   free(y);
@@ -436,18 +439,12 @@ static void test_friction_held(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_two_inertias),
-      cmocka_unit_test(test_friswell_971),
-      cmocka_unit_test(test_friswell_geared),
-      cmocka_unit_test(test_friswell_963),
-      cmocka_unit_test(test_spline_stiffness_steps),
-      cmocka_unit_test(test_damping_ratio),
-      cmocka_unit_test(test_steady_operating_point),
-      cmocka_unit_test(test_accelerating_operating_point),
-      cmocka_unit_test(test_massless_and_mesh),
-      cmocka_unit_test(test_banded_equals_dense),
-      cmocka_unit_test(test_rigid_spline_torque),
-      cmocka_unit_test(test_friction_held),
+      cmocka_unit_test(test_two_inertias),           cmocka_unit_test(test_friswell_971),
+      cmocka_unit_test(test_friswell_geared),        cmocka_unit_test(test_friswell_963),
+      cmocka_unit_test(test_spline_stiffness_steps), cmocka_unit_test(test_damping_ratio),
+      cmocka_unit_test(test_steady_operating_point), cmocka_unit_test(test_accelerating_operating_point),
+      cmocka_unit_test(test_massless_and_mesh),      cmocka_unit_test(test_banded_equals_dense),
+      cmocka_unit_test(test_rigid_spline_torque),    cmocka_unit_test(test_friction_held),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -157,14 +157,15 @@ static void test_parse_good(void **state) {
 
 static void test_aliases(void **state) {
   (void)state;
-  dtDoc *d = load_ok("base: &b {k: 1, G: [2]}\n"
-                     "sp1: *b\n"
-                     "sp2: {<<: *b, k: 3}\n");
+  dtDoc *d = load_ok(
+      "base: &b {k: 1, G: [2]}\n"
+      "sp1: *b\n"
+      "sp2: {<<: *b, k: 3}\n");
   dtNode *base = dt_node_get(d->root, "base"), *sp1 = dt_node_get(d->root, "sp1");
   assert_true(node_equal(base, sp1, 1));
   assert_ptr_not_equal(base, sp1); /* a copy, not shared */
   assert_ptr_not_equal(dt_node_get(base, "G"), dt_node_get(sp1, "G"));
-  assert_int_equal(sp1->line, 1); /* the copy keeps the anchored node position */
+  assert_int_equal(sp1->line, 1);   /* the copy keeps the anchored node position */
   assert_int_equal(sp1->column, 7); /* libyaml starts a node at its anchor */
   /* Changing the copy leaves the original alone. */
   dtError err;
@@ -180,15 +181,15 @@ static void test_aliases(void **state) {
 
   assert_string_equal(load_fail("a: &x [1, *x]\n", &err),
                       "m.yaml:1:4: alias refers to a node that contains it (recursive structure)");
-  assert_string_equal(load_fail("a: *nope\n", &err),
-                      "m.yaml:1:4: YAML syntax error: found undefined alias");
+  assert_string_equal(load_fail("a: *nope\n", &err), "m.yaml:1:4: YAML syntax error: found undefined alias");
   /* Exponential alias expansion is bounded. */
   char big[2000] = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
   for (int i = 1; i < 8; i++) {
     char line[100];
-    snprintf(line, sizeof line, "a%d: &a%d [*a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, "
-             "*a%d, *a%d]\n", i, i, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1,
-             i - 1, i - 1);
+    snprintf(line, sizeof line,
+             "a%d: &a%d [*a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, "
+             "*a%d, *a%d]\n",
+             i, i, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1);
     strcat(big, line);
   }
   const char *msg = load_fail(big, &err);
@@ -212,8 +213,7 @@ static void test_syntax_errors(void **state) {
                       "m.yaml:1:4: YAML syntax error: invalid leading UTF-8 octet");
   assert_string_equal(load_fail("a:\n  b: 1\n  b: 2\n", &err),
                       "m.yaml:3:3: duplicate key 'b' (first at line 2)");
-  assert_string_equal(load_fail("x: 1\n? [1]\n: 2\n", &err),
-                      "m.yaml:2:3: map keys must be scalars");
+  assert_string_equal(load_fail("x: 1\n? [1]\n: 2\n", &err), "m.yaml:2:3: map keys must be scalars");
   assert_string_equal(load_fail("", &err), "m.yaml: empty model file");
   assert_string_equal(load_fail("# only a comment\n", &err), "m.yaml: empty model file");
   assert_string_equal(load_fail("---\n", &err), "m.yaml: empty model file");
@@ -230,8 +230,7 @@ static void test_load_file(void **state) {
   assert_null(d);
   assert_int_equal(err.code, DT_ERR_INPUT);
   char want[600];
-  snprintf(want, sizeof want, "cannot open model file '/nonexistent/dir/model.yaml': %s",
-           strerror(ENOENT));
+  snprintf(want, sizeof want, "cannot open model file '/nonexistent/dir/model.yaml': %s", strerror(ENOENT));
   assert_string_equal(dt_error_format(&err, buf, sizeof buf), want);
 
   char path[] = "/tmp/dt_test_node_XXXXXX";
@@ -252,8 +251,10 @@ static void test_load_file(void **state) {
   fputs("a: b: c\n", f);
   fclose(f);
   assert_null(dt_doc_load(path, &err));
-  snprintf(want, sizeof want, "%s:1:5: YAML syntax error: mapping values are not allowed in "
-           "this context", path);
+  snprintf(want, sizeof want,
+           "%s:1:5: YAML syntax error: mapping values are not allowed in "
+           "this context",
+           path);
   assert_string_equal(dt_error_format(&err, buf, sizeof buf), want);
   assert_string_equal(err.file, path);
   unlink(path);
@@ -321,11 +322,12 @@ static void test_check_keys(void **state) {
   const char *const allowed[] = {"type", "k", "G", NULL};
   dtError err;
   char buf[1200];
-  assert_int_equal(dt_node_check_keys(dt_node_get(els, "sp1"), allowed, "element 'sp1' (spline)",
-                                      "sp1", &err),
-                   DT_ERR_INPUT);
-  assert_string_equal(err.msg, "unknown key 'kk' in element 'sp1' (spline) (did you mean 'k'?); "
-                               "expected one of: type, k, G");
+  assert_int_equal(
+      dt_node_check_keys(dt_node_get(els, "sp1"), allowed, "element 'sp1' (spline)", "sp1", &err),
+      DT_ERR_INPUT);
+  assert_string_equal(err.msg,
+                      "unknown key 'kk' in element 'sp1' (spline) (did you mean 'k'?); "
+                      "expected one of: type, k, G");
   assert_int_equal(err.line, 2);
   assert_int_equal(err.column, 29);
   assert_string_equal(err.element, "sp1");
@@ -334,9 +336,9 @@ static void test_check_keys(void **state) {
   assert_string_equal(dt_error_format(&err, buf, sizeof buf),
                       "m.yaml:3:9: unknown key 'zzz' in element 'sp2' (spline); expected one of: "
                       "type, k, G");
-  assert_int_equal(dt_node_check_keys(dt_node_get(els, "sp3"), allowed, "element 'sp3' (spline)",
-                                      "sp3", &err),
-                   DT_ERR_INPUT);
+  assert_int_equal(
+      dt_node_check_keys(dt_node_get(els, "sp3"), allowed, "element 'sp3' (spline)", "sp3", &err),
+      DT_ERR_INPUT);
   assert_string_equal(err.msg, "element 'sp3' (spline) must be a map");
   const char *const all[] = {"type", "k", "kk", NULL};
   assert_int_equal(dt_node_check_keys(dt_node_get(els, "sp1"), all, "x", "sp1", &err), 0);
@@ -345,14 +347,14 @@ static void test_check_keys(void **state) {
 
 static void test_int(void **state) {
   (void)state;
-  dtDoc *d = load_ok("a: 0\nb: 2.5\nc: abc\nd: 12x\ne: {x: 1}\nf: 42\ng: -7\nh: ' 5'\n"
-                     "i: 99999999999999999999999\nj: 0x10\nk:\nl: [1]\n");
+  dtDoc *d = load_ok(
+      "a: 0\nb: 2.5\nc: abc\nd: 12x\ne: {x: 1}\nf: 42\ng: -7\nh: ' 5'\n"
+      "i: 99999999999999999999999\nj: 0x10\nk:\nl: [1]\n");
   dtNode *r = d->root;
   dtError err;
   char buf[1200];
   long v = -1;
-  assert_int_equal(dt_node_int(dt_node_get(r, "a"), &v, 1, 100000, "'teeth'", "sp1", &err),
-                   DT_ERR_INPUT);
+  assert_int_equal(dt_node_int(dt_node_get(r, "a"), &v, 1, 100000, "'teeth'", "sp1", &err), DT_ERR_INPUT);
   assert_string_equal(dt_error_format(&err, buf, sizeof buf),
                       "m.yaml:1:4: 'teeth' must be an integer >= 1 and <= 100000, got 0");
   assert_string_equal(err.element, "sp1");
@@ -388,16 +390,16 @@ static void test_int(void **state) {
 
 static void test_number_string(void **state) {
   (void)state;
-  dtDoc *d = load_ok("a: abc\nb: {x: 1}\nc: 1.5e4\nd: nan\ne: .inf\nf: 1e999\ng: ''\n"
-                     "h: -.5\ni: 3 mm\nj: '7'\nk: 0x1p3\nl: [1]\nm: 5.\n");
+  dtDoc *d = load_ok(
+      "a: abc\nb: {x: 1}\nc: 1.5e4\nd: nan\ne: .inf\nf: 1e999\ng: ''\n"
+      "h: -.5\ni: 3 mm\nj: '7'\nk: 0x1p3\nl: [1]\nm: 5.\n");
   dtNode *r = d->root;
   dtError err;
   char buf[1200];
   double x = -1;
   const char *s = NULL;
   assert_int_equal(dt_node_number(dt_node_get(r, "a"), &x, "'k'", "sp1", &err), DT_ERR_INPUT);
-  assert_string_equal(dt_error_format(&err, buf, sizeof buf),
-                      "m.yaml:1:4: 'k' must be a number, got 'abc'");
+  assert_string_equal(dt_error_format(&err, buf, sizeof buf), "m.yaml:1:4: 'k' must be a number, got 'abc'");
   assert_true(x == -1);
   dt_node_number(dt_node_get(r, "b"), &x, "'k'", NULL, &err);
   assert_string_equal(err.msg, "'k' must be a number, got a map");
@@ -445,10 +447,13 @@ static void test_find_path(void **state) {
   assert_scalar(dt_doc_find_path(d, "loads.1.torque.mean", &err), "200", 0, 16, 20);
   assert_ptr_equal(dt_doc_find_path(d, "sp1", &err), dt_node_get(dt_node_get(d->root, "elements"), "sp1"));
 
-  struct { const char *path, *msg; } bad[] = {
+  struct {
+    const char *path, *msg;
+  } bad[] = {
       {"sp1.kk", "no parameter 'sp1.kk' (did you mean 'sp1.k'?)"},
-      {"sp1.spacing_eror.alpha", "no parameter 'sp1.spacing_eror.alpha' (did you mean "
-                                 "'sp1.spacing_errors.alpha'?)"},
+      {"sp1.spacing_eror.alpha",
+       "no parameter 'sp1.spacing_eror.alpha' (did you mean "
+       "'sp1.spacing_errors.alpha'?)"},
       {"motr.J", "no parameter 'motr.J' (did you mean 'motor.J'?)"},
       {"simulaton.t_end", "no parameter 'simulaton.t_end' (did you mean 'simulation.t_end'?)"},
       {"sp1.stiffness", "no parameter 'sp1.stiffness'"},
@@ -520,9 +525,10 @@ static void round_trip(const char *text) {
 static void test_write(void **state) {
   (void)state;
   round_trip(MODEL);
-  round_trip("a: \"\\x01 tab\\t\"\nb: 'it''s'\nc:\nd: |\n  l1\n  l2\ne: \xce\xa9\nf: {}\ng: []\n"
-             "h: '123'\n\"k y\": [[1, 2], []]\ni: '  lead'\nj: 'a: b'\n'': x\nl: \"\"\n"
-             "m: 'yes'\nn: no\no: [a, {b: c, d: [e]}]\np: \"multi\\nline\"\nq: a#b\n");
+  round_trip(
+      "a: \"\\x01 tab\\t\"\nb: 'it''s'\nc:\nd: |\n  l1\n  l2\ne: \xce\xa9\nf: {}\ng: []\n"
+      "h: '123'\n\"k y\": [[1, 2], []]\ni: '  lead'\nj: 'a: b'\n'': x\nl: \"\"\n"
+      "m: 'yes'\nn: no\no: [a, {b: c, d: [e]}]\np: \"multi\\nline\"\nq: a#b\n");
   round_trip("- 1\n- [2, 3]\n- {a: 4}\n");
   round_trip("just a scalar\n");
 

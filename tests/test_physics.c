@@ -55,7 +55,9 @@ static int col(const dtModel *m, const char *sensor) {
   return -1;
 }
 
-static double val(const dtResult *r, long row, int c) { return r->v[(size_t)row * (size_t)r->ncol + (size_t)c]; }
+static double val(const dtResult *r, long row, int c) {
+  return r->v[(size_t)row * (size_t)r->ncol + (size_t)c];
+}
 
 /* Times of the sign changes of column c (linear interpolation between rows). */
 static int zero_crossings(const dtResult *r, int c, double *tz, int maxz) {
@@ -117,8 +119,8 @@ static void test_ring_frequency(void **state) {
     if (val(&r, i, 0) > 0.5 - 1.0 / f_an) amp_last = fmax(amp_last, fabs(val(&r, i, cphi)));
   }
   assert_float_equal(val(&r, 0, cphi), -1e-4, 1e-18);
-  print_message("ring: momentum drift %.3g, amplitude last period %.9g (expected %.9g)\n",
-                maxdp / fabs(p0), amp_last, amp);
+  print_message("ring: momentum drift %.3g, amplitude last period %.9g (expected %.9g)\n", maxdp / fabs(p0),
+                amp_last, amp);
   assert_true(maxdp < 1e-9 * fabs(p0));
   assert_true(maxT < 1e-6);
   /* BDF is slightly dissipative: measured -1.3e-3 relative after 88 periods */
@@ -140,7 +142,10 @@ typedef struct {
 
 static void teeth_init(ToothSet *ts, int n, const double *alpha) {
   double lo = alpha[0], hi = alpha[0];
-  for (int i = 1; i < n; i++) { lo = fmin(lo, alpha[i]); hi = fmax(hi, alpha[i]); }
+  for (int i = 1; i < n; i++) {
+    lo = fmin(lo, alpha[i]);
+    hi = fmax(hi, alpha[i]);
+  }
   ts->n = n;
   for (int i = 0; i < n; i++) {
     ts->al[i] = alpha[i] - lo;
@@ -152,8 +157,14 @@ static double teeth_G(const ToothSet *ts, double x, double *slope) {
   double G = 0, s = 0;
   for (int i = 0; i < ts->n; i++) {
     double up = x - 1.0 - ts->al[i], dn = -x - 1.0 - ts->alp[i];
-    if (up > 0) { G += up; s += 1; }
-    if (dn > 0) { G -= dn; s += 1; }
+    if (up > 0) {
+      G += up;
+      s += 1;
+    }
+    if (dn > 0) {
+      G -= dn;
+      s += 1;
+    }
   }
   if (slope) *slope = s;
   return G;
@@ -177,7 +188,10 @@ static int cmp_dbl(const void *a, const void *b) {
 static int teeth_kinks(const ToothSet *ts, double *K) {
   double tmp[128];
   int nk = 0, nd = 0;
-  for (int i = 0; i < ts->n; i++) { tmp[nk++] = 1.0 + ts->al[i]; tmp[nk++] = -(1.0 + ts->alp[i]); }
+  for (int i = 0; i < ts->n; i++) {
+    tmp[nk++] = 1.0 + ts->al[i];
+    tmp[nk++] = -(1.0 + ts->alp[i]);
+  }
   qsort(tmp, (size_t)nk, sizeof *tmp, cmp_dbl);
   for (int i = 0; i < nk; i++)
     if (nd == 0 || tmp[i] != K[nd - 1]) K[nd++] = tmp[i];
@@ -227,19 +241,23 @@ static void test_spline_energy(void **state) {
     maxdE = fmax(maxdE, fabs(E - E0));
     double slope, G = teeth_G(&ts, x, &slope), n = val(&r, i, cn);
     maxTerr = fmax(maxTerr, fabs(val(&r, i, cT) - kt * a * G));
-    if (n > 0) rows_contact++; else rows_free++;
+    if (n > 0)
+      rows_contact++;
+    else
+      rows_free++;
     maxn = fmax(maxn, n);
     int in = n > 0 && x > 0; /* engaged on the loaded flank */
     if (in && !prev_in) engagements++;
     prev_in = in;
   }
-  print_message("rattle: E0 = %.9g J, max rel drift %.3g, %ld loaded-flank engagements, "
-                "max teeth %g, rows in contact %ld / free %ld, events %ld\n",
-                E0, maxdE / E0, engagements, maxn, rows_contact, rows_free, st.events);
+  print_message(
+      "rattle: E0 = %.9g J, max rel drift %.3g, %ld loaded-flank engagements, "
+      "max teeth %g, rows in contact %ld / free %ld, events %ld\n",
+      E0, maxdE / E0, engagements, maxn, rows_contact, rows_free, st.events);
   assert_float_equal(E0, 0.5 * (J1 + J2) * 5.3 * 5.3, 1e-12);
-  assert_true(engagements >= 50);  /* >= 50 periods */
+  assert_true(engagements >= 50); /* >= 50 periods */
   assert_true(rows_contact > 0 && rows_free > 0);
-  assert_true(maxn >= 4);          /* several teeth engaged, not just the first */
+  assert_true(maxn >= 4); /* several teeth engaged, not just the first */
   assert_true(maxdE / E0 < 1e-5);
   assert_true(maxTerr < 1e-9 * kt * a); /* reported torque = k_tooth a G(phi/a) */
   dt_result_free(&r);
@@ -283,8 +301,15 @@ static void ref_build(RefSol *rs, const ToothSet *ts, double kt, double J, doubl
     int exit_dir = 0;
     if (g1 == 0.0) {
       assert_true(fabs(g0) < 1e-12);
-      if (v > 0) { dt = (hi - x) / v; xe = hi; exit_dir = 1; }
-      else { dt = (lo - x) / v; xe = lo; exit_dir = -1; }
+      if (v > 0) {
+        dt = (hi - x) / v;
+        xe = hi;
+        exit_dir = 1;
+      } else {
+        dt = (lo - x) / v;
+        xe = lo;
+        exit_dir = -1;
+      }
       sg.om = 0;
     } else {
       double om = sqrt(kt * g1 / J), xc = -g0 / g1, u0 = x - xc;
@@ -306,7 +331,11 @@ static void ref_build(RefSol *rs, const ToothSet *ts, double kt, double J, doubl
         }
         for (int q = 0; q < 2; q++) {
           if (start == b && dist[q] <= dist[1 - q]) continue; /* the trivial root at t = 0 */
-          if (cand[q] < dt) { dt = cand[q]; xe = xb; exit_dir = b; }
+          if (cand[q] < dt) {
+            dt = cand[q];
+            xe = xb;
+            exit_dir = b;
+          }
         }
       }
       assert_true(isfinite(dt));
@@ -406,9 +435,10 @@ static void test_spline_oscillator_eq9a(void **state) {
   /* kink crossings of the reference in (0, t_end]: each must be located once */
   long ncross = 0;
   for (int i = 1; i < rs.nseg; i++) ncross += rs.seg[i].t0 <= 0.05;
-  print_message("eq9a: %ld kink crossings in 0.05 s (events: %ld at rtol 1e-6, %ld at 1e-9), "
-                "error rtol 1e-6: %.3g, rtol 1e-9: %.3g (ratio %.1f)\n", ncross, ev6, ev9, e6, e9,
-                e6 / e9);
+  print_message(
+      "eq9a: %ld kink crossings in 0.05 s (events: %ld at rtol 1e-6, %ld at 1e-9), "
+      "error rtol 1e-6: %.3g, rtol 1e-9: %.3g (ratio %.1f)\n",
+      ncross, ev6, ev9, e6, e9, e6 / e9);
   assert_true(ncross > 100);
   assert_int_equal(ev9, ncross);
   assert_true(labs(ev6 - ncross) <= 1); /* a crossing near t_end may move with the phase error */
@@ -466,8 +496,10 @@ static void test_linear_tends_to_rigid(void **state) {
     wref = fmax(wref, fabs(val(&rr, i, cw)));
     assert_true(val(&rr, i, cap) == val(&rr, i, cah));
   }
-  print_message("rigid spline: max |T - (Jp ap - L)| = %.3g, |T - (T_shaft - Jh ah)| = %.3g, "
-                "max |T| = %.3g N.m\n", e_to, e_from, Tmax);
+  print_message(
+      "rigid spline: max |T - (Jp ap - L)| = %.3g, |T - (T_shaft - Jh ah)| = %.3g, "
+      "max |T| = %.3g N.m\n",
+      e_to, e_from, Tmax);
   assert_true(Tmax > 5.0);
   assert_true(e_to < 1e-9 * Tmax);
   assert_true(e_from < 1e-9 * Tmax);
@@ -484,8 +516,7 @@ static void test_linear_tends_to_rigid(void **state) {
     double e = 0;
     for (long i = 0; i < rl.nrow; i++) e = fmax(e, fabs(val(&rl, i, cw) - val(&rr, i, cw)));
     err[c] = e / wref;
-    print_message("k_tooth = %s: max |w_pinion(linear) - w_pinion(rigid)| / max|w| = %.3g\n",
-                  kts[c], err[c]);
+    print_message("k_tooth = %s: max |w_pinion(linear) - w_pinion(rigid)| / max|w| = %.3g\n", kts[c], err[c]);
     assert_true(err[c] < prev);
     prev = err[c];
     dt_result_free(&rl);
@@ -540,9 +571,10 @@ static void test_approximate_tends_to_exact(void **state) {
       thmax = fmax(thmax, fabs(val(&re, i, 1)));
     }
     d[c] = dm / thmax;
-    print_message("n = %2d: max |theta_exact - theta_approx| / max|theta| = %.4g (max teeth in "
-                  "contact %g exact, %.3f approx, amplitude x = %.3f)\n",
-                  ns[c], d[c], ne, na, thmax / 1e-3);
+    print_message(
+        "n = %2d: max |theta_exact - theta_approx| / max|theta| = %.4g (max teeth in "
+        "contact %g exact, %.3f approx, amplitude x = %.3f)\n",
+        ns[c], d[c], ne, na, thmax / 1e-3);
     /* partial contact only: the amplitude stays inside 1 < x < 1 + S */
     assert_true(thmax / 1e-3 > 1.5 && thmax / 1e-3 < 3.0);
     assert_true(ne < ns[c]);
@@ -601,8 +633,10 @@ static void test_friction_breakaway(void **state) {
       if (t > tb + 0.01) etb = fmax(etb, fabs(t - sqrt(2 * J * w / rate) - tb) / tb);
     }
   }
-  print_message("breakaway: %ld stuck rows, %ld slipping rows, max rel error of w %.3g, of the "
-                "breakaway time (from w) %.3g, events %ld\n", nstuck, nslip, ew, etb, st.events);
+  print_message(
+      "breakaway: %ld stuck rows, %ld slipping rows, max rel error of w %.3g, of the "
+      "breakaway time (from w) %.3g, events %ld\n",
+      nstuck, nslip, ew, etb, st.events);
   assert_int_equal(nstuck, 235); /* rows t = 0 .. 0.234 */
   assert_int_equal(nslip, 266);
   assert_true(eT < 1e-9);
@@ -687,8 +721,10 @@ static void test_friction_holds(void **state) {
     double wa = (2.0 * t + 1.9 * sin(2 * M_PI * 3.0 * t) / (2 * M_PI * 3.0)) / 0.4;
     ewa = fmax(ewa, fabs(val(&r, i, cwa) - wa));
   }
-  print_message("hold: max |T_fr - L| = %.3g, |T_cl - L J_b/(J_a+J_b)| = %.3g, |w_a - exact| = %.3g, "
-                "rigid+stuck chain torques %.3g\n", eT, eTc, ewa, echain);
+  print_message(
+      "hold: max |T_fr - L| = %.3g, |T_cl - L J_b/(J_a+J_b)| = %.3g, |w_a - exact| = %.3g, "
+      "rigid+stuck chain torques %.3g\n",
+      eT, eTc, ewa, echain);
   assert_true(echain < 1e-12);
   assert_true(eT < 1e-12);
   assert_true(eTc < 1e-9);
@@ -772,9 +808,10 @@ static void test_friction_stop_and_lockup(void **state) {
       e3 = fmax(e3, fabs(wa - 7.5));
     }
   }
-  print_message("stop/lock-up: decel error %.3g, stop angle %.15g (1/6), reversal error %.3g, "
-                "clutch error %.3g, momentum error %.3g, events %ld\n",
-                e1, th_stop, e2, e3, emom, st.events);
+  print_message(
+      "stop/lock-up: decel error %.3g, stop angle %.15g (1/6), reversal error %.3g, "
+      "clutch error %.3g, momentum error %.3g, events %ld\n",
+      e1, th_stop, e2, e3, emom, st.events);
   assert_true(e1 < 1e-9);
   assert_float_equal(th_stop, 1.0 / 6.0, 1e-9);
   assert_true(e2 < 1e-9);
@@ -795,23 +832,25 @@ static void test_gear_ratio(void **state) {
   const double rp = 0.03, rg = 0.09, Tm = 10.0, cd = 0.85, k = 2.0e8;
   const double F = Tm / rp, wg = rg * F / cd, wp = wg * rg / rp;
   char yaml[1500];
-  snprintf(yaml, sizeof yaml,
-           "model: gears\n"
-           "inertias:\n"
-           "  pinion: {J: 1.0e-3}\n"
-           "  gear:   {J: 8.0e-3}\n"
-           "elements:\n"
-           "  mesh: {type: gear_mesh, from: pinion, to: gear, r_from: 0.03, r_to: 0.09, k: 2.0e8, c: 2000.0}\n"
-           "  drag: {type: damper, from: gear, to: ground, c: 0.85}\n"
-           "loads:\n"
-           "  - {on: pinion, torque: 10.0}\n"
-           "sensors:\n"
-           "  wp: {quantity: speed, of: pinion}\n"
-           "  wg: {quantity: speed, of: gear}\n"
-           "  delta: {quantity: relative_angle, of: mesh}\n"
-           "  Tm: {quantity: torque, of: mesh}\n"
-           "simulation: {t_end: 0.6, dt_out: 1.0e-3, rtol: 1.0e-10, atol: 1.0e-12}\n"
-           "initial: {speed: %.17g}\n", wp);
+  snprintf(
+      yaml, sizeof yaml,
+      "model: gears\n"
+      "inertias:\n"
+      "  pinion: {J: 1.0e-3}\n"
+      "  gear:   {J: 8.0e-3}\n"
+      "elements:\n"
+      "  mesh: {type: gear_mesh, from: pinion, to: gear, r_from: 0.03, r_to: 0.09, k: 2.0e8, c: 2000.0}\n"
+      "  drag: {type: damper, from: gear, to: ground, c: 0.85}\n"
+      "loads:\n"
+      "  - {on: pinion, torque: 10.0}\n"
+      "sensors:\n"
+      "  wp: {quantity: speed, of: pinion}\n"
+      "  wg: {quantity: speed, of: gear}\n"
+      "  delta: {quantity: relative_angle, of: mesh}\n"
+      "  Tm: {quantity: torque, of: mesh}\n"
+      "simulation: {t_end: 0.6, dt_out: 1.0e-3, rtol: 1.0e-10, atol: 1.0e-12}\n"
+      "initial: {speed: %.17g}\n",
+      wp);
   dtModel *m = compile_yaml(yaml);
   dtResult r;
   simulate(m, 0, 0, &r, NULL);
@@ -820,10 +859,11 @@ static void test_gear_ratio(void **state) {
   assert_float_equal(val(&r, 0, cg) / val(&r, 0, cp), rp / rg, 1e-15);
   long last = r.nrow - 1;
   double ratio = val(&r, last, cg) / val(&r, last, cp);
-  print_message("gears: steady w_p = %.12g (%.12g), w_g = %.12g (%.12g), ratio %.15g, delta = %.6g m "
-                "(%.6g), mesh torque %.9g (%.9g)\n",
-                val(&r, last, cp), wp, val(&r, last, cg), wg, ratio, val(&r, last, cd_), F / k,
-                val(&r, last, cT), rg * F);
+  print_message(
+      "gears: steady w_p = %.12g (%.12g), w_g = %.12g (%.12g), ratio %.15g, delta = %.6g m "
+      "(%.6g), mesh torque %.9g (%.9g)\n",
+      val(&r, last, cp), wp, val(&r, last, cg), wg, ratio, val(&r, last, cd_), F / k, val(&r, last, cT),
+      rg * F);
   assert_float_equal(ratio, rp / rg, 1e-9);
   assert_float_equal(val(&r, last, cg), wg, 1e-7 * wg);
   assert_float_equal(val(&r, last, cp), wp, 1e-7 * wp);
@@ -894,9 +934,10 @@ static void test_mesh_energy(void **state) {
     impacts += in && !prev;
     prev = in;
   }
-  print_message("mesh rattle: %ld impacts, rows in contact %ld / free %ld, events %ld, rel energy "
-                "drift %.3g, invariant drift %.3g\n", impacts, ncontact, nfree, st.events,
-                maxdE / E0, maxdP / P0);
+  print_message(
+      "mesh rattle: %ld impacts, rows in contact %ld / free %ld, events %ld, rel energy "
+      "drift %.3g, invariant drift %.3g\n",
+      impacts, ncontact, nfree, st.events, maxdE / E0, maxdP / P0);
   assert_true(impacts >= 20);
   assert_true(nfree > 0 && ncontact > 0);
   assert_true(maxdE / E0 < 1e-5);

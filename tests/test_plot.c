@@ -98,16 +98,12 @@ static void test_errors(void **state) {
   char path[512];
   snprintf(path, sizeof path, "%s/bad.png", tmpdir);
   memset(&err, 0, sizeof err);
-  assert_int_equal(dt_plot_lines(path, "t", "x", "y", 0, npts, xs, ys, NULL, &err),
-                   DT_ERR_INPUT);
-  assert_int_equal(dt_plot_lines(path, "t", "x", "y", 1, npts, xs, ys, NULL, &err),
-                   DT_ERR_INPUT);
+  assert_int_equal(dt_plot_lines(path, "t", "x", "y", 0, npts, xs, ys, NULL, &err), DT_ERR_INPUT);
+  assert_int_equal(dt_plot_lines(path, "t", "x", "y", 1, npts, xs, ys, NULL, &err), DT_ERR_INPUT);
   assert_non_null(strstr(err.msg, "finite"));
-  assert_int_equal(dt_plot_lines(NULL, "t", "x", "y", 1, npts, xs, ys, NULL, &err),
-                   DT_ERR_INPUT);
+  assert_int_equal(dt_plot_lines(NULL, "t", "x", "y", 1, npts, xs, ys, NULL, &err), DT_ERR_INPUT);
   const double *ys2[1] = {x};
-  assert_int_equal(dt_plot_lines("/nonexistent-dir-dtsim/a.png", "t", "x", "y", 1, npts, xs,
-                                 ys2, NULL, &err),
+  assert_int_equal(dt_plot_lines("/nonexistent-dir-dtsim/a.png", "t", "x", "y", 1, npts, xs, ys2, NULL, &err),
                    DT_ERR_IO);
   assert_non_null(strstr(err.msg, "cannot write"));
   assert_int_equal(access(path, F_OK), -1); /* nothing created on bad input */

@@ -42,7 +42,9 @@ static int col(const dtModel *m, const char *sensor) {
   return -1;
 }
 
-static double val(const dtResult *r, long row, int c) { return r->v[(size_t)row * (size_t)r->ncol + (size_t)c]; }
+static double val(const dtResult *r, long row, int c) {
+  return r->v[(size_t)row * (size_t)r->ncol + (size_t)c];
+}
 
 static void assert_same_result(const dtResult *a, const dtResult *b) {
   assert_int_equal(a->ncol, b->ncol);
@@ -111,9 +113,10 @@ static void test_repeatable(void **state) {
     seen_free |= val(&r1, i, cc) == 0.0;
     seen_contact |= val(&r1, i, cc) > 0.0;
   }
-  print_message("busy model: %ld rows, %ld steps, %ld events, %ld reinits; stuck %d slip %d, "
-                "free %d contact %d\n", r1.nrow, s1.steps, s1.events, s1.reinits, seen_stuck,
-                seen_slip, seen_free, seen_contact);
+  print_message(
+      "busy model: %ld rows, %ld steps, %ld events, %ld reinits; stuck %d slip %d, "
+      "free %d contact %d\n",
+      r1.nrow, s1.steps, s1.events, s1.reinits, seen_stuck, seen_slip, seen_free, seen_contact);
   assert_true(seen_stuck && seen_slip && seen_free && seen_contact);
   /* kinetic energy of the initial state (public helper): 1/2 sum J w^2 */
   {
@@ -155,9 +158,14 @@ static void test_repeatable(void **state) {
   dtResult r5;
   run(m2, d3, NULL, &r5);
   assert_same_result(&r1, &r5);
-  dt_result_free(&r1); dt_result_free(&r2); dt_result_free(&r3); dt_result_free(&r4);
+  dt_result_free(&r1);
+  dt_result_free(&r2);
+  dt_result_free(&r3);
+  dt_result_free(&r4);
   dt_result_free(&r5);
-  dt_data_free(d1); dt_data_free(d2); dt_data_free(d3);
+  dt_data_free(d1);
+  dt_data_free(d2);
+  dt_data_free(d3);
   dt_model_free(m);
   dt_model_free(m2);
 }
@@ -178,8 +186,8 @@ static const char *accel_yaml =
     "simulation: {t_end: 0.05, dt_out: 1.0e-3, rtol: 1.0e-10, atol: 1.0e-12}\n";
 
 /* t_end/dt_out: the options (0: the model's), te/dto: the effective values */
-static void check_grid(const dtModel *m, double t_end, double dt_out, double te, double dto,
-                       long expect_rows, int last_is_t_end) {
+static void check_grid(const dtModel *m, double t_end, double dt_out, double te, double dto, long expect_rows,
+                       int last_is_t_end) {
   dtError err;
   dtData *d = dt_data_new(m, &err);
   dtSimOptions o = {0};
@@ -196,8 +204,10 @@ static void check_grid(const dtModel *m, double t_end, double dt_out, double te,
   assert_int_equal(r.ncol, 1 + m->nsensor);
   for (long k = 0; k < r.nrow; k++) {
     double t = val(&r, k, 0);
-    if (last_is_t_end && k == r.nrow - 1) assert_true(t == t_end);
-    else assert_true(t == k * dt_out);
+    if (last_is_t_end && k == r.nrow - 1)
+      assert_true(t == t_end);
+    else
+      assert_true(t == k * dt_out);
     assert_float_equal(val(&r, k, cw), 4.0 * t, 1e-9);
     assert_float_equal(val(&r, k, cth), 2.0 * t * t, 1e-10);
   }
@@ -209,11 +219,11 @@ static void check_grid(const dtModel *m, double t_end, double dt_out, double te,
 static void test_output_grid(void **state) {
   (void)state;
   dtModel *m = compile_yaml(accel_yaml);
-  check_grid(m, 0, 0, 0.05, 1.0e-3, 51, 1);                  /* model settings */
-  check_grid(m, 0.05, 3.0e-3, 0.05, 3.0e-3, 17, 0);          /* 16 * 3e-3 = 0.048 < t_end */
-  check_grid(m, 0.1, 0.1 / 3.0, 0.1, 0.1 / 3.0, 4, 1);       /* t_end / dt_out = 3 within rounding */
+  check_grid(m, 0, 0, 0.05, 1.0e-3, 51, 1);            /* model settings */
+  check_grid(m, 0.05, 3.0e-3, 0.05, 3.0e-3, 17, 0);    /* 16 * 3e-3 = 0.048 < t_end */
+  check_grid(m, 0.1, 0.1 / 3.0, 0.1, 0.1 / 3.0, 4, 1); /* t_end / dt_out = 3 within rounding */
   check_grid(m, 0.0123, 1.0e-4, 0.0123, 1.0e-4, 124, 1);
-  check_grid(m, 0, 2.5e-3, 0.05, 2.5e-3, 21, 1);             /* only dt_out overridden */
+  check_grid(m, 0, 2.5e-3, 0.05, 2.5e-3, 21, 1); /* only dt_out overridden */
   dt_model_free(m);
 
   /* with many events (a rattling spline) rows stay on the grid, strictly rising */
@@ -230,7 +240,8 @@ static void test_output_grid(void **state) {
   dtResult r;
   run(m, d, NULL, &r);
   long expect = (long)floor(0.02 / 7.0e-5) + 1;
-  print_message("rattle grid: %ld rows (expected %ld), %ld events\n", r.nrow, expect, dt_data_stats(d)->events);
+  print_message("rattle grid: %ld rows (expected %ld), %ld events\n", r.nrow, expect,
+                dt_data_stats(d)->events);
   assert_true(dt_data_stats(d)->events > 20);
   assert_int_equal(r.nrow, expect);
   for (long k = 0; k < r.nrow; k++) assert_true(val(&r, k, 0) == k * 7.0e-5);
@@ -301,8 +312,8 @@ static void test_many_overrides(void **state) {
     dt_data_free(d);
     dt_model_free(m);
   }
-  print_message("50 runs: events exact %ld, approximate %ld, linear %ld, rigid %ld\n", events[0],
-                events[1], events[2], events[3]);
+  print_message("50 runs: events exact %ld, approximate %ld, linear %ld, rigid %ld\n", events[0], events[1],
+                events[2], events[3]);
   assert_true(events[0] > 0 && events[1] > 0);
   assert_int_equal(events[2], 0);
   assert_int_equal(events[3], 0);
@@ -319,7 +330,10 @@ static void test_event_counter(void **state) {
       "  sp: {type: spline, from: hub, to: gear, teeth: 5, k_tooth: 1.0e5, backlash: 1.0e-3, G: exact}\n"
       "sensors: {n: {quantity: teeth_in_contact, of: sp}}\n"
       "simulation: {t_end: 0.02, dt_out: 1.0e-4}\n";
-  const struct { const char *G, *backlash; int events; } cases[4] = {
+  const struct {
+    const char *G, *backlash;
+    int events;
+  } cases[4] = {
       {"exact", "1.0e-3", 1}, {"approximate", "1.0e-3", 1}, {"linear", "0", 0}, {"linear", "1.0e-3", 0}};
   for (int c = 0; c < 4; c++) {
     dtDoc *doc = parse_yaml(base);
@@ -331,8 +345,8 @@ static void test_event_counter(void **state) {
     dtResult r;
     run(m, d, NULL, &r);
     const dtStats *st = dt_data_stats(d);
-    print_message("G %-11s backlash %s: %ld events, %ld reinits, %ld steps\n", cases[c].G,
-                  cases[c].backlash, st->events, st->reinits, st->steps);
+    print_message("G %-11s backlash %s: %ld events, %ld reinits, %ld steps\n", cases[c].G, cases[c].backlash,
+                  st->events, st->reinits, st->steps);
     if (cases[c].events) {
       /* an impact every half period at least: one flight across the backlash
        * and back takes < 1 ms here.  (Contact changes are kinks, not
@@ -363,8 +377,10 @@ static void test_event_counter(void **state) {
     dtResult r;
     run(m, d, NULL, &r);
     print_message("mesh backlash %s: %ld events\n", c ? "0" : "1e-4", dt_data_stats(d)->events);
-    if (c) assert_int_equal(dt_data_stats(d)->events, 0);
-    else assert_true(dt_data_stats(d)->events > 10);
+    if (c)
+      assert_int_equal(dt_data_stats(d)->events, 0);
+    else
+      assert_true(dt_data_stats(d)->events > 10);
     dt_result_free(&r);
     dt_data_free(d);
     dt_model_free(m);
@@ -434,13 +450,14 @@ static void test_linear_spline_keeps_no_discrete_state(void **state) {
     assert_true(d->ms[m->nms] == 0.0);
     assert_int_equal(dt_initial_state(m, d, y, &err), 0);
     if (d->ms[m->nms] != 0.0)
-      fail_msg("model %d: dt_initial_state wrote %g into dtData.ms[%d], beyond the model's %d "
-               "discrete-state doubles (a G: linear spline has none)", c, d->ms[m->nms], m->nms, m->nms);
+      fail_msg(
+          "model %d: dt_initial_state wrote %g into dtData.ms[%d], beyond the model's %d "
+          "discrete-state doubles (a G: linear spline has none)",
+          c, d->ms[m->nms], m->nms, m->nms);
     dt_data_free(d);
     dt_model_free(m);
   }
 }
-
 
 /* Dense kinks: a 100-inertia chain with 1000-tooth splines whose kinks are
  * 0.0038 a apart. Turning points land exactly on kinks; without a restart
@@ -456,18 +473,21 @@ static void test_dense_kinks_run_through(void **state) {
   n += (size_t)snprintf(y + n, cap - n, "elements:\n");
   for (int i = 1; i < 100; i++) {
     if (i % 10 == 5)
-      n += (size_t)snprintf(y + n, cap - n,
-                            "  sp%d: {type: spline, from: n%d, to: n%d, teeth: 1000, k_tooth: 4000.0, c: 2.0, "
-                            "backlash: 0.0001, spacing_errors: {pattern: linear, alpha: 0.003803803804}, G: exact}\n",
-                            i, i, i + 1);
+      n += (size_t)snprintf(
+          y + n, cap - n,
+          "  sp%d: {type: spline, from: n%d, to: n%d, teeth: 1000, k_tooth: 4000.0, c: 2.0, "
+          "backlash: 0.0001, spacing_errors: {pattern: linear, alpha: 0.003803803804}, G: exact}\n",
+          i, i, i + 1);
     else
-      n += (size_t)snprintf(y + n, cap - n, "  s%d: {type: shaft, from: n%d, to: n%d, k: 100000.0, c: 1.0}\n", i, i, i + 1);
+      n += (size_t)snprintf(y + n, cap - n, "  s%d: {type: shaft, from: n%d, to: n%d, k: 100000.0, c: 1.0}\n",
+                            i, i, i + 1);
   }
-  n += (size_t)snprintf(y + n, cap - n,
-                        "  drag: {type: damper, from: n100, to: ground, c: 2.0}\n"
-                        "loads:\n  - {on: n1, torque: {mean: 100.0, harmonics: [{freq: 50.0, amp: 50.0, phase: 0.0}]}}\n"
-                        "sensors:\n  w1: {quantity: speed, of: n1}\n"
-                        "simulation: {t_end: 0.005, dt_out: 0.0001, rtol: 1.0e-06, atol: 1.0e-09}\n");
+  n += (size_t)snprintf(
+      y + n, cap - n,
+      "  drag: {type: damper, from: n100, to: ground, c: 2.0}\n"
+      "loads:\n  - {on: n1, torque: {mean: 100.0, harmonics: [{freq: 50.0, amp: 50.0, phase: 0.0}]}}\n"
+      "sensors:\n  w1: {quantity: speed, of: n1}\n"
+      "simulation: {t_end: 0.005, dt_out: 0.0001, rtol: 1.0e-06, atol: 1.0e-09}\n");
   assert_true(n < cap);
   dtModel *m = compile_yaml(y);
   free(y);

@@ -15,12 +15,14 @@
 
 /* deterministic xorshift generator, so failures are reproducible */
 static double urand(uint64_t *st) {
-  *st ^= *st << 13; *st ^= *st >> 7; *st ^= *st << 17;
+  *st ^= *st << 13;
+  *st ^= *st >> 7;
+  *st ^= *st << 17;
   return (double)(*st >> 11) / 9007199254740992.0;
 }
 
-static void init_ok(dtSplineG *g, int n, dtGKind kind, dtSpacingKind se, double step,
-                    const double *vals, int m) {
+static void init_ok(dtSplineG *g, int n, dtGKind kind, dtSpacingKind se, double step, const double *vals,
+                    int m) {
   dtError err;
   memset(&err, 0, sizeof err);
   int rc = dt_spline_g_init(g, n, kind, se, step, vals, m, &err);
@@ -64,11 +66,14 @@ static void test_odd_symmetry(void **state) {
   const double sym[5] = {0.0, 1.7, 0.3, 2.0, 1.0};
   for (int kind = DT_G_EXACT; kind <= DT_G_APPROX; kind++) {
     dtSplineG g;
-    init_ok(&g, 5, (dtGKind)kind, DT_SE_LINEAR, 0.5, NULL, 0); check_odd(&g, 5.0);
+    init_ok(&g, 5, (dtGKind)kind, DT_SE_LINEAR, 0.5, NULL, 0);
+    check_odd(&g, 5.0);
     dt_spline_g_free(&g);
-    init_ok(&g, 7, (dtGKind)kind, DT_SE_NONE, 0.0, NULL, 0); check_odd(&g, 5.0);
+    init_ok(&g, 7, (dtGKind)kind, DT_SE_NONE, 0.0, NULL, 0);
+    check_odd(&g, 5.0);
     dt_spline_g_free(&g);
-    init_ok(&g, 5, (dtGKind)kind, DT_SE_VALUES, 0.0, sym, 5); check_odd(&g, 5.0);
+    init_ok(&g, 5, (dtGKind)kind, DT_SE_VALUES, 0.0, sym, 5);
+    check_odd(&g, 5.0);
     dt_spline_g_free(&g);
   }
 }
@@ -133,8 +138,7 @@ static void test_max_diff_and_convergence(void **state) {
   for (int c = 0; c < 4; c++) {
     int n = ns[c];
     double al = 2.0 / (n - 1), md = max_diff_linear(n, al);
-    print_message("n = %2d alpha = %.6f  max|exact-approx| = %.10g (alpha/8 = %.10g)\n", n,
-                  al, md, al / 8.0);
+    print_message("n = %2d alpha = %.6f  max|exact-approx| = %.10g (alpha/8 = %.10g)\n", n, al, md, al / 8.0);
     assert_float_equal(md, al / 8.0, 1e-12);
     assert_true(md < prev);
     prev = md;
@@ -164,7 +168,10 @@ static void test_fast_equals_sum(void **state) {
         assert_float_equal(v, ref, 1e-10 * (1.0 + fabs(ref)));
         /* slope = integer number of teeth in contact (shifted alphas) */
         double lo = al[0], hi = al[0];
-        for (int i = 1; i < n; i++) { lo = fmin(lo, al[i]); hi = fmax(hi, al[i]); }
+        for (int i = 1; i < n; i++) {
+          lo = fmin(lo, al[i]);
+          hi = fmax(hi, al[i]);
+        }
         int r = 0;
         for (int i = 0; i < n; i++) {
           if (x > 0 && al[i] - lo <= x - 1.0) r++;
@@ -294,7 +301,11 @@ static void test_values_approx_properties(void **state) {
   memcpy(s, al, sizeof s);
   for (int i = 0; i < n; i++)
     for (int j = i + 1; j < n; j++)
-      if (s[j] < s[i]) { double t = s[i]; s[i] = s[j]; s[j] = t; }
+      if (s[j] < s[i]) {
+        double t = s[i];
+        s[i] = s[j];
+        s[j] = t;
+      }
   for (int i = 0; i + 1 < n; i++) maxw = fmax(maxw, s[i + 1] - s[i]);
   for (int i = 0; i < n; i++) {
     double x = 1.0 + s[i] - s[0];
@@ -342,8 +353,7 @@ static void test_sample(void **state) {
   const int every5[8] = {2, 7, 12, 17, 22, 27, 32, 37};
   const int uneven[8] = {1, 4, 9, 15, 22, 26, 31, 38};
   double full, md = sample_max_err(every5, 8, &full);
-  print_message("sample every 5th: max|exact-approx| = %.10g, at full contact %.10g\n", md,
-                full);
+  print_message("sample every 5th: max|exact-approx| = %.10g, at full contact %.10g\n", md, full);
   assert_true(md <= 0.0065 && full <= 0.0065);
   /* uneven sample (end gaps of 3 and 7 teeth): measured max 6.137 at full
    * contact on the back flank (front: 2.022), i.e. 7.7% of |G(-4)| = 80.  It is
@@ -351,8 +361,7 @@ static void test_sample(void **state) {
    * true 39 alpha, times n = 40: a sample cannot do better at the extremes.
    * Asserted: max <= 6.2 and <= 8% of max|G| on [-4, 4]. */
   md = sample_max_err(uneven, 8, &full);
-  print_message("sample uneven:    max|exact-approx| = %.10g, at full contact %.10g\n", md,
-                full);
+  print_message("sample uneven:    max|exact-approx| = %.10g, at full contact %.10g\n", md, full);
   assert_true(md <= 6.2 && md <= 0.08 * 80.0 && full <= 6.2);
 }
 
@@ -385,8 +394,8 @@ static void test_large_x_and_kinds(void **state) {
   dt_spline_g_free(&g);
 }
 
-static void expect_err(int n, dtGKind kind, dtSpacingKind se, double step, const double *v,
-                       int m, const char *needle) {
+static void expect_err(int n, dtGKind kind, dtSpacingKind se, double step, const double *v, int m,
+                       const char *needle) {
   dtSplineG g;
   dtError err;
   memset(&err, 0, sizeof err);

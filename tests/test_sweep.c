@@ -84,8 +84,13 @@ static double wrap(double a) {
  * orbit; without it (no_guess) every point settles from the static state. */
 static void linear_frf(int no_guess) {
   dtModel *m = compile_yaml(linear_yaml);
-  dtSweepOptions o = {.excite = dt_model_inertia(m, "a"), .amp = 0.7, .f0 = 40, .f1 = 400,
-                      .points = 31, .threads = 2, .no_guess = no_guess};
+  dtSweepOptions o = {.excite = dt_model_inertia(m, "a"),
+                      .amp = 0.7,
+                      .f0 = 40,
+                      .f1 = 400,
+                      .points = 31,
+                      .threads = 2,
+                      .no_guess = no_guess};
   dtSweepResult r;
   sweep_ok(m, &o, &r);
   int swa = sensor(m, "wa"), swb = sensor(m, "wb"), stq = sensor(m, "tq"), sth = sensor(m, "thb");
@@ -100,17 +105,21 @@ static void linear_frf(int no_guess) {
     for (int k = 0; k < 4; k++) {
       double a = r.amp[dt_sweep_idx(&r, i, sid[k], 0)], e = cabs(ex[k]);
       double rel = fabs(a - e) / e;
-      if (rel > worst) { worst = rel; fworst = f; }
+      if (rel > worst) {
+        worst = rel;
+        fworst = f;
+      }
       double dph = fabs(wrap(r.phase[dt_sweep_idx(&r, i, sid[k], 0)] - carg(ex[k])));
       if (dph > worst_ph) worst_ph = dph;
       /* a linear response has no harmonics */
       assert_true(r.amp[dt_sweep_idx(&r, i, sid[k], 1)] < 1e-3 * e);
     }
   }
-  print_message("linear FRF (%s): max relative amplitude error %.3g (at %.1f Hz), max phase error "
-                "%.3g rad, over %d points 40..400 Hz (modes 82.4, 307.5 Hz); %ld steps, %.3f s\n",
-                no_guess ? "from the static state" : "linear start", worst, fworst, worst_ph,
-                r.npts, r.steps, r.wall_s);
+  print_message(
+      "linear FRF (%s): max relative amplitude error %.3g (at %.1f Hz), max phase error "
+      "%.3g rad, over %d points 40..400 Hz (modes 82.4, 307.5 Hz); %ld steps, %.3f s\n",
+      no_guess ? "from the static state" : "linear start", worst, fworst, worst_ph, r.npts, r.steps,
+      r.wall_s);
   assert_true(worst < 0.01);
   assert_true(worst_ph < 0.01);
   /* the mean of the torque is the mean load through the spline: 2 N.m * ks/(ka+ks)... at
@@ -167,9 +176,10 @@ static void test_floating_from_operating_point(void **state) {
     for (int q = 0; q < 4; q++) worst = fmax(worst, fabs(r.amp[dt_sweep_idx(&r, i, sid[q], 0)] / e[q] - 1));
     assert_true(fabs(r.mean[(long)i * r.nsensor + swm] - 500.0) < 1e-3);
   }
-  print_message("floating drive at 500 rad/s from the operating point: max relative amplitude "
-                "error %.3g over %d points; %.2f periods per point on average\n", worst, r.npts,
-                (double)(r.periods[0] + r.periods[r.npts - 1]) / 2);
+  print_message(
+      "floating drive at 500 rad/s from the operating point: max relative amplitude "
+      "error %.3g over %d points; %.2f periods per point on average\n",
+      worst, r.npts, (double)(r.periods[0] + r.periods[r.npts - 1]) / 2);
   assert_true(worst < 0.01);
   dt_sweep_free(&r);
   dt_model_free(m);
@@ -183,12 +193,12 @@ static void test_floating_from_operating_point(void **state) {
  * spacing errors alpha = 0.5 (Figure 6's spline); F_m = 10 puts the static
  * point at x = 4 (all teeth in contact), F_a = 0.6 makes the orbit lose
  * teeth near resonance: a softening response. */
-#define OSC_J 0.01
-#define OSC_KT 1000.0
-#define OSC_A 1.0e-3
+#define OSC_J    0.01
+#define OSC_KT   1000.0
+#define OSC_A    1.0e-3
 #define OSC_ZETA 0.05
-#define OSC_FM 10.0
-#define OSC_FA 0.6
+#define OSC_FM   10.0
+#define OSC_FA   0.6
 static const char *osc_yaml =
     "inertias:\n"
     "  m: {J: 0.01, angle: 4.0e-3}\n"
@@ -231,7 +241,10 @@ static void harmonic_balance(double *w_up, double *w_down) {
     for (int it = 0; it < 50; it++) {
       double x0 = 0.5 * (lo + hi), g = 0;
       for (int k = 0; k < NT; k++) g += G9b(x0 + X * c[k]);
-      if (g / NT > OSC_FM) hi = x0; else lo = x0;
+      if (g / NT > OSC_FM)
+        hi = x0;
+      else
+        lo = x0;
     }
     double x0 = 0.5 * (lo + hi), g1 = 0;
     for (int k = 0; k < NT; k++) g1 += G9b(x0 + X * c[k]) * c[k];
@@ -240,8 +253,7 @@ static void harmonic_balance(double *w_up, double *w_down) {
     /* the lower-frequency root carries the softening fold */
     double W2 = disc >= 0 ? (-b - sqrt(disc)) / 2 : NAN;
     double W = W2 > 0 ? sqrt(W2) : NAN;
-    if (isfinite(W) && isfinite(Wprev) && isfinite(Wpp) && (W - Wprev) * (Wprev - Wpp) < 0 &&
-        nturn < 4)
+    if (isfinite(W) && isfinite(Wprev) && isfinite(Wpp) && (W - Wprev) * (Wprev - Wpp) < 0 && nturn < 4)
       turns[nturn++] = Wprev;
     Wpp = Wprev;
     Wprev = W;
@@ -260,8 +272,14 @@ static void spline_jump(int no_guess) {
   double fn = sqrt(OSC_KT / OSC_J) / (2 * M_PI);
   double f_up_hb = wu * fn, f_down_hb = wd * fn;
   dtModel *m = compile_yaml(osc_yaml);
-  dtSweepOptions o = {.excite = 0, .amp = OSC_FA, .f0 = 96, .f1 = 112, .points = 33,
-                      .up_down = 1, .start = DT_SWEEP_START_INITIAL, .no_guess = no_guess};
+  dtSweepOptions o = {.excite = 0,
+                      .amp = OSC_FA,
+                      .f0 = 96,
+                      .f1 = 112,
+                      .points = 33,
+                      .up_down = 1,
+                      .start = DT_SWEEP_START_INITIAL,
+                      .no_guess = no_guess};
   dtSweepResult r;
   sweep_ok(m, &o, &r);
   int sx = sensor(m, "x");
@@ -276,13 +294,13 @@ static void spline_jump(int no_guess) {
     double a = r.amp[dt_sweep_idx(&r, k, sx, 0)], b = r.amp[dt_sweep_idx(&r, r.npts - 1 - k, sx, 0)];
     maxratio = fmax(maxratio, b / a);
   }
-  print_message("eq. (9a) oscillator (%s): jump up (sweeping up) %.2f Hz, harmonic balance %.2f Hz "
-                "(%+.2f %%); jump down (sweeping down) %.2f Hz, harmonic balance %.2f Hz "
-                "(%+.2f %%); frequency step 0.5 Hz; largest down/up amplitude ratio %.2f; "
-                "%d/%d points converged; %ld steps, %.2f s\n",
-                no_guess ? "plain continuation" : "linear predictor", fhi, f_up_hb,
-                100 * (fhi / f_up_hb - 1), flo, f_down_hb,
-                100 * (flo / f_down_hb - 1), maxratio, nconv, r.npts, r.steps, r.wall_s);
+  print_message(
+      "eq. (9a) oscillator (%s): jump up (sweeping up) %.2f Hz, harmonic balance %.2f Hz "
+      "(%+.2f %%); jump down (sweeping down) %.2f Hz, harmonic balance %.2f Hz "
+      "(%+.2f %%); frequency step 0.5 Hz; largest down/up amplitude ratio %.2f; "
+      "%d/%d points converged; %ld steps, %.2f s\n",
+      no_guess ? "plain continuation" : "linear predictor", fhi, f_up_hb, 100 * (fhi / f_up_hb - 1), flo,
+      f_down_hb, 100 * (flo / f_down_hb - 1), maxratio, nconv, r.npts, r.steps, r.wall_s);
   assert_true(maxratio > 2.0);
   assert_true(fabs(fhi / f_up_hb - 1) < 0.03);
   assert_true(fabs(flo / f_down_hb - 1) < 0.03);
@@ -302,8 +320,13 @@ static void test_spline_jump(void **state) {
 static void test_parallel_equals_serial(void **state) {
   (void)state;
   dtModel *m = compile_yaml(osc_yaml);
-  dtSweepOptions o = {.excite = 0, .amp = OSC_FA, .f0 = 90, .f1 = 115, .points = 7,
-                      .threads = 1, .start = DT_SWEEP_START_INITIAL};
+  dtSweepOptions o = {.excite = 0,
+                      .amp = OSC_FA,
+                      .f0 = 90,
+                      .f1 = 115,
+                      .points = 7,
+                      .threads = 1,
+                      .start = DT_SWEEP_START_INITIAL};
   dtSweepResult r1, r2, r3;
   sweep_ok(m, &o, &r1);
   o.threads = 2;
@@ -334,10 +357,12 @@ static void test_bad_options(void **state) {
   (void)state;
   dtModel *m = compile_yaml(linear_yaml);
   dtSweepOptions good = {.excite = 0, .amp = 1, .f0 = 10, .f1 = 20, .points = 3};
-  struct { const char *what; dtSweepOptions o; } bad[] = {
-      {"inertia", good}, {"inertia", good}, {"range", good}, {"range", good},
-      {"points", good}, {"amplitude", good}, {"harmonics", good}, {"tolerance", good},
-      {"threads", good}, {"samples", good}};
+  struct {
+    const char *what;
+    dtSweepOptions o;
+  } bad[] = {{"inertia", good}, {"inertia", good},   {"range", good},     {"range", good},
+             {"points", good},  {"amplitude", good}, {"harmonics", good}, {"tolerance", good},
+             {"threads", good}, {"samples", good}};
   bad[0].o.excite = -1;
   bad[1].o.excite = 2;
   bad[2].o.f0 = 30;
@@ -364,8 +389,15 @@ static void test_not_converged_flagged(void **state) {
   (void)state;
   dtModel *m = compile_yaml(linear_yaml);
   /* 2 periods from rest cannot settle a mode with zeta ~ 0.05 */
-  dtSweepOptions o = {.excite = 0, .amp = 1, .f0 = 50, .f1 = 60, .points = 2, .chunk = 2,
-                      .max_periods = 2, .tol = 1e-6, .no_guess = 1};
+  dtSweepOptions o = {.excite = 0,
+                      .amp = 1,
+                      .f0 = 50,
+                      .f1 = 60,
+                      .points = 2,
+                      .chunk = 2,
+                      .max_periods = 2,
+                      .tol = 1e-6,
+                      .no_guess = 1};
   dtSweepResult r;
   sweep_ok(m, &o, &r);
   for (int i = 0; i < r.npts; i++) {
@@ -385,12 +417,9 @@ static void test_not_converged_flagged(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_linear_frf),
-      cmocka_unit_test(test_floating_from_operating_point),
-      cmocka_unit_test(test_spline_jump),
-      cmocka_unit_test(test_parallel_equals_serial),
-      cmocka_unit_test(test_bad_options),
-      cmocka_unit_test(test_not_converged_flagged),
+      cmocka_unit_test(test_linear_frf),  cmocka_unit_test(test_floating_from_operating_point),
+      cmocka_unit_test(test_spline_jump), cmocka_unit_test(test_parallel_equals_serial),
+      cmocka_unit_test(test_bad_options), cmocka_unit_test(test_not_converged_flagged),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

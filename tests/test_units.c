@@ -24,8 +24,7 @@ static double conv(dtUnits *u, const char *text, const char *si) {
   dtError err;
   double v = NAN;
   dt_error_clear(&err);
-  if (dt_units_parse(u, text, si, &v, &err) != 0)
-    fail_msg("'%s' -> %s failed: %s", text, si, err.msg);
+  if (dt_units_parse(u, text, si, &v, &err) != 0) fail_msg("'%s' -> %s failed: %s", text, si, err.msg);
   return v;
 }
 
@@ -66,15 +65,15 @@ static void test_nodes(void **state) {
   static const char model[] =
       "elements:\n"
       "  sp1:\n"
-      "    k: 3 mm\n"           /* 3: value at column 8 */
-      "    c: 3 xyz\n"          /* 4 */
-      "    w: '1500 rpm'\n"     /* 5 */
-      "    t: 0.25\n"           /* 6 */
-      "    m: {a: 1}\n"         /* 7 */
-      "    s: abc\n"            /* 8 */
-      "    e:\n"                /* 9 */
-      "    r: [1]\n"            /* 10 */
-      "    i: inf rpm\n";       /* 11 */
+      "    k: 3 mm\n"       /* 3: value at column 8 */
+      "    c: 3 xyz\n"      /* 4 */
+      "    w: '1500 rpm'\n" /* 5 */
+      "    t: 0.25\n"       /* 6 */
+      "    m: {a: 1}\n"     /* 7 */
+      "    s: abc\n"        /* 8 */
+      "    e:\n"            /* 9 */
+      "    r: [1]\n"        /* 10 */
+      "    i: inf rpm\n";   /* 11 */
   dtError err;
   char buf[1200];
   dtDoc *d = dt_doc_load_string(model, "m.yaml", NULL, &err);
@@ -83,8 +82,7 @@ static void test_nodes(void **state) {
   dtUnits *u = dt_units_new();
   double v = -1;
 
-  assert_int_equal(dt_units_value(u, dt_node_get(sp1, "k"), "N.m/rad", &v, "'k'", "sp1", &err),
-                   DT_ERR_INPUT);
+  assert_int_equal(dt_units_value(u, dt_node_get(sp1, "k"), "N.m/rad", &v, "'k'", "sp1", &err), DT_ERR_INPUT);
   assert_string_equal(dt_error_format(&err, buf, sizeof buf),
                       "m.yaml:3:8: 'k' has unit 'mm', which is not convertible to 'N.m/rad'");
   assert_int_equal(err.line, 3);
@@ -105,13 +103,11 @@ static void test_nodes(void **state) {
   assert_true(v == 0.25);
 
   dt_units_value(u, dt_node_get(sp1, "m"), "s", &v, "'m'", "sp1", &err);
-  assert_string_equal(dt_error_format(&err, buf, sizeof buf),
-                      "m.yaml:7:8: 'm' must be a number, got a map");
+  assert_string_equal(dt_error_format(&err, buf, sizeof buf), "m.yaml:7:8: 'm' must be a number, got a map");
   dt_units_value(u, dt_node_get(sp1, "r"), "s", &v, "'r'", "sp1", &err);
   assert_string_equal(err.msg, "'r' must be a number, got a sequence");
   dt_units_value(u, dt_node_get(sp1, "s"), "s", &v, "'s'", "sp1", &err);
-  assert_string_equal(dt_error_format(&err, buf, sizeof buf),
-                      "m.yaml:8:8: 's' must be a number, got 'abc'");
+  assert_string_equal(dt_error_format(&err, buf, sizeof buf), "m.yaml:8:8: 's' must be a number, got 'abc'");
   dt_units_value(u, dt_node_get(sp1, "e"), "s", &v, "'e'", "sp1", &err);
   assert_string_equal(err.msg, "'e' must be a number, got an empty value");
   dt_units_value(u, dt_node_get(sp1, "i"), "rad/s", &v, "'i'", "sp1", &err);
