@@ -28,30 +28,6 @@ static char *xstrdup(const char *s) { return s ? strdup(s) : NULL; }
 
 /* ================================================================ documents */
 
-dtDoc *dt_doc_clone(const dtDoc *d) {
-  if (!d) return NULL;
-  dtDoc *c = calloc(1, sizeof *c);
-  if (!c) return NULL;
-  c->file = strdup(d->file ? d->file : "<model>");
-  c->dir = strdup(d->dir ? d->dir : ".");
-  c->root = d->root ? dt_node_copy(d->root) : NULL;
-  if (!c->file || !c->dir || (d->root && !c->root)) {
-    dt_doc_free(c);
-    return NULL;
-  }
-  return c;
-}
-
-int dt_doc_set_number(dtDoc *d, const char *path, double v, int create, dtError *err) {
-  char buf[64];
-  snprintf(buf, sizeof buf, "%.17g", v);
-  int rc = dt_doc_set_path(d, path, buf, create, err);
-  if (rc) return rc;
-  dtNode *n = dt_doc_find_path(d, path, NULL);
-  if (n) n->quoted = 0;
-  return 0;
-}
-
 /* Element type of a path's first component ("" if it is not an element). */
 static const char *path_elem_type(const dtDoc *d, const char *path) {
   const dtNode *els = d && d->root ? dt_node_get(d->root, "elements") : NULL;

@@ -116,11 +116,6 @@ double dt_fit_report_value(const dtFitParam *p, double theta);
 
 /* ------------------------------------------------------------ documents */
 
-/* Deep copy of a document (NULL on out of memory). */
-dtDoc *dt_doc_clone(const dtDoc *d);
-/* Set the scalar at path to the number v (%.17g, unquoted); create: as in
- * dt_doc_set_path. */
-int dt_doc_set_number(dtDoc *d, const char *path, double v, int create, dtError *err);
 /* The value at path in SI (units converted with the key's SI unit). */
 int dt_doc_get_number(dtDoc *d, const char *path, double *out, dtError *err);
 /* Write doc as YAML to path; relative `table:` files are rewritten as

@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "../elements/dt_element.h"
-#include "../solver/dt_internal.h"
+#include "../solver/dt_sim.h"
 
 /* ---- linear coordinates ----
  * Bodies joined by locked clutches share one linear coordinate:
@@ -1303,22 +1303,19 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
     for (int e = 0; e < m->nelem; e++) anyrigid |= m->elem[e].rigid || w.L.locked[e];
     if (anyrigid) {
       dtData *d = dt_data_new(m, err);
-      double *yc = malloc(((size_t)m->nstate + 1) * sizeof *yc);
+      double *tq = malloc(((size_t)m->nelem + 1) * sizeof *tq);
       dtDrive dr = {.mean_loads = 1, .load_scale = opt.load_scale, .x_inertia = -1};
       double t = m->sim.t_end > 0 ? m->sim.t_end : 1.0;
-      if (!d || !yc || dt_data_set_drive(d, &dr, err)) {
+      if (!d || !tq || dt_data_set_drive(d, &dr, err)) {
         dt_data_free(d);
-        free(yc);
+        free(tq);
         goto oom;
       }
-      memcpy(yc, op->y, (size_t)m->nstate * sizeof *yc);
-      dt_ss_engage(m, d, t, yc);
-      dt_ss_resolve(m, d, t, yc);
-      if (dt_eval_state(m, d, t, yc, 1) == 0)
+      if (dt_elem_torques(m, d, t, op->y, tq) == 0)
         for (int e = 0; e < m->nelem; e++)
-          if (m->elem[e].rigid || w.L.locked[e]) op->torque[e] = d->linkT[e];
+          if (m->elem[e].rigid || w.L.locked[e]) op->torque[e] = tq[e];
       dt_data_free(d);
-      free(yc);
+      free(tq);
     }
   }
   for (int c = 0; c < w.nc; c++) {

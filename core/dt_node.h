@@ -60,6 +60,11 @@ dtNode *dt_doc_find_path(dtDoc *d, const char *path, dtError *err);
  * when create is nonzero).  Errors name the path. */
 int dt_doc_set_path(dtDoc *d, const char *path, const char *value, int create, dtError *err);
 
+/* Deep copy of a document (NULL on out of memory). */
+dtDoc *dt_doc_clone(const dtDoc *d);
+/* Set the scalar at path to the number v (%.17g, unquoted); create: as in
+ * dt_doc_set_path. */
+int dt_doc_set_number(dtDoc *d, const char *path, double v, int create, dtError *err);
 /* Write the tree as YAML (block style, maps in their order). Returns 0 or err. */
 int dt_doc_write(const dtDoc *d, const char *path, dtError *err);
 /* Write into a malloc'd string (caller frees). */
@@ -82,6 +87,14 @@ int dt_edit_distance(const char *a, const char *b);
 int dt_node_error(const dtNode *n, dtError *err, const char *elem, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 
+/* Length of the plain decimal number ([+-]d[.d][e[+-]d]) at the start of s;
+ * 0 if none (stricter than strtod: no nan, inf or hex). */
+size_t dt_number_prefix(const char *s);
+/* For messages: a bare key ("k") quoted, a phrase ("element 'sp1' k") as
+ * given (buf of size holds the quoted form); and what a wrong node holds
+ * ("a map", "an empty value", "'text'"). */
+const char *dt_node_show_what(const char *what, char *buf, size_t size);
+const char *dt_node_show_got(const dtNode *n, char *buf, size_t size);
 /* A scalar as a string (must be a scalar). */
 int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem, dtError *err);
 /* A scalar as an integer within [lo, hi]. */

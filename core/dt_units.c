@@ -5,8 +5,7 @@
  * dimensionless in UDUNITS-2, so "rpm" (rotation/minute, rotation = 2 pi rad)
  * converts to "rad/s" with factor 2 pi / 60, and "mrad" to "rad" with 1e-3
  * (and, equally, "Hz" to "rad/s" with factor 1: give frequencies in "Hz").
- *
- * Also home of dt_node_string/int/number (declared in dt_node.h). */
+ */
 #include "dt_units.h"
 
 #include <ctype.h>
@@ -35,111 +34,10 @@ void dt_units_free(dtUnits *u) {
   free(u);
 }
 
-/* Length of the longest plain decimal number ([+-]d[.d][e[+-]d]) at the
- * start of s; 0 if none.  Stricter than strtod: no nan, inf or hex. */
-static size_t number_prefix(const char *s) {
-  const char *p = s;
-  int nd = 0;
-  if (*p == '+' || *p == '-') p++;
-  while (isdigit((unsigned char)*p)) p++, nd++;
-  if (*p == '.') p++;
-  while (isdigit((unsigned char)*p)) p++, nd++;
-  if (!nd) return 0;
-  if (*p == 'e' || *p == 'E') {
-    const char *q = p + 1;
-    if (*q == '+' || *q == '-') q++;
-    if (isdigit((unsigned char)*q)) {
-      while (isdigit((unsigned char)*q)) q++;
-      p = q;
-    }
-  }
-  return (size_t)(p - s);
-}
-
 static ut_unit *parse_unit(ut_system *sys, const char *text) {
   ut_unit *unit = ut_parse(sys, text, UT_ASCII);
   if (!unit) unit = ut_parse(sys, text, UT_UTF8); /* e.g. "N·m", "m²" */
   return unit;
-}
-
-/* ---- reading scalars: dt_node_string / dt_node_int / dt_node_number ----
- * (declared in dt_node.h; kept here beside dt_units_value so that plain
- * numbers and numbers with units share one syntax and one wording). */
-
-/* A bare name ("k") is shown quoted; a phrase ("'k'", "element 'sp1' k")
- * is shown as given, so callers may pass either form. */
-static const char *show_what(const char *what, char *buf, size_t size) {
-  if (!what) return "value";
-  if (strchr(what, '\'') || strchr(what, ' ')) return what;
-  snprintf(buf, size, "'%s'", what);
-  return buf;
-}
-
-/* What a wrong node holds, for "..., got <this>". */
-static const char *show_got(const dtNode *n, char *buf, size_t size) {
-  if (n->kind == DT_NODE_MAP) return "a map";
-  if (n->kind == DT_NODE_SEQ) return "a sequence";
-  if (!n->str[0]) return "an empty value";
-  snprintf(buf, size, "'%.200s'", n->str);
-  return buf;
-}
-
-int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem, dtError *err) {
-  char wb[300], gb[210];
-  const char *w = show_what(what, wb, sizeof wb);
-  if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
-  if (n->kind != DT_NODE_SCALAR)
-    return dt_node_error(n, err, elem, "%s must be a string, got %s", w, show_got(n, gb, sizeof gb));
-  if (out) *out = n->str;
-  return 0;
-}
-
-int dt_node_int(const dtNode *n, long *out, long lo, long hi, const char *what, const char *elem,
-                dtError *err) {
-  char wb[300], gb[210], range[100] = "an integer";
-  const char *w = show_what(what, wb, sizeof wb);
-  if (lo != LONG_MIN && hi != LONG_MAX)
-    snprintf(range, sizeof range, "an integer >= %ld and <= %ld", lo, hi);
-  else if (lo != LONG_MIN)
-    snprintf(range, sizeof range, "an integer >= %ld", lo);
-  else if (hi != LONG_MAX)
-    snprintf(range, sizeof range, "an integer <= %ld", hi);
-  if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
-  if (n->kind != DT_NODE_SCALAR)
-    return dt_node_error(n, err, elem, "%s must be %s, got %s", w, range, show_got(n, gb, sizeof gb));
-  /* strtol alone would accept leading blanks, "2.5" prefixes and hex. */
-  const char *s = n->str;
-  const char *p = (*s == '+' || *s == '-') ? s + 1 : s;
-  int digits = isdigit((unsigned char)*p);
-  for (; *p && digits; p++) digits = isdigit((unsigned char)*p);
-  if (!digits)
-    return dt_node_error(n, err, elem, "%s must be %s, got %s", w, range, show_got(n, gb, sizeof gb));
-  errno = 0;
-  long v = strtol(s, NULL, 10);
-  if (errno == ERANGE || v < lo || v > hi)
-    return dt_node_error(n, err, elem, "%s must be %s, got %.200s", w, range, s);
-  if (out) *out = v;
-  return 0;
-}
-
-static int is_decimal(const char *s) {
-  size_t n = number_prefix(s);
-  return n > 0 && s[n] == '\0';
-}
-
-int dt_node_number(const dtNode *n, double *out, const char *what, const char *elem, dtError *err) {
-  char wb[300], gb[210];
-  const char *w = show_what(what, wb, sizeof wb);
-  if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
-  double v = 0;
-  int ok = n->kind == DT_NODE_SCALAR && is_decimal(n->str);
-  if (ok) {
-    v = strtod(n->str, NULL);
-    ok = isfinite(v);
-  }
-  if (!ok) return dt_node_error(n, err, elem, "%s must be a number, got %s", w, show_got(n, gb, sizeof gb));
-  if (out) *out = v;
-  return 0;
 }
 
 /* ---- numbers with units ---- */
@@ -150,7 +48,7 @@ static int convert(dtUnits *u, const char *text, const char *si_unit, double *ou
                    const char *file, int line, int col, const char *elem, dtError *err) {
   const char *s = text;
   while (isspace((unsigned char)*s)) s++;
-  size_t nlen = number_prefix(s);
+  size_t nlen = dt_number_prefix(s);
   char nb[128];
   const char *us = s + nlen;
   while (isspace((unsigned char)*us)) us++;
@@ -218,11 +116,11 @@ static int convert(dtUnits *u, const char *text, const char *si_unit, double *ou
 int dt_units_value(dtUnits *u, const dtNode *n, const char *si_unit, double *out, const char *what,
                    const char *elem, dtError *err) {
   char wb[300];
-  const char *w = show_what(what, wb, sizeof wb);
+  const char *w = dt_node_show_what(what, wb, sizeof wb);
   if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
   if (n->kind != DT_NODE_SCALAR || !n->str[0]) {
     char gb[210];
-    return dt_node_error(n, err, elem, "%s must be a number, got %s", w, show_got(n, gb, sizeof gb));
+    return dt_node_error(n, err, elem, "%s must be a number, got %s", w, dt_node_show_got(n, gb, sizeof gb));
   }
   return convert(u, n->str, si_unit, out, w, n->file, n->line, n->column, elem, err);
 }

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../core/dt_structure.h"
+#include "dt_structure.h"
 #include "../core/dt_units.h"
 #include "../elements/dt_element.h"
 

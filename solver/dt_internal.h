@@ -1,6 +1,8 @@
-/* dtsim solver internals: the dtData layout and evaluation routines shared
- * by the CVODE driver (dt_sim.c), the evaluator (dt_eval.c), the stick/slip
- * mode machine (stickslip.c) and the lossy gears (lossy.c). */
+/* dtsim solver internals: the dtData layout and the primitives of dt_kin.c.
+ * The solver's files form a chain, each calling only those before it:
+ *   dt_kin.c (this header) -> lossy.c (dt_lossy.h) -> dt_eval.c (dt_eval.h)
+ *   -> stickslip.c (dt_stickslip.h) -> dt_sim.c (the public dt_sim.h).
+ * Private to solver/: no other folder includes these headers. */
 #ifndef DT_INTERNAL_H
 #define DT_INTERNAL_H
 
@@ -83,20 +85,11 @@ static inline double dt_in_accel(const dtInertia *in, const double *alpha) {
 
 /* Kinematics of element e at state y. */
 void dt_elem_kin(const dtModel *m, const dtElem *el, double t, const double *y, dtKin *k);
-/* Forces, accelerations (stuck clusters respected); with links != 0 also the
- * torques of rigid and stuck elements (linkT). */
-int dt_eval_state(const dtModel *m, dtData *d, double t, const double *y, int links);
 /* Pieces of it: generalised forces F from tau; accelerations from F; link
  * torques from tau and alpha. */
 void dt_eval_F(const dtModel *m, dtData *d);
 void dt_eval_accel(const dtModel *m, dtData *d);
 void dt_eval_links(const dtModel *m, dtData *d);
-/* Stick-slip: rebuild clusters and groups from the modes. */
-int dt_ss_clusters(const dtModel *m, dtData *d);
-/* Stick-slip: make modes consistent at (t, y): tentatively stuck elements
- * that cannot hold are released. Projects y onto the stuck constraints.
- * Returns the number of mode changes. */
-int dt_ss_resolve(const dtModel *m, dtData *d, double t, double *y);
 /* Friction limits of a stick-slip element at t. */
 typedef struct dtSsLim {
   double ts, dts;  /* slipping torque and its slope in |w_rel| */
@@ -105,10 +98,6 @@ typedef struct dtSsLim {
   int engaged;
 } dtSsLim;
 void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L);
-/* Free <-> engaged switches at (t, y) (after a stop time or an engagement
- * root); new engagements start stuck when w_rel is 0, else slipping.
- * Returns the number of changes (call dt_ss_resolve afterwards). */
-int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y);
 /* Stuck margin: > 0 while the torque T is within the limits. */
 double dt_ss_margin(const dtSsLim *L, double T);
 /* Relative speed of a stick-slip element (lossy gear: w_from). */
@@ -119,22 +108,6 @@ int dt_find_slot(const dtModel *m, int row, int col);
 /* Dense inverse of the n x n matrix A (row major, destroyed) into X. 0 or -1 (singular). */
 int dt_small_inverse(int n, double *A, double *X);
 
-/* ---- lossy gears (lossy.c) ---- */
-/* After the groups changed: the rolling gears and their torque functionals. */
-void dt_lg_prepare(const dtModel *m, dtData *d);
-/* Loss torques of the rolling gears at the current forces (tau, F, alpha
- * without losses): solves the small linear system, adds -tau_loss on each
- * gear's `from` and recomputes the accelerations. */
-void dt_lg_apply(const dtModel *m, dtData *d, const double *y);
-/* Their Jacobian contribution, added to the raw force rows (before M^-1). */
-void dt_lg_jac(const dtModel *m, dtData *d, const double *y, double *vals);
-/* Stuck gear e: holding torque L and its limits (after dt_eval_links). */
-void dt_lg_stuck(const dtModel *m, const dtData *d, int e, double *L, double *Lmax, double *Lmin);
-/* Root functions of lossy gear e (2 values). */
-void dt_lg_roots(const dtModel *m, const dtData *d, int e, const double *y, double *g);
-/* Driving-side quadrants of rolling gears that have none yet (or all if
- * force != 0), from the sign of tau_eta at (t, y).  Returns changes. */
-int dt_lg_quadrants(const dtModel *m, dtData *d, double t, const double *y, int force);
 /* A redundant stuck friction element to ground (its body is already held):
  * it takes the torque on its own inertia (within its limits), the holding
  * link the rest. */

@@ -18,7 +18,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunmatrix/sunmatrix_sparse.h>
 
-#include "dt_internal.h"
+#include "dt_stickslip.h"
 
 /* CVODE reports through this handler instead of printing to stderr: the
  * library never prints; the failure is returned as a dtError. */
@@ -465,6 +465,22 @@ static double next_stop(const dtModel *m, const dtData *d, double t, double t_en
     if (b < ts) ts = b;
   }
   return ts;
+}
+
+int dt_elem_torques(const dtModel *m, dtData *d, double t, const double *y, double *T) {
+  double *yc = malloc(((size_t)m->nstate + 1) * sizeof *yc);
+  if (!yc) return DT_ERR_MEMORY;
+  memcpy(yc, y, (size_t)m->nstate * sizeof *yc);
+  dt_ss_engage(m, d, t, yc);
+  dt_ss_resolve(m, d, t, yc);
+  int rc = dt_eval_state(m, d, t, yc, 1);
+  for (int e = 0; rc == 0 && e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    int ss = el->stickslip ? d->ss_of[e] : -1;
+    T[e] = (el->rigid || (ss >= 0 && d->ssmode[ss] == DT_SS_STUCK)) ? d->linkT[e] : d->eo[e].torque;
+  }
+  free(yc);
+  return rc;
 }
 
 int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res, dtError *err) {

@@ -82,6 +82,12 @@ int dt_rhs_eval(const dtModel *m, dtData *d, double t, const double *y, double *
 int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *vals);
 /* Sensor values at (t, y) into out (m->nsensor values). */
 int dt_sensors_eval(const dtModel *m, dtData *d, double t, const double *y, double *out);
+/* Torque of every element at (t, y) as the `torque` sensor reports it (rigid
+ * and stuck elements: the link torque that the rest of the network makes them
+ * carry), after making the stick-slip modes consistent with y as at the
+ * start of a simulation (engagements at t, releases of what cannot hold).
+ * T: m->nelem values.  0, or the evaluation's failure code. */
+int dt_elem_torques(const dtModel *m, dtData *d, double t, const double *y, double *T);
 /* Total kinetic + potential energy of shafts/springs is element specific; the
  * kinetic energy 1/2 sum J_i w_i^2 at y: */
 double dt_kinetic_energy(const dtModel *m, const double *y);

@@ -18,7 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "dt_internal.h"
+#include "dt_lossy.h"
 
 typedef struct {
   double e1, e2, b1, b2, ba;      /* eta_mf1, eta_mf2, tau_bf1, tau_bf2, tau_bf_a */
@@ -226,8 +226,7 @@ void dt_lg_stuck(const dtModel *m, const dtData *d, int e, double *L, double *Lm
   *Lmin = ta + v.ba > 0 ? (1.0 - 1.0 / v.e2) * ta - v.b2 : (1.0 - v.e1) * ta - v.b1;
 }
 
-/* tau_eta of rolling gear e and a small hysteresis scale. */
-static double tau_eta(const dtModel *m, const dtData *d, int e, const double *y, double *eps) {
+double dt_lg_tau_eta(const dtModel *m, const dtData *d, int e, const double *y, double *eps) {
   const dtElem *el = &m->elem[e];
   const dtInertia *fi = &m->inertia[el->node[0]];
   LV v;
@@ -256,36 +255,8 @@ void dt_lg_roots(const dtModel *m, const dtData *d, int e, const double *y, doub
     return;
   }
   g[0] = mode * dt_ss_wrel(m, &m->elem[e], y);
-  double eps, te = tau_eta(m, d, e, y, &eps);
+  double eps, te = dt_lg_tau_eta(m, d, e, y, &eps);
   int q = d->lgq[s] ? d->lgq[s] : 1;
   g[1] = te + q * eps;
 }
 
-int dt_lg_quadrants(const dtModel *m, dtData *d, double t, const double *y, int force) {
-  int changes = 0, any = 0;
-  for (int k = 0; k < d->nlr; k++) {
-    int s = d->ss_of[d->lgr[k]];
-    if (force || d->lgq[s] == 0) {
-      d->lgq[s] = 1;
-      any = 1;
-    }
-  }
-  if (!any) return 0;
-  for (int iter = 0; iter <= d->nlr + 1; iter++) {
-    if (dt_eval_state(m, d, t, y, 0)) return changes;
-    int flip = -1;
-    for (int k = 0; k < d->nlr; k++) {
-      int e = d->lgr[k], s = d->ss_of[e];
-      double eps, te = tau_eta(m, d, e, y, &eps);
-      int want = te >= 0 ? 1 : -1;
-      if (want != d->lgq[s] && fabs(te) > eps) {
-        flip = s;
-        break;
-      }
-    }
-    if (flip < 0) break;
-    d->lgq[flip] = -d->lgq[flip];
-    changes++;
-  }
-  return changes;
-}

@@ -21,22 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "dt_internal.h"
-
-void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L) {
-  L->ts = L->dts = L->fwd = L->bwd = 0;
-  el->type->friction(el, t, wrel, &L->ts, &L->dts, &L->fwd, &L->bwd);
-  L->eng = el->type->engagement ? el->type->engagement(el, t) : 1.0;
-  L->engaged = L->eng > 0 && (L->ts > 0 || L->fwd > 0 || L->bwd > 0);
-}
-
-double dt_ss_margin(const dtSsLim *L, double T) {
-  /* same acceptance tolerance as dt_ss_resolve */
-  double a = isinf(L->fwd) ? HUGE_VAL : L->fwd * (1 + 1e-9) - T;
-  double b = isinf(L->bwd) ? HUGE_VAL : T + L->bwd * (1 + 1e-9);
-  double g = a < b ? a : b;
-  return isinf(g) ? 1.0 : g;
-}
+#include "dt_stickslip.h"
 
 int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y) {
   int changes = 0;
@@ -70,43 +55,6 @@ int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y) {
     }
   }
   return changes;
-}
-
-/* Dense inverse of the n x n matrix A (row major, overwritten) into X by
- * Gauss-Jordan elimination with partial pivoting.  Returns 0, or -1 when
- * singular. */
-int dt_small_inverse(int n, double *A, double *X) {
-  for (int i = 0; i < n; i++)
-    for (int j = 0; j < n; j++) X[i * n + j] = i == j;
-  for (int c = 0; c < n; c++) {
-    int p = c;
-    for (int r = c + 1; r < n; r++)
-      if (fabs(A[r * n + c]) > fabs(A[p * n + c])) p = r;
-    if (A[p * n + c] == 0.0) return -1;
-    if (p != c)
-      for (int j = 0; j < n; j++) {
-        double t = A[c * n + j];
-        A[c * n + j] = A[p * n + j];
-        A[p * n + j] = t;
-        t = X[c * n + j];
-        X[c * n + j] = X[p * n + j];
-        X[p * n + j] = t;
-      }
-    double inv = 1.0 / A[c * n + c];
-    for (int j = 0; j < n; j++) {
-      A[c * n + j] *= inv;
-      X[c * n + j] *= inv;
-    }
-    for (int r = 0; r < n; r++) {
-      if (r == c || A[r * n + c] == 0.0) continue;
-      double f = A[r * n + c];
-      for (int j = 0; j < n; j++) {
-        A[r * n + j] -= f * A[c * n + j];
-        X[r * n + j] -= f * X[c * n + j];
-      }
-    }
-  }
-  return 0;
 }
 
 static int ufind(int *par, int i) {
@@ -396,14 +344,31 @@ int dt_ss_resolve(const dtModel *m, dtData *d, double t, double *y) {
   return changes;
 }
 
-int dt_ss_local(const dtModel *m, const dtData *d, int s) {
-  const dtElem *el = &m->elem[m->ss_elem[s]];
-  return d->redundant[s] && !el->lossy && (el->node[0] < 0 || el->node[1] < 0);
-}
-
-int dt_ss_mode_msl(const dtModel *m, const dtData *d, int s, const double *y) {
-  int mode = d->ssmode[s];
-  if (mode != DT_SS_FORWARD && mode != DT_SS_BACKWARD) return mode;
-  if (dt_ss_wrel(m, &m->elem[m->ss_elem[s]], y) != 0.0) return mode;
-  return d->wsign[s] * mode > 0 ? mode : DT_SS_STUCK;
+int dt_lg_quadrants(const dtModel *m, dtData *d, double t, const double *y, int force) {
+  int changes = 0, any = 0;
+  for (int k = 0; k < d->nlr; k++) {
+    int s = d->ss_of[d->lgr[k]];
+    if (force || d->lgq[s] == 0) {
+      d->lgq[s] = 1;
+      any = 1;
+    }
+  }
+  if (!any) return 0;
+  for (int iter = 0; iter <= d->nlr + 1; iter++) {
+    if (dt_eval_state(m, d, t, y, 0)) return changes;
+    int flip = -1;
+    for (int k = 0; k < d->nlr; k++) {
+      int e = d->lgr[k], s = d->ss_of[e];
+      double eps, te = dt_lg_tau_eta(m, d, e, y, &eps);
+      int want = te >= 0 ? 1 : -1;
+      if (want != d->lgq[s] && fabs(te) > eps) {
+        flip = s;
+        break;
+      }
+    }
+    if (flip < 0) break;
+    d->lgq[flip] = -d->lgq[flip];
+    changes++;
+  }
+  return changes;
 }

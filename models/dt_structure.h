@@ -4,7 +4,7 @@
 #ifndef DT_STRUCTURE_H
 #define DT_STRUCTURE_H
 
-#include "dt_model.h"
+#include "../core/dt_model.h"
 
 /* Fill bodies, offsets and pattern of a parsed model. 0 or DT_ERR_INPUT. */
 int dt_model_build_structure(dtModel *m, dtError *err);

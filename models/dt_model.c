@@ -1,5 +1,5 @@
 /* dtsim: dtModel lifetime and lookups. */
-#include "dt_model.h"
+#include "../core/dt_model.h"
 
 #include <stdlib.h>
 #include <string.h>

@@ -5,11 +5,12 @@
  * copies each use, so an alias becomes a deep copy.  Every node keeps the
  * 1-based line/column of its start so later checks can say file:line:column.
  * Writing goes through libyaml's emitter so quoting is always valid YAML. */
-#include "core/dt_node.h"
+#include "dt_node.h"
 
 #include <ctype.h>
 #include <errno.h>
 #include <limits.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -727,3 +728,133 @@ int dt_node_error(const dtNode *n, dtError *err, const char *elem, const char *f
 /* dt_node_string, dt_node_int and dt_node_number live in core/dt_units.c,
  * next to dt_units_value, with which they share the number syntax and the
  * wording of messages. */
+
+/* ================================================================ copies */
+
+dtDoc *dt_doc_clone(const dtDoc *d) {
+  if (!d) return NULL;
+  dtDoc *c = calloc(1, sizeof *c);
+  if (!c) return NULL;
+  c->file = strdup(d->file ? d->file : "<model>");
+  c->dir = strdup(d->dir ? d->dir : ".");
+  c->root = d->root ? dt_node_copy(d->root) : NULL;
+  if (!c->file || !c->dir || (d->root && !c->root)) {
+    dt_doc_free(c);
+    return NULL;
+  }
+  return c;
+}
+
+int dt_doc_set_number(dtDoc *d, const char *path, double v, int create, dtError *err) {
+  char buf[64];
+  snprintf(buf, sizeof buf, "%.17g", v);
+  int rc = dt_doc_set_path(d, path, buf, create, err);
+  if (rc) return rc;
+  dtNode *n = dt_doc_find_path(d, path, NULL);
+  if (n) n->quoted = 0;
+  return 0;
+}
+
+/* ================================================================ scalars */
+
+/* Length of the longest plain decimal number ([+-]d[.d][e[+-]d]) at the
+ * start of s; 0 if none.  Stricter than strtod: no nan, inf or hex. */
+size_t dt_number_prefix(const char *s) {
+  const char *p = s;
+  int nd = 0;
+  if (*p == '+' || *p == '-') p++;
+  while (isdigit((unsigned char)*p)) p++, nd++;
+  if (*p == '.') p++;
+  while (isdigit((unsigned char)*p)) p++, nd++;
+  if (!nd) return 0;
+  if (*p == 'e' || *p == 'E') {
+    const char *q = p + 1;
+    if (*q == '+' || *q == '-') q++;
+    if (isdigit((unsigned char)*q)) {
+      while (isdigit((unsigned char)*q)) q++;
+      p = q;
+    }
+  }
+  return (size_t)(p - s);
+}
+
+/* ---- reading scalars: dt_node_string / dt_node_int / dt_node_number ----
+ * (plain numbers here and numbers with units in dt_units.c share one syntax,
+ * dt_number_prefix, and one wording). */
+
+/* A bare name ("k") is shown quoted; a phrase ("'k'", "element 'sp1' k")
+ * is shown as given, so callers may pass either form. */
+const char *dt_node_show_what(const char *what, char *buf, size_t size) {
+  if (!what) return "value";
+  if (strchr(what, '\'') || strchr(what, ' ')) return what;
+  snprintf(buf, size, "'%s'", what);
+  return buf;
+}
+
+/* What a wrong node holds, for "..., got <this>". */
+const char *dt_node_show_got(const dtNode *n, char *buf, size_t size) {
+  if (n->kind == DT_NODE_MAP) return "a map";
+  if (n->kind == DT_NODE_SEQ) return "a sequence";
+  if (!n->str[0]) return "an empty value";
+  snprintf(buf, size, "'%.200s'", n->str);
+  return buf;
+}
+
+int dt_node_string(const dtNode *n, const char **out, const char *what, const char *elem, dtError *err) {
+  char wb[300], gb[210];
+  const char *w = dt_node_show_what(what, wb, sizeof wb);
+  if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
+  if (n->kind != DT_NODE_SCALAR)
+    return dt_node_error(n, err, elem, "%s must be a string, got %s", w, dt_node_show_got(n, gb, sizeof gb));
+  if (out) *out = n->str;
+  return 0;
+}
+
+int dt_node_int(const dtNode *n, long *out, long lo, long hi, const char *what, const char *elem,
+                dtError *err) {
+  char wb[300], gb[210], range[100] = "an integer";
+  const char *w = dt_node_show_what(what, wb, sizeof wb);
+  if (lo != LONG_MIN && hi != LONG_MAX)
+    snprintf(range, sizeof range, "an integer >= %ld and <= %ld", lo, hi);
+  else if (lo != LONG_MIN)
+    snprintf(range, sizeof range, "an integer >= %ld", lo);
+  else if (hi != LONG_MAX)
+    snprintf(range, sizeof range, "an integer <= %ld", hi);
+  if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
+  if (n->kind != DT_NODE_SCALAR)
+    return dt_node_error(n, err, elem, "%s must be %s, got %s", w, range, dt_node_show_got(n, gb, sizeof gb));
+  /* strtol alone would accept leading blanks, "2.5" prefixes and hex. */
+  const char *s = n->str;
+  const char *p = (*s == '+' || *s == '-') ? s + 1 : s;
+  int digits = isdigit((unsigned char)*p);
+  for (; *p && digits; p++) digits = isdigit((unsigned char)*p);
+  if (!digits)
+    return dt_node_error(n, err, elem, "%s must be %s, got %s", w, range, dt_node_show_got(n, gb, sizeof gb));
+  errno = 0;
+  long v = strtol(s, NULL, 10);
+  if (errno == ERANGE || v < lo || v > hi)
+    return dt_node_error(n, err, elem, "%s must be %s, got %.200s", w, range, s);
+  if (out) *out = v;
+  return 0;
+}
+
+static int is_decimal(const char *s) {
+  size_t n = dt_number_prefix(s);
+  return n > 0 && s[n] == '\0';
+}
+
+int dt_node_number(const dtNode *n, double *out, const char *what, const char *elem, dtError *err) {
+  char wb[300], gb[210];
+  const char *w = dt_node_show_what(what, wb, sizeof wb);
+  if (!n) return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, elem, "missing %s", w);
+  double v = 0;
+  int ok = n->kind == DT_NODE_SCALAR && is_decimal(n->str);
+  if (ok) {
+    v = strtod(n->str, NULL);
+    ok = isfinite(v);
+  }
+  if (!ok) return dt_node_error(n, err, elem, "%s must be a number, got %s", w, dt_node_show_got(n, gb, sizeof gb));
+  if (out) *out = v;
+  return 0;
+}
+
