@@ -101,17 +101,6 @@ static int scan_splines(dtDoc *doc, dtCompare *c, dtError *err) {
   return 0;
 }
 
-static const char *quantity_unit(const dtModel *m, const dtSensor *s) {
-  switch (s->q) {
-    case DT_Q_SPEED:
-    case DT_Q_RELSPEED: return "rad/s";
-    case DT_Q_ANGLE: return "rad";
-    case DT_Q_ACCEL: return "rad/s2";
-    case DT_Q_TORQUE: return "N.m";
-    case DT_Q_RELANGLE: return strcmp(m->elem[s->index].type->name, "gear_mesh") == 0 ? "m" : "rad";
-    default: return "-";
-  }
-}
 
 /* Names of the base model: inertias, elements, sensor columns. */
 static int take_names(const dtModel *m, dtCompare *c, dtError *err) {
@@ -139,7 +128,7 @@ static int take_names(const dtModel *m, dtCompare *c, dtError *err) {
       snprintf(buf, sizeof buf, "%s.%s", m->elem[s->index].name,
                s->q == DT_Q_TORQUE ? "torque" : "teeth_in_contact");
     c->col[k] = strdup(buf);
-    c->col_unit[k] = strdup(quantity_unit(m, s));
+    c->col_unit[k] = strdup(dt_sensor_unit(m, k));
     if (!c->col[k] || !c->col_unit[k])
       return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     c->col_torque[k] = s->q == DT_Q_TORQUE;

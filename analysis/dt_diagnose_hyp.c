@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../models/dt_model_api.h"
 #include "dt_diagnose.h"
 
 #define PROBE_FACTOR 1.5 /* recalibration probes: value x 1.5 */

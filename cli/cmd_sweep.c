@@ -60,21 +60,6 @@ static void unknown_inertia(const dtModel *m, const char *name) {
   fputc('\n', stderr);
 }
 
-static const char *unit_of(const dtModel *m, int s) {
-  const dtSensor *se = &m->sensor[s];
-  int mesh = se->q >= DT_Q_TORQUE && se->index >= 0 && se->index < m->nelem &&
-             strcmp(m->elem[se->index].type->name, "gear_mesh") == 0;
-  switch (se->q) {
-    case DT_Q_SPEED: return "rad/s";
-    case DT_Q_ANGLE: return "rad";
-    case DT_Q_ACCEL: return "rad/s2";
-    case DT_Q_TORQUE: return "N.m";
-    case DT_Q_RELANGLE: return mesh ? "m" : "rad";
-    case DT_Q_RELSPEED: return mesh ? "m/s" : "rad/s";
-    case DT_Q_CONTACT: return mesh ? "-" : "teeth";
-    default: return "-";
-  }
-}
 
 /* ---- output files: temporary name, then rename ---- */
 
@@ -152,7 +137,7 @@ static char *json_text(const dtModel *m, const dtSweepResult *r, const char *mod
   for (int s = 0; s < r->nsensor; s++) {
     cJSON *e = cJSON_CreateObject();
     cJSON_AddStringToObject(e, "name", m->sensor[s].name);
-    cJSON_AddStringToObject(e, "unit", unit_of(m, s));
+    cJSON_AddStringToObject(e, "unit", dt_sensor_unit(m, s));
     cJSON_AddBoolToObject(e, "compared", r->compared[s]);
     double lo, hi;
     if (o->up_down && dt_sweep_band(r, s, 0.05, &lo, &hi)) {
@@ -232,7 +217,7 @@ static void print_table(const dtModel *m, const dtSweepResult *r, const char *mo
   printf("%10s %6s %4s %7s", "freq_hz", "branch", "conv", "periods");
   for (int s = 0; s < r->nsensor; s++) {
     char h[160];
-    snprintf(h, sizeof h, "%s[%s]", m->sensor[s].name, unit_of(m, s));
+    snprintf(h, sizeof h, "%s[%s]", m->sensor[s].name, dt_sensor_unit(m, s));
     printf(" %13s", h);
   }
   putchar('\n');
@@ -241,7 +226,7 @@ static void print_table(const dtModel *m, const dtSweepResult *r, const char *mo
            r->converged[i] ? "yes" : "no*", r->periods[i]);
     for (int s = 0; s < r->nsensor; s++) {
       char h[160];
-      snprintf(h, sizeof h, "%s[%s]", m->sensor[s].name, unit_of(m, s));
+      snprintf(h, sizeof h, "%s[%s]", m->sensor[s].name, dt_sensor_unit(m, s));
       int w = (int)strlen(h) > 13 ? (int)strlen(h) : 13;
       printf(" %*.5g", w, r->amp[dt_sweep_idx(r, i, s, 0)]);
     }
@@ -252,7 +237,7 @@ static void print_table(const dtModel *m, const dtSweepResult *r, const char *mo
     for (int i = 1; i < r->npts; i++)
       if (r->amp[dt_sweep_idx(r, i, s, 0)] > r->amp[dt_sweep_idx(r, best, s, 0)]) best = i;
     printf("# %s: largest first harmonic %.5g %s at %.6g Hz (%s)", m->sensor[s].name,
-           r->amp[dt_sweep_idx(r, best, s, 0)], unit_of(m, s), r->freq[best],
+           r->amp[dt_sweep_idx(r, best, s, 0)], dt_sensor_unit(m, s), r->freq[best],
            dt_sweep_branch_name(r->branch[best]));
     double lo, hi;
     if (o->up_down && dt_sweep_band(r, s, 0.05, &lo, &hi))
@@ -338,7 +323,7 @@ static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, c
     snprintf(path, sizeof path, "%s/sweep_%s.png", dir, m->sensor[s].name);
     snprintf(title, sizeof title, "%s: %s, %.4g N.m cos(2 pi f t) on %s", model, m->sensor[s].name,
              r->amp_used, m->inertia[excite].name);
-    snprintf(ylab, sizeof ylab, "%s harmonic amplitude [%s]", m->sensor[s].name, unit_of(m, s));
+    snprintf(ylab, sizeof ylab, "%s harmonic amplitude [%s]", m->sensor[s].name, dt_sensor_unit(m, s));
     dtPlotFrame fr = {.title = title,
                       .xlabel = "excitation frequency [Hz]",
                       .ylabel = ylab,

@@ -135,11 +135,7 @@ typedef struct dtModel {
   int *rootel; /* their indices */
 } dtModel;
 
-/* Free a model (NULL ok). */
-void dt_model_free(dtModel *m);
-
-/* Index by name (-1 if absent). */
-int dt_model_inertia(const dtModel *m, const char *name);
-int dt_model_elem(const dtModel *m, const char *name);
+/* What works on a dtModel (free, look-ups, parameters, clones) is declared
+ * in models/dt_model_api.h, beside its definitions. */
 
 #endif

@@ -157,6 +157,7 @@ static double static_ratio(const dtElem *e) {
 
 const dtElemType dt_clearance_type = {
     .name = "clearance",
+    .contact = DT_CONTACT_FLANK,
     .ground_from = 0,
     .ground_to = 1,
     .parse = parse,

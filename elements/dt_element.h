@@ -77,12 +77,32 @@ typedef struct dtElemType {
   /* Excitation events per revolution of node `from` (gear mesh: teeth_from);
    * 0 or NULL: none. */
   double (*excite_order)(const dtElem *e);
+  /* ---- what analyses ask of a type (never a strcmp on its name outside elements/) ---- */
+  /* Unit of the relative motion `rel` and of its rate: NULL means "rad" and
+   * "rad/s" (a gear mesh measures along the line of action: "m", "m/s"). */
+  const char *rel_unit, *rel_rate_unit;
+  /* What `contact` means: DT_CONTACT_NONE (no contact state; the
+   * teeth_in_contact sensor is refused), DT_CONTACT_TEETH (engaged teeth, a
+   * spline) or DT_CONTACT_FLANK (1 in contact, 0 separated: meshes, clearances). */
+  int contact;
+  /* A modelling assumption that compare varies, e.g. a spline's `G`: the key
+   * and its values (NULL-terminated, stiffest first, the first one rigid). */
+  const char *assume_key;
+  const char *const *assume_values;
 } dtElemType;
+
+enum { DT_CONTACT_NONE = 0, DT_CONTACT_TEETH, DT_CONTACT_FLANK };
 
 /* Table lookup by type name (NULL if none). */
 const dtElemType *dt_elem_type(const char *name);
-/* NULL-terminated list of type names (for "did you mean"). */
-const char *const *dt_elem_type_names(void);
+/* The registered types: count, and the i-th in table order (NULL out of range). */
+int dt_elem_type_count(void);
+const dtElemType *dt_elem_type_at(int i);
+/* Names of the registered types that pass filter (NULL: all) into list
+ * (cap entries, NULL-terminated) and, joined with sep, into buf (size n; ""
+ * when buf is NULL).  Returns the number of names. */
+int dt_elem_type_list(int (*filter)(const dtElemType *t), const char **list, int cap, const char *sep,
+                      char *buf, size_t n);
 
 /* Common helpers for the element files */
 /* eval of a rigid constraint (ideal and lossy gears): no force of its own

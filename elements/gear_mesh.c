@@ -125,6 +125,9 @@ static int roots(const dtElem *e, const dtKin *k, const double *ms, double *g) {
 
 const dtElemType dt_gear_mesh_type = {
     .name = "gear_mesh",
+    .rel_unit = "m",
+    .rel_rate_unit = "m/s",
+    .contact = DT_CONTACT_FLANK,
     .ground_from = 0,
     .ground_to = 0,
     .parse = parse,

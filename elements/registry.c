@@ -1,5 +1,6 @@
 /* dtsim: the one table of element types. Adding an element type is one file
  * under elements/, one line here and one test. */
+#include <stdio.h>
 #include <string.h>
 
 #include "dt_element.h"
@@ -22,9 +23,6 @@ static const dtElemType *const types[] = {
     &dt_ideal_gear_type, &dt_clearance_type, &dt_lossy_gear_type,
 };
 
-static const char *const names[] = {"shaft",      "damper",    "spline",     "gear_mesh",
-                                    "friction",   "clutch",    "brake",      "one_way_clutch",
-                                    "ideal_gear", "clearance", "lossy_gear", NULL};
 
 const dtElemType *dt_elem_type(const char *name) {
   for (size_t i = 0; i < sizeof types / sizeof types[0]; i++)
@@ -32,4 +30,25 @@ const dtElemType *dt_elem_type(const char *name) {
   return NULL;
 }
 
-const char *const *dt_elem_type_names(void) { return names; }
+int dt_elem_type_count(void) { return (int)(sizeof types / sizeof types[0]); }
+
+const dtElemType *dt_elem_type_at(int i) {
+  return i >= 0 && i < dt_elem_type_count() ? types[i] : NULL;
+}
+
+int dt_elem_type_list(int (*filter)(const dtElemType *t), const char **list, int cap, const char *sep,
+                      char *buf, size_t n) {
+  int k = 0;
+  if (buf && n) buf[0] = '\0';
+  for (int i = 0; i < dt_elem_type_count(); i++) {
+    if (filter && !filter(types[i])) continue;
+    if (list && k < cap - 1) list[k] = types[i]->name;
+    if (buf && n) {
+      size_t len = strlen(buf);
+      snprintf(buf + len, n - len, "%s%s", k ? sep : "", types[i]->name);
+    }
+    k++;
+  }
+  if (list && cap > 0) list[k < cap - 1 ? k : cap - 1] = NULL;
+  return k;
+}

@@ -212,8 +212,13 @@ static int update(const dtElem *e, const dtKin *k, double *ms) {
   return changed;
 }
 
+static const char *const spline_assumptions[] = {"rigid", "linear", "approximate", "exact", NULL};
+
 const dtElemType dt_spline_type = {
     .name = "spline",
+    .contact = DT_CONTACT_TEETH,
+    .assume_key = "G",
+    .assume_values = spline_assumptions,
     .ground_from = 0,
     .ground_to = 1,
     .parse = parse,

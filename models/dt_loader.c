@@ -125,22 +125,16 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
     if (v->kind != DT_NODE_MAP)
       return dt_node_error(v, err, name, "element '%s' must be a map {type: ..., from: ..., to: ...}", name);
     const dtNode *tn = dt_node_get(v, "type");
-    if (!tn)
-      return dt_node_error(
-          v, err, name,
-          "element '%s': missing required key 'type' (one of: shaft, damper, spline, gear_mesh, friction, clutch, brake, one_way_clutch, ideal_gear, clearance, lossy_gear)",
-          name);
-    if (tn->kind != DT_NODE_SCALAR)
-      return dt_node_error(tn, err, name, "element '%s': 'type' must be a name", name);
-    e->type = dt_elem_type(tn->str);
-    if (!e->type) {
-      const char *const *names = dt_elem_type_names();
+    if (!tn || tn->kind != DT_NODE_SCALAR || !(e->type = dt_elem_type(tn->str))) {
+      const char *names[64];
+      char list[600], hint[100] = "";
+      dt_elem_type_list(NULL, names, 64, ", ", list, sizeof list);
+      if (!tn)
+        return dt_node_error(v, err, name, "element '%s': missing required key 'type' (one of: %s)", name,
+                             list);
+      if (tn->kind != DT_NODE_SCALAR)
+        return dt_node_error(tn, err, name, "element '%s': 'type' must be a name", name);
       const char *dym = dt_did_you_mean(tn->str, names);
-      char list[400] = "", hint[100] = "";
-      for (int k = 0; names[k]; k++) {
-        strncat(list, k ? ", " : "", sizeof list - strlen(list) - 1);
-        strncat(list, names[k], sizeof list - strlen(list) - 1);
-      }
       if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
       return dt_node_error(tn, err, name, "element '%s': unknown type '%s'%s; expected one of: %s", name,
                            tn->str, hint, list);
@@ -195,6 +189,8 @@ static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *di
   }
   return 0;
 }
+
+static int has_contact(const dtElemType *t) { return t->contact != DT_CONTACT_NONE; }
 
 static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
   if (!sec) return 0;
@@ -252,10 +248,13 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
       return dt_node_error(of, err, kn->str, "%s: quantity '%s' needs an element, unknown element '%s'%s",
                            what, q->str, of->str, hint);
     }
-    if (s->q == DT_Q_CONTACT && strcmp(m->elem[s->index].type->name, "spline") != 0 &&
-        strcmp(m->elem[s->index].type->name, "gear_mesh") != 0)
-      return dt_node_error(of, err, kn->str, "%s: teeth_in_contact needs a spline or gear_mesh, '%s' is a %s",
-                           what, of->str, m->elem[s->index].type->name);
+    if (s->q == DT_Q_CONTACT && m->elem[s->index].type->contact == DT_CONTACT_NONE) {
+      char list[300];
+      dt_elem_type_list(has_contact, NULL, 0, ", ", list, sizeof list);
+      return dt_node_error(of, err, kn->str,
+                           "%s: teeth_in_contact needs an element with a contact state (%s), '%s' is a %s",
+                           what, list, of->str, m->elem[s->index].type->name);
+    }
     if (s->q == DT_Q_MODE && !m->elem[s->index].stickslip)
       return dt_node_error(of, err, kn->str, "%s: 'mode' needs a friction or clutch element, '%s' is a %s",
                            what, of->str, m->elem[s->index].type->name);

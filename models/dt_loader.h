@@ -2,7 +2,7 @@
 #ifndef DT_LOADER_H
 #define DT_LOADER_H
 
-#include "../core/dt_model.h"
+#include "dt_model_api.h"
 #include "../core/dt_node.h"
 
 /* Load the model file at path, apply nsets overrides "path=value" (e.g.

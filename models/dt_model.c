@@ -1,5 +1,5 @@
 /* dtsim: dtModel lifetime and lookups. */
-#include "../core/dt_model.h"
+#include "dt_model_api.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -54,4 +54,21 @@ int dt_model_elem(const dtModel *m, const char *name) {
   for (int e = 0; e < m->nelem; e++)
     if (strcmp(m->elem[e].name, name) == 0) return e;
   return -1;
+}
+
+const char *dt_sensor_unit(const dtModel *m, int s) {
+  const dtSensor *se = &m->sensor[s];
+  const dtElemType *t = se->q >= DT_Q_TORQUE && se->index >= 0 && se->index < m->nelem
+                            ? m->elem[se->index].type
+                            : NULL;
+  switch (se->q) {
+    case DT_Q_SPEED: return "rad/s";
+    case DT_Q_ANGLE: return "rad";
+    case DT_Q_ACCEL: return "rad/s2";
+    case DT_Q_TORQUE: return "N.m";
+    case DT_Q_RELANGLE: return t && t->rel_unit ? t->rel_unit : "rad";
+    case DT_Q_RELSPEED: return t && t->rel_rate_unit ? t->rel_rate_unit : "rad/s";
+    case DT_Q_CONTACT: return t && t->contact == DT_CONTACT_TEETH ? "teeth" : "-";
+    default: return "-";
+  }
 }
