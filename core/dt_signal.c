@@ -19,6 +19,26 @@ static int add_term(dtSignal *s, dtSignalTerm t, dtError *err) {
   return 0;
 }
 
+/* The keys of each form with their units (NULL: the signal's own unit),
+ * indexed by dtSignalKind; a term's a[i] holds key i. */
+static const char *const form_keys[][7] = {
+    [DT_SIG_HARMONIC] = {"freq", "amp", "phase", NULL},
+    [DT_SIG_STEP] = {"t0", "height", "offset", NULL},
+    [DT_SIG_SINE] = {"amp", "freq", "phase", "offset", "t0", NULL},
+    [DT_SIG_RAMP] = {"height", "duration", "t0", "offset", NULL},
+    [DT_SIG_PULSE] = {"amp", "width", "period", "offset", "t0", "count", NULL},
+};
+static const char *const form_units[][6] = {
+    [DT_SIG_HARMONIC] = {"Hz", NULL, "rad"},           [DT_SIG_STEP] = {"s", NULL, NULL},
+    [DT_SIG_SINE] = {NULL, "Hz", "rad", NULL, "s"},    [DT_SIG_RAMP] = {NULL, "s", "s", NULL},
+    [DT_SIG_PULSE] = {NULL, "1", "s", NULL, "s", "1"},
+};
+
+/* dst = prefix "." part (or part alone), truncated to the term's path size. */
+static void join_path(char *dst, size_t n, const char *prefix, const char *part) {
+  snprintf(dst, n, "%s%s%s", prefix, prefix[0] && part[0] ? "." : "", part);
+}
+
 void dt_signal_free(dtSignal *s) {
   if (!s) return;
   for (int i = 0; i < s->n; i++) {
@@ -61,11 +81,12 @@ int dt_signal_copy(dtSignal *dst, const dtSignal *src) {
   return 0;
 }
 
-/* Read the fields of a sub-map ({step: {...}} etc.): keys[i] with units[i],
- * defaults dflt[i]; required when req[i]. */
-static int read_fields(const dtNode *n, const char *form, const char *const *keys, const char *const *units,
-                       const double *dflt, const int *req, double *out, dtUnits *u, const char *elem,
-                       dtError *err) {
+/* Read the fields of a sub-map ({step: {...}} etc.) into t->a: the keys of
+ * t->kind, in the signal's unit un where form_units says NULL; defaults
+ * dflt[i]; required when req[i]. */
+static int read_fields(const dtNode *n, const char *form, dtSignalTerm *t, const char *un, const double *dflt,
+                       const int *req, dtUnits *u, const char *elem, dtError *err) {
+  const char *const *keys = form_keys[t->kind];
   if (n->kind != DT_NODE_MAP)
     return dt_node_error(n, err, elem, "'%s' must be a map of its parameters", form);
   char what[96];
@@ -74,14 +95,15 @@ static int read_fields(const dtNode *n, const char *form, const char *const *key
   if (rc) return rc;
   for (int i = 0; keys[i]; i++) {
     const dtNode *v = dt_node_get(n, keys[i]);
-    out[i] = dflt[i];
+    t->a[i] = dflt[i];
     if (!v) {
       if (req[i]) return dt_node_error(n, err, elem, "signal '%s': missing required key '%s'", form, keys[i]);
       continue;
     }
     char w[64];
     snprintf(w, sizeof w, "%s.%s", form, keys[i]);
-    if ((rc = dt_units_value(u, v, units[i], &out[i], w, elem, err))) return rc;
+    const char *unit = form_units[t->kind][i] ? form_units[t->kind][i] : un;
+    if ((rc = dt_units_value(u, v, unit, &t->a[i], w, elem, err))) return rc;
   }
   return 0;
 }
@@ -153,16 +175,21 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
 }
 
 static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *dir,
-                     const char *what, const char *elem, dtError *err) {
+                     const char *what, const char *elem, const char *prefix, dtError *err) {
   int rc;
   if (n->kind == DT_NODE_SCALAR) {
     dtSignalTerm t = {.kind = DT_SIG_CONST};
+    join_path(t.path, sizeof t.path, prefix, "");
     if ((rc = dt_units_value(u, n, un, &t.a[0], what, elem, err))) return rc;
     return add_term(s, t, err);
   }
   if (n->kind == DT_NODE_SEQ) {
-    for (size_t i = 0; i < n->n; i++)
-      if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, err))) return rc;
+    for (size_t i = 0; i < n->n; i++) {
+      char idx[24], sub[48];
+      snprintf(idx, sizeof idx, "%zu", i);
+      join_path(sub, sizeof sub, prefix, idx);
+      if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, sub, err))) return rc;
+    }
     return 0;
   }
   static const char *const keys[] = {"mean",  "harmonics", "step",   "sine", "ramp",
@@ -174,60 +201,61 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
   const dtNode *v;
   if ((v = dt_node_get(n, "mean"))) {
     dtSignalTerm t = {.kind = DT_SIG_CONST};
+    join_path(t.path, sizeof t.path, prefix, "mean");
     if ((rc = dt_units_value(u, v, un, &t.a[0], "mean", elem, err))) return rc;
     if ((rc = add_term(s, t, err))) return rc;
   }
   if ((v = dt_node_get(n, "harmonics"))) {
     if (v->kind != DT_NODE_SEQ)
       return dt_node_error(v, err, elem, "'harmonics' must be a list of {freq, amp, phase}");
-    static const char *const hk[] = {"freq", "amp", "phase", NULL};
-    const char *const hu[] = {"Hz", un, "rad"};
     static const double hd[] = {0, 0, 0};
     static const int hr[] = {1, 1, 0};
     for (size_t i = 0; i < v->n; i++) {
       dtSignalTerm t = {.kind = DT_SIG_HARMONIC};
-      if ((rc = read_fields(v->items[i], "harmonics", hk, hu, hd, hr, t.a, u, elem, err))) return rc;
+      char part[40];
+      snprintf(part, sizeof part, "harmonics.%zu", i);
+      join_path(t.path, sizeof t.path, prefix, part);
+      if ((rc = read_fields(v->items[i], "harmonics", &t, un, hd, hr, u, elem, err))) return rc;
       if ((rc = add_term(s, t, err))) return rc;
     }
   }
   if ((v = dt_node_get(n, "step"))) {
-    static const char *const k[] = {"t0", "height", "offset", NULL};
-    const char *const un3[] = {"s", un, un};
     static const double d[] = {0, 0, 0};
     static const int r[] = {0, 1, 0};
     dtSignalTerm t = {.kind = DT_SIG_STEP};
-    if ((rc = read_fields(v, "step", k, un3, d, r, t.a, u, elem, err))) return rc;
+    join_path(t.path, sizeof t.path, prefix, "step");
+    if ((rc = read_fields(v, "step", &t, un, d, r, u, elem, err))) return rc;
     if ((rc = add_term(s, t, err))) return rc;
   }
   if ((v = dt_node_get(n, "sine"))) {
-    static const char *const k[] = {"amp", "freq", "phase", "offset", "t0", NULL};
-    const char *const un5[] = {un, "Hz", "rad", un, "s"};
     static const double d[] = {0, 0, 0, 0, 0};
     static const int r[] = {1, 1, 0, 0, 0};
     dtSignalTerm t = {.kind = DT_SIG_SINE};
-    if ((rc = read_fields(v, "sine", k, un5, d, r, t.a, u, elem, err))) return rc;
+    join_path(t.path, sizeof t.path, prefix, "sine");
+    if ((rc = read_fields(v, "sine", &t, un, d, r, u, elem, err))) return rc;
     if ((rc = add_term(s, t, err))) return rc;
   }
   if ((v = dt_node_get(n, "ramp"))) {
-    static const char *const k[] = {"height", "duration", "t0", "offset", NULL};
-    const char *const un4[] = {un, "s", "s", un};
     static const double d[] = {0, 0, 0, 0};
     static const int r[] = {1, 1, 0, 0};
     dtSignalTerm t = {.kind = DT_SIG_RAMP};
-    if ((rc = read_fields(v, "ramp", k, un4, d, r, t.a, u, elem, err))) return rc;
-    if (t.a[1] < 0) return dt_node_error(v, err, elem, "ramp: 'duration' must be >= 0");
+    join_path(t.path, sizeof t.path, prefix, "ramp");
+    if ((rc = read_fields(v, "ramp", &t, un, d, r, u, elem, err))) return rc;
+    dtError e2;
+    if (dt_signal_param_check(&t, 1, t.a[1], &e2)) return dt_node_error(v, err, elem, "%s", e2.msg);
     if ((rc = add_term(s, t, err))) return rc;
   }
   if ((v = dt_node_get(n, "pulse"))) {
-    static const char *const k[] = {"amp", "width", "period", "offset", "t0", "count", NULL};
-    const char *const un6[] = {un, "1", "s", un, "s", "1"};
     static const double d[] = {0, 50, 0, 0, 0, -1};
     static const int r[] = {1, 0, 1, 0, 0, 0};
     dtSignalTerm t = {.kind = DT_SIG_PULSE};
-    if ((rc = read_fields(v, "pulse", k, un6, d, r, t.a, u, elem, err))) return rc;
-    if (t.a[2] <= 0) return dt_node_error(v, err, elem, "pulse: 'period' must be > 0");
-    if (t.a[1] <= 0 || t.a[1] > 100)
-      return dt_node_error(v, err, elem, "pulse: 'width' is a percentage in (0, 100]");
+    join_path(t.path, sizeof t.path, prefix, "pulse");
+    if ((rc = read_fields(v, "pulse", &t, un, d, r, u, elem, err))) return rc;
+    dtError e2;
+    static const int order[] = {2, 1}; /* the period first, as the messages always did */
+    for (int k = 0; k < 2; k++)
+      if (dt_signal_param_check(&t, order[k], t.a[order[k]], &e2))
+        return dt_node_error(v, err, elem, "%s", e2.msg);
     if ((rc = add_term(s, t, err))) return rc;
   }
   if (dt_node_get(n, "table")) {
@@ -238,10 +266,62 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
   return 0;
 }
 
+const char *dt_signal_slot_key(const dtSignalTerm *t, int slot) {
+  if (t->kind == DT_SIG_CONST) return slot == 0 ? "" : NULL;
+  if (t->kind == DT_SIG_TABLE || slot < 0 || slot >= 7) return NULL;
+  return form_keys[t->kind][slot];
+}
+
+int dt_signal_param_check(const dtSignalTerm *t, int slot, double v, dtError *err) {
+  if (!isfinite(v))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "must be a finite number, got %g", v);
+  if (t->kind == DT_SIG_RAMP && slot == 1 && v < 0)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "ramp: 'duration' must be >= 0");
+  if (t->kind == DT_SIG_PULSE && slot == 2 && v <= 0)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "pulse: 'period' must be > 0");
+  if (t->kind == DT_SIG_PULSE && slot == 1 && (v <= 0 || v > 100))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "pulse: 'width' is a percentage in (0, 100]");
+  return 0;
+}
+
+int dt_signal_param(const dtSignal *s, const char *path, const char *value_unit, int *term, int *slot,
+                    const char **unit, dtError *err) {
+  char have[600] = "";
+  for (int i = 0; i < s->n; i++) {
+    const dtSignalTerm *t = &s->terms[i];
+    size_t lp = strlen(t->path);
+    if (t->kind == DT_SIG_CONST) {
+      if (strcmp(path, t->path) == 0) {
+        *term = i, *slot = 0, *unit = value_unit;
+        return 0;
+      }
+      if (strlen(have) < sizeof have - 60)
+        snprintf(have + strlen(have), sizeof have - strlen(have), "%s'%s'", have[0] ? ", " : "",
+                 t->path[0] ? t->path : "(the number itself)");
+      continue;
+    }
+    if (t->kind == DT_SIG_TABLE) continue;
+    const char *const *keys = form_keys[t->kind];
+    int under = strncmp(path, t->path, lp) == 0 && (lp == 0 || path[lp] == '.');
+    for (int k = 0; keys[k]; k++) {
+      if (under && strcmp(path + lp + (lp ? 1 : 0), keys[k]) == 0) {
+        *term = i, *slot = k;
+        *unit = form_units[t->kind][k] ? form_units[t->kind][k] : value_unit;
+        return 0;
+      }
+      if (strlen(have) < sizeof have - 60)
+        snprintf(have + strlen(have), sizeof have - strlen(have), "%s'%s%s%s'", have[0] ? ", " : "", t->path,
+                 lp ? "." : "", keys[k]);
+    }
+  }
+  return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "the signal has no parameter '%s'%s%s%s", path,
+                      have[0] ? " (it has: " : "", have, have[0] ? ")" : "");
+}
+
 int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const char *dir,
                     const char *what, const char *elem, dtError *err) {
   memset(s, 0, sizeof *s);
-  int rc = parse_one(s, n, u, si_unit, dir, what, elem, err);
+  int rc = parse_one(s, n, u, si_unit, dir, what, elem, "", err);
   if (rc) dt_signal_free(s);
   return rc;
 }

@@ -20,6 +20,8 @@ typedef enum {
 typedef struct dtSignalTerm {
   dtSignalKind kind;
   double a[6];
+  char path[48];    /* where it came from below the signal ("harmonics.1", "0.step", "mean", "" for
+                       a bare number): its parameters are PATH.KEY (a constant: PATH itself) */
   int nt;
   double *tt, *yy; /* table samples (owned) */
 } dtSignalTerm;
@@ -39,6 +41,20 @@ int dt_signal_const(dtSignal *s, double v);
 void dt_signal_free(dtSignal *s);
 /* Deep copy. */
 int dt_signal_copy(dtSignal *dst, const dtSignal *src);
+
+/* A numeric parameter of a signal, by its path below the signal ("mean",
+ * "harmonics.1.amp", "step.height", "0.sine.freq", "" for a bare number):
+ * *term and *slot locate it (s->terms[term].a[slot]); *unit is its SI unit,
+ * value_unit for the signal's own values.  0, or DT_ERR_INPUT with a message
+ * listing the parameters there are (file/line left to the caller). */
+int dt_signal_param(const dtSignal *s, const char *path, const char *value_unit, int *term, int *slot,
+                    const char **unit, dtError *err);
+/* Key of a term's slot below its path ("amp" for slot 1 of a harmonic), ""
+ * for a constant's only slot, NULL past the last slot (and for tables). */
+const char *dt_signal_slot_key(const dtSignalTerm *t, int slot);
+/* Check a new value for slot of a term as the parser does: "'pulse.period'
+ * must be > 0", ...; 0 or DT_ERR_INPUT with the message in err (no position). */
+int dt_signal_param_check(const dtSignalTerm *t, int slot, double v, dtError *err);
 
 /* Value at t. */
 double dt_signal_eval(const dtSignal *s, double t);

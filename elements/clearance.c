@@ -37,17 +37,33 @@
  * tau = -T; the law is odd, so it reads the same in both conventions.  The
  * `relative_angle` sensor reports theta_from - theta_to (phi0 not removed). */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 
 #include "dt_element.h"
 
 typedef struct {
-  double bh;   /* half the total backlash [rad] */
+  double b;    /* total backlash [rad] */
+  double bh;   /* half of it [rad] */
   double k;    /* stiffness in contact [N.m/rad] */
   double c;    /* damping in contact [N.m.s/rad] */
   double phi0; /* relative angle at the middle of the gap [rad] */
 } Clearance;
+
+static const dtParamDesc params[] = {
+    {.key = "b", .unit = "rad", .rule = DT_PR_NONNEG, .off = offsetof(Clearance, b)},
+    {.key = "k", .unit = "N.m/rad", .rule = DT_PR_NONNEG, .off = offsetof(Clearance, k)},
+    {.key = "c", .unit = "N.m.s/rad", .rule = DT_PR_NONNEG, .off = offsetof(Clearance, c)},
+    {.key = "phi0", .unit = "rad", .rule = DT_PR_ANY, .off = offsetof(Clearance, phi0)},
+};
+
+static int refresh(dtElem *e, dtError *err) {
+  (void)err;
+  Clearance *p = e->p;
+  p->bh = 0.5 * p->b;
+  return 0;
+}
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
   static const char *const keys[] = {"type", "from", "to", "b", "k", "c", "phi0", NULL};
@@ -56,17 +72,11 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   Clearance *p = calloc(1, sizeof *p);
   if (!p) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   e->p = p;
-  double b;
-  if ((rc = dt_elem_param(n, "b", "rad", 1, 0, 0, &b, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "k", "N.m/rad", 1, 0, 0, &p->k, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "c", "N.m.s/rad", 0, 0, 0, &p->c, c, err))) return rc;
-  const dtNode *pn = dt_node_get(n, "phi0");
-  if (pn) {
-    char w[320];
-    snprintf(w, sizeof w, "%s: 'phi0'", c->what);
-    if ((rc = dt_units_value(c->units, pn, "rad", &p->phi0, w, c->name, err))) return rc;
-  }
-  p->bh = 0.5 * b;
+  if ((rc = dt_elem_param_d(n, &params[0], 1, 0, &p->b, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[1], 1, 0, &p->k, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[2], 0, 0, &p->c, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[3], 0, 0, &p->phi0, c, err))) return rc;
+  refresh(e, err);
   e->nroots = 4;
   e->nms = 1; /* side: -1, 0, +1 */
   return 0;
@@ -157,6 +167,11 @@ static double static_ratio(const dtElem *e) {
 
 const dtElemType dt_clearance_type = {
     .name = "clearance",
+    .params = params,
+    .nparams = 4,
+    .refresh = refresh,
+    .psize = sizeof(Clearance),
+    .example = "{type: clearance, from: a, to: b, b: 2.0e-3, k: 1.0e5, c: 1.0, phi0: 1.0e-4}",
     .contact = DT_CONTACT_FLANK,
     .ground_from = 0,
     .ground_to = 1,

@@ -27,6 +27,8 @@
 #include <float.h>
 #include <math.h>
 #include <stdio.h>
+#include <stddef.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -86,6 +88,59 @@ static int parse_mu_table(dtClutchLaw *L, const dtNode *tn, const dtParseCtx *c,
   return 0;
 }
 
+const dtParamDesc dt_clutch_law_params[] = {
+    {.key = "fn_max", .unit = "N", .rule = DT_PR_NONNEG, .off = offsetof(dtClutchLaw, fn_max)},
+    {.key = "cgeo", .unit = "m", .rule = DT_PR_NONNEG, .off = offsetof(dtClutchLaw, cgeo)},
+    {.key = "peak",
+     .unit = "1",
+     .rule = DT_PR_RANGE,
+     .lo = 1,
+     .hi = HUGE_VAL,
+     .rule_text = "(break-away over sliding torque) must be >= 1",
+     .off = offsetof(dtClutchLaw, peak)},
+    {.key = "mu", .unit = "1", .rule = DT_PR_NONNEG},
+    {.key = "engage", .unit = "1", .kind = DT_PD_SIGNAL},
+};
+const int dt_clutch_law_nparams = 5;
+
+double *dt_clutch_law_param_ptr(dtElem *e, const dtParamDesc *d, int i, char *why, size_t n) {
+  (void)i;
+  dtClutchLaw *L = e->p;
+  if (d == &dt_clutch_law_params[3]) {
+    if (L->nmu == 1) return &L->mu[0];
+    snprintf(why, n, "its friction coefficient is a 'mu_table'");
+    return NULL;
+  }
+  return (double *)((char *)L + d->off);
+}
+
+dtSignal *dt_clutch_law_param_signal(dtElem *e, const dtParamDesc *d) {
+  (void)d;
+  return &((dtClutchLaw *)e->p)->engage;
+}
+
+int dt_clutch_law_copy(const dtElem *src, void **dst) {
+  const dtClutchLaw *s = src->p;
+  dtClutchLaw *L = calloc(1, sizeof *L);
+  if (!L) return DT_ERR_MEMORY;
+  *L = *s;
+  L->w = malloc((size_t)s->nmu * sizeof *L->w);
+  L->mu = malloc((size_t)s->nmu * sizeof *L->mu);
+  int bad = !L->w || !L->mu;
+  memset(&L->engage, 0, sizeof L->engage);
+  if (!bad) {
+    memcpy(L->w, s->w, (size_t)s->nmu * sizeof *L->w);
+    memcpy(L->mu, s->mu, (size_t)s->nmu * sizeof *L->mu);
+    bad = dt_signal_copy(&L->engage, &s->engage) != 0;
+  }
+  if (bad) {
+    dt_clutch_law_free(L);
+    return DT_ERR_MEMORY;
+  }
+  *dst = L;
+  return 0;
+}
+
 int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c, int fn_required,
                         dtError *err) {
   static const char *const keys[] = {"type",     "from", "to",   "fn_max", "mu",
@@ -96,13 +151,9 @@ int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
   dtClutchLaw *L = calloc(1, sizeof *L);
   if (!L) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   *out = L;
-  if ((rc = dt_elem_param(n, "fn_max", "N", fn_required, 0, 0, &L->fn_max, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "cgeo", "m", 0, 1, 0, &L->cgeo, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "peak", "1", 0, 1, 1, &L->peak, c, err))) return rc;
-  if (L->peak < 1)
-    return dt_node_error(dt_node_get(n, "peak"), err, c->name,
-                         "%s: 'peak' (break-away over sliding torque) must be >= 1, got %g", c->what,
-                         L->peak);
+  if ((rc = dt_elem_param_d(n, &dt_clutch_law_params[0], fn_required, 0, &L->fn_max, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &dt_clutch_law_params[1], 0, 1, &L->cgeo, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &dt_clutch_law_params[2], 0, 1, &L->peak, c, err))) return rc;
   const dtNode *mn = dt_node_get(n, "mu"), *tn = dt_node_get(n, "mu_table");
   if (mn && tn)
     return dt_node_error(tn, err, c->name, "%s: give either 'mu' or 'mu_table', not both", c->what);
@@ -114,7 +165,7 @@ int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
     L->mu = malloc(sizeof *L->mu);
     if (!L->w || !L->mu) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
     L->w[0] = 0;
-    if ((rc = dt_elem_param(n, "mu", "1", 0, 0.5, 0, &L->mu[0], c, err))) return rc;
+    if ((rc = dt_elem_param_d(n, &dt_clutch_law_params[3], 0, 0.5, &L->mu[0], c, err))) return rc;
   }
   const dtNode *en = dt_node_get(n, "engage");
   if (en) {
@@ -212,6 +263,14 @@ static double next_break(const dtElem *e, double t) { return dt_clutch_law_next_
 
 const dtElemType dt_clutch_type = {
     .name = "clutch",
+    .params = dt_clutch_law_params,
+    .nparams = 5,
+    .param_ptr = dt_clutch_law_param_ptr,
+    .param_signal = dt_clutch_law_param_signal,
+    .psize = 0,
+    .copy = dt_clutch_law_copy,
+    .example =
+        "{type: clutch, from: a, to: b, fn_max: 1000, mu: 0.3, cgeo: 0.1, peak: 1.1, engage: {step: {t0: 0.01, height: 1}}}",
     .ground_from = 0,
     .ground_to = 1,
     .parse = parse_clutch,
@@ -224,6 +283,13 @@ const dtElemType dt_clutch_type = {
 
 const dtElemType dt_brake_type = {
     .name = "brake",
+    .params = dt_clutch_law_params,
+    .nparams = 5,
+    .param_ptr = dt_clutch_law_param_ptr,
+    .param_signal = dt_clutch_law_param_signal,
+    .psize = 0,
+    .copy = dt_clutch_law_copy,
+    .example = "{type: brake, from: a, to: ground, fn_max: 500, mu_table: [[0, 0.4], [10, 0.3]]}",
     .ground_from = 0,
     .ground_to = 1,
     .parse = parse_brake,

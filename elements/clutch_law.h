@@ -8,6 +8,14 @@
 
 typedef struct dtClutchLaw dtClutchLaw;
 
+/* Its parameters (fn_max, cgeo, peak, mu, engage) and their access, shared
+ * by the three element types that use the law. */
+extern const dtParamDesc dt_clutch_law_params[];
+extern const int dt_clutch_law_nparams;
+double *dt_clutch_law_param_ptr(dtElem *e, const dtParamDesc *d, int i, char *why, size_t n);
+dtSignal *dt_clutch_law_param_signal(dtElem *e, const dtParamDesc *d);
+int dt_clutch_law_copy(const dtElem *src, void **dst);
+
 /* Parse fn_max, mu | mu_table, peak, cgeo, engage of element map n. */
 int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c, int fn_required,
                         dtError *err);

@@ -1,8 +1,66 @@
 /* dtsim: helpers shared by the element parsers. */
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "dt_element.h"
+
+const dtParamDesc *dt_elem_param_desc(const dtElemType *t, const char *key) {
+  for (int i = 0; t && i < t->nparams; i++)
+    if (strcmp(t->params[i].key, key) == 0) return &t->params[i];
+  return NULL;
+}
+
+int dt_elem_param_check(const dtParamDesc *d, const char *elem_what, double v, dtError *err) {
+  const char *dot = strrchr(d->key, '.');
+  const char *last = dot ? dot + 1 : d->key;
+  char what[400];
+  snprintf(what, sizeof what, "%s%s%.*s", elem_what, dot ? " " : "", dot ? (int)(dot - d->key) : 0, d->key);
+  if (!isfinite(v))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "%s: '%s' must be a finite number, got %g", what,
+                        last, v);
+  switch (d->rule) {
+    case DT_PR_NONNEG:
+      if (v < 0)
+        return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "%s: '%s' must be >= 0, got %g", what, last,
+                            v);
+      break;
+    case DT_PR_POS:
+      if (!(v > 0))
+        return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "%s: '%s' must be > 0, got %g", what, last,
+                            v);
+      break;
+    case DT_PR_RANGE:
+      if (!(v >= d->lo && v < d->hi))
+        return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "%s: '%s' %s, got %g", what, last,
+                            d->rule_text ? d->rule_text : "is out of range", v);
+      break;
+    default: break;
+  }
+  return 0;
+}
+
+int dt_elem_param_d(const dtNode *n, const dtParamDesc *d, int required, double dflt, double *out,
+                    const dtParseCtx *c, dtError *err) {
+  const char *dot = strrchr(d->key, '.');
+  const char *last = dot ? dot + 1 : d->key;
+  const dtNode *v = dt_node_get(n, last);
+  *out = dflt;
+  char what[400];
+  snprintf(what, sizeof what, "%s%s%.*s", c->what, dot ? " " : "", dot ? (int)(dot - d->key) : 0, d->key);
+  if (!v) {
+    if (required)
+      return dt_node_error(n, err, c->name, "%s: missing required key '%s' [%s]", what, last, d->unit);
+    return 0;
+  }
+  char w[420];
+  snprintf(w, sizeof w, "%s: '%s'", what, last);
+  int rc = dt_units_value(c->units, v, d->unit, out, w, c->name, err);
+  if (rc) return rc;
+  dtError e2;
+  if (dt_elem_param_check(d, c->what, *out, &e2)) return dt_node_error(v, err, c->name, "%s", e2.msg);
+  return 0;
+}
 
 int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required, double dflt, int positive,
                   double *out, const dtParseCtx *c, dtError *err) {

@@ -1,5 +1,6 @@
 /* dtsim element `damper`: viscous torsional damper.
  *   T = c * d(theta_from - theta_to)/dt,  -T on `from`, +T on `to`. */
+#include <stddef.h>
 #include <stdlib.h>
 
 #include "dt_element.h"
@@ -8,6 +9,10 @@ typedef struct {
   double c; /* damping [N·m·s/rad] */
 } Damper;
 
+static const dtParamDesc params[] = {
+    {.key = "c", .unit = "N.m.s/rad", .rule = DT_PR_NONNEG, .off = offsetof(Damper, c)},
+};
+
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
   static const char *const keys[] = {"type", "from", "to", "c", NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
@@ -15,7 +20,7 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   Damper *p = calloc(1, sizeof *p);
   if (!p) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   e->p = p;
-  return dt_elem_param(n, "c", "N.m.s/rad", 1, 0, 0, &p->c, c, err);
+  return dt_elem_param_d(n, &params[0], 1, 0, &p->c, c, err);
 }
 
 static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
@@ -39,6 +44,10 @@ static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o)
 
 const dtElemType dt_damper_type = {
     .name = "damper",
+    .params = params,
+    .nparams = 1,
+    .psize = sizeof(Damper),
+    .example = "{type: damper, from: a, to: b, c: 2.0}",
     .ground_from = 0,
     .ground_to = 1,
     .parse = parse,

@@ -31,6 +31,31 @@ typedef struct dtParseCtx {
   const char *what; /* "element 'sp1' (spline)" for messages */
 } dtParseCtx;
 
+/* A numeric parameter of an element type: what the parameter API
+ * (models/dt_param.h) and `--set NAME.KEY=V` reach.  The parser applies the
+ * same rule, so a value the API refuses is one the loader refuses, in the
+ * same words. */
+typedef enum {
+  DT_PR_ANY = 0, /* any finite number */
+  DT_PR_NONNEG,  /* >= 0 */
+  DT_PR_POS,     /* > 0 */
+  DT_PR_RANGE    /* lo <= v < hi, stated as rule_text */
+} dtParamRule;
+typedef enum {
+  DT_PD_VALUE = 0, /* one number */
+  DT_PD_ARRAY,     /* numbered: KEY.i, i = 0 .. param_len - 1 */
+  DT_PD_SIGNAL     /* a SIGNAL: KEY.<the signal's own path> (core/dt_signal.h) */
+} dtParamKind;
+typedef struct dtParamDesc {
+  const char *key;  /* path below the element: "k", "stiffness_variation.amplitude" */
+  const char *unit; /* SI unit ("1": dimensionless; SIGNAL: the signal's values) */
+  dtParamKind kind;
+  dtParamRule rule;
+  double lo, hi;         /* DT_PR_RANGE */
+  const char *rule_text; /* DT_PR_RANGE: the rule after the key, "must be in [0, 1)" */
+  size_t off;            /* VALUE without param_ptr: offsetof the double in the type's struct */
+} dtParamDesc;
+
 typedef struct dtElemType {
   const char *name; /* YAML "type:" value */
   int ground_from;  /* 1 if `from: ground` is allowed */
@@ -89,6 +114,25 @@ typedef struct dtElemType {
    * and its values (NULL-terminated, stiffest first, the first one rigid). */
   const char *assume_key;
   const char *const *assume_values;
+  /* ---- parameters after compilation (models/dt_param.h) and copies ---- */
+  const dtParamDesc *params; /* its numeric parameters, nparams of them (NULL: none) */
+  int nparams;
+  /* Where parameter d (element i of an ARRAY) lives in e; NULL when this
+   * instance has no such value (e.g. `mu` of a clutch given a mu_table), with
+   * the reason in why (size n).  NULL callback: e->p + d->off. */
+  double *(*param_ptr)(dtElem *e, const dtParamDesc *d, int i, char *why, size_t n);
+  int (*param_len)(const dtElem *e, const dtParamDesc *d);    /* length of an ARRAY parameter */
+  dtSignal *(*param_signal)(dtElem *e, const dtParamDesc *d); /* the SIGNAL of d */
+  /* After parameters of e changed: recompute what derives from them and check
+   * the rules that join several keys (0, or DT_ERR_INPUT with the message in
+   * err, as the loader words it; the caller then restores the old value).
+   * NULL: nothing derives. */
+  int (*refresh)(dtElem *e, dtError *err);
+  size_t psize;                               /* bytes of e->p: a copy is a memcpy unless copy is set */
+  int (*copy)(const dtElem *src, void **dst); /* deep copy of e->p (owned pointers inside) */
+  /* A valid instance as a YAML flow map with from: a, to: b (conformance tests,
+   * documentation), e.g. "{type: shaft, from: a, to: b, k: 1.0e4, c: 0.5}". */
+  const char *example;
 } dtElemType;
 
 enum { DT_CONTACT_NONE = 0, DT_CONTACT_TEETH, DT_CONTACT_FLANK };
@@ -113,6 +157,18 @@ int dt_elem_eval_constraint(const dtElem *e, const dtKin *k, const double *ms, d
 int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtError *err);
 /* kin_ratio of a rigid ratio constraint: w_to / w_from = 1 / e->ratio. */
 double dt_elem_kin_ratio_rigid(const dtElem *e);
+/* The parameter of type t at key (NULL if none). */
+const dtParamDesc *dt_elem_param_desc(const dtElemType *t, const char *key);
+/* Check v against d's rule: 0, or DT_ERR_INPUT with "WHAT: 'key' must be >= 0,
+ * got -5" (the loader's words, key the last component of d->key, WHAT the
+ * element's what plus the sub-map: "element 'm1' (gear_mesh)
+ * stiffness_variation"; no position) in err. */
+int dt_elem_param_check(const dtParamDesc *d, const char *elem_what, double v, dtError *err);
+/* Read parameter d of map n (key: d->key's last component) into *out: the
+ * default dflt when absent and not required, else converted to d->unit and
+ * checked against d's rule, with the message at the value's position. */
+int dt_elem_param_d(const dtNode *n, const dtParamDesc *d, int required, double dflt, double *out,
+                    const dtParseCtx *c, dtError *err);
 /* Read a required / optional non-negative (or positive) parameter. */
 int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required, double dflt, int positive,
                   double *out, const dtParseCtx *c, dtError *err);

@@ -4,6 +4,7 @@
  *   stuck:    w_rel = 0 exactly, T = whatever holds it, while |T| <= torque.
  * The stick/slip mode machine lives in the solver (solver/stickslip.c); this
  * file only says how large the friction torque is. */
+#include <stddef.h>
 #include <stdlib.h>
 
 #include "dt_element.h"
@@ -11,6 +12,10 @@
 typedef struct {
   double torque; /* Coulomb (and breakaway) torque [N·m] */
 } Friction;
+
+static const dtParamDesc params[] = {
+    {.key = "torque", .unit = "N.m", .rule = DT_PR_NONNEG, .off = offsetof(Friction, torque)},
+};
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
   static const char *const keys[] = {"type", "from", "to", "torque", NULL};
@@ -20,7 +25,7 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   if (!p) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   e->p = p;
   e->stickslip = 1;
-  return dt_elem_param(n, "torque", "N.m", 1, 0, 0, &p->torque, c, err);
+  return dt_elem_param_d(n, &params[0], 1, 0, &p->torque, c, err);
 }
 
 static int friction(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw,
@@ -36,6 +41,10 @@ static int friction(const dtElem *e, double t, double w_rel, double *t_slip, dou
 
 const dtElemType dt_friction_type = {
     .name = "friction",
+    .params = params,
+    .nparams = 1,
+    .psize = sizeof(Friction),
+    .example = "{type: friction, from: a, to: b, torque: 3.0}",
     .ground_from = 0,
     .ground_to = 1,
     .parse = parse,

@@ -4,6 +4,7 @@
  *   F = k(theta_from)*gb(delta) + c*d(delta)/dt,  gb: dead zone of half-width b
  *   torque -r_from*F on `from`, +r_to*F on `to` (reported torque: r_to*F).
  * Root functions (b > 0): delta = +b and delta = -b. */
+#include <stddef.h>
 #include <stdio.h>
 #include <math.h>
 #include <stdlib.h>
@@ -20,6 +21,40 @@ typedef struct {
   double phase;  /* [rad] */
 } Mesh;
 
+static const dtParamDesc params[] = {
+    {.key = "r_from", .unit = "m", .rule = DT_PR_POS, .off = offsetof(Mesh, r0)},
+    {.key = "r_to", .unit = "m", .rule = DT_PR_POS, .off = offsetof(Mesh, r1)},
+    {.key = "k", .unit = "N/m", .rule = DT_PR_NONNEG, .off = offsetof(Mesh, k)},
+    {.key = "c", .unit = "N.s/m", .rule = DT_PR_NONNEG, .off = offsetof(Mesh, c)},
+    {.key = "backlash", .unit = "m", .rule = DT_PR_NONNEG, .off = offsetof(Mesh, b)},
+    {.key = "stiffness_variation.amplitude",
+     .unit = "1",
+     .rule = DT_PR_RANGE,
+     .lo = 0,
+     .hi = 1,
+     .rule_text = "must be in [0, 1)",
+     .off = offsetof(Mesh, amp)},
+    {.key = "stiffness_variation.phase", .unit = "rad", .rule = DT_PR_ANY, .off = offsetof(Mesh, phase)},
+};
+
+/* The rules that join keys: a variation needs the tooth count; a backlash
+ * adds two root functions, which the compiled structure must already have. */
+static int refresh(dtElem *e, dtError *err) {
+  const Mesh *p = e->p;
+  if (p->amp > 0 && !(p->z > 0))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, e->name,
+                        "element '%s' (gear_mesh) stiffness_variation: a stiffness variation needs "
+                        "'teeth_from'",
+                        e->name);
+  if ((p->b > 0) != (e->nroots == 2))
+    return dt_error_set(
+        err, DT_ERR_INPUT, NULL, 0, 0, e->name,
+        "element '%s' (gear_mesh): 'backlash' %s changes the model's structure (the contact "
+        "root functions): give it in the model file",
+        e->name, p->b > 0 ? "> 0 on a mesh compiled without backlash" : "0 on a mesh compiled with backlash");
+  return 0;
+}
+
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
   static const char *const keys[] = {"type", "from", "to",       "r_from",     "r_to",
                                      "k",    "c",    "backlash", "teeth_from", "stiffness_variation",
@@ -29,11 +64,11 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   Mesh *p = calloc(1, sizeof *p);
   if (!p) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   e->p = p;
-  if ((rc = dt_elem_param(n, "r_from", "m", 1, 0, 1, &p->r0, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "r_to", "m", 1, 0, 1, &p->r1, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "k", "N/m", 1, 0, 0, &p->k, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "c", "N.s/m", 0, 0, 0, &p->c, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "backlash", "m", 0, 0, 0, &p->b, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[0], 1, 0, &p->r0, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[1], 1, 0, &p->r1, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[2], 1, 0, &p->k, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[3], 0, 0, &p->c, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[4], 0, 0, &p->b, c, err))) return rc;
   const dtNode *tz = dt_node_get(n, "teeth_from");
   if (tz) {
     long z;
@@ -56,8 +91,9 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
     snprintf(pw, sizeof pw, "%s: 'phase'", what);
     if (an && (rc = dt_node_number(an, &p->amp, aw, c->name, err))) return rc;
     if (pn && (rc = dt_units_value(c->units, pn, "rad", &p->phase, pw, c->name, err))) return rc;
-    if (p->amp < 0 || p->amp >= 1)
-      return dt_node_error(an, err, c->name, "%s: 'amplitude' must be in [0, 1), got %g", what, p->amp);
+    dtError e2;
+    if (dt_elem_param_check(&params[5], c->what, p->amp, &e2))
+      return dt_node_error(an, err, c->name, "%s", e2.msg);
     if (p->amp > 0 && !tz)
       return dt_node_error(sv, err, c->name, "%s: a stiffness variation needs 'teeth_from'", what);
   }
@@ -125,6 +161,13 @@ static int roots(const dtElem *e, const dtKin *k, const double *ms, double *g) {
 
 const dtElemType dt_gear_mesh_type = {
     .name = "gear_mesh",
+    .params = params,
+    .nparams = 7,
+    .refresh = refresh,
+    .psize = sizeof(Mesh),
+    .example =
+        "{type: gear_mesh, from: a, to: b, r_from: 0.03, r_to: 0.06, k: 2.0e8, c: 300, backlash: 5.0e-5, "
+        "teeth_from: 23, stiffness_variation: {amplitude: 0.2, phase: 0.3}}",
     .rel_unit = "m",
     .rel_rate_unit = "m/s",
     .contact = DT_CONTACT_FLANK,

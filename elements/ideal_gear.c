@@ -55,6 +55,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
 
 const dtElemType dt_ideal_gear_type = {
     .name = "ideal_gear",
+    .psize = sizeof(IdealGear),
+    .example = "{type: ideal_gear, from: a, to: b, ratio: 3.0}",
     .ground_from = 0,
     .ground_to = 0,
     .parse = parse,

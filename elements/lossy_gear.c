@@ -33,6 +33,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "dt_element.h"
 
@@ -99,6 +100,23 @@ static int parse_table(LossyGear *p, const dtNode *tn, const dtParseCtx *c, dtEr
   return 0;
 }
 
+static int copy(const dtElem *src, void **dst) {
+  const LossyGear *s = src->p;
+  LossyGear *p = malloc(sizeof *p);
+  if (!p) return DT_ERR_MEMORY;
+  *p = *s;
+  p->w = malloc((size_t)s->n * sizeof *p->w);
+  p->v = malloc((size_t)s->n * 4 * sizeof *p->v);
+  if (!p->w || !p->v) {
+    lg_free(p);
+    return DT_ERR_MEMORY;
+  }
+  memcpy(p->w, s->w, (size_t)s->n * sizeof *p->w);
+  memcpy(p->v, s->v, (size_t)s->n * 4 * sizeof *p->v);
+  *dst = p;
+  return 0;
+}
+
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
   static const char *const keys[] = {"type", "from", "to", "ratio", "teeth", "loss_table", NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
@@ -160,6 +178,9 @@ static void loss(const dtElem *e, double w, double v[4], double dv[4]) {
 
 const dtElemType dt_lossy_gear_type = {
     .name = "lossy_gear",
+    .psize = sizeof(LossyGear),
+    .copy = copy,
+    .example = "{type: lossy_gear, from: a, to: b, ratio: 2.0, loss_table: [[0, 0.95, 0.9, 0.1, 0.1]]}",
     .ground_from = 0,
     .ground_to = 0,
     .parse = parse,

@@ -82,6 +82,13 @@ static double next_break(const dtElem *e, double t) { return dt_clutch_law_next_
 
 const dtElemType dt_one_way_clutch_type = {
     .name = "one_way_clutch",
+    .params = dt_clutch_law_params,
+    .nparams = 5,
+    .param_ptr = dt_clutch_law_param_ptr,
+    .param_signal = dt_clutch_law_param_signal,
+    .psize = 0,
+    .copy = dt_clutch_law_copy,
+    .example = "{type: one_way_clutch, from: a, to: b, fn_max: 100, mu: 0.2}",
     .ground_from = 1,
     .ground_to = 1,
     .parse = parse,

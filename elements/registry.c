@@ -23,7 +23,6 @@ static const dtElemType *const types[] = {
     &dt_ideal_gear_type, &dt_clearance_type, &dt_lossy_gear_type,
 };
 
-
 const dtElemType *dt_elem_type(const char *name) {
   for (size_t i = 0; i < sizeof types / sizeof types[0]; i++)
     if (strcmp(types[i]->name, name) == 0) return types[i];
@@ -32,9 +31,7 @@ const dtElemType *dt_elem_type(const char *name) {
 
 int dt_elem_type_count(void) { return (int)(sizeof types / sizeof types[0]); }
 
-const dtElemType *dt_elem_type_at(int i) {
-  return i >= 0 && i < dt_elem_type_count() ? types[i] : NULL;
-}
+const dtElemType *dt_elem_type_at(int i) { return i >= 0 && i < dt_elem_type_count() ? types[i] : NULL; }
 
 int dt_elem_type_list(int (*filter)(const dtElemType *t), const char **list, int cap, const char *sep,
                       char *buf, size_t n) {

@@ -1,6 +1,7 @@
 /* dtsim element `shaft`: torsional spring-damper.
  *   phi = theta_from - theta_to,  T = k*phi + c*dphi/dt,
  *   torque -T on `from`, +T on `to`. */
+#include <stddef.h>
 #include <stdlib.h>
 
 #include "dt_element.h"
@@ -10,6 +11,11 @@ typedef struct {
   double c; /* torsional damping [N·m·s/rad] */
 } Shaft;
 
+static const dtParamDesc params[] = {
+    {.key = "k", .unit = "N.m/rad", .rule = DT_PR_NONNEG, .off = offsetof(Shaft, k)},
+    {.key = "c", .unit = "N.m.s/rad", .rule = DT_PR_NONNEG, .off = offsetof(Shaft, c)},
+};
+
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
   static const char *const keys[] = {"type", "from", "to", "k", "c", NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
@@ -17,8 +23,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   Shaft *p = calloc(1, sizeof *p);
   if (!p) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   e->p = p;
-  if ((rc = dt_elem_param(n, "k", "N.m/rad", 1, 0, 0, &p->k, c, err))) return rc;
-  return dt_elem_param(n, "c", "N.m.s/rad", 0, 0, 0, &p->c, c, err);
+  if ((rc = dt_elem_param_d(n, &params[0], 1, 0, &p->k, c, err))) return rc;
+  return dt_elem_param_d(n, &params[1], 0, 0, &p->c, c, err);
 }
 
 static double kin_ratio(const dtElem *e) {
@@ -46,6 +52,10 @@ static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o)
 
 const dtElemType dt_shaft_type = {
     .name = "shaft",
+    .params = params,
+    .nparams = 2,
+    .psize = sizeof(Shaft),
+    .example = "{type: shaft, from: a, to: b, k: 1.0e4, c: 0.5}",
     .ground_from = 0,
     .ground_to = 1,
     .parse = parse,

@@ -5,6 +5,7 @@
  *   (the two inertias become one body; the solver reports the torque).
  * Root functions: the nearest kink of G on each side of the current x
  * (2 per spline, whatever the number of teeth). */
+#include <stddef.h>
 #include <stdio.h>
 #include <math.h>
 #include <stdlib.h>
@@ -14,86 +15,162 @@
 #include "spline_g.h"
 
 typedef struct {
-  int n;       /* teeth */
-  double kt;   /* stiffness of one tooth contact [N·m/rad] */
-  double c;    /* damping of the joint [N·m·s/rad] */
-  double a;    /* smallest clearance per flank [rad] */
-  dtSplineG g; /* displacement function */
+  int n;            /* teeth */
+  double kt;        /* stiffness of one tooth contact [N·m/rad] */
+  double c;         /* damping of the joint [N·m·s/rad] */
+  double a;         /* smallest clearance per flank [rad] */
+  dtGKind kind;     /* exact | approximate | linear | rigid */
+  dtSpacingKind sk; /* spacing errors: none, linear pattern, tooth values, a sample */
+  double step;      /* linear pattern: alpha (units of a) */
+  int m;            /* tooth values / sample: how many */
+  double *beta;     /* their spacing errors beta [rad] (owned) */
+  dtSplineG g;      /* displacement function, built from the above */
 } Spline;
 
 static void spline_free(void *pv) {
   Spline *p = pv;
   if (!p) return;
   dt_spline_g_free(&p->g);
+  free(p->beta);
   free(p);
 }
 
-static int parse_errors(const dtNode *en, const dtNode *se, Spline *p, dtGKind kind, const dtParseCtx *c,
-                        dtError *err) {
-  dtSpacingKind sk = DT_SE_NONE;
-  double step = 0;
-  double *vals = NULL;
-  int m = 0, rc;
-  const dtNode *vn = NULL;
-  if (se) {
-    static const char *const keys[] = {"pattern", "alpha", "values", "sample", NULL};
-    char what[200];
-    snprintf(what, sizeof what, "%s spacing_errors", c->what);
-    if (se->kind != DT_NODE_MAP)
-      return dt_node_error(se, err, c->name, "%s: 'spacing_errors' must be a map", c->what);
-    if ((rc = dt_node_check_keys(se, keys, what, c->name, err))) return rc;
-    const dtNode *pat = dt_node_get(se, "pattern"), *al = dt_node_get(se, "alpha");
-    const dtNode *va = dt_node_get(se, "values"), *sa = dt_node_get(se, "sample");
-    int nforms = (pat || al) + (va != NULL) + (sa != NULL);
-    if (nforms != 1)
-      return dt_node_error(se, err, c->name,
-                           "%s: give exactly one of 'pattern: linear' + 'alpha', 'values' or 'sample'", what);
-    if (pat || al) {
-      const char *ps = "linear";
-      if (pat && (rc = dt_node_string(pat, &ps, "'pattern'", c->name, err))) return rc;
-      if (strcmp(ps, "linear") != 0)
-        return dt_node_error(pat, err, c->name, "%s: unknown pattern '%s' (expected 'linear')", what, ps);
-      if (!al) return dt_node_error(se, err, c->name, "%s: pattern linear needs 'alpha'", what);
-      char aw[300];
-      snprintf(aw, sizeof aw, "%s: 'alpha'", what);
-      if ((rc = dt_node_number(al, &step, aw, c->name, err))) return rc;
-      if (step < 0) return dt_node_error(al, err, c->name, "%s: 'alpha' must be >= 0, got %g", what, step);
-      sk = DT_SE_LINEAR;
-    } else {
-      vn = va ? va : sa;
-      sk = va ? DT_SE_VALUES : DT_SE_SAMPLE;
-      if (vn->kind != DT_NODE_SEQ)
-        return dt_node_error(vn, err, c->name, "%s: '%s' must be a list of angles [rad]", what,
-                             va ? "values" : "sample");
-      m = (int)vn->n;
-      vals = malloc((size_t)(m ? m : 1) * sizeof *vals);
-      if (!vals) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
-      for (int i = 0; i < m; i++) {
-        double b;
-        if ((rc =
-                 dt_units_value(c->units, vn->items[i], "rad", &b, va ? "values" : "sample", c->name, err))) {
-          free(vals);
-          return rc;
-        }
-        if (b < 0) {
-          free(vals);
-          return dt_node_error(vn->items[i], err, c->name, "%s: spacing errors beta must be >= 0 rad, got %g",
-                               what, b);
-        }
-        vals[i] = b / p->a; /* alpha = beta / a */
-      }
-      if (sk == DT_SE_VALUES && m != p->n) {
-        free(vals);
-        return dt_node_error(vn, err, c->name, "%s: 'values' needs one beta per tooth (%d), got %d", what,
-                             p->n, m);
-      }
-    }
+static const dtParamDesc params[] = {
+    {.key = "k_tooth", .unit = "N.m/rad", .rule = DT_PR_NONNEG, .off = offsetof(Spline, kt)},
+    {.key = "c", .unit = "N.m.s/rad", .rule = DT_PR_NONNEG, .off = offsetof(Spline, c)},
+    {.key = "backlash", .unit = "rad", .rule = DT_PR_NONNEG, .off = offsetof(Spline, a)},
+    {.key = "spacing_errors.alpha", .unit = "1", .rule = DT_PR_NONNEG, .off = offsetof(Spline, step)},
+    {.key = "spacing_errors.values", .unit = "rad", .kind = DT_PD_ARRAY, .rule = DT_PR_NONNEG},
+    {.key = "spacing_errors.sample", .unit = "rad", .kind = DT_PD_ARRAY, .rule = DT_PR_NONNEG},
+};
+enum { P_ALPHA = 3, P_VALUES = 4, P_SAMPLE = 5 };
+
+/* Build G from the parameters: alpha_i = beta_i / a.  The rules that join
+ * keys, in the loader's words. */
+static int build(Spline *p, const char *what, dtError *err) {
+  if ((p->kind == DT_G_EXACT || p->kind == DT_G_APPROX) && !(p->a > 0))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+                        "%s: G %s needs 'backlash' > 0 rad (the smallest clearance a); use G: "
+                        "linear for a joint without clearance",
+                        what, p->kind == DT_G_EXACT ? "exact" : "approximate");
+  if (p->sk != DT_SE_NONE && !(p->a > 0))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "%s: spacing_errors need 'backlash' > 0", what);
+  double *alpha = NULL;
+  if (p->m > 0) {
+    alpha = malloc((size_t)p->m * sizeof *alpha);
+    if (!alpha) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    for (int i = 0; i < p->m; i++) alpha[i] = p->beta[i] / p->a;
   }
+  dtSplineG g;
   dtError gerr;
   dt_error_clear(&gerr);
-  rc = dt_spline_g_init(&p->g, p->n, kind, sk, step, vals, m, &gerr);
-  free(vals);
-  if (rc) return dt_node_error(vn ? vn : (se ? se : en), err, c->name, "%s: %s", c->what, gerr.msg);
+  int rc = dt_spline_g_init(&g, p->n, p->kind, p->a > 0 ? p->sk : DT_SE_NONE, p->step, alpha, p->m, &gerr);
+  free(alpha);
+  if (rc) return dt_error_set(err, rc, NULL, 0, 0, NULL, "%s: %s", what, gerr.msg);
+  dt_spline_g_free(&p->g);
+  p->g = g;
+  return 0;
+}
+
+static int refresh(dtElem *e, dtError *err) {
+  char what[200];
+  snprintf(what, sizeof what, "element '%s' (spline)", e->name);
+  return build(e->p, what, err);
+}
+
+static double *param_ptr(dtElem *e, const dtParamDesc *d, int i, char *why, size_t n) {
+  Spline *p = e->p;
+  int k = (int)(d - params);
+  if (k == P_ALPHA && p->sk != DT_SE_LINEAR) {
+    snprintf(why, n, "its spacing errors are not 'pattern: linear'");
+    return NULL;
+  }
+  if ((k == P_VALUES && p->sk != DT_SE_VALUES) || (k == P_SAMPLE && p->sk != DT_SE_SAMPLE)) {
+    snprintf(why, n, "its spacing errors are not given as '%s'", k == P_VALUES ? "values" : "sample");
+    return NULL;
+  }
+  if (k == P_VALUES || k == P_SAMPLE) return i >= 0 && i < p->m ? &p->beta[i] : NULL;
+  return (double *)((char *)p + d->off);
+}
+
+static int param_len(const dtElem *e, const dtParamDesc *d) {
+  const Spline *p = e->p;
+  int k = (int)(d - params);
+  return (k == P_VALUES && p->sk == DT_SE_VALUES) || (k == P_SAMPLE && p->sk == DT_SE_SAMPLE) ? p->m : 0;
+}
+
+static int copy(const dtElem *src, void **dst) {
+  const Spline *s = src->p;
+  Spline *p = malloc(sizeof *p);
+  if (!p) return DT_ERR_MEMORY;
+  *p = *s;
+  p->beta = NULL;
+  memset(&p->g, 0, sizeof p->g);
+  if (s->m > 0 && !(p->beta = malloc((size_t)s->m * sizeof *p->beta))) {
+    free(p);
+    return DT_ERR_MEMORY;
+  }
+  if (s->m > 0) memcpy(p->beta, s->beta, (size_t)s->m * sizeof *p->beta);
+  dtError err;
+  if (build(p, "", &err)) {
+    spline_free(p);
+    return DT_ERR_MEMORY;
+  }
+  *dst = p;
+  return 0;
+}
+
+/* spacing_errors: exactly one of pattern linear + alpha, values (one beta per
+ * tooth) or sample (inspected teeth, approximate G only). */
+static int parse_errors(const dtNode *se, Spline *p, const dtParseCtx *c, const dtNode **at, dtError *err) {
+  static const char *const keys[] = {"pattern", "alpha", "values", "sample", NULL};
+  char what[200];
+  int rc;
+  snprintf(what, sizeof what, "%s spacing_errors", c->what);
+  if (se->kind != DT_NODE_MAP)
+    return dt_node_error(se, err, c->name, "%s: 'spacing_errors' must be a map", c->what);
+  if ((rc = dt_node_check_keys(se, keys, what, c->name, err))) return rc;
+  const dtNode *pat = dt_node_get(se, "pattern"), *al = dt_node_get(se, "alpha");
+  const dtNode *va = dt_node_get(se, "values"), *sa = dt_node_get(se, "sample");
+  int nforms = (pat || al) + (va != NULL) + (sa != NULL);
+  if (nforms != 1)
+    return dt_node_error(se, err, c->name,
+                         "%s: give exactly one of 'pattern: linear' + 'alpha', 'values' or 'sample'", what);
+  if (pat || al) {
+    const char *ps = "linear";
+    if (pat && (rc = dt_node_string(pat, &ps, "'pattern'", c->name, err))) return rc;
+    if (strcmp(ps, "linear") != 0)
+      return dt_node_error(pat, err, c->name, "%s: unknown pattern '%s' (expected 'linear')", what, ps);
+    if (!al) return dt_node_error(se, err, c->name, "%s: pattern linear needs 'alpha'", what);
+    char aw[300];
+    snprintf(aw, sizeof aw, "%s: 'alpha'", what);
+    if ((rc = dt_node_number(al, &p->step, aw, c->name, err))) return rc;
+    dtError e2;
+    if (dt_elem_param_check(&params[P_ALPHA], c->what, p->step, &e2))
+      return dt_node_error(al, err, c->name, "%s", e2.msg);
+    p->sk = DT_SE_LINEAR;
+    return 0;
+  }
+  const dtNode *vn = va ? va : sa;
+  *at = vn;
+  p->sk = va ? DT_SE_VALUES : DT_SE_SAMPLE;
+  if (vn->kind != DT_NODE_SEQ)
+    return dt_node_error(vn, err, c->name, "%s: '%s' must be a list of angles [rad]", what,
+                         va ? "values" : "sample");
+  p->m = (int)vn->n;
+  p->beta = malloc((size_t)(p->m ? p->m : 1) * sizeof *p->beta);
+  if (!p->beta) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
+  for (int i = 0; i < p->m; i++) {
+    if ((rc = dt_units_value(c->units, vn->items[i], "rad", &p->beta[i], va ? "values" : "sample", c->name,
+                             err)))
+      return rc;
+    dtError e2;
+    if (dt_elem_param_check(&params[va ? P_VALUES : P_SAMPLE], c->what, p->beta[i], &e2))
+      return dt_node_error(vn->items[i], err, c->name, "%s", e2.msg);
+  }
+  if (p->sk == DT_SE_VALUES && p->m != p->n)
+    return dt_node_error(vn, err, c->name, "%s: 'values' needs one beta per tooth (%d), got %d", what, p->n,
+                         p->m);
   return 0;
 }
 
@@ -112,9 +189,9 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   snprintf(tw, sizeof tw, "%s: 'teeth'", c->what);
   if ((rc = dt_node_int(tn, &teeth, 1, 100000, tw, c->name, err))) return rc;
   p->n = (int)teeth;
-  if ((rc = dt_elem_param(n, "k_tooth", "N.m/rad", 1, 0, 0, &p->kt, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "c", "N.m.s/rad", 0, 0, 0, &p->c, c, err))) return rc;
-  if ((rc = dt_elem_param(n, "backlash", "rad", 0, 0, 0, &p->a, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[0], 1, 0, &p->kt, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[1], 0, 0, &p->c, c, err))) return rc;
+  if ((rc = dt_elem_param_d(n, &params[2], 0, 0, &p->a, c, err))) return rc;
   dtGKind kind = DT_G_EXACT;
   const dtNode *gn = dt_node_get(n, "G");
   if (gn) {
@@ -136,7 +213,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
                            hint);
     }
   }
-  const dtNode *se = dt_node_get(n, "spacing_errors");
+  p->kind = kind;
+  const dtNode *se = dt_node_get(n, "spacing_errors"), *at = NULL;
   if ((kind == DT_G_EXACT || kind == DT_G_APPROX) && !(p->a > 0)) {
     const dtNode *bn = dt_node_get(n, "backlash");
     return dt_node_error(bn ? bn : n, err, c->name,
@@ -144,13 +222,14 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
                          "linear for a joint without clearance",
                          c->what, kind == DT_G_EXACT ? "exact" : "approximate");
   }
-  if (p->a > 0 || se) {
-    if (!(p->a > 0))
-      return dt_node_error(se, err, c->name, "%s: spacing_errors need 'backlash' > 0", c->what);
-    if ((rc = parse_errors(n, se, p, kind, c, err))) return rc;
-  } else if ((rc = dt_spline_g_init(&p->g, p->n, kind, DT_SE_NONE, 0, NULL, 0, err))) {
-    return rc;
-  }
+  if (se && !(p->a > 0))
+    return dt_node_error(se, err, c->name, "%s: spacing_errors need 'backlash' > 0", c->what);
+  if (se && (rc = parse_errors(se, p, c, &at, err))) return rc;
+  dtError gerr;
+  dt_error_clear(&gerr);
+  if ((rc = build(p, c->what, &gerr)))
+    return gerr.code == DT_ERR_MEMORY ? dt_error_set(err, rc, NULL, 0, 0, c->name, "out of memory")
+                                      : dt_node_error(at ? at : (se ? se : n), err, c->name, "%s", gerr.msg);
   e->rigid = (kind == DT_G_RIGID);
   e->ratio = 1.0;
   if (kind == DT_G_EXACT || kind == DT_G_APPROX) {
@@ -216,6 +295,16 @@ static const char *const spline_assumptions[] = {"rigid", "linear", "approximate
 
 const dtElemType dt_spline_type = {
     .name = "spline",
+    .params = params,
+    .nparams = 6,
+    .param_ptr = param_ptr,
+    .param_len = param_len,
+    .refresh = refresh,
+    .psize = sizeof(Spline),
+    .copy = copy,
+    .example =
+        "{type: spline, from: a, to: b, teeth: 5, k_tooth: 2.0e5, c: 0.2, backlash: 1.0e-3, "
+        "spacing_errors: {pattern: linear, alpha: 0.5}}",
     .contact = DT_CONTACT_TEETH,
     .assume_key = "G",
     .assume_values = spline_assumptions,

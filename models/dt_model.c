@@ -58,9 +58,8 @@ int dt_model_elem(const dtModel *m, const char *name) {
 
 const char *dt_sensor_unit(const dtModel *m, int s) {
   const dtSensor *se = &m->sensor[s];
-  const dtElemType *t = se->q >= DT_Q_TORQUE && se->index >= 0 && se->index < m->nelem
-                            ? m->elem[se->index].type
-                            : NULL;
+  const dtElemType *t =
+      se->q >= DT_Q_TORQUE && se->index >= 0 && se->index < m->nelem ? m->elem[se->index].type : NULL;
   switch (se->q) {
     case DT_Q_SPEED: return "rad/s";
     case DT_Q_ANGLE: return "rad";

@@ -313,15 +313,59 @@ static int zero_mass_error(const dtModel *m, int b, dtError *err) {
                       in->name, in->J);
 }
 
-/* Generalised mass matrix M = S^T diag(J) S: the diagonal in body[].J, and
- * dense blocks where an inertia with J > 0 depends on several coordinates. */
-static int mass_matrix(dtModel *m, dtError *err) {
-  int B = m->nbody, N = m->ninertia, rc = 0;
+int dt_model_mass_values(dtModel *m, dtError *err) {
+  int B = m->nbody, N = m->ninertia, nbk = m->nmblk;
   for (int b = 0; b < B; b++) m->body[b].J = 0.0;
   for (int i = 0; i < N; i++) {
     const dtInertia *in = &m->inertia[i];
     for (int k = 0; k < in->nt; k++) m->body[in->tb[k]].J += in->J * in->ts[k] * in->ts[k];
   }
+  memset(m->mb_M, 0, (size_t)(m->mb_off[nbk] + 1) * sizeof *m->mb_M);
+  for (int i = 0; i < N; i++) {
+    const dtInertia *in = &m->inertia[i];
+    if (in->J == 0.0 || m->mblk[in->tb[0]] < 0) continue;
+    int k = m->mblk[in->tb[0]], p0 = m->mb_ptr[k], n = m->mb_ptr[k + 1] - p0;
+    double *M = m->mb_M + m->mb_off[k];
+    for (int a = 0; a < in->nt; a++)
+      for (int c = 0; c < in->nt; c++) {
+        int ia = 0, ic = 0;
+        while (m->mb_mem[p0 + ia] != in->tb[a]) ia++;
+        while (m->mb_mem[p0 + ic] != in->tb[c]) ic++;
+        M[ia * n + ic] += in->J * in->ts[a] * in->ts[c];
+      }
+  }
+  /* every body must have inertia; each block must be positive definite
+   * (Cholesky on a copy) */
+  for (int b = 0; b < B; b++)
+    if (!(m->body[b].J > 0)) { return zero_mass_error(m, b, err); }
+  for (int k = 0; k < nbk; k++) {
+    int p0 = m->mb_ptr[k], n = m->mb_ptr[k + 1] - p0;
+    double *L = malloc((size_t)n * (size_t)n * sizeof *L);
+    if (!L) { return oom(err); }
+    memcpy(L, m->mb_M + m->mb_off[k], (size_t)n * (size_t)n * sizeof *L);
+    for (int j = 0; j < n; j++) {
+      double dsum = L[j * n + j];
+      for (int q = 0; q < j; q++) dsum -= L[j * n + q] * L[j * n + q];
+      if (!(dsum > 1e-12 * m->body[m->mb_mem[p0 + j]].J)) {
+        free(L);
+        return zero_mass_error(m, m->mb_mem[p0 + j], err);
+      }
+      L[j * n + j] = sqrt(dsum);
+      for (int i = j + 1; i < n; i++) {
+        double v = L[i * n + j];
+        for (int q = 0; q < j; q++) v -= L[i * n + q] * L[j * n + q];
+        L[i * n + j] = v / L[j * n + j];
+      }
+    }
+    free(L);
+  }
+  return 0;
+}
+
+/* Generalised mass matrix M = S^T diag(J) S: the diagonal in body[].J, and
+ * dense blocks where an inertia with J > 0 depends on several coordinates. */
+static int mass_matrix(dtModel *m, dtError *err) {
+  int B = m->nbody, N = m->ninertia, rc = 0;
   m->mblk = malloc((size_t)(B ? B : 1) * sizeof *m->mblk);
   int *par = malloc((size_t)(B ? B : 1) * sizeof *par), *cnt = calloc((size_t)B + 1, sizeof *cnt);
   if (!m->mblk || !par || !cnt) {
@@ -386,51 +430,7 @@ static int mass_matrix(dtModel *m, dtError *err) {
     rc = oom(err);
     goto done;
   }
-  for (int i = 0; i < N; i++) {
-    const dtInertia *in = &m->inertia[i];
-    if (in->J == 0.0 || m->mblk[in->tb[0]] < 0) continue;
-    int k = m->mblk[in->tb[0]], p0 = m->mb_ptr[k], n = m->mb_ptr[k + 1] - p0;
-    double *M = m->mb_M + m->mb_off[k];
-    for (int a = 0; a < in->nt; a++)
-      for (int c = 0; c < in->nt; c++) {
-        int ia = 0, ic = 0;
-        while (m->mb_mem[p0 + ia] != in->tb[a]) ia++;
-        while (m->mb_mem[p0 + ic] != in->tb[c]) ic++;
-        M[ia * n + ic] += in->J * in->ts[a] * in->ts[c];
-      }
-  }
-  /* every body must have inertia; each block must be positive definite
-   * (Cholesky on a copy) */
-  for (int b = 0; b < B; b++)
-    if (!(m->body[b].J > 0)) {
-      rc = zero_mass_error(m, b, err);
-      goto done;
-    }
-  for (int k = 0; k < nbk; k++) {
-    int p0 = m->mb_ptr[k], n = m->mb_ptr[k + 1] - p0;
-    double *L = malloc((size_t)n * (size_t)n * sizeof *L);
-    if (!L) {
-      rc = oom(err);
-      goto done;
-    }
-    memcpy(L, m->mb_M + m->mb_off[k], (size_t)n * (size_t)n * sizeof *L);
-    for (int j = 0; j < n; j++) {
-      double dsum = L[j * n + j];
-      for (int q = 0; q < j; q++) dsum -= L[j * n + q] * L[j * n + q];
-      if (!(dsum > 1e-12 * m->body[m->mb_mem[p0 + j]].J)) {
-        free(L);
-        rc = zero_mass_error(m, m->mb_mem[p0 + j], err);
-        goto done;
-      }
-      L[j * n + j] = sqrt(dsum);
-      for (int i = j + 1; i < n; i++) {
-        double v = L[i * n + j];
-        for (int q = 0; q < j; q++) v -= L[i * n + q] * L[j * n + q];
-        L[i * n + j] = v / L[j * n + j];
-      }
-    }
-    free(L);
-  }
+  rc = dt_model_mass_values(m, err);
 done:
   free(par);
   free(cnt);

@@ -9,4 +9,10 @@
 /* Fill bodies, offsets and pattern of a parsed model. 0 or DT_ERR_INPUT. */
 int dt_model_build_structure(dtModel *m, dtError *err);
 
+/* The values of the generalised mass matrix (body[].J and the dense blocks
+ * mb_M) from the inertias' J, on the structure already built; checks that
+ * every body has mass and every block is positive definite.  Called by the
+ * structure builder and after a parameter change of a J. 0 or DT_ERR_INPUT. */
+int dt_model_mass_values(dtModel *m, dtError *err);
+
 #endif
