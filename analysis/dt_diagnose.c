@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "../models/dt_loader.h"
+#include "../models/dt_param.h"
 #include "dt_residual.h"
 
 static double now_s(void) {
@@ -292,26 +293,25 @@ static void nominal_free(dtDiagNominal *nm) {
 /* Nominal simulation over the whole record, with localisation sensors. */
 static int run_nominal(Diag *D, dtError *err) {
   double t0 = now_s(), c0 = cpu_s();
+  /* the nominal model with localisation sensors, compiled once here (all
+   * compiles happen on the calling thread: UDUNITS-2's parser is not
+   * thread-safe) */
   dtDoc *ld = loc_doc(D->base);
   if (!ld) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  dtError lerr;
+  dtModel *lm = dt_model_compile(ld, &lerr); /* NULL: an element type without those sensors */
+  dt_doc_free(ld);
   const dtRecording *rr = D->uni ? D->uni : D->rec;
   double *yu = D->uni ? alloc_y(D->uni) : D->yhat_nom;
   if (!yu) {
-    dt_doc_free(ld);
+    dt_model_free(lm);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
-  dtSimJob j = {.doc = ld, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
+  dtSimJob j = {.model = lm ? lm : D->model, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
   dt_sim_pool_run(D->pool, &j, 1, 1);
   D->nsim_total++;
-  if (j.rc == DT_ERR_INPUT) { /* an element type without those sensors: plain model */
-    dt_doc_free(ld);
-    ld = NULL;
-    j = (dtSimJob){.doc = D->base, .rec = rr, .nrows = rr->n, .yhat = yu, .keep_result = 1};
-    dt_sim_pool_run(D->pool, &j, 1, 1);
-    D->nsim_total++;
-  }
   if (j.rc) {
-    dt_doc_free(ld);
+    dt_model_free(lm);
     if (yu != D->yhat_nom) free(yu);
     if (err) *err = j.err;
     return j.rc;
@@ -372,12 +372,32 @@ static int run_nominal(Diag *D, dtError *err) {
     }
   }
   dt_result_free(&j.res);
-  dt_model_free(j.model);
-  dt_doc_free(ld);
+  dt_model_free(lm);
   D->wall_nominal = now_s() - t0;
   D->cpu_nominal = cpu_s() - c0;
   if (!(D->cpu_nominal > 0)) D->cpu_nominal = D->wall_nominal;
   return rc;
+}
+
+/* Each hypothesis' tree compiled once, here on the calling thread (UDUNITS-2
+ * is not thread-safe); every simulation of it then runs on a clone with its
+ * parameters set through handles. */
+static void compile_hypotheses(Diag *D) {
+  for (int k = 0; k < D->nhyp; k++) {
+    dtHypothesis *h = &D->hyp[k];
+    dtError e;
+    dt_error_clear(&e);
+    h->model = dt_model_compile(h->doc, &e);
+    if (!h->model) {
+      snprintf(h->note, sizeof h->note, "the changed model does not compile: %.200s", e.msg);
+      continue;
+    }
+    if (D->swap) {
+      dtDoc *vd = val_doc(D, h->doc);
+      h->vmodel = vd ? dt_model_compile(vd, &e) : NULL;
+      dt_doc_free(vd);
+    }
+  }
 }
 
 /* ------------------------------------------------------------ residual analysis */
@@ -935,7 +955,7 @@ static int screen(Diag *D, dtError *err) {
     for (int p = 0; p < h->nprobe; p++) {
       yh[j] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
       /* user-free parameters at their fitted values are in the base tree already */
-      jobs[j] = (dtSimJob){.doc = h->doc,
+      jobs[j] = (dtSimJob){.model = h->model,
                            .np = h->np,
                            .par = h->par,
                            .theta = h->probe[p],
@@ -1099,7 +1119,7 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
     double *yu = alloc_y(D->uni);
     if (!yu) goto fail;
     dtSimJob j = {
-        .doc = h->doc, .np = np, .par = par, .theta = th, .rec = D->uni, .nrows = D->uni->n, .yhat = yu};
+        .model = h->model, .np = np, .par = par, .theta = th, .rec = D->uni, .nrows = D->uni->n, .yhat = yu};
     dt_sim_pool_run(D->pool, &j, 1, 1);
     h->nsim++;
     if (!j.rc) {
@@ -1114,7 +1134,7 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
       memcpy(h->yhat_full, yfit, (size_t)D->n * (size_t)D->nch * sizeof *h->yhat_full);
       ok_full = 1;
     } else {
-      dtSimJob j = {.doc = h->doc,
+      dtSimJob j = {.model = h->model,
                     .np = np,
                     .par = par,
                     .theta = th,
@@ -1126,15 +1146,16 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
       ok_full = !j.rc;
     }
     if (D->val && ok_full) {
-      dtDoc *vd = val_doc(D, h->doc);
-      if (vd) {
-        dtSimJob j = {
-            .doc = vd, .np = np, .par = par, .theta = th, .rec = D->val, .nrows = D->val->n, .yhat = yv};
-        dt_sim_pool_run(D->pool, &j, 1, 1);
-        h->nsim++;
-        ok_val = !j.rc;
-      }
-      dt_doc_free(vd);
+      dtSimJob j = {.model = h->vmodel ? h->vmodel : h->model,
+                    .np = np,
+                    .par = par,
+                    .theta = th,
+                    .rec = D->val,
+                    .nrows = D->val->n,
+                    .yhat = yv};
+      dt_sim_pool_run(D->pool, &j, 1, 1);
+      h->nsim++;
+      ok_val = !j.rc;
     }
   }
   if (!ok_full) {
@@ -1229,7 +1250,7 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
     theta[q][0] = lo * pow(hi / lo, (double)(q / NL) / (NA - 1));
     theta[q][1] = al[q % NL];
     yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
-    jobs[q] = (dtSimJob){.doc = h->doc,
+    jobs[q] = (dtSimJob){.model = h->model,
                          .np = h->np,
                          .par = h->par,
                          .theta = theta[q],
@@ -1281,7 +1302,7 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       memcpy(th2[nl], theta[bi[j]], sizeof th2[nl]);
       th2[nl][0] *= 1.05;
       y2[nl] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
-      j2[nl] = (dtSimJob){.doc = h->doc,
+      j2[nl] = (dtSimJob){.model = h->model,
                           .np = h->np,
                           .par = h->par,
                           .theta = th2[nl],
@@ -1310,7 +1331,7 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       }
       for (int k = 0; k < n3; k++) {
         y2[nl + k] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
-        j2[nl + k] = (dtSimJob){.doc = h->doc,
+        j2[nl + k] = (dtSimJob){.model = h->model,
                                 .np = h->np,
                                 .par = h->par,
                                 .theta = th2[nl + k],
@@ -1376,7 +1397,9 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
     char kp[300];
     snprintf(kp, sizeof kp, "%s.k_tooth", h->element);
     double kt = 0, tmax = 0;
-    if (ti >= 0 && D->nom.T[ti] && dt_doc_get_number(h->doc, kp, &kt, NULL) == 0 && kt > 0) {
+    dtParam hk;
+    if (ti >= 0 && D->nom.T[ti] && h->model && dt_param_find(h->model, kp, &hk, NULL) == 0 &&
+        (kt = dt_param_get(h->model, &hk)) > 0) {
       for (long i = 0; i < D->n_fit; i++) tmax = fmax(tmax, fabs(D->nom.T[ti][i]));
       double astar = tmax / (kt * h->init[0]);
       if (astar > 0 && h->init[1] >= 0.9 * astar && nc + 2 <= MAXC)
@@ -1404,7 +1427,7 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       for (int u = 0; u < KJ; u++) yf[u] = NULL;
       for (int u = 0; u < nf; u++) {
         yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
-        jf[u] = (dtSimJob){.doc = h->doc,
+        jf[u] = (dtSimJob){.model = h->model,
                            .np = h->np,
                            .par = h->par,
                            .theta = tf[u],
@@ -1435,7 +1458,7 @@ static double spline_grid(Diag *D, dtHypothesis *h) {
       if (nf > n1) {
         for (int u = n1; u < nf; u++) {
           yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
-          jf[u] = (dtSimJob){.doc = h->doc,
+          jf[u] = (dtSimJob){.model = h->model,
                              .np = h->np,
                              .par = h->par,
                              .theta = tf[u],
@@ -1556,7 +1579,7 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
     for (int a = 0; a < h->np; a++) fprintf(D->o.log, " %s=%g", h->key[a], h->init[a]);
     fprintf(D->o.log, " (score %g, refined %g)\n", h->score, h->score2);
   }
-  int rc = dt_fit_run(h->doc, D->rec, np, par, &fo, &res, &err);
+  int rc = dt_fit_run(h->model, D->rec, np, par, &fo, &res, &err);
   h->nsim += res.nsim;
   h->nsim_lm = res.nsim;
   h->lm_nfev = res.nfev;
@@ -1682,7 +1705,7 @@ static void refine(Diag *D, int *ord, int nord) {
   for (int q = 0; q < nt; q++) {
     dtHypothesis *h = &D->hyp[owner[q]];
     yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
-    jobs[q] = (dtSimJob){.doc = h->doc,
+    jobs[q] = (dtSimJob){.model = h->model,
                          .np = h->np,
                          .par = h->par,
                          .theta = theta[q],
@@ -1785,7 +1808,7 @@ static void refine(Diag *D, int *ord, int nord) {
     for (int q = 0; q < n2; q++) {
       dtHypothesis *h = &D->hyp[owner2[q]];
       yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
-      jobs[q] = (dtSimJob){.doc = h->doc,
+      jobs[q] = (dtSimJob){.model = h->model,
                            .np = h->np,
                            .par = h->par,
                            .theta = theta2[q],
@@ -1938,7 +1961,7 @@ static void determine(Diag *D) {
       th[h->np + a] = h->free_theta ? h->free_theta[a] : D->free_theta[a];
     }
     double t0 = now_s();
-    long ns = dt_fit_determination(h->doc, D->rec, np, par, th, h->np, 0, D->n_fit, DET_REL, DET_ANGLE,
+    long ns = dt_fit_determination(h->model, D->rec, np, par, th, h->np, 0, D->n_fit, DET_REL, DET_ANGLE,
                                    h->chi2_fit, D->pool, D->o.nthreads, dc);
     for (int a = 0; a < h->np; a++) {
       h->det[a][0] = dc[2 * a];
@@ -2497,17 +2520,23 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     }
     for (int k = 0; k < D->nfree; k++) {
       double v;
-      if ((rc = dt_doc_get_number(D->base, D->o.free_paths[k], &v, err))) goto done;
+      dtParam hf;
+      if ((rc = dt_param_find(D->model, D->o.free_paths[k], &hf, err))) goto done;
+      v = dt_param_get(D->model, &hf);
       if ((rc = dt_fit_param_init(&D->freep[k], D->o.free_paths[k], v, NULL, NULL, err))) goto done;
     }
     dtFitOptions fo = {.i1 = D->n_fit, .nthreads = D->o.nthreads, .max_fev = 20};
     dtFitResult fr;
     LOG(D, "fitting the free parameters in the nominal model\n");
-    if ((rc = dt_fit_run(D->base, D->rec, D->nfree, D->freep, &fo, &fr, err))) goto done;
+    if ((rc = dt_fit_run(D->model, D->rec, D->nfree, D->freep, &fo, &fr, err))) goto done;
     D->nsim_total += fr.nsim;
+    /* the fitted values in the model and in the tree the hypotheses start from */
     for (int k = 0; k < D->nfree; k++) {
       D->free_theta[k] = fr.theta[k];
-      dt_doc_set_number(D->base, D->freep[k].path, fr.theta[k], 0, NULL);
+      dtParam hf;
+      if (dt_param_find(D->model, D->freep[k].path, &hf, NULL) == 0)
+        dt_param_set(D->model, &hf, fr.theta[k], NULL);
+      dt_doc_set_number(D->base, D->freep[k].path, fr.theta[k], 1, NULL);
     }
     dt_fit_result_free(&fr);
   }
@@ -2532,14 +2561,16 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
   } else if (D->val) {
     dtDoc *vd = val_doc(D, D->base);
-    if (!vd) {
-      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    dtModel *vm = vd ? dt_model_compile(vd, err) : NULL;
+    dt_doc_free(vd);
+    if (!vm) {
+      rc = err && err->code ? err->code : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
       goto done;
     }
-    dtSimJob j = {.doc = vd, .rec = D->val, .nrows = D->val->n, .yhat = D->yhat_val_nom};
+    dtSimJob j = {.model = vm, .rec = D->val, .nrows = D->val->n, .yhat = D->yhat_val_nom};
     dt_sim_pool_run(D->pool, &j, 1, 1);
     D->nsim_total++;
-    dt_doc_free(vd);
+    dt_model_free(vm);
     if (j.rc) {
       if (err) *err = j.err;
       rc = j.rc;
@@ -2562,6 +2593,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
       goto done;
     }
     D->nhyp = nh;
+    compile_hypotheses(D);
     if ((rc = screen(D, err))) goto done;
     fit_hypotheses(D);
   }

@@ -132,7 +132,9 @@ typedef struct dtHypothesis {
   dtEffect effect;
   char element[128]; /* where the effect sits (contract: see the README) */
   char label[256];   /* human-readable description */
-  dtDoc *doc;        /* augmented model (owned) */
+  dtDoc *doc;        /* augmented model tree (owned; written out for the verdict) */
+  dtModel *model;    /* it compiled, once (owned; NULL: it does not compile, see note) */
+  dtModel *vmodel;   /* for the validation recording when table inputs come from it (owned; NULL: model) */
   int np;
   dtFitParam par[DT_HYP_MAXP];
   char key[DT_HYP_MAXP][32];  /* contract keys of the reported parameters */

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "../models/dt_model_api.h"
+#include "../models/dt_param.h"
 #include "dt_diagnose.h"
 
 #define PROBE_FACTOR 1.5 /* recalibration probes: value x 1.5 */
@@ -28,6 +29,8 @@ const char *dt_effect_name(dtEffect e) {
 void dt_diag_hyp_free(dtHypothesis *h) {
   if (!h) return;
   dt_doc_free(h->doc);
+  dt_model_free(h->model);
+  dt_model_free(h->vmodel);
   free(h->chsens);
   free(h->free_theta);
   free(h->nrmse_after);
@@ -69,13 +72,16 @@ static int nset(dtNode *map, const char *key, double x) {
   return sset(map, key, b);
 }
 
-/* SI value at path (dflt when absent or not a number). */
-static double num_at(dtDoc *d, const char *path, double dflt) {
+/* SI value at path in the compiled nominal model (a parameter handle), or
+ * a plain number of the tree (counts such as a spline's teeth, which are
+ * structure, not parameters); dflt when neither has it. */
+static double num_at(const dtDiagNominal *nom, const char *path, double dflt) {
+  dtParam h;
+  if (nom->model && dt_param_find(nom->model, path, &h, NULL) == 0) return dt_param_get(nom->model, &h);
   double v;
-  dtError e;
-  dt_error_clear(&e);
-  if (dt_doc_get_number(d, path, &v, &e)) return dflt;
-  return v;
+  dtNode *n = dt_doc_find_path((dtDoc *)nom->doc, path, NULL);
+  if (n && dt_node_number(n, &v, path, NULL, NULL) == 0) return v;
+  return dflt;
 }
 
 static double rms_of(const double *x, long n) {
@@ -187,7 +193,7 @@ static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *nam
   for (int i = 0; keys[i]; i++) {
     char path[300];
     snprintf(path, sizeof path, "%s.%s", name, keys[i]);
-    double v = num_at((dtDoc *)nom->doc, path, 0);
+    double v = num_at(nom, path, 0);
     if (!(v > 0)) continue;
     dtHypothesis *h = push(L, nom, DT_FX_RECALIBRATE, name);
     if (!h) return -1;
@@ -225,19 +231,19 @@ static double neighbour_stiffness(const dtDiagNominal *nom, const char *self, co
     double k = 0;
     if (strcmp(type, "shaft") == 0) {
       snprintf(p, sizeof p, "%s.k", nm);
-      k = num_at((dtDoc *)nom->doc, p, 0);
+      k = num_at(nom, p, 0);
     } else if (strcmp(type, "spline") == 0 && !(G && strcmp(G, "rigid") == 0)) {
       snprintf(p, sizeof p, "%s.k_tooth", nm);
-      k = num_at((dtDoc *)nom->doc, p, 0);
+      k = num_at(nom, p, 0);
       snprintf(p, sizeof p, "%s.teeth", nm);
-      k *= num_at((dtDoc *)nom->doc, p, 0);
+      k *= num_at(nom, p, 0);
     } else if (strcmp(type, "gear_mesh") == 0) {
       /* torsional at the shared wheel: k r^2 with that wheel's radius */
       int on_from = (f && ((from && strcmp(f, from) == 0) || (to && strcmp(f, to) == 0)));
       snprintf(p, sizeof p, "%s.%s", nm, on_from ? "r_from" : "r_to");
-      double r = num_at((dtDoc *)nom->doc, p, 0);
+      double r = num_at(nom, p, 0);
       snprintf(p, sizeof p, "%s.k", nm);
-      k = num_at((dtDoc *)nom->doc, p, 0) * r * r;
+      k = num_at(nom, p, 0) * r * r;
     }
     if (k > 0 && (kmin == 0 || k < kmin)) kmin = k;
   }
@@ -250,11 +256,11 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
   int rigid = strcmp(G, "rigid") == 0, linear = strcmp(G, "linear") == 0;
   char p[300];
   snprintf(p, sizeof p, "%s.teeth", name);
-  double teeth = num_at((dtDoc *)nom->doc, p, 1);
+  double teeth = num_at(nom, p, 1);
   snprintf(p, sizeof p, "%s.k_tooth", name);
-  double kt = num_at((dtDoc *)nom->doc, p, 0);
+  double kt = num_at(nom, p, 0);
   snprintf(p, sizeof p, "%s.backlash", name);
-  double a0 = num_at((dtDoc *)nom->doc, p, 0);
+  double a0 = num_at(nom, p, 0);
   int ti = trace_index(nom->ename, nom->nelem, name);
   double Trms = ti >= 0 && nom->T[ti] ? rms_of(nom->T[ti], nom->rec->n) : 0;
   double phis = 0;
@@ -300,7 +306,7 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
     double al = 0.01;
     if (!has_list) {
       if (se && se->kind == DT_NODE_MAP && dt_node_get(se, "alpha"))
-        al = num_at(h->doc, pal, 0.01);
+        al = num_at(nom, pal, 0.01);
       else {
         dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
         if (!sm || dt_node_map_set(e, "spacing_errors", sm)) {
@@ -360,13 +366,13 @@ static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dt
 static int add_mesh(HypList *L, const dtDiagNominal *nom, const char *name, dtNode *e0) {
   char p[300];
   snprintf(p, sizeof p, "%s.backlash", name);
-  double b0 = num_at((dtDoc *)nom->doc, p, 0);
+  double b0 = num_at(nom, p, 0);
   const char *tz = sget(e0, "teeth_from");
   const dtNode *sv = dt_node_get(e0, "stiffness_variation");
   double amp0 = 0;
   if (sv) {
     snprintf(p, sizeof p, "%s.stiffness_variation.amplitude", name);
-    amp0 = num_at((dtDoc *)nom->doc, p, 0);
+    amp0 = num_at(nom, p, 0);
   }
   int ti = trace_index(nom->ename, nom->nelem, name);
   double ds = ti >= 0 && nom->rel[ti] ? rms_of(nom->rel[ti], nom->rec->n) : 0;

@@ -16,6 +16,7 @@
 #include "../core/dt_csv.h"
 #include "../core/dt_units.h"
 #include "../models/dt_loader.h"
+#include "../models/dt_param.h"
 #include "dt_residual.h"
 
 static double now_s(void) {
@@ -27,62 +28,6 @@ static double now_s(void) {
 static char *xstrdup(const char *s) { return s ? strdup(s) : NULL; }
 
 /* ================================================================ documents */
-
-/* Element type of a path's first component ("" if it is not an element). */
-static const char *path_elem_type(const dtDoc *d, const char *path) {
-  const dtNode *els = d && d->root ? dt_node_get(d->root, "elements") : NULL;
-  char first[256];
-  size_t k = strcspn(path, ".");
-  if (k >= sizeof first) return "";
-  memcpy(first, path, k);
-  first[k] = '\0';
-  const dtNode *e = els ? dt_node_get(els, first) : NULL;
-  const dtNode *t = e ? dt_node_get(e, "type") : NULL;
-  return t && t->kind == DT_NODE_SCALAR ? t->str : "";
-}
-
-/* SI unit of a parameter, from its key (and the element type for k, c, backlash). */
-static const char *si_unit_of(const dtDoc *d, const char *path) {
-  const char *dot = strrchr(path, '.');
-  const char *key = dot ? dot + 1 : path;
-  int mesh = strcmp(path_elem_type(d, path), "gear_mesh") == 0;
-  static const struct {
-    const char *key, *unit;
-  } tab[] = {
-      {"J", "kg.m2"},  {"speed", "rad/s"}, {"angle", "rad"},  {"k_tooth", "N.m/rad"}, {"torque", "N.m"},
-      {"r_from", "m"}, {"r_to", "m"},      {"alpha", "1"},    {"amplitude", "1"},     {"phase", "rad"},
-      {"freq", "Hz"},  {"amp", "N.m"},     {"mean", "N.m"},   {"offset", "N.m"},      {"height", "N.m"},
-      {"t_end", "s"},  {"dt_out", "s"},    {"t0", "s"},       {"duration", "s"},      {"period", "s"},
-      {"b", "rad"},    {"phi0", "rad"},    {"max_step", "s"},
-  };
-  if (strcmp(key, "k") == 0) return mesh ? "N/m" : "N.m/rad";
-  if (strcmp(key, "c") == 0) return mesh ? "N.s/m" : "N.m.s/rad";
-  if (strcmp(key, "backlash") == 0) return mesh ? "m" : "rad";
-  for (size_t i = 0; i < sizeof tab / sizeof tab[0]; i++)
-    if (strcmp(tab[i].key, key) == 0) return tab[i].unit;
-  return NULL;
-}
-
-int dt_doc_get_number(dtDoc *d, const char *path, double *out, dtError *err) {
-  dtNode *n = dt_doc_find_path(d, path, err);
-  if (!n) return err ? err->code : DT_ERR_INPUT;
-  if (n->kind != DT_NODE_SCALAR)
-    return dt_error_set(err, DT_ERR_INPUT, n->file, n->line, n->column, NULL,
-                        "parameter '%s' is not a number", path);
-  dtError e1;
-  dt_error_clear(&e1);
-  if (dt_units_value(NULL, n, "1", out, path, NULL, &e1) == 0) return 0;
-  const char *si = si_unit_of(d, path);
-  if (!si) {
-    if (err) *err = e1;
-    return e1.code ? e1.code : DT_ERR_INPUT;
-  }
-  dtUnits *u = dt_units_new();
-  if (!u) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  int rc = dt_units_value(u, n, si, out, path, NULL, err);
-  dt_units_free(u);
-  return rc;
-}
 
 static int same_dir(const char *a, const char *b) {
   char ra[PATH_MAX], rb[PATH_MAX];
@@ -498,38 +443,33 @@ double dt_fit_report_value(const dtFitParam *p, double th) {
 
 /* ================================================================ simulation */
 
-/* UDUNITS-2 reads its XML database with process-wide parser state, so model
- * compilation (which may convert units) is serialised; compiling takes well
- * under a millisecond next to a simulation. */
-static pthread_mutex_t compile_lock = PTHREAD_MUTEX_INITIALIZER;
-
+/* One simulation: the job's model as compiled, or a clone of it with the
+ * job's parameters set through handles (no YAML, no compile: the threads of
+ * a pool share nothing but the read-only model). */
 static void run_job(dtSimJob *j) {
   double t0 = now_s();
   dt_error_clear(&j->err);
   memset(&j->res, 0, sizeof j->res);
-  j->model = NULL;
   j->rc = 0;
   j->steps = 0;
-  dtDoc *copy = NULL;
-  const dtDoc *doc = j->doc;
-  dtModel *m = NULL;
+  dtModel *own = NULL;
+  const dtModel *m = j->model;
   dtData *d = NULL;
+  if (!m) {
+    j->rc = dt_error_set(&j->err, DT_ERR_INPUT, NULL, 0, 0, NULL, "a simulation job without a model");
+    goto out;
+  }
   if (j->np > 0) {
-    copy = dt_doc_clone(j->doc);
-    if (!copy) {
-      j->rc = dt_error_set(&j->err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    if (!(own = dt_model_clone(j->model, &j->err))) {
+      j->rc = j->err.code ? j->err.code : DT_ERR_MEMORY;
       goto out;
     }
-    for (int k = 0; k < j->np; k++)
-      if ((j->rc = dt_doc_set_number(copy, j->par[k].path, j->theta[k], 0, &j->err))) goto out;
-    doc = copy;
-  }
-  pthread_mutex_lock(&compile_lock);
-  m = dt_model_compile(doc, &j->err);
-  pthread_mutex_unlock(&compile_lock);
-  if (!m) {
-    j->rc = j->err.code ? j->err.code : DT_ERR_INPUT;
-    goto out;
+    for (int k = 0; k < j->np; k++) {
+      dtParam h;
+      if ((j->rc = dt_param_find(own, j->par[k].path, &h, &j->err))) goto out;
+      if ((j->rc = dt_param_set(own, &h, j->theta[k], &j->err))) goto out;
+    }
+    m = own;
   }
   d = dt_data_new(m, &j->err);
   if (!d) {
@@ -563,13 +503,8 @@ static void run_job(dtSimJob *j) {
   }
 out:
   dt_data_free(d);
-  if (j->keep_result && !j->rc) {
-    j->model = m;
-  } else {
-    dt_result_free(&j->res);
-    dt_model_free(m);
-  }
-  dt_doc_free(copy);
+  if (!(j->keep_result && !j->rc)) dt_result_free(&j->res);
+  dt_model_free(own);
   j->wall = now_s() - t0;
 }
 
@@ -869,7 +804,7 @@ done:
 /* ================================================================ fitting */
 
 typedef struct {
-  const dtDoc *doc;
+  const dtModel *model;
   const dtRecording *rec;
   int np;
   const dtFitParam *par;
@@ -898,7 +833,7 @@ static void set_job(LmCtx *L, int k, const double *x) {
   for (int a = 0; a < L->np; a++) th[a] = dt_fit_to_physical(&L->par[a], x[a]);
   dtSimJob *j = &L->jobs[k];
   memset(j, 0, sizeof *j);
-  j->doc = L->doc;
+  j->model = L->model;
   j->np = L->np;
   j->par = L->par;
   j->theta = th;
@@ -1059,7 +994,7 @@ static int central_jacobian(LmCtx *L, const double *x, double *jac) {
     memcpy(xs, x, (size_t)n * sizeof *xs);
     xs[k / 2] += (k % 2) ? -h : h;
     for (int a = 0; a < n; a++) th[(size_t)k * (size_t)n + (size_t)a] = dt_fit_to_physical(&L->par[a], xs[a]);
-    jobs[k] = (dtSimJob){.doc = L->doc,
+    jobs[k] = (dtSimJob){.model = L->model,
                          .np = n,
                          .par = L->par,
                          .theta = th + (size_t)k * (size_t)n,
@@ -1093,7 +1028,7 @@ done:
   return rc;
 }
 
-int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+int dt_fit_run(const dtModel *model, const dtRecording *rec, int np, const dtFitParam *par,
                const dtFitOptions *opt, dtFitResult *res, dtError *err) {
   double t0 = now_s();
   dtFitOptions o = opt ? *opt : (dtFitOptions){0};
@@ -1109,7 +1044,7 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   if (m > INT_MAX / 2)
     return dt_error_set(err, DT_ERR_INPUT, rec->path, 0, 0, NULL, "recording too long to fit");
   const int nch = rec->nch;
-  LmCtx L = {.doc = doc,
+  LmCtx L = {.model = model,
              .rec = rec,
              .np = np,
              .par = par,
@@ -1243,7 +1178,7 @@ done:
 
 /* ================================================================ determination */
 
-long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+long dt_fit_determination(const dtModel *model, const dtRecording *rec, int np, const dtFitParam *par,
                           const double *theta, int nprobe, long i0, long i1, double rel, double dangle,
                           double chi2_ref, dtSimPool *pool, int nthreads, double *dchi2) {
   if (nprobe > np) nprobe = np;
@@ -1273,8 +1208,13 @@ long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, cons
       double *t = th + (size_t)nj * (size_t)np;
       memcpy(t, theta, (size_t)np * sizeof *t);
       t[a] = v;
-      jobs[nj] = (dtSimJob){
-          .doc = doc, .np = np, .par = par, .theta = t, .rec = rec, .nrows = i1, .yhat = y + (size_t)nj * nr};
+      jobs[nj] = (dtSimJob){.model = model,
+                            .np = np,
+                            .par = par,
+                            .theta = t,
+                            .rec = rec,
+                            .nrows = i1,
+                            .yhat = y + (size_t)nj * nr};
       slot[nj++] = 2 * a + side;
     }
   dt_sim_pool_run(pool, jobs, nj, nthreads);

@@ -116,8 +116,6 @@ double dt_fit_report_value(const dtFitParam *p, double theta);
 
 /* ------------------------------------------------------------ documents */
 
-/* The value at path in SI (units converted with the key's SI unit). */
-int dt_doc_get_number(dtDoc *d, const char *path, double *out, dtError *err);
 /* Write doc as YAML to path; relative `table:` files are rewritten as
  * absolute paths when path's directory is not the document's. */
 int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err);
@@ -125,18 +123,18 @@ int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err);
 /* ------------------------------------------------------------ simulation */
 
 typedef struct dtSimJob {
-  const dtDoc *doc; /* model tree (not modified) */
-  int np;           /* parameters to set before compiling (0: none) */
+  const dtModel *model; /* compiled model (not modified: with parameters, a clone of it is set
+                                through handles and simulated) */
+  int np;               /* parameters to set (0: none) */
   const dtFitParam *par;
   const double *theta;    /* np physical values */
   const dtRecording *rec; /* output at rec->t[0 .. nrows) */
   long nrows;
   double rtol, atol; /* > 0: override the model's tolerances */
   double *yhat;      /* out (caller allocated, nrows x rec->nch), may be NULL */
-  int keep_result;   /* 1: leave all sensors in res (caller frees with dt_result_free) */
+  int keep_result;   /* 1: leave all sensors (those of model) in res (caller frees with dt_result_free) */
   dtResult res;
-  dtModel *model; /* with keep_result: the compiled model (caller frees) */
-  int rc;         /* 0, DT_ERR_INPUT (does not compile), DT_ERR_SOLVER, ... */
+  int rc; /* 0, DT_ERR_INPUT (a parameter the model refuses), DT_ERR_SOLVER, ... */
   dtError err;
   double wall; /* seconds */
   long steps;
@@ -221,9 +219,10 @@ typedef struct dtFitResult {
   int rank;    /* numerical rank of J */
 } dtFitResult;
 
-/* Fit par (np) of doc to rec.  Returns 0; DT_ERR_SOLVER when the model
- * fails to simulate at the start; DT_ERR_INPUT when it does not compile. */
-int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+/* Fit par (np) of model to rec (the paths are parameter handles of model,
+ * models/dt_param.h).  Returns 0; DT_ERR_SOLVER when the model fails to
+ * simulate at the start; DT_ERR_INPUT when a path or value is refused. */
+int dt_fit_run(const dtModel *model, const dtRecording *rec, int np, const dtFitParam *par,
                const dtFitOptions *opt, dtFitResult *res, dtError *err);
 void dt_fit_result_free(dtFitResult *r);
 
@@ -242,7 +241,7 @@ int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const 
  * tooth engages, where one side is flat and the other rises (a kink that a
  * local covariance reads as a well-determined minimum).  Returns the
  * simulations run (2 nprobe at most, on pool or nthreads threads). */
-long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+long dt_fit_determination(const dtModel *model, const dtRecording *rec, int np, const dtFitParam *par,
                           const double *theta, int nprobe, long i0, long i1, double rel, double dangle,
                           double chi2_ref, dtSimPool *pool, int nthreads, double *dchi2);
 

@@ -10,6 +10,7 @@
 
 #include "../analysis/dt_fit.h"
 #include "../models/dt_loader.h"
+#include "../models/dt_param.h"
 #include "commands.h"
 
 static const char fit_usage[] =
@@ -207,7 +208,10 @@ int dt_cmd_fit(int argc, char **argv) {
         goto done;
       }
     double start;
-    if (dt_doc_get_number(doc, freep[k], &start, &err)) {
+    dtParam hp;
+    if (dt_param_find(m, freep[k], &hp, &err) == 0)
+      start = dt_param_get(m, &hp);
+    else {
       char buf[1400];
       fprintf(stderr, "dtsim fit: --free %s: %s\n", freep[k], dt_error_format(&err, buf, sizeof buf));
       status = 2;
@@ -261,7 +265,7 @@ int dt_cmd_fit(int argc, char **argv) {
     fo.i1 = i1;
   }
   long i0 = fo.i0, i1 = fo.i1 > 0 ? fo.i1 : rec->n;
-  int rc = dt_fit_run(doc, rec, nfree, par, &fo, &res, &err);
+  int rc = dt_fit_run(m, rec, nfree, par, &fo, &res, &err);
   if (rc) {
     if (rc == DT_ERR_SOLVER) fprintf(stderr, "dtsim fit: the model fails to simulate at the start values\n");
     status = dt_cli_report(&err);
@@ -273,7 +277,7 @@ int dt_cmd_fit(int argc, char **argv) {
     dtDoc *fd = dt_doc_clone(doc);
     int wrc = fd ? 0 : DT_ERR_MEMORY;
     for (int k = 0; k < nfree && !wrc; k++)
-      wrc = dt_doc_set_number(fd, par[k].path, dt_fit_report_value(&par[k], res.theta[k]), 0, &err);
+      wrc = dt_doc_set_number(fd, par[k].path, dt_fit_report_value(&par[k], res.theta[k]), 1, &err);
     if (!wrc) wrc = dt_fit_write_doc(fd, out, &err);
     dt_doc_free(fd);
     if (wrc) {

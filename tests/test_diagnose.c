@@ -330,7 +330,8 @@ static void test_mesh_teeth_from_orders(void **state) {
   const char *aug = cJSON_GetObjectItem(j, "augmented_model")->valuestring;
   dtDoc *ad = load_doc(aug);
   double z;
-  assert_int_equal(dt_doc_get_number(ad, "m.teeth_from", &z, &err), 0);
+  assert_int_equal(dt_node_number(dt_doc_find_path(ad, "m.teeth_from", &err), &z, "teeth_from", NULL, &err),
+                   0);
   assert_true(z == 20);
   dt_doc_free(ad);
   dtModel *am = dt_model_load(aug, NULL, 0, &err);

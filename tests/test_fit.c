@@ -21,11 +21,21 @@
 #include "analysis/dt_fit.h"
 #include "analysis/dt_residual.h"
 #include "models/dt_loader.h"
+#include "models/dt_param.h"
 #include "solver/dt_sim.h"
 
 /* ------------------------------------------------------------------ helpers */
 
+/* The value of a parameter of the compiled model (fails the test when absent). */
+static double param_value(const dtModel *m, const char *path) {
+  dtParam h;
+  dtError err;
+  if (dt_param_find(m, path, &h, &err)) fail_msg("%s: %s", path, err.msg);
+  return dt_param_get(m, &h);
+}
+
 /* Deterministic pseudo-noise (tests/dt_test_util.h), one sequence per file. */
+
 static uint64_t rng_state = 88172645463325252ULL;
 static double grand(void) { return dt_test_grand(&rng_state); }
 
@@ -296,13 +306,13 @@ static void test_fit_recovers(void **state) {
   }
   dtFitParam par[2];
   double v;
-  assert_int_equal(dt_doc_get_number(doc, "sh.k", &v, &err), 0);
+  v = param_value(m, "sh.k");
   assert_int_equal(dt_fit_param_init(&par[0], "sh.k", v, NULL, NULL, &err), 0);
-  assert_int_equal(dt_doc_get_number(doc, "drag.c", &v, &err), 0);
+  v = param_value(m, "drag.c");
   assert_int_equal(dt_fit_param_init(&par[1], "drag.c", v, NULL, NULL, &err), 0);
   dtFitOptions o = {.nthreads = 2, .covariance = 1};
   dtFitResult res;
-  int rc = dt_fit_run(doc, rec, 2, par, &o, &res, &err);
+  int rc = dt_fit_run(m, rec, 2, par, &o, &res, &err);
   if (rc) {
     char buf[2048];
     fail_msg("fit failed: %s", dt_error_format(&err, buf, sizeof buf));
@@ -332,7 +342,7 @@ static void test_fit_recovers(void **state) {
    * least what the standard error implies (a conditional change: the other
    * parameter held, so at least (0.1 theta / se)^2, up to the correlation) */
   double dc[4];
-  long ns = dt_fit_determination(doc, rec, 2, par, res.theta, 2, 0, rec->n, 0.1, 0.15, res.chi2, NULL, 2, dc);
+  long ns = dt_fit_determination(m, rec, 2, par, res.theta, 2, 0, rec->n, 0.1, 0.15, res.chi2, NULL, 2, dc);
   assert_int_equal(ns, 4);
   for (int a = 0; a < 2; a++) {
     double q = pow(0.1 * res.theta[a] / res.se[a], 2);
@@ -401,11 +411,11 @@ static void test_determination_flat(void **state) {
   const double th[2] = {1.0e-3, 0.8};
   double *yh = malloc((size_t)rec->n * (size_t)rec->nch * sizeof *yh);
   assert_non_null(yh);
-  dtSimJob j = {.doc = doc, .np = 2, .par = par, .theta = th, .rec = rec, .nrows = rec->n, .yhat = yh};
+  dtSimJob j = {.model = m, .np = 2, .par = par, .theta = th, .rec = rec, .nrows = rec->n, .yhat = yh};
   assert_int_equal(dt_sim_jobs(&j, 1, 1), 0);
   double chi2 = dt_fit_chi2(rec, yh, 0, rec->n, NULL, NULL);
   double dc[4];
-  assert_int_equal(dt_fit_determination(doc, rec, 2, par, th, 2, 0, rec->n, 0.1, 0.15, chi2, NULL, 2, dc), 4);
+  assert_int_equal(dt_fit_determination(m, rec, 2, par, th, 2, 0, rec->n, 0.1, 0.15, chi2, NULL, 2, dc), 4);
   print_message("backlash: %.3g / %.3g, alpha: %.3g / %.3g\n", dc[0], dc[1], dc[2], dc[3]);
   assert_true(dc[0] > 100 && dc[1] > 100);               /* the backlash is resolved */
   assert_true(fabs(dc[2]) < 1e-3 && fabs(dc[3]) < 1e-3); /* alpha: flat on both sides */
@@ -446,7 +456,7 @@ static void test_jobs_parallel(void **state) {
   for (int k = 0; k < 8; k++) y[k] = malloc((size_t)rec->n * 2 * sizeof(double));
   for (int k = 0; k < 4; k++) {
     jobs[k] = (dtSimJob){
-        .doc = doc, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
+        .model = m, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
     one[k] = jobs[k];
     one[k].yhat = y[4 + k];
   }
@@ -493,7 +503,7 @@ static void test_sim_pool(void **state) {
   for (int k = 0; k < NJ; k++) {
     th[k] = 1e4 * (1 + 0.05 * k);
     jobs[k] = (dtSimJob){
-        .doc = doc, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
+        .model = m, .np = 1, .par = &par, .theta = &th[k], .rec = rec, .nrows = rec->n, .yhat = y[k]};
     one[k] = jobs[k];
     one[k].yhat = y[NJ + k];
   }
@@ -515,8 +525,8 @@ static void test_sim_pool(void **state) {
   dtFitOptions o1 = {.nthreads = 2, .max_fev = 20}, o2 = o1;
   o2.pool = pool;
   dtFitResult r1, r2;
-  assert_int_equal(dt_fit_run(doc, rec, 1, &fp, &o1, &r1, &err), 0);
-  assert_int_equal(dt_fit_run(doc, rec, 1, &fp, &o2, &r2, &err), 0);
+  assert_int_equal(dt_fit_run(m, rec, 1, &fp, &o1, &r1, &err), 0);
+  assert_int_equal(dt_fit_run(m, rec, 1, &fp, &o2, &r2, &err), 0);
   assert_true(r1.theta[0] == r2.theta[0]);
   assert_true(r1.chi2 == r2.chi2);
   assert_int_equal(r1.nsim, r2.nsim);
