@@ -183,7 +183,6 @@ typedef struct dtDiagNominal {
   /* per inertia / element traces over the whole record (NULL if absent) */
   int ninertia, nelem;
   char **iname, **ename;
-  char **etype;              /* element type names */
   double **w, **q;           /* inertia speed, angle */
   double **T, **rel, **wrel; /* element torque, relative angle, relative speed */
   const dtModel *model;      /* the compiled nominal model */

@@ -175,22 +175,10 @@ static void set_probe(dtHypothesis *h, int k, int j, double v) {
   if (k + 1 > h->nprobe) h->nprobe = k + 1;
 }
 
-/* Recalibration of the existing c/k-type parameters of element name (type
- * "inertia": the inertia's J). */
-static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *name, const char *type) {
-  static const struct {
-    const char *type, *keys[3];
-  } tab[] = {
-      {"shaft", {"c", "k", NULL}},          {"damper", {"c", NULL, NULL}},
-      {"spline", {"c", "k_tooth", NULL}},   {"gear_mesh", {"c", "k", NULL}},
-      {"friction", {"torque", NULL, NULL}}, {"inertia", {"J", NULL, NULL}},
-  };
-  const char *const *keys = NULL;
-  for (size_t i = 0; i < sizeof tab / sizeof tab[0]; i++)
-    if (strcmp(tab[i].type, type) == 0) keys = tab[i].keys;
-  if (!keys) return 0;
-  /* one candidate per existing value (absent or zero: nothing to recalibrate) */
-  for (int i = 0; keys[i]; i++) {
+/* Recalibration of the existing parameters keys of element (or inertia)
+ * name: one candidate per value present and > 0. */
+static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *name, const char *const *keys) {
+  for (int i = 0; keys && keys[i]; i++) {
     char path[300];
     snprintf(path, sizeof path, "%s.%s", name, keys[i]);
     double v = num_at(nom, path, 0);
@@ -209,224 +197,96 @@ static int add_recalibrate(HypList *L, const dtDiagNominal *nom, const char *nam
   return 0;
 }
 
-/* The softest torsional stiffness of the shafts, compliant splines and gear
- * meshes (k r^2 on the shared wheel) next to element `self` (sharing its
- * `from` or `to` inertia); 0: none. */
-static double neighbour_stiffness(const dtDiagNominal *nom, const char *self, const char *from,
-                                  const char *to) {
-  const dtNode *els = dt_node_get(nom->doc->root, "elements");
+/* The softest torsional stiffness (dtElemType.stiffness_at: shafts,
+ * compliant splines, meshes as k r^2 on the shared wheel) of the elements
+ * next to element `self` (sharing one of its inertias); 0: none. */
+static double neighbour_stiffness(const dtDiagNominal *nom, const dtElem *self) {
+  const dtModel *m = nom->model;
   double kmin = 0;
-  for (size_t i = 0; els && els->kind == DT_NODE_MAP && i < els->n; i++) {
-    const char *nm = els->keys[i]->str, *type = sget(els->items[i], "type");
-    const char *f = sget(els->items[i], "from"), *t = sget(els->items[i], "to"),
-               *G = sget(els->items[i], "G");
-    if (!type || strcmp(nm, self) == 0) continue;
-    int touches = 0;
-    for (int q = 0; q < 2; q++) {
-      const char *x = q ? to : from;
-      if (x && strcmp(x, "ground") && ((f && strcmp(f, x) == 0) || (t && strcmp(t, x) == 0))) touches = 1;
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (el == self || el->rigid || !el->type->stiffness_at) continue;
+    for (int i = 0; i < 2; i++) {
+      int x = self->node[i];
+      if (x == DT_GROUND || (el->node[0] != x && el->node[1] != x)) continue;
+      double k = el->type->stiffness_at(el, el->node[0] == x ? 0 : 1);
+      if (k > 0 && (kmin == 0 || k < kmin)) kmin = k;
+      break;
     }
-    if (!touches) continue;
-    char p[300];
-    double k = 0;
-    if (strcmp(type, "shaft") == 0) {
-      snprintf(p, sizeof p, "%s.k", nm);
-      k = num_at(nom, p, 0);
-    } else if (strcmp(type, "spline") == 0 && !(G && strcmp(G, "rigid") == 0)) {
-      snprintf(p, sizeof p, "%s.k_tooth", nm);
-      k = num_at(nom, p, 0);
-      snprintf(p, sizeof p, "%s.teeth", nm);
-      k *= num_at(nom, p, 0);
-    } else if (strcmp(type, "gear_mesh") == 0) {
-      /* torsional at the shared wheel: k r^2 with that wheel's radius */
-      int on_from = (f && ((from && strcmp(f, from) == 0) || (to && strcmp(f, to) == 0)));
-      snprintf(p, sizeof p, "%s.%s", nm, on_from ? "r_from" : "r_to");
-      double r = num_at(nom, p, 0);
-      snprintf(p, sizeof p, "%s.k", nm);
-      k = num_at(nom, p, 0) * r * r;
-    }
-    if (k > 0 && (kmin == 0 || k < kmin)) kmin = k;
   }
   return kmin;
 }
 
-static int add_spline(HypList *L, const dtDiagNominal *nom, const char *name, dtNode *e0) {
-  const char *G = sget(e0, "G");
-  if (!G) G = "exact";
-  int rigid = strcmp(G, "rigid") == 0, linear = strcmp(G, "linear") == 0;
-  char p[300];
-  snprintf(p, sizeof p, "%s.teeth", name);
-  double teeth = num_at(nom, p, 1);
-  snprintf(p, sizeof p, "%s.k_tooth", name);
-  double kt = num_at(nom, p, 0);
-  snprintf(p, sizeof p, "%s.backlash", name);
-  double a0 = num_at(nom, p, 0);
-  int ti = trace_index(nom->ename, nom->nelem, name);
-  double Trms = ti >= 0 && nom->T[ti] ? rms_of(nom->T[ti], nom->rec->n) : 0;
-  double phis = 0;
-  if (!rigid && ti >= 0 && nom->rel[ti]) phis = rms_of(nom->rel[ti], nom->rec->n);
-  if (!(phis > 0) && kt > 0 && teeth > 0) phis = Trms / (teeth * kt);
-  if (!(phis > 0)) phis = 1e-4;
-
-  /* spline_clearance */
-  dtHypothesis *h = push(L, nom, DT_FX_SPLINE_CLEARANCE, name);
-  if (!h) return -1;
-  dtNode *e = elem_node(h->doc, name);
-  const dtNode *se = dt_node_get(e, "spacing_errors");
-  int has_list = se && se->kind == DT_NODE_MAP && (dt_node_get(se, "values") || dt_node_get(se, "sample"));
-  char pa[300], pal[300];
-  snprintf(pa, sizeof pa, "%s.backlash", name);
-  snprintf(pal, sizeof pal, "%s.spacing_errors.alpha", name);
-  if (rigid || linear || !(a0 > 0)) {
-    /* the joint has a clearance the model lacks: G exact, backlash a, linear spacing errors alpha */
-    if (sset(e, "G", "exact") || nset(e, "backlash", phis)) return -1;
-    dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
-    if (!sm || dt_node_map_set(e, "spacing_errors", sm)) {
-      dt_node_free(sm);
-      return -1;
-    }
-    if (sset(sm, "pattern", "linear") || nset(sm, "alpha", 0.05)) return -1;
-    if (kt <= 0 && nset(e, "k_tooth", Trms > 0 ? Trms / (teeth * phis) : 1e5)) return -1;
-    if (add_par(h, pa, "backlash", phis, 1.0, NULL, NULL) ||
-        add_par(h, pal, "alpha", 0.05, 1.0, NULL, NULL)) {
-      drop_last(L);
-    } else {
-      /* a clearance may act below or far beyond the elastic twist: probes over three decades */
-      set_probe(h, 0, 0, 0.1 * phis);
-      set_probe(h, 1, 0, phis);
-      set_probe(h, 2, 0, 10 * phis);
-      set_probe(h, 3, 0, 100 * phis);
-      h->probe_mode = 0;
-      h->init_kind = IK_SCALE;
-      snprintf(h->label, sizeof h->label, "spline_clearance at %s (G %s -> exact, backlash + spacing errors)",
-               name, G);
-    }
-  } else {
-    /* the model has a clearance: refit it (and the spacing errors of a linear pattern) */
-    double al = 0.01;
-    if (!has_list) {
-      if (se && se->kind == DT_NODE_MAP && dt_node_get(se, "alpha"))
-        al = num_at(nom, pal, 0.01);
-      else {
-        dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
-        if (!sm || dt_node_map_set(e, "spacing_errors", sm)) {
-          dt_node_free(sm);
-          return -1;
-        }
-        if (sset(sm, "pattern", "linear") || nset(sm, "alpha", al)) return -1;
-      }
-      if (!(al > 0)) al = 0.01;
-    }
-    if (add_par(h, pa, "backlash", a0, 1.0, NULL, NULL) ||
-        (!has_list && add_par(h, pal, "alpha", al, 1.0, NULL, NULL))) {
-      drop_last(L);
-    } else {
-      set_probe(h, 0, 0, a0 * PROBE_FACTOR);
-      if (h->np > 1) set_probe(h, 1, 1, fmin(h->par[1].start + 0.1, 4.5));
-      h->probe_mode = 1;
-      h->init_kind = IK_MIXED;
-      snprintf(h->label, sizeof h->label, "spline_clearance at %s (refit backlash%s)", name,
-               h->np > 1 ? " and alpha" : "");
-    }
+static dtEffect effect_of(int kind) {
+  switch (kind) {
+    case DT_CHANGE_CLEARANCE: return DT_FX_SPLINE_CLEARANCE;
+    case DT_CHANGE_BACKLASH: return DT_FX_MESH_BACKLASH;
+    case DT_CHANGE_VARIATION: return DT_FX_MESH_STIFFNESS;
+    case DT_CHANGE_COMPLIANCE: return DT_FX_COMPLIANCE;
+    default: return DT_FX_NONE;
   }
-
-  /* missing_compliance: a rigid spline that is compliant */
-  if (rigid && kt > 0) {
-    h = push(L, nom, DT_FX_COMPLIANCE, name);
-    if (!h) return -1;
-    e = elem_node(h->doc, name);
-    if (sset(e, "G", "linear")) return -1;
-    dt_node_map_remove(e, "backlash");
-    dt_node_map_remove(e, "spacing_errors");
-    char pk[300];
-    snprintf(pk, sizeof pk, "%s.k_tooth", name);
-    if (add_par(h, pk, "k", kt, teeth, NULL, NULL)) {
-      drop_last(L);
-    } else {
-      set_probe(h, 0, 0, 4 * kt);
-      set_probe(h, 1, 0, kt);
-      set_probe(h, 2, 0, kt / 5);
-      /* and where the joint is as stiff as its softest neighbour, when the
-       * model's k_tooth (a rigid joint's is often a placeholder) is far from
-       * that, else a decade further down: the probes must reach a compliance
-       * far softer than the model says */
-      double knb = neighbour_stiffness(nom, name, sget(e0, "from"), sget(e0, "to"));
-      double kp = knb > 0 && teeth > 0 ? knb / teeth : 0;
-      set_probe(h, 3, 0, kp > 0 && (kp > 16 * kt || kp < kt / 16) ? kp : kt / 25);
-      h->probe_mode = 0;
-      h->init_kind = IK_INV;
-      snprintf(h->label, sizeof h->label, "missing_compliance at %s (G rigid -> linear, k = teeth x k_tooth)",
-               name);
-    }
-  }
-  if (!rigid && add_recalibrate(L, nom, name, "spline")) return -1;
-  return 0;
 }
 
-static int add_mesh(HypList *L, const dtDiagNominal *nom, const char *name, dtNode *e0) {
-  char p[300];
-  snprintf(p, sizeof p, "%s.backlash", name);
-  double b0 = num_at(nom, p, 0);
-  const char *tz = sget(e0, "teeth_from");
-  const dtNode *sv = dt_node_get(e0, "stiffness_variation");
-  double amp0 = 0;
-  if (sv) {
-    snprintf(p, sizeof p, "%s.stiffness_variation.amplitude", name);
-    amp0 = num_at(nom, p, 0);
+/* A change of kind at element el, made by its type in the element's own
+ * keys (dtElemType.change); the probes and start rule follow from the kind. */
+static int add_change(HypList *L, const dtDiagNominal *nom, const dtElem *el, int kind,
+                      const dtChangeHints *hi) {
+  dtHypothesis *h = push(L, nom, effect_of(kind), el->name);
+  if (!h) return -1;
+  dtNode *node = elem_node(h->doc, el->name);
+  dtChange c;
+  if (!node || el->type->change(el, node, kind, hi, &c)) {
+    drop_last(L);
+    return 0;
   }
-  int ti = trace_index(nom->ename, nom->nelem, name);
-  double ds = ti >= 0 && nom->rel[ti] ? rms_of(nom->rel[ti], nom->rec->n) : 0;
-  if (!(ds > 0)) ds = 1e-6;
-  if (!(b0 > 0)) {
-    dtHypothesis *h = push(L, nom, DT_FX_MESH_BACKLASH, name);
-    if (!h) return -1;
-    snprintf(p, sizeof p, "%s.backlash", name);
-    dtNode *e = elem_node(h->doc, name);
-    if (nset(e, "backlash", ds) || add_par(h, p, "backlash", ds, 1.0, NULL, NULL)) {
+  for (int k = 0; k < c.np; k++) {
+    char path[300];
+    snprintf(path, sizeof path, "%s.%s", el->name, c.par[k].key);
+    if (add_par(h, path, c.par[k].report, c.par[k].start, c.par[k].kscale, NULL, NULL)) {
       drop_last(L);
-    } else {
-      set_probe(h, 0, 0, 0.1 * ds);
-      set_probe(h, 1, 0, ds);
-      set_probe(h, 2, 0, 10 * ds);
-      set_probe(h, 3, 0, 100 * ds);
-      h->probe_mode = 0;
-      h->init_kind = IK_SCALE;
-      snprintf(h->label, sizeof h->label, "mesh_backlash at %s", name);
+      return 0;
     }
   }
-  /* without teeth_from: the mesh order the residual shows (dt_diagnose.c) */
-  long z_spec = !tz && ti >= 0 && nom->mesh_z ? nom->mesh_z[ti] : 0;
-  if ((tz || z_spec > 0) && !(amp0 > 0)) {
-    dtHypothesis *h = push(L, nom, DT_FX_MESH_STIFFNESS, name);
-    if (!h) return -1;
-    dtNode *e = elem_node(h->doc, name);
-    if (!tz && nset(e, "teeth_from", (double)z_spec)) return -1;
-    dtNode *sm = dt_node_new_map(e->file, e->line, e->column);
-    if (!sm || dt_node_map_set(e, "stiffness_variation", sm)) {
-      dt_node_free(sm);
-      return -1;
-    }
-    char pa[300], pp[300];
-    snprintf(pa, sizeof pa, "%s.stiffness_variation.amplitude", name);
-    snprintf(pp, sizeof pp, "%s.stiffness_variation.phase", name);
-    if (nset(sm, "amplitude", 0.05) || nset(sm, "phase", 0) ||
-        add_par(h, pa, "amplitude", 0.05, 1.0, NULL, NULL) || add_par(h, pp, "phase", 0.0, 1.0, NULL, NULL)) {
-      drop_last(L);
-    } else {
-      set_probe(h, 0, -1, 0);
-      set_probe(h, 1, 1, M_PI / 2);
-      h->probe_mode = 1;
-      h->init_kind = IK_PHASOR;
-      if (tz)
-        snprintf(h->label, sizeof h->label, "mesh_stiffness_variation at %s (amplitude, phase)", name);
-      else
-        snprintf(
-            h->label, sizeof h->label,
-            "mesh_stiffness_variation at %s (amplitude, phase; teeth_from %ld: the residual's mesh order)",
-            name, z_spec);
-    }
+  double x0 = h->par[0].start;
+  if (kind == DT_CHANGE_VARIATION) {
+    /* amplitude and phase: the start and a quarter period on */
+    set_probe(h, 0, -1, 0);
+    set_probe(h, 1, 1, M_PI / 2);
+    h->probe_mode = 1;
+    h->init_kind = IK_PHASOR;
+  } else if (kind == DT_CHANGE_COMPLIANCE) {
+    set_probe(h, 0, 0, 4 * x0);
+    set_probe(h, 1, 0, x0);
+    set_probe(h, 2, 0, x0 / 5);
+    /* and where the joint is as stiff as its softest neighbour, when the
+     * model's value (a rigid joint's is often a placeholder) is far from
+     * that, else a decade further down: the probes must reach a compliance
+     * far softer than the model says */
+    double knb = neighbour_stiffness(nom, el), ks = h->kscale[0];
+    double kp = knb > 0 && ks > 0 ? knb / ks : 0;
+    set_probe(h, 3, 0, kp > 0 && (kp > 16 * x0 || kp < x0 / 16) ? kp : x0 / 25);
+    h->probe_mode = 0;
+    h->init_kind = IK_INV;
+  } else if (c.fresh) {
+    /* an effect the model lacks may act below or far beyond the elastic
+     * motion: probes over three decades */
+    set_probe(h, 0, 0, 0.1 * x0);
+    set_probe(h, 1, 0, x0);
+    set_probe(h, 2, 0, 10 * x0);
+    set_probe(h, 3, 0, 100 * x0);
+    h->probe_mode = 0;
+    h->init_kind = IK_SCALE;
+  } else {
+    set_probe(h, 0, 0, x0 * PROBE_FACTOR);
+    if (h->np > 1) set_probe(h, 1, 1, fmin(h->par[1].start + 0.1, 4.5));
+    h->probe_mode = 1;
+    h->init_kind = IK_MIXED;
   }
-  return add_recalibrate(L, nom, name, "gear_mesh");
+  if (c.label[0])
+    snprintf(h->label, sizeof h->label, "%s at %s (%s)", dt_effect_name(h->effect), el->name, c.label);
+  else
+    snprintf(h->label, sizeof h->label, "%s at %s", dt_effect_name(h->effect), el->name);
+  return 0;
 }
 
 /* Coulomb friction from `from` to `to` (an inertia or ground), reported at `element`. */
@@ -550,37 +410,36 @@ static int load_harmonics(const dtNode *tq, double *f, int cap) {
   return n;
 }
 
+static const char *const inertia_keys[] = {"J", NULL};
+
 int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *err) {
   HypList L = {0};
   const dtNode *root = nom->doc->root;
-  const dtNode *els = dt_node_get(root, "elements"), *ins = dt_node_get(root, "inertias");
+  const dtNode *ins = dt_node_get(root, "inertias");
   const dtNode *loads = dt_node_get(root, "loads");
   int rc = 0;
-  for (size_t i = 0; !rc && els && els->kind == DT_NODE_MAP && i < els->n; i++) {
-    const char *name = els->keys[i]->str;
-    dtNode *e = els->items[i];
-    const char *type = sget(e, "type");
-    if (!type) continue;
-    const char *from = sget(e, "from"), *to = sget(e, "to");
-    if (strcmp(type, "spline") == 0)
-      rc = add_spline(&L, nom, name, e);
-    else if (strcmp(type, "gear_mesh") == 0)
-      rc = add_mesh(&L, nom, name, e);
-    else
-      rc = add_recalibrate(&L, nom, name, type);
-    /* friction across a two-inertia element (not across a mesh: different speeds) */
-    const char *G = sget(e, "G");
-    int across = (strcmp(type, "shaft") == 0 || strcmp(type, "damper") == 0 ||
-                  (strcmp(type, "spline") == 0 && !(G && strcmp(G, "rigid") == 0)));
-    if (!rc && across && from && to && strcmp(from, "ground") && strcmp(to, "ground")) {
-      int ti = trace_index(nom->ename, nom->nelem, name);
-      double ts = ti >= 0 && nom->T[ti] ? rms_of(nom->T[ti], nom->rec->n) : 0;
-      rc = add_friction(&L, nom, name, from, to, ts);
-    }
+  const dtModel *m = nom->model;
+  for (int e = 0; !rc && m && e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    const dtElemType *t = el->type;
+    int ti = trace_index(nom->ename, nom->nelem, el->name);
+    dtChangeHints hi = {
+        .rel_rms = !el->rigid && ti >= 0 && nom->rel[ti] ? rms_of(nom->rel[ti], nom->rec->n) : 0,
+        .torque_rms = ti >= 0 && nom->T[ti] ? rms_of(nom->T[ti], nom->rec->n) : 0,
+        .order = ti >= 0 && nom->mesh_z ? nom->mesh_z[ti] : 0,
+    };
+    int admits = t->changes && t->change ? t->changes(el) : 0;
+    for (int kind = DT_CHANGE_CLEARANCE; !rc && kind <= DT_CHANGE_COMPLIANCE; kind++)
+      if (admits & (1 << kind)) rc = add_change(&L, nom, el, kind, &hi);
+    /* a rigid element has nothing to recalibrate, nor can it slip */
+    if (!rc && !el->rigid) rc = add_recalibrate(&L, nom, el->name, t->recal_keys);
+    if (!rc && t->friction_across && !el->rigid && el->node[0] != DT_GROUND && el->node[1] != DT_GROUND)
+      rc = add_friction(&L, nom, el->name, m->inertia[el->node[0]].name, m->inertia[el->node[1]].name,
+                        hi.torque_rms);
   }
   /* recalibration of every inertia */
   for (size_t i = 0; !rc && ins && ins->kind == DT_NODE_MAP && i < ins->n; i++)
-    rc = add_recalibrate(&L, nom, ins->keys[i]->str, "inertia");
+    rc = add_recalibrate(&L, nom, ins->keys[i]->str, inertia_keys);
   /* friction to ground at every inertia without one (one per rigid body:
    * inertias joined rigidly feel the same friction torque) */
   for (size_t i = 0; !rc && ins && ins->kind == DT_NODE_MAP && i < ins->n; i++) {
@@ -593,12 +452,13 @@ int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *er
         if (jj >= 0 && nom->model->inertia[jj].body == nom->model->inertia[ii].body) has = 1;
       }
     }
-    for (size_t k = 0; els && els->kind == DT_NODE_MAP && k < els->n; k++) {
-      const char *type = sget(els->items[k], "type"), *f = sget(els->items[k], "from"),
-                 *t = sget(els->items[k], "to");
-      if (type && strcmp(type, "friction") == 0 && f && t &&
-          ((strcmp(f, name) == 0 && strcmp(t, "ground") == 0) ||
-           (strcmp(t, name) == 0 && strcmp(f, "ground") == 0)))
+    /* a friction-type element (stick-slip) from this inertia to ground is there already */
+    int ii = m ? dt_model_inertia(m, name) : -1;
+    for (int k = 0; ii >= 0 && k < m->nelem; k++) {
+      const dtElem *el = &m->elem[k];
+      if (el->stickslip && !el->lossy &&
+          ((el->node[0] == ii && el->node[1] == DT_GROUND) ||
+           (el->node[1] == ii && el->node[0] == DT_GROUND)))
         has = 1;
     }
     if (!has) rc = add_friction(&L, nom, name, name, "ground", torque_scale(nom, name));

@@ -45,42 +45,8 @@
 #include "../core/dt_model.h"
 #include "../core/dt_node.h"
 #include "../solver/dt_sim.h"
-
-/* ------------------------------------------------------------ recordings */
-
-typedef struct dtRecording {
-  char *path;      /* file name as given (owned) */
-  long n;          /* rows */
-  double *t;       /* n times [s], strictly increasing, >= 0 */
-  int nch;         /* channels: recording columns that are (continuous) model sensors */
-  char **name;     /* sensor names (owned) */
-  int *quantity;   /* dtQuantity of each channel's sensor */
-  int *offset;     /* 1: a per-channel offset (speed, angle; see above) */
-  double *tau;     /* offset prior width: 0 none, HUGE_VAL profiled (angle), > 0 speed */
-  double *y;       /* n x nch values, row major */
-  double *sigma;   /* noise standard deviation per channel */
-  double *qstep;   /* detected quantisation step per channel (0: none) */
-  double dt;       /* median sampling interval [s] */
-  int uniform;     /* 1: sampling interval constant within 1 % */
-  char note[1024]; /* columns left out, and why ("" if none): a warning for the CLI */
-} dtRecording;
-
-/* Read a recording and align it with model m (doc: the model's tree, for the
- * columns that table loads read, which are inputs and not compared).
- * Errors (DT_ERR_INPUT, message names the file): no `time` column; no column
- * is a sensor of the model; a column that looks like a misspelt sensor;
- * time not strictly increasing, negative or not finite; a NaN or infinite
- * value; fewer than min_rows rows. */
-dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc, long min_rows,
-                               dtError *err);
-void dt_recording_free(dtRecording *r);
-/* Noise levels again, from the residual y - yhat of a model over the first n
- * rows: most of a signal's high-frequency content (mesh harmonics, impacts)
- * that inflates the estimate from the data alone is in the model too, so the
- * residual's differences are closer to the noise.  Both estimates can only
- * be inflated by signal, so each channel keeps the smaller (at least the
- * quantiser's q/sqrt(12)).  before (may be NULL): the levels it had. */
-void dt_recording_refine_sigma(dtRecording *r, const double *yhat, long n, double *before);
+#include "dt_recording.h"
+#include "dt_simpool.h"
 
 /* ------------------------------------------------------------ parameters */
 
@@ -119,51 +85,6 @@ double dt_fit_report_value(const dtFitParam *p, double theta);
 /* Write doc as YAML to path; relative `table:` files are rewritten as
  * absolute paths when path's directory is not the document's. */
 int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err);
-
-/* ------------------------------------------------------------ simulation */
-
-typedef struct dtSimJob {
-  const dtModel *model; /* compiled model (not modified: with parameters, a clone of it is set
-                                through handles and simulated) */
-  int np;               /* parameters to set (0: none) */
-  const dtFitParam *par;
-  const double *theta;    /* np physical values */
-  const dtRecording *rec; /* output at rec->t[0 .. nrows) */
-  long nrows;
-  double rtol, atol; /* > 0: override the model's tolerances */
-  double *yhat;      /* out (caller allocated, nrows x rec->nch), may be NULL */
-  int keep_result;   /* 1: leave all sensors (those of model) in res (caller frees with dt_result_free) */
-  dtResult res;
-  int rc; /* 0, DT_ERR_INPUT (a parameter the model refuses), DT_ERR_SOLVER, ... */
-  dtError err;
-  double wall; /* seconds */
-  long steps;
-} dtSimJob;
-
-/* Run njobs simulations on up to nthreads threads.  Returns the number of
- * jobs that failed (each job has its rc and err). */
-int dt_sim_jobs(dtSimJob *jobs, int njobs, int nthreads);
-
-/* A pool of simulation threads shared by several callers (the fits of a
- * diagnosis run at the same time): a caller hands a batch of jobs over and
- * waits for them; the threads take the next job from the batch with the
- * fewest jobs running (oldest first at a tie), so every caller gets its share
- * of the cores while it has work queued, and one caller gets them all when
- * it is alone.  Callers never compute themselves: the pool's threads are the
- * only ones simulating.  No global state: one pool per diagnosis. */
-typedef struct dtSimPool dtSimPool;
-dtSimPool *dt_sim_pool_new(int nthreads); /* NULL on failure (callers fall back to dt_sim_jobs) */
-/* Run njobs on the pool (pool NULL: dt_sim_jobs on nthreads_fallback threads).
- * Thread-safe; returns the number of jobs that failed. */
-int dt_sim_pool_run(dtSimPool *pool, dtSimJob *jobs, int njobs, int nthreads_fallback);
-int dt_sim_pool_threads(const dtSimPool *pool);
-void dt_sim_pool_free(dtSimPool *pool);
-
-/* Counters of the simulations run by a fit (or a diagnosis). */
-typedef struct dtFitCounter {
-  long nsim;    /* simulations */
-  double sim_s; /* their summed wall time [s] */
-} dtFitCounter;
 
 /* ------------------------------------------------------------ statistics */
 

@@ -130,3 +130,30 @@ int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtE
                          c->what, *ratio);
   return 0;
 }
+
+int dt_elem_node_set(dtNode *map, const char *key, const char *text) {
+  dtNode *v = dt_node_new_scalar(text, map->file, map->line, map->column);
+  if (!v) return -1;
+  if (dt_node_map_set(map, key, v)) {
+    dt_node_free(v);
+    return -1;
+  }
+  return 0;
+}
+
+int dt_elem_node_setnum(dtNode *map, const char *key, double v) {
+  char b[64];
+  snprintf(b, sizeof b, "%.17g", v);
+  return dt_elem_node_set(map, key, b);
+}
+
+dtNode *dt_elem_node_submap(dtNode *map, const char *key) {
+  dtNode *m = dt_node_get(map, key);
+  if (m) return m->kind == DT_NODE_MAP ? m : NULL;
+  m = dt_node_new_map(map->file, map->line, map->column);
+  if (!m || dt_node_map_set(map, key, m)) {
+    dt_node_free(m);
+    return NULL;
+  }
+  return m;
+}

@@ -23,6 +23,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return dt_elem_param_d(n, &params[0], 1, 0, &p->c, c, err);
 }
 
+static const char *const recal_keys[] = {"c", NULL};
+
 static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o) {
   (void)ms;
   const Damper *p = e->p;
@@ -47,6 +49,8 @@ const dtElemType dt_damper_type = {
     .params = params,
     .nparams = 1,
     .psize = sizeof(Damper),
+    .recal_keys = recal_keys,
+    .friction_across = 1,
     .example = "{type: damper, from: a, to: b, c: 2.0}",
     .ground_from = 0,
     .ground_to = 1,

@@ -56,6 +56,9 @@ typedef struct dtParamDesc {
   size_t off;            /* VALUE without param_ptr: offsetof the double in the type's struct */
 } dtParamDesc;
 
+struct dtChangeHints;
+struct dtChange;
+
 typedef struct dtElemType {
   const char *name; /* YAML "type:" value */
   int ground_from;  /* 1 if `from: ground` is allowed */
@@ -130,12 +133,60 @@ typedef struct dtElemType {
   int (*refresh)(dtElem *e, dtError *err);
   size_t psize;                               /* bytes of e->p: a copy is a memcpy unless copy is set */
   int (*copy)(const dtElem *src, void **dst); /* deep copy of e->p (owned pointers inside) */
+  /* ---- what a diagnosis may change about an element (analysis/dt_diagnose*) ---- */
+  const char *const *recal_keys; /* parameters a recalibration refits ({"c", "k", NULL}; NULL: none) */
+  int friction_across;           /* 1: the two inertias turn at one speed, a Coulomb friction across
+                                    them is a plausible missing effect (shafts, dampers, compliant
+                                    splines; not a mesh) */
+  /* Torsional stiffness between the nodes as seen at node i (0 from, 1 to)
+   * [N·m/rad]: a shaft's k, a spline's teeth x k_tooth, a mesh's k r_i^2;
+   * 0 where there is none (rigid, damper).  NULL: none. */
+  double (*stiffness_at)(const dtElem *e, int node);
+  /* The changes this instance admits, as flags 1 << dtChangeKind (NULL: none). */
+  int (*changes)(const dtElem *e);
+  /* Make change kind in the element's own tree node (the loader's keys,
+   * known only here) and say which of its parameters a fit frees, with start
+   * values from the hints.  0, or -1 when the change does not apply. */
+  int (*change)(const dtElem *e, dtNode *node, int kind, const struct dtChangeHints *hints,
+                struct dtChange *out);
   /* A valid instance as a YAML flow map with from: a, to: b (conformance tests,
    * documentation), e.g. "{type: shaft, from: a, to: b, k: 1.0e4, c: 0.5}". */
   const char *example;
 } dtElemType;
 
 enum { DT_CONTACT_NONE = 0, DT_CONTACT_TEETH, DT_CONTACT_FLANK };
+
+/* Changes of the physics a diagnosis tries at an element of a type that
+ * admits them (dtElemType.changes / .change). */
+typedef enum {
+  DT_CHANGE_CLEARANCE = 1, /* a clearance with tooth spacing errors (added, or an existing one refitted) */
+  DT_CHANGE_BACKLASH,      /* a backlash along a line of action where the model has none */
+  DT_CHANGE_VARIATION,     /* a periodic stiffness variation at the tooth order where there is none */
+  DT_CHANGE_COMPLIANCE     /* a joint modelled rigid that is compliant */
+} dtChangeKind;
+
+/* What the nominal simulation tells a change (scales for start values). */
+typedef struct dtChangeHints {
+  double rel_rms;    /* rms of the element's relative motion (its `rel`: rad, or m for a mesh) */
+  double torque_rms; /* rms of its torque [N·m] */
+  long order;        /* a tooth order the residual shows on the `from` shaft (0: none) */
+} dtChangeHints;
+
+/* A parameter a change frees (a key below the element). */
+typedef struct dtChangePar {
+  const char *key;    /* "backlash", "spacing_errors.alpha" */
+  const char *report; /* the key reported for it ("backlash", "alpha", "k") */
+  double start;       /* start value (SI) */
+  double kscale;      /* reported value = kscale x parameter (a joint's k = teeth x k_tooth) */
+} dtChangePar;
+
+/* A change made: the parameters a fit frees. */
+typedef struct dtChange {
+  int fresh; /* 1: the effect is added (probe over decades); 0: an existing one refitted */
+  int np;
+  dtChangePar par[4];
+  char label[160]; /* what was changed, for people: "G linear -> exact, backlash + spacing errors" */
+} dtChange;
 
 /* Table lookup by type name (NULL if none). */
 const dtElemType *dt_elem_type(const char *name);
@@ -157,6 +208,14 @@ int dt_elem_eval_constraint(const dtElem *e, const dtKin *k, const double *ms, d
 int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtError *err);
 /* kin_ratio of a rigid ratio constraint: w_to / w_from = 1 / e->ratio. */
 double dt_elem_kin_ratio_rigid(const dtElem *e);
+/* For the change callbacks: set key of map to text / to the number v
+ * (%.17g: read back exactly), replacing a value there.  0 or -1. */
+int dt_elem_node_set(dtNode *map, const char *key, const char *text);
+int dt_elem_node_setnum(dtNode *map, const char *key, double v);
+/* The sub-map key of map, made if absent (NULL on out of memory or if key
+ * holds something else). */
+dtNode *dt_elem_node_submap(dtNode *map, const char *key);
+
 /* The parameter of type t at key (NULL if none). */
 const dtParamDesc *dt_elem_param_desc(const dtElemType *t, const char *key);
 /* Check v against d's rule: 0, or DT_ERR_INPUT with "WHAT: 'key' must be >= 0,

@@ -28,6 +28,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return dt_elem_param_d(n, &params[0], 1, 0, &p->torque, c, err);
 }
 
+static const char *const recal_keys[] = {"torque", NULL};
+
 static int friction(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw,
                     double *t_fwd, double *t_bwd) {
   (void)t;
@@ -44,6 +46,7 @@ const dtElemType dt_friction_type = {
     .params = params,
     .nparams = 1,
     .psize = sizeof(Friction),
+    .recal_keys = recal_keys,
     .example = "{type: friction, from: a, to: b, torque: 3.0}",
     .ground_from = 0,
     .ground_to = 1,

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "dt_element.h"
 
@@ -101,6 +102,48 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return 0;
 }
 
+/* ---- what a diagnosis may change (dtElemType.changes / .change) ---- */
+
+static const char *const recal_keys[] = {"c", "k", NULL};
+
+/* torsional at a wheel: k r^2 with that wheel's radius */
+static double stiffness_at(const dtElem *e, int node) {
+  const Mesh *p = e->p;
+  double r = node ? p->r1 : p->r0;
+  return p->k * r * r;
+}
+
+static int changes(const dtElem *e) {
+  const Mesh *p = e->p;
+  return (p->b > 0 ? 0 : 1 << DT_CHANGE_BACKLASH) | (p->amp > 0 ? 0 : 1 << DT_CHANGE_VARIATION);
+}
+
+static int change(const dtElem *e, dtNode *node, int kind, const dtChangeHints *hi, dtChange *c) {
+  const Mesh *p = e->p;
+  memset(c, 0, sizeof *c);
+  c->fresh = 1;
+  if (kind == DT_CHANGE_BACKLASH && !(p->b > 0)) {
+    double ds = hi->rel_rms > 0 ? hi->rel_rms : 1e-6;
+    if (dt_elem_node_setnum(node, "backlash", ds)) return -1;
+    c->np = 1;
+    c->par[0] = (dtChangePar){"backlash", "backlash", ds, 1.0};
+    return 0;
+  }
+  if (kind != DT_CHANGE_VARIATION || p->amp > 0 || (!(p->z > 0) && hi->order <= 0)) return -1;
+  /* at the given tooth order, or without one at the order the residual shows */
+  if (!(p->z > 0) && dt_elem_node_setnum(node, "teeth_from", (double)hi->order)) return -1;
+  dtNode *sm = dt_elem_node_submap(node, "stiffness_variation");
+  if (!sm || dt_elem_node_setnum(sm, "amplitude", 0.05) || dt_elem_node_setnum(sm, "phase", 0)) return -1;
+  c->np = 2;
+  c->par[0] = (dtChangePar){"stiffness_variation.amplitude", "amplitude", 0.05, 1.0};
+  c->par[1] = (dtChangePar){"stiffness_variation.phase", "phase", 0.0, 1.0};
+  if (p->z > 0)
+    snprintf(c->label, sizeof c->label, "amplitude, phase");
+  else
+    snprintf(c->label, sizeof c->label, "amplitude, phase; teeth_from %ld: the residual's mesh order", hi->order);
+  return 0;
+}
+
 static double kin_ratio(const dtElem *e) {
   const Mesh *p = e->p;
   return p->r0 / p->r1;
@@ -164,6 +207,10 @@ const dtElemType dt_gear_mesh_type = {
     .params = params,
     .nparams = 7,
     .refresh = refresh,
+    .recal_keys = recal_keys,
+    .stiffness_at = stiffness_at,
+    .changes = changes,
+    .change = change,
     .psize = sizeof(Mesh),
     .example =
         "{type: gear_mesh, from: a, to: b, r_from: 0.03, r_to: 0.06, k: 2.0e8, c: 300, backlash: 5.0e-5, "

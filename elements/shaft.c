@@ -27,6 +27,13 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return dt_elem_param_d(n, &params[1], 0, 0, &p->c, c, err);
 }
 
+static const char *const recal_keys[] = {"c", "k", NULL};
+
+static double stiffness_at(const dtElem *e, int node) {
+  (void)node;
+  return ((const Shaft *)e->p)->k;
+}
+
 static double kin_ratio(const dtElem *e) {
   (void)e;
   return 1.0;
@@ -55,6 +62,9 @@ const dtElemType dt_shaft_type = {
     .params = params,
     .nparams = 2,
     .psize = sizeof(Shaft),
+    .recal_keys = recal_keys,
+    .friction_across = 1,
+    .stiffness_at = stiffness_at,
     .example = "{type: shaft, from: a, to: b, k: 1.0e4, c: 0.5}",
     .ground_from = 0,
     .ground_to = 1,

@@ -239,6 +239,79 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return 0;
 }
 
+/* ---- what a diagnosis may change (dtElemType.changes / .change) ---- */
+
+static const char *const recal_keys[] = {"c", "k_tooth", NULL};
+static const char *const g_names[] = {"exact", "approximate", "linear", "rigid"};
+
+static double stiffness_at(const dtElem *e, int node) {
+  (void)node;
+  const Spline *p = e->p;
+  return e->rigid ? 0.0 : p->n * p->kt;
+}
+
+/* Any joint may have a clearance (or its clearance be refitted); a rigid
+ * one may be compliant. */
+static int changes(const dtElem *e) {
+  const Spline *p = e->p;
+  return 1 << DT_CHANGE_CLEARANCE | (e->rigid && p->kt > 0 ? 1 << DT_CHANGE_COMPLIANCE : 0);
+}
+
+static int change_clearance(const Spline *p, dtNode *node, const dtChangeHints *hi, dtChange *c) {
+  double phis = hi->rel_rms;
+  if (!(phis > 0) && p->kt > 0 && p->n > 0) phis = hi->torque_rms / (p->n * p->kt);
+  if (!(phis > 0)) phis = 1e-4;
+  if (p->kind == DT_G_RIGID || p->kind == DT_G_LINEAR || !(p->a > 0)) {
+    /* a clearance the model lacks: G exact, backlash a, linear spacing errors alpha */
+    dtNode *sm;
+    if (dt_elem_node_set(node, "G", "exact") || dt_elem_node_setnum(node, "backlash", phis)) return -1;
+    dt_node_map_remove(node, "spacing_errors");
+    if (!(sm = dt_elem_node_submap(node, "spacing_errors")) || dt_elem_node_set(sm, "pattern", "linear") ||
+        dt_elem_node_setnum(sm, "alpha", 0.05))
+      return -1;
+    if (p->kt <= 0 &&
+        dt_elem_node_setnum(node, "k_tooth", hi->torque_rms > 0 ? hi->torque_rms / (p->n * phis) : 1e5))
+      return -1;
+    c->fresh = 1;
+    c->np = 2;
+    c->par[0] = (dtChangePar){"backlash", "backlash", phis, 1.0};
+    c->par[1] = (dtChangePar){"spacing_errors.alpha", "alpha", 0.05, 1.0};
+    snprintf(c->label, sizeof c->label, "G %s -> exact, backlash + spacing errors", g_names[p->kind]);
+    return 0;
+  }
+  /* the model has a clearance: refit it (and the spacing errors of a linear pattern) */
+  c->fresh = 0;
+  c->np = 1;
+  c->par[0] = (dtChangePar){"backlash", "backlash", p->a, 1.0};
+  if (p->sk == DT_SE_NONE || p->sk == DT_SE_LINEAR) {
+    double al = p->sk == DT_SE_LINEAR ? p->step : 0.01;
+    if (p->sk == DT_SE_NONE) {
+      dtNode *sm = dt_elem_node_submap(node, "spacing_errors");
+      if (!sm || dt_elem_node_set(sm, "pattern", "linear") || dt_elem_node_setnum(sm, "alpha", al)) return -1;
+    }
+    if (!(al > 0)) al = 0.01;
+    c->par[c->np++] = (dtChangePar){"spacing_errors.alpha", "alpha", al, 1.0};
+  }
+  snprintf(c->label, sizeof c->label, "refit backlash%s", c->np > 1 ? " and alpha" : "");
+  return 0;
+}
+
+static int change(const dtElem *e, dtNode *node, int kind, const dtChangeHints *hi, dtChange *c) {
+  const Spline *p = e->p;
+  memset(c, 0, sizeof *c);
+  if (kind == DT_CHANGE_CLEARANCE) return change_clearance(p, node, hi, c);
+  if (kind != DT_CHANGE_COMPLIANCE || !e->rigid || !(p->kt > 0)) return -1;
+  /* a joint modelled rigid that is compliant: G linear, k = teeth x k_tooth */
+  if (dt_elem_node_set(node, "G", "linear")) return -1;
+  dt_node_map_remove(node, "backlash");
+  dt_node_map_remove(node, "spacing_errors");
+  c->fresh = 1;
+  c->np = 1;
+  c->par[0] = (dtChangePar){"k_tooth", "k", p->kt, (double)p->n};
+  snprintf(c->label, sizeof c->label, "G rigid -> linear, k = teeth x k_tooth");
+  return 0;
+}
+
 static double kin_ratio(const dtElem *e) {
   (void)e;
   return 1.0;
@@ -302,6 +375,11 @@ const dtElemType dt_spline_type = {
     .refresh = refresh,
     .psize = sizeof(Spline),
     .copy = copy,
+    .recal_keys = recal_keys,
+    .friction_across = 1,
+    .stiffness_at = stiffness_at,
+    .changes = changes,
+    .change = change,
     .example =
         "{type: spline, from: a, to: b, teeth: 5, k_tooth: 2.0e5, c: 0.2, backlash: 1.0e-3, "
         "spacing_errors: {pattern: linear, alpha: 0.5}}",

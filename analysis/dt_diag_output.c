@@ -1,0 +1,353 @@
+/* dtsim diagnose: outputs: the JSON contract, the summary table and the
+ * augmented model (see dt_diagnose.h step 7). */
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dt_diag_internal.h"
+
+static void json_channels(cJSON *obj, const char *key, const dtRecording *r, const double *v) {
+  cJSON *o = cJSON_AddObjectToObject(obj, key);
+  for (int c = 0; c < r->nch; c++) {
+    if (v && isfinite(v[c]))
+      cJSON_AddNumberToObject(o, r->name[c], v[c]);
+    else
+      cJSON_AddNullToObject(o, r->name[c]);
+  }
+}
+
+static void add_num(cJSON *o, const char *k, double v) {
+  if (isfinite(v))
+    cJSON_AddNumberToObject(o, k, v);
+  else
+    cJSON_AddNullToObject(o, k);
+}
+
+int dt_diag_write_json(const Diag *D, dtError *err) {
+  cJSON *j = cJSON_CreateObject();
+  const dtRecording *r = D->rec;
+  cJSON_AddStringToObject(j, "data", D->o.data_path);
+  cJSON_AddStringToObject(j, "model", D->o.model_path ? D->o.model_path : "");
+  if (D->o.validate_path)
+    cJSON_AddStringToObject(j, "validate", D->o.validate_path);
+  else
+    cJSON_AddNullToObject(j, "validate");
+  json_channels(j, "noise_rms", r, r->sigma);
+  cJSON *fb = cJSON_AddObjectToObject(j, "fit_before");
+  json_channels(fb, "nrmse", r, D->nrmse_nom);
+  add_num(fb, "loglik", dt_fit_loglik(r, 0, D->n, D->chi2_full_nom));
+  add_num(fb, "loglik_fit_window", dt_fit_loglik(r, 0, D->n_fit, D->chi2_fit_nom));
+  int noff = dt_fit_noffset(r), k0 = noff + D->nfree;
+  add_num(fb, "bic", k0 * log((double)D->n * r->nch) - 2 * dt_fit_loglik(r, 0, D->n, D->chi2_full_nom));
+  cJSON *rt = cJSON_AddObjectToObject(j, "residual_test");
+  cJSON_AddBoolToObject(rt, "noise_only", D->noise_only);
+  cJSON *rc = cJSON_AddObjectToObject(rt, "channels");
+  for (int c = 0; c < r->nch && D->ct; c++) {
+    cJSON *o = cJSON_AddObjectToObject(rc, r->name[c]);
+    add_num(o, "level", D->ct[c].level);
+    add_num(o, "ljung_box_p", D->ct[c].lb_p);
+    add_num(o, "lag1_autocorrelation", D->ct[c].lag1);
+    if (r->tau[c] > 0 && isfinite(r->tau[c])) add_num(o, "dc_z", D->ct[c].dcz);
+  }
+  cJSON *hs = cJSON_AddArrayToObject(j, "hypotheses");
+  for (int a = 0; a < D->nhyp && D->order; a++) {
+    const dtHypothesis *h = &D->hyp[D->order[a]];
+    if (!h->fitted) continue;
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "element", h->element);
+    cJSON_AddStringToObject(o, "effect", dt_effect_name(h->effect));
+    cJSON *p = cJSON_AddObjectToObject(o, "params");
+    for (int k = 0; k < h->np; k++) add_num(p, h->key[k], dt_diag_reported(h, k));
+    json_channels(o, "nrmse_after", r, h->nrmse_after);
+    add_num(o, "bic_gain", h->bic_gain);
+    cJSON_AddBoolToObject(o, "validated", h->validated);
+    cJSON_AddBoolToObject(o, "accepted", h->accepted);
+    cJSON_AddStringToObject(o, "label", h->label);
+    cJSON *fp = cJSON_AddObjectToObject(o, "fitted_paths");
+    for (int k = 0; k < h->np; k++) add_num(fp, h->par[k].path, dt_fit_report_value(&h->par[k], h->theta[k]));
+    add_num(o, "heldout_dchi2", h->dchi2_val);
+    if (h->nrmse_val) json_channels(o, "nrmse_heldout", D->val ? D->val : r, h->nrmse_val);
+    add_num(o, "screening_score", h->score);
+    add_num(o, "refined_score", h->score2);
+    cJSON_AddNumberToObject(o, "simulations", (double)h->nsim);
+    cJSON_AddNumberToObject(o, "grid_simulations", (double)h->nsim_grid);
+    cJSON_AddNumberToObject(o, "lm_simulations", (double)h->nsim_lm);
+    cJSON_AddNumberToObject(o, "lm_evaluations", h->lm_nfev);
+    cJSON_AddNumberToObject(o, "lm_jacobians", h->lm_njev);
+    add_num(o, "wall_s", h->wall);
+    if (h->det_done) {
+      cJSON *dt = cJSON_AddObjectToObject(o, "determination");
+      for (int k = 0; k < h->np; k++) {
+        cJSON *e = cJSON_AddObjectToObject(dt, h->key[k]);
+        add_num(e, "step", h->par[k].tr == DT_TR_ANGLE ? DET_ANGLE : DET_REL);
+        cJSON_AddStringToObject(e, "step_kind", h->par[k].tr == DT_TR_ANGLE ? "absolute (rad)" : "relative");
+        add_num(e, "dchi2_down", h->det[k][0]);
+        add_num(e, "dchi2_up", h->det[k][1]);
+        cJSON_AddBoolToObject(e, "determined", dt_diag_determined(h, k));
+      }
+    }
+    cJSON_AddItemToArray(hs, o);
+  }
+  cJSON *v = cJSON_AddObjectToObject(j, "verdict");
+  if (D->verdict >= 0) {
+    cJSON_AddStringToObject(v, "element", D->hyp[D->verdict].element);
+    cJSON_AddStringToObject(v, "effect", dt_effect_name(D->hyp[D->verdict].effect));
+  } else {
+    cJSON_AddNullToObject(v, "element");
+    cJSON_AddStringToObject(v, "effect", "none");
+  }
+  cJSON_AddStringToObject(j, "augmented_model", D->aug_path);
+  /* localisation evidence */
+  cJSON *lo = cJSON_AddObjectToObject(j, "localisation");
+  cJSON *tw = cJSON_AddArrayToObject(lo, "time");
+  for (int w = 0; w < D->nwin; w++) {
+    cJSON *o = cJSON_CreateObject();
+    long a = D->n * w / D->nwin, b = D->n * (w + 1) / D->nwin;
+    add_num(o, "t0", r->t[a]);
+    add_num(o, "t1", r->t[b - 1]);
+    add_num(o, "rms_over_sigma", D->win_ratio[w]);
+    add_num(o, "rms_over_sigma_after", D->win_after[w]);
+    cJSON_AddItemToArray(tw, o);
+  }
+  cJSON *fq = cJSON_AddArrayToObject(lo, "frequency");
+  for (int q = 0; q < D->npeak; q++) {
+    cJSON *o = cJSON_CreateObject();
+    add_num(o, "freq", D->peaks[q].f);
+    add_num(o, "power_over_noise", D->peaks[q].power);
+    cJSON_AddStringToObject(o, "match", D->peaks[q].match);
+    cJSON_AddItemToArray(fq, o);
+  }
+  cJSON *st = cJSON_AddArrayToObject(lo, "state");
+  for (int s = 0; s < D->nsev; s++) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "element", D->sev[s].element);
+    cJSON_AddNumberToObject(o, "torque_reversals", D->sev[s].ntrev);
+    add_num(o, "residual_after_torque_reversals", D->sev[s].trev);
+    cJSON_AddNumberToObject(o, "relative_speed_reversals", D->sev[s].nwrev);
+    add_num(o, "residual_after_speed_reversals", D->sev[s].wrev);
+    add_num(o, "residual_vs_mesh_angle", D->sev[s].mesh_r2);
+    cJSON_AddItemToArray(st, o);
+  }
+  /* network: best screening score per element and its per-channel sensitivity */
+  cJSON *nw = cJSON_AddArrayToObject(lo, "network");
+  char(*seen)[128] = calloc((size_t)D->nhyp + 1, sizeof *seen);
+  int nseen = 0;
+  for (int pass = 0; seen && pass < D->nhyp; pass++) {
+    int best = -1;
+    for (int k = 0; k < D->nhyp; k++) {
+      int dup = 0;
+      for (int s = 0; s < nseen; s++)
+        if (strcmp(seen[s], D->hyp[k].element) == 0) dup = 1;
+      if (dup) continue;
+      if (best < 0 || D->hyp[k].score > D->hyp[best].score) best = k;
+    }
+    if (best < 0) break;
+    snprintf(seen[nseen++], 128, "%s", D->hyp[best].element);
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "element", D->hyp[best].element);
+    add_num(o, "score", D->hyp[best].score);
+    cJSON_AddStringToObject(o, "best_effect", dt_effect_name(D->hyp[best].effect));
+    json_channels(o, "channel_sensitivity", r, D->hyp[best].chsens);
+    cJSON_AddItemToArray(nw, o);
+  }
+  free(seen);
+  cJSON *sc = cJSON_AddArrayToObject(j, "screening");
+  for (int a = 0; a < D->nhyp && D->order; a++) {
+    const dtHypothesis *h = &D->hyp[D->order[a]];
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "effect", dt_effect_name(h->effect));
+    cJSON_AddStringToObject(o, "element", h->element);
+    cJSON_AddStringToObject(o, "label", h->label);
+    add_num(o, "score", h->score);
+    cJSON_AddBoolToObject(o, "fitted", h->fitted);
+    if (h->note[0]) cJSON_AddStringToObject(o, "note", h->note);
+    cJSON_AddItemToArray(sc, o);
+  }
+  cJSON *ti = cJSON_AddObjectToObject(j, "timing");
+  add_num(ti, "total_s", dt_diag_now() - D->t0);
+  add_num(ti, "cpu_s", dt_diag_cpu() - D->cpu0);
+  add_num(ti, "nominal_cpu_s", D->cpu_nominal);
+  add_num(ti, "screening_cpu_s", D->cpu_screen);
+  add_num(ti, "refinement_cpu_s", D->cpu_refine);
+  add_num(ti, "fits_cpu_s", D->cpu_fits);
+  add_num(ti, "nominal_simulation_s", D->wall_nominal);
+  add_num(ti, "screening_s", D->wall_screen);
+  cJSON_AddNumberToObject(ti, "screening_simulations", (double)D->nsim_screen);
+  add_num(ti, "refinement_s", D->wall_refine);
+  cJSON_AddNumberToObject(ti, "refinement_simulations", (double)D->nsim_refine);
+  add_num(ti, "fits_s", D->wall_fits);
+  cJSON_AddNumberToObject(ti, "hypotheses_fitted", D->nfit);
+  cJSON_AddNumberToObject(ti, "simulations", (double)D->nsim_total);
+  cJSON *win = cJSON_AddObjectToObject(j, "windows");
+  cJSON *fw = cJSON_AddArrayToObject(win, "fit");
+  cJSON_AddItemToArray(fw, cJSON_CreateNumber(r->t[0]));
+  cJSON_AddItemToArray(fw, cJSON_CreateNumber(r->t[D->n_fit - 1]));
+  if (D->val)
+    cJSON_AddStringToObject(win, "heldout", D->o.validate_path);
+  else {
+    cJSON *hw = cJSON_AddArrayToObject(win, "heldout");
+    cJSON_AddItemToArray(hw, cJSON_CreateNumber(r->t[D->v0]));
+    cJSON_AddItemToArray(hw, cJSON_CreateNumber(r->t[D->v1 - 1]));
+  }
+  char *s = cJSON_Print(j);
+  cJSON_Delete(j);
+  int rcw = 0;
+  FILE *f = s ? fopen(D->o.json_path, "w") : NULL;
+  if (!f || fputs(s, f) < 0 || fputc('\n', f) == EOF) rcw = 1;
+  if (f && fclose(f)) rcw = 1;
+  free(s);
+  if (rcw) return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s'", D->o.json_path);
+  return 0;
+}
+
+void dt_diag_print_summary(const Diag *D) {
+  FILE *o = D->o.out;
+  if (!o) return;
+  const dtRecording *r = D->rec;
+  fprintf(o, "dtsim diagnose: %s vs %s: %d channels x %ld rows (t = %g .. %g s)\n",
+          D->o.model_path ? D->o.model_path : "model", D->o.data_path, r->nch, D->n, r->t[0], r->t[D->n - 1]);
+  fprintf(o, "fit window t = %g .. %g s; held out: %s\n", r->t[0], r->t[D->n_fit - 1],
+          D->val ? D->o.validate_path : "the last part of the record");
+  fprintf(o, "\n%-22s %10s %10s %10s %12s\n", "channel", "sigma", "NRMSE", "rms/sigma", "Ljung-Box p");
+  for (int c = 0; c < r->nch; c++)
+    fprintf(o, "%-22s %10.4g %10.4f %10.3f %12.3g\n", r->name[c], r->sigma[c], D->nrmse_nom[c],
+            D->ct ? D->ct[c].level : NAN, D->ct ? D->ct[c].lb_p : NAN);
+  fprintf(o, "log-likelihood %.1f (fit window %.1f)\n", dt_fit_loglik(r, 0, D->n, D->chi2_full_nom),
+          dt_fit_loglik(r, 0, D->n_fit, D->chi2_fit_nom));
+  if (D->noise_only) fprintf(o, "\nthe residual is at the noise level and white: nothing to explain\n");
+  if (D->npeak) {
+    fprintf(o, "\nresidual spectrum peaks:\n");
+    for (int q = 0; q < D->npeak; q++)
+      fprintf(o, "  %9.3f Hz  %10.1f x noise floor  %s\n", D->peaks[q].f, D->peaks[q].power,
+              D->peaks[q].match);
+  }
+  if (D->nwin > 0) {
+    /* localisation in time: the three windows with the largest residual */
+    int top[3] = {-1, -1, -1};
+    for (int k = 0; k < 3; k++)
+      for (int w = 0; w < D->nwin; w++) {
+        int used = 0;
+        for (int q = 0; q < k; q++) used |= top[q] == w;
+        if (!used && (top[k] < 0 || D->win_ratio[w] > D->win_ratio[top[k]])) top[k] = w;
+      }
+    fprintf(o, "\nresidual in time (rms/sigma), largest windows:");
+    for (int k = 0; k < 3 && top[k] >= 0; k++) {
+      long a = D->n * top[k] / D->nwin, b = D->n * (top[k] + 1) / D->nwin;
+      fprintf(o, "  %.3g-%.3g s: %.2f", r->t[a], r->t[b - 1], D->win_ratio[top[k]]);
+    }
+    fprintf(o, "\n");
+  }
+  if (D->nsev > 0) {
+    fprintf(
+        o,
+        "residual conditioned on state (mean residual energy just after reversals / overall; mesh angle: x chance):\n");
+    for (int k = 0; k < D->nsev; k++) {
+      const StateEv *e = &D->sev[k];
+      if (!isfinite(e->trev) && !isfinite(e->wrev) && !isfinite(e->mesh_r2)) continue;
+      fprintf(o, "  %-16s torque reversals %5d: %6.2f   speed reversals %5d: %6.2f", e->element, e->ntrev,
+              e->trev, e->nwrev, e->wrev);
+      if (isfinite(e->mesh_r2)) fprintf(o, "   mesh angle: %.1f", e->mesh_r2);
+      fprintf(o, "\n");
+    }
+  }
+  if (D->nhyp && D->order) {
+    /* localisation in the network: the best screening score per element */
+    fprintf(o, "network (largest linearised chi2 reduction of a change at each element):");
+    char seen[16][128];
+    int ns = 0;
+    for (int pass = 0; pass < 16; pass++) {
+      int best = -1;
+      for (int k = 0; k < D->nhyp; k++) {
+        int dup = 0;
+        for (int q = 0; q < ns; q++) dup |= strcmp(seen[q], D->hyp[k].element) == 0;
+        if (!dup && (best < 0 || D->hyp[k].score > D->hyp[best].score)) best = k;
+      }
+      if (best < 0 || ns >= 6) break;
+      snprintf(seen[ns++], 128, "%s", D->hyp[best].element);
+      fprintf(o, " %s %.3g;", D->hyp[best].element, D->hyp[best].score);
+    }
+    fprintf(o, "\n");
+    fprintf(o, "\n%-4s %-70s %12s %12s %9s %8s %7s\n", "rank", "hypothesis", "BIC gain", "held-out",
+            "accepted", "sims", "time s");
+    int shown = 0;
+    for (int a = 0; a < D->nhyp && shown < 12; a++) {
+      const dtHypothesis *h = &D->hyp[D->order[a]];
+      if (!h->fitted) continue;
+      char lab[200];
+      snprintf(lab, sizeof lab, "%.199s", h->label);
+      fprintf(o, "%-4d %-70s %12.1f %12.1f %9s %8ld %7.1f\n", shown + 1, lab, h->bic_gain, h->dchi2_val,
+              h->accepted ? "yes" : (h->validated ? "no (BIC)" : "no"), h->nsim, h->wall);
+      fprintf(o, "     params:");
+      for (int k = 0; k < h->np; k++) fprintf(o, " %s=%.5g", h->key[k], dt_diag_reported(h, k));
+      fprintf(o, "   NRMSE after:");
+      for (int c = 0; c < r->nch && h->nrmse_after; c++)
+        fprintf(o, " %s %.4f", r->name[c], h->nrmse_after[c]);
+      fprintf(o, "\n");
+      shown++;
+    }
+    fprintf(o, "\nscreening (linearised chi2 reduction), best 8:\n");
+    int *ord = malloc((size_t)D->nhyp * sizeof *ord + 1);
+    if (ord) {
+      for (int k = 0; k < D->nhyp; k++) ord[k] = k;
+      for (int a = 0; a < D->nhyp; a++)
+        for (int b = a + 1; b < D->nhyp; b++)
+          if (D->hyp[ord[b]].score > D->hyp[ord[a]].score) {
+            int t = ord[a];
+            ord[a] = ord[b];
+            ord[b] = t;
+          }
+      for (int a = 0; a < D->nhyp && a < 8; a++)
+        fprintf(o, "  %12.1f  %s%s%s\n", D->hyp[ord[a]].score, D->hyp[ord[a]].label,
+                D->hyp[ord[a]].note[0] ? "  -- " : "", D->hyp[ord[a]].note);
+      free(ord);
+    }
+  }
+  if (D->verdict >= 0) {
+    const dtHypothesis *h = &D->hyp[D->verdict];
+    fprintf(o, "\nverdict: %s at %s (BIC gain %.1f, held-out chi2 drop %.1f)\n", dt_effect_name(h->effect),
+            h->element, h->bic_gain, h->dchi2_val);
+    for (int k = 0; k < h->np && h->det_done; k++) {
+      const char *step = h->par[k].tr == DT_TR_ANGLE ? "0.15 rad" : "10 %";
+      if (dt_diag_determined(h, k)) {
+        fprintf(o, "  %s = %.5g: determined (chi2 +%.1f / +%.1f for -/+ %s)\n", h->key[k],
+                dt_diag_reported(h, k), h->det[k][0], h->det[k][1], step);
+      } else {
+        int flat_up = !(h->det[k][1] >= 1.0), flat_dn = !(h->det[k][0] >= 1.0);
+        fprintf(o, "  %s = %.5g: NOT determined by the record (chi2 %+.2f / %+.2f for -/+ %s)%s\n", h->key[k],
+                dt_diag_reported(h, k), h->det[k][0], h->det[k][1], step,
+                flat_up && !flat_dn ? ": only a lower bound"
+                                    : (flat_dn && !flat_up ? ": only an upper bound" : ""));
+      }
+    }
+  } else {
+    fprintf(o, "\nverdict: none\n");
+  }
+  fprintf(o, "augmented model: %s\n", D->aug_path);
+  fprintf(o,
+          "time: %.1f s, CPU %.1f s (nominal simulation %.2f s, screening %.1f s with %ld simulations, "
+          "refinement %.1f s with %ld, fits %.1f s); %ld simulations\n",
+          dt_diag_now() - D->t0, dt_diag_cpu() - D->cpu0, D->wall_nominal, D->wall_screen, D->nsim_screen,
+          D->wall_refine, D->nsim_refine, D->wall_fits, D->nsim_total);
+}
+
+int dt_diag_write_augmented(Diag *D, dtError *err) {
+  const dtDoc *src = D->verdict >= 0 ? D->hyp[D->verdict].doc : D->base;
+  dtDoc *d = dt_doc_clone(src);
+  if (!d) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  int rc = 0;
+  if (D->verdict >= 0) {
+    const dtHypothesis *h = &D->hyp[D->verdict];
+    for (int k = 0; k < h->np && !rc; k++)
+      rc = dt_doc_set_number(d, h->par[k].path, dt_fit_report_value(&h->par[k], h->theta[k]), 0, err);
+    for (int k = 0; k < D->nfree && !rc && h->free_theta; k++)
+      rc =
+          dt_doc_set_number(d, D->freep[k].path, dt_fit_report_value(&D->freep[k], h->free_theta[k]), 0, err);
+  }
+  if (!rc) rc = dt_fit_write_doc(d, D->aug_path, err);
+  if (rc && err && err->code != DT_ERR_MEMORY) err->code = DT_ERR_IO;
+  dt_doc_free(d);
+  return rc;
+}
