@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../elements/dt_element.h"
 #include "../models/dt_loader.h"
 #include "../solver/dt_sim.h"
 #include "dt_linear.h"
@@ -46,16 +47,21 @@ static int add_sensor(dtNode *sensors, const char *name, const char *quantity, c
   return rc;
 }
 
+/* The element type of tree node el when compare varies its modelling
+ * assumption (dtElemType.assume_key: a spline's G), else NULL. */
+static const dtElemType *varied_type(const dtNode *el) {
+  const dtNode *ty = dt_node_get(el, "type");
+  const dtElemType *t = ty && ty->kind == DT_NODE_SCALAR ? dt_elem_type(ty->str) : NULL;
+  return t && t->assume_key && t->assume_values ? t : NULL;
+}
+
 /* The splines of the document (after the overrides), their measuring
  * sensors added.  Leaves invalid splines to the compiler's messages. */
 static int scan_splines(dtDoc *doc, dtCompare *c, dtError *err) {
   dtNode *els = dt_node_get(doc->root, "elements");
   if (!els || els->kind != DT_NODE_MAP) return 0;
   size_t cnt = 0;
-  for (size_t i = 0; i < els->n; i++) {
-    const dtNode *ty = dt_node_get(els->items[i], "type");
-    if (ty && ty->kind == DT_NODE_SCALAR && strcmp(ty->str, "spline") == 0) cnt++;
-  }
+  for (size_t i = 0; i < els->n; i++) cnt += varied_type(els->items[i]) != NULL;
   if (!cnt) return 0;
   dtNode *sens = dt_node_get(doc->root, "sensors");
   if (!sens) {
@@ -71,14 +77,14 @@ static int scan_splines(dtDoc *doc, dtCompare *c, dtError *err) {
   c->sp = calloc(cnt, sizeof *c->sp);
   if (!c->sp) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   for (size_t i = 0; i < els->n; i++) {
-    const dtNode *el = els->items[i], *ty = dt_node_get(el, "type");
-    if (!(ty && ty->kind == DT_NODE_SCALAR && strcmp(ty->str, "spline") == 0)) continue;
+    const dtNode *el = els->items[i];
+    if (!varied_type(el)) continue;
     dtCmpSpline *s = &c->sp[c->nspline++];
     s->name = strdup(els->keys[i]->str);
     s->elem = -1;
     s->ref = -1;
     if (!s->name) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-    const dtNode *tn = dt_node_get(el, "teeth"), *gn = dt_node_get(el, "G");
+    const dtNode *tn = dt_node_get(el, "teeth"), *gn = dt_node_get(el, varied_type(el)->assume_key);
     const dtNode *se = dt_node_get(el, "spacing_errors");
     if (tn && tn->kind == DT_NODE_SCALAR) s->teeth = atoi(tn->str);
     s->G_file = DT_G_EXACT_A;
@@ -100,7 +106,6 @@ static int scan_splines(dtDoc *doc, dtCompare *c, dtError *err) {
   }
   return 0;
 }
-
 
 /* Names of the base model: inertias, elements, sensor columns. */
 static int take_names(const dtModel *m, dtCompare *c, dtError *err) {
@@ -239,7 +244,9 @@ static int do_run(const dtDoc *base, dtCompare *c, const dtCompareOptions *o, dt
   int rc = 0;
   for (int i = 0; !rc && i < c->nspline; i++) {
     char path[300];
-    snprintf(path, sizeof path, "%s.G", c->sp[i].name);
+    const dtNode *el = dt_node_get(dt_node_get(base->root, "elements"), c->sp[i].name);
+    snprintf(path, sizeof path, "%s.%s", c->sp[i].name,
+             el && varied_type(el) ? varied_type(el)->assume_key : "G");
     rc = dt_doc_set_path(&v, path, dt_compare_assume_name(r->G[i]), 1, &err);
   }
   dtModel *m = rc ? NULL : dt_model_compile(&v, &err);
