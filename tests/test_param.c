@@ -266,6 +266,8 @@ static void test_clones_on_threads(void **state) {
     assert_non_null(par[k].res);
     assert_true(same(par[k].res, ser[k].res));
     if (k) assert_false(same(par[k].res, par[0].res));
+  }
+  for (int k = 0; k < 4; k++) {
     free_result(par[k].res);
     free_result(ser[k].res);
   }
