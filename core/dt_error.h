@@ -12,7 +12,8 @@ enum {
   DT_ERR_INPUT = 2,  /* malformed or invalid model / data: exit status 2 */
   DT_ERR_SOLVER = 3, /* solver failure: exit status 3 */
   DT_ERR_IO = 4,     /* cannot write an output file */
-  DT_ERR_MEMORY = 5
+  DT_ERR_MEMORY = 5,
+  DT_ERR_STOPPED = 6 /* the caller stopped a run (a row sink or progress callback said so) */
 };
 
 typedef struct dtError {

@@ -88,7 +88,12 @@ typedef struct dtSimSettings {
   double rtol, atol;
   double max_step;      /* [s], 0 = no limit */
   int restart_at_kinks; /* 1: re-initialise CVODE at every contact change too */
+  double max_wall_s;    /* [s] wall-clock limit of a simulation, 0 = none */
 } dtSimSettings;
+
+/* Integrator steps one simulation may take: t_end / max_step beyond it is
+ * refused before simulating, and a run that reaches it is a solver failure. */
+#define DT_MAX_STEPS 100000000L
 
 typedef struct dtModel {
   char *name;

@@ -271,7 +271,8 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
     return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
                         "missing required section 'simulation' ({t_end, dt_out, rtol, atol})");
   if (sec->kind != DT_NODE_MAP) return dt_node_error(sec, err, NULL, "'simulation' must be a map");
-  static const char *const keys[] = {"t_end", "dt_out", "rtol", "atol", "max_step", "restart_at_kinks", NULL};
+  static const char *const keys[] = {"t_end",      "dt_out",           "rtol", "atol", "max_step",
+                                     "max_wall_s", "restart_at_kinks", NULL};
   int rc = dt_node_check_keys(sec, keys, "'simulation'", NULL, err);
   if (rc) return rc;
   const dtNode *rk = dt_node_get(sec, "restart_at_kinks");
@@ -280,9 +281,10 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
       return dt_node_error(rk, err, NULL, "'simulation': 'restart_at_kinks' must be true or false");
     m->sim.restart_at_kinks = strcmp(rk->str, "true") == 0;
   }
-  const char *units[] = {"s", "s", "1", "1", "s"};
-  double *dst[] = {&m->sim.t_end, &m->sim.dt_out, &m->sim.rtol, &m->sim.atol, &m->sim.max_step};
-  for (int i = 0; i < 5; i++) {
+  const char *units[] = {"s", "s", "1", "1", "s", "s"};
+  double *dst[] = {&m->sim.t_end, &m->sim.dt_out,   &m->sim.rtol,
+                   &m->sim.atol,  &m->sim.max_step, &m->sim.max_wall_s};
+  for (int i = 0; i < 6; i++) {
     const dtNode *v = dt_node_get(sec, keys[i]);
     if (!v) {
       if (i < 2) return dt_node_error(sec, err, NULL, "'simulation': missing required key '%s' [s]", keys[i]);
@@ -291,9 +293,10 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
     char w[80];
     snprintf(w, sizeof w, "'simulation': '%s'", keys[i]);
     if ((rc = dt_units_value(u, v, units[i], dst[i], w, NULL, err))) return rc;
-    if (i == 4 ? *dst[i] < 0 : !(*dst[i] > 0))
+    /* max_step, max_wall_s: 0 means none */
+    if (i >= 4 ? *dst[i] < 0 : !(*dst[i] > 0))
       return dt_node_error(v, err, NULL, "'simulation': '%s' must be %s 0, got %g", keys[i],
-                           i == 4 ? ">=" : ">", *dst[i]);
+                           i >= 4 ? ">=" : ">", *dst[i]);
   }
   if (m->sim.dt_out > m->sim.t_end)
     return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
@@ -302,6 +305,12 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
   if (m->sim.t_end / m->sim.dt_out > 5e7)
     return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
                          "'simulation': t_end/dt_out gives more than 5e7 output rows");
+  /* a run that needs more steps than the solver may take cannot finish */
+  if (m->sim.max_step > 0 && !(m->sim.t_end / m->sim.max_step <= (double)DT_MAX_STEPS))
+    return dt_node_error(dt_node_get(sec, "max_step"), err, NULL,
+                         "'simulation': t_end/max_step = %.3g steps is beyond the solver's cap of %ld steps: "
+                         "'max_step' must be 0 (none) or >= %.3g s",
+                         m->sim.t_end / m->sim.max_step, DT_MAX_STEPS, m->sim.t_end / (double)DT_MAX_STEPS);
   return 0;
 }
 

@@ -1,7 +1,8 @@
 /* dtsim solver internals: the dtData layout and the primitives of dt_kin.c.
  * The solver's files form a chain, each calling only those before it:
  *   dt_kin.c (this header) -> lossy.c (dt_lossy.h) -> dt_eval.c (dt_eval.h)
- *   -> stickslip.c (dt_stickslip.h) -> dt_sim.c (the public dt_sim.h).
+ *   -> stickslip.c (dt_stickslip.h) -> dt_init.c (dt_init.h) -> dt_run.c
+ *   (dt_run.h) -> dt_sim.c (the public dt_sim.h).
  * Private to solver/: no other folder includes these headers. */
 #ifndef DT_INTERNAL_H
 #define DT_INTERNAL_H

@@ -2,40 +2,17 @@
  * (CSR, pattern built once, diagonal always present) factored by KLU.
  * Kinks (spline contact changes, mesh backlash) and stick/slip switches are
  * located with CVODE root finding, then the integrator is re-initialised;
- * signal steps are stop times.  Output rows are interpolated (CVodeGetDky) at
- * every dt_out inside each step; steps are not forced to the output grid. */
+ * signal steps are stop times (dt_run.c).  Output rows are interpolated
+ * (CVodeGetDky) at every dt_out inside each step; steps are not forced to
+ * the output grid.  Rows go into the dtResult or, one by one as they are
+ * computed, to the caller's row sink. */
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
-#include <cvode/cvode.h>
-#include <nvector/nvector_serial.h>
-#include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
-#include <sunlinsol/sunlinsol_klu.h>
-#include <sunmatrix/sunmatrix_dense.h>
-#include <sunmatrix/sunmatrix_sparse.h>
-
-#include "dt_stickslip.h"
-
-/* CVODE reports through this handler instead of printing to stderr: the
- * library never prints; the failure is returned as a dtError. */
-static void cv_quiet(int code, const char *module, const char *function, char *msg, void *ud) {
-  (void)code;
-  (void)module;
-  (void)function;
-  (void)msg;
-  (void)ud;
-  if (getenv("DT_CVODE_DEBUG")) fprintf(stderr, "[%s] %s: %s\n", module, function, msg);
-}
-
-static double now_s(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#include "dt_run.h"
 
 dtData *dt_data_new(const dtModel *m, dtError *err) {
   dtData *d = calloc(1, sizeof *d);
@@ -198,273 +175,16 @@ void dt_result_free(dtResult *r) {
   r->nrow = r->cap = 0;
 }
 
-/* ---- initial state ---- */
-
-/* Speeds: initial.speed at the reference inertia, propagated through every
- * element that ties speeds (kin_ratio: gear ratios r_from/r_to), then the
- * per-inertia overrides. Angles 0 (all elements untwisted) unless overridden. */
-static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err) {
-  int N = m->ninertia;
-  int *seen = calloc((size_t)N, sizeof *seen), *q = malloc((size_t)N * sizeof *q);
-  if (!seen || !q) {
-    free(seen);
-    free(q);
-    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  }
-  for (int i = 0; i < N; i++) {
-    w[i] = 0;
-    th[i] = 0;
-  }
-  int qh = 0, qt = 0;
-  w[m->init_at] = m->init_speed;
-  seen[m->init_at] = 1;
-  q[qt++] = m->init_at;
-  for (;;) {
-    while (qh < qt) {
-      int u = q[qh++];
-      for (int k = m->inc_ptr[u]; k < m->inc_ptr[u + 1]; k++) {
-        const dtElem *el = &m->elem[m->inc_elem[k]];
-        if (el->node[0] < 0 || el->node[1] < 0 || el->support >= 0) continue;
-        double r = el->rigid ? 1.0 / el->ratio : (el->type->kin_ratio ? el->type->kin_ratio(el) : 0.0);
-        if (r == 0.0) continue;
-        int v = el->node[0] == u ? el->node[1] : el->node[0];
-        if (v < 0 || seen[v]) continue;
-        w[v] = el->node[0] == u ? w[u] * r : w[u] / r;
-        seen[v] = 1;
-        q[qt++] = v;
-      }
-    }
-    /* supported gears: w_f - w_s = ratio (w_t - w_s) gives the third speed
-     * from two; with only one of from / to known the housing is at rest */
-    int progress = 0;
-    for (int pass = 0; pass < 2 && !progress; pass++)
-      for (int e = 0; e < m->nelem && !progress; e++) {
-        const dtElem *el = &m->elem[e];
-        if (el->support < 0) continue;
-        int f = el->node[0], t = el->node[1], sp = el->support;
-        double r = el->ratio;
-        int nk = seen[f] + seen[t] + seen[sp];
-        if (nk == 3 || nk == 0) continue;
-        if (nk == 1 && pass == 0) continue;
-        if (nk == 1) {
-          if (seen[sp]) continue;
-          w[sp] = 0.0;
-          seen[sp] = 1;
-          q[qt++] = sp;
-          progress = 1;
-          continue;
-        }
-        int v = !seen[f] ? f : !seen[t] ? t : sp;
-        if (v == f)
-          w[f] = w[sp] + r * (w[t] - w[sp]);
-        else if (v == t)
-          w[t] = w[sp] + (w[f] - w[sp]) / r;
-        else
-          w[sp] = (w[f] - r * w[t]) / (1.0 - r);
-        seen[v] = 1;
-        q[qt++] = v;
-        progress = 1;
-      }
-    if (!progress) break;
-  }
-  for (int i = 0; i < N; i++) {
-    if (m->inertia[i].has_speed0) w[i] = m->inertia[i].speed0;
-    if (m->inertia[i].has_angle0) th[i] = m->inertia[i].angle0;
-  }
-  free(seen);
-  free(q);
-  return 0;
+/* Rows of the output grid 0, dt_out, ..., t_end. */
+static long grid_rows(double t_end, double dt_out) {
+  double n = floor(t_end / dt_out * (1 + 1e-12) + 1e-9) + 1;
+  return n < 9e18 ? (long)n : LONG_MAX;
 }
 
-static void update_brackets(const dtModel *m, dtData *d, double t, const double *y) {
-  for (int e = 0; e < m->nelem; e++) {
-    const dtElem *el = &m->elem[e];
-    if (el->rigid || !el->type->update || el->nms == 0) continue;
-    dtKin k;
-    dt_elem_kin(m, el, t, y, &k);
-    el->type->update(el, &k, d->ms + m->ms_off[e]);
-  }
-}
-
-int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err) {
-  int N = m->ninertia;
-  double *w = malloc((size_t)N * sizeof *w), *th = malloc((size_t)N * sizeof *th);
-  if (!w || !th) {
-    free(w);
-    free(th);
-    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  }
-  int rc = initial_speeds(m, w, th, err);
-  if (!rc) {
-    /* a body takes the state of an overridden member if any, else its lead */
-    for (int b = 0; b < m->nbody; b++) {
-      int i = m->body[b].lead;
-      y0[2 * b] = th[i] / m->inertia[i].s;
-      y0[2 * b + 1] = w[i] / m->inertia[i].s;
-    }
-    for (int i = 0; i < N; i++) {
-      const dtInertia *in = &m->inertia[i];
-      if (in->has_speed0) y0[2 * in->body + 1] = w[i] / in->s;
-      if (in->has_angle0) y0[2 * in->body] = th[i] / in->s;
-    }
-    memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
-    update_brackets(m, d, 0.0, y0);
-    for (int s = 0; s < m->nss; s++) {
-      d->ssmode[s] = DT_SS_FREE;
-      d->wsign[s] = 0;
-      d->lgq[s] = 0;
-    }
-    dt_ss_engage(m, d, 0.0, y0);
-    dt_ss_resolve(m, d, 0.0, y0);
-  }
-  free(w);
-  free(th);
-  return rc;
-}
-
-/* ---- CVODE callbacks ---- */
-
-static int cv_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *ud) {
-  dtData *d = ud;
-  d->st.rhs_evals++;
-  int rc = dt_rhs_eval(d->m, d, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
-  return rc ? 1 : 0;
-}
-
-static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1, N_Vector t2,
-                  N_Vector t3) {
-  (void)fy;
-  (void)t1;
-  (void)t2;
-  (void)t3;
-  dtData *d = ud;
-  const dtModel *m = d->m;
-  d->st.jac_evals++;
-  if (SUNMatGetID(J) == SUNMATRIX_SPARSE) {
-    sunindextype *rp = SUNSparseMatrix_IndexPointers(J), *ci = SUNSparseMatrix_IndexValues(J);
-    for (int r = 0; r <= m->nstate; r++) rp[r] = m->rowptr[r];
-    for (int k = 0; k < m->nnz; k++) ci[k] = m->colind[k];
-    return dt_jac_eval(m, d, t, N_VGetArrayPointer(y), SUNSparseMatrix_Data(J)) ? 1 : 0;
-  }
-  /* dense (benchmark comparison only) */
-  double *vals = malloc((size_t)m->nnz * sizeof *vals);
-  if (!vals) return -1;
-  int rc = dt_jac_eval(m, d, t, N_VGetArrayPointer(y), vals);
-  SUNMatZero(J);
-  for (int r = 0; r < m->nstate; r++)
-    for (int k = m->rowptr[r]; k < m->rowptr[r + 1]; k++) SM_ELEMENT_D(J, r, m->colind[k]) = vals[k];
-  free(vals);
-  return rc ? 1 : 0;
-}
-
-static int any_stuck(const dtModel *m, const dtData *d) {
-  if (d->nlr) return 1; /* rolling lossy gears: their roots need tau_a */
-  for (int s = 0; s < m->nss; s++)
-    if (d->ssmode[s] == DT_SS_STUCK) return 1;
-  return 0;
-}
-
-static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *ud) {
-  dtData *d = ud;
-  const dtModel *m = d->m;
-  const double *y = N_VGetArrayPointer(yv);
-  int stuck = any_stuck(m, d);
-  if (stuck && dt_eval_state(m, d, t, y, 1)) return 1;
-  for (int r = 0; r < m->nrootel; r++) {
-    int e = m->rootel[r];
-    const dtElem *el = &m->elem[e];
-    int off = m->root_off[e];
-    if (el->nroots && el->type->roots) {
-      dtKin k;
-      dt_elem_kin(m, el, t, y, &k);
-      el->type->roots(el, &k, d->ms + m->ms_off[e], g + off);
-      off += el->nroots;
-    }
-    if (el->lossy) {
-      dt_lg_roots(m, d, e, y, g + off);
-    } else if (el->stickslip) {
-      int s = d->ss_of[e];
-      dtSsLim L;
-      dt_ss_limits(el, t, 0.0, &L);
-      switch (d->ssmode[s]) {
-        case DT_SS_STUCK:
-          g[off] = d->redundant[s] && !dt_ss_local(m, d, s) ? 1.0 : dt_ss_margin(&L, d->linkT[e]);
-          break;
-        case DT_SS_FREE: g[off] = 1.0; break;
-        default: g[off] = d->ssmode[s] * dt_ss_wrel(m, el, y); break; /* > 0 while slipping */
-      }
-      g[off + 1] = L.eng;
-    }
-  }
-  return 0;
-}
-
-/* ---- driver ---- */
-
-static int append_row(dtResult *r, double t, const double *vals, int nv) {
-  if (r->nrow == r->cap) {
-    long nc = r->cap ? 2 * r->cap : 1024;
-    double *nvv = realloc(r->v, (size_t)nc * (size_t)r->ncol * sizeof *nvv);
-    if (!nvv) return DT_ERR_MEMORY;
-    r->v = nvv;
-    r->cap = nc;
-  }
-  double *row = r->v + (size_t)r->nrow * (size_t)r->ncol;
-  row[0] = t;
-  memcpy(row + 1, vals, (size_t)nv * sizeof *vals);
-  r->nrow++;
-  return 0;
-}
-
-/* Element whose torque changes fastest at (t, y): |dT/dt| = |dQ_to . xdot|. */
-static int fastest_element(const dtModel *m, dtData *d, double t, const double *y, double *rate) {
-  int best = -1;
-  *rate = 0;
-  if (dt_eval_state(m, d, t, y, 0)) return -1;
-  for (int e = 0; e < m->nelem; e++) {
-    const dtElem *el = &m->elem[e];
-    if (el->rigid) continue;
-    double xd[4] = {0, 0, 0, 0};
-    for (int j = 0; j < 2; j++) {
-      int i = el->node[j];
-      if (i < 0) continue;
-      const dtInertia *in = &m->inertia[i];
-      xd[j] = dt_in_state(in, y, 1);
-      xd[2 + j] = dt_in_accel(in, d->alpha);
-    }
-    double r = 0;
-    for (int c = 0; c < 4; c++) r += d->eo[e].dQ[1][c] * xd[c];
-    if (fabs(r) > *rate || best < 0) {
-      *rate = fabs(r);
-      best = e;
-    }
-  }
-  return best;
-}
-
-/* Add CVODE's counters (reset by CVodeReInit) to the totals. */
-static void add_counters(void *cv, dtStats *st, long sign) {
-  long ns = 0, ne = 0, nc = 0;
-  CVodeGetNumSteps(cv, &ns);
-  CVodeGetNumErrTestFails(cv, &ne);
-  CVodeGetNumNonlinSolvConvFails(cv, &nc);
-  st->steps += sign * ns;
-  st->err_fails += sign * ne;
-  st->conv_fails += sign * nc;
-}
-
-static double next_stop(const dtModel *m, const dtData *d, double t, double t_end) {
-  double ts = t_end;
-  for (int e = 0; e < m->nelem; e++) {
-    const dtElem *el = &m->elem[e];
-    double b = el->type->next_break ? el->type->next_break(el, t) : HUGE_VAL;
-    if (b < ts) ts = b;
-  }
-  for (int l = 0; l < m->nload && !d->drive.mean_loads; l++) {
-    double b = dt_signal_next_break(&m->load[l].torque, t);
-    if (b < ts) ts = b;
-  }
-  return ts;
+long dt_sim_rows(const dtModel *m, const dtSimOptions *opt) {
+  dtSimOptions o = opt ? *opt : (dtSimOptions){0};
+  if (o.t_out) return o.n_out > 0 ? o.n_out : 0;
+  return grid_rows(o.t_end > 0 ? o.t_end : m->sim.t_end, o.dt_out > 0 ? o.dt_out : m->sim.dt_out);
 }
 
 int dt_elem_torques(const dtModel *m, dtData *d, double t, const double *y, double *T) {
@@ -483,35 +203,72 @@ int dt_elem_torques(const dtModel *m, dtData *d, double t, const double *y, doub
   return rc;
 }
 
+/* Start state: the model's initial state, or opt->y0 with the modes made
+ * consistent with it.  0 or error. */
+static int start_state(const dtModel *m, dtData *d, const dtSimOptions *o, double *yv, dtError *err) {
+  int rc = dt_initial_state(m, d, yv, err);
+  if (rc || !o->y0) return rc;
+  for (int i = 0; i < m->nstate; i++)
+    if (!isfinite(o->y0[i]))
+      return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "start state: value %d is not finite", i);
+  memcpy(yv, o->y0, (size_t)m->nstate * sizeof *yv);
+  memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
+  dt_update_brackets(m, d, 0.0, yv);
+  for (int s = 0; s < m->nss; s++) {
+    d->ssmode[s] = DT_SS_FREE;
+    d->wsign[s] = 0;
+    d->lgq[s] = 0;
+  }
+  dt_ss_engage(m, d, 0.0, yv);
+  dt_ss_resolve(m, d, 0.0, yv);
+  return 0;
+}
+
+/* Output times: ascending, >= 0; the run ends at the last one. */
+static int check_t_out(const dtSimOptions *o, dtError *err) {
+  for (long k = 1; k < o->n_out; k++)
+    if (!(o->t_out[k] >= o->t_out[k - 1]))
+      return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "output times must be ascending");
+  if (o->n_out < 1 || o->t_out[0] < 0)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "output times must be >= 0 (at least one)");
+  return 0;
+}
+
 int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res, dtError *err) {
   dtSimOptions o = opt ? *opt : (dtSimOptions){0};
   double rtol = o.rtol > 0 ? o.rtol : m->sim.rtol, atol = o.atol > 0 ? o.atol : m->sim.atol;
   double t_end = o.t_end > 0 ? o.t_end : m->sim.t_end, dt_out = o.dt_out > 0 ? o.dt_out : m->sim.dt_out;
   int rc = 0, flag;
-  double t0w = now_s();
+  double t0w = dt_run_clock();
   memset(&d->st, 0, sizeof d->st);
   memset(res, 0, sizeof *res);
   res->ncol = 1 + m->nsensor;
+  dtRun run = {
+      .d = d, .o = &o, .res = res, .dt_out = dt_out, .t0w = t0w, .tprog = t0w, .jelem = -1, .stiff = -1};
+  run.max_wall = o.max_wall_s > 0 ? o.max_wall_s : m->sim.max_wall_s;
   SUNContext ctx = NULL;
   N_Vector y = NULL, ydky = NULL;
   SUNMatrix A = NULL;
   SUNLinearSolver LS = NULL;
   void *cv = NULL;
   int *rootsfound = NULL;
-  double *svals = malloc((size_t)(m->nsensor + 1) * sizeof *svals);
-  long nout = (long)floor(t_end / dt_out * (1 + 1e-12) + 1e-9) + 1, k_out = 0;
+  /* row buffer: time, then the sensor values (svals) */
+  run.row = malloc((size_t)(m->nsensor + 2) * sizeof *run.row);
+  double *svals = run.row ? run.row + 1 : NULL;
+  long nout = grid_rows(t_end, dt_out), k_out = 0;
   if (o.t_out) {
     nout = o.n_out;
-    for (long k = 1; k < nout; k++)
-      if (!(o.t_out[k] >= o.t_out[k - 1])) {
-        rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "output times must be ascending");
-        goto cleanup;
-      }
-    if (nout < 1 || o.t_out[0] < 0) {
-      rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "output times must be >= 0 (at least one)");
-      goto cleanup;
-    }
+    if ((rc = check_t_out(&o, err))) goto cleanup;
     t_end = o.t_out[nout - 1] > 0 ? o.t_out[nout - 1] : dt_out;
+  }
+  run.t_end = t_end;
+  /* what cannot finish is refused before anything is computed */
+  if (m->sim.max_step > 0 && !(t_end / m->sim.max_step <= (double)DT_MAX_STEPS)) {
+    rc = dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
+                      "t_end / max_step = %.3g steps is beyond the solver's cap of %ld steps: max_step must "
+                      "be >= %.3g s for t_end = %g s",
+                      t_end / m->sim.max_step, DT_MAX_STEPS, t_end / (double)DT_MAX_STEPS, t_end);
+    goto cleanup;
   }
   if (!svals) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -529,92 +286,29 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     goto cleanup;
   }
   double *yv = N_VGetArrayPointer(y);
-  if ((rc = dt_initial_state(m, d, yv, err))) goto cleanup;
-  if (o.y0) {
-    for (int i = 0; i < m->nstate; i++)
-      if (!isfinite(o.y0[i])) {
-        rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "start state: value %d is not finite", i);
-        goto cleanup;
-      }
-    memcpy(yv, o.y0, (size_t)m->nstate * sizeof *yv);
-    memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
-    update_brackets(m, d, 0.0, yv);
-    for (int s = 0; s < m->nss; s++) {
-      d->ssmode[s] = DT_SS_FREE;
-      d->wsign[s] = 0;
-      d->lgq[s] = 0;
-    }
-    dt_ss_engage(m, d, 0.0, yv);
-    dt_ss_resolve(m, d, 0.0, yv);
-  }
+  if ((rc = start_state(m, d, &o, yv, err)) || (rc = dt_guard_initial(m, yv, t_end, err))) goto cleanup;
   d->has_fin = 0;
   /* rows at t = 0 */
   dt_sensors_eval(m, d, 0.0, yv, svals);
   while (k_out < nout && (o.t_out ? o.t_out[k_out] <= 0.0 : k_out == 0)) {
-    if (append_row(res, 0.0, svals, m->nsensor)) {
-      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-      goto cleanup;
-    }
+    if ((rc = dt_run_emit(&run, 0.0, svals, err))) goto cleanup;
     k_out++;
   }
-  cv = CVodeCreate(CV_BDF, ctx);
-  if (!cv || CVodeInit(cv, cv_rhs, 0.0, y) || CVodeSStolerances(cv, rtol, atol) || CVodeSetUserData(cv, d) ||
-      CVodeSetErrHandlerFn(cv, cv_quiet, NULL)) {
-    rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVODE setup failed");
-    goto cleanup;
-  }
-  if (o.dense_lsolver) {
-    A = SUNDenseMatrix(m->nstate, m->nstate, ctx);
-    LS = A ? SUNLinSol_Dense(y, A, ctx) : NULL;
-  } else {
-    A = SUNSparseMatrix(m->nstate, m->nstate, m->nnz, CSR_MAT, ctx);
-    LS = A ? SUNLinSol_KLU(y, A, ctx) : NULL;
-  }
-  if (!A || !LS || CVodeSetLinearSolver(cv, LS, A) || CVodeSetJacFn(cv, cv_jac) ||
-      (m->nroots && CVodeRootInit(cv, m->nroots, cv_roots)) ||
-      (m->sim.max_step > 0 && CVodeSetMaxStep(cv, m->sim.max_step))) {
-    rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVODE linear solver / root setup failed");
-    goto cleanup;
-  }
-  CVodeSetMaxNumSteps(cv, 100000000L);
-  if (m->nroots) {
-    /* a slip-speed root only counts when the slip ends (falls through 0): a
-     * round-off sign of w_rel just after a break-away must not re-stick it */
-    int *rdir = calloc((size_t)m->nroots, sizeof *rdir);
-    if (!rdir) {
-      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-      goto cleanup;
-    }
-    for (int s = 0; s < m->nss; s++) rdir[m->root_off[m->ss_elem[s]] + m->elem[m->ss_elem[s]].nroots] = -1;
-    CVodeSetRootDirection(cv, rdir);
-    free(rdir);
-  }
-  double t = 0.0, tstop = next_stop(m, d, 0.0, t_end), burst_t = 0.0;
+  if ((rc = dt_run_cvode(m, &run, ctx, y, rtol, atol, &cv, &A, &LS, err))) goto cleanup;
+  double t = 0.0, tstop = dt_run_next_stop(m, d, 0.0, t_end), burst_t = 0.0;
   long burst_n = 0;
   CVodeSetStopTime(cv, tstop);
   while (k_out < nout || t < t_end) {
     flag = CVode(cv, t_end, y, &t, CV_ONE_STEP);
     if (flag < 0) {
-      double rate;
-      dt_error_clear(err);
-      long ns = 0;
-      CVodeGetNumSteps(cv, &ns);
       double tc = t;
       CVodeGetCurrentTime(cv, &tc);
-      /* the last accepted state, not the failed iterate */
+      /* the last accepted state, not the failed iterate (CVODE's history
+       * times 0 is nan when a failed first step left inf in it) */
       const double *ygood = CVodeGetDky(cv, tc, 0, ydky) == CV_SUCCESS ? N_VGetArrayPointer(ydky) : yv;
-      int e = fastest_element(m, d, tc, ygood, &rate);
-      char *fname = CVodeGetReturnFlagName(flag);
-      if (e >= 0)
-        rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, m->elem[e].name,
-                          "solver failure at t = %.9g s (%s): element '%s' (%s) was changing "
-                          "fastest (|dT/dt| = %.3g N.m/s)",
-                          tc, fname ? fname : "?", m->elem[e].name, m->elem[e].type->name, rate);
-      else
-        rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "solver failure at t = %.9g s (%s)", tc,
-                          fname ? fname : "?");
-      free(fname);
-      res->t_fail = tc;
+      for (int i = 0; i < m->nstate; i++)
+        if (!isfinite(ygood[i])) ygood = yv;
+      rc = dt_run_fail(&run, tc, ygood, flag, err);
       goto cleanup;
     }
     /* rows inside this step, by interpolation */
@@ -624,132 +318,25 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
       if (tk > t * (1 + 1e-15) + 1e-300) break;
       if (CVodeGetDky(cv, tk, 0, ydky) < 0) break;
       dt_sensors_eval(m, d, tk, N_VGetArrayPointer(ydky), svals);
-      if (append_row(res, tk, svals, m->nsensor)) {
-        rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      if ((rc = dt_run_emit(&run, tk, svals, err))) {
+        res->t_fail = tk;
         goto cleanup;
       }
       k_out++;
     }
+    if ((rc = dt_run_check(&run, cv, t, yv, err))) goto cleanup;
     if (flag == CV_ROOT_RETURN || (flag == CV_TSTOP_RETURN && t < t_end)) {
-      add_counters(cv, &d->st, 1);
-      long ev = 0;
-      int near_zero = 0;
-      if (flag == CV_ROOT_RETURN) {
-        CVodeGetRootInfo(cv, rootsfound);
-        if (any_stuck(m, d)) dt_eval_state(m, d, t, yv, 1);
-        for (int r = 0; r < m->nrootel; r++) {
-          int e = m->rootel[r];
-          const dtElem *el = &m->elem[e];
-          int off = m->root_off[e], fired = 0;
-          for (int r = 0; r < el->nroots; r++) fired |= rootsfound[off + r] != 0;
-          if (fired) {
-            ev++;
-            dtKin k;
-            dt_elem_kin(m, el, t, yv, &k);
-            if (el->type->update) el->type->update(el, &k, d->ms + m->ms_off[e]);
-            /* a root function that is exactly 0 here (a turning point on a
-             * kink) would stop CVODE going on (cvRcheck2: "root found at and
-             * very near t"); a restart masks it until it moves off zero */
-            double gn[16];
-            if (el->type->roots && el->nroots <= 16) {
-              el->type->roots(el, &k, d->ms + m->ms_off[e], gn);
-              for (int r = 0; r < el->nroots; r++)
-                if (gn[r] == 0.0) near_zero = 1;
-            }
-          }
-          if (el->stickslip && rootsfound[off + el->nroots]) {
-            int s = d->ss_of[e];
-            ev++;
-            if (d->ssmode[s] == DT_SS_STUCK) {
-              int dir = d->linkT[e] > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
-              if (el->lossy) {
-                double L, Lmax, Lmin;
-                dt_lg_stuck(m, d, e, &L, &Lmax, &Lmin);
-                dir = L - Lmax > Lmin - L ? DT_SS_FORWARD : DT_SS_BACKWARD;
-                d->lgq[s] = 0;
-              }
-              d->ssmode[s] = dir;
-            } else if (d->ssmode[s] != DT_SS_FREE) {
-              d->ssmode[s] = DT_SS_STUCK; /* tentatively; resolve releases it if it cannot hold */
-            }
-          }
-          if (el->lossy && rootsfound[off + 1] && d->ssmode[d->ss_of[e]] != DT_SS_STUCK) {
-            int s = d->ss_of[e]; /* the driving side changes (tau_eta crossed zero) */
-            d->lgq[s] = d->lgq[s] > 0 ? -1 : 1;
-            ev++;
-          }
-        }
-      }
-      int ssch = 0;
-      if (m->nss) {
-        ssch = dt_ss_engage(m, d, t, yv);
-        ev += ssch;
-        ssch += dt_ss_resolve(m, d, t, yv);
-      }
-      d->st.events += ev;
-      /* chattering: many switches or input jumps (stop times) in a vanishing interval */
-      long nsw = ev + (flag == CV_TSTOP_RETURN);
-      if (t - burst_t <= 1e-9 * (1.0 + t_end)) {
-        burst_n += nsw;
-        if (burst_n > 1000) {
-          double rate;
-          int e = fastest_element(m, d, t, yv, &rate);
-          rc =
-              dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, e >= 0 ? m->elem[e].name : NULL,
-                           "chattering: %ld events within %.3g s at t = %.9g s%s%s%s", burst_n, t - burst_t,
-                           t, e >= 0 ? " (element '" : "", e >= 0 ? m->elem[e].name : "", e >= 0 ? "')" : "");
-          res->t_fail = t;
-          goto cleanup;
-        }
-      } else {
-        burst_t = t;
-        burst_n = nsw;
-      }
-      /* A contact change of a spline or mesh is a kink: the torque is
-       * continuous and only its slope jumps, so the BDF history stays valid
-       * and the local error test controls the step across it.  Stick/slip
-       * switches and signal steps change the right-hand side
-       * discontinuously: there CVODE restarts. */
-      int hard = flag == CV_TSTOP_RETURN || m->sim.restart_at_kinks || ssch > 0 || near_zero;
-      for (int s = 0; s < m->nss && !hard; s++) {
-        int off = m->root_off[m->ss_elem[s]] + m->elem[m->ss_elem[s]].nroots;
-        hard = rootsfound[off] || rootsfound[off + 1];
-      }
-      if (!hard) {
-        add_counters(cv, &d->st, -1); /* no restart: CVODE's counters go on */
-      } else if (CVodeReInit(cv, t, y)) {
-        rc = dt_error_set(err, DT_ERR_SOLVER, NULL, 0, 0, NULL, "CVodeReInit failed at t = %g", t);
+      if ((rc = dt_run_event(&run, cv, y, flag, t, rootsfound, &burst_t, &burst_n, &tstop, err)))
         goto cleanup;
-      }
-      if (hard) {
-        d->st.reinits++;
-        tstop = next_stop(m, d, t, t_end);
-        CVodeSetStopTime(cv, tstop);
-      }
     }
     if (t >= t_end * (1 - 1e-15)) break;
   }
   res->complete = 1;
-  add_counters(cv, &d->st, 1);
+  dt_run_counters(cv, &d->st, 1);
 cleanup:
-  if (cv && !res->complete) add_counters(cv, &d->st, 1);
-  if (cv && y) {
-    /* the last accepted state (after a failure: not the failed iterate) */
-    double tc = 0.0;
-    CVodeGetCurrentTime(cv, &tc);
-    if (res->complete) {
-      const double *yf = ydky && CVodeGetDky(cv, t_end, 0, ydky) == CV_SUCCESS ? N_VGetArrayPointer(ydky)
-                                                                               : N_VGetArrayPointer(y);
-      memcpy(d->yfin, yf, (size_t)m->nstate * sizeof *d->yfin);
-      d->tfin = t_end;
-      d->has_fin = 1;
-    } else if (ydky && CVodeGetDky(cv, tc, 0, ydky) == CV_SUCCESS) {
-      memcpy(d->yfin, N_VGetArrayPointer(ydky), (size_t)m->nstate * sizeof *d->yfin);
-      d->tfin = tc;
-      d->has_fin = 1;
-    }
-  }
-  d->st.wall_s = now_s() - t0w;
+  if (cv && !res->complete) dt_run_counters(cv, &d->st, 1);
+  if (cv && y) dt_run_keep_final(m, d, cv, y, ydky, t_end, res->complete);
+  d->st.wall_s = dt_run_clock() - t0w;
   CVodeFree(&cv);
   SUNLinSolFree(LS);
   SUNMatDestroy(A);
@@ -757,6 +344,6 @@ cleanup:
   N_VDestroy(ydky);
   SUNContext_Free(&ctx);
   free(rootsfound);
-  free(svals);
+  free(run.row);
   return rc;
 }

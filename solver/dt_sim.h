@@ -21,10 +21,20 @@ typedef struct dtStats {
 typedef struct dtResult {
   int ncol; /* 1 + number of sensors: time, sensors... */
   long nrow, cap;
-  double *v;     /* nrow * ncol values, row major (owned) */
-  int complete;  /* 1 when t_end was reached */
-  double t_fail; /* time of a solver failure */
+  double *v;      /* nrow * ncol values, row major (owned) */
+  int complete;   /* 1 when t_end was reached */
+  double t_fail;  /* time of a solver failure (or of the stop: last accepted time) */
+  int wall_limit; /* 1 when the wall-clock limit (max_wall_s) ended the run */
 } dtResult;
+
+/* Where a running simulation is (dtSimOptions.progress). */
+typedef struct dtProgress {
+  double t;      /* simulated time reached: the last accepted step [s] */
+  double t_end;  /* end time [s] */
+  double wall_s; /* wall time since the start of dt_simulate [s] */
+  long steps;    /* integrator steps so far */
+  long rows;     /* output rows delivered so far */
+} dtProgress;
 
 /* Options of one simulation (zero = model's settings). */
 typedef struct dtSimOptions {
@@ -38,6 +48,24 @@ typedef struct dtSimOptions {
   const double *y0; /* if not NULL: start from this state (m->nstate values, e.g. an
                             operating point or the end of a previous run, dt_data_final_state)
                             instead of the model's initial state; modes follow from it */
+  /* Row sink: if not NULL, every output row (time, then the sensors: ncol
+   * values, valid during the call) goes to row(row_ctx, ...) as soon as it is
+   * computed and is not stored in the dtResult, whose memory then does not
+   * grow with the rows (res->nrow counts the rows delivered).  A non-zero
+   * return stops the run cleanly: dt_simulate returns DT_ERR_STOPPED. */
+  int (*row)(void *ctx, const double *row, int ncol);
+  void *row_ctx;
+  /* Progress callback: if not NULL, called about every progress_s of wall
+   * time (<= 0: 0.1 s; checked every 16 steps and inside an integrator step
+   * that takes long); a non-zero return stops the run as the row sink's does
+   * (DT_ERR_STOPPED). */
+  int (*progress)(void *ctx, const dtProgress *p);
+  void *progress_ctx;
+  double progress_s;
+  /* Wall-clock limit [s]: > 0 overrides the model's simulation.max_wall_s
+   * (0 there: none).  Reaching it ends the run as a solver failure
+   * (DT_ERR_SOLVER, rows kept, res->wall_limit = 1). */
+  double max_wall_s;
 } dtSimOptions;
 
 /* How the loads are applied in a dtData (analyses: operating point, sweeps).
@@ -57,10 +85,19 @@ dtData *dt_data_new(const dtModel *m, dtError *err);
 void dt_data_free(dtData *d);
 
 /* Simulate from the model's initial state to t_end.  res receives the
- * sampled rows (caller frees with dt_result_free).  Returns 0, or
- * DT_ERR_SOLVER with err saying at what time and which element was changing
- * fastest; res then holds the rows computed so far (complete = 0). */
+ * sampled rows (caller frees with dt_result_free), or with opt->row set only
+ * their count.  Returns 0, or DT_ERR_SOLVER with err saying at what time and
+ * which element was changing fastest (also for a stalled integration: steps
+ * below 1e-14 t, a step that never ends, DT_MAX_STEPS steps, a Jacobian that
+ * overflows; and when the wall-clock limit is reached); res then holds the
+ * rows computed so far (complete = 0).  DT_ERR_STOPPED when the row sink or
+ * the progress callback stopped the run; DT_ERR_INPUT, before any row, for
+ * what cannot finish: t_end / max_step above DT_MAX_STEPS, an initial state
+ * whose angle reach |w| t_end or kinetic energy J w^2 overflows. */
 int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *res, dtError *err);
+/* Number of output rows dt_simulate(m, ., opt, ...) delivers when it completes
+ * (opt may be NULL).  0 when opt's output times are not valid. */
+long dt_sim_rows(const dtModel *m, const dtSimOptions *opt);
 const dtStats *dt_data_stats(const dtData *d);
 /* Set / read the load drive of d (see dtDrive).  The set is checked: an
  * x_inertia out of range or a non-finite value gives DT_ERR_INPUT. */
