@@ -186,15 +186,25 @@ int dt_cmd_campbell(int argc, char **argv) {
       goto done;
     }
   }
+  if (json && dt_out_check("campbell", json)) {
+    status = 4;
+    goto done;
+  }
   if (dt_campbell(m, &o, &c, &err)) {
     status = dt_cli_report(&err);
     goto done;
   }
   dt_campbell_print(&c, stdout);
   fflush(stdout);
-  if (json && dt_campbell_write_json(&c, json, &err)) {
-    status = dt_cli_report(&err);
-    goto done;
+  if (json) {
+    /* the library writes the staged path; commit puts it in place */
+    dtOut *jo = dt_out_open_staged("campbell", json);
+    if (!jo || dt_campbell_write_json(&c, dt_out_path(jo), &err)) {
+      status = jo ? dt_cli_report(&err) : 4;
+      dt_out_discard(jo);
+      goto done;
+    }
+    if ((status = dt_out_commit(jo))) goto done;
   }
   if (plot) {
     if (dt_campbell_plot(&c, plot, &err)) {

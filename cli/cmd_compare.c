@@ -135,15 +135,25 @@ int dt_cmd_compare(int argc, char **argv) {
   o.progress = quiet ? NULL : stderr;
   dtError err;
   dt_error_clear(&err);
+  if (json && dt_out_check("compare", json)) {
+    status = 4;
+    goto done;
+  }
   if (dt_compare_run(model, &o, &c, &err)) {
     status = dt_cli_report(&err);
     goto done;
   }
   dt_compare_print(&c, stdout);
   fflush(stdout);
-  if (json && dt_compare_write_json(&c, json, &err)) {
-    status = dt_cli_report(&err);
-    goto done;
+  if (json) {
+    /* the library writes the staged path; commit puts it in place */
+    dtOut *jo = dt_out_open_staged("compare", json);
+    if (!jo || dt_compare_write_json(&c, dt_out_path(jo), &err)) {
+      status = jo ? dt_cli_report(&err) : 4;
+      dt_out_discard(jo);
+      goto done;
+    }
+    if ((status = dt_out_commit(jo))) goto done;
   }
   if (plot) {
     int nfiles = 0;

@@ -261,6 +261,11 @@ int dt_cmd_fit(int argc, char **argv) {
     fo.i1 = i1;
   }
   long i0 = fo.i0, i1 = fo.i1 > 0 ? fo.i1 : rec->n;
+  /* outputs checked before the fit (minutes) */
+  if ((out && dt_out_check("fit", out)) || (json && dt_out_check("fit", json))) {
+    status = 4;
+    goto done;
+  }
   int rc = dt_fit_run(doc, rec, nfree, par, &fo, &res, &err);
   if (rc) {
     if (rc == DT_ERR_SOLVER) fprintf(stderr, "dtsim fit: the model fails to simulate at the start values\n");
@@ -274,13 +279,17 @@ int dt_cmd_fit(int argc, char **argv) {
     int wrc = fd ? 0 : DT_ERR_MEMORY;
     for (int k = 0; k < nfree && !wrc; k++)
       wrc = dt_doc_set_number(fd, par[k].path, dt_fit_report_value(&par[k], res.theta[k]), 0, &err);
-    if (!wrc) wrc = dt_fit_write_doc(fd, out, &err);
+    dtOut *fo_out = wrc ? NULL : dt_out_open_staged("fit", out);
+    if (!wrc && !fo_out) wrc = DT_ERR_IO; /* message printed */
+    if (!wrc) wrc = dt_fit_write_doc(fd, dt_out_path(fo_out), &err);
     dt_doc_free(fd);
     if (wrc) {
-      status = dt_cli_report(&err);
+      status = fo_out || wrc != DT_ERR_IO ? dt_cli_report(&err) : 4;
       if (status == 2 || status == 1) status = 4;
+      dt_out_discard(fo_out);
       goto done;
     }
+    if ((status = dt_out_commit(fo_out))) goto done;
   }
   if (!quiet) {
     printf("dtsim fit: %s vs %s: %d channels x %ld rows (t = %g .. %g s), N = %ld residuals\n", model, data,
@@ -379,14 +388,11 @@ int dt_cmd_fit(int argc, char **argv) {
     cJSON_AddStringToObject(j, "fitted_model", out);
     char *s = cJSON_Print(j);
     cJSON_Delete(j);
-    FILE *f = s ? fopen(json, "w") : NULL;
-    int ok = f && fputs(s, f) >= 0 && fputc('\n', f) != EOF;
-    if (f && fclose(f)) ok = 0;
+    dtOut *jo = s ? dt_out_open("fit", json) : NULL;
+    if (jo) fprintf(dt_out_file(jo), "%s\n", s);
+    if (!s) fprintf(stderr, "dtsim fit: cannot write '%s': out of memory\n", json);
+    if (!jo || dt_out_commit(jo)) status = 4;
     free(s);
-    if (!ok) {
-      fprintf(stderr, "dtsim fit: cannot write '%s'\n", json);
-      status = 4;
-    }
   }
 done:
   dt_fit_result_free(&res);

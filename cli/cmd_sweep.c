@@ -60,28 +60,6 @@ static void unknown_inertia(const dtModel *m, const char *name) {
   fputc('\n', stderr);
 }
 
-
-/* ---- output files: temporary name, then rename ---- */
-
-static char *tmp_name(const char *path) {
-  size_t n = strlen(path) + 32;
-  char *t = malloc(n);
-  if (t) snprintf(t, n, "%s.tmp%ld", path, (long)getpid());
-  return t;
-}
-
-/* Can path be created?  (checked before the sweep: no long run for nothing) */
-static int writable(const char *path) {
-  char *t = tmp_name(path);
-  FILE *f = t ? fopen(t, "w") : NULL;
-  if (f) {
-    fclose(f);
-    remove(t);
-  }
-  free(t);
-  return f != NULL;
-}
-
 static void write_csv(FILE *f, const dtModel *m, const dtSweepResult *r) {
   fputs("freq_hz,branch,converged,periods", f);
   for (int s = 0; s < r->nsensor; s++) {
@@ -175,24 +153,16 @@ static char *json_text(const dtModel *m, const dtSweepResult *r, const char *mod
   return txt;
 }
 
-/* Write text (or the CSV when text is NULL) to path via a temporary file. */
+/* Write text (or the CSV when text is NULL) to path (cli/output.c: a
+ * temporary file renamed, a special file in place).  0 or -1 (message printed). */
 static int save(const char *path, const char *text, const dtModel *m, const dtSweepResult *r) {
-  char *t = tmp_name(path);
-  FILE *f = t ? fopen(t, "w") : NULL;
-  int rc = f ? 0 : -1;
-  if (f) {
-    if (text)
-      fputs(text, f);
-    else
-      write_csv(f, m, r);
-    if (ferror(f)) rc = -1;
-    if (fclose(f)) rc = -1;
-    if (rc == 0 && rename(t, path)) rc = -1;
-    if (rc) remove(t);
-  }
-  free(t);
-  if (rc) fprintf(stderr, "dtsim sweep: cannot write '%s': %s\n", path, strerror(errno));
-  return rc;
+  dtOut *o = dt_out_open("sweep", path);
+  if (!o) return -1;
+  if (text)
+    fputs(text, dt_out_file(o));
+  else
+    write_csv(dt_out_file(o), m, r);
+  return dt_out_commit(o) ? -1 : 0;
 }
 
 /* ---- terminal ---- */
@@ -492,13 +462,7 @@ int dt_cmd_sweep(int argc, char **argv) {
     goto done;
   }
   /* outputs checked before the (long) sweep */
-  if (csv && !writable(csv)) {
-    fprintf(stderr, "dtsim sweep: cannot write '%s': %s\n", csv, strerror(errno));
-    status = 4;
-    goto done;
-  }
-  if (json && !writable(json)) {
-    fprintf(stderr, "dtsim sweep: cannot write '%s': %s\n", json, strerror(errno));
+  if ((csv && dt_out_check("sweep", csv)) || (json && dt_out_check("sweep", json))) {
     status = 4;
     goto done;
   }

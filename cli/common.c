@@ -3,7 +3,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #include "commands.h"
 
@@ -39,15 +38,5 @@ int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *
 }
 
 int dt_cli_write_text(const char *path, const char *text) {
-  size_t n = strlen(path) + 32;
-  char *tmp = malloc(n);
-  if (!tmp) return -1;
-  snprintf(tmp, n, "%s.tmp%ld", path, (long)getpid());
-  FILE *f = fopen(tmp, "w");
-  int rc = f && fputs(text, f) >= 0 ? 0 : -1;
-  if (f && fclose(f)) rc = -1;
-  if (rc == 0 && rename(tmp, path)) rc = -1;
-  if (rc) remove(tmp);
-  free(tmp);
-  return rc;
+  return dt_out_write_text(NULL, path, text) ? -1 : 0;
 }

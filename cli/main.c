@@ -6,8 +6,8 @@
 
 static const char usage[] =
     "usage: dtsim COMMAND [ARGS]\n"
-    "  run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats]\n"
-    "                 [--rtol X] [--atol X] [--t-end X] [--dense]\n"
+    "  run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats] [--quiet]\n"
+    "                 [--rtol X] [--atol X] [--t-end X] [--max-wall S] [--max-output SIZE] [--dense]\n"
     "      simulate; writes time,<sensor>,... at dt_out (stdout without -o)\n"
     "  fit MODEL.yaml --data REC.csv --free PATH[,PATH...] [--bounds PATH=LO:HI,...]\n"
     "                 [-o FITTED.yaml] [--json OUT.json] [--set PATH=VALUE]...\n"
@@ -30,7 +30,7 @@ static const char usage[] =
     "  --version | --help\n"
     "exit status: 0 ok, 2 invalid input, 3 solver failure, 4 cannot write output\n";
 
-int main(int argc, char **argv) {
+static int dispatch(int argc, char **argv) {
   if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 ||
       strcmp(argv[1], "help") == 0) {
     fputs(usage, argc < 2 ? stderr : stdout);
@@ -50,4 +50,11 @@ int main(int argc, char **argv) {
   if (strcmp(argv[1], "campbell") == 0) return dt_cmd_campbell(argc - 1, argv + 1);
   fprintf(stderr, "dtsim: unknown command '%s'\n%s", argv[1], usage);
   return 2;
+}
+
+/* Results go to standard output: a write error there (a full disk) is exit
+ * status 4, also when it shows only at the final flush. */
+int main(int argc, char **argv) {
+  int status = dispatch(argc, argv);
+  return dt_cli_close_stdout(argc > 1 && argv[1][0] != '-' ? argv[1] : NULL, status);
 }

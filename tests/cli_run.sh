@@ -161,16 +161,18 @@ leftovers() { (shopt -s nullglob; set -- $1; echo "$*"); }
   report solver_failure_message "$p"
 }
 {
-  # without -o the incomplete table goes to stdout, banner first
+  # without -o the rows are streamed to stdout as computed: the banner comes
+  # last (the same lines as fail.incomplete.csv, its first line at the end)
   p=""
   "$dtsim" run "$failmodel" >fail_stdout.csv 2>/dev/null
   rc=$?
   [ "$rc" -eq 3 ] || p+=" exit status $rc (expected 3);"
-  case "$(head -n 1 fail_stdout.csv)" in
+  case "$(tail -n 1 fail_stdout.csv)" in
     "# INCOMPLETE"*) ;;
-    *) p+=" first line is '$(head -n 1 fail_stdout.csv)';" ;;
+    *) p+=" last line is '$(tail -n 1 fail_stdout.csv)';" ;;
   esac
-  cmp -s fail_stdout.csv fail.incomplete.csv || p+=" differs from fail.incomplete.csv;"
+  cmp -s fail_stdout.csv <(tail -n +2 fail.incomplete.csv; head -n 1 fail.incomplete.csv) ||
+    p+=" differs from fail.incomplete.csv with its banner last;"
   report solver_failure_stdout "$p"
 }
 {
