@@ -141,14 +141,17 @@ static int check_size(const dtModel *m, const dtSimOptions *opt, double bound, i
   return 0;
 }
 
+/* SIGINT and SIGTERM end the run cleanly; one that was ignored when dtsim
+ * started (nohup, a shell's background job) stays ignored. */
 static void catch_signals(void) {
-  struct sigaction sa;
+  struct sigaction sa, was;
   memset(&sa, 0, sizeof sa);
   sa.sa_handler = on_signal;
   sa.sa_flags = SA_RESTART; /* a row being written to a pipe is finished, not cut */
   sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, NULL);
-  sigaction(SIGTERM, &sa, NULL);
+  const int sigs[] = {SIGINT, SIGTERM};
+  for (int k = 0; k < 2; k++)
+    if (sigaction(sigs[k], NULL, &was) == 0 && was.sa_handler != SIG_IGN) sigaction(sigs[k], &sa, NULL);
 }
 
 /* The run ended early with rows written: keep them (incomplete), say so.
