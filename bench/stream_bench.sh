@@ -31,11 +31,18 @@ for _ in range(reps):
 print(f"{best:.3f}")
 EOF
 }
-# peak resident memory [MB] of one run (a process of its own)
+# peak resident memory [MB] of one run: GNU time (package `time`) when
+# present, else getrusage of a Python parent (which counts the forked
+# interpreter too: a floor of some 10 MB)
 peak() {
-  python3 -c 'import resource, subprocess, sys
+  if [ -x /usr/bin/time ]; then
+    /usr/bin/time -f "%M" -o "$tmp/rss" "$@" >/dev/null 2>&1 || true
+    awk '{ printf "%.1f\n", $1 / 1024 }' "$tmp/rss"
+  else
+    python3 -c 'import resource, subprocess, sys
 subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 print(f"{resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024:.1f}")' "$@"
+  fi
 }
 printf "%-10s %-28s %10s %10s %10s\n" rows case binary wall_s peak_MB
 for t_end in 1 10 30; do

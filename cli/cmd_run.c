@@ -195,7 +195,9 @@ static int simulate_to(const dtModel *m, const char *out, dtSimOptions *opt, int
   dtOut *o = dt_out_open("run", out);
   if (!o) return stop_signal ? 128 + stop_signal : 4;
   dt_out_release_signals(o); /* held while the temporary file was made; ours from here */
-  RunOut ro = {.f = dt_out_file(o), .m = m, .tty = !quiet && isatty(STDERR_FILENO)};
+  /* the line goes to a terminal, and not into rows printed on the same one */
+  RunOut ro = {
+      .f = dt_out_file(o), .m = m, .tty = !quiet && isatty(STDERR_FILENO) && (out || !isatty(STDOUT_FILENO))};
   char *buf = dt_out_direct(o) ? NULL : malloc(1 << 20);
   if (buf) setvbuf(ro.f, buf, _IOFBF, 1 << 20); /* fewer, larger writes to the file */
   opt->row = row_sink;
