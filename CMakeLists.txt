@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.18)
 project(dtsim VERSION 0.1.0 LANGUAGES C)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
 
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -40,24 +42,97 @@ find_library(LAPACKE_LIB lapacke REQUIRED)
 find_path(KLU_INCLUDE klu.h PATH_SUFFIXES suitesparse REQUIRED)
 find_path(UDUNITS_INCLUDE udunits2.h PATH_SUFFIXES udunits2 REQUIRED)
 
+# ---- libdtsim ----------------------------------------------------------------
+# One set of objects (position independent) makes both libraries: the static
+# dtsim_lib (libdtsim.a) that dtsim, the tests and the benchmarks link (a test
+# may wrap its calls, e.g. -Wl,--wrap=malloc), and the shared, installed
+# libdtsim.so with its SONAME.  Before 1.0 a minor release may change the
+# ABI, so the SONAME carries MAJOR.MINOR (libdtsim.so.0.1); from 1.0 MAJOR.
+if(PROJECT_VERSION_MAJOR EQUAL 0)
+  set(DT_SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+else()
+  set(DT_SOVERSION ${PROJECT_VERSION_MAJOR})
+endif()
+# dtsim/version.h and dt_version() from project(VERSION)
+configure_file(${CMAKE_SOURCE_DIR}/include/dtsim/version.h.in ${CMAKE_BINARY_DIR}/include/dtsim/version.h @ONLY)
+configure_file(${CMAKE_SOURCE_DIR}/cmake/dt_version.c.in ${CMAKE_BINARY_DIR}/dt_version.c @ONLY)
+
 file(GLOB DT_LIB_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/core/*.c ${CMAKE_SOURCE_DIR}/elements/*.c
   ${CMAKE_SOURCE_DIR}/models/*.c ${CMAKE_SOURCE_DIR}/solver/*.c
   ${CMAKE_SOURCE_DIR}/analysis/*.c)
-add_library(dtsim_lib STATIC ${DT_LIB_SOURCES})
-set_target_properties(dtsim_lib PROPERTIES OUTPUT_NAME dtsim)
-target_include_directories(dtsim_lib PUBLIC
-  ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core ${KLU_INCLUDE} ${UDUNITS_INCLUDE}
+set(DT_BUILD_INCLUDES ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/include
+  ${CMAKE_BINARY_DIR}/include)
+
+# what compiling and linking the library needs (not installed: the shared
+# library links these privately, its public headers include none of them)
+add_library(dtsim_deps INTERFACE)
+target_include_directories(dtsim_deps INTERFACE ${KLU_INCLUDE} ${UDUNITS_INCLUDE}
   ${YAML_INCLUDE_DIRS} ${CJSON_INCLUDE_DIRS} ${PLPLOT_INCLUDE_DIRS} ${CMINPACK_INCLUDE_DIRS} ${GSL_INCLUDE_DIRS})
-target_link_libraries(dtsim_lib PUBLIC
+target_link_libraries(dtsim_deps INTERFACE
   ${SUNDIALS_CVODE} ${SUNDIALS_SUNLINSOLKLU} ${SUNDIALS_SUNMATSPARSE}
   ${SUNDIALS_SUNLINSOLDENSE} ${SUNDIALS_SUNMATDENSE} ${SUNDIALS_NVEC}
   ${KLU_LIB} ${UDUNITS_LIB} ${LAPACKE_LIB}
   ${YAML_LIBRARIES} ${CJSON_LIBRARIES} ${PLPLOT_LIBRARIES} ${CMINPACK_LIBRARIES} ${GSL_LIBRARIES} m)
 
+add_library(dtsim_obj OBJECT ${DT_LIB_SOURCES} ${CMAKE_BINARY_DIR}/dt_version.c)
+set_target_properties(dtsim_obj PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(dtsim_obj PRIVATE ${DT_BUILD_INCLUDES})
+target_link_libraries(dtsim_obj PRIVATE dtsim_deps)
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  # calls inside the shared library stay direct (no interposition through the PLT)
+  target_compile_options(dtsim_obj PRIVATE -fno-semantic-interposition)
+endif()
+
+add_library(dtsim_lib STATIC $<TARGET_OBJECTS:dtsim_obj>)
+set_target_properties(dtsim_lib PROPERTIES OUTPUT_NAME dtsim)
+target_include_directories(dtsim_lib PUBLIC ${DT_BUILD_INCLUDES})
+target_link_libraries(dtsim_lib PUBLIC dtsim_deps)
+
+add_library(dtsim_shared SHARED $<TARGET_OBJECTS:dtsim_obj>)
+add_library(dtsim::dtsim ALIAS dtsim_shared)
+set_target_properties(dtsim_shared PROPERTIES OUTPUT_NAME dtsim EXPORT_NAME dtsim
+  VERSION ${PROJECT_VERSION} SOVERSION ${DT_SOVERSION})
+target_include_directories(dtsim_shared INTERFACE
+  "$<BUILD_INTERFACE:${DT_BUILD_INCLUDES}>" $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(dtsim_shared PRIVATE dtsim_deps)
+target_link_options(dtsim_shared PRIVATE -Wl,--no-undefined)
+
 file(GLOB DT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
 add_executable(dtsim ${DT_CLI_SOURCES})
 target_link_libraries(dtsim PRIVATE dtsim_lib)
+
+# ---- install: dtsim, libdtsim.so, the public headers, CMake package, pkg-config ----
+# The public headers are the ones include/dtsim/dtsim.h includes, installed in
+# the source layout under include/dtsim/ (their relative includes then work).
+file(STRINGS ${CMAKE_SOURCE_DIR}/include/dtsim/dtsim.h DT_UMBRELLA REGEX "^#include \"[a-z]+/[a-z_]+\\.h\"")
+set(DT_PUBLIC_HEADERS "")
+foreach(line ${DT_UMBRELLA})
+  string(REGEX REPLACE "^#include \"([^\"]+)\".*" "\\1" h "${line}")
+  if(NOT h STREQUAL "dtsim/version.h")
+    list(APPEND DT_PUBLIC_HEADERS ${h})
+    get_filename_component(dir ${h} DIRECTORY)
+    install(FILES ${CMAKE_SOURCE_DIR}/${h} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dtsim/${dir})
+  endif()
+endforeach()
+install(FILES ${CMAKE_SOURCE_DIR}/include/dtsim/dtsim.h ${CMAKE_BINARY_DIR}/include/dtsim/version.h
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dtsim)
+install(TARGETS dtsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS dtsim_shared EXPORT dtsimTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT dtsimTargets NAMESPACE dtsim:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dtsim)
+configure_package_config_file(${CMAKE_SOURCE_DIR}/cmake/dtsimConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/dtsimConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dtsim)
+# 0.x: only the same MAJOR.MINOR is compatible (as the SONAME says)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/dtsimConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/dtsimConfig.cmake ${CMAKE_BINARY_DIR}/dtsimConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dtsim)
+# pkg-config: prefix relative to the .pc file (relocatable)
+file(RELATIVE_PATH DT_PC_UP /x/${CMAKE_INSTALL_LIBDIR}/pkgconfig /x)
+configure_file(${CMAKE_SOURCE_DIR}/cmake/dtsim.pc.in ${CMAKE_BINARY_DIR}/dtsim.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/dtsim.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
 # Benchmarks (built, not run by the tests)
 file(GLOB DT_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.c)

@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "commands.h"
+#include "dtsim/version.h"
 
 static const char usage[] =
     "usage: dtsim COMMAND [ARGS]\n"
@@ -37,7 +38,7 @@ int main(int argc, char **argv) {
     return argc < 2 ? 2 : 0;
   }
   if (strcmp(argv[1], "--version") == 0) {
-    puts("dtsim 0.1.0");
+    printf("dtsim %s\n", DTSIM_VERSION);
     return 0;
   }
   if (strcmp(argv[1], "run") == 0) return dt_cmd_run(argc - 1, argv + 1);
