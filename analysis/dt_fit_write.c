@@ -161,7 +161,7 @@ int dt_fit_write_fitted(const dtDoc *doc, int nfree, const dtFitParam *par, cons
   dtDoc *fd = dt_doc_clone(doc);
   int rc = fd ? 0 : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   for (int k = 0; k < nfree && !rc; k++)
-    rc = dt_doc_set_number(fd, par[k].path, dt_fit_report_value(&par[k], theta[k]), 0, err);
+    rc = dt_doc_set_number(fd, par[k].path, dt_fit_report_value(&par[k], theta[k]), 1, err);
   if (!rc) rc = dt_fit_write_doc(fd, path, err);
   dt_doc_free(fd);
   return rc;

@@ -40,8 +40,9 @@ int dt_fit_write_json(const dtFitReport *r, const char *path, dtError *err);
 
 /* Write doc (not modified) with the nfree fitted values theta (physical,
  * SI; par[k].path gives where) as YAML that `dtsim run` accepts, the user's
- * comments kept, to path.  0 or the error (DT_ERR_IO, DT_ERR_MEMORY, or
- * DT_ERR_INPUT when a path does not name a number in doc). */
+ * comments kept, to path; a key the file leaves at its default is added.
+ * 0 or the error (DT_ERR_IO, DT_ERR_MEMORY, or DT_ERR_INPUT when a path
+ * cannot be set in doc). */
 int dt_fit_write_fitted(const dtDoc *doc, int nfree, const dtFitParam *par, const double *theta,
                         const char *path, dtError *err);
 

@@ -9,21 +9,37 @@
 #include "../models/dt_loader.h"
 #include "commands.h"
 
-static const char usage[] =
-    "usage: dtsim campbell MODEL.yaml --orders LIST --rpm R0:R1 [--shaft INERTIA] [--points N]\n"
-    "                      [--load-scale S] [--mesh-orders yes|no] [--json OUT.json] [--plot DIR]\n"
-    "                      [--load-law P [--rpm-ref R]] [--set PATH=VALUE]...\n"
-    "  Natural frequencies at the operating point (mean loads times S; for the linearised model\n"
-    "  they do not change with speed) against excitation orders of the shaft (default: the\n"
-    "  model's `initial` inertia): an order q puts q events per revolution, f = q rpm / 60.\n"
-    "  LIST: comma-separated orders > 0 (e.g. 1,2,20); every gear mesh with teeth_from adds\n"
-    "  its mesh order teeth_from * w_from / w_shaft and the 2x harmonic (--mesh-orders no: off).\n"
-    "  Interference points: rpm = 60 f_mode / q in R0..R1, with the element governing the mode.\n"
-    "  --load-law P: the mean loads follow the speed, S x (rpm / R)^P (P = 2: fan, propeller;\n"
-    "  R default: the top of the range); the operating point and the modes are then solved at\n"
-    "  every grid speed (--points), the mode lines bend as splines and meshes take load, and\n"
-    "  each crossing is refined by bisection.\n"
-    "  --points N: speeds of the grid and of the JSON lines (61).  --plot DIR: DIR/campbell.png.\n";
+enum { O_ORDERS, O_RPM, O_SHAFT, O_POINTS, O_SCALE, O_MESH, O_JSON, O_PLOT, O_LAW, O_RPMREF, O_SET, O_N };
+
+static const dtArgOpt campbell_opts[O_N] = {
+    [O_ORDERS] = {"orders", 0, DT_ARG_STRING, "LIST", NULL,
+                  "comma-separated excitation orders > 0 of the shaft, e.g. 1,2,20: order q puts q events per "
+                  "revolution, f = q rpm / 60"},
+    [O_RPM] = {"rpm", 0, DT_ARG_STRING, "R0:R1", "rpm", "the shaft's speed range, 0 <= R0 < R1", .required = 1},
+    [O_SHAFT] = {"shaft", 0, DT_ARG_STRING, "INERTIA", NULL,
+                 "the inertia the orders refer to (default: the model's initial inertia)"},
+    [O_POINTS] = {"points", 0, DT_ARG_INT, "N", NULL, "speeds of the grid and of the JSON lines (default 61)",
+                  .lo = 2, .hi = 100000},
+    [O_SCALE] = {"load-scale", 0, DT_ARG_NUMBER, "S", NULL, "mean loads times S, not 0 (default 1)"},
+    [O_MESH] = {"mesh-orders", 0, DT_ARG_STRING, "yes|no", NULL,
+                "every gear mesh with teeth_from adds its mesh order teeth_from * w_from / w_shaft and the 2x "
+                "harmonic (default yes)"},
+    [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL, "modes, order lines and interference points as JSON"},
+    [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL, "the Campbell diagram DIR/campbell.png"},
+    [O_LAW] = {"load-law", 0, DT_ARG_NUMBER, "P", NULL,
+               "the mean loads follow the speed, S x (rpm / R)^P (P = 2: fan, propeller); the operating point "
+               "and the modes are then solved at every grid speed and each crossing refined by bisection"},
+    [O_RPMREF] = {"rpm-ref", 0, DT_ARG_NUMBER, "R", "rpm", "R of --load-law (default: the top of the range)",
+                  .lo_rule = DT_ARG_GT},
+    [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
+};
+
+const dtArgSpec dt_campbell_spec = {
+    "campbell", "MODEL.yaml", "natural frequencies against excitation orders: interference points",
+    "Natural frequencies at the operating point (mean loads times S; for the linearised model they do not "
+    "change with speed) against excitation orders of the shaft. Interference points: rpm = 60 f_mode / q "
+    "in R0..R1, with the element governing the mode.",
+    campbell_opts, O_N};
 
 static int fail(const char *fmt, const char *a) {
   fprintf(stderr, "dtsim campbell: ");
@@ -61,130 +77,49 @@ static int parse_orders(const char *s, double **out, int *n) {
   return 0;
 }
 
-static int parse_range(const char *s, double *r0, double *r1) {
-  char *end = NULL;
-  *r0 = strtod(s, &end);
-  if (end == s || *end != ':') return fail("--rpm expects R0:R1 with 0 <= R0 < R1, got '%s'", s);
-  const char *q = end + 1;
-  *r1 = strtod(q, &end);
-  if (end == q || *end || !isfinite(*r0) || !isfinite(*r1) || *r0 < 0 || !(*r1 > *r0))
-    return fail("--rpm expects R0:R1 with 0 <= R0 < R1, got '%s'", s);
+/* The options from the parsed arguments (orders malloc'd into *ord).  0 or the exit status. */
+static int campbell_options(dtArgs *a, dtCampbellOptions *o, double **ord) {
+  const dtArgVal *v = a->v;
+  double r[2];
+  int status;
+  *o = (dtCampbellOptions){.shaft = -1, .mesh_orders = 1, .load_scale = 1.0};
+  const char *mesh = v[O_MESH].str;
+  if (mesh && strcmp(mesh, "yes") != 0 && strcmp(mesh, "no") != 0)
+    return fail("--mesh-orders expects yes or no, got '%s'", mesh);
+  o->mesh_orders = !mesh || strcmp(mesh, "yes") == 0;
+  o->points = v[O_POINTS].i;
+  o->load_exp = v[O_LAW].num;
+  o->rpm_ref = v[O_RPMREF].num;
+  if (v[O_SCALE].set && (o->load_scale = v[O_SCALE].num) == 0) return fail("--load-scale must not be 0%s", "");
+  if (dt_args_range(a, O_RPM, 2, r) || r[0] < 0 || !(r[1] > r[0]))
+    return fail("--rpm expects R0:R1 with 0 <= R0 < R1, got '%s'", v[O_RPM].str);
+  o->rpm0 = r[0];
+  o->rpm1 = r[1];
+  if (v[O_ORDERS].set && (status = parse_orders(v[O_ORDERS].str, ord, &o->norders))) return status;
+  o->orders = *ord;
   return 0;
 }
 
 int dt_cmd_campbell(int argc, char **argv) {
-  const char *model = NULL, *json = NULL, *plot = NULL, *shaft = NULL, *orders = NULL, *rpm = NULL;
-  const char **sets = calloc((size_t)argc + 1, sizeof *sets);
-  int nsets = 0, status = 0;
-  dtCampbellOptions o = {.shaft = -1, .mesh_orders = 1, .load_scale = 1.0};
+  dtArgs a;
+  dtCampbellOptions o;
   double *ord = NULL;
   dtModel *m = NULL;
   dtCampbell c;
   memset(&c, 0, sizeof c);
-  if (!sets) return 5;
-  static const char *const valued[] = {"--orders",     "--rpm",      "--shaft",   "--points",
-                                       "--load-scale", "--json",     "--plot",    "--mesh-orders",
-                                       "--set",        "--load-law", "--rpm-ref", NULL};
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i];
-    if (dt_cli_missing_value("campbell", usage, valued, argc, argv, i)) {
-      status = 2;
-      goto done;
-    }
-    if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-      fputs(usage, stdout);
-      goto done;
-    } else if (strcmp(a, "--orders") == 0) {
-      orders = argv[++i];
-    } else if (strcmp(a, "--rpm") == 0) {
-      rpm = argv[++i];
-    } else if (strcmp(a, "--shaft") == 0) {
-      shaft = argv[++i];
-    } else if (strcmp(a, "--json") == 0) {
-      json = argv[++i];
-    } else if (strcmp(a, "--plot") == 0) {
-      plot = argv[++i];
-    } else if (strcmp(a, "--set") == 0) {
-      sets[nsets++] = argv[++i];
-    } else if (strncmp(a, "--set=", 6) == 0) {
-      sets[nsets++] = a + 6;
-    } else if (strcmp(a, "--mesh-orders") == 0) {
-      const char *v = argv[++i];
-      if (strcmp(v, "yes") == 0)
-        o.mesh_orders = 1;
-      else if (strcmp(v, "no") == 0)
-        o.mesh_orders = 0;
-      else {
-        status = fail("--mesh-orders expects yes or no, got '%s'", v);
-        goto done;
-      }
-    } else if (strcmp(a, "--points") == 0) {
-      char *end = NULL;
-      long n = strtol(argv[++i], &end, 10);
-      if (!*argv[i] || *end || n < 2 || n > 100000) {
-        status = fail("--points expects an integer from 2 to 100000, got '%s'", argv[i]);
-        goto done;
-      }
-      o.points = (int)n;
-    } else if (strcmp(a, "--load-law") == 0) {
-      if ((status = dt_cli_double("campbell", a, argv[++i], &o.load_exp))) goto done;
-    } else if (strcmp(a, "--rpm-ref") == 0) {
-      if ((status = dt_cli_double("campbell", a, argv[++i], &o.rpm_ref))) goto done;
-      if (!(o.rpm_ref > 0)) {
-        status = fail("--rpm-ref must be > 0, got '%s'", argv[i]);
-        goto done;
-      }
-    } else if (strcmp(a, "--load-scale") == 0) {
-      if ((status = dt_cli_double("campbell", a, argv[++i], &o.load_scale))) goto done;
-      if (o.load_scale == 0) {
-        status = fail("--load-scale must not be 0%s", "");
-        goto done;
-      }
-    } else if (a[0] == '-' && a[1]) {
-      fprintf(stderr, "dtsim campbell: unknown option '%s'\n%s", a, usage);
-      status = 2;
-      goto done;
-    } else if (!model) {
-      model = a;
-    } else {
-      status = fail("unexpected argument '%s' (one model file)", a);
-      goto done;
-    }
-  }
-  if (!model) {
-    fprintf(stderr, "dtsim campbell: missing MODEL.yaml\n%s", usage);
-    status = 2;
-    goto done;
-  }
-  if (!rpm) {
-    status = fail("missing --rpm R0:R1 (the shaft's speed range)%s", "");
-    goto done;
-  }
-  if ((status = parse_range(rpm, &o.rpm0, &o.rpm1))) goto done;
-  if (orders && (status = parse_orders(orders, &ord, &o.norders))) goto done;
-  o.orders = ord;
+  int status = dt_args_parse(&dt_campbell_spec, argc, argv, &a);
+  if (status || (status = campbell_options(&a, &o, &ord))) goto done;
+  const char *model = a.pos, *json = a.v[O_JSON].str, *plot = a.v[O_PLOT].str, *shaft = a.v[O_SHAFT].str;
   dtError err;
   dt_error_clear(&err);
-  m = dt_model_load(model, sets, nsets, &err);
+  m = dt_model_load(model, a.v[O_SET].items, a.v[O_SET].nitems, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;
   }
-  if (shaft) {
-    o.shaft = dt_model_inertia(m, shaft);
-    if (o.shaft < 0) {
-      const char **names = calloc((size_t)m->ninertia + 1, sizeof *names);
-      for (int i = 0; names && i < m->ninertia; i++) names[i] = m->inertia[i].name;
-      const char *dym = names ? dt_did_you_mean(shaft, names) : NULL;
-      fprintf(stderr, "dtsim campbell: --shaft: no inertia '%s' in %s", shaft, model);
-      if (dym) fprintf(stderr, " (did you mean '%s'?)", dym);
-      fprintf(stderr, "; inertias:");
-      for (int i = 0; i < m->ninertia; i++) fprintf(stderr, "%s %s", i ? "," : "", m->inertia[i].name);
-      fputc('\n', stderr);
-      free(names);
-      status = 2;
-      goto done;
-    }
+  if (shaft && (o.shaft = dt_model_inertia(m, shaft)) < 0) {
+    status = dt_cli_no_inertia("campbell", "--shaft", m, shaft);
+    goto done;
   }
   if (dt_campbell(m, &o, &c, &err)) {
     status = dt_cli_report(&err);
@@ -207,6 +142,6 @@ done:
   dt_campbell_free(&c);
   dt_model_free(m);
   free(ord);
-  free(sets);
-  return status;
+  dt_args_free(&a);
+  return status == DT_ARGS_HELP ? 0 : status;
 }

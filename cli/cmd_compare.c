@@ -8,20 +8,40 @@
 #include "../analysis/dt_compare.h"
 #include "commands.h"
 
-static const char usage[] =
-    "usage: dtsim compare MODEL.yaml [--splines rigid,linear,approximate,exact] [--json OUT.json]\n"
-    "                     [--plot DIR] [--set PATH=VALUE]... [--t-end T] [--steady-from T]\n"
-    "                     [--shift-tol PCT] [--torque-tol PCT] [--band HZ] [--quiet]\n"
-    "  Runs the model once per spline and assumption (one spline changed at a time, everything\n"
-    "  else as in the file) and reports side by side: natural frequencies at the operating\n"
-    "  point, per sensor the steady-state RMS, peak |x| and peak-to-peak, each spline's torque,\n"
-    "  least / most teeth in contact and the share of time in partial contact or separated,\n"
-    "  and a verdict per spline against the most detailed variant (exact, else approximate).\n"
-    "  Steady state: t >= T of --steady-from (default: the last half, t >= t_end/2).\n"
-    "  A mode shift above --shift-tol (5 %) or a peak torque difference above --torque-tol\n"
-    "  (10 %), or a mode lost, condemns a simplification; modes above --band (default: the\n"
-    "  output's Nyquist frequency 1/(2 dt_out)) are listed, not judged.\n"
-    "  --plot DIR: per spline and sensor, the variants' time traces and spectra overlaid.\n";
+enum { O_SPLINES, O_JSON, O_PLOT, O_SET, O_TEND, O_STEADY, O_SHIFT, O_TORQUE, O_BAND, O_QUIET, O_N };
+
+static const dtArgOpt compare_opts[O_N] = {
+    [O_SPLINES] = {"splines", 0, DT_ARG_STRING, "rigid,linear,approximate,exact", NULL,
+                   "the assumptions to run every spline under (default: all four)"},
+    [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL, "the whole comparison as JSON"},
+    [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL,
+                "per spline and sensor the variants' time traces and spectra overlaid (PNG)"},
+    [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
+    [O_TEND] = {"t-end", 0, DT_ARG_NUMBER, "T", "s", "end time of every run (default: the model's t_end)",
+                .lo_rule = DT_ARG_GT},
+    [O_STEADY] = {"steady-from", 0, DT_ARG_NUMBER, "T", "s",
+                  "steady window t >= T (default: the last half, t >= t_end/2)", .lo_rule = DT_ARG_GE},
+    [O_SHIFT] = {"shift-tol", 0, DT_ARG_NUMBER, "PCT", NULL,
+                 "a mode shift above PCT % condemns a simplification (default 5)", .lo_rule = DT_ARG_GT},
+    [O_TORQUE] = {"torque-tol", 0, DT_ARG_NUMBER, "PCT", NULL,
+                  "a peak-torque difference above PCT % condemns a simplification (default 10)",
+                  .lo_rule = DT_ARG_GT},
+    [O_BAND] = {"band", 0, DT_ARG_NUMBER, "HZ", "Hz",
+                "modes above are listed, not judged (default: the output's Nyquist frequency 1/(2 dt_out))",
+                .lo_rule = DT_ARG_GT},
+    [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL, "no progress messages on standard error"},
+};
+
+const dtArgSpec dt_compare_spec = {
+    "compare", "MODEL.yaml", "the same model with every spline under each assumption, side by side",
+    "Runs the model once per spline and assumption (one spline changed at a time, everything else as in the "
+    "file) and reports side by side: natural frequencies at the operating point, per sensor the steady-state "
+    "RMS, peak |x| and peak-to-peak, each spline's torque, least / most teeth in contact and the share of "
+    "time in partial contact or separated, and a verdict per spline against the most detailed variant "
+    "(exact, else approximate). A mode lost, a shift above --shift-tol or a peak torque difference above "
+    "--torque-tol condemns a simplification. Exit status 3 if a simulation failed (the report is still "
+    "written).",
+    compare_opts, O_N};
 
 /* Parse "rigid,linear,..." into o.  0 or 2 (message printed). */
 static int parse_splines(const char *s, dtCompareOptions *o) {
@@ -62,76 +82,23 @@ static int parse_splines(const char *s, dtCompareOptions *o) {
 }
 
 int dt_cmd_compare(int argc, char **argv) {
-  const char *model = NULL, *json = NULL, *plot = NULL;
-  const char **sets = calloc((size_t)argc + 1, sizeof *sets);
-  int nsets = 0, status = 0, quiet = 0;
+  dtArgs a;
   dtCompareOptions o = {0};
-  o.steady_from = NAN;
   dtCompare c;
   memset(&c, 0, sizeof c);
-  if (!sets) return 5;
-  static const char *const valued[] = {"--splines", "--json", "--plot", "--set", NULL};
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i];
-    if (dt_cli_missing_value("compare", usage, valued, argc, argv, i)) {
-      status = 2;
-      goto done;
-    }
-    if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-      fputs(usage, stdout);
-      goto done;
-    } else if (strcmp(a, "--splines") == 0) {
-      if ((status = parse_splines(argv[++i], &o))) goto done;
-    } else if (strcmp(a, "--json") == 0) {
-      json = argv[++i];
-    } else if (strcmp(a, "--plot") == 0) {
-      plot = argv[++i];
-    } else if (strcmp(a, "--set") == 0) {
-      sets[nsets++] = argv[++i];
-    } else if (strncmp(a, "--set=", 6) == 0) {
-      sets[nsets++] = a + 6;
-    } else if (strcmp(a, "--quiet") == 0) {
-      quiet = 1;
-    } else if (strcmp(a, "--t-end") == 0 || strcmp(a, "--steady-from") == 0 ||
-               strcmp(a, "--shift-tol") == 0 || strcmp(a, "--torque-tol") == 0 || strcmp(a, "--band") == 0) {
-      double v;
-      if ((status = dt_cli_double("compare", a, i + 1 < argc ? argv[i + 1] : NULL, &v))) goto done;
-      i++;
-      int pos = strcmp(a, "--steady-from") != 0;
-      if (pos ? !(v > 0) : !(v >= 0)) {
-        fprintf(stderr, "dtsim compare: %s must be %s 0, got %g\n", a, pos ? ">" : ">=", v);
-        status = 2;
-        goto done;
-      }
-      if (a[2] == 'b')
-        o.band_hz = v;
-      else if (a[2] == 't' && a[3] == '-')
-        o.t_end = v;
-      else if (a[2] == 's' && a[3] == 't')
-        o.steady_from = v;
-      else if (a[2] == 's')
-        o.shift_tol = v;
-      else
-        o.torque_tol = v;
-    } else if (a[0] == '-' && a[1]) {
-      fprintf(stderr, "dtsim compare: unknown option '%s'\n%s", a, usage);
-      status = 2;
-      goto done;
-    } else if (!model) {
-      model = a;
-    } else {
-      fprintf(stderr, "dtsim compare: unexpected argument '%s' (one model file)\n", a);
-      status = 2;
-      goto done;
-    }
-  }
-  if (!model) {
-    fprintf(stderr, "dtsim compare: missing MODEL.yaml\n%s", usage);
-    status = 2;
-    goto done;
-  }
-  o.sets = sets;
-  o.nsets = nsets;
+  int status = dt_args_parse(&dt_compare_spec, argc, argv, &a);
+  if (status) goto done;
+  const dtArgVal *v = a.v;
+  const char *model = a.pos, *json = v[O_JSON].str, *plot = v[O_PLOT].str;
+  int quiet = v[O_QUIET].set > 0;
+  if (v[O_SPLINES].set && (status = parse_splines(v[O_SPLINES].str, &o))) goto done;
+  o.t_end = v[O_TEND].num;
+  o.steady_from = v[O_STEADY].set ? v[O_STEADY].num : NAN;
+  o.shift_tol = v[O_SHIFT].num;
+  o.torque_tol = v[O_TORQUE].num;
+  o.band_hz = v[O_BAND].num;
+  o.sets = v[O_SET].items;
+  o.nsets = v[O_SET].nitems;
   o.progress = quiet ? NULL : stderr;
   dtError err;
   dt_error_clear(&err);
@@ -160,6 +127,6 @@ int dt_cmd_compare(int argc, char **argv) {
   }
 done:
   dt_compare_free(&c);
-  free(sets);
-  return status;
+  dt_args_free(&a);
+  return status == DT_ARGS_HELP ? 0 : status;
 }

@@ -2,118 +2,87 @@
  * recording (analysis/dt_diagnose.h): noise test, localisation, hypotheses
  * fitted and ranked by BIC gain with held-out validation, verdict, JSON,
  * augmented model and report plots. */
-#include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "../analysis/dt_diagnose.h"
 #include "../models/dt_loader.h"
 #include "commands.h"
 
-static const char diag_usage[] =
-    "usage: dtsim diagnose MODEL.yaml --data REC.csv [--validate REC2.csv] [--json OUT.json]\n"
-    "                      [--report DIR] [-o AUGMENTED.yaml] [--free PATH[,PATH...]]\n"
-    "                      [--set PATH=VALUE]... [--threads N] [--budget SECONDS] [--max-fits N]\n"
-    "                      [--quiet | --verbose]\n";
+enum { O_DATA, O_VALIDATE, O_JSON, O_REPORT, O_OUT, O_FREE, O_SET, O_THREADS, O_BUDGET, O_MAXFITS, O_QUIET,
+       O_VERBOSE, O_N };
+
+static const dtArgOpt diag_opts[O_N] = {
+    [O_DATA] = {"data", 0, DT_ARG_STRING, "REC.csv", NULL, "the recording (as for fit)", .required = 1},
+    [O_VALIDATE] = {"validate", 0, DT_ARG_STRING, "REC2.csv", NULL,
+                    "a second recording for the held-out validation (default: the last 25 % of REC.csv)"},
+    [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL,
+                "noise, fit before, ranked hypotheses, verdict and augmented model as JSON"},
+    [O_REPORT] = {"report", 0, DT_ARG_STRING, "DIR", NULL,
+                  "PNG plots in DIR: measured vs simulated before and after per channel, residual spectra, "
+                  "localisation evidence"},
+    [O_OUT] = {"output", 'o', DT_ARG_STRING, "AUGMENTED.yaml", NULL,
+               "the model with the verdict's effect added, runnable (default: MODEL.diagnosed.yaml beside the "
+               "JSON, else in the working directory)"},
+    [O_FREE] = {"free", 0, DT_ARG_LIST, "PATH[,PATH...]", NULL,
+                "parameters fitted with every hypothesis and with the nominal model (e.g. a drag that is "
+                "uncertain anyway)",
+                .split = 1},
+    [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
+    [O_THREADS] = {"threads", 0, DT_ARG_INT, "N", NULL,
+                   "one pool of N simulation threads shared by the fits (default 2, at most 64)",
+                   .lo_rule = DT_ARG_GE, .lo = 1},
+    [O_BUDGET] = {"budget", 0, DT_ARG_NUMBER, "SECONDS", "s",
+                  "time budget in CPU seconds per thread (default 50): candidates not fitted by then are "
+                  "reported as not tried",
+                  .lo_rule = DT_ARG_GT},
+    [O_MAXFITS] = {"max-fits", 0, DT_ARG_INT, "N", NULL,
+                   "hypotheses fitted at most, best screened first (default 3, at most 1000)",
+                   .lo_rule = DT_ARG_GE, .lo = 1},
+    [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL, "no progress messages on standard error"},
+    [O_VERBOSE] = {"verbose", 0, DT_ARG_FLAG, NULL, NULL,
+                   "also the intermediate steps (starts, grids) on standard error", .alt = 1},
+};
+
+const dtArgSpec dt_diagnose_spec = {
+    "diagnose", "MODEL.yaml",
+    "locate the model/recording mismatch, fit and rank hypotheses, write the augmented model",
+    "Residuals and noise floor per channel, a noise test, localisation in time, frequency, state and "
+    "network; the best candidates of the catalogue (spline_clearance, mesh_backlash, "
+    "mesh_stiffness_variation, coulomb_friction, missing_compliance, excitation_harmonic, recalibrate) are "
+    "added to the model, fitted, and compared by BIC gain (accepted at >= 10) and on held-out data.",
+    diag_opts, O_N};
 
 int dt_cmd_diagnose(int argc, char **argv) {
-  dtDiagOptions o = {.nthreads = 2, .out = stdout, .log = stderr};
-  const char **sets = calloc((size_t)argc + 1, sizeof *sets);
-  const char **freep = calloc((size_t)argc + 1, sizeof *freep);
-  char *freebuf[64] = {0};
-  int nsets = 0, nfree = 0, nbuf = 0, status = 0;
-  const char *model = NULL;
+  dtArgs a;
   dtDoc *doc = NULL;
   dtError err;
   dt_error_clear(&err);
-  if (!sets || !freep) {
-    free(sets);
-    free(freep);
-    return 5;
-  }
-  static const char *const valued[] = {"--data",    "--validate", "--json",     "--report",
-                                       "-o",        "--output",   "--free",     "--set",
-                                       "--threads", "--budget",   "--max-fits", NULL};
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-    if (dt_cli_missing_value("diagnose", diag_usage, valued, argc, argv, i)) {
-      status = 2;
-      goto done;
-    }
-    if (strcmp(a, "--data") == 0)
-      o.data_path = argv[++i];
-    else if (strcmp(a, "--validate") == 0)
-      o.validate_path = argv[++i];
-    else if (strcmp(a, "--json") == 0)
-      o.json_path = argv[++i];
-    else if (strcmp(a, "--report") == 0)
-      o.report_dir = argv[++i];
-    else if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0)
-      o.augmented_path = argv[++i];
-    else if (strcmp(a, "--set") == 0)
-      sets[nsets++] = argv[++i];
-    else if (strcmp(a, "--free") == 0) {
-      char *b = strdup(argv[++i]);
-      if (!b || nbuf >= 64) {
-        free(b);
-        status = 5;
-        goto done;
-      }
-      freebuf[nbuf++] = b;
-      for (char *t = strtok(b, ","); t; t = strtok(NULL, ","))
-        if (*t) freep[nfree++] = t;
-    } else if (strcmp(a, "--threads") == 0 || strcmp(a, "--budget") == 0 || strcmp(a, "--max-fits") == 0) {
-      double x;
-      if ((status = dt_cli_double("diagnose", a, v, &x))) goto done;
-      i++;
-      if (!(x > 0)) {
-        fprintf(stderr, "dtsim diagnose: %s must be > 0\n", a);
-        status = 2;
-        goto done;
-      }
-      if (a[2] == 't')
-        o.nthreads = (int)fmin(x, 64);
-      else if (a[2] == 'b')
-        o.budget_s = x;
-      else
-        o.max_fits = (int)fmin(x, 1000);
-    } else if (strcmp(a, "--quiet") == 0) {
-      o.log = NULL;
-    } else if (strcmp(a, "--verbose") == 0) {
-      o.verbose = 1;
-    } else if (a[0] == '-' && a[1]) {
-      fprintf(stderr, "dtsim diagnose: unknown option '%s'\n%s", a, diag_usage);
-      status = 2;
-      goto done;
-    } else if (!model) {
-      model = a;
-    } else {
-      fprintf(stderr, "dtsim diagnose: unexpected argument '%s' (one model file)\n%s", a, diag_usage);
-      status = 2;
-      goto done;
-    }
-  }
-  if (!model || !o.data_path) {
-    fprintf(stderr, "dtsim diagnose: %s\n%s", !model ? "missing MODEL.yaml" : "missing --data REC.csv",
-            diag_usage);
-    status = 2;
-    goto done;
-  }
-  o.model_path = model;
-  o.free_paths = freep;
-  o.nfree = nfree;
-  doc = dt_doc_load(model, &err);
-  if (!doc || dt_doc_apply_sets(doc, sets, nsets, &err)) {
+  int status = dt_args_parse(&dt_diagnose_spec, argc, argv, &a);
+  if (status) goto done;
+  const dtArgVal *v = a.v;
+  dtDiagOptions o = {.nthreads = 2,
+                     .out = stdout,
+                     .log = v[O_QUIET].set ? NULL : stderr,
+                     .model_path = a.pos,
+                     .data_path = v[O_DATA].str,
+                     .validate_path = v[O_VALIDATE].str,
+                     .json_path = v[O_JSON].str,
+                     .report_dir = v[O_REPORT].str,
+                     .augmented_path = v[O_OUT].str,
+                     .free_paths = v[O_FREE].items,
+                     .nfree = v[O_FREE].nitems,
+                     .budget_s = v[O_BUDGET].num,
+                     .verbose = v[O_VERBOSE].set > 0};
+  if (v[O_THREADS].set) o.nthreads = v[O_THREADS].i < 64 ? v[O_THREADS].i : 64;
+  if (v[O_MAXFITS].set) o.max_fits = v[O_MAXFITS].i < 1000 ? v[O_MAXFITS].i : 1000;
+  doc = dt_doc_load(a.pos, &err);
+  if (!doc || dt_doc_apply_sets(doc, v[O_SET].items, v[O_SET].nitems, &err)) {
     status = dt_cli_report(&err);
     goto done;
   }
-  int rc = dt_diagnose(doc, &o, &err);
-  if (rc) status = dt_cli_report(&err);
+  if (dt_diagnose(doc, &o, &err)) status = dt_cli_report(&err);
 done:
   dt_doc_free(doc);
-  for (int k = 0; k < nbuf; k++) free(freebuf[k]);
-  free(sets);
-  free(freep);
-  return status;
+  dt_args_free(&a);
+  return status == DT_ARGS_HELP ? 0 : status;
 }

@@ -1,11 +1,8 @@
 /* dtsim g: tabulate the spline-joint displacement function G(x) of Kahraman
  * (2001), exact (eq. 9b) and approximate (eq. 10/13), as CSV on stdout, and
  * optionally plot both (Figure 6 of the paper with the defaults).
- *
- *   dtsim g [--teeth N] [--alpha A] [--values a1,a2,...] [--from X0] [--to X1]
- *           [--step DX] [--plot FILE.png]
- *
  * Exit status: 0 ok, 2 bad arguments, 4 cannot write the output. */
+#include "args.h"
 #include "commands.h"
 
 #include <errno.h>
@@ -20,17 +17,6 @@
 
 #define G_MAX_ROWS 10000000L
 
-static void usage(FILE *out) {
-  fprintf(out,
-          "usage: dtsim g [--teeth N] [--alpha A] [--values a1,a2,...] [--from X0]\n"
-          "               [--to X1] [--step DX] [--plot FILE.png]\n"
-          "Prints x,G_exact,G_approx (CSV) of the spline-joint displacement function\n"
-          "(Kahraman 2001, eq. 9b exact and eq. 13 approximate).  x is the relative\n"
-          "angle over the smallest clearance a; --alpha gives the linear spacing-error\n"
-          "pattern alpha_i = (i-1)*A, --values the n alphas of every tooth instead.\n"
-          "Defaults: --teeth 5 --alpha 0.5 --from -4 --to 4 --step 0.01 (Figure 6).\n");
-}
-
 /* Report a bad argument on stderr; returns exit status 2. */
 __attribute__((format(printf, 1, 2))) static int bad(const char *fmt, ...) {
   va_list ap;
@@ -40,14 +26,6 @@ __attribute__((format(printf, 1, 2))) static int bad(const char *fmt, ...) {
   fprintf(stderr, " (see dtsim g --help)\n");
   va_end(ap);
   return 2;
-}
-
-/* Whole string must be a finite number. */
-static int parse_double(const char *s, double *v) {
-  char *end;
-  errno = 0;
-  *v = strtod(s, &end);
-  return end != s && *end == '\0' && errno != ERANGE && isfinite(*v);
 }
 
 /* Comma-separated numbers; returns the count, or -1 on a malformed list. */
@@ -85,60 +63,48 @@ static int parse_list(const char *s, double **out) {
   return n;
 }
 
+enum { O_TEETH, O_ALPHA, O_VALUES, O_FROM, O_TO, O_STEP, O_PLOT, O_N };
+
+static const dtArgOpt g_opts[O_N] = {
+    [O_TEETH] = {"teeth", 0, DT_ARG_INT, "N", NULL, "number of teeth n (default 5)", .lo = 1, .hi = 100000},
+    [O_ALPHA] = {"alpha", 0, DT_ARG_NUMBER, "A", NULL,
+                 "linear spacing-error pattern alpha_i = (i-1)*A, in units of the smallest clearance (default 0.5)",
+                 .lo_rule = DT_ARG_GE},
+    [O_VALUES] = {"values", 0, DT_ARG_STRING, "a1,a2,...", NULL,
+                  "the n alphas of every tooth instead of --alpha (one per tooth)", .alt = 1},
+    [O_FROM] = {"from", 0, DT_ARG_NUMBER, "X0", NULL, "first x = relative angle / smallest clearance (default -4)"},
+    [O_TO] = {"to", 0, DT_ARG_NUMBER, "X1", NULL, "last x (default 4); more than --from"},
+    [O_STEP] = {"step", 0, DT_ARG_NUMBER, "DX", NULL, "x step (default 0.01); at most 1e7 points",
+                .lo_rule = DT_ARG_GT},
+    [O_PLOT] = {"plot", 0, DT_ARG_STRING, "FILE.png", NULL, "also draw both curves with PLplot into FILE.png"},
+};
+
+const dtArgSpec dt_g_spec = {
+    "g", NULL, "print x,G_exact,G_approx of the spline displacement function (CSV on standard output)",
+    "Kahraman (2001), eq. 9b exact and eq. 13 approximate (eq. 10 with --values). The defaults draw the "
+    "paper's Figure 6: --teeth 5 --alpha 0.5 --from -4 --to 4 --step 0.01.",
+    g_opts, O_N};
+
 int dt_cmd_g(int argc, char **argv) {
-  double alpha = 0.5, from = -4.0, to = 4.0, step = 0.01, teeth_d = 5.0;
+  dtArgs args;
+  int rc = dt_args_parse(&dt_g_spec, argc, argv, &args);
+  const dtArgVal *v = args.v;
+  double alpha = 0.5, from = -4.0, to = 4.0, step = 0.01;
+  int n = 5;
   const char *values = NULL, *plot = NULL;
-  for (int i = 1; i < argc; i++) {
-    const char *opt = argv[i], *val = NULL;
-    if (!strcmp(opt, "--help") || !strcmp(opt, "-h")) {
-      usage(stdout);
-      return 0;
-    }
-    if (strncmp(opt, "--", 2) != 0) return bad("unexpected argument '%s'", opt);
-    const char *eq = strchr(opt, '=');
-    char name[32];
-    size_t len = eq ? (size_t)(eq - opt) : strlen(opt);
-    if (len >= sizeof name) return bad("unknown option '%s'", opt);
-    memcpy(name, opt, len);
-    name[len] = '\0';
-    int known = !strcmp(name, "--teeth") || !strcmp(name, "--alpha") || !strcmp(name, "--from") ||
-                !strcmp(name, "--to") || !strcmp(name, "--step") || !strcmp(name, "--values") ||
-                !strcmp(name, "--plot");
-    if (!known) return bad("unknown option '%s'", opt);
-    if (eq)
-      val = eq + 1;
-    else if (i + 1 < argc)
-      val = argv[++i];
-    else
-      return bad("option %s needs a value", name);
-    if (!strcmp(name, "--values")) {
-      values = val;
-      continue;
-    }
-    if (!strcmp(name, "--plot")) {
-      if (!val[0]) return bad("option %s needs a file name", name);
-      plot = val;
-      continue;
-    }
-    double d;
-    if (!parse_double(val, &d)) return bad("%s expects a number, got '%s'", name, val);
-    if (!strcmp(name, "--teeth"))
-      teeth_d = d;
-    else if (!strcmp(name, "--alpha"))
-      alpha = d;
-    else if (!strcmp(name, "--from"))
-      from = d;
-    else if (!strcmp(name, "--to"))
-      to = d;
-    else
-      step = d;
+  if (rc == 0) {
+    if (v[O_TEETH].set) n = v[O_TEETH].i;
+    if (v[O_ALPHA].set) alpha = v[O_ALPHA].num;
+    if (v[O_FROM].set) from = v[O_FROM].num;
+    if (v[O_TO].set) to = v[O_TO].num;
+    if (v[O_STEP].set) step = v[O_STEP].num;
+    values = v[O_VALUES].str;
+    plot = v[O_PLOT].str;
   }
-  if (teeth_d != floor(teeth_d) || teeth_d < 1 || teeth_d > 100000)
-    return bad("--teeth %g is out of range (expected a whole number 1..100000)", teeth_d);
-  int n = (int)teeth_d;
-  if (!(step > 0)) return bad("--step must be > 0 (got %g)", step);
+  dt_args_free(&args);
+  if (rc) return rc == DT_ARGS_HELP ? 0 : rc;
+  if (plot && !plot[0]) return bad("option --plot needs a file name");
   if (!(from < to)) return bad("--from (%g) must be less than --to (%g)", from, to);
-  if (alpha < 0) return bad("--alpha must be >= 0 (got %g)", alpha);
   double rows_d = floor((to - from) / step * (1.0 + 1e-12) + 1e-9) + 1.0;
   if (rows_d > (double)G_MAX_ROWS)
     return bad("%.0f points is too many (at most %ld); use a larger --step", rows_d, G_MAX_ROWS);
@@ -158,7 +124,7 @@ int dt_cmd_g(int argc, char **argv) {
   dtSplineG ge, ga;
   dtError err;
   dt_error_clear(&err);
-  int rc = dt_spline_g_init(&ge, n, DT_G_EXACT, se, alpha, vals, m, &err);
+  rc = dt_spline_g_init(&ge, n, DT_G_EXACT, se, alpha, vals, m, &err);
   if (rc == 0) {
     rc = dt_spline_g_init(&ga, n, DT_G_APPROX, se, alpha, vals, m, &err);
     if (rc) dt_spline_g_free(&ge);

@@ -6,6 +6,7 @@
 
 #include "../models/dt_loader.h"
 #include "../solver/dt_sim.h"
+#include "args.h"
 #include "commands.h"
 
 static int write_csv(FILE *f, const dtModel *m, const dtResult *r, const char *banner) {
@@ -49,74 +50,54 @@ static char *incomplete_name(const char *path) {
   return s;
 }
 
+enum { O_OUT, O_SET, O_STATS, O_RTOL, O_ATOL, O_TEND, O_DENSE, O_N };
+
+static const dtArgOpt run_opts[O_N] = {
+    [O_OUT] = {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
+               "write the table to OUT.csv (default: standard output); written to a temporary name and renamed, "
+               "so a failed run leaves no partial OUT.csv"},
+    [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL,
+               "override a parameter before the model is validated: sp1.G=rigid, m1.k=1.5e8, "
+               "motor.J=\"30 g.m2\", simulation.t_end=0.5, loads.0.torque.mean=40"},
+    [O_STATS] = {"stats", 0, DT_ARG_FLAG, NULL, NULL,
+                 "print the solver statistics on standard error: steps, rhs_evals, jac_evals, events, reinits, "
+                 "err_test_fails, conv_fails, wall_time_s"},
+    [O_RTOL] = {"rtol", 0, DT_ARG_NUMBER, "X", NULL, "relative tolerance (default: simulation.rtol of the model)",
+                .lo_rule = DT_ARG_GT},
+    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL, "absolute tolerance (default: simulation.atol of the model)",
+                .lo_rule = DT_ARG_GT},
+    [O_TEND] = {"t-end", 0, DT_ARG_NUMBER, "T", "s", "end time (default: simulation.t_end of the model)",
+                .lo_rule = DT_ARG_GT},
+    [O_DENSE] = {"dense", 0, DT_ARG_FLAG, NULL, NULL,
+                 "SUNDIALS' dense LU instead of KLU (for the benchmark comparison only)"},
+};
+
+const dtArgSpec dt_run_spec = {
+    "run", "MODEL.yaml", "simulate; writes time,<sensor>,... at every dt_out (standard output without -o)",
+    "One column per sensor, in the order of the model file, from 0 to t_end. On a solver failure the rows "
+    "computed so far are kept in OUT.incomplete.csv (first line '# INCOMPLETE ...'); exit status 3.",
+    run_opts, O_N};
+
 int dt_cmd_run(int argc, char **argv) {
-  const char *model = NULL, *out = NULL;
-  const char **sets = calloc((size_t)argc + 1, sizeof *sets);
-  int nsets = 0, stats = 0, status = 0;
-  dtSimOptions opt = {0};
-  if (!sets) return 5;
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i];
-    if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-      if (i + 1 >= argc) {
-        fprintf(stderr, "dtsim run: %s needs a file name\n", a);
-        status = 2;
-        goto done;
-      }
-      out = argv[++i];
-    } else if (strcmp(a, "--set") == 0) {
-      if (i + 1 >= argc) {
-        fprintf(stderr, "dtsim run: --set needs PATH=VALUE\n");
-        status = 2;
-        goto done;
-      }
-      sets[nsets++] = argv[++i];
-    } else if (strncmp(a, "--set=", 6) == 0) {
-      sets[nsets++] = a + 6;
-    } else if (strcmp(a, "--stats") == 0) {
-      stats = 1;
-    } else if (strcmp(a, "--dense") == 0) {
-      opt.dense_lsolver = 1;
-    } else if (strcmp(a, "--rtol") == 0 || strcmp(a, "--atol") == 0 || strcmp(a, "--t-end") == 0) {
-      double v;
-      if ((status = dt_cli_double("run", a, i + 1 < argc ? argv[i + 1] : NULL, &v))) goto done;
-      i++;
-      if (!(v > 0)) {
-        fprintf(stderr, "dtsim run: %s must be > 0\n", a);
-        status = 2;
-        goto done;
-      }
-      if (a[2] == 'r')
-        opt.rtol = v;
-      else if (a[2] == 'a')
-        opt.atol = v;
-      else
-        opt.t_end = v;
-    } else if (a[0] == '-' && a[1]) {
-      fprintf(stderr, "dtsim run: unknown option '%s'\n", a);
-      status = 2;
-      goto done;
-    } else if (!model) {
-      model = a;
-    } else {
-      fprintf(stderr, "dtsim run: unexpected argument '%s' (one model file)\n", a);
-      status = 2;
-      goto done;
-    }
+  dtArgs a;
+  int status = dt_args_parse(&dt_run_spec, argc, argv, &a);
+  if (status) {
+    dt_args_free(&a);
+    return status == DT_ARGS_HELP ? 0 : status;
   }
-  if (!model) {
-    fprintf(
-        stderr,
-        "dtsim run: missing MODEL.yaml\nusage: dtsim run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats]\n");
-    status = 2;
-    goto done;
-  }
+  const char *model = a.pos, *out = a.v[O_OUT].str;
+  const char *const *sets = a.v[O_SET].items;
+  int nsets = a.v[O_SET].nitems, stats = a.v[O_STATS].set > 0;
+  dtSimOptions opt = {.rtol = a.v[O_RTOL].num,
+                      .atol = a.v[O_ATOL].num,
+                      .t_end = a.v[O_TEND].num,
+                      .dense_lsolver = a.v[O_DENSE].set > 0};
   dtError err;
   dt_error_clear(&err);
   dtModel *m = dt_model_load(model, sets, nsets, &err);
   if (!m) {
-    status = dt_cli_report(&err);
-    goto done;
+    dt_args_free(&a);
+    return dt_cli_report(&err);
   }
   dtData *d = dt_data_new(m, &err);
   dtResult res = {0};
@@ -154,7 +135,6 @@ int dt_cmd_run(int argc, char **argv) {
   dt_result_free(&res);
   dt_data_free(d);
   dt_model_free(m);
-done:
-  free(sets);
+  dt_args_free(&a);
   return status;
 }

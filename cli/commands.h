@@ -1,7 +1,13 @@
 /* dtsim: the CLI subcommands.  Each takes the arguments after "dtsim"
- * (argv[0] is the subcommand name) and returns the process exit status. */
+ * (argv[0] is the subcommand name) and returns the process exit status;
+ * each declares its options in a table (dtArgSpec, cli/args.h) from which
+ * its --help and the overview of `dtsim --help` are printed. */
 #ifndef DT_COMMANDS_H
 #define DT_COMMANDS_H
+
+#include "../core/dt_error.h"
+#include "../core/dt_model.h"
+#include "args.h"
 
 int dt_cmd_g(int argc, char **argv);
 int dt_cmd_run(int argc, char **argv);
@@ -12,18 +18,15 @@ int dt_cmd_compare(int argc, char **argv);
 int dt_cmd_sweep(int argc, char **argv);
 int dt_cmd_campbell(int argc, char **argv);
 
+/* The option tables (const: no state). */
+extern const dtArgSpec dt_g_spec, dt_run_spec, dt_fit_spec, dt_diagnose_spec, dt_modes_spec, dt_compare_spec,
+    dt_sweep_spec, dt_campbell_spec;
+
 /* Shared helpers (cli/common.c) */
-#include "../core/dt_error.h"
 /* Print err as "file:line:column: message" on stderr; return its exit status. */
 int dt_cli_report(const dtError *err);
-/* Parse a double option value; 0 ok, 2 bad (message printed). */
-int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out);
-/* 1 (message and usage printed) when argv[i] is one of the options in
- * valued (NULL-terminated) and no value follows it; else 0. */
-int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *valued, int argc, char **argv,
-                         int i);
-/* Write text to path through a temporary file and a rename (no partial file).
- * 0 or -1. */
-int dt_cli_write_text(const char *path, const char *text);
+/* Message for an option naming an inertia m does not have (`name`): the
+ * closest name, a hint when it names an element, the list.  Returns 2. */
+int dt_cli_no_inertia(const char *cmd, const char *opt, const dtModel *m, const char *name);
 
 #endif

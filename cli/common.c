@@ -1,10 +1,8 @@
 /* dtsim CLI: shared helpers. */
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
-#include <unistd.h>
 
+#include "../models/dt_model_api.h"
 #include "commands.h"
 
 int dt_cli_report(const dtError *err) {
@@ -13,41 +11,18 @@ int dt_cli_report(const dtError *err) {
   return err->code ? err->code : 1;
 }
 
-int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out) {
-  char *end = NULL;
-  if (!s) {
-    fprintf(stderr, "dtsim %s: option %s needs a value\n", cmd, opt);
-    return 2;
-  }
-  *out = strtod(s, &end);
-  if (!*s || *end || !isfinite(*out)) {
-    fprintf(stderr, "dtsim %s: option %s expects a number, got '%s'\n", cmd, opt, s);
-    return 2;
-  }
-  return 0;
-}
-
-int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *valued, int argc, char **argv,
-                         int i) {
-  if (i + 1 < argc) return 0;
-  for (int k = 0; valued[k]; k++)
-    if (strcmp(argv[i], valued[k]) == 0) {
-      fprintf(stderr, "dtsim %s: %s needs a value\n%s", cmd, argv[i], usage);
-      return 1;
-    }
-  return 0;
-}
-
-int dt_cli_write_text(const char *path, const char *text) {
-  size_t n = strlen(path) + 32;
-  char *tmp = malloc(n);
-  if (!tmp) return -1;
-  snprintf(tmp, n, "%s.tmp%ld", path, (long)getpid());
-  FILE *f = fopen(tmp, "w");
-  int rc = f && fputs(text, f) >= 0 ? 0 : -1;
-  if (f && fclose(f)) rc = -1;
-  if (rc == 0 && rename(tmp, path)) rc = -1;
-  if (rc) remove(tmp);
-  free(tmp);
-  return rc;
+int dt_cli_no_inertia(const char *cmd, const char *opt, const dtModel *m, const char *name) {
+  const char **names = calloc((size_t)m->ninertia + 1, sizeof *names);
+  for (int i = 0; names && i < m->ninertia; i++) names[i] = m->inertia[i].name;
+  const char *dym = names ? dt_did_you_mean(name, names) : NULL;
+  fprintf(stderr, "dtsim %s: %s: no inertia '%s' in %s", cmd, opt, name, m->file ? m->file : "the model");
+  if (dym)
+    fprintf(stderr, " (did you mean '%s'?)", dym);
+  else if (dt_model_elem(m, name) >= 0)
+    fprintf(stderr, " ('%s' is an element; %s names an inertia)", name, opt);
+  fprintf(stderr, "; inertias:");
+  for (int i = 0; i < m->ninertia; i++) fprintf(stderr, "%s %s", i ? "," : "", m->inertia[i].name);
+  fputc('\n', stderr);
+  free(names);
+  return 2;
 }

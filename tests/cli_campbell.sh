@@ -87,7 +87,7 @@ expect orders_bad 2 "--orders expects comma-separated numbers > 0" "$model" --or
 expect orders_zero 2 "--orders expects comma-separated numbers > 0" "$model" --orders 0,1 --rpm 500:6000
 expect no_orders 2 "no excitation orders" "$model" --rpm 500:6000 --mesh-orders no
 expect mesh_orders_bad 2 "--mesh-orders expects yes or no" "$model" --orders 1 --rpm 1:2 --mesh-orders maybe
-expect points_bad 2 "--points expects an integer" "$model" --orders 1 --rpm 1:2 --points 1
+expect points_bad 2 "--points must be an integer 2..100000" "$model" --orders 1 --rpm 1:2 --points 1
 expect unknown_option 2 "unknown option '--bogus'" "$model" --bogus
 expect load_law_bad 2 "--load-law expects a number" "$model" --orders 1 --rpm 500:6000 --load-law x
 expect rpm_ref_zero 2 "--rpm-ref must be > 0" "$model" --orders 1 --rpm 500:6000 --load-law 2 --rpm-ref 0
