@@ -78,6 +78,7 @@ int dt_fit_print(const dtFitReport *rp, FILE *out, dtError *err) {
       "\nminimiser: MINPACK lmder (%s, info %d), %d evaluations, %d Jacobians; %ld simulations in %.2f s\n",
       minpack_info(res->info), res->info, res->nfev, res->njev, res->nsim, res->wall);
   fprintf(out, "fitted model: %s\n", out_path);
+  fflush(out); /* a full device shows only when the buffer is written */
   return ferror(out) ? dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the report") : 0;
 }
 

@@ -89,6 +89,7 @@ int dt_load_sweep(const dtModel *m, double a, double b, double step, const dtOpO
   }
   dt_op_free(&op);
   dt_modes_free(&md);
+  if (out) fflush(out);
   if (rc == 0 && out && ferror(out)) rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the table");
   return rc;
 }

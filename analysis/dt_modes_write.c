@@ -15,6 +15,7 @@
 
 /* 0, or DT_ERR_IO when out has seen a write error. */
 static int written(FILE *out, dtError *err) {
+  fflush(out); /* a full device shows only when the buffer is written */
   return ferror(out) ? dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the table") : 0;
 }
 

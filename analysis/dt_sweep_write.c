@@ -173,6 +173,7 @@ int dt_sweep_print(const dtModel *m, const dtSweepResult *r, const char *model, 
           lo, hi, lo, hi);
     fputc('\n', out);
   }
+  fflush(out); /* a full device shows only when the buffer is written */
   return ferror(out) ? dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the table") : 0;
 }
 
