@@ -293,6 +293,13 @@ static int abbreviated(const struct option *lo, const char *el) {
   return strncmp(el, "--", 2) != 0 || strncmp(el + 2, lo->name, n) != 0 || (el[2 + n] && el[2 + n] != '=');
 }
 
+/* "--name[=value]" is not an option of s (unknown, ambiguous or abbreviated). */
+static int unknown_long(const dtArgSpec *s, const char *el) {
+  char name[128];
+  snprintf(name, sizeof name, "%.*s", (int)strcspn(el, "="), el);
+  return usage_error(s, "unknown option '%s'%s", name, "");
+}
+
 static int parse_loop(const dtArgSpec *s, int argc, char **argv, dtArgs *a, const struct option *lo,
                       const char *so) {
   optind = 0; /* glibc: full re-initialisation of getopt's own state */
@@ -310,7 +317,7 @@ static int parse_loop(const dtArgSpec *s, int argc, char **argv, dtArgs *a, cons
         char sh[3] = {'-', (char)optopt, '\0'};
         return usage_error(s, "unknown option '%s'%s", sh, "");
       }
-      return usage_error(s, "unknown option '%s'%s", el, "");
+      return unknown_long(s, el);
     }
     if (c == ':') {
       int k = row_of(s, optopt);
@@ -319,11 +326,7 @@ static int parse_loop(const dtArgSpec *s, int argc, char **argv, dtArgs *a, cons
     if (li >= 0) {
       /* a separate value is argv[optind - 1]: the option is the one before */
       const char *oe = optarg && optarg == argv[optind - 1] && optind >= 2 ? argv[optind - 2] : el;
-      if (abbreviated(&lo[li], oe)) {
-        char name[128];
-        snprintf(name, sizeof name, "%.*s", (int)strcspn(oe, "="), oe);
-        return usage_error(s, "unknown option '%s'%s", name, "");
-      }
+      if (abbreviated(&lo[li], oe)) return unknown_long(s, oe);
     }
     if (c == 'h') {
       dt_args_help(s, stdout);
