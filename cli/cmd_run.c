@@ -74,8 +74,9 @@ static const dtArgOpt run_opts[O_N] = {
 
 const dtArgSpec dt_run_spec = {
     "run", "MODEL.yaml", "simulate; writes time,<sensor>,... at every dt_out (standard output without -o)",
-    "One column per sensor, in the order of the model file, from 0 to t_end. On a solver failure the rows "
-    "computed so far are kept in OUT.incomplete.csv (first line '# INCOMPLETE ...'); exit status 3.",
+    "One column per sensor, in the order of the model file, from 0 to t_end; t_end/dt_out of the model may "
+    "give at most 5e7 rows. On a solver failure the rows computed so far are kept in OUT.incomplete.csv "
+    "(first line '# INCOMPLETE ...'); exit status 3.",
     run_opts, O_N};
 
 int dt_cmd_run(int argc, char **argv) {
