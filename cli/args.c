@@ -257,12 +257,15 @@ static int store(dtArgs *a, int k, const char *s) {
 }
 
 /* getopt_long's tables for spec: options (val = row + 256, help 'h') and
- * the short options string (leading ':': a missing value returns ':'). */
+ * the short options string ("-:": every argument that is not an option is
+ * returned in order as 1, whatever POSIXLY_CORRECT says; a missing value
+ * returns ':'). */
 static int make_tables(const dtArgSpec *s, struct option **lo, char **so) {
   *lo = calloc((size_t)s->nopt + 2, sizeof **lo);
-  *so = malloc((size_t)s->nopt * 2 + 4);
+  *so = malloc((size_t)s->nopt * 2 + 5);
   if (!*lo || !*so) return 5;
   char *p = *so;
+  *p++ = '-';
   *p++ = ':';
   for (int k = 0; k < s->nopt; k++) {
     const dtArgOpt *o = &s->opts[k];
@@ -300,6 +303,14 @@ static int unknown_long(const dtArgSpec *s, const char *el) {
   return usage_error(s, "unknown option '%s'%s", name, "");
 }
 
+/* A command-line argument that is not an option: the model file. */
+static int positional(const dtArgSpec *s, dtArgs *a, const char *arg) {
+  if (!s->pos) return usage_error(s, "unexpected argument '%s'%s", arg, "");
+  if (a->pos) return usage_error(s, "unexpected argument '%s' (only one %s)", arg, s->pos);
+  a->pos = arg;
+  return 0;
+}
+
 static int parse_loop(const dtArgSpec *s, int argc, char **argv, dtArgs *a, const struct option *lo,
                       const char *so) {
   optind = 0; /* glibc: full re-initialisation of getopt's own state */
@@ -308,6 +319,11 @@ static int parse_loop(const dtArgSpec *s, int argc, char **argv, dtArgs *a, cons
     int li = -1;
     int c = getopt_long(argc, argv, so, lo, &li);
     if (c == -1) return 0;
+    if (c == 1) {
+      int rc = positional(s, a, optarg);
+      if (rc) return rc;
+      continue;
+    }
     const char *el = argv[optind - 1];
     if (c == '?') {
       int k = row_of(s, optopt);
@@ -351,12 +367,9 @@ int dt_args_parse(const dtArgSpec *s, int argc, char **argv, dtArgs *a) {
   free(lo);
   free(so);
   if (rc) return rc;
-  /* what is left after the options (getopt moved them to the end) */
-  for (int i = optind; i < argc; i++) {
-    if (!s->pos) return usage_error(s, "unexpected argument '%s'%s", argv[i], "");
-    if (a->pos) return usage_error(s, "unexpected argument '%s' (only one %s)", argv[i], s->pos);
-    a->pos = argv[i];
-  }
+  /* what follows "--" is positional too */
+  for (int i = optind; i < argc; i++)
+    if ((rc = positional(s, a, argv[i]))) return rc;
   if (s->pos && !a->pos) return usage_error(s, "missing %s%s", s->pos, "");
   for (int k = 0; k < s->nopt; k++) {
     const dtArgOpt *o = &s->opts[k];

@@ -23,6 +23,8 @@ run_cli() {
   err=$(cat "$name.err")
 }
 
+# pos CMD: the positional arguments of a command into the array P (the model file; g has none)
+pos() { P=(); [ "$1" = g ] || P=("$model"); }
 # the valued options of a command: "--name" of every help line "  [-x, ]--name META"
 valued() { "$dtsim" "$1" --help | sed -nE 's/^  (-., |    )(--[a-z-]+) [^ [].*/\2/p'; }
 # every option of a command's help
@@ -54,12 +56,13 @@ done
 # --- 2. an unknown option: exit 2, the message and the usage on stderr --------------
 for c in $cmds; do
   p=""
-  run_cli "bogus_$c" "$c" "$model" --bogus
+  pos "$c"
+  run_cli "bogus_$c" "$c" "${P[@]}" --bogus
   [ "$rc" -eq 2 ] || p+=" exit status $rc (expected 2);"
   grep -qF "dtsim $c: unknown option '--bogus'" "bogus_$c.err" || p+=" no \"unknown option '--bogus'\";"
   grep -qF "usage: dtsim $c " "bogus_$c.err" || p+=" no usage on stderr;"
   [ -z "$out" ] || p+=" output on stdout;"
-  run_cli "short_$c" "$c" "$model" -Z
+  run_cli "short_$c" "$c" "${P[@]}" -Z
   [ "$rc" -eq 2 ] && grep -qF "unknown option '-Z'" "short_$c.err" || p+=" -Z: exit $rc, '$err';"
   report "unknown_option_$c" "$p"
 done
@@ -68,9 +71,10 @@ done
 for c in $cmds; do
   p=""
   n=0
+  pos "$c"
   for o in $(valued "$c"); do
     n=$((n + 1))
-    run_cli "missing_$c" "$c" "$model" "$o"
+    run_cli "missing_$c" "$c" "${P[@]}" "$o"
     [ "$rc" -eq 2 ] || p+=" $o: exit status $rc (expected 2);"
     grep -qF "dtsim $c: $o needs a value" "missing_$c.err" || p+=" $o: stderr '$(head -n 1 "missing_$c.err")';"
     grep -qF "usage: dtsim $c " "missing_$c.err" || p+=" $o: no usage on stderr;"
@@ -105,6 +109,10 @@ done
   # the model file may come after the options (getopt_long permutes)
   run_cli late run --t-end 0.005 --set s1.k=50 "$model"
   [ "$rc" -eq 0 ] && cmp -s eq.csv late.out || p+=" model after the options: exit $rc;"
+  POSIXLY_CORRECT=1 run_cli posix run "$model" --t-end 0.005 --set s1.k=50
+  [ "$rc" -eq 0 ] && cmp -s eq.csv posix.out || p+=" options after the model with POSIXLY_CORRECT: exit $rc;"
+  run_cli dashdash run --t-end 0.005 --set s1.k=50 -- "$model"
+  [ "$rc" -eq 0 ] && cmp -s eq.csv dashdash.out || p+=" the model after --: exit $rc;"
   run_cli intrange sweep "$model" --excite motor --freq 1:2 --points 2.5
   [ "$rc" -eq 2 ] && grep -qF -- "--points must be an integer 2..1000000, got '2.5'" intrange.err ||
     p+=" --points 2.5: exit $rc '$err';"
