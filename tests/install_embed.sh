@@ -41,7 +41,8 @@ check_embed() {
   [ "$(readlink "$libdir/$soname")" = "libdtsim.so.$version" ] || p+=" $soname is not a link to it;"
   [ "$(readlink "$libdir/libdtsim.so")" = "$soname" ] || p+=" libdtsim.so is not a link to $soname;"
   objdump -p "$libdir/libdtsim.so.$version" | grep -qE "SONAME +$soname\$" || p+=" SONAME is not $soname;"
-  for sym in dt_model_load dt_simulate dt_version dt_modes_write_json dt_sweep_write_csv dt_fit_write_json; do
+  for sym in dt_model_load dt_param_find dt_param_set dt_model_clone dt_simulate dt_version dt_modes_write_json \
+    dt_sweep_write_csv dt_fit_write_json; do
     nm -D --defined-only "$libdir/libdtsim.so" | grep -qE " T $sym\$" || p+=" $sym not exported;"
   done
   [ -f "$prefix/include/dtsim/dtsim.h" ] && [ -f "$prefix/include/dtsim/version.h" ] || p+=" no dtsim.h / version.h;"
@@ -51,15 +52,14 @@ check_embed() {
   for f in dtsimConfig.cmake dtsimConfigVersion.cmake dtsimTargets.cmake; do
     [ -f "$libdir/cmake/dtsim/$f" ] || p+=" no cmake/dtsim/$f;"
   done
-  # every header the umbrella includes is installed, and nothing else
-  want=$(sed -nE 's/^#include "([a-z]+\/[a-z_]+\.h)".*/\1/p' "$src/include/dtsim/dtsim.h" | sed 's#^dtsim/##' |
-    sort | tr '\n' ' ')
-  have=$(cd "$prefix/include/dtsim" && find . -name '*.h' ! -name dtsim.h | sed 's#^\./##' | sort | tr '\n' ' ')
-  [ "$want" = "$have" ] || p+=" installed headers '$have' are not the umbrella's '$want';"
+  # every header the umbrella includes is installed (and what they include: see 2.)
+  for h in $(sed -nE 's/^#include "([a-z]+\/[a-z_]+\.h)".*/\1/p' "$src/include/dtsim/dtsim.h" | sed 's#^dtsim/##'); do
+    [ -f "$prefix/include/dtsim/$h" ] || p+=" $h not installed;"
+  done
   report installed_tree "$p"
 }
 
-# --- 2. every public header compiles on its own, strictly ----------------------------------
+# --- 2. every installed header compiles on its own, strictly (so what it includes is installed) --
 {
   p=""
   n=0

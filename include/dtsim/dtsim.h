@@ -14,15 +14,19 @@
  *
  * Typical use (examples/embed/embed.c):
  *   dtError err;
- *   dtModel *m = dt_model_load("model.yaml", sets, nsets, &err);  // models/dt_loader.h
+ *   dtModel *m = dt_model_load("model.yaml", NULL, 0, &err);      // models/dt_loader.h
+ *   dtParam h;                                                   // models/dt_param.h
+ *   dt_param_find(m, "motor.J", &h, &err);
+ *   dt_param_set(m, &h, 0.03, &err);                             // SI: kg.m2
  *   dtData *d = dt_data_new(m, &err);                            // solver/dt_sim.h
  *   dtSimOptions o = {0};                                        // 0: the model's settings
  *   dtResult r = {0};
  *   dt_simulate(m, d, &o, &r, &err);                             // rows: time, sensors...
  *   dt_result_free(&r); dt_data_free(d); dt_model_free(m);
  *
- * CMake installs exactly the headers included below (the list is read from
- * this file), so a header of the public API is added here and nowhere else.
+ * CMake installs the headers included below and what they include in turn
+ * (the list is read from this file), so a header of the public API is added
+ * here and nowhere else.
  */
 #ifndef DTSIM_DTSIM_H
 #define DTSIM_DTSIM_H
@@ -43,9 +47,11 @@ extern "C" {
 /* elements: the element type table; Kahraman's spline displacement function */
 #include "elements/dt_element.h"
 #include "elements/spline_g.h"
-/* models: load and compile a model file, look-ups on a compiled model */
+/* models: load and compile a model file, look-ups on a compiled model,
+ * parameter handles (dt_param_find / _get / _set) and clones */
 #include "models/dt_loader.h"
 #include "models/dt_model_api.h"
+#include "models/dt_param.h"
 /* solver: simulation (CVODE + KLU), statistics, drives */
 #include "solver/dt_sim.h"
 /* analysis: operating point and modes, sweeps, Campbell, compare, fit,
@@ -56,6 +62,8 @@ extern "C" {
 #include "analysis/dt_sweep_write.h"
 #include "analysis/dt_campbell.h"
 #include "analysis/dt_compare.h"
+#include "analysis/dt_recording.h"
+#include "analysis/dt_simpool.h"
 #include "analysis/dt_fit.h"
 #include "analysis/dt_fit_write.h"
 #include "analysis/dt_diagnose.h"
