@@ -16,8 +16,7 @@ static char *tmp_name(const char *path) {
 }
 
 static int io_error(dtError *err, const char *path, int e) {
-  return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': %s", path,
-                      strerror(e ? e : EIO));
+  return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': %s", path, strerror(e ? e : EIO));
 }
 
 int dt_file_write(const char *path, int (*fn)(FILE *f, const void *ctx), const void *ctx, dtError *err) {

@@ -33,8 +33,8 @@ int dt_fit_print(const dtFitReport *rp, FILE *out, dtError *err) {
   const char *model = rp->model, *data = rp->data, *out_path = rp->fitted;
   int nfree = rp->nfree;
   long i0 = rp->i0, i1 = rp->i1;
-  fprintf(out, "dtsim fit: %s vs %s: %d channels x %ld rows (t = %g .. %g s), N = %ld residuals\n", model, data,
-         rec->nch, i1 - i0, rec->t[i0], rec->t[i1 - 1], res->nobs);
+  fprintf(out, "dtsim fit: %s vs %s: %d channels x %ld rows (t = %g .. %g s), N = %ld residuals\n", model,
+          data, rec->nch, i1 - i0, rec->t[i0], rec->t[i1 - 1], res->nobs);
   fprintf(out, "noise sigma (from the data, differences estimator):");
   for (int c = 0; c < rec->nch; c++)
     fprintf(out, "  %s %.4g%s", rec->name[c], rec->sigma[c], rec->qstep[c] > 0 ? " (quantised)" : "");
@@ -46,13 +46,13 @@ int dt_fit_print(const dtFitReport *rp, FILE *out, dtError *err) {
       fprintf(out, "offset of %s profiled out (an angle's zero is arbitrary)\n", rec->name[c]);
     else
       fprintf(out, "offset of %s: prior N(0, %.3g^2) (20 ppm of its mean), marginalised\n", rec->name[c],
-             rec->tau[c]);
+              rec->tau[c]);
   }
   fprintf(out, "\n%-34s %13s %13s %11s %8s\n", "parameter", "start", "estimate", "std.error", "rel.err");
   for (int k = 0; k < nfree; k++) {
     double v = dt_fit_report_value(&par[k], res->theta[k]);
     fprintf(out, "%-34s %13.6g %13.6g %11.3g %7.2f%%%s\n", par[k].path, par[k].start, v, res->se[k],
-           100 * res->se[k] / fabs(v), res->at_bound[k] ? "  (at a bound)" : "");
+            100 * res->se[k] / fabs(v), res->at_bound[k] ? "  (at a bound)" : "");
   }
   if (nfree > 1) {
     fprintf(out, "\ncorrelations\n%-34s", "");
@@ -67,14 +67,16 @@ int dt_fit_print(const dtFitReport *rp, FILE *out, dtError *err) {
   fprintf(out, "\n%-24s %12s %12s %8s %8s\n", "channel", "NRMSE start", "NRMSE fit", "fit %", "sigma");
   for (int c = 0; c < rec->nch; c++)
     fprintf(out, "%-24s %12.4f %12.4f %8.2f %8.3g\n", rec->name[c], res->nrmse_start[c], res->nrmse[c],
-           100 * (1 - res->nrmse[c]), rec->sigma[c]);
+            100 * (1 - res->nrmse[c]), rec->sigma[c]);
   fprintf(out, "\n%-24s %16s %16s\n", "", "start", "fitted");
   fprintf(out, "%-24s %16.2f %16.2f\n", "log-likelihood", res->loglik_start, res->loglik);
   fprintf(out, "%-24s %16.2f %16.2f\n", "AIC", res->aic_start, res->aic);
   fprintf(out, "%-24s %16.2f %16.2f\n", "BIC", res->bic_start, res->bic);
   fprintf(out, "%-24s %16.4f %16.4f\n", "chi2/(N-k)", res->chi2_start / (double)(res->nobs - noff), res->s2);
-  fprintf(out, "k = %d (%d parameters + %d free offsets), N = %ld residuals\n", res->k, nfree, noff, res->nobs);
-  fprintf(out, 
+  fprintf(out, "k = %d (%d parameters + %d free offsets), N = %ld residuals\n", res->k, nfree, noff,
+          res->nobs);
+  fprintf(
+      out,
       "\nminimiser: MINPACK lmder (%s, info %d), %d evaluations, %d Jacobians; %ld simulations in %.2f s\n",
       minpack_info(res->info), res->info, res->nfev, res->njev, res->nsim, res->wall);
   fprintf(out, "fitted model: %s\n", out_path);
@@ -167,4 +169,3 @@ int dt_fit_write_fitted(const dtDoc *doc, int nfree, const dtFitParam *par, cons
   dt_doc_free(fd);
   return rc;
 }
-

@@ -12,14 +12,14 @@
 
 /* What the writers report on (nothing owned; all must outlive the call). */
 typedef struct dtFitReport {
-  const char *model;          /* model file as given (shown, and "model" in the JSON) */
-  const char *data;           /* recording file as given */
-  const char *fitted;         /* where the fitted model was written */
-  const dtRecording *rec;     /* the recording */
-  long i0, i1;                /* rows of rec in the objective, [i0, i1) */
-  int nfree;                  /* fitted parameters */
-  const dtFitParam *par;      /* nfree parameters, start values and bounds */
-  const dtFitResult *res;     /* the result of dt_fit_run */
+  const char *model;      /* model file as given (shown, and "model" in the JSON) */
+  const char *data;       /* recording file as given */
+  const char *fitted;     /* where the fitted model was written */
+  const dtRecording *rec; /* the recording */
+  long i0, i1;            /* rows of rec in the objective, [i0, i1) */
+  int nfree;              /* fitted parameters */
+  const dtFitParam *par;  /* nfree parameters, start values and bounds */
+  const dtFitResult *res; /* the result of dt_fit_run */
 } dtFitReport;
 
 /* Print the report on out: recording and residual count, noise sigma per

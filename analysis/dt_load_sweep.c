@@ -40,7 +40,8 @@ static int alloc_sweep(dtLoadSweep *ls, int np, int nelem, int nmax, dtError *er
   ls->freq = calloc((size_t)np * (size_t)nmax + 1, sizeof *ls->freq);
   ls->rigid = calloc((size_t)np * (size_t)nmax + 1, sizeof *ls->rigid);
   if (ls->scale && ls->torque && ls->contact && ls->nmodes && ls->freq && ls->rigid) return 0;
-  return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory for a load sweep of %d points", np);
+  return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory for a load sweep of %d points",
+                      np);
 }
 
 /* Keep point k of the sweep and print its table row on out (if any). */
@@ -90,7 +91,8 @@ int dt_load_sweep(const dtModel *m, double a, double b, double step, const dtOpO
   dt_op_free(&op);
   dt_modes_free(&md);
   if (out) fflush(out);
-  if (rc == 0 && out && ferror(out)) rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the table");
+  if (rc == 0 && out && ferror(out))
+    rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the table");
   return rc;
 }
 
@@ -103,7 +105,8 @@ int dt_load_sweep_write_json(const char *path, const char *model, const dtModel 
   for (int k = 0; k < np; k++) {
     cJSON *pt = cJSON_CreateObject();
     cJSON_AddNumberToObject(pt, "load_scale", ls->scale[k]);
-    cJSON *st = cJSON_AddObjectToObject(pt, "spline_torque"), *tc = cJSON_AddObjectToObject(pt, "teeth_in_contact");
+    cJSON *st = cJSON_AddObjectToObject(pt, "spline_torque"),
+          *tc = cJSON_AddObjectToObject(pt, "teeth_in_contact");
     for (int e = 0; e < m->nelem; e++)
       if (counts_teeth(m, e)) {
         cJSON_AddNumberToObject(st, m->elem[e].name, ls->torque[(size_t)k * ls->nelem + e]);

@@ -91,7 +91,7 @@ static cJSON *modes_json(const dtModel *m, const dtModes *md) {
 
 int dt_op_print(const dtModel *m, const dtOpPoint *op, double scale, FILE *out, dtError *err) {
   fprintf(out, "operating point (mean loads x %g): %d iterations, torque residual %.3g N.m\n", scale,
-         op->iterations, op->residual);
+          op->iterations, op->residual);
   for (int c = 0; c < op->ncomp; c++) {
     const char *ref = m->inertia[op->comp_ref[c]].name;
     if (op->comp_kind[c] == DT_OP_STATIC)
@@ -100,14 +100,14 @@ int dt_op_print(const dtModel *m, const dtOpPoint *op, double scale, FILE *out, 
       fprintf(out, "  component %d (%s ...): at rest (no mean drive against its drag)\n", c + 1, ref);
     else if (op->comp_kind[c] == DT_OP_STEADY)
       fprintf(out, "  component %d (%s ...): steady rotation, %s at %.6g rad/s (%.6g rpm)\n", c + 1, ref, ref,
-             op->comp_speed[c], op->comp_speed[c] * 30 / M_PI);
+              op->comp_speed[c], op->comp_speed[c] * 30 / M_PI);
     else if (op->comp_accel[c] == 0.0)
       fprintf(out, "  component %d (%s ...): free, no net load\n", c + 1, ref);
     else
-      fprintf(out, 
-          "  component %d (%s ...): uniform acceleration, %s at %.6g rad/s^2 (no drag balances "
-          "the drive)\n",
-          c + 1, ref, ref, op->comp_accel[c]);
+      fprintf(out,
+              "  component %d (%s ...): uniform acceleration, %s at %.6g rad/s^2 (no drag balances "
+              "the drive)\n",
+              c + 1, ref, ref, op->comp_accel[c]);
   }
   fprintf(out, "  %-16s %-15s %14s %14s  %s\n", "element", "type", "torque [N.m]", "rel [rad|m]", "contact");
   for (int e = 0; e < m->nelem; e++) {
@@ -121,14 +121,16 @@ int dt_op_print(const dtModel *m, const dtOpPoint *op, double scale, FILE *out, 
       snprintf(ct, sizeof ct, "%s", op->contact[e] > 0 ? "in contact" : "separated");
     else if (el->stickslip)
       snprintf(ct, sizeof ct, "%s", op->locked[e] ? "locked" : "slipping");
-    fprintf(out, "  %-16s %-15s %14.6g %14.6g  %s\n", el->name, el->type->name, op->torque[e], op->rel[e], ct);
+    fprintf(out, "  %-16s %-15s %14.6g %14.6g  %s\n", el->name, el->type->name, op->torque[e], op->rel[e],
+            ct);
   }
   return written(out, err);
 }
 
 int dt_modes_print(const dtModel *m, const dtModes *md, int limit, FILE *out, dtError *err) {
   fprintf(out, "modes: %d coordinates, %s; damping: %s\n", md->n, md->method, md->damped_method);
-  fprintf(out, "  %4s %14s %14s %10s  %s\n", "mode", "f [Hz]", "f_d [Hz]", "zeta", "governed by (energy share)");
+  fprintf(out, "  %4s %14s %14s %10s  %s\n", "mode", "f [Hz]", "f_d [Hz]", "zeta",
+          "governed by (energy share)");
   for (int k = 0; k < md->nmodes && k < limit; k++) {
     if (md->rigid[k]) {
       fprintf(out, "  %4d %14s %14s %10s  rigid-body mode\n", k + 1, "0", "-", "-");
@@ -138,7 +140,8 @@ int dt_modes_print(const dtModel *m, const dtModes *md, int limit, FILE *out, dt
     if (k < md->nshape && md->govern[k] >= 0)
       snprintf(gov, sizeof gov, "%s (%.0f %%)", m->elem[md->govern[k]].name,
                100 * md->energy[(size_t)k * md->nelem + md->govern[k]]);
-    fprintf(out, "  %4d %14.6g %14.6g %10.4g  %s\n", k + 1, md->freq_hz[k], md->dfreq_hz[k], md->zeta[k], gov);
+    fprintf(out, "  %4d %14.6g %14.6g %10.4g  %s\n", k + 1, md->freq_hz[k], md->dfreq_hz[k], md->zeta[k],
+            gov);
   }
   if (md->nmodes > limit) fprintf(out, "  ... %d more modes (see --json)\n", md->nmodes - limit);
   return written(out, err);

@@ -122,23 +122,22 @@ int dt_sweep_write_json(const char *path, const char *model, const dtModel *m, c
   return rc;
 }
 
-
 int dt_sweep_print(const dtModel *m, const dtSweepResult *r, const char *model, int excite,
                    const dtSweepOptions *o, FILE *out, dtError *err) {
   fprintf(out, "# sweep of %s: %.6g N.m cos(2 pi f t) on '%s' (%s); loads at their means; start: %s\n", model,
-         r->amp_used, m->inertia[excite].name, r->amp_note,
-         r->start_used == DT_SWEEP_START_OP ? "operating point"
-         : r->start_used < 0                ? "given state"
-                                            : "the model's initial state");
+          r->amp_used, m->inertia[excite].name, r->amp_note,
+          r->start_used == DT_SWEEP_START_OP ? "operating point"
+          : r->start_used < 0                ? "given state"
+                                             : "the model's initial state");
   if (r->start_note[0]) fprintf(out, "# note: %s\n", r->start_note);
   if (r->time_note[0]) fprintf(out, "# note: %s\n", r->time_note);
-  fprintf(out, 
-      "# %d points %g..%g Hz%s%s, %d harmonics, periodic within %g of p2p (at most %d "
-      "periods), rtol %g, atol %g; %.3f s wall, %d thread%s, %ld steps\n",
-      r->npts, o->f0, o->f1, o->log_spacing ? " (log)" : "",
-      o->up_down ? ", up then down (continuation)" : ", independent", r->nharm, r->opt.tol,
-      r->opt.max_periods, r->opt.rtol, r->opt.atol, r->wall_s, r->threads_used,
-      r->threads_used == 1 ? "" : "s", r->steps);
+  fprintf(out,
+          "# %d points %g..%g Hz%s%s, %d harmonics, periodic within %g of p2p (at most %d "
+          "periods), rtol %g, atol %g; %.3f s wall, %d thread%s, %ld steps\n",
+          r->npts, o->f0, o->f1, o->log_spacing ? " (log)" : "",
+          o->up_down ? ", up then down (continuation)" : ", independent", r->nharm, r->opt.tol,
+          r->opt.max_periods, r->opt.rtol, r->opt.atol, r->wall_s, r->threads_used,
+          r->threads_used == 1 ? "" : "s", r->steps);
   fprintf(out, "# first-harmonic amplitude per sensor; '*': not periodic within the tolerance\n");
   fprintf(out, "%10s %6s %4s %7s", "freq_hz", "branch", "conv", "periods");
   for (int s = 0; s < r->nsensor; s++) {
@@ -149,7 +148,7 @@ int dt_sweep_print(const dtModel *m, const dtSweepResult *r, const char *model, 
   fputc('\n', out);
   for (int i = 0; i < r->npts; i++) {
     fprintf(out, "%10.4g %6s %4s %7d", r->freq[i], dt_sweep_branch_name(r->branch[i]),
-           r->converged[i] ? "yes" : "no*", r->periods[i]);
+            r->converged[i] ? "yes" : "no*", r->periods[i]);
     for (int s = 0; s < r->nsensor; s++) {
       char h[160];
       snprintf(h, sizeof h, "%s[%s]", m->sensor[s].name, dt_sensor_unit(m, s));
@@ -163,14 +162,14 @@ int dt_sweep_print(const dtModel *m, const dtSweepResult *r, const char *model, 
     for (int i = 1; i < r->npts; i++)
       if (r->amp[dt_sweep_idx(r, i, s, 0)] > r->amp[dt_sweep_idx(r, best, s, 0)]) best = i;
     fprintf(out, "# %s: largest first harmonic %.5g %s at %.6g Hz (%s)", m->sensor[s].name,
-           r->amp[dt_sweep_idx(r, best, s, 0)], dt_sensor_unit(m, s), r->freq[best],
-           dt_sweep_branch_name(r->branch[best]));
+            r->amp[dt_sweep_idx(r, best, s, 0)], dt_sensor_unit(m, s), r->freq[best],
+            dt_sweep_branch_name(r->branch[best]));
     double lo, hi;
     if (o->up_down && dt_sweep_band(r, s, 0.05, &lo, &hi))
-      fprintf(out, 
-          "; up and down branches differ (> 5 %%) between %.6g and %.6g Hz: jump down near %.6g Hz "
-          "sweeping down, jump up near %.6g Hz sweeping up",
-          lo, hi, lo, hi);
+      fprintf(out,
+              "; up and down branches differ (> 5 %%) between %.6g and %.6g Hz: jump down near %.6g Hz "
+              "sweeping down, jump up near %.6g Hz sweeping up",
+              lo, hi, lo, hi);
     fputc('\n', out);
   }
   fflush(out); /* a full device shows only when the buffer is written */
@@ -241,7 +240,8 @@ int dt_sweep_plot(const char *dir, const dtModel *m, const dtSweepResult *r, con
       }
     if (nnc) {
       snprintf(lab[k], sizeof lab[k], "not periodic within tol");
-      ser[k] = (dtPlotSeries){.n = nnc, .x = xs, .y = yn, .label = lab[k], .style = DT_PLOT_MARKS, .color = 6};
+      ser[k] =
+          (dtPlotSeries){.n = nnc, .x = xs, .y = yn, .label = lab[k], .style = DT_PLOT_MARKS, .color = 6};
       k++;
     }
     int logy = big > 1e-12 * (1.0 + level);
@@ -268,4 +268,3 @@ int dt_sweep_plot(const char *dir, const dtModel *m, const dtSweepResult *r, con
   free(lab);
   return rc;
 }
-

@@ -117,7 +117,8 @@ void dt_args_help(const dtArgSpec *s, FILE *f) {
   }
   fputs("options:\n", f);
   for (int i = 0; i <= s->nopt; i++) {
-    static const dtArgOpt help = {.name = "help", .shrt = 'h', .help = "print this help on standard output and exit 0"};
+    static const dtArgOpt help = {
+        .name = "help", .shrt = 'h', .help = "print this help on standard output and exit 0"};
     const dtArgOpt *o = i < s->nopt ? &s->opts[i] : &help;
     char left[200];
     int n = snprintf(left, sizeof left, "  %s%c%s--%s%s%s", o->shrt ? "-" : " ", o->shrt ? o->shrt : ' ',
@@ -186,7 +187,8 @@ static int check_bounds(const dtArgs *a, const dtArgOpt *o, const char *s, doubl
   if (o->kind == DT_ARG_INT) {
     int whole = x == floor(x);
     if (o->hi > 0 && (!whole || x < o->lo || x > o->hi)) {
-      fprintf(stderr, "dtsim %s: --%s must be an integer %.0f..%.0f, got '%s'\n", cmd, o->name, o->lo, o->hi, s);
+      fprintf(stderr, "dtsim %s: --%s must be an integer %.0f..%.0f, got '%s'\n", cmd, o->name, o->lo, o->hi,
+              s);
       return 2;
     }
     if (!whole) {
@@ -195,8 +197,8 @@ static int check_bounds(const dtArgs *a, const dtArgOpt *o, const char *s, doubl
     }
   }
   if ((o->lo_rule == DT_ARG_GT && !(x > o->lo)) || (o->lo_rule == DT_ARG_GE && !(x >= o->lo))) {
-    fprintf(stderr, "dtsim %s: --%s must be %s %g, got '%s'\n", cmd, o->name, o->lo_rule == DT_ARG_GT ? ">" : ">=",
-            o->lo, s);
+    fprintf(stderr, "dtsim %s: --%s must be %s %g, got '%s'\n", cmd, o->name,
+            o->lo_rule == DT_ARG_GT ? ">" : ">=", o->lo, s);
     return 2;
   }
   return 0;
@@ -269,7 +271,8 @@ static int make_tables(const dtArgSpec *s, struct option **lo, char **so) {
   *p++ = ':';
   for (int k = 0; k < s->nopt; k++) {
     const dtArgOpt *o = &s->opts[k];
-    (*lo)[k] = (struct option){o->name, o->kind == DT_ARG_FLAG ? no_argument : required_argument, NULL, k + 256};
+    (*lo)[k] =
+        (struct option){o->name, o->kind == DT_ARG_FLAG ? no_argument : required_argument, NULL, k + 256};
     if (o->shrt) {
       *p++ = o->shrt;
       if (o->kind != DT_ARG_FLAG) *p++ = ':';

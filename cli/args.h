@@ -57,11 +57,11 @@ typedef struct dtArgVal {
 
 typedef struct dtArgs {
   const dtArgSpec *spec;
-  dtArgVal *v;      /* one per table row, indexed like spec->opts */
-  const char *pos;  /* the positional argument, NULL when absent */
-  char **owned;     /* split copies of LIST values */
-  int nowned, cap;  /* of owned */
-  dtUnits *units;   /* created on the first number with a unit */
+  dtArgVal *v;     /* one per table row, indexed like spec->opts */
+  const char *pos; /* the positional argument, NULL when absent */
+  char **owned;    /* split copies of LIST values */
+  int nowned, cap; /* of owned */
+  dtUnits *units;  /* created on the first number with a unit */
 } dtArgs;
 
 /* dt_args_parse returned after printing `--help` on stdout: exit status 0. */

@@ -12,34 +12,42 @@
 enum { O_ORDERS, O_RPM, O_SHAFT, O_POINTS, O_SCALE, O_MESH, O_JSON, O_PLOT, O_LAW, O_RPMREF, O_SET, O_N };
 
 static const dtArgOpt campbell_opts[O_N] = {
-    [O_ORDERS] = {"orders", 0, DT_ARG_STRING, "LIST", NULL,
-                  "comma-separated excitation orders > 0 of the shaft, e.g. 1,2,20: order q puts q events per "
-                  "revolution, f = q rpm / 60"},
-    [O_RPM] = {"rpm", 0, DT_ARG_STRING, "R0:R1", "rpm", "the shaft's speed range, 0 <= R0 < R1", .required = 1},
+    [O_ORDERS] =
+        {"orders", 0, DT_ARG_STRING, "LIST", NULL,
+         "comma-separated excitation orders > 0 of the shaft, e.g. 1,2,20: order q puts q events per "
+         "revolution, f = q rpm / 60"},
+    [O_RPM] = {"rpm", 0, DT_ARG_STRING, "R0:R1", "rpm", "the shaft's speed range, 0 <= R0 < R1",
+               .required = 1},
     [O_SHAFT] = {"shaft", 0, DT_ARG_STRING, "INERTIA", NULL,
                  "the inertia the orders refer to (default: the model's initial inertia)"},
     [O_POINTS] = {"points", 0, DT_ARG_INT, "N", NULL, "speeds of the grid and of the JSON lines (default 61)",
                   .lo = 2, .hi = 100000},
     [O_SCALE] = {"load-scale", 0, DT_ARG_NUMBER, "S", NULL, "mean loads times S, not 0 (default 1)"},
-    [O_MESH] = {"mesh-orders", 0, DT_ARG_STRING, "yes|no", NULL,
-                "every gear mesh with teeth_from adds its mesh order teeth_from * w_from / w_shaft and the 2x "
-                "harmonic (default yes)"},
-    [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL, "modes, order lines and interference points as JSON"},
+    [O_MESH] =
+        {"mesh-orders", 0, DT_ARG_STRING, "yes|no", NULL,
+         "every gear mesh with teeth_from adds its mesh order teeth_from * w_from / w_shaft and the 2x "
+         "harmonic (default yes)"},
+    [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL,
+                "modes, order lines and interference points as JSON"},
     [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL, "the Campbell diagram DIR/campbell.png"},
-    [O_LAW] = {"load-law", 0, DT_ARG_NUMBER, "P", NULL,
-               "the mean loads follow the speed, S x (rpm / R)^P (P = 2: fan, propeller); the operating point "
-               "and the modes are then solved at every grid speed and each crossing refined by bisection"},
+    [O_LAW] =
+        {"load-law", 0, DT_ARG_NUMBER, "P", NULL,
+         "the mean loads follow the speed, S x (rpm / R)^P (P = 2: fan, propeller); the operating point "
+         "and the modes are then solved at every grid speed and each crossing refined by bisection"},
     [O_RPMREF] = {"rpm-ref", 0, DT_ARG_NUMBER, "R", "rpm", "R of --load-law (default: the top of the range)",
                   .lo_rule = DT_ARG_GT},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
 };
 
 const dtArgSpec dt_campbell_spec = {
-    "campbell", "MODEL.yaml", "natural frequencies against excitation orders: interference points",
+    "campbell",
+    "MODEL.yaml",
+    "natural frequencies against excitation orders: interference points",
     "Natural frequencies at the operating point (mean loads times S; for the linearised model they do not "
     "change with speed) against excitation orders of the shaft. Interference points: rpm = 60 f_mode / q "
     "in R0..R1, with the element governing the mode.",
-    campbell_opts, O_N};
+    campbell_opts,
+    O_N};
 
 static int fail(const char *fmt, const char *a) {
   fprintf(stderr, "dtsim campbell: ");
@@ -90,7 +98,8 @@ static int campbell_options(dtArgs *a, dtCampbellOptions *o, double **ord) {
   o->points = v[O_POINTS].i;
   o->load_exp = v[O_LAW].num;
   o->rpm_ref = v[O_RPMREF].num;
-  if (v[O_SCALE].set && (o->load_scale = v[O_SCALE].num) == 0) return fail("--load-scale must not be 0%s", "");
+  if (v[O_SCALE].set && (o->load_scale = v[O_SCALE].num) == 0)
+    return fail("--load-scale must not be 0%s", "");
   if (dt_args_range(a, O_RPM, 2, r) || r[0] < 0 || !(r[1] > r[0]))
     return fail("--rpm expects R0:R1 with 0 <= R0 < R1, got '%s'", v[O_RPM].str);
   o->rpm0 = r[0];

@@ -33,7 +33,9 @@ static const dtArgOpt compare_opts[O_N] = {
 };
 
 const dtArgSpec dt_compare_spec = {
-    "compare", "MODEL.yaml", "the same model with every spline under each assumption, side by side",
+    "compare",
+    "MODEL.yaml",
+    "the same model with every spline under each assumption, side by side",
     "Runs the model once per spline and assumption (one spline changed at a time, everything else as in the "
     "file) and reports side by side: natural frequencies at the operating point, per sensor the steady-state "
     "RMS, peak |x| and peak-to-peak, each spline's torque, least / most teeth in contact and the share of "
@@ -41,7 +43,8 @@ const dtArgSpec dt_compare_spec = {
     "(exact, else approximate). A mode lost, a shift above --shift-tol or a peak torque difference above "
     "--torque-tol condemns a simplification. Exit status 3 if a simulation failed (the report is still "
     "written).",
-    compare_opts, O_N};
+    compare_opts,
+    O_N};
 
 /* Parse "rigid,linear,..." into o.  0 or 2 (message printed). */
 static int parse_splines(const char *s, dtCompareOptions *o) {

@@ -8,8 +8,21 @@
 #include "../models/dt_loader.h"
 #include "commands.h"
 
-enum { O_DATA, O_VALIDATE, O_JSON, O_REPORT, O_OUT, O_FREE, O_SET, O_THREADS, O_BUDGET, O_MAXFITS, O_QUIET,
-       O_VERBOSE, O_N };
+enum {
+  O_DATA,
+  O_VALIDATE,
+  O_JSON,
+  O_REPORT,
+  O_OUT,
+  O_FREE,
+  O_SET,
+  O_THREADS,
+  O_BUDGET,
+  O_MAXFITS,
+  O_QUIET,
+  O_VERBOSE,
+  O_N
+};
 
 static const dtArgOpt diag_opts[O_N] = {
     [O_DATA] = {"data", 0, DT_ARG_STRING, "REC.csv", NULL, "the recording (as for fit)", .required = 1},
@@ -20,9 +33,10 @@ static const dtArgOpt diag_opts[O_N] = {
     [O_REPORT] = {"report", 0, DT_ARG_STRING, "DIR", NULL,
                   "PNG plots in DIR: measured vs simulated before and after per channel, residual spectra, "
                   "localisation evidence"},
-    [O_OUT] = {"output", 'o', DT_ARG_STRING, "AUGMENTED.yaml", NULL,
-               "the model with the verdict's effect added, runnable (default: MODEL.diagnosed.yaml beside the "
-               "JSON, else in the working directory)"},
+    [O_OUT] =
+        {"output", 'o', DT_ARG_STRING, "AUGMENTED.yaml", NULL,
+         "the model with the verdict's effect added, runnable (default: MODEL.diagnosed.yaml beside the "
+         "JSON, else in the working directory)"},
     [O_FREE] = {"free", 0, DT_ARG_LIST, "PATH[,PATH...]", NULL,
                 "parameters fitted with every hypothesis and with the nominal model (e.g. a drag that is "
                 "uncertain anyway)",
@@ -44,13 +58,15 @@ static const dtArgOpt diag_opts[O_N] = {
 };
 
 const dtArgSpec dt_diagnose_spec = {
-    "diagnose", "MODEL.yaml",
+    "diagnose",
+    "MODEL.yaml",
     "locate the model/recording mismatch, fit and rank hypotheses, write the augmented model",
     "Residuals and noise floor per channel, a noise test, localisation in time, frequency, state and "
     "network; the best candidates of the catalogue (spline_clearance, mesh_backlash, "
     "mesh_stiffness_variation, coulomb_friction, missing_compliance, excitation_harmonic, recalibrate) are "
     "added to the model, fitted, and compared by BIC gain (accepted at >= 10) and on held-out data.",
-    diag_opts, O_N};
+    diag_opts,
+    O_N};
 
 int dt_cmd_diagnose(int argc, char **argv) {
   dtArgs a;

@@ -13,7 +13,21 @@
 #include "../models/dt_param.h"
 #include "commands.h"
 
-enum { O_DATA, O_FREE, O_BOUNDS, O_SET, O_OUT, O_JSON, O_WINDOW, O_THREADS, O_MAXEV, O_RTOL, O_ATOL, O_QUIET, O_N };
+enum {
+  O_DATA,
+  O_FREE,
+  O_BOUNDS,
+  O_SET,
+  O_OUT,
+  O_JSON,
+  O_WINDOW,
+  O_THREADS,
+  O_MAXEV,
+  O_RTOL,
+  O_ATOL,
+  O_QUIET,
+  O_N
+};
 
 static const dtArgOpt fit_opts[O_N] = {
     [O_DATA] = {"data", 0, DT_ARG_STRING, "REC.csv", NULL,
@@ -21,14 +35,17 @@ static const dtArgOpt fit_opts[O_N] = {
                 "measured torque come in as table loads)",
                 .required = 1},
     [O_FREE] = {"free", 0, DT_ARG_LIST, "PATH[,PATH...]", NULL,
-                "the parameters to fit, by --set path: sp1.backlash, m1.k, motor.J", .required = 1, .split = 1},
-    [O_BOUNDS] = {"bounds", 0, DT_ARG_LIST, "PATH=LO:HI[,...]", NULL,
-                  "bounds of --free parameters in SI (fitted on a logistic scale within them; default: positive, "
-                  "on a log scale)",
-                  .split = 1},
+                "the parameters to fit, by --set path: sp1.backlash, m1.k, motor.J", .required = 1,
+                .split = 1},
+    [O_BOUNDS] =
+        {"bounds", 0, DT_ARG_LIST, "PATH=LO:HI[,...]", NULL,
+         "bounds of --free parameters in SI (fitted on a logistic scale within them; default: positive, "
+         "on a log scale)",
+         .split = 1},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
-    [O_OUT] = {"output", 'o', DT_ARG_STRING, "FITTED.yaml", NULL,
-               "the fitted model, runnable by dtsim run (default: MODEL.fitted.yaml in the working directory)"},
+    [O_OUT] =
+        {"output", 'o', DT_ARG_STRING, "FITTED.yaml", NULL,
+         "the fitted model, runnable by dtsim run (default: MODEL.fitted.yaml in the working directory)"},
     [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL,
                 "estimates, standard errors, correlations, NRMSE, log-likelihood, AIC, BIC as JSON"},
     [O_WINDOW] = {"window", 0, DT_ARG_STRING, "T0:T1", "s",
@@ -50,12 +67,15 @@ static const dtArgOpt fit_opts[O_N] = {
 };
 
 const dtArgSpec dt_fit_spec = {
-    "fit", "MODEL.yaml", "weighted least-squares fit of parameters to a recording; writes the fitted model",
+    "fit",
+    "MODEL.yaml",
+    "weighted least-squares fit of parameters to a recording; writes the fitted model",
     "Weights 1/sigma^2 from each channel's noise level estimated from the data alone; MINPACK "
     "Levenberg-Marquardt on transformed variables, finite-difference Jacobian columns simulated in parallel. "
     "Reports estimates with standard errors and correlations, per-channel NRMSE and fit %, log-likelihood, "
     "AIC and BIC.",
-    fit_opts, O_N};
+    fit_opts,
+    O_N};
 
 static char *default_output(const char *model, const char *suffix) {
   const char *base = strrchr(model, '/');
@@ -144,8 +164,8 @@ static int window_rows(dtArgs *a, const dtRecording *rec, dtFitOptions *fo) {
 }
 
 /* Fit, then write the fitted model, the report and the JSON.  0 or the exit status. */
-static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording *rec, dtFitParam *par, dtFitOptions *fo,
-               dtError *err) {
+static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording *rec, dtFitParam *par,
+               dtFitOptions *fo, dtError *err) {
   const char *model = a->pos, *out = a->v[O_OUT].str, *json = a->v[O_JSON].str;
   int nfree = a->v[O_FREE].nitems, status = 0;
   char *outbuf = NULL;
@@ -166,7 +186,8 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
     if (status == 2 || status == 1) status = 4;
     goto done;
   }
-  dtFitReport rp = {model, a->v[O_DATA].str, out, rec, fo->i0, fo->i1 > 0 ? fo->i1 : rec->n, nfree, par, &res};
+  dtFitReport rp = {model, a->v[O_DATA].str, out, rec, fo->i0, fo->i1 > 0 ? fo->i1 : rec->n, nfree, par,
+                    &res};
   if (!a->v[O_QUIET].set && dt_fit_print(&rp, stdout, err)) {
     fprintf(stderr, "dtsim fit: %s\n", err->msg);
     status = 4;

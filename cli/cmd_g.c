@@ -67,23 +67,29 @@ enum { O_TEETH, O_ALPHA, O_VALUES, O_FROM, O_TO, O_STEP, O_PLOT, O_N };
 
 static const dtArgOpt g_opts[O_N] = {
     [O_TEETH] = {"teeth", 0, DT_ARG_INT, "N", NULL, "number of teeth n (default 5)", .lo = 1, .hi = 100000},
-    [O_ALPHA] = {"alpha", 0, DT_ARG_NUMBER, "A", NULL,
-                 "linear spacing-error pattern alpha_i = (i-1)*A, in units of the smallest clearance (default 0.5)",
-                 .lo_rule = DT_ARG_GE},
+    [O_ALPHA] =
+        {"alpha", 0, DT_ARG_NUMBER, "A", NULL,
+         "linear spacing-error pattern alpha_i = (i-1)*A, in units of the smallest clearance (default 0.5)",
+         .lo_rule = DT_ARG_GE},
     [O_VALUES] = {"values", 0, DT_ARG_STRING, "a1,a2,...", NULL,
                   "the n alphas of every tooth instead of --alpha (one per tooth)", .alt = 1},
-    [O_FROM] = {"from", 0, DT_ARG_NUMBER, "X0", NULL, "first x = relative angle / smallest clearance (default -4)"},
+    [O_FROM] = {"from", 0, DT_ARG_NUMBER, "X0", NULL,
+                "first x = relative angle / smallest clearance (default -4)"},
     [O_TO] = {"to", 0, DT_ARG_NUMBER, "X1", NULL, "last x (default 4); more than --from"},
     [O_STEP] = {"step", 0, DT_ARG_NUMBER, "DX", NULL, "x step (default 0.01); at most 1e7 points",
                 .lo_rule = DT_ARG_GT},
-    [O_PLOT] = {"plot", 0, DT_ARG_STRING, "FILE.png", NULL, "also draw both curves with PLplot into FILE.png"},
+    [O_PLOT] = {"plot", 0, DT_ARG_STRING, "FILE.png", NULL,
+                "also draw both curves with PLplot into FILE.png"},
 };
 
 const dtArgSpec dt_g_spec = {
-    "g", NULL, "print x,G_exact,G_approx of the spline displacement function (CSV on standard output)",
+    "g",
+    NULL,
+    "print x,G_exact,G_approx of the spline displacement function (CSV on standard output)",
     "Kahraman (2001), eq. 9b exact and eq. 13 approximate (eq. 10 with --values). The defaults draw the "
     "paper's Figure 6: --teeth 5 --alpha 0.5 --from -4 --to 4 --step 0.01.",
-    g_opts, O_N};
+    g_opts,
+    O_N};
 
 int dt_cmd_g(int argc, char **argv) {
   dtArgs args;

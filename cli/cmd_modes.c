@@ -16,10 +16,11 @@ enum { O_SCALE, O_SWEEP, O_JSON, O_PLOT, O_SET, O_SPEED, O_SHAPES, O_SOLVER, O_N
 
 static const dtArgOpt modes_opts[O_N] = {
     [O_SCALE] = {"load-scale", 0, DT_ARG_NUMBER, "S", NULL, "every mean load times S (default 1)"},
-    [O_SWEEP] = {"load-sweep", 0, DT_ARG_STRING, "A:B:STEP", NULL,
-                 "repeat for the load scales A, A+STEP, ..., B (at most 10000): per scale each spline's torque "
-                 "and teeth in contact and the frequencies; --plot adds DIR/load_sweep.png",
-                 .alt = 1},
+    [O_SWEEP] =
+        {"load-sweep", 0, DT_ARG_STRING, "A:B:STEP", NULL,
+         "repeat for the load scales A, A+STEP, ..., B (at most 10000): per scale each spline's torque "
+         "and teeth in contact and the frequencies; --plot adds DIR/load_sweep.png",
+         .alt = 1},
     [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL,
                 "write operating point and modes (or the load sweep) as JSON"},
     [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL,
@@ -27,19 +28,23 @@ static const dtArgOpt modes_opts[O_N] = {
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
     [O_SPEED] = {"speed", 0, DT_ARG_NUMBER, "W", "rad/s",
                  "speed of the initial inertia where no drag fixes it (default: the model's initial speed)"},
-    [O_SHAPES] = {"shapes", 0, DT_ARG_INT, "K", NULL,
-                  "shapes and energy shares for the lowest K modes (default: all up to 500 coordinates, else 20)",
-                  .lo_rule = DT_ARG_GE, .lo = 1},
+    [O_SHAPES] =
+        {"shapes", 0, DT_ARG_INT, "K", NULL,
+         "shapes and energy shares for the lowest K modes (default: all up to 500 coordinates, else 20)",
+         .lo_rule = DT_ARG_GE, .lo = 1},
     [O_SOLVER] = {"solver", 0, DT_ARG_STRING, "auto|dense|banded", NULL,
                   "dense LAPACKE dsygv (auto: up to 1000 coordinates) or banded dsbgvx after reverse "
                   "Cuthill-McKee ordering"},
 };
 
 const dtArgSpec dt_modes_spec = {
-    "modes", "MODEL.yaml", "operating point under the mean loads, natural frequencies, damping, mode shapes",
+    "modes",
+    "MODEL.yaml",
+    "operating point under the mean loads, natural frequencies, damping, mode shapes",
     "The operating point under the mean loads (times S), natural frequencies [Hz], damping ratios, mode "
     "shapes and the strain-energy share of every element in every mode.",
-    modes_opts, O_N};
+    modes_opts,
+    O_N};
 
 static int ensure_dir(const char *dir) {
   if (mkdir(dir, 0777) && errno != EEXIST) return -1;
@@ -79,7 +84,8 @@ static int one_point(const dtModel *m, const dtArgs *a, const dtModesOptions *mo
   return rc ? fail(err) : 0;
 }
 
-static int load_sweep(const dtModel *m, const dtArgs *a, const double *r, const dtModesOptions *mo, dtError *err) {
+static int load_sweep(const dtModel *m, const dtArgs *a, const double *r, const dtModesOptions *mo,
+                      dtError *err) {
   dtOpOptions oo = {.speed = a->v[O_SPEED].set ? a->v[O_SPEED].num : NAN};
   dtLoadSweep ls;
   const char *json = a->v[O_JSON].str, *plot = a->v[O_PLOT].str;

@@ -53,19 +53,21 @@ static char *incomplete_name(const char *path) {
 enum { O_OUT, O_SET, O_STATS, O_RTOL, O_ATOL, O_TEND, O_DENSE, O_N };
 
 static const dtArgOpt run_opts[O_N] = {
-    [O_OUT] = {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
-               "write the table to OUT.csv (default: standard output); written to a temporary name and renamed, "
-               "so a failed run leaves no partial OUT.csv"},
+    [O_OUT] =
+        {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
+         "write the table to OUT.csv (default: standard output); written to a temporary name and renamed, "
+         "so a failed run leaves no partial OUT.csv"},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL,
                "override a parameter before the model is validated: sp1.G=rigid, m1.k=1.5e8, "
                "motor.J=\"30 g.m2\", simulation.t_end=0.5, loads.0.torque.mean=40"},
-    [O_STATS] = {"stats", 0, DT_ARG_FLAG, NULL, NULL,
-                 "print the solver statistics on standard error: steps, rhs_evals, jac_evals, events, reinits, "
-                 "err_test_fails, conv_fails, wall_time_s"},
-    [O_RTOL] = {"rtol", 0, DT_ARG_NUMBER, "X", NULL, "relative tolerance (default: simulation.rtol of the model)",
-                .lo_rule = DT_ARG_GT},
-    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL, "absolute tolerance (default: simulation.atol of the model)",
-                .lo_rule = DT_ARG_GT},
+    [O_STATS] =
+        {"stats", 0, DT_ARG_FLAG, NULL, NULL,
+         "print the solver statistics on standard error: steps, rhs_evals, jac_evals, events, reinits, "
+         "err_test_fails, conv_fails, wall_time_s"},
+    [O_RTOL] = {"rtol", 0, DT_ARG_NUMBER, "X", NULL,
+                "relative tolerance (default: simulation.rtol of the model)", .lo_rule = DT_ARG_GT},
+    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL,
+                "absolute tolerance (default: simulation.atol of the model)", .lo_rule = DT_ARG_GT},
     [O_TEND] = {"t-end", 0, DT_ARG_NUMBER, "T", "s", "end time (default: simulation.t_end of the model)",
                 .lo_rule = DT_ARG_GT},
     [O_DENSE] = {"dense", 0, DT_ARG_FLAG, NULL, NULL,
@@ -73,11 +75,14 @@ static const dtArgOpt run_opts[O_N] = {
 };
 
 const dtArgSpec dt_run_spec = {
-    "run", "MODEL.yaml", "simulate; writes time,<sensor>,... at every dt_out (standard output without -o)",
+    "run",
+    "MODEL.yaml",
+    "simulate; writes time,<sensor>,... at every dt_out (standard output without -o)",
     "One column per sensor, in the order of the model file, from 0 to t_end; t_end/dt_out of the model may "
     "give at most 5e7 rows. On a solver failure the rows computed so far are kept in OUT.incomplete.csv "
     "(first line '# INCOMPLETE ...'); exit status 3.",
-    run_opts, O_N};
+    run_opts,
+    O_N};
 
 int dt_cmd_run(int argc, char **argv) {
   dtArgs a;

@@ -14,8 +14,26 @@
 #include "commands.h"
 
 enum {
-  O_EXCITE, O_FREQ, O_POINTS, O_AMP, O_UPDOWN, O_LOG, O_HARM, O_THREADS, O_TOL, O_MAXP,
-  O_CHUNK, O_SAMPLES, O_RTOL, O_ATOL, O_START, O_OUT, O_JSON, O_PLOT, O_SET, O_N
+  O_EXCITE,
+  O_FREQ,
+  O_POINTS,
+  O_AMP,
+  O_UPDOWN,
+  O_LOG,
+  O_HARM,
+  O_THREADS,
+  O_TOL,
+  O_MAXP,
+  O_CHUNK,
+  O_SAMPLES,
+  O_RTOL,
+  O_ATOL,
+  O_START,
+  O_OUT,
+  O_JSON,
+  O_PLOT,
+  O_SET,
+  O_N
 };
 
 static const dtArgOpt sweep_opts[O_N] = {
@@ -24,22 +42,26 @@ static const dtArgOpt sweep_opts[O_N] = {
     [O_FREQ] = {"freq", 0, DT_ARG_STRING, "F0:F1", "Hz", "frequency range, 0 < F0 < F1", .required = 1},
     [O_POINTS] = {"points", 0, DT_ARG_INT, "N", NULL, "frequencies in the range (linear; --log: geometric)",
                   .required = 1, .lo = 2, .hi = 1000000},
-    [O_AMP] = {"amp", 0, DT_ARG_NUMBER, "A", "N.m",
-               "excitation amplitude (default: 10 % of the largest mean load, else 1 N.m; the output says which)",
-               .lo_rule = DT_ARG_GT},
-    [O_UPDOWN] = {"up-down", 0, DT_ARG_FLAG, NULL, NULL,
-                  "continuation up then down, in order, each point from the previous orbit: jumps and hysteresis "
-                  "show as different up / down branches (one thread)"},
+    [O_AMP] =
+        {"amp", 0, DT_ARG_NUMBER, "A", "N.m",
+         "excitation amplitude (default: 10 % of the largest mean load, else 1 N.m; the output says which)",
+         .lo_rule = DT_ARG_GT},
+    [O_UPDOWN] =
+        {"up-down", 0, DT_ARG_FLAG, NULL, NULL,
+         "continuation up then down, in order, each point from the previous orbit: jumps and hysteresis "
+         "show as different up / down branches (one thread)"},
     [O_LOG] = {"log", 0, DT_ARG_FLAG, NULL, NULL, "geometric frequency spacing"},
     [O_HARM] = {"harmonics", 0, DT_ARG_INT, "H", NULL,
-                "harmonics 1..H per sensor in the outputs (default 3; at most samples/2-1)", .lo = 1, .hi = 1000},
+                "harmonics 1..H per sensor in the outputs (default 3; at most samples/2-1)", .lo = 1,
+                .hi = 1000},
     [O_THREADS] = {"threads", 0, DT_ARG_INT, "T", NULL,
                    "threads for independent frequencies (default 2); results do not depend on it", .lo = 1,
                    .hi = 64},
-    [O_TOL] = {"tol", 0, DT_ARG_NUMBER, "X", NULL,
-               "periodic when the last period matches the one before within X times each sensor's peak-to-peak "
-               "(default 1e-4)",
-               .lo_rule = DT_ARG_GT},
+    [O_TOL] =
+        {"tol", 0, DT_ARG_NUMBER, "X", NULL,
+         "periodic when the last period matches the one before within X times each sensor's peak-to-peak "
+         "(default 1e-4)",
+         .lo_rule = DT_ARG_GT},
     [O_MAXP] = {"max-periods", 0, DT_ARG_INT, "P", NULL,
                 "periods per frequency before the point is flagged converged = 0 (default 1000)", .lo = 2,
                 .hi = 100000000},
@@ -50,27 +72,34 @@ static const dtArgOpt sweep_opts[O_N] = {
                    "samples per period for the periodicity test and the DFT of the harmonics (default 64)",
                    .lo = 8, .hi = 100000},
     [O_RTOL] = {"rtol", 0, DT_ARG_NUMBER, "X", NULL,
-                "relative tolerance (default: the model's, tightened to at most 1e-10)", .lo_rule = DT_ARG_GT},
-    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL, "absolute tolerance (default: the model's, scaled with rtol)",
+                "relative tolerance (default: the model's, tightened to at most 1e-10)",
                 .lo_rule = DT_ARG_GT},
-    [O_START] = {"start", 0, DT_ARG_STRING, "auto|op|initial", NULL,
-                 "start from the operating point (op), the model's initial state (initial) or the operating point "
-                 "where one exists (auto, the default)"},
-    [O_OUT] = {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
-               "the CSV: a row per frequency, columns freq_hz, branch, converged, periods and per sensor <s>_mean, "
-               "<s>_amp1..H, <s>_phase1, <s>_p2p"},
-    [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL, "every harmonic and phase, notes, the options used"},
+    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL,
+                "absolute tolerance (default: the model's, scaled with rtol)", .lo_rule = DT_ARG_GT},
+    [O_START] =
+        {"start", 0, DT_ARG_STRING, "auto|op|initial", NULL,
+         "start from the operating point (op), the model's initial state (initial) or the operating point "
+         "where one exists (auto, the default)"},
+    [O_OUT] =
+        {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
+         "the CSV: a row per frequency, columns freq_hz, branch, converged, periods and per sensor <s>_mean, "
+         "<s>_amp1..H, <s>_phase1, <s>_p2p"},
+    [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL,
+                "every harmonic and phase, notes, the options used"},
     [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL, "DIR/sweep_<sensor>.png per sensor; DIR is created"},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
 };
 
 const dtArgSpec dt_sweep_spec = {
-    "sweep", "MODEL.yaml", "stepped-sine forced response at periodic steady state",
+    "sweep",
+    "MODEL.yaml",
+    "stepped-sine forced response at periodic steady state",
     "The loads at their means plus A cos(2 pi f t) on the excited inertia; at each frequency the model runs "
     "in chunks of whole periods until one period repeats the one before; from the last period, per sensor: "
     "mean, peak-to-peak, amplitude and phase of harmonics 1..H. A drive whose mean loads only accelerate the "
     "model has no periodic steady state: exit status 2.",
-    sweep_opts, O_N};
+    sweep_opts,
+    O_N};
 
 /* --start: the dtSweepOptions value, -1 when not a choice. */
 static int start_kind(const char *s) {

@@ -12,8 +12,9 @@ typedef struct Command {
 } Command;
 
 static const Command commands[] = {
-    {&dt_run_spec, dt_cmd_run},     {&dt_fit_spec, dt_cmd_fit},         {&dt_diagnose_spec, dt_cmd_diagnose},
-    {&dt_modes_spec, dt_cmd_modes}, {&dt_compare_spec, dt_cmd_compare}, {&dt_sweep_spec, dt_cmd_sweep},
+    {&dt_run_spec, dt_cmd_run},           {&dt_fit_spec, dt_cmd_fit},
+    {&dt_diagnose_spec, dt_cmd_diagnose}, {&dt_modes_spec, dt_cmd_modes},
+    {&dt_compare_spec, dt_cmd_compare},   {&dt_sweep_spec, dt_cmd_sweep},
     {&dt_campbell_spec, dt_cmd_campbell}, {&dt_g_spec, dt_cmd_g},
 };
 #define NCMD ((int)(sizeof commands / sizeof commands[0]))
@@ -21,10 +22,11 @@ static const Command commands[] = {
 static void usage(FILE *f) {
   fputs("usage: dtsim COMMAND [ARGS]\n", f);
   for (int i = 0; i < NCMD; i++) dt_args_overview(commands[i].spec, f);
-  fputs("  --version | --help\n"
-        "'dtsim COMMAND --help' (or 'dtsim help COMMAND') describes every option of COMMAND.\n"
-        "exit status: 0 ok, 2 invalid input, 3 solver failure, 4 cannot write output\n",
-        f);
+  fputs(
+      "  --version | --help\n"
+      "'dtsim COMMAND --help' (or 'dtsim help COMMAND') describes every option of COMMAND.\n"
+      "exit status: 0 ok, 2 invalid input, 3 solver failure, 4 cannot write output\n",
+      f);
 }
 
 static const Command *find(const char *name) {
@@ -39,9 +41,13 @@ int main(int argc, char **argv) {
     return 2;
   }
   const char *a = argv[1];
-  if (strcmp(a, "help") == 0 && argc == 3 && find(argv[2])) {
-    dt_args_help(find(argv[2])->spec, stdout);
-    return 0;
+  if (strcmp(a, "help") == 0 && argc == 3) {
+    const Command *c = find(argv[2]);
+    if (c)
+      dt_args_help(c->spec, stdout);
+    else
+      fprintf(stderr, "dtsim: unknown command '%s'\n", argv[2]);
+    return c ? 0 : 2;
   }
   if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0 || strcmp(a, "help") == 0) {
     usage(stdout);

@@ -133,6 +133,9 @@ done
   [ "$rc" -eq 2 ] && [ -z "$out" ] && grep -q '^usage: dtsim COMMAND' none.err || p+=" no command: exit $rc;"
   run_cli frob frobnicate
   [ "$rc" -eq 2 ] && grep -qF "unknown command 'frobnicate'" frob.err || p+=" unknown command: exit $rc;"
+  run_cli helpfrob help frobnicate
+  [ "$rc" -eq 2 ] && [ -z "$out" ] && grep -qF "unknown command 'frobnicate'" helpfrob.err ||
+    p+=" help of an unknown command: exit $rc;"
   want=$(sed -nE 's/^project\(dtsim VERSION ([0-9.]+).*/\1/p' "$src/CMakeLists.txt")
   run_cli version --version
   [ "$rc" -eq 0 ] && [ "$out" = "dtsim $want" ] || p+=" --version: '$out' (project VERSION $want);"

@@ -84,10 +84,10 @@ static void solve(const dtModel *m, double scale, dtOpPoint *op, dtModes *md) {
   if (dt_modes(m, op, NULL, md, &err)) fail_msg("modes: %s", dt_error_format(&err, buf, sizeof buf));
 }
 
-#define TWO                                                                        \
-  "model: two\ninertias: {a: {J: 0.01}, b: {J: 0.04}}\n"                           \
-  "elements: {s: {type: shaft, from: a, to: b, k: 1.0e4}}\n"                       \
-  "sensors: {wa: {quantity: speed, of: a}, ts: {quantity: torque, of: s}}\n"       \
+#define TWO                                                                  \
+  "model: two\ninertias: {a: {J: 0.01}, b: {J: 0.04}}\n"                     \
+  "elements: {s: {type: shaft, from: a, to: b, k: 1.0e4}}\n"                 \
+  "sensors: {wa: {quantity: speed, of: a}, ts: {quantity: torque, of: s}}\n" \
   "simulation: {t_end: 0.1, dt_out: 1.0e-3}\n"
 
 /* f = sqrt(k (1/J1 + 1/J2)) / (2 pi) in the JSON, with the contract's keys */
@@ -117,7 +117,8 @@ static void test_modes_json(void **state) {
   cJSON *sh = cJSON_GetObjectItem(m2, "shape");
   double pa = cJSON_GetObjectItem(sh, "a")->valuedouble, pb = cJSON_GetObjectItem(sh, "b")->valuedouble;
   assert_true(fabs(0.01 * pa + 0.04 * pb) < 1e-9);
-  cJSON *el = cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "operating_point"), "elements"), "s");
+  cJSON *el =
+      cJSON_GetObjectItem(cJSON_GetObjectItem(cJSON_GetObjectItem(j, "operating_point"), "elements"), "s");
   assert_string_equal(cJSON_GetObjectItem(el, "type")->valuestring, "shaft");
   assert_null(cJSON_GetObjectItem(el, "contact")); /* a shaft has no contact state */
   cJSON_Delete(j);
@@ -135,7 +136,8 @@ static void test_unwritable(void **state) {
   solve(m, 1.0, &op, &md);
   dtError err;
   dt_error_clear(&err);
-  assert_int_equal(dt_modes_write_json("/nonexistent-dir/m.json", "two.yaml", m, &op, &md, 1.0, &err), DT_ERR_IO);
+  assert_int_equal(dt_modes_write_json("/nonexistent-dir/m.json", "two.yaml", m, &op, &md, 1.0, &err),
+                   DT_ERR_IO);
   assert_string_equal(err.msg, "cannot write '/nonexistent-dir/m.json': No such file or directory");
   assert_int_equal(dt_file_check("/nonexistent-dir/x.csv", &err), DT_ERR_IO);
   assert_string_equal(err.msg, "cannot write '/nonexistent-dir/x.csv': No such file or directory");
@@ -234,8 +236,17 @@ static void test_sweep_csv(void **state) {
   double freq[2] = {10, 20}, mean[4] = {1, 2, 3, 4}, p2p[4] = {0.5, 0.25, 0.125, 1};
   double amp[8], phase[8];
   int branch[2] = {DT_SWEEP_SINGLE, DT_SWEEP_SINGLE}, conv[2] = {1, 0}, periods[2] = {12, 1000};
-  dtSweepResult r = {.npts = 2, .nsensor = 2, .nharm = 2, .freq = freq, .branch = branch, .converged = conv,
-                     .periods = periods, .mean = mean, .p2p = p2p, .amp = amp, .phase = phase};
+  dtSweepResult r = {.npts = 2,
+                     .nsensor = 2,
+                     .nharm = 2,
+                     .freq = freq,
+                     .branch = branch,
+                     .converged = conv,
+                     .periods = periods,
+                     .mean = mean,
+                     .p2p = p2p,
+                     .amp = amp,
+                     .phase = phase};
   for (int i = 0; i < 2; i++)
     for (int s = 0; s < 2; s++)
       for (int h = 0; h < 2; h++) {
