@@ -233,7 +233,8 @@ static int add_list(dtArgs *a, const dtArgOpt *o, dtArgVal *v, const char *s) {
   if (!o->split) return add_item(v, s);
   char *buf = strdup(s);
   int rc = own(a, buf);
-  for (char *t = rc ? NULL : strtok(buf, ","); t && !rc; t = strtok(NULL, ",")) {
+  char *save = NULL;
+  for (char *t = rc ? NULL : strtok_r(buf, ",", &save); t && !rc; t = strtok_r(NULL, ",", &save)) {
     while (*t == ' ') t++;
     size_t n = strlen(t);
     while (n && t[n - 1] == ' ') t[--n] = '\0';
