@@ -22,6 +22,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "../analysis/dt_file_write.h"
 #include "commands.h"
 
 enum { OUT_STDOUT, OUT_FILE, OUT_SPECIAL };
@@ -42,40 +43,6 @@ static void say(const char *cmd, const char *name, int e) {
   if (cmd) fprintf(stderr, "dtsim %s: cannot write '%s': %s\n", cmd, name, strerror(e ? e : EIO));
 }
 
-/* path with every symlink of its last component followed (a dangling
- * link: the file it names), relative links taken from the link's
- * directory.  malloc'ed, NULL with errno on failure (ELOOP after 40). */
-static char *resolve(const char *path) {
-  char *cur = strdup(path);
-  int e = ENOMEM;
-  for (int hop = 0; cur; hop++) {
-    struct stat sb;
-    if (lstat(cur, &sb) != 0 || !S_ISLNK(sb.st_mode)) return cur; /* missing: a new file */
-    if (hop == 40) {
-      e = ELOOP;
-      break;
-    }
-    char link[PATH_MAX];
-    ssize_t n = readlink(cur, link, sizeof link - 1);
-    if (n < 0) {
-      e = errno;
-      break;
-    }
-    link[n] = '\0';
-    const char *slash = strrchr(cur, '/');
-    size_t dl = link[0] == '/' || !slash ? 0 : (size_t)(slash - cur) + 1;
-    char *next = malloc(dl + (size_t)n + 1);
-    if (!next) break;
-    memcpy(next, cur, dl);
-    memcpy(next + dl, link, (size_t)n + 1);
-    free(cur);
-    cur = next;
-  }
-  free(cur);
-  errno = e;
-  return NULL;
-}
-
 static void hold_signals(dtOut *o) {
   sigset_t s;
   sigemptyset(&s);
@@ -89,23 +56,6 @@ void dt_out_release_signals(dtOut *o) {
   if (o) o->held = 0;
 }
 
-/* A new temporary file from template (ending XXXXXX) with the mode a
- * created file gets (0666 less the umask), open as a stream. */
-static FILE *make_temp(char *tmpl) {
-  int fd = mkstemp(tmpl);
-  if (fd < 0) return NULL;
-  mode_t um = umask(0);
-  umask(um);
-  FILE *f = fchmod(fd, 0666 & ~um) == 0 ? fdopen(fd, "w") : NULL;
-  if (!f) {
-    int e = errno;
-    close(fd);
-    unlink(tmpl);
-    errno = e;
-  }
-  return f;
-}
-
 static void out_free(dtOut *o) {
   dt_out_release_signals(o);
   free(o->name);
@@ -114,17 +64,11 @@ static void out_free(dtOut *o) {
   free(o);
 }
 
-/* Classify the target; 0 or an errno (a directory: EISDIR). */
+/* Classify the target (analysis/dt_file_write.h); 0 or an errno (a directory: EISDIR). */
 static int classify(dtOut *o) {
-  struct stat sb;
-  if (stat(o->target, &sb) != 0) {
-    if (errno != ENOENT) return errno;
-    o->kind = OUT_FILE; /* a new file; its directory is checked by creating the temp */
-    return 0;
-  }
-  if (S_ISDIR(sb.st_mode)) return EISDIR;
-  o->kind = S_ISREG(sb.st_mode) ? OUT_FILE : OUT_SPECIAL;
-  return 0;
+  int kind, e = dt_file_kind(o->target, &kind);
+  if (!e) o->kind = kind == DT_FILE_SPECIAL ? OUT_SPECIAL : OUT_FILE;
+  return e;
 }
 
 /* Open the stream (or the stage of a staged output): the temporary file
@@ -141,7 +85,7 @@ static int open_stream(dtOut *o) {
     else
       snprintf(o->tmp, n, "%s/dtsim-stage-XXXXXX", dir && *dir ? dir : "/tmp");
     hold_signals(o);
-    o->f = make_temp(o->tmp);
+    o->f = dt_file_temp(o->tmp);
     if (!o->f) {
       int e = errno;
       free(o->tmp);
@@ -186,7 +130,7 @@ static dtOut *out_new(const char *cmd, const char *path, int staged) {
   }
   o->name = strdup(path);
   errno = ENOMEM;
-  o->target = o->name ? resolve(path) : NULL;
+  o->target = o->name ? dt_file_resolve(path) : NULL;
   int e = o->target ? classify(o) : errno;
   if (e) {
     say(cmd, path, e);
@@ -335,7 +279,7 @@ int dt_out_keep_incomplete(dtOut *o, const char *banner, char **kept) {
   if (!e) {
     /* banner first, then what was written, into a temp renamed into place */
     snprintf(tmp2, n, "%s.tmpXXXXXX", inc);
-    FILE *g = make_temp(tmp2);
+    FILE *g = dt_file_temp(tmp2);
     int in = g ? open(o->tmp, O_RDONLY) : -1;
     if (!g || in < 0) e = errno;
     if (!e && (fprintf(g, "# %s\n", banner) < 0 || fflush(g) != 0)) e = errno ? errno : EIO;
