@@ -1,0 +1,130 @@
+/* dtsim analysis: what the operating point (dt_oppoint.c) and the modes
+ * (dt_modes.c) share: the linear coordinates (bodies joined by locked
+ * clutches), triplet matrices with KLU, the evaluation of the elements at a
+ * linear state (torques, 2x2 tangents) and the components of steady rotation.
+ * The files form a chain: dt_lincore.c (coordinates, triplets, evaluation)
+ * -> dt_lincomp.c (components, speed ratios) -> dt_oppoint.c; dt_modes.c
+ * uses dt_lincore.c only.
+ * Private to analysis/: no other folder includes this header. */
+#ifndef DT_LIN_INTERNAL_H
+#define DT_LIN_INTERNAL_H
+
+#include "../core/dt_model.h"
+#include "../elements/dt_element.h"
+
+/* ---- linear coordinates ----
+ * Bodies joined by locked clutches share one linear coordinate:
+ * q_b = g_b * p_{pc_b}.  An inertia's angle is then theta_i = sum_k c_k p_{j_k}. */
+typedef struct dtLin {
+  int n;                    /* linear coordinates */
+  int *pc;                  /* per body: coordinate (-1: held to ground) */
+  double *g;                /* per body: factor */
+  int *tn;                  /* per inertia: terms */
+  int (*tj)[DT_MAXTERM];    /* per inertia: coordinates */
+  double (*tc)[DT_MAXTERM]; /* per inertia: factors */
+  int *locked;              /* per element */
+  int *slipping;            /* per element: stick-slip element that slips (or holds nothing) */
+} dtLin;
+
+/* lock: NULL (engaged clutches between two inertias lock) or a per element
+ * flag of the stick-slip elements to lock, to ground too (held bodies have
+ * no coordinate).  0 or DT_ERR_MEMORY.  Free with dt_lin_free. */
+int dt_lin_build(const dtModel *m, dtLin *L, dtError *err, const int *lock);
+void dt_lin_free(dtLin *L);
+
+/* Angle (or speed) of inertia i from linear coordinates p. */
+static inline double dt_lin_val(const dtLin *L, int i, const double *p) {
+  double v = 0;
+  for (int k = 0; k < L->tn[i]; k++) v += L->tc[i][k] * p[L->tj[i][k]];
+  return v;
+}
+
+/* Time at which the analyses evaluate time-dependent inputs (the long run). */
+double dt_lin_time(const dtModel *m);
+
+/* ---- triplets -> CSC ---- */
+typedef struct dtTrip {
+  int n, cap;
+  int *r, *c;
+  double *v;
+} dtTrip;
+
+int dt_trip_add(dtTrip *t, int r, int c, double v); /* 0 or -1 (memory) */
+void dt_trip_free(dtTrip *t);
+/* CSC of an n x n matrix from triplets, duplicates summed, diagonal always
+ * present (malloc'd arrays).  0 or -1 (memory). */
+int dt_csc_build(const dtTrip *t, int n, int **Ap, int **Ai, double **Ax);
+/* Solve A x = rhs (A from triplets) with KLU, rhs overwritten.  0 or -1. */
+int dt_klu_solve_trip(int n, const dtTrip *t, double *rhs);
+
+/* ---- evaluation at a linear state ---- */
+typedef struct dtLinEv {
+  const dtModel *m;
+  const dtLin *L;
+  double *ms;     /* element discrete state scratch */
+  double *th, *w; /* per inertia */
+  double *tau;    /* per inertia */
+  double load_scale;
+  int side;                  /* 1: evaluate tangents on the loaded side of kinks */
+  double *eT, *erel, *econ;  /* per element outputs */
+  double (*Ke)[4], (*Ce)[4]; /* per element 2x2 tangents (row major, inertia angles / speeds) */
+} dtLinEv;
+
+int dt_lin_ev_alloc(dtLinEv *v, const dtModel *m, const dtLin *L); /* 0 or -1 */
+void dt_lin_ev_free(dtLinEv *v);
+/* State of the inertias from linear coordinates p and speeds pw. */
+void dt_lin_ev_kin(dtLinEv *v, const double *p, const double *pw);
+/* Element torques at (th, w) and the mean loads into tau; tangents into
+ * Ke/Ce.  0 or an element's failure code. */
+int dt_lin_ev_elems(dtLinEv *v);
+/* Generalised force R_j = sum_i c_ij tau_i. */
+void dt_lin_ev_force(const dtLinEv *v, double *R);
+/* Add sum_e T_e' X_e T_e (X = Ke or Ce, scaled by s) into triplets.  0 or -1. */
+int dt_lin_assemble(const dtLinEv *v, double (*X)[4], double s, dtTrip *tr);
+/* The mass matrix S' diag(J) S in linear coordinates.  0 or -1. */
+int dt_lin_assemble_mass(const dtModel *m, const dtLin *L, dtTrip *tr);
+
+/* ---- components of steady rotation (dt_lincomp.c) ----
+ * Coordinates tied by elements that keep their deflection in steady rotation
+ * (a speed ratio) form a component; rho[j] is the speed of coordinate j per
+ * unit speed of the component's reference coordinate ref[c]; grounded[c] is
+ * 1 when the component cannot turn.  0, -1 (memory) or -2 (a part with more
+ * than one free rotation).  *grounded and *ref are malloc'd (caller frees). */
+typedef struct dtLinComp {
+  int nc;
+  int *comp;     /* per coordinate: component */
+  int *grounded; /* per component */
+  int *ref;      /* per component: reference coordinate */
+  double *rho;   /* per coordinate */
+} dtLinComp;
+
+/* Speed ratio w_to / w_from an element keeps in steady rotation (0: none). */
+double dt_lin_elem_ratio(const dtElem *el);
+int dt_lin_components(const dtModel *m, const dtLin *L, dtLinComp *C);
+void dt_lin_comp_free(dtLinComp *C);
+
+/* ---- modes (dt_modes.c -> dt_modes_band.c) ---- */
+struct dtModes;
+typedef struct dtModesWork {
+  const dtModel *m;
+  struct dtModes *md;
+  dtLin L;
+  dtLinEv v;
+  dtTrip tk, tc, tm; /* K, C, M in linear coordinates */
+  int n, nshape;
+  int damped_limit, dense_limit;
+  double *lam; /* eigenvalues w^2, ascending */
+  double *phi; /* nshape x n shapes in linear coordinates */
+} dtModesWork;
+
+/* The banded path: RCM order, dsbgvx for every eigenvalue, shifted inverse
+ * iteration for the lowest nshape shapes, modal damping estimates.  0 or an
+ * error (massless inertias, LAPACK failure, memory). */
+int dt_modes_banded(dtModesWork *W, dtError *err);
+/* Rigid-body flags from the eigenvalues (lambda <= 1e-10 lambda_max). */
+void dt_modes_mark_rigid(struct dtModes *md, const double *lam, int n);
+/* Damping ratio and damped frequency of mode k from the modal estimate
+ * phi'C phi / (2 w phi'M phi) (num = phi'C phi, den = phi'M phi). */
+void dt_modes_modal_estimate(struct dtModes *md, int k, double lam, double num, double den);
+
+#endif
