@@ -1,10 +1,12 @@
-/* dtsim analysis: what the operating point (dt_oppoint.c) and the modes
- * (dt_modes.c) share: the linear coordinates (bodies joined by locked
- * clutches), triplet matrices with KLU, the evaluation of the elements at a
- * linear state (torques, 2x2 tangents) and the components of steady rotation.
- * The files form a chain: dt_lincore.c (coordinates, triplets, evaluation)
- * -> dt_lincomp.c (components, speed ratios) -> dt_oppoint.c; dt_modes.c
- * uses dt_lincore.c only.
+/* dtsim analysis: what the operating point and the modes share: the linear
+ * coordinates (bodies joined by locked clutches), triplet matrices with KLU,
+ * the evaluation of the elements at a linear state (torques, 2x2 tangents),
+ * the components of steady rotation and the solve's work space.  The files
+ * form a chain (each calls only files after it):
+ *   dt_oppoint.c (operating point) -> dt_opnewton.c (damped Newton),
+ *     dt_oplinks.c (link torques), dt_lincomp.c (components, groups)
+ *   dt_modes.c (modes, dense) -> dt_modes_band.c (banded path)
+ *   all of them -> dt_lincore.c (coordinates, triplets, evaluation).
  * Private to analysis/: no other folder includes this header. */
 #ifndef DT_LIN_INTERNAL_H
 #define DT_LIN_INTERNAL_H
@@ -102,6 +104,72 @@ typedef struct dtLinComp {
 double dt_lin_elem_ratio(const dtElem *el);
 int dt_lin_components(const dtModel *m, const dtLin *L, dtLinComp *C);
 void dt_lin_comp_free(dtLinComp *C);
+
+/* Groups of components for the steady state: components (not grounded)
+ * joined by elements whose torque depends on a speed difference (dampers,
+ * slipping friction with a slope: a non-zero speed tangent Ce between them)
+ * move together: in steady rotation every one of them is steady (the
+ * dampers carry torque at constant speed differences), in uniform
+ * acceleration they share one acceleration.  sig[c] is the speed of
+ * component c's reference per unit speed of the group's common motion
+ * (equal speeds at every joining element's nodes: sig_a rho_i = sig_b rho_j);
+ * consistent[g] is 0 when no common motion leaves every joining element
+ * without slip (then the group dissipates in any motion: it is steady).
+ * lead[g] is the group's first component, or the one holding inertia `prefer`
+ * if it is in the group.  0 or -1 (memory); free with dt_lin_groups_free. */
+typedef struct dtLinGroups {
+  int ng;
+  int *grp;        /* per component: group (-1: grounded component) */
+  int *lead;       /* per group: lead component */
+  int *consistent; /* per group */
+  double *sig;     /* per component */
+} dtLinGroups;
+
+int dt_lin_groups(const dtLinEv *v, const dtLinComp *C, int prefer, dtLinGroups *G);
+void dt_lin_groups_free(dtLinGroups *G);
+
+/* ---- the operating point's solve (dt_oppoint.c -> dt_opnewton.c) ----
+ * Unknowns x: the coordinates' angles, except in each floating component's
+ * gauge slot (its reference coordinate), which holds its speed (steady, or a
+ * non-lead part of an accelerating group) or its group's acceleration. */
+typedef struct dtOpWork {
+  const dtModel *m;
+  dtLinEv v;
+  dtLin L;
+  dtLinComp C;
+  dtLinGroups G; /* components that move together in the steady state */
+  int n, nc;
+  int *comp, *cref, *kind; /* aliases of C.comp and C.ref; per component kind */
+  int *speedslot;          /* per component: its gauge slot holds its speed (steady, or a
+                              non-lead component of an accelerating group) */
+  int *lead;               /* per component: the component whose gauge slot holds the
+                              acceleration of its (accelerating) group */
+  double *rho, *sig;       /* aliases of C.rho and G.sig */
+  double *p, *pw, *R, *Rt, *x, *dx, *acc, *Omega;
+  double *Mr_rho; /* per coordinate: sum over component columns of M rho */
+  double load_scale, tol, Tscale;
+  int maxit, iterations;
+  double res;
+} dtOpWork;
+
+/* Residual R(x): generalised forces minus the inertia forces of the uniform
+ * acceleration (sets p, pw, acc and the evaluation v).  0 or the element's
+ * failure code. */
+int dt_op_resid(dtOpWork *w, const double *x, double *R);
+/* Damped Newton from w->x to max |R| <= tol Tscale.  0, or the error
+ * (message: the residual and the inertia with the largest imbalance). */
+int dt_op_newton(dtOpWork *w, dtError *err);
+
+/* ---- torques of links at the operating point (dt_oplinks.c) ----
+ * The torque T (on `to`) of every rigid element and every locked stick-slip
+ * element from the balance of each inertia: res[i] = (element torques +
+ * mean loads - J a) on inertia i, without the links (ninertia values,
+ * destroyed).  A link puts T on `to`, -T/ratio on `from` and (1/ratio - 1) T
+ * on a support; the links are cut leaf by leaf (an inertia with one
+ * unresolved link gives that link's torque), and a link left in a loop of
+ * locked elements (indeterminate) carries 0.  T[e] is set for the links
+ * only.  0 or -1 (memory). */
+int dt_lin_link_torques(const dtModel *m, const dtLin *L, double *res, double *T);
 
 /* ---- modes (dt_modes.c -> dt_modes_band.c) ---- */
 struct dtModes;

@@ -250,3 +250,111 @@ int dt_speed_ratios(const dtModel *m, int ref, double *ratio, dtError *err) {
   dt_lin_free(&L);
   return 0;
 }
+
+void dt_lin_groups_free(dtLinGroups *G) {
+  free(G->grp);
+  free(G->lead);
+  free(G->consistent);
+  free(G->sig);
+  memset(G, 0, sizeof *G);
+}
+
+/* Component of inertia i (-1: held, or a grounded component). */
+static int free_comp(const dtLin *L, const dtLinComp *C, int i) {
+  if (i < 0 || L->tn[i] == 0) return -1;
+  int c = C->comp[L->tj[i][0]];
+  return C->grounded[c] ? -1 : c;
+}
+
+/* Does element e join two free components through a speed tangent? */
+static int joins(const dtLinEv *v, const dtLinComp *C, int e, int *ca, int *cb) {
+  const dtElem *el = &v->m->elem[e];
+  const double *x = v->Ce[e];
+  if (el->rigid || v->L->locked[e] || (x[1] == 0 && x[2] == 0)) return 0;
+  *ca = free_comp(v->L, C, el->node[0]);
+  *cb = free_comp(v->L, C, el->node[1]);
+  return *ca >= 0 && *cb >= 0 && *ca != *cb;
+}
+
+/* Speeds of the components in their group's common motion, from the lead
+ * outwards through the joining elements; a loop that disagrees (or a
+ * joining element at a standing node) makes the group inconsistent. */
+static void group_speeds(const dtLinEv *v, const dtLinComp *C, dtLinGroups *G, int *set) {
+  const dtModel *m = v->m;
+  for (int c = 0; c < C->nc; c++) {
+    set[c] = 0;
+    G->sig[c] = 0.0;
+  }
+  for (int g = 0; g < G->ng; g++) {
+    G->consistent[g] = 1;
+    G->sig[G->lead[g]] = 1.0;
+    set[G->lead[g]] = 1;
+  }
+  for (int pass = 0, progress = 1; pass <= C->nc && progress; pass++) {
+    progress = 0;
+    for (int e = 0; e < m->nelem; e++) {
+      int ca, cb;
+      if (!joins(v, C, e, &ca, &cb)) continue;
+      const dtElem *el = &m->elem[e];
+      double ra = dt_lin_val(v->L, el->node[0], C->rho), rb = dt_lin_val(v->L, el->node[1], C->rho);
+      int g = G->grp[ca];
+      if (set[ca] && set[cb]) {
+        double a = ra * G->sig[ca], b = rb * G->sig[cb];
+        if (fabs(a - b) > 1e-9 * (fabs(a) + fabs(b))) G->consistent[g] = 0;
+      } else if (set[ca] || set[cb]) {
+        int known = set[ca] ? ca : cb, other = set[ca] ? cb : ca;
+        double rk = set[ca] ? ra : rb, ro = set[ca] ? rb : ra;
+        if (ro == 0.0) {
+          if (rk != 0.0) G->consistent[g] = 0;
+          continue;
+        }
+        G->sig[other] = rk * G->sig[known] / ro;
+        set[other] = 1;
+        progress = 1;
+      }
+    }
+  }
+}
+
+int dt_lin_groups(const dtLinEv *v, const dtLinComp *C, int prefer, dtLinGroups *G) {
+  const dtModel *m = v->m;
+  int nc = C->nc;
+  memset(G, 0, sizeof *G);
+  int *par = malloc(((size_t)nc + 1) * sizeof *par), *set = malloc(((size_t)nc + 1) * sizeof *set);
+  G->grp = malloc(((size_t)nc + 1) * sizeof *G->grp);
+  G->lead = malloc(((size_t)nc + 1) * sizeof *G->lead);
+  G->consistent = calloc((size_t)nc + 1, sizeof *G->consistent);
+  G->sig = calloc((size_t)nc + 1, sizeof *G->sig);
+  if (!par || !set || !G->grp || !G->lead || !G->consistent || !G->sig) {
+    free(par);
+    free(set);
+    dt_lin_groups_free(G);
+    return -1;
+  }
+  for (int c = 0; c < nc; c++) par[c] = c;
+  for (int e = 0; e < m->nelem; e++) {
+    int ca, cb;
+    if (!joins(v, C, e, &ca, &cb)) continue;
+    int a = root_of(par, ca), b = root_of(par, cb);
+    if (a != b) par[a] = b;
+  }
+  int pc = free_comp(v->L, C, prefer);
+  for (int c = 0; c < nc; c++) G->grp[c] = -1;
+  for (int c = 0; c < nc; c++) {
+    if (C->grounded[c]) continue;
+    int r = root_of(par, c);
+    if (G->grp[r] < 0) G->grp[r] = G->ng++;
+    G->grp[c] = G->grp[r];
+  }
+  /* the lead: prefer's component, else the group's first one */
+  for (int g = 0; g < G->ng; g++) {
+    G->lead[g] = -1;
+    for (int c = 0; c < nc && G->lead[g] < 0; c++)
+      if (G->grp[c] == g) G->lead[g] = c;
+  }
+  if (pc >= 0) G->lead[G->grp[pc]] = pc;
+  group_speeds(v, C, G, set);
+  free(par);
+  free(set);
+  return 0;
+}

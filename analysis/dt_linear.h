@@ -1,16 +1,24 @@
 /* dtsim: operating point and linearised modes of a compiled model.
  *
  * Operating point: the state where the mean loads (dt_signal_mean, times a
- * load scale) balance.  The network splits into components joined by
- * elements that tie speeds in steady rotation (elastic elements, rigid
- * links, locked clutches).  A component tied to ground is in static
- * equilibrium (speed 0).  A floating one rotates steadily at the speed where
- * its speed-dependent torques (drag) balance the drive, or, when nothing
- * depends on its speed, accelerates uniformly (every inertia at the same
- * angular acceleration, scaled by its speed ratio); its angle gauge is fixed
- * at 0 on a reference inertia.  Solved by damped Newton (Levenberg-
- * Marquardt regularised, backtracking) on the model's own torques with a KLU
- * factorisation of the tangent.
+ * load scale) balance.  The network splits into parts joined by elements
+ * that tie speeds in steady rotation (elastic elements, rigid links, locked
+ * clutches).  Parts joined by elements whose torque depends on a speed
+ * difference (dampers, slipping friction with a slope) are one component
+ * for the steady state: a damper transmits torque at a speed difference.  A
+ * component tied to ground is in static equilibrium (speed 0).  A floating
+ * one rotates steadily at the speeds where its speed-dependent torques
+ * (drag, and the slip of the dampers inside it) balance the drive, or, when
+ * nothing depends on its speed, accelerates uniformly (every inertia at the
+ * same angular acceleration, scaled by its speed ratio; the dampers inside
+ * it carry the torques that accelerate what lies beyond them); its angle
+ * gauge is fixed at 0 on a reference inertia of each part.  Solved by damped
+ * Newton (Levenberg-Marquardt regularised, backtracking) on the model's own
+ * torques with a KLU factorisation of the tangent.  The torques of rigid
+ * links and locked clutches come from the same balance (each inertia's
+ * element torques, mean loads and inertia torque, cut link by link), so a
+ * locked clutch carries what the element behind it delivers.  A lossy gear
+ * is an ideal ratio here (its losses are not in the balance).
  *
  * Linearisation: at the operating point every element's tangent (its
  * Jacobian through the element table; at a kink the side the element's
@@ -38,13 +46,15 @@ typedef struct dtOpPoint {
   int nstate;
   double *y;          /* state (m->nstate): body angles (gauge 0 on each floating component's
                          reference) and speeds; usable as dtSimOptions.y0 */
-  int ncomp;          /* components */
+  int ncomp;          /* components (parts joined by dampers counted as one) */
   int *comp_of;       /* per inertia: its component */
   int *comp_kind;     /* per component: DT_OP_STATIC, DT_OP_STEADY or DT_OP_ACCEL */
   int *comp_ref;      /* per component: reference inertia (its speed is comp_speed) */
   double *comp_speed; /* per component: speed of the reference inertia [rad/s] */
   double *comp_accel; /* per component: acceleration of the reference inertia [rad/s²] */
-  double *ratio;      /* per inertia: w_i / w_ref of its component (0 if it stands) */
+  double *ratio;      /* per inertia: w_i / w_ref of its component (0 if it stands; steady:
+                         the solution's speeds, slip of dampers included; accelerating: the
+                         ratio of the accelerations) */
   double *torque;     /* per element: transmitted torque (T on `to`) [N·m] */
   double *rel;        /* per element: relative angle phi [rad] (gear mesh: delta [m]) */
   double *contact;    /* per element: teeth in contact (spline: loaded side), 1/0 for a

@@ -1,0 +1,326 @@
+/* dtsim: the damped Newton of the operating point (see dt_lin_internal.h):
+ * residual, Jacobian with the gauge slots' speed and acceleration columns,
+ * dead-zone models for elements in a gap, Levenberg-Marquardt steps with
+ * backtracking. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dt_lin_internal.h"
+#include "dt_linear.h"
+
+static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
+
+/* unknown vector x -> p and accelerations (a floating component's gauge slot
+ * holds its speed (steady) or acceleration (accelerating)) */
+static void op_unpack(dtOpWork *w, const double *x) {
+  for (int j = 0; j < w->n; j++) w->p[j] = x[j];
+  for (int c = 0; c < w->nc; c++) {
+    w->acc[c] = w->kind[c] == DT_OP_ACCEL ? w->sig[c] * x[w->cref[w->lead[c]]] : 0.0;
+    if (w->kind[c] != DT_OP_STATIC) w->p[w->cref[c]] = 0.0;
+  }
+}
+
+/* residual R(x): generalised force minus inertia forces of uniform acceleration */
+int dt_op_resid(dtOpWork *w, const double *x, double *R) {
+  op_unpack(w, x);
+  for (int j = 0; j < w->n; j++) {
+    int c = w->comp[j];
+    double Om = w->speedslot[c] ? x[w->cref[c]] : w->kind[c] == DT_OP_ACCEL ? w->Omega[c] : 0.0;
+    w->pw[j] = w->rho[j] * Om;
+  }
+  dt_lin_ev_kin(&w->v, w->p, w->pw);
+  int rc = dt_lin_ev_elems(&w->v);
+  if (rc) return rc;
+  dt_lin_ev_force(&w->v, R);
+  for (int j = 0; j < w->n; j++) {
+    int c = w->comp[j];
+    if (w->kind[c] == DT_OP_ACCEL) R[j] -= w->Mr_rho[j] * w->acc[c];
+  }
+  return 0;
+}
+
+static double vmaxabs(const double *a, int n) {
+  double v = 0;
+  for (int i = 0; i < n; i++)
+    if (fabs(a[i]) > v) v = fabs(a[i]);
+  return v;
+}
+
+/* ---- dead zones ----
+ * An element in a dead zone (clearance, backlash) has no tangent there, so
+ * Newton cannot cross the gap.  For such an element probe along theta_from
+ * on both sides for the nearest point where it has one (Q_p, dQ_p at offset
+ * d).  A first solve uses the mean of the two sides' stiffness to see which
+ * way the element is pushed; the Newton step then uses the affine model of
+ * that side, Q(u + du) ~ Q_p + dQ_p (du - d e_from). */
+typedef struct DeadSide {
+  int found;
+  double d, Q[2], dQ[2][2];
+} DeadSide;
+
+static int dead_probe(dtOpWork *w, int e, DeadSide side[2]) {
+  const dtModel *m = w->m;
+  const dtElem *el = &m->elem[e];
+  dtKin k0;
+  k0.t = dt_lin_time(m);
+  for (int j = 0; j < 2; j++) {
+    int i = el->node[j];
+    k0.th[j] = i >= 0 ? w->v.th[i] : 0.0;
+    k0.w[j] = i >= 0 ? w->v.w[i] : 0.0;
+  }
+  double *ms = w->v.ms + m->ms_off[e];
+  int (*ev)(const dtElem *, const dtKin *, const double *, dtElemOut *) =
+      el->type->eval_mean ? el->type->eval_mean : el->type->eval;
+  int any = 0;
+  for (int sd = 0; sd < 2; sd++) {
+    double s = sd ? -1.0 : 1.0, h = 1e-12 * (1.0 + fabs(k0.th[0]));
+    side[sd].found = 0;
+    for (int it = 0; it < 90; it++, h *= 2) {
+      dtKin k2 = k0;
+      k2.th[0] += s * h;
+      k2.w[0] = k0.w[1] + s * 1e-30;
+      if (el->type->update && el->nms) el->type->update(el, &k2, ms);
+      dtElemOut o;
+      memset(&o, 0, sizeof o);
+      if (ev(el, &k2, ms, &o)) break;
+      if (o.dQ[0][0] == 0 && o.dQ[0][1] == 0 && o.dQ[1][0] == 0 && o.dQ[1][1] == 0) continue;
+      side[sd].found = 1;
+      side[sd].d = s * h;
+      for (int a = 0; a < 2; a++) {
+        side[sd].Q[a] = o.Q[a];
+        for (int b = 0; b < 2; b++) side[sd].dQ[a][b] = o.dQ[a][b];
+      }
+      any = 1;
+      break;
+    }
+  }
+  if (el->type->update && el->nms) el->type->update(el, &k0, ms);
+  return any;
+}
+
+/* Is column col the gauge slot of a floating component? */
+static int gauge_col(const dtOpWork *w, int col) {
+  int c = w->comp[col];
+  return w->kind[c] != DT_OP_STATIC && col == w->cref[c];
+}
+
+/* Add an element's model: wsd[0], wsd[1] weights of the two sides; with
+ * offsets (affine) when affine != 0. */
+static int dead_add(dtOpWork *w, int e, const DeadSide side[2], const double wsd[2], int affine, dtTrip *tr,
+                    double *rhs) {
+  const dtElem *el = &w->m->elem[e];
+  const dtLin *L = &w->L;
+  for (int sd = 0; sd < 2; sd++) {
+    if (!side[sd].found || wsd[sd] == 0.0) continue;
+    const DeadSide *S = &side[sd];
+    for (int a = 0; a < 2; a++) {
+      int ia = el->node[a];
+      if (ia < 0) continue;
+      double off = S->Q[a] - S->dQ[a][0] * S->d;
+      for (int ka = 0; ka < L->tn[ia]; ka++) {
+        if (affine) rhs[L->tj[ia][ka]] -= wsd[sd] * L->tc[ia][ka] * off;
+        for (int b = 0; b < 2; b++) {
+          int ib = el->node[b];
+          if (ib < 0) continue;
+          for (int kb = 0; kb < L->tn[ib]; kb++) {
+            int col = L->tj[ib][kb];
+            if (gauge_col(w, col)) continue;
+            if (dt_trip_add(tr, L->tj[ia][ka], col, wsd[sd] * L->tc[ia][ka] * S->dQ[a][b] * L->tc[ib][kb]))
+              return -1;
+          }
+        }
+      }
+    }
+  }
+  return 0;
+}
+
+/* The side each dead element is pushed to by the mean-stiffness solve tmp. */
+static int dead_push(const dtOpWork *w, const dtElem *el, const double *tmp) {
+  double du[2] = {0, 0};
+  for (int j = 0; j < 2; j++) {
+    int i = el->node[j];
+    if (i < 0) continue;
+    for (int k = 0; k < w->L.tn[i]; k++) {
+      int col = w->L.tj[i][k];
+      if (!gauge_col(w, col)) du[j] += w->L.tc[i][k] * tmp[col];
+    }
+  }
+  double push = du[0] - du[1];
+  return push > 0 ? 1 : push < 0 ? -1 : 0;
+}
+
+/* Newton step with dead-zone models; dx holds -R on entry, the step on exit.
+ * tr holds the Jacobian (restored on exit).  0, 1 (singular) or -1 (memory). */
+static int newton_step(dtOpWork *w, dtTrip *tr, double *dx) {
+  const dtModel *m = w->m;
+  int n = w->n, base = tr->n, rc = 0, nd = 0;
+  int *dead = calloc((size_t)m->nelem + 1, sizeof *dead);
+  DeadSide(*sides)[2] = calloc((size_t)m->nelem + 1, sizeof *sides);
+  double *tmp = malloc(((size_t)n + 1) * sizeof *tmp);
+  if (!dead || !sides || !tmp) {
+    rc = -1;
+    goto out;
+  }
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (el->rigid || el->stickslip || w->L.locked[e]) continue; /* (a zero-backlash mesh has no roots) */
+    const double *x = w->v.Ke[e];
+    if (x[0] != 0 || x[1] != 0 || x[2] != 0 || x[3] != 0) continue;
+    if (dead_probe(w, e, sides[e])) {
+      dead[e] = 1;
+      nd++;
+    }
+  }
+  if (nd) {
+    /* which way is each dead element pushed? solve with both sides' mean stiffness */
+    const double wm[2] = {0.5, 0.5};
+    for (int e = 0; e < m->nelem; e++)
+      if (dead[e] && dead_add(w, e, sides[e], wm, 0, tr, NULL)) {
+        rc = -1;
+        goto out;
+      }
+    memcpy(tmp, dx, (size_t)n * sizeof *tmp);
+    int ls = dt_klu_solve_trip(n, tr, tmp);
+    tr->n = base;
+    for (int e = 0; e < m->nelem; e++) {
+      if (!dead[e]) continue;
+      int push = ls ? 0 : dead_push(w, &m->elem[e], tmp);
+      double wsd[2] = {push > 0 ? 1.0 : 0.0, push < 0 ? 1.0 : 0.0};
+      if (push != 0 && dead_add(w, e, sides[e], wsd, 1, tr, dx)) {
+        rc = -1;
+        goto out;
+      }
+    }
+  }
+  rc = dt_klu_solve_trip(n, tr, dx) ? 1 : 0;
+out:
+  tr->n = base;
+  free(dead);
+  free(sides);
+  free(tmp);
+  return rc;
+}
+
+/* ---- Newton / Levenberg-Marquardt ---- */
+
+/* Jacobian dR/dx into tr: -K with the gauge slots' columns replaced by the
+ * speed (steady: -C rho) or acceleration (-M rho) columns; *dmax receives
+ * the largest diagonal.  0 or -1 (memory). */
+static int op_jacobian(dtOpWork *w, dtTrip *tr, double *dmax) {
+  tr->n = 0;
+  *dmax = 0.0;
+  if (dt_lin_assemble(&w->v, w->v.Ke, -1.0, tr)) return -1;
+  int k2 = 0;
+  for (int k = 0; k < tr->n; k++) {
+    if (gauge_col(w, tr->c[k])) continue;
+    if (fabs(tr->v[k]) > *dmax && tr->r[k] == tr->c[k]) *dmax = fabs(tr->v[k]);
+    tr->r[k2] = tr->r[k];
+    tr->c[k2] = tr->c[k];
+    tr->v[k2] = tr->v[k];
+    k2++;
+  }
+  tr->n = k2;
+  dtTrip tc = {0};
+  int rc = dt_lin_assemble(&w->v, w->v.Ce, -1.0, &tc);
+  for (int k = 0; !rc && k < tc.n; k++) {
+    int c = w->comp[tc.c[k]];
+    if (w->speedslot[c]) rc = dt_trip_add(tr, tc.r[k], w->cref[c], tc.v[k] * w->rho[tc.c[k]]);
+  }
+  dt_trip_free(&tc);
+  for (int j = 0; !rc && j < w->n; j++) {
+    int c = w->comp[j];
+    if (w->kind[c] == DT_OP_ACCEL && w->Mr_rho[j] != 0.0)
+      rc = dt_trip_add(tr, j, w->cref[w->lead[c]], -w->Mr_rho[j] * w->sig[c]);
+  }
+  if (*dmax == 0.0) *dmax = 1.0;
+  return rc;
+}
+
+/* One accepted Levenberg-Marquardt step (regularisation mu adapted,
+ * backtracking on max |R|).  1 accepted, 0 none found, -1 memory, or an
+ * element's failure code (> 1 after negation: returned as rc + 1000). */
+static int op_step(dtOpWork *w, dtTrip *tr, double dmax, double *mu) {
+  int n = w->n;
+  for (int tries = 0; tries < 30; tries++) {
+    int base = tr->n;
+    double reg = *mu * dmax;
+    if (reg > 0)
+      for (int j = 0; j < n; j++)
+        if (dt_trip_add(tr, j, j, -reg)) return -1;
+    for (int j = 0; j < n; j++) w->dx[j] = -w->R[j];
+    int ls = newton_step(w, tr, w->dx);
+    tr->n = base;
+    if (ls < 0) return -1;
+    if (ls || !isfinite(vmaxabs(w->dx, n))) {
+      *mu = *mu > 0 ? *mu * 10 : 1e-12;
+      continue;
+    }
+    double lam = 1.0;
+    for (int bt = 0; bt < 12; bt++, lam *= 0.5) {
+      for (int j = 0; j < n; j++) w->Rt[j] = w->x[j] + lam * w->dx[j];
+      if (dt_op_resid(w, w->Rt, w->R)) return 2;
+      double r2 = vmaxabs(w->R, n);
+      if (r2 < w->res * (1 - 1e-4 * lam) || r2 <= w->tol * w->Tscale) {
+        memcpy(w->x, w->Rt, (size_t)n * sizeof *w->x);
+        w->res = r2;
+        *mu = *mu / 10 < 1e-14 ? 0.0 : *mu / 10;
+        return 1;
+      }
+    }
+    if (dt_op_resid(w, w->x, w->R)) return 2;
+    *mu = *mu > 0 ? *mu * 10 : 1e-9;
+  }
+  return 0;
+}
+
+static int evalfail(const dtModel *m, dtError *err) {
+  return dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: an element failed to evaluate");
+}
+
+/* Damped Newton to |R| <= tol Tscale.  0, or the error (message: the
+ * residual and the inertia with the largest imbalance). */
+int dt_op_newton(dtOpWork *w, dtError *err) {
+  const dtModel *m = w->m;
+  dtTrip tr = {0};
+  double mu = 0.0;
+  int it = 0, conv = 0, rc = 0;
+  if (dt_op_resid(w, w->x, w->R)) return evalfail(m, err);
+  w->res = vmaxabs(w->R, w->n);
+  for (it = 0; it < w->maxit; it++) {
+    if (w->res <= w->tol * w->Tscale) {
+      conv = 1;
+      break;
+    }
+    double dmax;
+    if (op_jacobian(w, &tr, &dmax)) {
+      rc = -1;
+      break;
+    }
+    int st = op_step(w, &tr, dmax, &mu);
+    if (st == -1 || st == 2) {
+      rc = st;
+      break;
+    }
+    if (!st) break;
+  }
+  dt_trip_free(&tr);
+  if (rc == -1) return oom(err);
+  if (rc == 2) return evalfail(m, err);
+  w->iterations = it;
+  if (conv || w->res <= w->tol * w->Tscale) return 0;
+  int worst = 0;
+  for (int j = 0; j < w->n; j++)
+    if (fabs(w->R[j]) > fabs(w->R[worst])) worst = j;
+  const char *nm = NULL;
+  for (int i = 0; i < m->ninertia && !nm; i++)
+    for (int k = 0; k < w->L.tn[i]; k++)
+      if (w->L.tj[i][k] == worst) nm = m->inertia[i].name;
+  return dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                      "operating point: no convergence after %d iterations (torque residual "
+                      "%.3g N.m at inertia '%s')",
+                      it, w->res, nm ? nm : "?");
+}
+
