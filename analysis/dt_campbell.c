@@ -28,6 +28,38 @@ static int cmp_point(const void *a, const void *b) {
   return p->order != q->order ? p->order - q->order : p->mode - q->mode;
 }
 
+/* Modes too damped to resonate get no interference points: overdamped
+ * (zeta >= 1) and zeta >= max_zeta; an unknown damping is judged. */
+static void judge_damping(dtCampbell *c) {
+  for (int k = 0; k < c->nmode; k++) {
+    double z = c->mode[k].zeta;
+    c->mode[k].left_out = !isfinite(z) ? 0 : z >= 1 ? DT_CAMPBELL_OVERDAMPED : z >= c->max_zeta ? DT_CAMPBELL_DAMPED : 0;
+  }
+}
+
+/* Notes on what the interference table leaves out. */
+static int left_out_notes(dtCampbell *c) {
+  char buf[300];
+  int rc = 0;
+  for (int k = 0; k < c->nmode && !rc; k++) {
+    const dtCampbellMode *q = &c->mode[k];
+    if (!q->left_out) continue;
+    if (q->left_out == DT_CAMPBELL_OVERDAMPED)
+      snprintf(buf, sizeof buf, "mode %d (%.4g Hz, %s) is overdamped (zeta %.3g): no interference points",
+               q->index, q->freq_hz, q->govern_name, q->zeta);
+    else
+      snprintf(buf, sizeof buf, "mode %d (%.4g Hz, %s) has zeta %.3g >= %g (--max-zeta): no interference points",
+               q->index, q->freq_hz, q->govern_name, q->zeta, c->max_zeta);
+    rc = add_note(c, "%s%s", buf, "");
+  }
+  if (!rc && c->nbelow) {
+    snprintf(buf, sizeof buf, "%d crossing%s below the speed range's start (%g rpm) left out", c->nbelow,
+             c->nbelow == 1 ? "" : "s", c->rpm0);
+    rc = add_note(c, "%s%s", buf, "");
+  }
+  return rc;
+}
+
 static double grid_rpm(const dtCampbell *c, int i) {
   return c->rpm0 + (c->rpm1 - c->rpm0) * i / (c->points - 1);
 }
@@ -36,6 +68,7 @@ int dt_campbell_points(dtCampbell *c, dtError *err) {
   free(c->pt);
   c->pt = NULL;
   c->npoint = 0;
+  c->nbelow = 0;
   size_t cap = (size_t)(c->norder ? c->norder : 1) * (size_t)(c->nmode ? c->nmode : 1);
   if (c->fgrid) cap *= (size_t)c->points;
   c->pt = malloc(cap * sizeof *c->pt);
@@ -45,7 +78,7 @@ int dt_campbell_points(dtCampbell *c, dtError *err) {
     for (int q = 0; q < c->norder; q++) {
       if (!(c->ord[q].order > 0)) continue;
       for (int k = 0; k < c->nmode; k++)
-        for (int i = 0; i + 1 < c->points; i++) {
+        for (int i = 0; i + 1 < c->points && !c->mode[k].left_out; i++) {
           double r0 = grid_rpm(c, i), r1 = grid_rpm(c, i + 1);
           double f0 = c->fgrid[(size_t)k * c->points + i], f1 = c->fgrid[(size_t)k * c->points + i + 1];
           if (!isfinite(f0) || !isfinite(f1)) continue;
@@ -66,8 +99,9 @@ int dt_campbell_points(dtCampbell *c, dtError *err) {
     if (!(c->ord[q].order > 0)) continue;
     for (int k = 0; k < c->nmode; k++) {
       double f = c->mode[k].freq_hz;
-      if (!(f > 0)) continue;
+      if (!(f > 0) || c->mode[k].left_out) continue;
       double rpm = 60.0 * f / c->ord[q].order;
+      c->nbelow += rpm < c->rpm0;
       if (rpm < c->rpm0 || rpm > c->rpm1) continue;
       c->pt[c->npoint++] = (dtCampbellPoint){.rpm = rpm, .freq_hz = f, .order = q, .mode = k};
     }
@@ -281,6 +315,7 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
     }
   c->nmode = ntr;
   for (int t = 0; t < ntr; t++) c->mode[t].index = t + 1;
+  judge_damping(c);
   rc = dt_campbell_points(c, err);
   /* refine each crossing: g(rpm) = f(rpm) - q rpm / 60, the mode at each trial speed
    * being the one whose shape matches the track's at the bracket */
@@ -375,6 +410,10 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
                         "campbell: the load law needs a finite exponent and a reference speed > 0");
   c->load_exp = o->load_exp;
   c->rpm_ref = o->rpm_ref > 0 ? o->rpm_ref : o->rpm1;
+  if (!(o->max_zeta >= 0) || !isfinite(o->max_zeta))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+                        "campbell: the damping limit (--max-zeta) must be > 0, got %g", o->max_zeta);
+  c->max_zeta = o->max_zeta > 0 ? o->max_zeta : 0.3;
   int rc = build_orders(m, o, shaft, c, err);
   if (rc) return rc;
   if (c->norder == 0)
@@ -383,7 +422,11 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
                         "with teeth_from%s)",
                         o->mesh_orders ? "" : ", and mesh orders are off");
 
-  if (c->load_exp != 0.0) return campbell_law(m, c, err);
+  if (c->load_exp != 0.0) {
+    rc = campbell_law(m, c, err);
+    if (!rc && left_out_notes(c)) rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    return rc;
+  }
   int cap = m->nbody + 1;
   double *f = malloc((size_t)cap * sizeof *f), *z = malloc((size_t)cap * sizeof *z);
   int *gov = malloc((size_t)cap * sizeof *gov);
@@ -403,7 +446,9 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
   free(f);
   free(z);
   free(gov);
+  judge_damping(c);
   if (!rc) rc = dt_campbell_points(c, err);
+  if (!rc && left_out_notes(c)) rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   return rc;
 }
 
@@ -434,9 +479,14 @@ void dt_campbell_print(const dtCampbell *c, FILE *f) {
             "model; %s):\n",
             c->method[0] ? c->method : "dt_modes");
   fprintf(f, "%6s %14s %10s  %s\n", "mode", "f [Hz]", "zeta", "governed by");
-  for (int k = 0; k < c->nmode; k++)
-    fprintf(f, "%6d %14.6g %10.4g  %s\n", c->mode[k].index, c->mode[k].freq_hz, c->mode[k].zeta,
-            c->mode[k].govern_name);
+  for (int k = 0; k < c->nmode; k++) {
+    char z[32];
+    fprintf(f, "%6d %14.6g %10s  %s%s\n", c->mode[k].index, c->mode[k].freq_hz,
+            dt_zeta_text(c->mode[k].zeta, z, sizeof z), c->mode[k].govern_name,
+            c->mode[k].left_out == DT_CAMPBELL_OVERDAMPED ? " (overdamped: no interference)"
+            : c->mode[k].left_out                        ? " (damped above --max-zeta: no interference)"
+                                                         : "");
+  }
   if (c->nmode == 0) fprintf(f, "  (no elastic mode: the model has no elastic coupling)\n");
   fprintf(f, "excitation orders (per revolution of %s):", c->shaft);
   for (int q = 0; q < c->norder; q++) fprintf(f, "%s %s", q ? "," : "", c->ord[q].label);
@@ -444,7 +494,7 @@ void dt_campbell_print(const dtCampbell *c, FILE *f) {
   for (int q = 0; q < c->norder; q++)
     if (c->ord[q].elem >= 0) fprintf(f, "  %s = order %.6g\n", c->ord[q].label, c->ord[q].order);
   for (int k = 0; k < c->nnote; k++) fprintf(f, "note: %s\n", c->note[k]);
-  fprintf(f, "\ninterference points (%d):\n", c->npoint);
+  fprintf(f, "\ninterference points (%d; modes with zeta < %g):\n", c->npoint, c->max_zeta);
   fprintf(f, "%12s %12s %-18s %6s %14s  %s\n", "rpm", "order", "label", "mode", "f [Hz]", "governed by");
   for (int p = 0; p < c->npoint; p++) {
     const dtCampbellPoint *pt = &c->pt[p];
@@ -469,6 +519,7 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
   cJSON_AddItemToArray(r, cJSON_CreateNumber(c->rpm0));
   cJSON_AddItemToArray(r, cJSON_CreateNumber(c->rpm1));
   add_num(j, "load_scale", c->load_scale);
+  add_num(j, "max_zeta", c->max_zeta);
   if (c->fgrid) {
     cJSON *law = cJSON_AddObjectToObject(j, "load_law");
     add_num(law, "exponent", c->load_exp);
@@ -481,6 +532,7 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
     cJSON_AddNumberToObject(o, "mode", c->mode[k].index);
     add_num(o, "freq_hz", c->mode[k].freq_hz);
     add_num(o, "zeta", c->mode[k].zeta);
+    cJSON_AddBoolToObject(o, "interference", !c->mode[k].left_out);
     if (c->mode[k].govern >= 0)
       cJSON_AddStringToObject(o, "govern", c->mode[k].govern_name);
     else

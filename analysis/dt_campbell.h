@@ -31,6 +31,8 @@ typedef struct dtCampbellOptions {
   double load_exp;   /* load law: the mean loads scale with (rpm / rpm_ref)^load_exp (e.g. 2
                               for a fan or propeller); 0: the same load at every speed */
   double rpm_ref;    /* speed where the load is load_scale x the model's; 0: rpm1 */
+  double max_zeta;   /* interference only for modes with damping ratio zeta < max_zeta
+                              (overdamped modes never); 0: 0.3 */
 } dtCampbellOptions;
 
 typedef struct dtCampbellOrder {
@@ -46,7 +48,11 @@ typedef struct dtCampbellMode {
   double zeta;    /* damping ratio (NAN if unknown) */
   int govern;     /* governing element (-1 unknown) */
   char govern_name[128];
+  int left_out;   /* DT_CAMPBELL_DAMPED (zeta >= max_zeta) or DT_CAMPBELL_OVERDAMPED: no
+                     interference points; 0: judged (also when its damping is unknown) */
 } dtCampbellMode;
+
+enum { DT_CAMPBELL_DAMPED = 1, DT_CAMPBELL_OVERDAMPED = 2 };
 
 typedef struct dtCampbellPoint {
   double rpm;      /* shaft speed of the crossing [rpm] */
@@ -66,6 +72,8 @@ typedef struct dtCampbell {
   dtCampbellPoint *pt;      /* ascending rpm */
   char method[96];          /* eigen-solver used (dt_modes) */
   double load_exp, rpm_ref; /* load law (load_exp 0: none) */
+  double max_zeta;          /* damping above which a mode has no interference points */
+  int nbelow;               /* crossings below rpm0 left out (constant modes) */
   double *fgrid;            /* with a load law: nmode x points, frequency of each elastic mode at
                               each grid speed (NAN where the mode does not exist); else NULL */
   int nnote;
@@ -79,7 +87,9 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
 void dt_campbell_free(dtCampbell *c);
 
 /* The interference points of c's modes and orders in [rpm0, rpm1] (replaces
- * c->pt).  0 or DT_ERR_MEMORY.  dt_campbell calls it; exposed for tests. */
+ * c->pt), for the modes not left out (left_out: too damped to resonate);
+ * nbelow counts the crossings below rpm0.  0 or DT_ERR_MEMORY.  dt_campbell
+ * calls it; exposed for tests. */
 int dt_campbell_points(dtCampbell *c, dtError *err);
 
 /* Table of modes, orders and interference points. */

@@ -2225,8 +2225,11 @@ static void print_summary(const Diag *D) {
     for (int k = 0; k < D->nsev; k++) {
       const StateEv *e = &D->sev[k];
       if (!isfinite(e->trev) && !isfinite(e->wrev) && !isfinite(e->mesh_r2)) continue;
-      fprintf(o, "  %-16s torque reversals %5d: %6.2f   speed reversals %5d: %6.2f", e->element, e->ntrev,
-              e->trev, e->nwrev, e->wrev);
+      char tr[32] = "     -", wr[32] = "     -"; /* no reversal: no ratio (never "nan") */
+      if (isfinite(e->trev)) snprintf(tr, sizeof tr, "%6.2f", e->trev);
+      if (isfinite(e->wrev)) snprintf(wr, sizeof wr, "%6.2f", e->wrev);
+      fprintf(o, "  %-16s torque reversals %5d: %s   speed reversals %5d: %s", e->element, e->ntrev, tr,
+              e->nwrev, wr);
       if (isfinite(e->mesh_r2)) fprintf(o, "   mesh angle: %.1f", e->mesh_r2);
       fprintf(o, "\n");
     }

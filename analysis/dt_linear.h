@@ -30,6 +30,8 @@
 #ifndef DT_LINEAR_H
 #define DT_LINEAR_H
 
+#include <stddef.h>
+
 #include "../core/dt_model.h"
 
 typedef struct dtOpOptions {
@@ -95,12 +97,22 @@ typedef struct dtModes {
   char damped_method[96]; /* "state-space dgeev" | "modal estimate phi'C phi / (2 w phi'M phi)" */
   double *K, *C, *M;      /* dense n x n linear matrices (row major) when n <= dense_limit, else NULL */
   double *T;              /* ninertia x n: inertia angles from linear coordinates (dense path) */
+  int *number;            /* per mode: its number among the elastic modes, 1.. (0: rigid-body);
+                             the one numbering of modes, compare and campbell */
+  int nrigid;             /* rigid-body modes (listed apart, not numbered) */
 } dtModes;
 
 /* Modes of m linearised at op.  0 or an error (DT_ERR_SOLVER if LAPACK
  * fails, DT_ERR_MEMORY).  Free with dt_modes_free. */
 int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtModes *md, dtError *err);
 void dt_modes_free(dtModes *md);
+
+/* Text of mode k's damped frequency for users: "%.6g" Hz, "overdamped"
+ * (zeta >= 1: no oscillation) or "-" (rigid-body mode, damping not
+ * computed); never "nan".  Returns buf. */
+const char *dt_modes_fd_text(const dtModes *md, int k, char *buf, size_t n);
+/* Text of a damping ratio: "%.4g" or "-" when unknown.  Returns buf. */
+const char *dt_zeta_text(double zeta, char *buf, size_t n);
 
 /* Speed ratio w_i / w_ref of every inertia tied to ref in steady rotation
  * (0 for inertias not tied to it).  0 or DT_ERR_MEMORY. */

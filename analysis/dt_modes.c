@@ -25,7 +25,26 @@ void dt_modes_free(dtModes *md) {
   free(md->C);
   free(md->M);
   free(md->T);
+  free(md->number);
   memset(md, 0, sizeof *md);
+}
+
+const char *dt_modes_fd_text(const dtModes *md, int k, char *buf, size_t n) {
+  if (k < 0 || k >= md->nmodes || md->rigid[k] || !isfinite(md->zeta[k]))
+    snprintf(buf, n, "-");
+  else if (md->zeta[k] >= 1 || !isfinite(md->dfreq_hz[k]))
+    snprintf(buf, n, "overdamped");
+  else
+    snprintf(buf, n, "%.6g", md->dfreq_hz[k]);
+  return buf;
+}
+
+const char *dt_zeta_text(double zeta, char *buf, size_t n) {
+  if (isfinite(zeta))
+    snprintf(buf, n, "%.4g", zeta);
+  else
+    snprintf(buf, n, "-");
+  return buf;
 }
 
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
@@ -435,6 +454,16 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
   rc = n <= W.dense_limit ? modes_dense(&W, err) : dt_modes_banded(&W, err);
   if (rc) goto done;
   for (int k = 0; k < md->nmodes; k++) md->freq_hz[k] = md->rigid[k] ? 0.0 : sqrt(W.lam[k]) / (2 * M_PI);
+  /* one numbering: elastic modes from 1, rigid-body modes apart */
+  md->number = calloc((size_t)md->nmodes + 1, sizeof *md->number);
+  if (!md->number) {
+    rc = oom(err);
+    goto done;
+  }
+  for (int k = 0, q = 0; k < md->nmodes; k++) {
+    md->number[k] = md->rigid[k] ? 0 : ++q;
+    md->nrigid += md->rigid[k];
+  }
   if (modes_shapes(&W)) rc = oom(err);
 done:
   if (rc) dt_modes_free(md);

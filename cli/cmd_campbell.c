@@ -12,7 +12,7 @@
 static const char usage[] =
     "usage: dtsim campbell MODEL.yaml --orders LIST --rpm R0:R1 [--shaft INERTIA] [--points N]\n"
     "                      [--load-scale S] [--mesh-orders yes|no] [--json OUT.json] [--plot DIR]\n"
-    "                      [--load-law P [--rpm-ref R]] [--set PATH=VALUE]...\n"
+    "                      [--load-law P [--rpm-ref R]] [--max-zeta Z] [--set PATH=VALUE]...\n"
     "  Natural frequencies at the operating point (mean loads times S; for the linearised model\n"
     "  they do not change with speed) against excitation orders of the shaft (default: the\n"
     "  model's `initial` inertia): an order q puts q events per revolution, f = q rpm / 60.\n"
@@ -23,7 +23,9 @@ static const char usage[] =
     "  R default: the top of the range); the operating point and the modes are then solved at\n"
     "  every grid speed (--points), the mode lines bend as splines and meshes take load, and\n"
     "  each crossing is refined by bisection.\n"
-    "  --points N: speeds of the grid and of the JSON lines (61).  --plot DIR: DIR/campbell.png.\n";
+    "  --points N: speeds of the grid and of the JSON lines (61).  --plot DIR: DIR/campbell.png.\n"
+    "  --max-zeta Z: interference points only for modes with damping ratio below Z (0.3);\n"
+    "  overdamped modes never (the notes say which modes are left out).\n";
 
 static int fail(const char *fmt, const char *a) {
   fprintf(stderr, "dtsim campbell: ");
@@ -84,7 +86,7 @@ int dt_cmd_campbell(int argc, char **argv) {
   if (!sets) return 5;
   static const char *const valued[] = {"--orders",     "--rpm",      "--shaft",   "--points",
                                        "--load-scale", "--json",     "--plot",    "--mesh-orders",
-                                       "--set",        "--load-law", "--rpm-ref", NULL};
+                                       "--set",        "--load-law", "--rpm-ref", "--max-zeta", NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     if (dt_cli_missing_value("campbell", usage, valued, argc, argv, i)) {
@@ -132,6 +134,12 @@ int dt_cmd_campbell(int argc, char **argv) {
       if ((status = dt_cli_double("campbell", a, argv[++i], &o.rpm_ref))) goto done;
       if (!(o.rpm_ref > 0)) {
         status = fail("--rpm-ref must be > 0, got '%s'", argv[i]);
+        goto done;
+      }
+    } else if (strcmp(a, "--max-zeta") == 0) {
+      if ((status = dt_cli_double("campbell", a, argv[++i], &o.max_zeta))) goto done;
+      if (!(o.max_zeta > 0)) {
+        status = fail("--max-zeta must be > 0, got '%s'", argv[i]);
         goto done;
       }
     } else if (strcmp(a, "--load-scale") == 0) {

@@ -73,7 +73,12 @@ static cJSON *modes_json(const dtModel *m, const dtModes *md) {
   cJSON *a = cJSON_CreateArray();
   for (int k = 0; k < md->nmodes; k++) {
     cJSON *jm = cJSON_CreateObject();
-    cJSON_AddNumberToObject(jm, "mode", k + 1);
+    /* elastic modes numbered from 1 (as compare and campbell); rigid-body: null */
+    if (md->number[k] > 0)
+      cJSON_AddNumberToObject(jm, "mode", md->number[k]);
+    else
+      cJSON_AddNullToObject(jm, "mode");
+    cJSON_AddNumberToObject(jm, "position", k + 1);
     cJSON_AddNumberToObject(jm, "freq_hz", md->freq_hz[k]);
     cJSON_AddBoolToObject(jm, "rigid", md->rigid[k]);
     cJSON_AddItemToObject(jm, "damped_freq_hz", num_or_null(md->dfreq_hz[k]));
@@ -137,17 +142,18 @@ static void print_op(const dtModel *m, const dtOpPoint *op, double scale) {
 
 static void print_modes(const dtModel *m, const dtModes *md, int limit) {
   printf("modes: %d coordinates, %s; damping: %s\n", md->n, md->method, md->damped_method);
+  if (md->nrigid)
+    printf("  %d rigid-body mode%s at 0 Hz (listed apart; elastic modes are numbered from 1)\n", md->nrigid,
+           md->nrigid == 1 ? "" : "s");
   printf("  %4s %14s %14s %10s  %s\n", "mode", "f [Hz]", "f_d [Hz]", "zeta", "governed by (energy share)");
   for (int k = 0; k < md->nmodes && k < limit; k++) {
-    if (md->rigid[k]) {
-      printf("  %4d %14s %14s %10s  rigid-body mode\n", k + 1, "0", "-", "-");
-      continue;
-    }
-    char gov[160] = "";
+    if (md->rigid[k]) continue;
+    char gov[160] = "", fd[32], z[32];
     if (k < md->nshape && md->govern[k] >= 0)
       snprintf(gov, sizeof gov, "%s (%.0f %%)", m->elem[md->govern[k]].name,
                100 * md->energy[(size_t)k * md->nelem + md->govern[k]]);
-    printf("  %4d %14.6g %14.6g %10.4g  %s\n", k + 1, md->freq_hz[k], md->dfreq_hz[k], md->zeta[k], gov);
+    printf("  %4d %14.6g %14s %10s  %s\n", md->number[k], md->freq_hz[k], dt_modes_fd_text(md, k, fd, sizeof fd),
+           dt_zeta_text(md->zeta[k], z, sizeof z), gov);
   }
   if (md->nmodes > limit) printf("  ... %d more modes (see --json)\n", md->nmodes - limit);
 }
@@ -174,7 +180,7 @@ static int plot_shapes(const char *dir, const dtModel *m, const dtModes *md, dtE
     npts[ns] = md->ninertia;
     xs[ns] = x;
     ys[ns] = md->shape + (size_t)k * md->ninertia;
-    snprintf(lab[ns], sizeof lab[ns], "mode %d: %.4g Hz", k + 1, md->freq_hz[k]);
+    snprintf(lab[ns], sizeof lab[ns], "mode %d: %.4g Hz", md->number[k], md->freq_hz[k]);
     labels[ns] = lab[ns];
     ns++;
   }
