@@ -10,6 +10,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <gsl/gsl_fft_real.h>
+
 #include "../elements/dt_element.h"
 #include "dt_linear.h"
 #include "dt_plot_xy.h"
@@ -33,7 +35,10 @@ static int cmp_point(const void *a, const void *b) {
 static void judge_damping(dtCampbell *c) {
   for (int k = 0; k < c->nmode; k++) {
     double z = c->mode[k].zeta;
-    c->mode[k].left_out = !isfinite(z) ? 0 : z >= 1 ? DT_CAMPBELL_OVERDAMPED : z >= c->max_zeta ? DT_CAMPBELL_DAMPED : 0;
+    c->mode[k].left_out = !isfinite(z)       ? 0
+                          : z >= 1           ? DT_CAMPBELL_OVERDAMPED
+                          : z >= c->max_zeta ? DT_CAMPBELL_DAMPED
+                                             : 0;
   }
 }
 
@@ -48,8 +53,9 @@ static int left_out_notes(dtCampbell *c) {
       snprintf(buf, sizeof buf, "mode %d (%.4g Hz, %s) is overdamped (zeta %.3g): no interference points",
                q->index, q->freq_hz, q->govern_name, q->zeta);
     else
-      snprintf(buf, sizeof buf, "mode %d (%.4g Hz, %s) has zeta %.3g >= %g (--max-zeta): no interference points",
-               q->index, q->freq_hz, q->govern_name, q->zeta, c->max_zeta);
+      snprintf(buf, sizeof buf,
+               "mode %d (%.4g Hz, %s) has zeta %.3g >= %g (--max-zeta): no interference points", q->index,
+               q->freq_hz, q->govern_name, q->zeta, c->max_zeta);
     rc = add_note(c, "%s%s", buf, "");
   }
   if (!rc && c->nbelow) {
@@ -110,13 +116,82 @@ int dt_campbell_points(dtCampbell *c, dtError *err) {
   return 0;
 }
 
-/* User orders, then every gear mesh's order (and 2x) referred to the shaft. */
+#define TABLE_ORDERS 4   /* orders drawn per table of an angle: its strongest harmonics */
+#define TABLE_FFT    512 /* samples of one cycle of the table for its harmonics */
+
+/* The strongest harmonics of a table of an angle (at least 10 % of the
+ * largest, at most TABLE_ORDERS): orders per revolution of its inertia,
+ * ascending.  Returns their number (-1: memory). */
+static int table_orders(const dtSignalTerm *t, double *ord) {
+  double span = t->tt[t->nt - 1] - t->tt[0];
+  double *x = malloc(TABLE_FFT * sizeof *x), amp[TABLE_FFT / 2];
+  if (!x) return -1;
+  for (int k = 0; k < TABLE_FFT; k++) x[k] = dt_signal_angle_term(t, t->tt[0] + span * k / TABLE_FFT, NULL);
+  gsl_fft_real_radix2_transform(x, 1, TABLE_FFT); /* half-complex: re_k at k, im_k at N - k */
+  double big = 0;
+  for (int k = 1; k < TABLE_FFT / 2; k++) {
+    amp[k] = hypot(x[k], x[TABLE_FFT - k]);
+    big = fmax(big, amp[k]);
+  }
+  free(x);
+  int n = 0, used[TABLE_FFT / 2] = {0};
+  for (; n < TABLE_ORDERS; n++) {
+    int best = -1;
+    for (int k = 1; k < TABLE_FFT / 2; k++)
+      if (!used[k] && amp[k] >= 0.1 * big && big > 0 && (best < 0 || amp[k] > amp[best])) best = k;
+    if (best < 0) break;
+    used[best] = 1;
+  }
+  int m = 0;
+  for (int k = 1; k < TABLE_FFT / 2; k++)
+    if (used[k]) ord[m++] = 2 * M_PI * k / span;
+  return n;
+}
+
+/* Orders of the loads that follow a shaft's angle, referred to the shaft
+ * (ratio: speed ratios to the shaft).  0, DT_ERR_MEMORY. */
+static int load_orders(const dtModel *m, int shaft, const double *ratio, dtCampbell *c) {
+  for (int l = 0; l < m->nload; l++) {
+    const dtSignal *sg = &m->load[l].torque;
+    for (int k = 0; k < sg->n; k++) {
+      const dtSignalTerm *t = &sg->terms[k];
+      if (t->of < 0) continue;
+      double r = fabs(ratio[t->of]), ord[TABLE_ORDERS];
+      char nm[40];
+      snprintf(nm, sizeof nm, "load %d", l + 1);
+      if (!(r > 0)) {
+        if (add_note(c, "%s: its shaft does not turn with shaft '%s' in steady rotation: no order line", nm,
+                     m->inertia[shaft].name))
+          return DT_ERR_MEMORY;
+        continue;
+      }
+      int n = 1;
+      if (t->kind == DT_SIG_ORDER)
+        ord[0] = t->a[0];
+      else if ((n = table_orders(t, ord)) < 0)
+        return DT_ERR_MEMORY;
+      for (int h = 0; h < n; h++) {
+        dtCampbellOrder *q = &c->ord[c->norder++];
+        q->order = ord[h] * r;
+        q->elem = -1;
+        q->load = l;
+        snprintf(q->label, sizeof q->label, "%s: %sorder %.4g of %s", nm,
+                 t->kind == DT_SIG_ORDER ? "" : "table ", ord[h], m->inertia[t->of].name);
+      }
+    }
+  }
+  return 0;
+}
+
+/* User orders, then every gear mesh's order (and 2x) and the orders of the
+ * loads that follow a shaft's angle, referred to the shaft. */
 static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft, dtCampbell *c,
                         dtError *err) {
-  int nmesh = 0;
+  int nmesh = 0, nload = 0;
   for (int e = 0; e < m->nelem; e++)
     if (o->mesh_orders && m->elem[e].type->excite_order) nmesh++;
-  c->ord = calloc((size_t)(o->norders + 2 * nmesh + 1), sizeof *c->ord);
+  for (int l = 0; l < m->nload; l++) nload += TABLE_ORDERS * dt_signal_angle_terms(&m->load[l].torque);
+  c->ord = calloc((size_t)(o->norders + 2 * nmesh + nload + 1), sizeof *c->ord);
   double *ratio = calloc((size_t)m->ninertia, sizeof *ratio);
   if (!c->ord || !ratio) {
     free(ratio);
@@ -125,11 +200,11 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
   for (int k = 0; k < o->norders; k++) {
     dtCampbellOrder *q = &c->ord[c->norder++];
     q->order = o->orders[k];
-    q->elem = -1;
+    q->elem = q->load = -1;
     snprintf(q->label, sizeof q->label, "%.6g", o->orders[k]);
   }
   int rc = 0;
-  if (nmesh) rc = dt_speed_ratios(m, shaft, ratio, err);
+  if (nmesh || nload) rc = dt_speed_ratios(m, shaft, ratio, err);
   for (int e = 0; !rc && nmesh && e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     if (!el->type->excite_order) continue;
@@ -148,6 +223,7 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
       dtCampbellOrder *q = &c->ord[c->norder++];
       q->order = h * z * r;
       q->elem = e;
+      q->load = -1;
       q->harmonic = h;
       if (h == 1)
         snprintf(q->label, sizeof q->label, "%s mesh", el->name);
@@ -155,6 +231,7 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
         snprintf(q->label, sizeof q->label, "%s mesh x2", el->name);
     }
   }
+  if (!rc && nload) rc = load_orders(m, shaft, ratio, c);
   free(ratio);
   if (rc == DT_ERR_MEMORY) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   return rc;
@@ -484,15 +561,16 @@ void dt_campbell_print(const dtCampbell *c, FILE *f) {
     fprintf(f, "%6d %14.6g %10s  %s%s\n", c->mode[k].index, c->mode[k].freq_hz,
             dt_zeta_text(c->mode[k].zeta, z, sizeof z), c->mode[k].govern_name,
             c->mode[k].left_out == DT_CAMPBELL_OVERDAMPED ? " (overdamped: no interference)"
-            : c->mode[k].left_out                        ? " (damped above --max-zeta: no interference)"
-                                                         : "");
+            : c->mode[k].left_out                         ? " (damped above --max-zeta: no interference)"
+                                                          : "");
   }
   if (c->nmode == 0) fprintf(f, "  (no elastic mode: the model has no elastic coupling)\n");
   fprintf(f, "excitation orders (per revolution of %s):", c->shaft);
   for (int q = 0; q < c->norder; q++) fprintf(f, "%s %s", q ? "," : "", c->ord[q].label);
   fputc('\n', f);
   for (int q = 0; q < c->norder; q++)
-    if (c->ord[q].elem >= 0) fprintf(f, "  %s = order %.6g\n", c->ord[q].label, c->ord[q].order);
+    if (c->ord[q].elem >= 0 || c->ord[q].load >= 0)
+      fprintf(f, "  %s = order %.6g\n", c->ord[q].label, c->ord[q].order);
   for (int k = 0; k < c->nnote; k++) fprintf(f, "note: %s\n", c->note[k]);
   fprintf(f, "\ninterference points (%d; modes with zeta < %g):\n", c->npoint, c->max_zeta);
   fprintf(f, "%12s %12s %-18s %6s %14s  %s\n", "rpm", "order", "label", "mode", "f [Hz]", "governed by");
@@ -554,7 +632,10 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
     cJSON *o = cJSON_CreateObject();
     cJSON_AddStringToObject(o, "label", c->ord[q].label);
     add_num(o, "order", c->ord[q].order);
-    cJSON_AddStringToObject(o, "source", c->ord[q].elem >= 0 ? "mesh" : "user");
+    cJSON_AddStringToObject(o, "source",
+                            c->ord[q].elem >= 0   ? "mesh"
+                            : c->ord[q].load >= 0 ? "load"
+                                                  : "user");
     if (c->ord[q].elem >= 0) cJSON_AddNumberToObject(o, "harmonic", c->ord[q].harmonic);
     cJSON *fa = cJSON_AddArrayToObject(o, "freq_hz");
     for (int i = 0; i < c->points; i++)

@@ -4,7 +4,9 @@
  * excites q events per revolution, at f = q * rpm / 60 [Hz].  Orders are the
  * user's plus, for every gear mesh with teeth, the mesh order
  * teeth_from * (w_from / w_shaft) (from dt_speed_ratios) and its second
- * harmonic.  An interference point is where an order's line crosses a mode:
+ * harmonic, and for every load that follows a shaft's angle its order (a
+ * harmonic {order, of}) or the strongest harmonics of its table of torque
+ * against angle, referred to the shaft.  An interference point is where an order's line crosses a mode:
  * rpm = 60 f_mode / q inside the speed range, with the element that governs
  * the mode (largest strain-energy share).  With a load law (the mean loads
  * scale with (rpm / rpm_ref)^p) the operating point and the modes are
@@ -40,6 +42,7 @@ typedef struct dtCampbellOrder {
   char label[160]; /* "2" or "m1 mesh", "m1 mesh x2" */
   int elem;        /* mesh element, -1 for a user order */
   int harmonic;    /* 1 or 2 for a mesh order, 0 for a user order */
+  int load;        /* a load's order (a term that follows a shaft's angle): its load, else -1 */
 } dtCampbellOrder;
 
 typedef struct dtCampbellMode {
@@ -48,7 +51,7 @@ typedef struct dtCampbellMode {
   double zeta;    /* damping ratio (NAN if unknown) */
   int govern;     /* governing element (-1 unknown) */
   char govern_name[128];
-  int left_out;   /* DT_CAMPBELL_DAMPED (zeta >= max_zeta) or DT_CAMPBELL_OVERDAMPED: no
+  int left_out; /* DT_CAMPBELL_DAMPED (zeta >= max_zeta) or DT_CAMPBELL_OVERDAMPED: no
                      interference points; 0: judged (also when its damping is unknown) */
 } dtCampbellMode;
 

@@ -26,7 +26,10 @@
  * C in the generalised coordinates (rigid links eliminated, engaged clutches
  * between two inertias locked, massless coordinates condensed statically);
  * M is the generalised mass matrix.  Coulomb friction that slips adds no
- * stiffness and no damping. */
+ * stiffness and no damping.  A load that follows a shaft's angle (an order
+ * harmonic, a table of torque against angle) enters the operating point at
+ * its mean over a revolution (0 for a harmonic) and adds no stiffness: its
+ * slope dT/dtheta averages out over a revolution (dtModes.note says so). */
 #ifndef DT_LINEAR_H
 #define DT_LINEAR_H
 
@@ -100,6 +103,7 @@ typedef struct dtModes {
   int *number;            /* per mode: its number among the elastic modes, 1.. (0: rigid-body);
                              the one numbering of modes, compare and campbell */
   int nrigid;             /* rigid-body modes (listed apart, not numbered) */
+  char note[400];         /* how loads that follow a shaft's angle enter ("" if none) */
 } dtModes;
 
 /* Modes of m linearised at op.  0 or an error (DT_ERR_SOLVER if LAPACK

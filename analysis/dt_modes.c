@@ -153,7 +153,8 @@ static int dense_condense(dtModesWork *W, Dense *D) {
   D->nm = nm;
   D->nz = nz;
   D->Tg = calloc((size_t)n * (nm ? nm : 1), sizeof *D->Tg); /* n x nm */
-  double *Kzz = malloc(((size_t)nz * nz + 1) * sizeof *Kzz), *Kzm = malloc(((size_t)nz * nm + 1) * sizeof *Kzm);
+  double *Kzz = malloc(((size_t)nz * nz + 1) * sizeof *Kzz),
+         *Kzm = malloc(((size_t)nz * nm + 1) * sizeof *Kzm);
   int *zi = malloc(((size_t)nz + 1) * sizeof *zi);
   lapack_int *ip = malloc(((size_t)nz + 1) * sizeof *ip);
   if (!D->Tg || !Kzz || !Kzm || !zi || !ip) {
@@ -389,6 +390,31 @@ static int modes_shapes(dtModesWork *W) {
   return 0;
 }
 
+/* The note on loads that follow a shaft's angle. */
+static void angle_note(const dtModel *m, dtModes *md) {
+  md->note[0] = '\0';
+  size_t o = 0;
+  for (int l = 0; l < m->nload; l++) {
+    const dtSignal *sg = &m->load[l].torque;
+    for (int k = 0; k < sg->n; k++) {
+      const dtSignalTerm *t = &sg->terms[k];
+      if (t->of < 0 || o + 80 >= sizeof md->note) continue;
+      if (o == 0) o += (size_t)snprintf(md->note, sizeof md->note, "load terms of a shaft's angle (");
+      if (t->kind == DT_SIG_ORDER)
+        o += (size_t)snprintf(md->note + o, sizeof md->note - o, "%sorder %g of %s on %s",
+                              md->note[o - 1] == '(' ? "" : ", ", t->a[0], m->inertia[t->of].name,
+                              m->inertia[m->load[l].inertia].name);
+      else
+        o += (size_t)snprintf(md->note + o, sizeof md->note - o, "%stable of %s's angle on %s",
+                              md->note[o - 1] == '(' ? "" : ", ", m->inertia[t->of].name,
+                              m->inertia[m->load[l].inertia].name);
+    }
+  }
+  if (o)
+    snprintf(md->note + o, sizeof md->note - o,
+             ") enter at their mean over a revolution and add no stiffness (their slope averages out)");
+}
+
 /* Linear state of the operating point, element tangents, K, C, M. */
 static int modes_setup(dtModesWork *W, const dtOpPoint *op, dtError *err) {
   const dtModel *m = W->m;
@@ -465,6 +491,7 @@ int dt_modes(const dtModel *m, const dtOpPoint *op, const dtModesOptions *o, dtM
     md->nrigid += md->rigid[k];
   }
   if (modes_shapes(&W)) rc = oom(err);
+  angle_note(m, md);
 done:
   if (rc) dt_modes_free(md);
   dt_trip_free(&W.tk);

@@ -131,7 +131,8 @@ static void band_morth(const Band *B, int n, const double *f, double *y) {
   double mn = 0;
   for (int i = 0; i < n; i++) {
     double acc = 0;
-    for (int j = i - B->kd < 0 ? 0 : i - B->kd; j <= i + B->kd && j < n; j++) acc += SYMB(B, B->BB, i, j) * y[j];
+    for (int j = i - B->kd < 0 ? 0 : i - B->kd; j <= i + B->kd && j < n; j++)
+      acc += SYMB(B, B->BB, i, j) * y[j];
     mn += (f ? f[i] : y[i]) * acc;
   }
   if (f) {
@@ -225,7 +226,8 @@ int dt_modes_banded(dtModesWork *W, dtError *err) {
   if (info == 0 && W->nshape > 0) info = band_vectors(W, &B, vec);
   if (info == -1000) goto oom;
   if (info != 0) {
-    rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: LAPACKE_dsbgvx failed (info %d)", info);
+    rc =
+        dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "modes: LAPACKE_dsbgvx failed (info %d)", info);
     goto out;
   }
   for (int k = 0; k < W->nshape; k++)
@@ -258,4 +260,3 @@ out:
   return rc;
 }
 #undef SYMB
-

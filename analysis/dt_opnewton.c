@@ -277,7 +277,8 @@ static int op_step(dtOpWork *w, dtTrip *tr, double dmax, double *mu) {
 }
 
 static int evalfail(const dtModel *m, dtError *err) {
-  return dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: an element failed to evaluate");
+  return dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                      "operating point: an element failed to evaluate");
 }
 
 /* Damped Newton to |R| <= tol Tscale.  0, or the error (message: the
@@ -323,4 +324,3 @@ int dt_op_newton(dtOpWork *w, dtError *err) {
                       "%.3g N.m at inertia '%s')",
                       it, w->res, nm ? nm : "?");
 }
-

@@ -25,7 +25,6 @@ void dt_op_free(dtOpPoint *op) {
   memset(op, 0, sizeof *op);
 }
 
-
 static void work_free(dtOpWork *w) {
   dt_lin_ev_free(&w->v);
   dt_lin_comp_free(&w->C);
@@ -48,7 +47,8 @@ static void work_free(dtOpWork *w) {
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
 
 static int evalfail(const dtModel *m, dtError *err) {
-  return dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: an element failed to evaluate");
+  return dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                      "operating point: an element failed to evaluate");
 }
 
 /* Coordinates, components and scratch of one solve. */
@@ -146,7 +146,8 @@ static int op_classify(dtOpWork *w) {
     if (g < 0)
       w->kind[c] = DT_OP_STATIC;
     else
-      w->kind[c] = (drag[g] > 1e-12 * dsc[g] && drag[g] > 0) || !w->G.consistent[g] ? DT_OP_STEADY : DT_OP_ACCEL;
+      w->kind[c] =
+          (drag[g] > 1e-12 * dsc[g] && drag[g] > 0) || !w->G.consistent[g] ? DT_OP_STEADY : DT_OP_ACCEL;
     w->speedslot[c] = w->kind[c] == DT_OP_STEADY || (w->kind[c] == DT_OP_ACCEL && w->lead[c] != c);
     if (w->speedslot[c]) w->x[w->cref[c]] = w->Omega[c];
   }
@@ -361,7 +362,8 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   memset(op, 0, sizeof *op);
   dtOpOptions opt = o ? *o : (dtOpOptions){.load_scale = 1.0, .speed = NAN};
   if (!isfinite(opt.load_scale))
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "operating point: the load scale must be finite");
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+                        "operating point: the load scale must be finite");
   dtOpWork w;
   int rc = work_init(&w, m, use_lock ? lock : NULL, err);
   if (rc) goto done;
@@ -398,7 +400,8 @@ int dt_operating_point(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dt
   int rc = op_solve(m, o, op, err, lock, 0);
   if (rc == OP_HELD) rc = op_solve(m, o, op, err, lock, 1);
   if (rc == OP_HELD)
-    rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL, "operating point: friction lock did not settle");
+    rc = dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                      "operating point: friction lock did not settle");
   free(lock);
   return rc;
 }

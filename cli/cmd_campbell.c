@@ -84,9 +84,9 @@ int dt_cmd_campbell(int argc, char **argv) {
   dtCampbell c;
   memset(&c, 0, sizeof c);
   if (!sets) return 5;
-  static const char *const valued[] = {"--orders",     "--rpm",      "--shaft",   "--points",
-                                       "--load-scale", "--json",     "--plot",    "--mesh-orders",
-                                       "--set",        "--load-law", "--rpm-ref", "--max-zeta", NULL};
+  static const char *const valued[] = {
+      "--orders",      "--rpm", "--shaft",    "--points",  "--load-scale", "--json", "--plot",
+      "--mesh-orders", "--set", "--load-law", "--rpm-ref", "--max-zeta",   NULL};
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     if (dt_cli_missing_value("campbell", usage, valued, argc, argv, i)) {

@@ -152,8 +152,8 @@ static void print_modes(const dtModel *m, const dtModes *md, int limit) {
     if (k < md->nshape && md->govern[k] >= 0)
       snprintf(gov, sizeof gov, "%s (%.0f %%)", m->elem[md->govern[k]].name,
                100 * md->energy[(size_t)k * md->nelem + md->govern[k]]);
-    printf("  %4d %14.6g %14s %10s  %s\n", md->number[k], md->freq_hz[k], dt_modes_fd_text(md, k, fd, sizeof fd),
-           dt_zeta_text(md->zeta[k], z, sizeof z), gov);
+    printf("  %4d %14.6g %14s %10s  %s\n", md->number[k], md->freq_hz[k],
+           dt_modes_fd_text(md, k, fd, sizeof fd), dt_zeta_text(md->zeta[k], z, sizeof z), gov);
   }
   if (md->nmodes > limit) printf("  ... %d more modes (see --json)\n", md->nmodes - limit);
 }
@@ -334,6 +334,10 @@ int dt_cmd_modes(int argc, char **argv) {
     }
     print_op(m, &op, scale);
     print_modes(m, &md, 50);
+    if (md.note[0]) {
+      printf("note: %s\n", md.note);
+      cJSON_AddItemToArray(cJSON_AddArrayToObject(root, "notes"), cJSON_CreateString(md.note));
+    }
     cJSON_AddNumberToObject(root, "load_scale", scale);
     cJSON_AddItemToObject(root, "operating_point", op_json(m, &op));
     cJSON_AddStringToObject(root, "method", md.method);

@@ -15,6 +15,7 @@ static int add_term(dtSignal *s, dtSignalTerm t, dtError *err) {
   dtSignalTerm *nt = realloc(s->terms, (size_t)(s->n + 1) * sizeof *nt);
   if (!nt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   s->terms = nt;
+  t.of = -1; /* angle terms: resolved later (dt_signal_resolve) */
   s->terms[s->n++] = t;
   return 0;
 }
@@ -24,6 +25,7 @@ void dt_signal_free(dtSignal *s) {
   for (int i = 0; i < s->n; i++) {
     free(s->terms[i].tt);
     free(s->terms[i].yy);
+    free(s->terms[i].of_name);
   }
   free(s->terms);
   s->terms = NULL;
@@ -46,7 +48,12 @@ int dt_signal_copy(dtSignal *dst, const dtSignal *src) {
   for (int i = 0; i < src->n; i++) {
     dst->terms[i] = src->terms[i];
     dst->terms[i].tt = dst->terms[i].yy = NULL;
-    if (src->terms[i].kind == DT_SIG_TABLE) {
+    dst->terms[i].of_name = NULL;
+    if (src->terms[i].of_name && !(dst->terms[i].of_name = strdup(src->terms[i].of_name))) {
+      dt_signal_free(dst);
+      return DT_ERR_MEMORY;
+    }
+    if (src->terms[i].kind == DT_SIG_TABLE || src->terms[i].kind == DT_SIG_ANGLE_TABLE) {
       size_t nb = (size_t)src->terms[i].nt * sizeof(double);
       dst->terms[i].tt = malloc(nb);
       dst->terms[i].yy = malloc(nb);
@@ -88,8 +95,11 @@ static int read_fields(const dtNode *n, const char *form, const char *const *key
 
 static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const char *elem, dtError *err) {
   const dtNode *f = dt_node_get(map, "table"), *c = dt_node_get(map, "column");
-  const char *fname, *cname;
+  const dtNode *ac = dt_node_get(map, "angle_column");
+  const char *fname, *cname, *xname = "time"; /* the abscissa: time, or the angle of `of` */
   int rc;
+  if (ac && (rc = dt_node_string(ac, &xname, "'angle_column'", elem, err))) return rc;
+  if (!ac && dt_node_get(map, "of")) xname = "angle";
   if ((rc = dt_node_string(f, &fname, "'table'", elem, err))) return rc;
   if (!c) return dt_node_error(map, err, elem, "a 'table' signal needs 'column: NAME'");
   if ((rc = dt_node_string(c, &cname, "'column'", elem, err))) return rc;
@@ -106,15 +116,16 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
     dt_error_format(&terr, buf, sizeof buf);
     return dt_node_error(f, err, elem, "table file: %s", buf);
   }
-  int it = dt_table_col(t, "time"), ic = dt_table_col(t, cname);
+  int it = dt_table_col(t, xname), ic = dt_table_col(t, cname);
   if (it < 0 || ic < 0) {
     char cols[400] = "";
     for (int k = 0; k < t->ncol && strlen(cols) < sizeof cols - 80; k++) {
       if (k) strcat(cols, ", ");
       strncat(cols, t->names[k], 64);
     }
-    dt_node_error(it < 0 ? f : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)", path,
-                  it < 0 ? "time" : "data", it < 0 ? "time" : cname, cols);
+    dt_node_error(it < 0 ? (ac ? ac : f) : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)",
+                  path, it < 0 ? (dt_node_get(map, "of") ? "angle" : "time") : "data", it < 0 ? xname : cname,
+                  cols);
     dt_table_free(t);
     return DT_ERR_INPUT;
   }
@@ -136,8 +147,8 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
     term.tt[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)it];
     term.yy[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)ic];
     if (r > 0 && term.tt[r] < term.tt[r - 1]) {
-      dt_node_error(f, err, elem, "table '%s': time is not increasing at data row %d (%g after %g)", path,
-                    r + 1, term.tt[r], term.tt[r - 1]);
+      dt_node_error(f, err, elem, "table '%s': %s is not increasing at data row %d (%g after %g)", path,
+                    xname, r + 1, term.tt[r], term.tt[r - 1]);
       free(term.tt);
       free(term.yy);
       dt_table_free(t);
@@ -150,6 +161,92 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
     free(term.yy);
   }
   return rc;
+}
+
+/* The `of: INERTIA` of an angle term (name kept until the model resolves it);
+ * only a torque may follow a shaft's angle. */
+static int parse_of(dtSignalTerm *t, const dtNode *of, const char *un, const char *elem, dtError *err) {
+  const char *name;
+  int rc;
+  if (strcmp(un, "N.m") != 0)
+    return dt_node_error(of, err, elem,
+                         "'of' (a torque that follows a shaft's angle) is allowed only in a load's torque");
+  if ((rc = dt_node_string(of, &name, "'of' (an inertia name)", elem, err))) return rc;
+  if (!(t->of_name = strdup(name)))
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
+  t->line = of->line;
+  t->column = of->column;
+  return 0;
+}
+
+/* One harmonic {freq, amp, phase} of time or {order, amp, phase, of} of an angle. */
+static int parse_harmonic(dtSignal *s, const dtNode *h, dtUnits *u, const char *un, const char *elem,
+                          dtError *err) {
+  static const char *const hk[] = {"freq", "order", "amp", "phase", "of", NULL};
+  int rc;
+  if (h->kind != DT_NODE_MAP)
+    return dt_node_error(h, err, elem, "'harmonics' must be a map of its parameters");
+  if ((rc = dt_node_check_keys(h, hk, "signal 'harmonics'", elem, err))) return rc;
+  const dtNode *fr = dt_node_get(h, "freq"), *od = dt_node_get(h, "order"), *of = dt_node_get(h, "of");
+  const dtNode *am = dt_node_get(h, "amp"), *ph = dt_node_get(h, "phase");
+  if (fr && (od || of))
+    return dt_node_error(od ? od : of, err, elem,
+                         "signal 'harmonics': give 'freq' (a harmonic of time) or 'order' and 'of' (of a "
+                         "shaft's angle), not both");
+  if (!od && of)
+    return dt_node_error(of, err, elem, "signal 'harmonics': 'of' needs 'order' (events per revolution)");
+  if (!fr && !od)
+    return dt_node_error(h, err, elem,
+                         "signal 'harmonics': missing required key 'freq' (or 'order' with 'of')");
+  if (od && !of)
+    return dt_node_error(
+        od, err, elem, "signal 'harmonics': 'order' needs 'of: INERTIA' (the shaft whose angle it follows)");
+  if (!am) return dt_node_error(h, err, elem, "signal 'harmonics': missing required key 'amp'");
+  dtSignalTerm t = {.kind = fr ? DT_SIG_HARMONIC : DT_SIG_ORDER};
+  if ((rc = dt_units_value(u, fr ? fr : od, fr ? "Hz" : "1", &t.a[0],
+                           fr ? "harmonics.freq" : "harmonics.order", elem, err)) ||
+      (rc = dt_units_value(u, am, un, &t.a[1], "harmonics.amp", elem, err)) ||
+      (ph && (rc = dt_units_value(u, ph, "rad", &t.a[2], "harmonics.phase", elem, err))))
+    return rc;
+  if (od && !(isfinite(t.a[0]) && t.a[0] > 0))
+    return dt_node_error(od, err, elem, "signal 'harmonics': 'order' must be > 0, got %g", t.a[0]);
+  if (of && (rc = parse_of(&t, of, un, elem, err))) return rc;
+  if ((rc = add_term(s, t, err))) free(t.of_name);
+  return rc;
+}
+
+/* The last term (a table just read) as a table of an angle: `of`, the
+ * angle unit, a span > 0 (one cycle). */
+static int angle_table(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *elem,
+                       dtError *err) {
+  dtSignalTerm *t = &s->terms[s->n - 1];
+  const dtNode *au = dt_node_get(n, "angle_unit");
+  double f = 1.0;
+  int rc;
+  if ((rc = parse_of(t, dt_node_get(n, "of"), un, elem, err))) return rc;
+  if (au) {
+    const char *us;
+    char expr[96];
+    if ((rc = dt_node_string(au, &us, "'angle_unit'", elem, err))) return rc;
+    /* the usual short names UDUNITS-2 does not know */
+    snprintf(expr, sizeof expr, "1 %.80s",
+             strcmp(us, "deg") == 0   ? "degree"
+             : strcmp(us, "rev") == 0 ? "revolution"
+                                      : us);
+    dtError e2;
+    dt_error_clear(&e2);
+    if (dt_units_parse(u, expr, "rad", &f, &e2) || !(f > 0))
+      return dt_node_error(
+          au, err, elem,
+          "'angle_unit' must be a unit of angle (rad, deg or degree, rev or revolution), got '%s'", us);
+  }
+  for (int k = 0; k < t->nt; k++) t->tt[k] *= f;
+  t->kind = DT_SIG_ANGLE_TABLE;
+  if (t->nt < 2 || !(t->tt[t->nt - 1] > t->tt[0]))
+    return dt_node_error(dt_node_get(n, "table"), err, elem,
+                         "a table of an angle needs at least two rows over a span > 0 (one cycle), got %d",
+                         t->nt);
+  return 0;
 }
 
 static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *dir,
@@ -165,8 +262,8 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
       if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, err))) return rc;
     return 0;
   }
-  static const char *const keys[] = {"mean",  "harmonics", "step",   "sine", "ramp",
-                                     "pulse", "table",     "column", NULL};
+  static const char *const keys[] = {"mean",  "harmonics", "step", "sine",         "ramp",       "pulse",
+                                     "table", "column",    "of",   "angle_column", "angle_unit", NULL};
   char w[128];
   snprintf(w, sizeof w, "%s", what);
   if ((rc = dt_node_check_keys(n, keys, w, elem, err))) return rc;
@@ -179,16 +276,10 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
   }
   if ((v = dt_node_get(n, "harmonics"))) {
     if (v->kind != DT_NODE_SEQ)
-      return dt_node_error(v, err, elem, "'harmonics' must be a list of {freq, amp, phase}");
-    static const char *const hk[] = {"freq", "amp", "phase", NULL};
-    const char *const hu[] = {"Hz", un, "rad"};
-    static const double hd[] = {0, 0, 0};
-    static const int hr[] = {1, 1, 0};
-    for (size_t i = 0; i < v->n; i++) {
-      dtSignalTerm t = {.kind = DT_SIG_HARMONIC};
-      if ((rc = read_fields(v->items[i], "harmonics", hk, hu, hd, hr, t.a, u, elem, err))) return rc;
-      if ((rc = add_term(s, t, err))) return rc;
-    }
+      return dt_node_error(v, err, elem,
+                           "'harmonics' must be a list of {freq, amp, phase} or {order, amp, phase, of}");
+    for (size_t i = 0; i < v->n; i++)
+      if ((rc = parse_harmonic(s, v->items[i], u, un, elem, err))) return rc;
   }
   if ((v = dt_node_get(n, "step"))) {
     static const char *const k[] = {"t0", "height", "offset", NULL};
@@ -232,9 +323,17 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
   }
   if (dt_node_get(n, "table")) {
     if ((rc = parse_table(s, n, dir, elem, err))) return rc;
+    if (dt_node_get(n, "of") && (rc = angle_table(s, n, u, un, elem, err))) return rc;
   } else if ((v = dt_node_get(n, "column"))) {
     return dt_node_error(v, err, elem, "'column' needs 'table: FILE'");
   }
+  if (!dt_node_get(n, "table") && (v = dt_node_get(n, "of")))
+    return dt_node_error(v, err, elem,
+                         "'of' here needs 'table: FILE' (a table of torque against the angle); a "
+                         "harmonic of an angle goes in 'harmonics' as {order, amp, phase, of}");
+  if (!dt_node_get(n, "of") && ((v = dt_node_get(n, "angle_column")) || (v = dt_node_get(n, "angle_unit"))))
+    return dt_node_error(v, err, elem, "'%s' needs 'of: INERTIA' (the shaft whose angle the table follows)",
+                         v == dt_node_get(n, "angle_column") ? "angle_column" : "angle_unit");
   return 0;
 }
 
@@ -281,8 +380,55 @@ static double term_eval(const dtSignalTerm *s, double t) {
       return a[3] + (tin < a[1] / 100.0 * a[2] ? a[0] : 0.0);
     }
     case DT_SIG_TABLE: return table_eval(s, t);
+    case DT_SIG_ORDER:
+    case DT_SIG_ANGLE_TABLE: return 0.0; /* of an angle: dt_signal_angle_term */
   }
   return 0.0;
+}
+
+double dt_signal_angle_term(const dtSignalTerm *s, double theta, double *dv) {
+  const double *a = s->a;
+  double d = 0.0, v = 0.0;
+  if (s->kind == DT_SIG_ORDER) {
+    double x = a[0] * theta + a[2];
+    v = a[1] * cos(x);
+    d = -a[1] * a[0] * sin(x);
+  } else if (s->kind == DT_SIG_ANGLE_TABLE) {
+    /* periodic over the span: theta mapped into [tt[0], tt[nt-1]) */
+    double t0 = s->tt[0], P = s->tt[s->nt - 1] - t0, x = theta - P * floor((theta - t0) / P);
+    if (x < t0) x = t0;
+    int lo = 0, hi = s->nt - 1; /* tt[lo] <= x < tt[hi] */
+    while (hi - lo > 1) {
+      int mid = (lo + hi) / 2;
+      if (s->tt[mid] <= x)
+        lo = mid;
+      else
+        hi = mid;
+    }
+    double dt = s->tt[hi] - s->tt[lo];
+    d = dt > 0 ? (s->yy[hi] - s->yy[lo]) / dt : 0.0;
+    v = s->yy[lo] + d * (x - s->tt[lo]);
+  }
+  if (dv) *dv = d;
+  return v;
+}
+
+int dt_signal_angle_terms(const dtSignal *s) {
+  int n = 0;
+  for (int i = 0; i < s->n; i++)
+    n += s->terms[i].kind == DT_SIG_ORDER || s->terms[i].kind == DT_SIG_ANGLE_TABLE;
+  return n;
+}
+
+void dt_signal_resolve(dtSignal *s, int (*find)(const void *ctx, const char *name), const void *ctx,
+                       const dtSignalTerm **bad) {
+  *bad = NULL;
+  for (int i = 0; i < s->n; i++) {
+    dtSignalTerm *t = &s->terms[i];
+    if (!t->of_name) continue;
+    t->of = find(ctx, t->of_name);
+    if (t->of < 0 && !*bad) *bad = t;
+  }
 }
 
 double dt_signal_eval(const dtSignal *s, double t) {
@@ -332,6 +478,8 @@ static double term_mean(const dtSignalTerm *s) {
     case DT_SIG_SINE: return a[3];
     case DT_SIG_RAMP: return a[3] + a[0];
     case DT_SIG_PULSE: return a[5] < 0 ? a[3] + a[0] * a[1] / 100.0 : a[3];
+    case DT_SIG_ORDER: return 0.0;
+    case DT_SIG_ANGLE_TABLE:
     case DT_SIG_TABLE: {
       if (s->nt < 1) return 0.0;
       double span = s->tt[s->nt - 1] - s->tt[0];

@@ -1,6 +1,15 @@
 /* dtsim: time signals for loads and clutch engagement (SIGNAL in the model
  * file): a number, {mean, harmonics}, {step}, {sine}, {ramp}, {pulse},
- * {table, column} or a list of these (summed). */
+ * {table, column} or a list of these (summed).
+ *
+ * A torque may also follow a shaft's angle (speed-synchronous excitation:
+ * engine firing orders, e-machine slot ripple): a harmonic
+ * {order: q, amp, phase, of: INERTIA} = amp cos(q theta_of + phase), and a
+ * table of torque against angle {table: F.csv, column: T, of: INERTIA,
+ * angle_column: theta, angle_unit: deg} (linear interpolation, periodic over
+ * the table's span: the last angle closes the cycle).  Such terms are only
+ * allowed in torques (si_unit "N.m": the loads); the loader resolves `of`
+ * to an inertia (dt_model_build_structure). */
 #ifndef DT_SIGNAL_H
 #define DT_SIGNAL_H
 
@@ -8,20 +17,25 @@
 #include "dt_units.h"
 
 typedef enum {
-  DT_SIG_CONST = 1, /* a[0] */
-  DT_SIG_HARMONIC,  /* a[0] freq [Hz], a[1] amp, a[2] phase [rad]: amp*cos(2 pi f t + phase) */
-  DT_SIG_STEP,      /* a[0] t0, a[1] height, a[2] offset */
-  DT_SIG_SINE,      /* a[0] amp, a[1] freq, a[2] phase, a[3] offset, a[4] t0 */
-  DT_SIG_RAMP,      /* a[0] height, a[1] duration, a[2] t0, a[3] offset */
-  DT_SIG_PULSE,     /* a[0] amp, a[1] width [%], a[2] period, a[3] offset, a[4] t0, a[5] count (<0: inf) */
-  DT_SIG_TABLE      /* tt/yy: nt samples, linear interpolation, ends held */
+  DT_SIG_CONST = 1,  /* a[0] */
+  DT_SIG_HARMONIC,   /* a[0] freq [Hz], a[1] amp, a[2] phase [rad]: amp*cos(2 pi f t + phase) */
+  DT_SIG_STEP,       /* a[0] t0, a[1] height, a[2] offset */
+  DT_SIG_SINE,       /* a[0] amp, a[1] freq, a[2] phase, a[3] offset, a[4] t0 */
+  DT_SIG_RAMP,       /* a[0] height, a[1] duration, a[2] t0, a[3] offset */
+  DT_SIG_PULSE,      /* a[0] amp, a[1] width [%], a[2] period, a[3] offset, a[4] t0, a[5] count (<0: inf) */
+  DT_SIG_TABLE,      /* tt/yy: nt samples, linear interpolation, ends held */
+  DT_SIG_ORDER,      /* of an angle: a[0] order, a[1] amp, a[2] phase [rad]: amp*cos(order theta + phase) */
+  DT_SIG_ANGLE_TABLE /* of an angle: tt angles [rad] / yy: nt samples, periodic over tt[nt-1] - tt[0] */
 } dtSignalKind;
 
 typedef struct dtSignalTerm {
   dtSignalKind kind;
   double a[6];
   int nt;
-  double *tt, *yy; /* table samples (owned) */
+  double *tt, *yy;  /* table samples (owned) */
+  char *of_name;    /* angle terms: the inertia whose angle they follow (owned) */
+  int of;           /* its index once resolved (dt_signal_resolve), -1 before and for time terms */
+  int line, column; /* position of `of` (messages) */
 } dtSignalTerm;
 
 typedef struct dtSignal {
@@ -40,11 +54,23 @@ void dt_signal_free(dtSignal *s);
 /* Deep copy. */
 int dt_signal_copy(dtSignal *dst, const dtSignal *src);
 
-/* Value at t. */
+/* Value at t of the terms in time (terms of an angle are not included: see
+ * dt_signal_angle_term). */
 double dt_signal_eval(const dtSignal *s, double t);
-/* Long-run mean: a constant, 0 for a harmonic, the average over a period of
- * an endless pulse train, the final value of a step, ramp or finite pulse
- * train, the offset of a sine, the time average of a table over its span. */
+/* Value of an angle term (of >= 0) at the angle theta [rad] of its inertia,
+ * and its slope d/dtheta into *dv (dv may be NULL); 0 for a time term. */
+double dt_signal_angle_term(const dtSignalTerm *t, double theta, double *dv);
+/* Number of angle terms in s. */
+int dt_signal_angle_terms(const dtSignal *s);
+/* Resolve the `of` names of s's angle terms with find (an inertia index or
+ * -1); the first unknown name is returned in *bad (NULL: all resolved). */
+void dt_signal_resolve(dtSignal *s, int (*find)(const void *ctx, const char *name), const void *ctx,
+                       const dtSignalTerm **bad);
+/* Long-run mean: a constant, 0 for a harmonic (of time or of an angle), the
+ * average over a period of an endless pulse train, the final value of a
+ * step, ramp or finite pulse train, the offset of a sine, the time average
+ * of a table over its span, the angle average of an angle table over its
+ * span (its mean over a cycle at any steady speed). */
 double dt_signal_mean(const dtSignal *s);
 /* Earliest time > t at which the signal jumps or has a kink it announces
  * (step, ramp corners, pulse edges, sine start); HUGE_VAL if none. Table

@@ -15,10 +15,12 @@
 #include "dt_structure.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "../elements/dt_element.h"
+#include "dt_model_api.h"
 
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
 
@@ -553,6 +555,56 @@ static int elem_bodies(const dtModel *m, const dtElem *el, int nodes, int *out) 
   return n;
 }
 
+/* Bodies of inertia i into out (the count). */
+static int inertia_bodies(const dtModel *m, int i, int *out) {
+  const dtInertia *in = &m->inertia[i];
+  for (int t = 0; t < in->nt; t++) out[t] = in->tb[t];
+  return in->nt;
+}
+
+/* Couplings of the loads that follow a shaft's angle: the rows of the
+ * bodies of `on` get the columns of the bodies of `of`.  With nb NULL the
+ * column counts are added to cnt, else the columns are appended to nb. */
+static void load_couplings(const dtModel *m, int *cnt, const int *nbp, int *nb) {
+  int ro[DT_MAXTERM], co[DT_MAXTERM];
+  for (int l = 0; l < m->nload; l++) {
+    const dtSignal *sg = &m->load[l].torque;
+    for (int k = 0; k < sg->n; k++) {
+      if (sg->terms[k].of < 0) continue;
+      int nr = inertia_bodies(m, m->load[l].inertia, ro), nc = inertia_bodies(m, sg->terms[k].of, co);
+      for (int a = 0; a < nr; a++)
+        for (int b = 0; b < nc; b++) {
+          if (!nb)
+            cnt[ro[a]]++;
+          else
+            nb[nbp[ro[a]] + cnt[ro[a]]++] = co[b];
+        }
+    }
+  }
+}
+
+static int find_inertia(const void *ctx, const char *name) { return dt_model_inertia(ctx, name); }
+
+/* Resolve the `of` of every load term that follows a shaft's angle. */
+static int resolve_loads(dtModel *m, dtError *err) {
+  for (int l = 0; l < m->nload; l++) {
+    const dtSignalTerm *bad;
+    dt_signal_resolve(&m->load[l].torque, find_inertia, m, &bad);
+    if (!bad) continue;
+    const char **names = calloc((size_t)m->ninertia + 1, sizeof *names);
+    if (!names) return oom(err);
+    for (int i = 0; i < m->ninertia; i++) names[i] = m->inertia[i].name;
+    const char *dym = dt_did_you_mean(bad->of_name, names);
+    char hint[200] = "";
+    if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
+    free(names);
+    return dt_error_set(err, DT_ERR_INPUT, m->file, bad->line, bad->column,
+                        m->inertia[m->load[l].inertia].name, "load %d: 'of': unknown inertia '%s'%s", l + 1,
+                        bad->of_name, hint);
+  }
+  return 0;
+}
+
 static int pattern(dtModel *m, dtError *err) {
   int B = m->nbody, N = m->ninertia, rc = 0;
   int eb[3 * DT_MAXTERM];
@@ -583,6 +635,7 @@ static int pattern(dtModel *m, dtError *err) {
     if (el->stickslip)
       for (int j = 1; j < n; j++) unite(par, eb[0], eb[j]);
   }
+  load_couplings(m, cnt, NULL, NULL);
   for (int b = 0; b < B; b++)
     if (m->mblk[b] >= 0) unite(par, b, m->mb_mem[m->mb_ptr[m->mblk[b]]]);
   nbp = calloc((size_t)B + 1, sizeof *nbp);
@@ -608,6 +661,7 @@ static int pattern(dtModel *m, dtError *err) {
       for (int k = 0; k < n; k++)
         if (k != j) nb[nbp[eb[j]] + cnt[eb[j]]++] = eb[k];
   }
+  load_couplings(m, cnt, nbp, nb);
   /* components with more than one body share one column list */
   m->ss_comp = malloc((size_t)(B ? B : 1) * sizeof *m->ss_comp);
   m->bcomp = malloc((size_t)(B ? B : 1) * sizeof *m->bcomp);
@@ -785,7 +839,8 @@ done:
 }
 
 int dt_model_build_structure(dtModel *m, dtError *err) {
-  int rc = build_bodies(m, err);
+  int rc = resolve_loads(m, err);
+  if (!rc) rc = build_bodies(m, err);
   if (!rc) rc = layout(m, err);
   if (!rc) rc = pattern(m, err);
   return rc;

@@ -1,8 +1,9 @@
 /* dtsim: evaluation of the network at a state: element torques through the
- * element table, body accelerations (stuck clusters and mass-coupled bodies
- * as groups), loss torques of lossy gears, torques of rigid and stuck elements
- * from the tree of links, the analytic Jacobian in the model's CSR pattern,
- * and sensor values. */
+ * element table, loads (of time, or following a shaft's angle), body
+ * accelerations (stuck clusters and mass-coupled bodies as groups), loss
+ * torques of lossy gears, torques of rigid and stuck elements from the tree
+ * of links, the analytic Jacobian in the model's CSR pattern, and sensor
+ * values. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -49,11 +50,18 @@ static int eval_forces(const dtModel *m, dtData *d, double t, const double *y) {
   const dtDrive *dr = &d->drive;
   for (int l = 0; l < m->nload; l++) {
     const dtSignal *sg = &m->load[l].torque;
-    d->tau[m->load[l].inertia] +=
-        dr->load_scale * (dr->mean_loads ? dt_signal_mean(sg) : dt_signal_eval(sg, t));
+    double T = dr->mean_loads ? dt_signal_mean(sg) : dt_signal_eval(sg, t);
+    /* terms that follow a shaft's angle (their mean is in dt_signal_mean) */
+    for (int k = 0; k < sg->n && !dr->mean_loads; k++)
+      if (sg->terms[k].of >= 0)
+        T += dt_signal_angle_term(&sg->terms[k], dt_in_state(&m->inertia[sg->terms[k].of], y, 0), NULL);
+    d->tau[m->load[l].inertia] += dr->load_scale * T;
   }
-  if (dr->x_inertia >= 0 && dr->x_amp != 0.0)
-    d->tau[dr->x_inertia] += dr->x_amp * cos(2.0 * M_PI * dr->x_freq * t + dr->x_phase);
+  if (dr->x_inertia >= 0 && dr->x_amp != 0.0) {
+    double ph = dr->x_order > 0 ? dr->x_order * dt_in_state(&m->inertia[dr->x_inertia], y, 0)
+                                : 2.0 * M_PI * dr->x_freq * t;
+    d->tau[dr->x_inertia] += dr->x_amp * cos(ph + dr->x_phase);
+  }
   dt_eval_F(m, d);
   return 0;
 }
@@ -98,6 +106,39 @@ static void jac_multi(const dtModel *m, const dtElem *el, const dtElemOut *o, do
   }
 }
 
+/* d tau_on / d theta_of of a load (or the excitation) that follows the
+ * angle of inertia `of`: the entries (w rows of on's bodies, q columns of
+ * of's bodies) of the pattern (models/dt_structure.c adds them). */
+static void jac_angle(const dtModel *m, int on, int of, double dT, double *vals) {
+  if (dT == 0.0) return;
+  const dtInertia *ir = &m->inertia[on], *ic = &m->inertia[of];
+  for (int a = 0; a < ir->nt; a++)
+    for (int q = 0; q < ic->nt; q++) {
+      int k = dt_find_slot(m, 2 * ir->tb[a] + 1, 2 * ic->tb[q]);
+      if (k >= 0) vals[k] += ir->ts[a] * dT * ic->ts[q];
+    }
+}
+
+/* Jacobian entries of the loads that follow a shaft's angle. */
+static void jac_loads(const dtModel *m, const dtData *d, const double *y, double *vals) {
+  const dtDrive *dr = &d->drive;
+  for (int l = 0; l < m->nload && !dr->mean_loads; l++) {
+    const dtSignal *sg = &m->load[l].torque;
+    for (int k = 0; k < sg->n; k++) {
+      int of = sg->terms[k].of;
+      if (of < 0) continue;
+      double dT;
+      dt_signal_angle_term(&sg->terms[k], dt_in_state(&m->inertia[of], y, 0), &dT);
+      jac_angle(m, m->load[l].inertia, of, dr->load_scale * dT, vals);
+    }
+  }
+  if (dr->x_inertia >= 0 && dr->x_amp != 0.0 && dr->x_order > 0) {
+    double th = dt_in_state(&m->inertia[dr->x_inertia], y, 0);
+    jac_angle(m, dr->x_inertia, dr->x_inertia, -dr->x_amp * dr->x_order * sin(dr->x_order * th + dr->x_phase),
+              vals);
+  }
+}
+
 int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *vals) {
   if (d->oom) return DT_ERR_MEMORY;
   int rc = eval_forces(m, d, t, y);
@@ -123,6 +164,7 @@ int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *
       for (int c = 0; c < 4; c++)
         if (slot[4 * r + c] >= 0) vals[slot[4 * r + c]] += s[r] * o->dQ[r][c] * s[c % 2];
   }
+  jac_loads(m, d, y, vals);
   if (d->nlr) dt_lg_jac(m, d, y, vals);
   for (int b = 0; b < m->nbody; b++) {
     if (d->clus[b] >= 0) continue;

@@ -47,6 +47,8 @@ typedef struct dtDrive {
   double load_scale; /* every load multiplied by this */
   int x_inertia;     /* >= 0: an extra torque x_amp*cos(2 pi x_freq t + x_phase) on this inertia */
   double x_amp, x_freq, x_phase; /* [N·m], [Hz], [rad] */
+  double x_order;                /* > 0: the extra torque follows the inertia's angle instead of time,
+                        x_amp*cos(x_order theta + x_phase) (speed-synchronous excitation) */
 } dtDrive;
 
 typedef struct dtData dtData;

@@ -528,6 +528,40 @@ static const Case c_lossy_cluster = {
     .mode_sensor2 = "mc",
     .mode_value2 = 0.0};
 
+/* loads that follow a shaft's angle: an order harmonic of the massless
+ * output of a supported gear (its angle depends on two coordinates), a
+ * table of torque against the load's angle (a measured combustion torque,
+ * periodic over 720 deg) on the shaft, a harmonic of the angle of a body in
+ * a stuck friction cluster; the load's dependence on the angles are entries
+ * outside the elements' own */
+static const Case c_angle_loads = {
+    .name = "loads of a shaft's angle",
+    .yaml =
+        "inertias: {shaft: {J: 1.0, speed: 3.0}, out: {J: 0}, load: {J: 5.0}, housing: {J: 0.5},\n"
+        "           a: {J: 0.2, speed: 2.0}, b: {J: 0.3, speed: 2.0}}\n"
+        "elements:\n"
+        "  g: {type: ideal_gear, from: shaft, to: out, support: housing, ratio: 3}\n"
+        "  sp: {type: shaft, from: out, to: load, k: 1.0e3, c: 0.5}\n"
+        "  sd: {type: shaft, from: housing, to: ground, k: 1.0e5, c: 5}\n"
+        "  d1: {type: damper, from: out, to: ground, c: 0.3}\n"
+        "  fr: {type: friction, from: a, to: b, torque: 50.0}\n"
+        "  sa: {type: shaft, from: load, to: a, k: 2.0e3, c: 0.1}\n"
+        "loads:\n"
+        "  - {on: load, torque: {mean: 1.0, harmonics: [{order: 3, amp: 2.0, phase: 0.4, of: out}]}}\n"
+        "  - {on: shaft, torque: {table: " DT_SOURCE_DIR
+        "/tests/models/combustion_torque.csv,\n"
+        "                         column: torque, of: load, angle_column: crank_deg, angle_unit: deg}}\n"
+        "  - {on: b, torque: {harmonics: [{order: 24, amp: 0.7, of: a}, {freq: 5, amp: 1}]}}\n"
+        "sensors:\n"
+        "  Tg: {quantity: torque, of: g}\n"
+        "  m: {quantity: mode, of: fr}\n"
+        "  Tsp: {quantity: torque, of: sp}\n" SIM,
+    .ang = 0.5,
+    .spd = 10,
+    .expect_bodies = 5,
+    .mode_sensor = "m",
+    .mode_value = 0.0};
+
 /* A stuck cluster: the combined rows, and the cluster moving as one. */
 static void test_stuck_cluster_rows(void **state) {
   (void)state;
@@ -571,6 +605,7 @@ int main(void) {
       cmocka_unit_test_prestate(check_case, (void *)&c_supported_block),
       cmocka_unit_test_prestate(check_case, (void *)&c_lossy),
       cmocka_unit_test_prestate(check_case, (void *)&c_lossy_cluster),
+      cmocka_unit_test_prestate(check_case, (void *)&c_angle_loads),
       cmocka_unit_test(test_stuck_cluster_rows),
       /* last: G linear trips the update_brackets overflow under ASan (see test_solver) */
       cmocka_unit_test_prestate(check_case, (void *)&c_spline_linear),

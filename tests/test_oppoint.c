@@ -37,7 +37,8 @@ static void op_of(const dtModel *m, dtOpPoint *op) {
   dt_error_clear(&err);
   dtOpOptions oo = {.load_scale = 1.0, .speed = NAN};
   char buf[2048];
-  if (dt_operating_point(m, &oo, op, &err)) fail_msg("operating point: %s", dt_error_format(&err, buf, sizeof buf));
+  if (dt_operating_point(m, &oo, op, &err))
+    fail_msg("operating point: %s", dt_error_format(&err, buf, sizeof buf));
 }
 
 static int inertia(const dtModel *m, const char *name) {
@@ -54,7 +55,8 @@ static int elem(const dtModel *m, const char *name) {
 
 static void near_rel(double got, double want, double rel, const char *what) {
   if (!(fabs(got - want) <= rel * fabs(want)))
-    fail_msg("%s: %.12g, expected %.12g (relative %.3g > %.3g)", what, got, want, fabs(got - want) / fabs(want), rel);
+    fail_msg("%s: %.12g, expected %.12g (relative %.3g > %.3g)", what, got, want,
+             fabs(got - want) / fabs(want), rel);
 }
 
 /* The EV drive: drive T on the rotor through the overall ratio R = 9 to the
