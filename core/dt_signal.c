@@ -262,11 +262,14 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
       if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, err))) return rc;
     return 0;
   }
+  /* a torque may follow a shaft's angle; other signals (engagement) may not */
   static const char *const keys[] = {"mean",  "harmonics", "step", "sine",         "ramp",       "pulse",
                                      "table", "column",    "of",   "angle_column", "angle_unit", NULL};
+  static const char *const time_keys[] = {"mean",  "harmonics", "step",   "sine", "ramp",
+                                          "pulse", "table",     "column", NULL};
   char w[128];
   snprintf(w, sizeof w, "%s", what);
-  if ((rc = dt_node_check_keys(n, keys, w, elem, err))) return rc;
+  if ((rc = dt_node_check_keys(n, strcmp(un, "N.m") == 0 ? keys : time_keys, w, elem, err))) return rc;
   if (n->n == 0) return dt_node_error(n, err, elem, "%s: empty signal map", what);
   const dtNode *v;
   if ((v = dt_node_get(n, "mean"))) {
