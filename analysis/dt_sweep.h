@@ -50,10 +50,31 @@
 #ifndef DT_SWEEP_H
 #define DT_SWEEP_H
 
+#include <stdio.h>
+
 #include "../core/dt_model.h"
 
 enum { DT_SWEEP_START_AUTO = 0, DT_SWEEP_START_INITIAL = 1, DT_SWEEP_START_OP = 2 };
 enum { DT_SWEEP_SINGLE = 0, DT_SWEEP_UP = 1, DT_SWEEP_DOWN = 2 }; /* branch of a point */
+/* How a point's convergence was judged (dtSweepResult.criterion):
+ * PERIODIC: the last period repeats the one before (the test above);
+ * COMMON: the response repeats over the common period q T of the forcing
+ *   and the parametric excitation (f_p / f = p / q, q <= 16);
+ * STATS: the statistics of the response agree between the last two blocks
+ *   of B forcing periods (B = max(2, chunk / 2)), Hann-weighted: the mean,
+ *   the harmonics 1..H of f (DFT at the forcing harmonics) and the
+ *   amplitude envelope (sqrt 2 times the RMS about the mean: all of the
+ *   response, the parametric part too), each within tol * p2p + 10 rtol
+ *   max|s| (a period's own maximum is not used: it samples the beat of the
+ *   forcing and mesh phases and moves by a few % in a converged response).
+ * A parametrically excited response (a mesh whose stiffness varies with its
+ * angle, found at the operating point) is quasi-periodic: it contains the
+ * mesh frequency and its combinations with f and never repeats at the
+ * forcing period; after a first chunk that is not periodic such a point is
+ * sampled densely (at least 4 samples per parametric cycle) and judged by
+ * COMMON, else STATS; its mean, p2p and harmonics are then those of the
+ * last block (or of the last common period). */
+enum { DT_SWEEP_PERIODIC = 1, DT_SWEEP_COMMON = 2, DT_SWEEP_STATS = 3 };
 
 typedef struct dtSweepOptions {
   int excite;    /* inertia that receives the excitation torque (index) */
@@ -81,6 +102,10 @@ typedef struct dtSweepOptions {
                           response of the model linearised there (independent points and a
                           continuation's first point), so that mainly the nonlinear part of
                           the response has to settle */
+  double order;      /* > 0: excite at an order of the excited inertia's angle,
+                          amp cos(order theta), each point at the speed 2 pi f / order of that
+                          inertia, set by scaling the mean loads (a speed sweep); 0: amp cos(2 pi f t)
+                          at the operating point of the file's loads */
 } dtSweepOptions;
 
 typedef struct dtSweepResult {
@@ -92,14 +117,23 @@ typedef struct dtSweepResult {
   int *converged;       /* npts: 1 when periodic within tol */
   int *periods;         /* npts: periods simulated */
   double *change;       /* npts: largest period-to-period change / p2p over the compared sensors */
+  int *criterion;       /* npts: what held (DT_SWEEP_PERIODIC, DT_SWEEP_COMMON, DT_SWEEP_STATS), 0 none */
+  int *common;          /* npts: the common period in forcing periods (DT_SWEEP_COMMON) */
+  double *load_scale;   /* npts: load scale of the point (1; --order: the one giving its speed) */
+  double *speed;        /* npts: speed of the excited inertia at the point's operating point [rad/s]
+                           (NAN when the sweep does not start from an operating point) */
   double *mean, *p2p;   /* npts x nsensor: mean and peak-to-peak over the last period */
   double *amp, *phase;  /* npts x nsensor x nharm: harmonic h+1 amplitude, phase [rad] */
   int *compared;        /* nsensor: 1 if the sensor enters the periodicity test */
   double amp_used;      /* excitation amplitude [N·m] */
-  char amp_note[160];   /* how amp_used was chosen */
+  char amp_note[320];   /* how amp_used was chosen */
   int start_used;       /* DT_SWEEP_START_INITIAL or _OP (or -1: the caller's y0) */
   char start_note[300]; /* why the operating point was not used, if it was not */
   char time_note[256];  /* set if an element has time-dependent inputs (each run restarts t) */
+  int nparam;           /* parametric excitations found at the operating point */
+  double fpar[8];       /* their frequencies [Hz] (at the file's loads) */
+  char param_note[400]; /* which, and how convergence is then judged ("" if none) */
+  char load_note[300];  /* loads that follow a shaft's angle: held at their mean ("" if none) */
   int guess_used;       /* 1 if the linear periodic response was added to the start */
   int threads_used;
   long steps;    /* integrator steps, all points */
@@ -129,5 +163,11 @@ int dt_sweep_band(const dtSweepResult *r, int s, double rel, double *f_lo, doubl
 
 /* "up", "down" or "single". */
 const char *dt_sweep_branch_name(int branch);
+/* "periodic", "common period", "statistics" or "none". */
+const char *dt_sweep_criterion_name(int criterion);
+/* Lines "PREFIXnote: ..." for the parametric excitation and the loads that
+ * follow an angle, and "PREFIXconvergence: ..." saying how many points each
+ * criterion judged (only when one other than periodic held). */
+void dt_sweep_print_notes(const dtSweepResult *r, const char *prefix, FILE *f);
 
 #endif

@@ -20,7 +20,9 @@ static const char sweep_usage[] =
     "usage: dtsim sweep MODEL.yaml --excite INERTIA --freq F0:F1 --points N [--amp A] [--up-down]\n"
     "                   [--log] [--harmonics H] [--threads T] [--tol X] [--max-periods P]\n"
     "                   [--chunk P] [--samples S] [--rtol X] [--atol X] [--start auto|op|initial]\n"
-    "                   [-o OUT.csv] [--json OUT.json] [--plot DIR] [--set PATH=VALUE]...\n";
+    "                   [-o OUT.csv] [--json OUT.json] [--plot DIR] [--set PATH=VALUE]... [--order Q]\n"
+    "  --order Q: excite at order Q of the excited inertia's angle (amp cos(Q theta)), each point\n"
+    "  at the speed 2 pi f / Q of that inertia (the mean loads scaled to give it)\n";
 
 /* ---- names ---- */
 
@@ -59,7 +61,6 @@ static void unknown_inertia(const dtModel *m, const char *name) {
   for (int i = 0; i < m->ninertia; i++) fprintf(stderr, "%s %s", i ? "," : "", m->inertia[i].name);
   fputc('\n', stderr);
 }
-
 
 /* ---- output files: temporary name, then rename ---- */
 
@@ -120,6 +121,11 @@ static char *json_text(const dtModel *m, const dtSweepResult *r, const char *mod
   cJSON *notes = cJSON_AddArrayToObject(j, "notes");
   if (r->start_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->start_note));
   if (r->time_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->time_note));
+  if (r->param_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->param_note));
+  if (r->load_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->load_note));
+  cJSON_AddItemToObject(j, "order", num(o->order > 0 ? o->order : NAN));
+  cJSON *par = cJSON_AddArrayToObject(j, "parametric_hz");
+  for (int k = 0; k < r->nparam; k++) cJSON_AddItemToArray(par, cJSON_CreateNumber(r->fpar[k]));
   cJSON_AddBoolToObject(j, "up_down", o->up_down);
   cJSON_AddNumberToObject(j, "harmonics", r->nharm);
   cJSON_AddNumberToObject(j, "tol", r->opt.tol);
@@ -157,6 +163,10 @@ static char *json_text(const dtModel *m, const dtSweepResult *r, const char *mod
     cJSON_AddBoolToObject(p, "converged", r->converged[i]);
     cJSON_AddNumberToObject(p, "periods", r->periods[i]);
     cJSON_AddItemToObject(p, "change", num(r->change[i]));
+    cJSON_AddStringToObject(p, "criterion", dt_sweep_criterion_name(r->criterion[i]));
+    if (r->criterion[i] == DT_SWEEP_COMMON) cJSON_AddNumberToObject(p, "common_periods", r->common[i]);
+    cJSON_AddItemToObject(p, "load_scale", num(r->load_scale[i]));
+    cJSON_AddItemToObject(p, "speed", num(r->speed[i]));
     cJSON *v = cJSON_AddObjectToObject(p, "sensors");
     for (int s = 0; s < r->nsensor; s++) {
       cJSON *e = cJSON_AddObjectToObject(v, m->sensor[s].name);
@@ -206,6 +216,10 @@ static void print_table(const dtModel *m, const dtSweepResult *r, const char *mo
                                             : "the model's initial state");
   if (r->start_note[0]) printf("# note: %s\n", r->start_note);
   if (r->time_note[0]) printf("# note: %s\n", r->time_note);
+  if (o->order > 0)
+    printf("# order %g of '%s': each point at the speed 2 pi f / %g, the mean loads scaled to give it\n",
+           o->order, m->inertia[excite].name, o->order);
+  dt_sweep_print_notes(r, "# ", stdout);
   printf(
       "# %d points %g..%g Hz%s%s, %d harmonics, periodic within %g of p2p (at most %d "
       "periods), rtol %g, atol %g; %.3f s wall, %d thread%s, %ld steps\n",
@@ -433,6 +447,13 @@ int dt_cmd_sweep(int argc, char **argv) {
         o.rtol = x;
       else
         o.atol = x;
+    } else if (strcmp(a, "--order") == 0) {
+      if ((status = dt_cli_double("sweep", a, argv[++i], &o.order))) goto done;
+      if (!(o.order > 0) || !isfinite(o.order)) {
+        fprintf(stderr, "dtsim sweep: --order must be > 0, got %s\n", argv[i]);
+        status = 2;
+        goto done;
+      }
     } else if (strcmp(a, "--start") == 0) {
       const char *s = argv[++i];
       if (strcmp(s, "auto") == 0)
