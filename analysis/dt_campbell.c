@@ -42,6 +42,26 @@ static void judge_damping(dtCampbell *c) {
   }
 }
 
+/* Colours of the plot: one per mode; the user's orders, the mesh orders and
+ * the loads' orders from three other families (a mesh's x2 harmonic in its
+ * mesh's colour, dash-dotted). */
+static void assign_colors(dtCampbell *c) {
+  static const int mode_pal[] = {0, 1, 2, 3, 4, 5, 12, 15}, user_pal[] = {6, 7, 14},
+                   mesh_pal[] = {8, 10, 11, 9};
+  static const int load_pal[] = {13, 17, 20, 16};
+  for (int k = 0; k < c->nmode; k++) c->mode[k].color = mode_pal[k % 8];
+  int nu = 0, nm = 0, nl = 0;
+  for (int q = 0; q < c->norder; q++) {
+    dtCampbellOrder *o = &c->ord[q];
+    if (o->elem >= 0)
+      o->color = mesh_pal[(o->harmonic == 2 ? nm - 1 : nm++) % 4];
+    else if (o->load >= 0)
+      o->color = load_pal[nl++ % 4];
+    else
+      o->color = user_pal[nu++ % 3];
+  }
+}
+
 /* Notes on what the interference table leaves out. */
 static int left_out_notes(dtCampbell *c) {
   char buf[300];
@@ -393,6 +413,7 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
   c->nmode = ntr;
   for (int t = 0; t < ntr; t++) c->mode[t].index = t + 1;
   judge_damping(c);
+  assign_colors(c);
   rc = dt_campbell_points(c, err);
   /* refine each crossing: g(rpm) = f(rpm) - q rpm / 60, the mode at each trial speed
    * being the one whose shape matches the track's at the bracket */
@@ -524,6 +545,7 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
   free(z);
   free(gov);
   judge_damping(c);
+  assign_colors(c);
   if (!rc) rc = dt_campbell_points(c, err);
   if (!rc && left_out_notes(c)) rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   return rc;
@@ -722,8 +744,12 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
     }
     if (!(lo <= ftop)) continue;
     snprintf(lab[n], sizeof lab[0], "mode %d (%s)", c->mode[k].index, c->mode[k].govern_name);
-    s[n] = (dtPlotSeries){
-        .n = c->points, .x = b, .y = b + c->points, .label = lab[n], .style = DT_PLOT_DASHED, .color = 7};
+    s[n] = (dtPlotSeries){.n = c->points,
+                          .x = b,
+                          .y = b + c->points,
+                          .label = lab[n],
+                          .style = DT_PLOT_DASHED,
+                          .color = c->mode[k].color};
     n++;
     b += 2 * c->points;
   }
@@ -734,7 +760,8 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
     b[2] = b[3] = c->mode[k].freq_hz;
     snprintf(lab[n], sizeof lab[0], "mode %d %.4g Hz (%s)", c->mode[k].index, c->mode[k].freq_hz,
              c->mode[k].govern_name);
-    s[n] = (dtPlotSeries){.n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_DASHED, .color = 7};
+    s[n] = (dtPlotSeries){
+        .n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_DASHED, .color = c->mode[k].color};
     n++;
     b += 4;
   }
@@ -745,9 +772,16 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
     b[3] = c->ord[q].order * c->rpm1 / 60.0;
     if (c->ord[q].elem >= 0)
       snprintf(lab[n], sizeof lab[0], "%s (order %.4g)", c->ord[q].label, c->ord[q].order);
+    else if (c->ord[q].load >= 0)
+      snprintf(lab[n], sizeof lab[0], "%s", c->ord[q].label);
     else
       snprintf(lab[n], sizeof lab[0], "order %s", c->ord[q].label);
-    s[n] = (dtPlotSeries){.n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_LINE, .color = q % 7};
+    s[n] = (dtPlotSeries){.n = 2,
+                          .x = b,
+                          .y = b + 2,
+                          .label = lab[n],
+                          .style = c->ord[q].harmonic == 2 ? DT_PLOT_DASHDOT : DT_PLOT_LINE,
+                          .color = c->ord[q].color};
     n++;
     b += 4;
   }

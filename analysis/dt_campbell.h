@@ -43,6 +43,8 @@ typedef struct dtCampbellOrder {
   int elem;        /* mesh element, -1 for a user order */
   int harmonic;    /* 1 or 2 for a mesh order, 0 for a user order */
   int load;        /* a load's order (a term that follows a shaft's angle): its load, else -1 */
+  int color;       /* plot colour (dt_plot_xy palette index): user, mesh and load orders from
+                      three families distinct from the modes' */
 } dtCampbellOrder;
 
 typedef struct dtCampbellMode {
@@ -53,6 +55,7 @@ typedef struct dtCampbellMode {
   char govern_name[128];
   int left_out; /* DT_CAMPBELL_DAMPED (zeta >= max_zeta) or DT_CAMPBELL_OVERDAMPED: no
                      interference points; 0: judged (also when its damping is unknown) */
+  int color;    /* plot colour: one per mode (8 distinct) */
 } dtCampbellMode;
 
 enum { DT_CAMPBELL_DAMPED = 1, DT_CAMPBELL_OVERDAMPED = 2 };

@@ -392,7 +392,8 @@ static void file_part(char *out, size_t n, const char *s) {
 static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const char *dir, int *nfiles,
                        dtError *err) {
   int nv = 0, rc = 0;
-  double t0 = 0.0;
+  double t0 = 0.0, t1 = 0.0, ts0 = HUGE_VAL; /* the traces' window; the spectra's start */
+  long nspec = 0;
   int npts[DT_NASSUME];
   double *xs[DT_NASSUME] = {0}, *ys[DT_NASSUME] = {0}, *fs[DT_NASSUME] = {0}, *as[DT_NASSUME] = {0};
   long nf[DT_NASSUME] = {0};
@@ -419,6 +420,12 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
     double dt = n > 1 ? (xs[nv][n - 1] - xs[nv][0]) / (double)(n - 1) : 0.0;
     dtError e2;
     if (n >= 8 && dt > 0 && dt_compare_spectrum(ys[nv], n, 1, dt, &fs[nv], &as[nv], &nf[nv], &e2)) nf[nv] = 0;
+    /* the spectrum's window: its last 2 (nf - 1) samples (a power of two) */
+    if (nf[nv] > 1) {
+      long N = 2 * (nf[nv] - 1);
+      ts0 = fmin(ts0, xs[nv][n - N]);
+      nspec = N;
+    }
     /* the traces: the last TRACE_MAX samples (legible overlays) */
     if (first > R->steady0) {
       long sh = first - R->steady0;
@@ -426,6 +433,7 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
       memmove(ys[nv], ys[nv] + sh, (size_t)nt * sizeof(double));
     }
     t0 = xs[nv][0];
+    t1 = xs[nv][nt - 1];
     npts[nv] = (int)nt;
     lab[nv] = dt_compare_assume_name(s->var[v].assume);
     nv++;
@@ -436,7 +444,7 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
   const char *cn = c->col[k];
   file_part(fcol, sizeof fcol, cn);
   snprintf(path, sizeof path, "%s/%s_time_%s.png", dir, fsp, fcol);
-  snprintf(title, sizeof title, "%s, spline %s under each G (t >= %.4g s)", cn, s->name, t0);
+  snprintf(title, sizeof title, "%s, spline %s under each G (t = %.4g..%.4g s)", cn, s->name, t0, t1);
   snprintf(ylab, sizeof ylab, "%s [%s]", cn, c->col_unit[k]);
   rc = dt_plot_lines(path, title, "time [s]", ylab, nv, npts, (const double *const *)xs,
                      (const double *const *)ys, lab, err);
@@ -462,10 +470,12 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
   }
   if (ns && amax > 0.0) {
     snprintf(path, sizeof path, "%s/%s_spectrum_%s.png", dir, fsp, fcol);
-    snprintf(title, sizeof title, "spectrum of %s, spline %s under each G (Hann, t >= %.4g s)", cn, s->name,
-             c->steady_from);
+    char note[200];
+    snprintf(title, sizeof title, "spectrum of %s, spline %s (Hann, t = %.4g..%.4g s)", cn, s->name, ts0, t1);
+    snprintf(note, sizeof note, "the last %ld samples (a power of two) of the steady window t >= %.4g s",
+             nspec, c->steady_from);
     snprintf(ylab, sizeof ylab, "amplitude of %s [%s]", cn, c->col_unit[k]);
-    dtPlotFrame fr = {.title = title, .xlabel = "frequency [Hz]", .ylabel = ylab, .logy = 1};
+    dtPlotFrame fr = {.title = title, .xlabel = "frequency [Hz]", .ylabel = ylab, .logy = 1, .note = note};
     rc = dt_plot_xy(path, &fr, ns, ser, err);
     if (rc == 0) (*nfiles)++;
   }

@@ -2602,6 +2602,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
           }
     }
     dtDiagPlotData pd = {.rec = D->rec,
+                         .model = D->model,
                          .yhat_nom = D->yhat_nom,
                          .yhat_aug = vh ? vh->yhat_full : NULL,
                          .aug_label = vh ? vh->label : NULL,

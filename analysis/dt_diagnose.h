@@ -206,6 +206,7 @@ double dt_diag_reported(const dtHypothesis *h, int k);
 /* Plots of the report directory (analysis/dt_diagnose_report.c). */
 typedef struct dtDiagPlotData {
   const dtRecording *rec;
+  const dtModel *model; /* for the channels' units (NULL: none) */
   const double *yhat_nom; /* whole record */
   const double *yhat_aug; /* whole record (NULL: none) */
   const char *aug_label;

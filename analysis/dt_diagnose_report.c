@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../models/dt_model_api.h"
 #include "dt_diagnose.h"
 #include "dt_plot.h"
 #include "dt_residual.h"
@@ -67,7 +68,12 @@ int dt_diag_plots(const char *dir, const dtDiagPlotData *pd, dtError *err) {
     const char *lab[3] = {"measured", "nominal model", pd->yhat_aug ? "augmented model" : NULL};
     snprintf(file, sizeof file, "channel_%s.png", nm);
     snprintf(title, sizeof title, "%s: measured vs simulated", r->name[c]);
-    rc = plot(dir, file, title, "time [s]", r->name[c], pd->yhat_aug ? 3 : 2, np, xs, ys, lab, err);
+    char yl[300]; /* the channel with its sensor's unit */
+    snprintf(yl, sizeof yl, "%s", r->name[c]);
+    for (int s = 0; pd->model && s < pd->model->nsensor; s++)
+      if (strcmp(pd->model->sensor[s].name, r->name[c]) == 0)
+        snprintf(yl, sizeof yl, "%s [%s]", r->name[c], dt_sensor_unit(pd->model, s));
+    rc = plot(dir, file, title, "time [s]", yl, pd->yhat_aug ? 3 : 2, np, xs, ys, lab, err);
     if (rc) break;
     /* weighted residuals */
     const double *rs[2] = {res0 + (size_t)c * (size_t)n, res1 + (size_t)c * (size_t)n};

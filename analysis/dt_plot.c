@@ -21,9 +21,13 @@
 
 /* Series colours (colour-blind friendly); cmap0 0 = background, 1 = ink,
  * 2 = grid, 3.. = series. */
-static const int series_rgb[DT_PLOT_NCOLORS][3] = {{0, 114, 178},   {213, 94, 0},   {0, 158, 115},
-                                                   {204, 121, 167}, {86, 180, 233}, {230, 159, 0},
-                                                   {0, 0, 0},       {120, 120, 120}};
+static const int series_rgb[DT_PLOT_NCOLORS][3] = {
+    {0, 114, 178},  {213, 94, 0},    {0, 158, 115},   {204, 121, 167}, {86, 180, 233},
+    {230, 159, 0},  {0, 0, 0},       {120, 120, 120}, /* 0-7: Okabe-Ito, black, grey */
+    {128, 0, 0},    {0, 90, 50},     {90, 40, 140},   {140, 90, 20},   {20, 40, 120},
+    {170, 30, 110}, {110, 110, 0},   {30, 140, 150}, /* 8-15: maroon, dark green, purple, brown, navy, magenta, olive, teal */
+    {0, 0, 230},    {200, 0, 0},     {0, 150, 0},     {255, 110, 180}, {100, 60, 0},
+    {0, 190, 190},  {140, 140, 255}, {220, 180, 0}}; /* 16-23: blue, red, green, pink, dark brown, cyan, lavender, gold */
 
 /* Under -fsanitize=address (DT_SANITIZE), LeakSanitizer reports the font
  * caches that fontconfig/pango keep for the life of the process once cairo
@@ -84,8 +88,14 @@ static long finite_range(int nseries, const int *npts, const double *const *x, c
 
 /* Widen a range by a margin (and a degenerate one to a usable width). */
 void dt_plot_pad(double *lo, double *hi, double frac) {
-  double w = *hi - *lo;
-  if (!(w > 1e-300 * (1.0 + fabs(*lo)))) w = (fabs(*lo) > 0.0) ? 0.1 * fabs(*lo) : 1.0;
+  double w = *hi - *lo, mag = fmax(fabs(*lo), fabs(*hi));
+  if (!(w > 1e-300 * (1.0 + fabs(*lo))) || w <= 1e-10 * mag) {
+    /* a constant (to round-off): centre a usable range on it */
+    double c = 0.5 * (*lo + *hi);
+    w = mag > 0.0 ? 0.1 * mag : 1.0;
+    *lo = c - 0.5 * w;
+    *hi = c + 0.5 * w;
+  }
   *lo -= frac * w;
   *hi += frac * w;
   if (*hi - *lo <= 0.0) {

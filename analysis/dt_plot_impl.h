@@ -7,11 +7,13 @@
 
 #include "../core/dt_error.h"
 
-#define DT_PLOT_NCOLORS 8
+#define DT_PLOT_NCOLORS 24
 
 /* A copy of s with PLplot's escape character '#' doubled (NULL: out of memory). */
 char *dt_plot_plain(const char *s);
-/* Widen [lo, hi] by frac of its width (a degenerate range to a usable one). */
+/* Widen [lo, hi] by frac of its width; a degenerate range, or one within
+ * 1e-10 of its magnitude (a constant with round-off), to a usable one
+ * centred on it (so a constant is drawn as a constant). */
 void dt_plot_pad(double *lo, double *hi, double frac);
 /* Open a new PLplot stream writing png_path (w x h pixels, pngcairo) with the
  * palette, initialised; *prev receives the caller's stream.  The file is

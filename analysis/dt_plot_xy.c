@@ -15,6 +15,26 @@
 #define XY_MAX_SERIES 256
 #define XY_MARK       "#(728)" /* Hershey glyph of PLplot's examples: a small filled square */
 
+/* PLplot line style of a series style: 1 solid, 2 dashed, 6 dash-dot. */
+static int line_style(int style) { return style == DT_PLOT_DASHED ? 2 : style == DT_PLOT_DASHDOT ? 6 : 1; }
+
+/* The names of the x positions 1..n written across the bottom axis, the x
+ * label below the longest. */
+static int draw_xnames(const dtPlotFrame *fr, double xmin, double xmax, const char *xlabel) {
+  int longest = 0;
+  for (int i = 0; i < fr->nxnames; i++) {
+    char *t = dt_plot_plain(fr->xnames[i]);
+    if (!t) return -1;
+    double pos = ((i + 1) - xmin) / (xmax - xmin);
+    if (pos >= -1e-9 && pos <= 1 + 1e-9) plmtex("bv", 0.8, pos, 1.0, t);
+    int len = (int)strlen(fr->xnames[i]);
+    if (len > longest) longest = len;
+    free(t);
+  }
+  plmtex("b", 2.2 + 0.72 * longest, 0.5, 0.5, xlabel);
+  return 0;
+}
+
 static int usable(const dtPlotFrame *fr, double x, double y) {
   return isfinite(x) && isfinite(y) && (!fr->logy || y > 0.0);
 }
@@ -60,7 +80,10 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   }
   if (!(isfinite(xmin) && isfinite(xmax) && isfinite(ymin) && isfinite(ymax) && xmax >= xmin && ymax >= ymin))
     return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: bad axis range");
-  if (!fr->fixed_x)
+  if (!fr->fixed_x && fr->xnames && fr->nxnames > 0) { /* half a slot either side of the names */
+    xmin = 0.5;
+    xmax = fr->nxnames + 0.5;
+  } else if (!fr->fixed_x)
     dt_plot_pad(&xmin, &xmax, 0.0);
   else if (xmax <= xmin)
     dt_plot_pad(&xmin, &xmax, 0.0);
@@ -92,7 +115,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     ok = lab[nleg] != NULL;
     tcol[nleg] = 1;
     lcol[nleg] = scol[nleg] = col;
-    lsty[nleg] = s[i].style == DT_PLOT_DASHED ? 2 : 1;
+    lsty[nleg] = line_style(s[i].style);
     lwid[nleg] = 2.0;
     sym[nleg] = XY_MARK;
     sscale[nleg] = 1.2;
@@ -105,18 +128,35 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     goto done;
   }
 
-  int prev = 0;
+  int prev = 0, names = fr->xnames && fr->nxnames > 0, longest = 0;
+  for (int i = 0; names && i < fr->nxnames; i++)
+    if ((int)strlen(fr->xnames[i]) > longest) longest = (int)strlen(fr->xnames[i]);
   if ((rc = dt_plot_open(png_path, 1000, 650, &prev, err))) goto done;
   pladv(0);
-  plsyax(7, 0); /* plain y numbers up to 7 digits: no (x10^k) label to clip at the top left */
-  plvpor(0.12, fr->legend_outside && nleg ? 0.64 : 0.96, 0.11, 0.91);
+  plsyax(7, 0); /* plain numbers up to 7 digits: no (x10^k) label to clip at a corner */
+  plsxax(7, 0);
+  double bottom = names ? fmin(0.45, 0.12 + 0.016 * longest) : 0.11;
+  plvpor(0.12, fr->legend_outside && nleg ? 0.64 : 0.96, bottom, fr->note ? 0.89 : 0.91);
   plwind(xmin, xmax, ymin, ymax);
   plcol0(2);
   plwidth(1.0);
-  plbox("g", 0.0, 0, fr->logy ? "gl" : "g", 0.0, 0);
+  plbox(names ? "g" : "g", names ? 1.0 : 0.0, 0, fr->logy ? "gl" : "g", 0.0, 0);
   plcol0(1);
-  plbox("bcnst", 0.0, 0, fr->logy ? "bcnstvl" : "bcnstv", 0.0, 0);
-  pllab(t_x, t_y, t_title);
+  plbox(names ? "bcst" : "bcnst", names ? 1.0 : 0.0, names ? 1 : 0, fr->logy ? "bcnstvl" : "bcnstv", 0.0, 0);
+  pllab(names ? "" : t_x, t_y, t_title);
+  if (names && draw_xnames(fr, xmin, xmax, t_x)) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, png_path, 0, 0, "", "plot: out of memory");
+    plend1();
+    plsstrm(prev);
+    goto done;
+  }
+  if (fr->note) {
+    char *t = dt_plot_plain(fr->note);
+    plschr(0.0, 0.75);
+    if (t) plmtex("t", 0.6, 0.0, 0.0, t);
+    plschr(0.0, 1.0);
+    free(t);
+  }
   for (int i = 0; i < nseries; i++) {
     const double *yv = s[i].y;
     if (fr->logy) {
@@ -124,7 +164,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
       yv = ly;
     }
     plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS);
-    pllsty(s[i].style == DT_PLOT_DASHED ? 2 : 1);
+    pllsty(line_style(s[i].style));
     plwidth(2.0);
     if (s[i].style == DT_PLOT_MARKS) {
       for (int k = 0; k < s[i].n; k++)

@@ -11,6 +11,7 @@
 
 #include "../analysis/dt_linear.h"
 #include "../analysis/dt_plot.h"
+#include "../analysis/dt_plot_modes.h"
 #include "../elements/dt_element.h"
 #include "../models/dt_loader.h"
 #include "commands.h"
@@ -167,39 +168,7 @@ static int ensure_dir(const char *dir) {
 static int plot_shapes(const char *dir, const dtModel *m, const dtModes *md, dtError *err) {
   char path[4096];
   snprintf(path, sizeof path, "%s/mode_shapes.png", dir);
-  int ns = 0;
-  int npts[6];
-  const double *xs[6], *ys[6];
-  char lab[6][64];
-  const char *labels[6];
-  double *x = malloc((size_t)md->ninertia * sizeof *x);
-  if (!x) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  for (int i = 0; i < md->ninertia; i++) x[i] = i + 1;
-  for (int k = 0; k < md->nshape && ns < 6; k++) {
-    if (md->rigid[k]) continue;
-    npts[ns] = md->ninertia;
-    xs[ns] = x;
-    ys[ns] = md->shape + (size_t)k * md->ninertia;
-    snprintf(lab[ns], sizeof lab[ns], "mode %d: %.4g Hz", md->number[k], md->freq_hz[k]);
-    labels[ns] = lab[ns];
-    ns++;
-  }
-  int rc = 0;
-  if (ns) {
-    char title[256];
-    snprintf(title, sizeof title, "%s: mode shapes (inertias in file order 1..%d)",
-             m->name ? m->name : "model", md->ninertia);
-    char xl[512] = "inertia (file order)";
-    if (md->ninertia <= 8) {
-      size_t o = (size_t)snprintf(xl, sizeof xl, "inertia:");
-      for (int i = 0; i < md->ninertia && o < sizeof xl; i++)
-        o += (size_t)snprintf(xl + o, sizeof xl - o, " %d %s%s", i + 1, m->inertia[i].name,
-                              i + 1 < md->ninertia ? "," : "");
-    }
-    rc = dt_plot_lines(path, title, xl, "normalised angle [-]", ns, npts, xs, ys, labels, err);
-  }
-  free(x);
-  return rc;
+  return dt_modes_plot_shapes(path, m, md, err);
 }
 
 typedef struct Range {
@@ -353,6 +322,12 @@ int dt_cmd_modes(int argc, char **argv) {
     for (int e = 0; e < m->nelem; e++) nsp += strcmp(m->elem[e].type->name, "spline") == 0;
     double *sc = calloc((size_t)np, sizeof *sc), *fr = NULL;
     int nmax = 0;
+    dtModeTrack trk;
+    if (dt_mode_track_init(&trk, m, np, &err)) {
+      free(sc);
+      status = dt_cli_report(&err);
+      goto done;
+    }
     cJSON *arr = cJSON_AddArrayToObject(root, "load_sweep");
     printf("load sweep: natural frequencies [Hz] of the non-rigid modes against the mean-load scale\n");
     printf("  %8s", "scale");
@@ -369,9 +344,11 @@ int dt_cmd_modes(int argc, char **argv) {
       dtOpOptions oo = {.load_scale = s, .speed = speed};
       dt_op_free(&op);
       dt_modes_free(&md);
-      if (dt_operating_point(m, &oo, &op, &err) || dt_modes(m, &op, &mo, &md, &err)) {
+      if (dt_operating_point(m, &oo, &op, &err) || dt_modes(m, &op, &mo, &md, &err) ||
+          dt_mode_track_add(&trk, &op, &md, s, &err)) {
         free(sc);
         free(fr);
+        dt_mode_track_free(&trk);
         status = dt_cli_report(&err);
         goto done;
       }
@@ -412,30 +389,15 @@ int dt_cmd_modes(int argc, char **argv) {
     if (plot && nmax > 0) {
       char path[4096];
       snprintf(path, sizeof path, "%s/load_sweep.png", plot);
-      int ns = nmax < 8 ? nmax : 8, used = 0;
-      int npts[8];
-      const double *xs[8], *ys[8];
-      char lab[8][32];
-      const char *labels[8];
-      for (int q = 0; q < nmax && used < ns; q++) {
-        int any = 0;
-        for (int k = 0; k < np; k++) any |= isfinite(fr[(size_t)q * np + k]);
-        if (!any) continue;
-        npts[used] = np;
-        xs[used] = sc;
-        ys[used] = fr + (size_t)q * np;
-        snprintf(lab[used], sizeof lab[used], "mode %d", q + 1);
-        labels[used] = lab[used];
-        used++;
-      }
-      if (used && dt_plot_lines(path, "natural frequencies against mean load", "mean-load scale [-]",
-                                "frequency [Hz]", used, npts, xs, ys, labels, &err)) {
+      if (trk.ntrack && dt_mode_track_plot(&trk, m, path, &err)) {
         free(sc);
         free(fr);
+        dt_mode_track_free(&trk);
         status = dt_cli_report(&err);
         goto done;
       }
     }
+    dt_mode_track_free(&trk);
     free(sc);
     free(fr);
   }

@@ -333,6 +333,8 @@ static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, c
           (dtPlotSeries){.n = nnc, .x = xs, .y = yn, .label = lab[k - 1], .style = DT_PLOT_MARKS, .color = 6};
     }
     int logy = big > 1e-12 * (1.0 + level);
+    /* harmonics at round-off (a constant sensor): drawn as the constant 0 */
+    for (int q = 0; !logy && q < H * nb * per; q++) y[q] = 0.0;
     char path[4096], title[512], ylab[256];
     snprintf(path, sizeof path, "%s/sweep_%s.png", dir, m->sensor[s].name);
     snprintf(title, sizeof title, "%s: %s, %.4g N.m cos(2 pi f t) on %s", model, m->sensor[s].name,
@@ -345,7 +347,8 @@ static int plot_all(const char *dir, const dtModel *m, const dtSweepResult *r, c
                       .fixed_y = logy,
                       .ymin = big * 1e-6,
                       .ymax = big * 2.0,
-                      .legend_outside = k > 4};
+                      .legend_outside = k > 4,
+                      .note = logy ? NULL : "a constant: its harmonics are 0 to round-off"};
     rc = dt_plot_xy(path, &fr, k, ser, err);
     free(xs);
     if (rc == 0) fprintf(stderr, "dtsim sweep: wrote %s\n", path);
