@@ -1,20 +1,17 @@
 /* dtsim: Campbell diagram (see dt_campbell.h): modes at the operating point,
- * user and mesh orders, interference points, table, JSON and plot. */
+ * user, mesh and load orders, interference points (the reports are in
+ * dt_campbell_report.c). */
 #include "dt_campbell.h"
 
-#include <cjson/cJSON.h>
-#include <errno.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <gsl/gsl_fft_real.h>
 
 #include "../elements/dt_element.h"
 #include "dt_linear.h"
-#include "dt_plot_xy.h"
 
 static int add_note(dtCampbell *c, const char *fmt, const char *a, const char *b) {
   char(*nn)[300] = realloc(c->note, (size_t)(c->nnote + 1) * sizeof *nn);
@@ -306,74 +303,68 @@ static double mac(const double *a, const double *b, int n) {
   return aa > 0 && bb > 0 ? ab * ab / (aa * bb) : 0.0;
 }
 
-/* Load law: modes at every grid speed, followed from speed to speed by the
- * MAC of their shapes (a mode keeps its line when the load changes the
- * order or the number of modes, e.g. when a friction lock releases), then
- * the crossings refined by bisection (fresh operating points). */
-static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
-  int cap = m->nbody + 1, N = m->ninertia, P = c->points;
-  int tcap = 2 * cap + 2; /* tracks */
-  double *f = malloc((size_t)cap * sizeof *f), *z = malloc((size_t)cap * sizeof *z);
-  int *gov = malloc((size_t)cap * sizeof *gov), *used = malloc((size_t)cap * sizeof *used);
-  double *sh = malloc((size_t)cap * N * sizeof *sh + 1);
-  double *tsh = calloc((size_t)tcap * N + 1, sizeof *tsh);       /* last shape of each track */
-  double *tshg = calloc((size_t)tcap * P * N + 1, sizeof *tshg); /* shape of each track at each speed */
-  int *tgov = malloc((size_t)tcap * P * sizeof *tgov);
-  double *tz = malloc((size_t)tcap * P * sizeof *tz);
-  c->fgrid = malloc((size_t)tcap * P * sizeof *c->fgrid);
-  c->mode = calloc((size_t)tcap, sizeof *c->mode);
-  int rc = 0, ntr = 0;
-  if (!f || !z || !gov || !used || !sh || !tsh || !tshg || !tgov || !tz || !c->fgrid || !c->mode) {
-    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-    goto out;
-  }
-  for (size_t i = 0; i < (size_t)tcap * P; i++) {
-    c->fgrid[i] = NAN;
-    tgov[i] = -1;
-    tz[i] = NAN;
-  }
-  for (int i = 0; i < P && !rc; i++) {
-    int n = modes_at(m, law_scale(c, grid_rpm(c, i)), cap, f, z, gov, sh, c->method, sizeof c->method, err);
-    if (n < 0) {
-      rc = err->code ? err->code : DT_ERR_SOLVER;
-      break;
-    }
-    for (int k = 0; k < n; k++) used[k] = -1;
-    /* greedy: the best (track, mode) pairs by MAC, above 0.5 */
-    for (;;) {
-      double best = 0.5;
-      int bt = -1, bk = -1;
-      for (int t = 0; t < ntr; t++) {
-        if (i > 0 && isfinite(c->fgrid[(size_t)t * P + i])) continue; /* taken at this speed */
-        for (int k = 0; k < n; k++) {
-          if (used[k] >= 0) continue;
-          double v = mac(tsh + (size_t)t * N, sh + (size_t)k * N, N);
-          if (v > best) {
-            best = v;
-            bt = t;
-            bk = k;
-          }
+/* Work space of a Campbell diagram with a load law. */
+typedef struct LawWork {
+  const dtModel *m;
+  dtCampbell *c;
+  int cap, N, P, tcap, ntr;
+  double *f, *z, *sh; /* modes at one speed: frequencies, damping, shapes */
+  int *gov, *used;
+  double *tsh;  /* last shape of each track */
+  double *tshg; /* shape of each track at each speed */
+  int *tgov;
+  double *tz;
+} LawWork;
+
+/* The modes at grid speed i joined to the tracks: the best (track, mode)
+ * pairs by MAC (above 0.5) first, the rest open new tracks. */
+static int law_track(LawWork *w, int i, dtError *err) {
+  dtCampbell *c = w->c;
+  int N = w->N, P = w->P;
+  int n = modes_at(w->m, law_scale(c, grid_rpm(c, i)), w->cap, w->f, w->z, w->gov, w->sh, c->method,
+                   sizeof c->method, err);
+  if (n < 0) return err->code ? err->code : DT_ERR_SOLVER;
+  for (int k = 0; k < n; k++) w->used[k] = -1;
+  for (;;) {
+    double best = 0.5;
+    int bt = -1, bk = -1;
+    for (int t = 0; t < w->ntr; t++) {
+      if (i > 0 && isfinite(c->fgrid[(size_t)t * P + i])) continue; /* taken at this speed */
+      for (int k = 0; k < n; k++) {
+        if (w->used[k] >= 0) continue;
+        double v = mac(w->tsh + (size_t)t * N, w->sh + (size_t)k * N, N);
+        if (v > best) {
+          best = v;
+          bt = t;
+          bk = k;
         }
       }
-      if (bt < 0) break;
-      used[bk] = bt;
-      c->fgrid[(size_t)bt * P + i] = f[bk];
     }
-    for (int k = 0; k < n; k++) {
-      int t = used[k];
-      if (t < 0) {
-        if (ntr >= tcap) continue;
-        t = ntr++;
-      }
-      c->fgrid[(size_t)t * P + i] = f[k];
-      tgov[(size_t)t * P + i] = gov[k];
-      tz[(size_t)t * P + i] = z[k];
-      memcpy(tsh + (size_t)t * N, sh + (size_t)k * N, (size_t)N * sizeof *sh);
-      memcpy(tshg + ((size_t)t * P + i) * N, sh + (size_t)k * N, (size_t)N * sizeof *sh);
-    }
+    if (bt < 0) break;
+    w->used[bk] = bt;
+    c->fgrid[(size_t)bt * P + i] = w->f[bk];
   }
-  if (rc) goto out;
-  /* order the tracks by their frequency at the reference speed (else their first) */
+  for (int k = 0; k < n; k++) {
+    int t = w->used[k];
+    if (t < 0) {
+      if (w->ntr >= w->tcap) continue;
+      t = w->ntr++;
+    }
+    c->fgrid[(size_t)t * P + i] = w->f[k];
+    w->tgov[(size_t)t * P + i] = w->gov[k];
+    w->tz[(size_t)t * P + i] = w->z[k];
+    memcpy(w->tsh + (size_t)t * N, w->sh + (size_t)k * N, (size_t)N * sizeof *w->sh);
+    memcpy(w->tshg + ((size_t)t * P + i) * N, w->sh + (size_t)k * N, (size_t)N * sizeof *w->sh);
+  }
+  return 0;
+}
+
+/* The tracks as modes: their frequency, damping and governing element at
+ * the reference speed (else the nearest grid speed where they exist),
+ * sorted by that frequency (rows of fgrid and tshg moved along). */
+static void law_modes(LawWork *w) {
+  dtCampbell *c = w->c;
+  int N = w->N, P = w->P, ntr = w->ntr;
   double rref = fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1);
   int iref = (int)lround((rref - c->rpm0) / (c->rpm1 - c->rpm0) * (P - 1));
   for (int t = 0; t < ntr; t++) {
@@ -385,15 +376,13 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
         ii = iref + d;
     }
     dtCampbellMode *q = &c->mode[t];
-    q->index = t + 1;
     q->freq_hz = ii >= 0 ? c->fgrid[(size_t)t * P + ii] : NAN;
-    q->zeta = ii >= 0 ? tz[(size_t)t * P + ii] : NAN;
-    q->govern = ii >= 0 ? tgov[(size_t)t * P + ii] : -1;
+    q->zeta = ii >= 0 ? w->tz[(size_t)t * P + ii] : NAN;
+    q->govern = ii >= 0 ? w->tgov[(size_t)t * P + ii] : -1;
     snprintf(q->govern_name, sizeof q->govern_name, "%s",
-             q->govern >= 0 && q->govern < m->nelem ? m->elem[q->govern].name : "-");
+             q->govern >= 0 && q->govern < w->m->nelem ? w->m->elem[q->govern].name : "-");
   }
-  /* sort tracks by that frequency (insertion sort on small arrays, rows moved along) */
-  for (int a2 = 1; a2 < ntr; a2++)
+  for (int a2 = 1; a2 < ntr; a2++) /* insertion sort: small arrays */
     for (int b2 = a2; b2 > 0 && c->mode[b2].freq_hz < c->mode[b2 - 1].freq_hz; b2--) {
       dtCampbellMode tm = c->mode[b2];
       c->mode[b2] = c->mode[b2 - 1];
@@ -404,62 +393,97 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
         c->fgrid[x] = c->fgrid[y];
         c->fgrid[y] = tf;
         for (int j = 0; j < N; j++) {
-          double ts = tshg[x * N + j];
-          tshg[x * N + j] = tshg[y * N + j];
-          tshg[y * N + j] = ts;
+          double ts = w->tshg[x * N + j];
+          w->tshg[x * N + j] = w->tshg[y * N + j];
+          w->tshg[y * N + j] = ts;
         }
       }
     }
   c->nmode = ntr;
   for (int t = 0; t < ntr; t++) c->mode[t].index = t + 1;
+}
+
+/* Refine crossing pt by bisection on g(rpm) = f(rpm) - q rpm / 60, the mode
+ * at each trial speed being the one whose shape matches the track's at the
+ * bracket; a mode that jumps over the order line (a contact or friction-lock
+ * change) is no resonance: pt->mode = -1. */
+static int law_refine(LawWork *w, dtCampbellPoint *pt, dtError *err) {
+  dtCampbell *c = w->c;
+  int N = w->N, P = w->P;
+  double h = (c->rpm1 - c->rpm0) / (P - 1);
+  int i = (int)floor((pt->rpm - c->rpm0) / h);
+  if (i < 0) i = 0;
+  if (i > P - 2) i = P - 2;
+  double a = grid_rpm(c, i), b = grid_rpm(c, i + 1), q = c->ord[pt->order].order;
+  double fa = c->fgrid[(size_t)pt->mode * P + i], fb = c->fgrid[(size_t)pt->mode * P + i + 1];
+  const double *ref = w->tshg + ((size_t)pt->mode * P + i) * N;
+  double ga = fa - q * a / 60.0;
+  for (int it = 0; it < 40 && b - a > 1e-9 * (1 + b); it++) {
+    double mid = 0.5 * (a + b);
+    int nn = modes_at(w->m, law_scale(c, mid), w->cap, w->f, NULL, NULL, w->sh, NULL, 0, err);
+    if (nn < 0) return err->code ? err->code : DT_ERR_SOLVER;
+    int kb = -1;
+    double bm = 0.5;
+    for (int k = 0; k < nn; k++) {
+      double v = mac(ref, w->sh + (size_t)k * N, N);
+      if (v > bm) {
+        bm = v;
+        kb = k;
+      }
+    }
+    if (kb < 0) break;
+    double gm = w->f[kb] - q * mid / 60.0;
+    if ((gm > 0) == (ga > 0)) {
+      a = mid;
+      ga = gm;
+      fa = w->f[kb];
+    } else {
+      b = mid;
+      fb = w->f[kb];
+    }
+  }
+  pt->rpm = 0.5 * (a + b);
+  pt->freq_hz = q * pt->rpm / 60.0;
+  if (fabs(fb - fa) > 1e-3 * fmax(fabs(fa), fabs(fb))) pt->mode = -1;
+  return 0;
+}
+
+/* Load law: modes at every grid speed, followed from speed to speed by the
+ * MAC of their shapes (a mode keeps its line when the load changes the
+ * order or the number of modes, e.g. when a friction lock releases), then
+ * the crossings refined by bisection (fresh operating points). */
+static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
+  LawWork w = {.m = m, .c = c, .cap = m->nbody + 1, .N = m->ninertia, .P = c->points};
+  int cap = w.cap, N = w.N, P = w.P, rc = 0;
+  w.tcap = 2 * cap + 2;
+  w.f = malloc((size_t)cap * sizeof *w.f);
+  w.z = malloc((size_t)cap * sizeof *w.z);
+  w.gov = malloc((size_t)cap * sizeof *w.gov);
+  w.used = malloc((size_t)cap * sizeof *w.used);
+  w.sh = malloc((size_t)cap * N * sizeof *w.sh + 1);
+  w.tsh = calloc((size_t)w.tcap * N + 1, sizeof *w.tsh);
+  w.tshg = calloc((size_t)w.tcap * P * N + 1, sizeof *w.tshg);
+  w.tgov = malloc((size_t)w.tcap * P * sizeof *w.tgov);
+  w.tz = malloc((size_t)w.tcap * P * sizeof *w.tz);
+  c->fgrid = malloc((size_t)w.tcap * P * sizeof *c->fgrid);
+  c->mode = calloc((size_t)w.tcap, sizeof *c->mode);
+  if (!w.f || !w.z || !w.gov || !w.used || !w.sh || !w.tsh || !w.tshg || !w.tgov || !w.tz || !c->fgrid ||
+      !c->mode) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    goto out;
+  }
+  for (size_t i = 0; i < (size_t)w.tcap * P; i++) {
+    c->fgrid[i] = NAN;
+    w.tgov[i] = -1;
+    w.tz[i] = NAN;
+  }
+  for (int i = 0; i < P && !rc; i++) rc = law_track(&w, i, err);
+  if (rc) goto out;
+  law_modes(&w);
   judge_damping(c);
   assign_colors(c);
   rc = dt_campbell_points(c, err);
-  /* refine each crossing: g(rpm) = f(rpm) - q rpm / 60, the mode at each trial speed
-   * being the one whose shape matches the track's at the bracket */
-  double h = (c->rpm1 - c->rpm0) / (P - 1);
-  for (int p = 0; !rc && p < c->npoint; p++) {
-    dtCampbellPoint *pt = &c->pt[p];
-    int i = (int)floor((pt->rpm - c->rpm0) / h);
-    if (i < 0) i = 0;
-    if (i > P - 2) i = P - 2;
-    double a = grid_rpm(c, i), b = grid_rpm(c, i + 1), q = c->ord[pt->order].order;
-    double fa = c->fgrid[(size_t)pt->mode * P + i], fb = c->fgrid[(size_t)pt->mode * P + i + 1];
-    const double *ref = tshg + ((size_t)pt->mode * P + i) * N;
-    double ga = fa - q * a / 60.0;
-    for (int it = 0; it < 40 && b - a > 1e-9 * (1 + b); it++) {
-      double mid = 0.5 * (a + b);
-      int nn = modes_at(m, law_scale(c, mid), cap, f, NULL, NULL, sh, NULL, 0, err);
-      if (nn < 0) {
-        rc = err->code ? err->code : DT_ERR_SOLVER;
-        break;
-      }
-      int kb = -1;
-      double bm = 0.5;
-      for (int k = 0; k < nn; k++) {
-        double v = mac(ref, sh + (size_t)k * N, N);
-        if (v > bm) {
-          bm = v;
-          kb = k;
-        }
-      }
-      if (kb < 0) break;
-      double gm = f[kb] - q * mid / 60.0;
-      if ((gm > 0) == (ga > 0)) {
-        a = mid;
-        ga = gm;
-        fa = f[kb];
-      } else {
-        b = mid;
-        fb = f[kb];
-      }
-    }
-    pt->rpm = 0.5 * (a + b);
-    pt->freq_hz = q * pt->rpm / 60.0;
-    /* a mode that jumps (a contact or a friction lock changes with the load)
-     * steps over the order line: no resonance there */
-    if (fabs(fb - fa) > 1e-3 * fmax(fabs(fa), fabs(fb))) pt->mode = -1;
-  }
+  for (int p = 0; !rc && p < c->npoint; p++) rc = law_refine(&w, &c->pt[p], err);
   if (!rc) {
     int k = 0;
     for (int p = 0; p < c->npoint; p++)
@@ -468,15 +492,15 @@ static int campbell_law(const dtModel *m, dtCampbell *c, dtError *err) {
     qsort(c->pt, (size_t)c->npoint, sizeof *c->pt, cmp_point);
   }
 out:
-  free(f);
-  free(z);
-  free(gov);
-  free(used);
-  free(sh);
-  free(tsh);
-  free(tshg);
-  free(tgov);
-  free(tz);
+  free(w.f);
+  free(w.z);
+  free(w.gov);
+  free(w.used);
+  free(w.sh);
+  free(w.tsh);
+  free(w.tshg);
+  free(w.tgov);
+  free(w.tz);
   return rc;
 }
 
@@ -559,263 +583,4 @@ void dt_campbell_free(dtCampbell *c) {
   free(c->note);
   free(c->fgrid);
   memset(c, 0, sizeof *c);
-}
-
-/* ------------------------------------------------------------ reports */
-
-void dt_campbell_print(const dtCampbell *c, FILE *f) {
-  fprintf(f, "dtsim campbell: shaft %s, %g to %g rpm, operating point at %g x the mean loads\n", c->shaft,
-          c->rpm0, c->rpm1, c->load_scale);
-  if (c->fgrid)
-    fprintf(f,
-            "load law: mean loads x %g x (rpm / %g)^%g; natural frequencies at %g rpm (they move "
-            "with the load; %s):\n",
-            c->load_scale, c->rpm_ref, c->load_exp, fmin(fmax(c->rpm_ref, c->rpm0), c->rpm1),
-            c->method[0] ? c->method : "dt_modes");
-  else
-    fprintf(f,
-            "natural frequencies at the operating point (constant with speed for the linearised "
-            "model; %s):\n",
-            c->method[0] ? c->method : "dt_modes");
-  fprintf(f, "%6s %14s %10s  %s\n", "mode", "f [Hz]", "zeta", "governed by");
-  for (int k = 0; k < c->nmode; k++) {
-    char z[32];
-    fprintf(f, "%6d %14.6g %10s  %s%s\n", c->mode[k].index, c->mode[k].freq_hz,
-            dt_zeta_text(c->mode[k].zeta, z, sizeof z), c->mode[k].govern_name,
-            c->mode[k].left_out == DT_CAMPBELL_OVERDAMPED ? " (overdamped: no interference)"
-            : c->mode[k].left_out                         ? " (damped above --max-zeta: no interference)"
-                                                          : "");
-  }
-  if (c->nmode == 0) fprintf(f, "  (no elastic mode: the model has no elastic coupling)\n");
-  fprintf(f, "excitation orders (per revolution of %s):", c->shaft);
-  for (int q = 0; q < c->norder; q++) fprintf(f, "%s %s", q ? "," : "", c->ord[q].label);
-  fputc('\n', f);
-  for (int q = 0; q < c->norder; q++)
-    if (c->ord[q].elem >= 0 || c->ord[q].load >= 0)
-      fprintf(f, "  %s = order %.6g\n", c->ord[q].label, c->ord[q].order);
-  for (int k = 0; k < c->nnote; k++) fprintf(f, "note: %s\n", c->note[k]);
-  fprintf(f, "\ninterference points (%d; modes with zeta < %g):\n", c->npoint, c->max_zeta);
-  fprintf(f, "%12s %12s %-18s %6s %14s  %s\n", "rpm", "order", "label", "mode", "f [Hz]", "governed by");
-  for (int p = 0; p < c->npoint; p++) {
-    const dtCampbellPoint *pt = &c->pt[p];
-    fprintf(f, "%12.6g %12.6g %-18s %6d %14.6g  %s\n", pt->rpm, c->ord[pt->order].order,
-            c->ord[pt->order].label, c->mode[pt->mode].index, pt->freq_hz, c->mode[pt->mode].govern_name);
-  }
-  if (!c->npoint) fprintf(f, "  none in %g..%g rpm\n", c->rpm0, c->rpm1);
-}
-
-static void add_num(cJSON *o, const char *k, double v) {
-  if (isfinite(v))
-    cJSON_AddNumberToObject(o, k, v);
-  else
-    cJSON_AddNullToObject(o, k);
-}
-
-int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) {
-  cJSON *j = cJSON_CreateObject();
-  if (!j) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  cJSON_AddStringToObject(j, "shaft", c->shaft);
-  cJSON *r = cJSON_AddArrayToObject(j, "rpm_range");
-  cJSON_AddItemToArray(r, cJSON_CreateNumber(c->rpm0));
-  cJSON_AddItemToArray(r, cJSON_CreateNumber(c->rpm1));
-  add_num(j, "load_scale", c->load_scale);
-  add_num(j, "max_zeta", c->max_zeta);
-  if (c->fgrid) {
-    cJSON *law = cJSON_AddObjectToObject(j, "load_law");
-    add_num(law, "exponent", c->load_exp);
-    add_num(law, "rpm_ref", c->rpm_ref);
-  }
-  cJSON_AddStringToObject(j, "method", c->method);
-  cJSON *ma = cJSON_AddArrayToObject(j, "modes");
-  for (int k = 0; k < c->nmode; k++) {
-    cJSON *o = cJSON_CreateObject();
-    cJSON_AddNumberToObject(o, "mode", c->mode[k].index);
-    add_num(o, "freq_hz", c->mode[k].freq_hz);
-    add_num(o, "zeta", c->mode[k].zeta);
-    cJSON_AddBoolToObject(o, "interference", !c->mode[k].left_out);
-    if (c->mode[k].govern >= 0)
-      cJSON_AddStringToObject(o, "govern", c->mode[k].govern_name);
-    else
-      cJSON_AddNullToObject(o, "govern");
-    if (c->fgrid) {
-      cJSON *fa = cJSON_AddArrayToObject(o, "freq_hz_by_rpm");
-      for (int i = 0; i < c->points; i++) {
-        double v = c->fgrid[(size_t)k * c->points + i];
-        cJSON_AddItemToArray(fa, isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull());
-      }
-    }
-    cJSON_AddItemToArray(ma, o);
-  }
-  cJSON *rpm = cJSON_AddArrayToObject(j, "rpm");
-  for (int i = 0; i < c->points; i++)
-    cJSON_AddItemToArray(rpm, cJSON_CreateNumber(c->rpm0 + (c->rpm1 - c->rpm0) * i / (c->points - 1)));
-  cJSON *oa = cJSON_AddArrayToObject(j, "orders");
-  for (int q = 0; q < c->norder; q++) {
-    cJSON *o = cJSON_CreateObject();
-    cJSON_AddStringToObject(o, "label", c->ord[q].label);
-    add_num(o, "order", c->ord[q].order);
-    cJSON_AddStringToObject(o, "source",
-                            c->ord[q].elem >= 0   ? "mesh"
-                            : c->ord[q].load >= 0 ? "load"
-                                                  : "user");
-    if (c->ord[q].elem >= 0) cJSON_AddNumberToObject(o, "harmonic", c->ord[q].harmonic);
-    cJSON *fa = cJSON_AddArrayToObject(o, "freq_hz");
-    for (int i = 0; i < c->points; i++)
-      cJSON_AddItemToArray(fa, cJSON_CreateNumber(c->ord[q].order / 60.0 *
-                                                  (c->rpm0 + (c->rpm1 - c->rpm0) * i / (c->points - 1))));
-    cJSON_AddItemToArray(oa, o);
-  }
-  cJSON *pa = cJSON_AddArrayToObject(j, "interference");
-  for (int p = 0; p < c->npoint; p++) {
-    const dtCampbellPoint *pt = &c->pt[p];
-    cJSON *o = cJSON_CreateObject();
-    add_num(o, "rpm", pt->rpm);
-    add_num(o, "order", c->ord[pt->order].order);
-    cJSON_AddStringToObject(o, "label", c->ord[pt->order].label);
-    cJSON_AddNumberToObject(o, "mode", c->mode[pt->mode].index);
-    add_num(o, "freq_hz", pt->freq_hz);
-    if (c->mode[pt->mode].govern >= 0)
-      cJSON_AddStringToObject(o, "govern", c->mode[pt->mode].govern_name);
-    else
-      cJSON_AddNullToObject(o, "govern");
-    cJSON_AddItemToArray(pa, o);
-  }
-  cJSON *na = cJSON_AddArrayToObject(j, "notes");
-  for (int k = 0; k < c->nnote; k++) cJSON_AddItemToArray(na, cJSON_CreateString(c->note[k]));
-  char *txt = cJSON_Print(j);
-  cJSON_Delete(j);
-  if (!txt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  size_t n = strlen(path) + 32;
-  char *tmp = malloc(n);
-  int bad = !tmp;
-  if (tmp) {
-    snprintf(tmp, n, "%s.tmp%ld", path, (long)getpid());
-    FILE *f = fopen(tmp, "w");
-    bad = !f || fputs(txt, f) < 0 || fputc('\n', f) == EOF;
-    if (f && fclose(f)) bad = 1;
-    if (!bad && rename(tmp, path)) bad = 1;
-    if (bad) remove(tmp);
-  }
-  free(tmp);
-  free(txt);
-  return bad ? dt_error_set(err, DT_ERR_IO, path, 0, 0, NULL, "cannot write '%s'", path) : 0;
-}
-
-int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
-  struct stat sb;
-  if (stat(dir, &sb) != 0 && mkdir(dir, 0777) != 0)
-    return dt_error_set(err, DT_ERR_IO, dir, 0, 0, NULL, "cannot create directory '%s': %s", dir,
-                        strerror(errno));
-  if (stat(dir, &sb) == 0 && !S_ISDIR(sb.st_mode))
-    return dt_error_set(err, DT_ERR_IO, dir, 0, 0, NULL, "'%s' is not a directory", dir);
-  /* frequency axis: the modes that are crossed (at least the lowest three), else the rays */
-  double ftop = 0.0, fray = 0.0;
-  for (int k = 0; k < c->nmode; k++) {
-    int hit = k < 3;
-    for (int p = 0; p < c->npoint; p++) hit |= c->pt[p].mode == k;
-    if (hit) ftop = fmax(ftop, c->mode[k].freq_hz);
-    if (hit && c->fgrid)
-      for (int i = 0; i < c->points; i++) ftop = fmax(ftop, c->fgrid[(size_t)k * c->points + i]);
-  }
-  for (int q = 0; q < c->norder; q++) fray = fmax(fray, c->ord[q].order * c->rpm1 / 60.0);
-  if (!(ftop > 0)) ftop = fray;
-  if (!(ftop > 0)) ftop = 1.0;
-  ftop *= 1.15;
-  int ns = c->nmode + c->norder + 1;
-  dtPlotSeries *s = calloc((size_t)ns, sizeof *s);
-  double *buf = malloc((size_t)(4 * (c->nmode + c->norder) + 2 * c->npoint + 2 +
-                                (c->fgrid ? 2 * (size_t)c->nmode * c->points : 0)) *
-                       sizeof *buf);
-  char(*lab)[200] = calloc((size_t)ns, sizeof *lab);
-  if (!s || !buf || !lab) {
-    free(s);
-    free(buf);
-    free(lab);
-    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  }
-  int n = 0;
-  double *b = buf;
-  for (int k = 0; k < c->nmode && c->fgrid; k++) {
-    double lo = HUGE_VAL;
-    for (int i = 0; i < c->points; i++) {
-      b[i] = grid_rpm(c, i);
-      b[c->points + i] = c->fgrid[(size_t)k * c->points + i];
-      if (isfinite(b[c->points + i]) && b[c->points + i] < lo) lo = b[c->points + i];
-    }
-    if (!(lo <= ftop)) continue;
-    snprintf(lab[n], sizeof lab[0], "mode %d (%s)", c->mode[k].index, c->mode[k].govern_name);
-    s[n] = (dtPlotSeries){.n = c->points,
-                          .x = b,
-                          .y = b + c->points,
-                          .label = lab[n],
-                          .style = DT_PLOT_DASHED,
-                          .color = c->mode[k].color};
-    n++;
-    b += 2 * c->points;
-  }
-  for (int k = 0; k < c->nmode && !c->fgrid; k++) {
-    if (c->mode[k].freq_hz > ftop) continue;
-    b[0] = c->rpm0;
-    b[1] = c->rpm1;
-    b[2] = b[3] = c->mode[k].freq_hz;
-    snprintf(lab[n], sizeof lab[0], "mode %d %.4g Hz (%s)", c->mode[k].index, c->mode[k].freq_hz,
-             c->mode[k].govern_name);
-    s[n] = (dtPlotSeries){
-        .n = 2, .x = b, .y = b + 2, .label = lab[n], .style = DT_PLOT_DASHED, .color = c->mode[k].color};
-    n++;
-    b += 4;
-  }
-  for (int q = 0; q < c->norder; q++) {
-    b[0] = c->rpm0;
-    b[1] = c->rpm1;
-    b[2] = c->ord[q].order * c->rpm0 / 60.0;
-    b[3] = c->ord[q].order * c->rpm1 / 60.0;
-    if (c->ord[q].elem >= 0)
-      snprintf(lab[n], sizeof lab[0], "%s (order %.4g)", c->ord[q].label, c->ord[q].order);
-    else if (c->ord[q].load >= 0)
-      snprintf(lab[n], sizeof lab[0], "%s", c->ord[q].label);
-    else
-      snprintf(lab[n], sizeof lab[0], "order %s", c->ord[q].label);
-    s[n] = (dtPlotSeries){.n = 2,
-                          .x = b,
-                          .y = b + 2,
-                          .label = lab[n],
-                          .style = c->ord[q].harmonic == 2 ? DT_PLOT_DASHDOT : DT_PLOT_LINE,
-                          .color = c->ord[q].color};
-    n++;
-    b += 4;
-  }
-  if (c->npoint) {
-    for (int p = 0; p < c->npoint; p++) {
-      b[p] = c->pt[p].rpm;
-      b[c->npoint + p] = c->pt[p].freq_hz;
-    }
-    s[n] = (dtPlotSeries){.n = c->npoint,
-                          .x = b,
-                          .y = b + c->npoint,
-                          .label = "interference",
-                          .style = DT_PLOT_MARKS,
-                          .color = 6};
-    n++;
-  }
-  char path[2048], title[400];
-  snprintf(path, sizeof path, "%s/campbell.png", dir);
-  snprintf(title, sizeof title, "Campbell diagram, orders of shaft %s", c->shaft);
-  char xl[200];
-  snprintf(xl, sizeof xl, "speed of %s [rpm]", c->shaft);
-  dtPlotFrame fr = {.title = title,
-                    .xlabel = xl,
-                    .ylabel = "frequency [Hz]",
-                    .fixed_x = 1,
-                    .xmin = c->rpm0,
-                    .xmax = c->rpm1,
-                    .fixed_y = 1,
-                    .ymin = 0.0,
-                    .ymax = ftop,
-                    .legend_outside = 1};
-  int rc = dt_plot_xy(path, &fr, n, s, err);
-  free(s);
-  free(buf);
-  free(lab);
-  return rc;
 }

@@ -3,8 +3,8 @@
  * the evaluation of the elements at a linear state (torques, 2x2 tangents),
  * the components of steady rotation and the solve's work space.  The files
  * form a chain (each calls only files after it):
- *   dt_oppoint.c (operating point) -> dt_opnewton.c (damped Newton),
- *     dt_oplinks.c (link torques), dt_lincomp.c (components, groups)
+ *   dt_oppoint.c (operating point, link torques) -> dt_opnewton.c (damped
+ *     Newton), dt_lincomp.c (components, groups)
  *   dt_modes.c (modes, dense) -> dt_modes_band.c (banded path)
  *   all of them -> dt_lincore.c (coordinates, triplets, evaluation).
  * Private to analysis/: no other folder includes this header. */
@@ -159,17 +159,6 @@ int dt_op_resid(dtOpWork *w, const double *x, double *R);
 /* Damped Newton from w->x to max |R| <= tol Tscale.  0, or the error
  * (message: the residual and the inertia with the largest imbalance). */
 int dt_op_newton(dtOpWork *w, dtError *err);
-
-/* ---- torques of links at the operating point (dt_oplinks.c) ----
- * The torque T (on `to`) of every rigid element and every locked stick-slip
- * element from the balance of each inertia: res[i] = (element torques +
- * mean loads - J a) on inertia i, without the links (ninertia values,
- * destroyed).  A link puts T on `to`, -T/ratio on `from` and (1/ratio - 1) T
- * on a support; the links are cut leaf by leaf (an inertia with one
- * unresolved link gives that link's torque), and a link left in a loop of
- * locked elements (indeterminate) carries 0.  T[e] is set for the links
- * only.  0 or -1 (memory). */
-int dt_lin_link_torques(const dtModel *m, const dtLin *L, double *res, double *T);
 
 /* ---- modes (dt_modes.c -> dt_modes_band.c) ---- */
 struct dtModes;

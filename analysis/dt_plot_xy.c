@@ -39,13 +39,38 @@ static int usable(const dtPlotFrame *fr, double x, double y) {
   return isfinite(x) && isfinite(y) && (!fr->logy || y > 0.0);
 }
 
-int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
-               dtError *err) {
-  if (!png_path || !png_path[0] || !fr)
-    return dt_error_set(err, DT_ERR_INPUT, "", 0, 0, "", "plot: no output file name or frame");
-  if (nseries < 1 || nseries > XY_MAX_SERIES || !s)
-    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: need 1 to %d series (got %d)",
-                        XY_MAX_SERIES, nseries);
+/* Draw the series: marks one by one, curves as runs of usable points
+ * (ly: scratch for log10 y). */
+static void xy_series(const dtPlotFrame *fr, int nseries, const dtPlotSeries *s, double *ly) {
+  for (int i = 0; i < nseries; i++) {
+    const double *yv = s[i].y;
+    if (fr->logy) {
+      for (int k = 0; k < s[i].n; k++) ly[k] = s[i].y[k] > 0.0 ? log10(s[i].y[k]) : NAN;
+      yv = ly;
+    }
+    plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS);
+    pllsty(line_style(s[i].style));
+    plwidth(2.0);
+    if (s[i].style == DT_PLOT_MARKS) {
+      for (int k = 0; k < s[i].n; k++)
+        if (isfinite(s[i].x[k]) && isfinite(yv[k])) plstring(1, s[i].x + k, yv + k, XY_MARK);
+      continue;
+    }
+    /* each run of finite points is one curve */
+    int k = 0;
+    while (k < s[i].n) {
+      while (k < s[i].n && !(isfinite(s[i].x[k]) && isfinite(yv[k]))) k++;
+      int start = k;
+      while (k < s[i].n && isfinite(s[i].x[k]) && isfinite(yv[k])) k++;
+      if (k - start >= 2) plline(k - start, s[i].x + start, yv + start);
+    }
+  }
+}
+
+/* The axis ranges r = {xmin, xmax, ymin, ymax} (log10 of y with logy).
+ * 0 or DT_ERR_INPUT. */
+static int xy_range(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
+                    double r[4], dtError *err) {
   double xmin = HUGE_VAL, xmax = -HUGE_VAL, ymin = HUGE_VAL, ymax = -HUGE_VAL;
   long cnt = 0;
   for (int i = 0; i < nseries; i++) {
@@ -91,6 +116,25 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     dt_plot_pad(&ymin, &ymax, 0.05);
   else if (ymax <= ymin)
     dt_plot_pad(&ymin, &ymax, 0.05);
+
+  r[0] = xmin;
+  r[1] = xmax;
+  r[2] = ymin;
+  r[3] = ymax;
+  return 0;
+}
+
+int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
+               dtError *err) {
+  if (!png_path || !png_path[0] || !fr)
+    return dt_error_set(err, DT_ERR_INPUT, "", 0, 0, "", "plot: no output file name or frame");
+  if (nseries < 1 || nseries > XY_MAX_SERIES || !s)
+    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: need 1 to %d series (got %d)",
+                        XY_MAX_SERIES, nseries);
+  double r[4] = {0, 1, 0, 1};
+  int rr = xy_range(png_path, fr, nseries, s, r, err);
+  if (rr) return rr;
+  double xmin = r[0], xmax = r[1], ymin = r[2], ymax = r[3];
 
   int rc = DT_OK, nleg = 0;
   char *t_title = dt_plot_plain(fr->title), *t_x = dt_plot_plain(fr->xlabel),
@@ -157,29 +201,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     plschr(0.0, 1.0);
     free(t);
   }
-  for (int i = 0; i < nseries; i++) {
-    const double *yv = s[i].y;
-    if (fr->logy) {
-      for (int k = 0; k < s[i].n; k++) ly[k] = s[i].y[k] > 0.0 ? log10(s[i].y[k]) : NAN;
-      yv = ly;
-    }
-    plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS);
-    pllsty(line_style(s[i].style));
-    plwidth(2.0);
-    if (s[i].style == DT_PLOT_MARKS) {
-      for (int k = 0; k < s[i].n; k++)
-        if (isfinite(s[i].x[k]) && isfinite(yv[k])) plstring(1, s[i].x + k, yv + k, XY_MARK);
-      continue;
-    }
-    /* each run of finite points is one curve */
-    int k = 0;
-    while (k < s[i].n) {
-      while (k < s[i].n && !(isfinite(s[i].x[k]) && isfinite(yv[k]))) k++;
-      int start = k;
-      while (k < s[i].n && isfinite(s[i].x[k]) && isfinite(yv[k])) k++;
-      if (k - start >= 2) plline(k - start, s[i].x + start, yv + start);
-    }
-  }
+  xy_series(fr, nseries, s, ly);
   pllsty(1);
   plwidth(1.0);
   if (nleg) {
