@@ -27,6 +27,7 @@ void dt_load_sweep_free(dtLoadSweep *ls) {
   free(ls->nmodes);
   free(ls->freq);
   free(ls->rigid);
+  dt_mode_track_free(&ls->trk);
   memset(ls, 0, sizeof *ls);
 }
 
@@ -78,6 +79,7 @@ int dt_load_sweep(const dtModel *m, double a, double b, double step, const dtOpO
   }
   /* at most one mode per body (locks remove some) */
   int rc = alloc_sweep(ls, np, m->nelem, m->nbody, err);
+  if (rc == 0) rc = dt_mode_track_init(&ls->trk, m, np, err);
   dtOpPoint op = {0};
   dtModes md = {0};
   for (int k = 0; k < np && rc == 0; k++) {
@@ -88,6 +90,7 @@ int dt_load_sweep(const dtModel *m, double a, double b, double step, const dtOpO
     rc = dt_operating_point(m, &o, &op, err);
     if (rc == 0) rc = dt_modes(m, &op, mo, &md, err);
     if (rc == 0) keep_point(m, &op, &md, k, out, ls);
+    if (rc == 0) rc = dt_mode_track_add(&ls->trk, &op, &md, ls->scale[k], err);
   }
   dt_op_free(&op);
   dt_modes_free(&md);
@@ -128,38 +131,11 @@ int dt_load_sweep_write_json(const char *path, const char *model, const dtModel 
   return rc;
 }
 
-int dt_load_sweep_plot(const char *dir, const dtLoadSweep *ls, dtError *err) {
-  int np = ls->np, nmax = ls->nmax;
-  if (nmax <= 0) return 0;
-  double *fr = malloc((size_t)np * (size_t)nmax * sizeof *fr);
-  if (!fr) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  /* a curve per mode slot: its non-rigid frequency, NAN where absent */
-  for (int q = 0; q < nmax; q++)
-    for (int k = 0; k < np; k++) {
-      size_t i = (size_t)q * np + k;
-      fr[i] = q < ls->nmodes[k] && !ls->rigid[i] ? ls->freq[i] : NAN;
-    }
+int dt_load_sweep_plot(const char *dir, const dtModel *m, const dtLoadSweep *ls, dtError *err) {
+  /* each line follows one mode by its shape and breaks where a contact
+   * change makes its frequency step (dt_plot_modes.c) */
+  if (ls->trk.ntrack <= 0) return 0;
   char path[4096];
   snprintf(path, sizeof path, "%s/load_sweep.png", dir);
-  int ns = nmax < 8 ? nmax : 8, used = 0;
-  int npts[8];
-  const double *xs[8], *ys[8];
-  char lab[8][32];
-  const char *labels[8];
-  for (int q = 0; q < nmax && used < ns; q++) {
-    int any = 0;
-    for (int k = 0; k < np; k++) any |= isfinite(fr[(size_t)q * np + k]);
-    if (!any) continue;
-    npts[used] = np;
-    xs[used] = ls->scale;
-    ys[used] = fr + (size_t)q * np;
-    snprintf(lab[used], sizeof lab[used], "mode %d", q + 1);
-    labels[used] = lab[used];
-    used++;
-  }
-  int rc = used ? dt_plot_lines(path, "natural frequencies against mean load", "mean-load scale [-]",
-                                "frequency [Hz]", used, npts, xs, ys, labels, err)
-                : 0;
-  free(fr);
-  return rc;
+  return dt_mode_track_plot(&ls->trk, m, path, err);
 }

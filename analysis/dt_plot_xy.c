@@ -15,17 +15,62 @@
 #define XY_MAX_SERIES 256
 #define XY_MARK       "#(728)" /* Hershey glyph of PLplot's examples: a small filled square */
 
+/* PLplot line style of a series style: 1 solid, 2 dashed, 6 dash-dot. */
+static int line_style(int style) { return style == DT_PLOT_DASHED ? 2 : style == DT_PLOT_DASHDOT ? 6 : 1; }
+
+/* The names of the x positions 1..n written across the bottom axis, the x
+ * label below the longest. */
+static int draw_xnames(const dtPlotFrame *fr, double xmin, double xmax, const char *xlabel) {
+  int longest = 0;
+  for (int i = 0; i < fr->nxnames; i++) {
+    char *t = dt_plot_plain(fr->xnames[i]);
+    if (!t) return -1;
+    double pos = ((i + 1) - xmin) / (xmax - xmin);
+    if (pos >= -1e-9 && pos <= 1 + 1e-9) plmtex("bv", 0.8, pos, 1.0, t);
+    int len = (int)strlen(fr->xnames[i]);
+    if (len > longest) longest = len;
+    free(t);
+  }
+  plmtex("b", 2.2 + 0.72 * longest, 0.5, 0.5, xlabel);
+  return 0;
+}
+
 static int usable(const dtPlotFrame *fr, double x, double y) {
   return isfinite(x) && isfinite(y) && (!fr->logy || y > 0.0);
 }
 
-int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
-               dtError *err) {
-  if (!png_path || !png_path[0] || !fr)
-    return dt_error_set(err, DT_ERR_INPUT, "", 0, 0, "", "plot: no output file name or frame");
-  if (nseries < 1 || nseries > XY_MAX_SERIES || !s)
-    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: need 1 to %d series (got %d)",
-                        XY_MAX_SERIES, nseries);
+/* Draw the series: marks one by one, curves as runs of usable points
+ * (ly: scratch for log10 y). */
+static void xy_series(const dtPlotFrame *fr, int nseries, const dtPlotSeries *s, double *ly) {
+  for (int i = 0; i < nseries; i++) {
+    const double *yv = s[i].y;
+    if (fr->logy) {
+      for (int k = 0; k < s[i].n; k++) ly[k] = s[i].y[k] > 0.0 ? log10(s[i].y[k]) : NAN;
+      yv = ly;
+    }
+    plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS);
+    pllsty(line_style(s[i].style));
+    plwidth(2.0);
+    if (s[i].style == DT_PLOT_MARKS) {
+      for (int k = 0; k < s[i].n; k++)
+        if (isfinite(s[i].x[k]) && isfinite(yv[k])) plstring(1, s[i].x + k, yv + k, XY_MARK);
+      continue;
+    }
+    /* each run of finite points is one curve */
+    int k = 0;
+    while (k < s[i].n) {
+      while (k < s[i].n && !(isfinite(s[i].x[k]) && isfinite(yv[k]))) k++;
+      int start = k;
+      while (k < s[i].n && isfinite(s[i].x[k]) && isfinite(yv[k])) k++;
+      if (k - start >= 2) plline(k - start, s[i].x + start, yv + start);
+    }
+  }
+}
+
+/* The axis ranges r = {xmin, xmax, ymin, ymax} (log10 of y with logy).
+ * 0 or DT_ERR_INPUT. */
+static int xy_range(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
+                    double r[4], dtError *err) {
   double xmin = HUGE_VAL, xmax = -HUGE_VAL, ymin = HUGE_VAL, ymax = -HUGE_VAL;
   long cnt = 0;
   for (int i = 0; i < nseries; i++) {
@@ -60,7 +105,10 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   }
   if (!(isfinite(xmin) && isfinite(xmax) && isfinite(ymin) && isfinite(ymax) && xmax >= xmin && ymax >= ymin))
     return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: bad axis range");
-  if (!fr->fixed_x)
+  if (!fr->fixed_x && fr->xnames && fr->nxnames > 0) { /* half a slot either side of the names */
+    xmin = 0.5;
+    xmax = fr->nxnames + 0.5;
+  } else if (!fr->fixed_x)
     dt_plot_pad(&xmin, &xmax, 0.0);
   else if (xmax <= xmin)
     dt_plot_pad(&xmin, &xmax, 0.0);
@@ -68,6 +116,25 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     dt_plot_pad(&ymin, &ymax, 0.05);
   else if (ymax <= ymin)
     dt_plot_pad(&ymin, &ymax, 0.05);
+
+  r[0] = xmin;
+  r[1] = xmax;
+  r[2] = ymin;
+  r[3] = ymax;
+  return 0;
+}
+
+int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const dtPlotSeries *s,
+               dtError *err) {
+  if (!png_path || !png_path[0] || !fr)
+    return dt_error_set(err, DT_ERR_INPUT, "", 0, 0, "", "plot: no output file name or frame");
+  if (nseries < 1 || nseries > XY_MAX_SERIES || !s)
+    return dt_error_set(err, DT_ERR_INPUT, png_path, 0, 0, "", "plot: need 1 to %d series (got %d)",
+                        XY_MAX_SERIES, nseries);
+  double r[4] = {0, 1, 0, 1};
+  int rr = xy_range(png_path, fr, nseries, s, r, err);
+  if (rr) return rr;
+  double xmin = r[0], xmax = r[1], ymin = r[2], ymax = r[3];
 
   int rc = DT_OK, nleg = 0;
   char *t_title = dt_plot_plain(fr->title), *t_x = dt_plot_plain(fr->xlabel),
@@ -92,7 +159,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     ok = lab[nleg] != NULL;
     tcol[nleg] = 1;
     lcol[nleg] = scol[nleg] = col;
-    lsty[nleg] = s[i].style == DT_PLOT_DASHED ? 2 : 1;
+    lsty[nleg] = line_style(s[i].style);
     lwid[nleg] = 2.0;
     sym[nleg] = XY_MARK;
     sscale[nleg] = 1.2;
@@ -105,41 +172,36 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
     goto done;
   }
 
-  int prev = 0;
+  int prev = 0, names = fr->xnames && fr->nxnames > 0, longest = 0;
+  for (int i = 0; names && i < fr->nxnames; i++)
+    if ((int)strlen(fr->xnames[i]) > longest) longest = (int)strlen(fr->xnames[i]);
   if ((rc = dt_plot_open(png_path, 1000, 650, &prev, err))) goto done;
   pladv(0);
-  plsyax(7, 0); /* plain y numbers up to 7 digits: no (x10^k) label to clip at the top left */
-  plvpor(0.12, fr->legend_outside && nleg ? 0.64 : 0.96, 0.11, 0.91);
+  plsyax(7, 0); /* plain numbers up to 7 digits: no (x10^k) label to clip at a corner */
+  plsxax(7, 0);
+  double bottom = names ? fmin(0.45, 0.12 + 0.016 * longest) : 0.11;
+  plvpor(0.12, fr->legend_outside && nleg ? 0.64 : 0.96, bottom, fr->note ? 0.89 : 0.91);
   plwind(xmin, xmax, ymin, ymax);
   plcol0(2);
   plwidth(1.0);
-  plbox("g", 0.0, 0, fr->logy ? "gl" : "g", 0.0, 0);
+  plbox(names ? "g" : "g", names ? 1.0 : 0.0, 0, fr->logy ? "gl" : "g", 0.0, 0);
   plcol0(1);
-  plbox("bcnst", 0.0, 0, fr->logy ? "bcnstvl" : "bcnstv", 0.0, 0);
-  pllab(t_x, t_y, t_title);
-  for (int i = 0; i < nseries; i++) {
-    const double *yv = s[i].y;
-    if (fr->logy) {
-      for (int k = 0; k < s[i].n; k++) ly[k] = s[i].y[k] > 0.0 ? log10(s[i].y[k]) : NAN;
-      yv = ly;
-    }
-    plcol0(3 + (s[i].color >= 0 ? s[i].color : i) % DT_PLOT_NCOLORS);
-    pllsty(s[i].style == DT_PLOT_DASHED ? 2 : 1);
-    plwidth(2.0);
-    if (s[i].style == DT_PLOT_MARKS) {
-      for (int k = 0; k < s[i].n; k++)
-        if (isfinite(s[i].x[k]) && isfinite(yv[k])) plstring(1, s[i].x + k, yv + k, XY_MARK);
-      continue;
-    }
-    /* each run of finite points is one curve */
-    int k = 0;
-    while (k < s[i].n) {
-      while (k < s[i].n && !(isfinite(s[i].x[k]) && isfinite(yv[k]))) k++;
-      int start = k;
-      while (k < s[i].n && isfinite(s[i].x[k]) && isfinite(yv[k])) k++;
-      if (k - start >= 2) plline(k - start, s[i].x + start, yv + start);
-    }
+  plbox(names ? "bcst" : "bcnst", names ? 1.0 : 0.0, names ? 1 : 0, fr->logy ? "bcnstvl" : "bcnstv", 0.0, 0);
+  pllab(names ? "" : t_x, t_y, t_title);
+  if (names && draw_xnames(fr, xmin, xmax, t_x)) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, png_path, 0, 0, "", "plot: out of memory");
+    plend1();
+    plsstrm(prev);
+    goto done;
   }
+  if (fr->note) {
+    char *t = dt_plot_plain(fr->note);
+    plschr(0.0, 0.75);
+    if (t) plmtex("t", 0.6, 0.0, 0.0, t);
+    plschr(0.0, 1.0);
+    free(t);
+  }
+  xy_series(fr, nseries, s, ly);
   pllsty(1);
   plwidth(1.0);
   if (nleg) {

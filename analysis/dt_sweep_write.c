@@ -65,6 +65,11 @@ int dt_sweep_write_json(const char *path, const char *model, const dtModel *m, c
   cJSON *notes = cJSON_AddArrayToObject(j, "notes");
   if (r->start_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->start_note));
   if (r->time_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->time_note));
+  if (r->param_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->param_note));
+  if (r->load_note[0]) cJSON_AddItemToArray(notes, cJSON_CreateString(r->load_note));
+  cJSON_AddItemToObject(j, "order", num(o->order > 0 ? o->order : NAN));
+  cJSON *par = cJSON_AddArrayToObject(j, "parametric_hz");
+  for (int k = 0; k < r->nparam; k++) cJSON_AddItemToArray(par, cJSON_CreateNumber(r->fpar[k]));
   cJSON_AddBoolToObject(j, "up_down", o->up_down);
   cJSON_AddNumberToObject(j, "harmonics", r->nharm);
   cJSON_AddNumberToObject(j, "tol", r->opt.tol);
@@ -102,6 +107,10 @@ int dt_sweep_write_json(const char *path, const char *model, const dtModel *m, c
     cJSON_AddBoolToObject(p, "converged", r->converged[i]);
     cJSON_AddNumberToObject(p, "periods", r->periods[i]);
     cJSON_AddItemToObject(p, "change", num(r->change[i]));
+    cJSON_AddStringToObject(p, "criterion", dt_sweep_criterion_name(r->criterion[i]));
+    if (r->criterion[i] == DT_SWEEP_COMMON) cJSON_AddNumberToObject(p, "common_periods", r->common[i]);
+    cJSON_AddItemToObject(p, "load_scale", num(r->load_scale[i]));
+    cJSON_AddItemToObject(p, "speed", num(r->speed[i]));
     cJSON *v = cJSON_AddObjectToObject(p, "sensors");
     for (int s = 0; s < r->nsensor; s++) {
       cJSON *e = cJSON_AddObjectToObject(v, m->sensor[s].name);
@@ -132,6 +141,10 @@ int dt_sweep_print(const dtModel *m, const dtSweepResult *r, const char *model, 
                                              : "the model's initial state");
   if (r->start_note[0]) fprintf(out, "# note: %s\n", r->start_note);
   if (r->time_note[0]) fprintf(out, "# note: %s\n", r->time_note);
+  if (o->order > 0)
+    fprintf(out, "# order %g of '%s': each point at the speed 2 pi f / %g, the mean loads scaled to give it\n",
+            o->order, m->inertia[excite].name, o->order);
+  dt_sweep_print_notes(r, "# ", out);
   fprintf(out,
           "# %d points %g..%g Hz%s%s, %d harmonics, periodic within %g of p2p (at most %d "
           "periods), rtol %g, atol %g; %.3f s wall, %d thread%s, %ld steps\n",
@@ -246,6 +259,8 @@ int dt_sweep_plot(const char *dir, const dtModel *m, const dtSweepResult *r, con
       k++;
     }
     int logy = big > 1e-12 * (1.0 + level);
+    /* harmonics at round-off (a constant sensor): drawn as the constant 0 */
+    for (int q = 0; !logy && q < H * nb * per; q++) y[q] = 0.0;
     char path[4096], title[512], ylab[256];
     snprintf(path, sizeof path, "%s/sweep_%s.png", dir, m->sensor[s].name);
     snprintf(title, sizeof title, "%s: %s, %.4g N.m cos(2 pi f t) on %s", model, m->sensor[s].name,
@@ -258,7 +273,8 @@ int dt_sweep_plot(const char *dir, const dtModel *m, const dtSweepResult *r, con
                       .fixed_y = logy,
                       .ymin = big * 1e-6,
                       .ymax = big * 2.0,
-                      .legend_outside = k > 4};
+                      .legend_outside = k > 4,
+                      .note = logy ? NULL : "a constant: its harmonics are 0 to round-off"};
     rc = dt_plot_xy(path, &fr, k, ser, err);
     free(xs);
     if (rc == 0 && log) fprintf(log, "dtsim sweep: wrote %s\n", path);

@@ -90,7 +90,7 @@ static int load_sweep(const dtModel *m, const dtArgs *a, const double *r, const 
   dtLoadSweep ls;
   const char *json = a->v[O_JSON].str, *plot = a->v[O_PLOT].str;
   int rc = dt_load_sweep(m, r[0], r[1], r[2], &oo, mo, stdout, &ls, err);
-  if (rc == 0 && plot) rc = dt_load_sweep_plot(plot, &ls, err);
+  if (rc == 0 && plot) rc = dt_load_sweep_plot(plot, m, &ls, err);
   if (rc == 0 && json) rc = dt_load_sweep_write_json(json, a->pos, m, &ls, err);
   dt_load_sweep_free(&ls);
   return rc ? fail(err) : 0;

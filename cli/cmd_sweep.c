@@ -29,6 +29,7 @@ enum {
   O_RTOL,
   O_ATOL,
   O_START,
+  O_ORDER,
   O_OUT,
   O_JSON,
   O_PLOT,
@@ -80,6 +81,10 @@ static const dtArgOpt sweep_opts[O_N] = {
         {"start", 0, DT_ARG_STRING, "auto|op|initial", NULL,
          "start from the operating point (op), the model's initial state (initial) or the operating point "
          "where one exists (auto, the default)"},
+    [O_ORDER] = {"order", 0, DT_ARG_NUMBER, "Q", NULL,
+                 "excite at order Q of the excited inertia's angle (A cos(Q theta)), each point at the speed "
+                 "2 pi f / Q of that inertia (the mean loads scaled to give it)",
+                 .lo_rule = DT_ARG_GT},
     [O_OUT] =
         {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
          "the CSV: a row per frequency, columns freq_hz, branch, converged, periods and per sensor <s>_mean, "
@@ -127,6 +132,7 @@ static int sweep_options(dtArgs *a, dtSweepOptions *o) {
                         .atol = v[O_ATOL].num,
                         .start = start_kind(v[O_START].str)};
   if (v[O_THREADS].set) o->threads = v[O_THREADS].i;
+  if (v[O_ORDER].set) o->order = v[O_ORDER].num;
   if (dt_args_range(a, O_FREQ, 2, f)) {
     fprintf(stderr, "dtsim sweep: --freq expects F0:F1 in Hz (e.g. 20:400), got '%s'\n", v[O_FREQ].str);
     return 2;
