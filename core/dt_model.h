@@ -14,6 +14,7 @@
 
 #include <stddef.h>
 #include "dt_error.h"
+#include "dt_hash.h"
 #include "dt_node.h"
 #include "dt_signal.h"
 
@@ -133,6 +134,9 @@ typedef struct dtModel {
   int *inc_ptr, *inc_elem;
   int nrootel; /* elements with root functions (non-rigid) */
   int *rootel; /* their indices */
+  /* name -> inertia / element index (owned; a copy of the model rebuilds
+   * them with dt_model_index_names, models/dt_model_api.h) */
+  dtIndex iname, ename;
 } dtModel;
 
 /* What works on a dtModel (free, look-ups, parameters, clones) is declared

@@ -1,10 +1,7 @@
-/* dtsim: YAML documents as dtNode trees (see dt_node.h).
- *
- * Loading uses libyaml's document API (yaml_parser_load), which already
- * resolves aliases to shared nodes; converting that graph into our tree
- * copies each use, so an alias becomes a deep copy.  Every node keeps the
- * 1-based line/column of its start so later checks can say file:line:column.
- * Writing goes through libyaml's emitter so quoting is always valid YAML. */
+/* dtsim: the dtNode tree and its API (see dt_node.h): nodes, maps with a
+ * hash index once they grow, user metadata (`x-...` keys) kept apart, path
+ * access for overrides, documents, checks and scalar readers for parsers.
+ * Reading and writing YAML text is in dt_yaml.c. */
 #include "dt_node.h"
 
 #include <ctype.h>
@@ -15,13 +12,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <yaml.h>
+#include <sys/stat.h>
 
-/* Bounds against hostile input: deep nesting would overflow the recursive
- * conversion, and nested aliases can expand exponentially ("billion laughs"). */
-#define DT_MAX_DEPTH 400
-#define DT_MAX_NODES 1000000
-#define DT_MAX_PATH  64
+#include "dt_hash.h"
+
+#define DT_MAX_PATH 64
+/* A map gets a hash index from this many keys on; smaller ones are scanned. */
+#define DT_INDEX_MIN 12
 
 /* ------------------------------------------------------------------ nodes */
 
@@ -54,16 +51,41 @@ dtNode *dt_node_new_seq(const char *file, int line, int column) {
   return node_alloc(DT_NODE_SEQ, file, line, column);
 }
 
+static void index_drop(dtNode *map) {
+  if (!map->index) return;
+  dt_index_free(map->index);
+  free(map->index);
+  map->index = NULL;
+}
+
 void dt_node_free(dtNode *n) {
   if (!n) return;
   for (size_t i = 0; i < n->n; i++) {
     if (n->keys) dt_node_free(n->keys[i]);
     dt_node_free(n->items[i]);
   }
+  index_drop(n);
+  dt_node_free(n->meta);
   free(n->keys);
   free(n->items);
   free(n->str);
   free(n);
+}
+
+int dt_node_is_meta_key(const char *key) { return key && key[0] == 'x' && key[1] == '-'; }
+
+static const char *key_of(const void *map, size_t i) { return ((const dtNode *)map)->keys[i]->str; }
+
+/* (Re)build the index of a map large enough to have one.  Out of memory
+ * only costs speed: without an index the map is scanned. */
+static void index_refresh(dtNode *map) {
+  if (map->n < DT_INDEX_MIN) {
+    index_drop(map);
+    return;
+  }
+  if (!map->index && !(map->index = malloc(sizeof *map->index))) return;
+  dt_index_init(map->index);
+  if (dt_index_build(map->index, map->n, map, key_of)) index_drop(map);
 }
 
 /* Make room for one more item (and key, for maps). */
@@ -82,12 +104,38 @@ static int node_grow(dtNode *n) {
   return 0;
 }
 
+/* Append a pair (the key must not be there yet).  On failure the caller
+ * still owns key and value. */
 static int map_append(dtNode *map, dtNode *key, dtNode *value) {
   if (node_grow(map)) return DT_ERR_MEMORY;
   map->keys[map->n] = key;
   map->items[map->n] = value;
   map->n++;
+  if (map->index) {
+    if (dt_index_add(map->index, map->n - 1, map, key_of)) index_drop(map);
+  } else if (map->n == DT_INDEX_MIN) {
+    index_refresh(map);
+  }
   return 0;
+}
+
+/* Append to the metadata map of map (created when first needed). */
+static int meta_append(dtNode *map, dtNode *key, dtNode *value) {
+  if (!map->meta && !(map->meta = node_alloc(DT_NODE_MAP, map->file, key->line, key->column)))
+    return DT_ERR_MEMORY;
+  return map_append(map->meta, key, value);
+}
+
+static dtNode *map_copy(const dtNode *n, dtNode *c) {
+  for (size_t i = 0; i < n->n; i++) {
+    dtNode *k = dt_node_copy(n->keys[i]), *v = dt_node_copy(n->items[i]);
+    if (k && v && map_append(c, k, v) == 0) continue;
+    dt_node_free(k);
+    dt_node_free(v);
+    return NULL;
+  }
+  if (n->meta && !(c->meta = dt_node_copy(n->meta))) return NULL;
+  return c;
 }
 
 dtNode *dt_node_copy(const dtNode *n) {
@@ -96,16 +144,14 @@ dtNode *dt_node_copy(const dtNode *n) {
                                         : node_alloc(n->kind, n->file, n->line, n->column);
   if (!c) return NULL;
   c->quoted = n->quoted;
+  if (n->kind == DT_NODE_MAP) {
+    if (map_copy(n, c)) return c;
+    dt_node_free(c);
+    return NULL;
+  }
   for (size_t i = 0; i < n->n; i++) {
-    dtNode *k = n->kind == DT_NODE_MAP ? dt_node_copy(n->keys[i]) : NULL;
     dtNode *v = dt_node_copy(n->items[i]);
-    int bad = !v || (n->kind == DT_NODE_MAP && !k);
-    if (!bad && node_grow(c) == 0) {
-      if (c->keys) c->keys[c->n] = k;
-      c->items[c->n++] = v;
-      continue;
-    }
-    dt_node_free(k);
+    if (v && dt_node_seq_append(c, v) == 0) continue;
     dt_node_free(v);
     dt_node_free(c);
     return NULL;
@@ -115,27 +161,37 @@ dtNode *dt_node_copy(const dtNode *n) {
 
 static long map_index(const dtNode *map, const char *key) {
   if (!map || map->kind != DT_NODE_MAP || !key) return -1;
+  if (map->index) return dt_index_find(map->index, key, map, key_of);
   for (size_t i = 0; i < map->n; i++)
     if (map->keys[i]->str && strcmp(map->keys[i]->str, key) == 0) return (long)i;
   return -1;
 }
 
+/* The map a key lives in: metadata keys in meta (which may be NULL). */
+static const dtNode *home(const dtNode *map, const char *key) {
+  if (map && map->kind == DT_NODE_MAP && dt_node_is_meta_key(key)) return map->meta;
+  return map;
+}
+
 dtNode *dt_node_get(const dtNode *map, const char *key) {
-  long i = map_index(map, key);
-  return i < 0 ? NULL : map->items[i];
+  const dtNode *h = home(map, key);
+  long i = map_index(h, key);
+  return i < 0 ? NULL : h->items[i];
 }
 
 /* On failure the caller still owns value (so a failed call never frees it). */
 int dt_node_map_set(dtNode *map, const char *key, dtNode *value) {
   if (!map || map->kind != DT_NODE_MAP || !key || !value) return DT_ERR_INPUT;
-  long i = map_index(map, key);
+  dtNode *h = (dtNode *)home(map, key);
+  long i = map_index(h, key);
   if (i >= 0) {
-    if (map->items[i] != value) dt_node_free(map->items[i]);
-    map->items[i] = value;
+    if (h->items[i] != value) dt_node_free(h->items[i]);
+    h->items[i] = value;
     return 0;
   }
   dtNode *k = dt_node_new_scalar(key, map->file, value->line, value->column);
-  if (!k || map_append(map, k, value)) {
+  int rc = !k ? DT_ERR_MEMORY : dt_node_is_meta_key(key) ? meta_append(map, k, value) : map_append(map, k, value);
+  if (rc) {
     dt_node_free(k);
     return DT_ERR_MEMORY;
   }
@@ -150,243 +206,64 @@ int dt_node_seq_append(dtNode *seq, dtNode *item) {
 }
 
 int dt_node_map_remove(dtNode *map, const char *key) {
-  long i = map_index(map, key);
+  dtNode *h = (dtNode *)home(map, key);
+  long i = map_index(h, key);
   if (i < 0) return 0;
-  dt_node_free(map->keys[i]);
-  dt_node_free(map->items[i]);
-  size_t rest = map->n - (size_t)i - 1;
-  memmove(map->keys + i, map->keys + i + 1, rest * sizeof *map->keys);
-  memmove(map->items + i, map->items + i + 1, rest * sizeof *map->items);
-  map->n--;
+  dt_node_free(h->keys[i]);
+  dt_node_free(h->items[i]);
+  size_t rest = h->n - (size_t)i - 1;
+  memmove(h->keys + i, h->keys + i + 1, rest * sizeof *h->keys);
+  memmove(h->items + i, h->items + i + 1, rest * sizeof *h->items);
+  h->n--;
+  /* positions after i moved: the index must be rebuilt (removal is rare) */
+  if (h->index) index_refresh(h);
   return 1;
 }
 
-/* ---------------------------------------------------------------- loading */
-
-typedef struct {
-  yaml_document_t *doc;
-  const char *file;    /* the dtDoc's file string */
-  unsigned char *busy; /* per libyaml node: conversion in progress (cycle) */
-  size_t count;        /* dtNodes created, bounded by DT_MAX_NODES */
-  dtError *err;
-} Loader;
-
-/* Fill the loader's error and return NULL (keeps the converters short). */
-static dtNode *load_err(Loader *L, int code, int line, int col, const char *fmt, ...)
-    __attribute__((format(printf, 5, 6)));
-static dtNode *load_err(Loader *L, int code, int line, int col, const char *fmt, ...) {
-  char msg[sizeof L->err->msg];
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(msg, sizeof msg, fmt, ap);
-  va_end(ap);
-  dt_error_set(L->err, code, L->file, line, col, NULL, "%s", msg);
-  return NULL;
+/* Used by the YAML loader (dt_yaml.c): append a converted pair, metadata
+ * keys to meta; a duplicate key is refused there before this is called. */
+int dt_node_map_append_pair(dtNode *map, dtNode *key, dtNode *value) {
+  return dt_node_is_meta_key(key->str) ? meta_append(map, key, value) : map_append(map, key, value);
 }
 
-static dtNode *convert(Loader *L, int index, int depth);
-
-static dtNode *convert_map(Loader *L, yaml_node_t *y, dtNode *m, int depth) {
-  for (yaml_node_pair_t *p = y->data.mapping.pairs.start; p < y->data.mapping.pairs.top; p++) {
-    yaml_node_t *yk = yaml_document_get_node(L->doc, p->key);
-    if (yk && yk->type != YAML_SCALAR_NODE)
-      return load_err(L, DT_ERR_INPUT, (int)yk->start_mark.line + 1, (int)yk->start_mark.column + 1,
-                      "map keys must be scalars");
-    dtNode *k = convert(L, p->key, depth + 1);
-    if (!k) return NULL;
-    long first = map_index(m, k->str);
-    if (first >= 0) {
-      load_err(L, DT_ERR_INPUT, k->line, k->column, "duplicate key '%s' (first at line %d)", k->str,
-               m->keys[first]->line);
-      dt_node_free(k);
-      return NULL;
-    }
-    dtNode *v = convert(L, p->value, depth + 1);
-    if (!v || map_append(m, k, v)) {
-      if (v) load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
-      dt_node_free(k);
-      dt_node_free(v);
-      return NULL;
-    }
-  }
-  return m;
+/* The pair of map with this key (metadata keys looked up in meta), or NULL. */
+const dtNode *dt_node_find_key(const dtNode *map, const char *key) {
+  const dtNode *h = home(map, key);
+  long i = map_index(h, key);
+  return i < 0 ? NULL : h->keys[i];
 }
 
-static dtNode *convert(Loader *L, int index, int depth) {
-  yaml_node_t *y = yaml_document_get_node(L->doc, index);
-  if (!y) return load_err(L, DT_ERR_INPUT, 0, 0, "YAML syntax error: bad node");
-  int line = (int)y->start_mark.line + 1, col = (int)y->start_mark.column + 1;
-  if (depth > DT_MAX_DEPTH)
-    return load_err(L, DT_ERR_INPUT, line, col, "nesting deeper than %d levels", DT_MAX_DEPTH);
-  if (L->busy[index - 1])
-    return load_err(L, DT_ERR_INPUT, line, col,
-                    "alias refers to a node that contains it (recursive structure)");
-  if (++L->count > DT_MAX_NODES)
-    return load_err(L, DT_ERR_INPUT, line, col, "more than %d nodes after expanding aliases", DT_MAX_NODES);
-  dtNode *n = NULL;
-  if (y->type == YAML_SCALAR_NODE) {
-    n = node_alloc(DT_NODE_SCALAR, L->file, line, col);
-    if (n && (n->str = malloc(y->data.scalar.length + 1)) != NULL) {
-      memcpy(n->str, y->data.scalar.value, y->data.scalar.length);
-      n->str[y->data.scalar.length] = '\0';
-      n->quoted = y->data.scalar.style == YAML_SINGLE_QUOTED_SCALAR_STYLE ||
-                  y->data.scalar.style == YAML_DOUBLE_QUOTED_SCALAR_STYLE;
-      return n;
-    }
-    free(n);
-    return load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
-  }
-  n = node_alloc(y->type == YAML_MAPPING_NODE ? DT_NODE_MAP : DT_NODE_SEQ, L->file, line, col);
-  if (!n) return load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
-  L->busy[index - 1] = 1;
-  dtNode *ok = n;
-  if (y->type == YAML_MAPPING_NODE) {
-    ok = convert_map(L, y, n, depth);
-  } else {
-    for (yaml_node_item_t *it = y->data.sequence.items.start; it < y->data.sequence.items.top; it++) {
-      dtNode *v = convert(L, *it, depth + 1);
-      if (v && dt_node_seq_append(n, v) == 0) continue;
-      if (v) load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
-      dt_node_free(v);
-      ok = NULL;
-      break;
-    }
-  }
-  L->busy[index - 1] = 0;
-  if (!ok) dt_node_free(n);
-  return ok;
-}
-
-static void parse_error(yaml_parser_t *p, const char *text, size_t len, const char *file, dtError *err) {
-  if (p->error == YAML_MEMORY_ERROR) {
-    dt_error_set(err, DT_ERR_MEMORY, file, 0, 0, NULL, "out of memory while reading YAML");
-    return;
-  }
-  int line = (int)p->problem_mark.line + 1, col = (int)p->problem_mark.column + 1;
-  if (p->error == YAML_READER_ERROR) { /* reader errors carry a byte offset only */
-    line = col = 1;
-    for (size_t i = 0; i < p->problem_offset && i < len; i++) {
-      line += text[i] == '\n';
-      col = text[i] == '\n' ? 1 : col + 1;
-    }
-  }
-  const char *problem = p->problem ? p->problem : "unknown problem";
-  if (p->context)
-    dt_error_set(err, DT_ERR_INPUT, file, line, col, NULL, "YAML syntax error: %s (%s)", problem, p->context);
-  else
-    dt_error_set(err, DT_ERR_INPUT, file, line, col, NULL, "YAML syntax error: %s", problem);
-}
-
-static dtDoc *load_text(const char *text, size_t len, const char *name, const char *dir, dtError *err) {
-  yaml_parser_t p;
-  yaml_document_t doc;
-  dtDoc *d = calloc(1, sizeof *d);
-  if (d) {
-    d->file = strdup(name ? name : "<string>");
-    d->dir = strdup(dir ? dir : ".");
-  }
-  if (!d || !d->file || !d->dir || !yaml_parser_initialize(&p)) {
-    dt_doc_free(d);
-    dt_error_set(err, DT_ERR_MEMORY, name, 0, 0, NULL, "out of memory");
-    return NULL;
-  }
-  yaml_parser_set_input_string(&p, (const unsigned char *)text, len);
-  if (!yaml_parser_load(&p, &doc)) {
-    parse_error(&p, text, len, d->file, err);
-    goto fail_parser;
-  }
-  yaml_node_t *root = yaml_document_get_root_node(&doc);
-  /* No document at all, or only "---": nothing to simulate. */
-  if (!root || (root->type == YAML_SCALAR_NODE && root->data.scalar.length == 0 &&
-                root->data.scalar.style == YAML_PLAIN_SCALAR_STYLE)) {
-    dt_error_set(err, DT_ERR_INPUT, d->file, 0, 0, NULL, "empty model file");
-    goto fail_doc;
-  }
-  Loader L = {&doc, d->file, NULL, 0, err};
-  L.busy = calloc((size_t)(doc.nodes.top - doc.nodes.start), 1);
-  d->root = L.busy ? convert(&L, 1, 0) : load_err(&L, DT_ERR_MEMORY, 0, 0, "out of memory");
-  free(L.busy);
-  yaml_document_delete(&doc);
-  if (!d->root) goto fail_parser;
-  /* A model is one document; a second one is most likely a mistake. */
-  if (!yaml_parser_load(&p, &doc)) {
-    parse_error(&p, text, len, d->file, err);
-    goto fail_parser;
-  }
-  if (yaml_document_get_root_node(&doc)) {
-    dt_error_set(err, DT_ERR_INPUT, d->file, (int)doc.start_mark.line + 1, (int)doc.start_mark.column + 1,
-                 NULL, "more than one YAML document in the file (a model is one document)");
-    goto fail_doc;
-  }
-  yaml_document_delete(&doc);
-  yaml_parser_delete(&p);
-  return d;
-fail_doc:
-  yaml_document_delete(&doc);
-fail_parser:
-  yaml_parser_delete(&p);
-  dt_doc_free(d);
-  return NULL;
-}
-
-dtDoc *dt_doc_load_string(const char *text, const char *name, const char *dir, dtError *err) {
-  if (!text) text = "";
-  return load_text(text, strlen(text), name, dir, err);
-}
-
-dtDoc *dt_doc_load(const char *path, dtError *err) {
-  if (!path) {
-    dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "no model file given");
-    return NULL;
-  }
-  FILE *f = fopen(path, "rb");
-  if (!f) {
-    dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "cannot open model file '%s': %s", path,
-                 strerror(errno));
-    return NULL;
-  }
-  size_t len = 0, cap = 4096;
-  char *text = malloc(cap);
-  while (text) {
-    size_t got = fread(text + len, 1, cap - len - 1, f);
-    len += got;
-    if (got == 0) break;
-    if (len + 1 == cap) { /* full: double (keeping room for the '\0') */
-      char *t = realloc(text, 2 * cap);
-      if (!t) free(text);
-      text = t;
-      cap *= 2;
-    }
-  }
-  int read_errno = ferror(f) ? errno : 0;
-  fclose(f);
-  if (!text) {
-    dt_error_set(err, DT_ERR_MEMORY, path, 0, 0, NULL, "out of memory reading '%s'", path);
-    return NULL;
-  }
-  if (read_errno) {
-    free(text);
-    dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "cannot read model file '%s': %s", path,
-                 strerror(read_errno));
-    return NULL;
-  }
-  text[len] = '\0';
-  /* Relative paths inside the model (data files) are relative to its dir. */
-  char *dir = strdup(path);
-  char *slash = dir ? strrchr(dir, '/') : NULL;
-  if (slash) *(slash == dir ? slash + 1 : slash) = '\0';
-  dtDoc *d = load_text(text, len, path, slash ? dir : ".", err);
-  free(dir);
-  free(text);
-  return d;
-}
+/* ------------------------------------------------------------------ docs */
 
 void dt_doc_free(dtDoc *d) {
   if (!d) return;
   dt_node_free(d->root);
+  for (size_t i = 0; i < d->ndata; i++) free(d->data_path[i]);
+  free(d->data_path);
   free(d->file);
   free(d->dir);
   free(d);
+}
+
+int dt_doc_add_data_path(dtDoc *d, const char *dir, dtError *err) {
+  if (!d || !dir || !*dir)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "data path: expected a directory name");
+  char *real = realpath(dir, NULL);
+  struct stat sb;
+  if (!real || stat(real, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
+    int e = real ? ENOTDIR : errno;
+    free(real);
+    if (e == ENOMEM) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "data path '%.200s': %s", dir, strerror(e));
+  }
+  char **l = realloc(d->data_path, (d->ndata + 1) * sizeof *l);
+  if (!l) {
+    free(real);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
+  d->data_path = l;
+  d->data_path[d->ndata++] = real;
+  return 0;
 }
 
 /* ------------------------------------------------------------------ paths */
@@ -548,108 +425,6 @@ int dt_doc_set_path(dtDoc *d, const char *path, const char *value, int create, d
   return rc;
 }
 
-/* ---------------------------------------------------------------- writing */
-
-typedef struct {
-  char *buf;
-  size_t len, cap;
-} OutBuf;
-
-static int out_write(void *data, unsigned char *bytes, size_t size) {
-  OutBuf *o = data;
-  if (o->len + size + 1 > o->cap) {
-    size_t cap = o->cap ? o->cap : 1024;
-    while (cap < o->len + size + 1) cap *= 2;
-    char *b = realloc(o->buf, cap);
-    if (!b) return 0;
-    o->buf = b;
-    o->cap = cap;
-  }
-  memcpy(o->buf + o->len, bytes, size);
-  o->len += size;
-  o->buf[o->len] = '\0';
-  return 1;
-}
-
-static int emit_node(yaml_emitter_t *e, const dtNode *n) {
-  yaml_event_t ev;
-  if (n->kind == DT_NODE_SCALAR) {
-    /* Quoted stays quoted (the emitter upgrades to "..." if '..' cannot hold
-     * the text); multi-line text reads best as a literal block. */
-    yaml_scalar_style_t st = n->quoted              ? YAML_SINGLE_QUOTED_SCALAR_STYLE
-                             : strchr(n->str, '\n') ? YAML_LITERAL_SCALAR_STYLE
-                                                    : YAML_PLAIN_SCALAR_STYLE;
-    return yaml_scalar_event_initialize(&ev, NULL, NULL, (yaml_char_t *)n->str, (int)strlen(n->str), 1, 1,
-                                        st) &&
-           yaml_emitter_emit(e, &ev);
-  }
-  int ok = n->kind == DT_NODE_MAP
-               ? yaml_mapping_start_event_initialize(&ev, NULL, NULL, 1, YAML_BLOCK_MAPPING_STYLE)
-               : yaml_sequence_start_event_initialize(&ev, NULL, NULL, 1, YAML_BLOCK_SEQUENCE_STYLE);
-  if (!ok || !yaml_emitter_emit(e, &ev)) return 0;
-  for (size_t i = 0; i < n->n; i++) {
-    if (n->kind == DT_NODE_MAP && !emit_node(e, n->keys[i])) return 0;
-    if (!emit_node(e, n->items[i])) return 0;
-  }
-  ok = n->kind == DT_NODE_MAP ? yaml_mapping_end_event_initialize(&ev)
-                              : yaml_sequence_end_event_initialize(&ev);
-  return ok && yaml_emitter_emit(e, &ev);
-}
-
-/* Emit the document into a malloc'd string; on failure NULL and *problem. */
-static char *emit_doc(const dtDoc *d, const char **problem) {
-  yaml_emitter_t e;
-  OutBuf o = {NULL, 0, 0};
-  *problem = "out of memory";
-  if (!yaml_emitter_initialize(&e)) return NULL;
-  yaml_emitter_set_output(&e, out_write, &o);
-  yaml_emitter_set_unicode(&e, 1);
-  yaml_emitter_set_indent(&e, 2);
-  yaml_emitter_set_width(&e, -1); /* never fold long lines */
-  yaml_event_t ev;
-  dtNode empty = {.kind = DT_NODE_MAP};
-  const dtNode *root = d && d->root ? d->root : &empty;
-  int ok = yaml_stream_start_event_initialize(&ev, YAML_UTF8_ENCODING) && yaml_emitter_emit(&e, &ev) &&
-           yaml_document_start_event_initialize(&ev, NULL, NULL, NULL, 1) && yaml_emitter_emit(&e, &ev) &&
-           emit_node(&e, root) && yaml_document_end_event_initialize(&ev, 1) && yaml_emitter_emit(&e, &ev) &&
-           yaml_stream_end_event_initialize(&ev) && yaml_emitter_emit(&e, &ev) && yaml_emitter_flush(&e);
-  if (!ok) {
-    if (e.problem)
-      *problem = e.problem;
-    else if (e.error == YAML_NO_ERROR)
-      *problem = "invalid text (not UTF-8?)";
-    free(o.buf);
-    o.buf = NULL;
-  } else if (!o.buf) {
-    o.buf = strdup("");
-  }
-  yaml_emitter_delete(&e);
-  return o.buf;
-}
-
-char *dt_doc_write_string(const dtDoc *d) {
-  const char *problem;
-  return emit_doc(d, &problem);
-}
-
-int dt_doc_write(const dtDoc *d, const char *path, dtError *err) {
-  /* Emit to memory first so a failure never leaves a half-written file. */
-  const char *problem;
-  char *s = emit_doc(d, &problem);
-  if (!s) return dt_error_set(err, DT_ERR_IO, path, 0, 0, NULL, "cannot write YAML: %s", problem);
-  FILE *f = fopen(path, "w");
-  size_t len = strlen(s);
-  int ok = f && fwrite(s, 1, len, f) == len;
-  int e = errno;
-  if (f && fclose(f) != 0 && ok) {
-    ok = 0;
-    e = errno;
-  }
-  free(s);
-  if (ok) return 0;
-  return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': %s", path, strerror(e));
-}
-
 /* ---------------------------------------------------------------- helpers */
 
 int dt_edit_distance(const char *a, const char *b) {
@@ -738,7 +513,16 @@ dtDoc *dt_doc_clone(const dtDoc *d) {
   c->file = strdup(d->file ? d->file : "<model>");
   c->dir = strdup(d->dir ? d->dir : ".");
   c->root = d->root ? dt_node_copy(d->root) : NULL;
-  if (!c->file || !c->dir || (d->root && !c->root)) {
+  int bad = !c->file || !c->dir || (d->root && !c->root);
+  if (!bad && d->ndata) {
+    c->data_path = calloc(d->ndata, sizeof *c->data_path);
+    bad = !c->data_path;
+    for (size_t i = 0; !bad && i < d->ndata; i++) {
+      bad = !(c->data_path[i] = strdup(d->data_path[i]));
+      c->ndata += !bad;
+    }
+  }
+  if (bad) {
     dt_doc_free(c);
     return NULL;
   }

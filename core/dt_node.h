@@ -7,6 +7,19 @@
 #include <stddef.h>
 #include "dt_error.h"
 
+/* Bounds against hostile model files (see README "Security and limits"). */
+#define DT_MAX_MODEL_BYTES (256L << 20) /* a model file larger than this is refused */
+#define DT_MAX_DEPTH       400          /* nesting levels of maps and sequences */
+/* Copying aliases may make the tree at most DT_ALIAS_RATIO times the file's
+ * size plus DT_ALIAS_SLACK bytes, counting each scalar's text and
+ * DT_NODE_COST per node.  A file without aliases never comes near it (its
+ * scalars are its own text, and a node takes at least 2/3 of a byte of YAML),
+ * while a "billion laughs" or one big scalar aliased many times is refused
+ * after copying a few megabytes. */
+#define DT_ALIAS_RATIO 16
+#define DT_ALIAS_SLACK (1L << 20)
+#define DT_NODE_COST   8
+
 typedef enum { DT_NODE_SCALAR = 1, DT_NODE_MAP, DT_NODE_SEQ } dtNodeKind;
 
 typedef struct dtNode {
@@ -19,12 +32,23 @@ typedef struct dtNode {
   size_t cap;
   struct dtNode **keys;  /* map only: key scalars, n of them */
   struct dtNode **items; /* map: values; seq: items */
+  struct dtIndex *index; /* map only: key -> position, once a map has many keys (owned) */
+  struct dtNode *meta;   /* map only: its `x-...` pairs (user metadata) as a map, or NULL */
 } dtNode;
 
+/* Keys starting with "x-" are user metadata, ignored anywhere in a model:
+ * they are kept in the map's meta map (written back by dt_doc_write), so
+ * loops over keys/items never see them; dt_node_get and dt_node_map_set with
+ * such a key use meta. */
+int dt_node_is_meta_key(const char *key);
+
 typedef struct dtDoc {
-  char *file; /* path as given (owned) */
-  char *dir;  /* directory of file, for relative paths (owned) */
+  char *file;       /* path as given (owned) */
+  char *dir;        /* directory of file, for relative paths (owned) */
   dtNode *root;
+  char **data_path; /* directories besides dir's tree that table files may come from
+                       (absolute, symlinks resolved; owned) */
+  size_t ndata;
 } dtDoc;
 
 /* Parse a YAML file into a tree.  Returns NULL and fills err on failure
@@ -34,6 +58,11 @@ dtDoc *dt_doc_load(const char *path, dtError *err);
 /* Same from a string; name is used in messages and dir for relative paths. */
 dtDoc *dt_doc_load_string(const char *text, const char *name, const char *dir, dtError *err);
 void dt_doc_free(dtDoc *d);
+/* Allow table files from directory dir (and below) besides the model file's
+ * own directory tree (`--data-path DIR`, DTSIM_DATA_PATH).  dir must exist and
+ * be a directory; it is stored with symlinks resolved.  0, or DT_ERR_INPUT
+ * ("data path 'x': No such file or directory") / DT_ERR_MEMORY. */
+int dt_doc_add_data_path(dtDoc *d, const char *dir, dtError *err);
 
 /* Deep copy of a node (file pointer kept as is). Caller frees with dt_node_free. */
 dtNode *dt_node_copy(const dtNode *n);
@@ -50,6 +79,12 @@ int dt_node_seq_append(dtNode *seq, dtNode *item);
 dtNode *dt_node_get(const dtNode *map, const char *key);
 /* Remove a key from a map (frees its value). Returns 1 if removed. */
 int dt_node_map_remove(dtNode *map, const char *key);
+/* Append key -> value to map (metadata keys to its meta map); the key must
+ * not be there yet (the YAML loader checks for duplicates first).  Both are
+ * owned by map afterwards; on failure (DT_ERR_MEMORY) the caller keeps them. */
+int dt_node_map_append_pair(dtNode *map, dtNode *key, dtNode *value);
+/* The key node of map's pair with this key (metadata in meta), or NULL. */
+const dtNode *dt_node_find_key(const dtNode *map, const char *key);
 
 /* Path access for overrides: "sp1.G", "sp1.spacing_errors.alpha", "motor.J",
  * "simulation.t_end".  A first component that names an element or inertia is
@@ -60,7 +95,7 @@ dtNode *dt_doc_find_path(dtDoc *d, const char *path, dtError *err);
  * when create is nonzero).  Errors name the path. */
 int dt_doc_set_path(dtDoc *d, const char *path, const char *value, int create, dtError *err);
 
-/* Deep copy of a document (NULL on out of memory). */
+/* Deep copy of a document, data paths included (NULL on out of memory). */
 dtDoc *dt_doc_clone(const dtDoc *d);
 /* Set the scalar at path to the number v (%.17g, unquoted); create: as in
  * dt_doc_set_path. */

@@ -344,7 +344,9 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   const dtNode *mn = dt_node_get(r, "model");
   m->name = xstrdup(mn && mn->kind == DT_NODE_SCALAR ? mn->str : "model");
   if (parse_inertias(m, dt_node_get(r, "inertias"), u, err)) goto fail;
+  dt_model_index_names(m); /* O(1) name look-ups: loading stays linear in the model's size */
   if (parse_elements(m, dt_node_get(r, "elements"), u, doc->dir, err)) goto fail;
+  dt_model_index_names(m);
   if (parse_loads(m, dt_node_get(r, "loads"), u, doc->dir, err)) goto fail;
   if (parse_sensors(m, dt_node_get(r, "sensors"), err)) goto fail;
   if (parse_simulation(m, dt_node_get(r, "simulation"), u, err)) goto fail;

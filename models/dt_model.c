@@ -41,16 +41,31 @@ void dt_model_free(dtModel *m) {
   free(m->rootel);
   free(m->name);
   free(m->file);
+  dt_index_free(&m->iname);
+  dt_index_free(&m->ename);
   free(m);
 }
 
+static const char *inertia_name(const void *m, size_t i) { return ((const dtModel *)m)->inertia[i].name; }
+static const char *elem_name(const void *m, size_t i) { return ((const dtModel *)m)->elem[i].name; }
+
+void dt_model_index_names(dtModel *m) {
+  dt_index_build(&m->iname, (size_t)m->ninertia, m, inertia_name);
+  dt_index_build(&m->ename, (size_t)m->nelem, m, elem_name);
+}
+
+/* The index covers the first n names while the loader is still adding. */
 int dt_model_inertia(const dtModel *m, const char *name) {
+  if (dt_index_ready(&m->iname) && m->iname.n == (size_t)m->ninertia)
+    return (int)dt_index_find(&m->iname, name, m, inertia_name);
   for (int i = 0; i < m->ninertia; i++)
     if (strcmp(m->inertia[i].name, name) == 0) return i;
   return -1;
 }
 
 int dt_model_elem(const dtModel *m, const char *name) {
+  if (dt_index_ready(&m->ename) && m->ename.n == (size_t)m->nelem)
+    return (int)dt_index_find(&m->ename, name, m, elem_name);
   for (int e = 0; e < m->nelem; e++)
     if (strcmp(m->elem[e].name, name) == 0) return e;
   return -1;

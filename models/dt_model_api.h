@@ -7,9 +7,13 @@
 /* Free a model (NULL ok). */
 void dt_model_free(dtModel *m);
 
-/* Index by name (-1 if absent). */
+/* Index by name (-1 if absent); O(1) once the names are indexed. */
 int dt_model_inertia(const dtModel *m, const char *name);
 int dt_model_elem(const dtModel *m, const char *name);
+/* (Re)build the name indexes of m's inertias and elements (the loader does
+ * it; so must whoever copies a dtModel).  Out of memory only leaves them
+ * unbuilt: look-ups then scan. */
+void dt_model_index_names(dtModel *m);
 
 /* SI unit of sensor s's values: "rad/s", "rad", "rad/s2", "N.m", the
  * element type's unit of relative motion ("rad" or "m", and its rate), "teeth"

@@ -193,7 +193,7 @@ static void test_aliases(void **state) {
     strcat(big, line);
   }
   const char *msg = load_fail(big, &err);
-  assert_non_null(strstr(msg, "more than 1000000 nodes after expanding aliases"));
+  assert_non_null(strstr(msg, "aliases expand the document beyond 16 times the file's size"));
 }
 
 static void test_syntax_errors(void **state) {
