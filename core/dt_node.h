@@ -13,7 +13,7 @@
 /* Copying aliases may make the tree at most DT_ALIAS_RATIO times the file's
  * size plus DT_ALIAS_SLACK bytes, counting each scalar's text and
  * DT_NODE_COST per node.  A file without aliases never comes near it (its
- * scalars are its own text, and a node takes at least 2/3 of a byte of YAML),
+ * scalars are its own text, and a node takes about a byte of YAML or more),
  * while a "billion laughs" or one big scalar aliased many times is refused
  * after copying a few megabytes. */
 #define DT_ALIAS_RATIO 16
