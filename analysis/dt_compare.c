@@ -230,7 +230,11 @@ static int do_run(const dtDoc *base, dtCompare *c, const dtCompareOptions *o, dt
   dtError err;
   dt_error_clear(&err);
   char buf[1400];
-  dtDoc v = {.file = base->file, .dir = base->dir, .root = dt_node_copy(base->root)};
+  dtDoc v = {.file = base->file,
+             .dir = base->dir,
+             .root = dt_node_copy(base->root),
+             .data_path = base->data_path,
+             .ndata = base->ndata};
   if (!v.root) {
     r->status = DT_ERR_MEMORY;
     snprintf(r->error, sizeof r->error, "out of memory");
@@ -511,7 +515,7 @@ int dt_compare_run(const char *path, const dtCompareOptions *o, dtCompare *c, dt
   int rc = 0;
   dtModel *m0 = NULL;
   int *G = NULL;
-  dtDoc *doc = dt_doc_load(path, err);
+  dtDoc *doc = dt_doc_load_paths(path, o->data_path, o->ndata, err);
   if (!doc) return err->code ? err->code : DT_ERR_INPUT;
   if ((rc = dt_doc_apply_sets(doc, o->sets, o->nsets, err))) goto cleanup;
   if ((rc = scan_splines(doc, c, err))) goto cleanup;

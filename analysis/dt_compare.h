@@ -39,6 +39,8 @@ typedef struct dtCompareOptions {
   int assume[DT_NASSUME];  /* DT_G_*_A, in any order (reported from simplest to exact) */
   const char *const *sets; /* overrides "path=value" applied to the model first */
   int nsets;
+  const char *const *data_path; /* directories table files may come from (dt_doc_add_data_path) */
+  int ndata;
   double t_end;       /* > 0: instead of the model's simulation.t_end [s] */
   double steady_from; /* start of the steady window [s]; NAN or < 0: t_end / 2 */
   double shift_tol;   /* mode shift that condemns a simplification [%]; 0: 5 */

@@ -85,7 +85,13 @@ int dt_cmd_campbell(int argc, char **argv) {
   static const char *const valued[] = {"--orders",     "--rpm",      "--shaft",   "--points",
                                        "--load-scale", "--json",     "--plot",    "--mesh-orders",
                                        "--set",        "--load-law", "--rpm-ref", NULL};
+  dtCliDataPath dpath = {.n = 0};
   for (int i = 1; i < argc; i++) {
+    int dps;
+    if (dt_cli_data_path_opt(&dpath, "campbell", argc, argv, &i, &dps)) {
+      if ((status = dps)) goto done;
+      continue;
+    }
     const char *a = argv[i];
     if (dt_cli_missing_value("campbell", usage, valued, argc, argv, i)) {
       status = 2;
@@ -165,7 +171,8 @@ int dt_cmd_campbell(int argc, char **argv) {
   o.orders = ord;
   dtError err;
   dt_error_clear(&err);
-  m = dt_model_load(model, sets, nsets, &err);
+  if ((status = dt_cli_data_path_env(&dpath, "campbell"))) goto done;
+  m = dt_model_load_paths(model, sets, nsets, dpath.dir, dpath.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;

@@ -71,7 +71,13 @@ int dt_cmd_compare(int argc, char **argv) {
   memset(&c, 0, sizeof c);
   if (!sets) return 5;
   static const char *const valued[] = {"--splines", "--json", "--plot", "--set", NULL};
+  dtCliDataPath dpath = {.n = 0};
   for (int i = 1; i < argc; i++) {
+    int dps;
+    if (dt_cli_data_path_opt(&dpath, "compare", argc, argv, &i, &dps)) {
+      if ((status = dps)) goto done;
+      continue;
+    }
     const char *a = argv[i];
     if (dt_cli_missing_value("compare", usage, valued, argc, argv, i)) {
       status = 2;
@@ -130,8 +136,11 @@ int dt_cmd_compare(int argc, char **argv) {
     status = 2;
     goto done;
   }
+  if ((status = dt_cli_data_path_env(&dpath, "compare"))) goto done;
   o.sets = sets;
   o.nsets = nsets;
+  o.data_path = dpath.dir;
+  o.ndata = dpath.n;
   o.progress = quiet ? NULL : stderr;
   dtError err;
   dt_error_clear(&err);

@@ -35,7 +35,13 @@ int dt_cmd_diagnose(int argc, char **argv) {
   static const char *const valued[] = {"--data",    "--validate", "--json",     "--report",
                                        "-o",        "--output",   "--free",     "--set",
                                        "--threads", "--budget",   "--max-fits", NULL};
+  dtCliDataPath dpath = {.n = 0};
   for (int i = 1; i < argc; i++) {
+    int dps;
+    if (dt_cli_data_path_opt(&dpath, "diagnose", argc, argv, &i, &dps)) {
+      if ((status = dps)) goto done;
+      continue;
+    }
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     if (dt_cli_missing_value("diagnose", diag_usage, valued, argc, argv, i)) {
       status = 2;
@@ -103,7 +109,8 @@ int dt_cmd_diagnose(int argc, char **argv) {
   o.model_path = model;
   o.free_paths = freep;
   o.nfree = nfree;
-  doc = dt_doc_load(model, &err);
+  if ((status = dt_cli_data_path_env(&dpath, "diagnose"))) goto done;
+  doc = dt_doc_load_paths(model, dpath.dir, dpath.n, &err);
   if (!doc || dt_doc_apply_sets(doc, sets, nsets, &err)) {
     status = dt_cli_report(&err);
     goto done;

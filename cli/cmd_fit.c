@@ -91,7 +91,13 @@ int dt_cmd_fit(int argc, char **argv) {
   dtError err;
   dt_error_clear(&err);
   if (!sets) return 5;
+  dtCliDataPath dpath = {.n = 0};
   for (int i = 1; i < argc; i++) {
+    int dps;
+    if (dt_cli_data_path_opt(&dpath, "fit", argc, argv, &i, &dps)) {
+      if ((status = dps)) goto done;
+      continue;
+    }
     const char *a = argv[i];
     const char *v = i + 1 < argc ? argv[i + 1] : NULL;
 #define NEED_VALUE()                                                    \
@@ -177,7 +183,8 @@ int dt_cmd_fit(int argc, char **argv) {
     status = 2;
     goto done;
   }
-  doc = dt_doc_load(model, &err);
+  if ((status = dt_cli_data_path_env(&dpath, "fit"))) goto done;
+  doc = dt_doc_load_paths(model, dpath.dir, dpath.n, &err);
   if (!doc || dt_doc_apply_sets(doc, sets, nsets, &err)) {
     status = dt_cli_report(&err);
     goto done;

@@ -227,7 +227,13 @@ int dt_cmd_modes(int argc, char **argv) {
   if (!sets) return 5;
   static const char *const valued[] = {"--load-scale", "--load-sweep", "--json",   "--plot", "--set",
                                        "--speed",      "--shapes",     "--solver", NULL};
+  dtCliDataPath dpath = {.n = 0};
   for (int i = 1; i < argc; i++) {
+    int dps;
+    if (dt_cli_data_path_opt(&dpath, "modes", argc, argv, &i, &dps)) {
+      if ((status = dps)) goto done;
+      continue;
+    }
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     if (dt_cli_missing_value("modes", modes_usage, valued, argc, argv, i)) {
       status = 2;
@@ -307,7 +313,8 @@ int dt_cmd_modes(int argc, char **argv) {
     status = 2;
     goto done;
   }
-  m = dt_model_load(model, sets, nsets, &err);
+  if ((status = dt_cli_data_path_env(&dpath, "modes"))) goto done;
+  m = dt_model_load_paths(model, sets, nsets, dpath.dir, dpath.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;

@@ -55,7 +55,13 @@ int dt_cmd_run(int argc, char **argv) {
   int nsets = 0, stats = 0, status = 0;
   dtSimOptions opt = {0};
   if (!sets) return 5;
+  dtCliDataPath dpath = {.n = 0};
   for (int i = 1; i < argc; i++) {
+    int dps;
+    if (dt_cli_data_path_opt(&dpath, "run", argc, argv, &i, &dps)) {
+      if ((status = dps)) goto done;
+      continue;
+    }
     const char *a = argv[i];
     if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
       if (i + 1 >= argc) {
@@ -113,7 +119,8 @@ int dt_cmd_run(int argc, char **argv) {
   }
   dtError err;
   dt_error_clear(&err);
-  dtModel *m = dt_model_load(model, sets, nsets, &err);
+  if ((status = dt_cli_data_path_env(&dpath, "run"))) goto done;
+  dtModel *m = dt_model_load_paths(model, sets, nsets, dpath.dir, dpath.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;

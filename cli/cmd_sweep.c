@@ -386,7 +386,13 @@ int dt_cmd_sweep(int argc, char **argv) {
   dtSweepResult r = {0};
   char *jtxt = NULL;
   if (!sets) return 5;
+  dtCliDataPath dpath = {.n = 0};
   for (int i = 1; i < argc; i++) {
+    int dps;
+    if (dt_cli_data_path_opt(&dpath, "sweep", argc, argv, &i, &dps)) {
+      if ((status = dps)) goto done;
+      continue;
+    }
     const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     int flag = strcmp(a, "--up-down") == 0 || strcmp(a, "--log") == 0;
     if (!flag && a[0] == '-' && a[1] && !v) {
@@ -480,7 +486,8 @@ int dt_cmd_sweep(int argc, char **argv) {
   }
   dtError err;
   dt_error_clear(&err);
-  m = dt_model_load(model, sets, nsets, &err);
+  if ((status = dt_cli_data_path_env(&dpath, "sweep"))) goto done;
+  m = dt_model_load_paths(model, sets, nsets, dpath.dir, dpath.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;

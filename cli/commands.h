@@ -26,4 +26,22 @@ int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *
  * 0 or -1. */
 int dt_cli_write_text(const char *path, const char *text);
 
+/* Directories that table files may come from besides the model file's own
+ * tree: every `--data-path DIR` (repeatable), then DTSIM_DATA_PATH
+ * (colon-separated).  No allocation: nothing to free. */
+#define DT_CLI_MAX_DATA 64
+typedef struct dtCliDataPath {
+  const char *dir[DT_CLI_MAX_DATA]; /* n entries, into argv or env */
+  int n;
+  int env_done;
+  char env[8192]; /* copy of DTSIM_DATA_PATH, split at ':' */
+} dtCliDataPath;
+/* 1 if argv[*i] is `--data-path DIR` or `--data-path=DIR` (then *i moves past
+ * it and *status is 0, or 2 with a message on a missing value or too many),
+ * else 0. */
+int dt_cli_data_path_opt(dtCliDataPath *p, const char *cmd, int argc, char **argv, int *i, int *status);
+/* Add the DTSIM_DATA_PATH entries (once; empty entries skipped).  0, or 2
+ * with a message. */
+int dt_cli_data_path_env(dtCliDataPath *p, const char *cmd);
+
 #endif

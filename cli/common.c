@@ -51,3 +51,43 @@ int dt_cli_write_text(const char *path, const char *text) {
   free(tmp);
   return rc;
 }
+
+static int data_path_add(dtCliDataPath *p, const char *cmd, const char *dir) {
+  if (p->n == DT_CLI_MAX_DATA) {
+    fprintf(stderr, "dtsim %s: at most %d data paths (--data-path and DTSIM_DATA_PATH)\n", cmd, DT_CLI_MAX_DATA);
+    return 2;
+  }
+  p->dir[p->n++] = dir;
+  return 0;
+}
+
+int dt_cli_data_path_opt(dtCliDataPath *p, const char *cmd, int argc, char **argv, int *i, int *status) {
+  const char *a = argv[*i];
+  if (strncmp(a, "--data-path=", 12) == 0) {
+    *status = a[12] ? data_path_add(p, cmd, a + 12) : 2;
+  } else if (strcmp(a, "--data-path") == 0) {
+    *status = *i + 1 < argc && argv[*i + 1][0] ? data_path_add(p, cmd, argv[++*i]) : 2;
+  } else {
+    return 0;
+  }
+  if (*status == 2 && p->n < DT_CLI_MAX_DATA)
+    fprintf(stderr, "dtsim %s: --data-path needs a directory name\n", cmd);
+  return 1;
+}
+
+int dt_cli_data_path_env(dtCliDataPath *p, const char *cmd) {
+  const char *env = getenv("DTSIM_DATA_PATH");
+  if (p->env_done || !env) return 0;
+  p->env_done = 1;
+  if (strlen(env) >= sizeof p->env) {
+    fprintf(stderr, "dtsim %s: DTSIM_DATA_PATH is longer than %zu bytes\n", cmd, sizeof p->env - 1);
+    return 2;
+  }
+  strcpy(p->env, env);
+  for (char *s = p->env, *colon; s; s = colon ? colon + 1 : NULL) {
+    colon = strchr(s, ':');
+    if (colon) *colon = '\0';
+    if (*s && data_path_add(p, cmd, s)) return 2;
+  }
+  return 0;
+}

@@ -4,6 +4,8 @@
  * offset + height over duration; harmonics are cosines (the core schema). */
 #include "dt_signal.h"
 
+#include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -86,33 +88,64 @@ static int read_fields(const dtNode *n, const char *form, const char *const *key
   return 0;
 }
 
-static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const char *elem, dtError *err) {
+/* 1 if the absolute, resolved path p lies in directory d's tree. */
+static int inside(const char *p, const char *d) {
+  size_t n = strlen(d);
+  if (n == 1 && d[0] == '/') return 1;
+  return strncmp(p, d, n) == 0 && (p[n] == '/' || p[n] == '\0');
+}
+
+/* The table file's path (joined to the model's directory) into path, after
+ * checking where it resolves to: a model file from a pull request must not
+ * read /etc/passwd or another user's data.  A file that does not resolve is
+ * left to dt_table_read to report (it cannot open it either). */
+static int table_path(const dtFiles *fs, const dtNode *f, const char *fname, char *path, size_t size,
+                      const char *elem, dtError *err) {
+  char q[DT_QUOTE_BUF];
+  const char *dir = fs && fs->dir && *fs->dir ? fs->dir : NULL;
+  if (!fname[0]) return dt_node_error(f, err, elem, "'table' needs a file name");
+  int n = fname[0] == '/' || !dir ? snprintf(path, size, "%s", fname) : snprintf(path, size, "%s/%s", dir, fname);
+  if (n < 0 || (size_t)n >= size)
+    return dt_node_error(f, err, elem, "table file name %s is too long", dt_quote(fname, strlen(fname), q, sizeof q));
+  char *real = realpath(path, NULL);
+  if (!real) return errno == ENOMEM ? dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory") : 0;
+  char *home = realpath(dir ? dir : ".", NULL);
+  int ok = home && inside(real, home);
+  for (size_t i = 0; !ok && fs && i < fs->ndata; i++) ok = inside(real, fs->data[i]);
+  free(real);
+  free(home);
+  if (ok) return 0;
+  return dt_node_error(f, err, elem,
+                       "table file %s is outside the model file's directory and every data path: a table "
+                       "must be inside the model's directory tree (after symlinks) or a directory given with "
+                       "--data-path DIR or DTSIM_DATA_PATH",
+                       dt_quote(fname, strlen(fname), q, sizeof q));
+}
+
+static int parse_table(dtSignal *s, const dtNode *map, const dtFiles *fs, const char *elem, dtError *err) {
   const dtNode *f = dt_node_get(map, "table"), *c = dt_node_get(map, "column");
   const char *fname, *cname;
   int rc;
   if ((rc = dt_node_string(f, &fname, "'table'", elem, err))) return rc;
   if (!c) return dt_node_error(map, err, elem, "a 'table' signal needs 'column: NAME'");
   if ((rc = dt_node_string(c, &cname, "'column'", elem, err))) return rc;
-  char path[1024];
-  if (fname[0] == '/' || !dir || !*dir)
-    snprintf(path, sizeof path, "%s", fname);
-  else
-    snprintf(path, sizeof path, "%s/%s", dir, fname);
+  char path[PATH_MAX];
+  if ((rc = table_path(fs, f, fname, path, sizeof path, elem, err))) return rc;
   dtError terr;
   dt_error_clear(&terr);
   dtTable *t = dt_table_read(path, &terr);
   if (!t) {
     char buf[1400];
     dt_error_format(&terr, buf, sizeof buf);
+    if (terr.code == DT_ERR_MEMORY) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "%s", buf);
     return dt_node_error(f, err, elem, "table file: %s", buf);
   }
   int it = dt_table_col(t, "time"), ic = dt_table_col(t, cname);
   if (it < 0 || ic < 0) {
     char cols[400] = "";
-    for (int k = 0; k < t->ncol && strlen(cols) < sizeof cols - 80; k++) {
-      if (k) strcat(cols, ", ");
-      strncat(cols, t->names[k], 64);
-    }
+    /* names are printable (dt_table_read checks); each shown cut at DT_QUOTE_MAX */
+    for (int k = 0, len = 0; k < t->ncol && len < (int)sizeof cols - 80; k++)
+      len += snprintf(cols + len, sizeof cols - (size_t)len, "%s%.*s", k ? ", " : "", DT_QUOTE_MAX, t->names[k]);
     dt_node_error(it < 0 ? f : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)", path,
                   it < 0 ? "time" : "data", it < 0 ? "time" : cname, cols);
     dt_table_free(t);
@@ -152,7 +185,7 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
   return rc;
 }
 
-static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *dir,
+static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const dtFiles *files,
                      const char *what, const char *elem, dtError *err) {
   int rc;
   if (n->kind == DT_NODE_SCALAR) {
@@ -162,7 +195,7 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
   }
   if (n->kind == DT_NODE_SEQ) {
     for (size_t i = 0; i < n->n; i++)
-      if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, err))) return rc;
+      if ((rc = parse_one(s, n->items[i], u, un, files, what, elem, err))) return rc;
     return 0;
   }
   static const char *const keys[] = {"mean",  "harmonics", "step",   "sine", "ramp",
@@ -231,17 +264,17 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
     if ((rc = add_term(s, t, err))) return rc;
   }
   if (dt_node_get(n, "table")) {
-    if ((rc = parse_table(s, n, dir, elem, err))) return rc;
+    if ((rc = parse_table(s, n, files, elem, err))) return rc;
   } else if ((v = dt_node_get(n, "column"))) {
     return dt_node_error(v, err, elem, "'column' needs 'table: FILE'");
   }
   return 0;
 }
 
-int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const char *dir,
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const dtFiles *files,
                     const char *what, const char *elem, dtError *err) {
   memset(s, 0, sizeof *s);
-  int rc = parse_one(s, n, u, si_unit, dir, what, elem, err);
+  int rc = parse_one(s, n, u, si_unit, files, what, elem, err);
   if (rc) dt_signal_free(s);
   return rc;
 }

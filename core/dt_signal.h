@@ -29,10 +29,21 @@ typedef struct dtSignal {
   dtSignalTerm *terms; /* owned */
 } dtSignal;
 
+/* Where table files come from: a relative name resolves against dir (the
+ * model file's directory); the file, after symlinks (realpath), must lie in
+ * dir's tree or in one of the ndata directories (absolute, symlinks
+ * resolved: dtDoc.data_path), else the table is refused naming the rule. */
+typedef struct dtFiles {
+  const char *dir;
+  char *const *data;
+  size_t ndata;
+} dtFiles;
+
 /* Parse node n as a SIGNAL whose values have SI unit si_unit ("N.m", "1").
- * dir: directory for relative table paths. what/elem for messages.
+ * files: where table files may come from (NULL: the working directory's
+ * tree). what/elem for messages.
  * Returns 0 or DT_ERR_INPUT (err filled with file:line:column). */
-int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const char *dir,
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const dtFiles *files,
                     const char *what, const char *elem, dtError *err);
 /* A constant signal. */
 int dt_signal_const(dtSignal *s, double v);

@@ -120,7 +120,7 @@ int dt_clutch_law_parse(dtClutchLaw **out, const dtNode *n, const dtParseCtx *c,
   if (en) {
     char w[320];
     snprintf(w, sizeof w, "%s: 'engage'", c->what);
-    if ((rc = dt_signal_parse(&L->engage, en, c->units, "1", c->dir, w, c->name, err))) return rc;
+    if ((rc = dt_signal_parse(&L->engage, en, c->units, "1", c->files, w, c->name, err))) return rc;
   } else if (dt_signal_const(&L->engage, 1.0)) {
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   }

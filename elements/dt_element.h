@@ -27,6 +27,7 @@ typedef struct dtElemOut {
 typedef struct dtParseCtx {
   dtUnits *units;
   const char *dir;
+  const dtFiles *files; /* where table files may come from (dt_signal_parse) */
   const char *name; /* element name */
   const char *what; /* "element 'sp1' (spline)" for messages */
 } dtParseCtx;

@@ -105,7 +105,7 @@ static int parse_node_ref(const dtModel *m, const dtNode *el, const char *key, i
   return 0;
 }
 
-static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_MAP)
     return dt_node_error(sec, err, NULL, "'elements' must be a map of name -> element");
@@ -146,7 +146,7 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
     if ((rc = parse_node_ref(m, v, "to", e->type->ground_to, what, name, &e->node[1], err))) return rc;
     if (e->node[0] == e->node[1])
       return dt_node_error(dt_node_get(v, "to"), err, name, "%s: 'from' and 'to' are the same inertia", what);
-    dtParseCtx ctx = {.units = u, .dir = dir, .name = name, .what = what};
+    dtParseCtx ctx = {.units = u, .dir = files->dir, .files = files, .name = name, .what = what};
     e->ratio = 1.0;
     e->support = DT_GROUND;
     if ((rc = e->type->parse(e, v, &ctx, err))) return rc;
@@ -162,7 +162,7 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
   return 0;
 }
 
-static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_SEQ)
     return dt_node_error(sec, err, NULL, "'loads' must be a list of {on: INERTIA, torque: SIGNAL}");
@@ -184,7 +184,7 @@ static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *di
     dtLoad *l = &m->load[m->nload];
     l->inertia = dt_model_inertia(m, on->str);
     if (l->inertia < 0) return unknown_name(m, on, what, NULL, 0, err);
-    if ((rc = dt_signal_parse(&l->torque, tq, u, "N.m", dir, what, on->str, err))) return rc;
+    if ((rc = dt_signal_parse(&l->torque, tq, u, "N.m", files, what, on->str, err))) return rc;
     m->nload++;
   }
   return 0;
@@ -333,6 +333,7 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   }
   m->file = xstrdup(doc->file ? doc->file : "");
   const dtNode *r = doc->root;
+  const dtFiles files = {.dir = doc->dir, .data = doc->data_path, .ndata = doc->ndata};
   if (!r || r->kind != DT_NODE_MAP) {
     dt_error_set(err, DT_ERR_INPUT, m->file, r ? r->line : 1, r ? r->column : 1, NULL,
                  "a model file must be a map with sections inertias, elements, loads, sensors, simulation");
@@ -345,9 +346,9 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   m->name = xstrdup(mn && mn->kind == DT_NODE_SCALAR ? mn->str : "model");
   if (parse_inertias(m, dt_node_get(r, "inertias"), u, err)) goto fail;
   dt_model_index_names(m); /* O(1) name look-ups: loading stays linear in the model's size */
-  if (parse_elements(m, dt_node_get(r, "elements"), u, doc->dir, err)) goto fail;
+  if (parse_elements(m, dt_node_get(r, "elements"), u, &files, err)) goto fail;
   dt_model_index_names(m);
-  if (parse_loads(m, dt_node_get(r, "loads"), u, doc->dir, err)) goto fail;
+  if (parse_loads(m, dt_node_get(r, "loads"), u, &files, err)) goto fail;
   if (parse_sensors(m, dt_node_get(r, "sensors"), err)) goto fail;
   if (parse_simulation(m, dt_node_get(r, "simulation"), u, err)) goto fail;
   if (parse_initial(m, dt_node_get(r, "initial"), u, err)) goto fail;
@@ -377,8 +378,23 @@ int dt_doc_apply_sets(dtDoc *doc, const char *const *sets, int nsets, dtError *e
   return 0;
 }
 
-dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtError *err) {
+dtDoc *dt_doc_load_paths(const char *path, const char *const *data_path, int ndata, dtError *err) {
   dtDoc *doc = dt_doc_load(path, err);
+  for (int i = 0; doc && i < ndata; i++)
+    if (dt_doc_add_data_path(doc, data_path[i], err)) {
+      dt_doc_free(doc);
+      doc = NULL;
+    }
+  return doc;
+}
+
+dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtError *err) {
+  return dt_model_load_paths(path, sets, nsets, NULL, 0, err);
+}
+
+dtModel *dt_model_load_paths(const char *path, const char *const *sets, int nsets, const char *const *data_path,
+                             int ndata, dtError *err) {
+  dtDoc *doc = dt_doc_load_paths(path, data_path, ndata, err);
   if (!doc) return NULL;
   dtModel *m = NULL;
   if (dt_doc_apply_sets(doc, sets, nsets, err) == 0) m = dt_model_compile(doc, err);

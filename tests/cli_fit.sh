@@ -76,7 +76,8 @@ awk -F, -v OFS=, 'NR == FNR { if (FNR > 1) u[$1 + 0] = $2; next }
   fi
   grep -q "log-likelihood" fit.out || p+=" report has no log-likelihood;"
   grep -q "std.error" fit.out || p+=" report has no standard errors;"
-  (cd out && "$dtsim" run fitted.yaml -o run.csv 2>run.err) || p+=" fitted model does not run: $(head -c 300 out/run.err);"
+  # its table stays in data/, outside out/: allowed with --data-path (issue 14 item 5)
+  (cd out && "$dtsim" run fitted.yaml --data-path ../data -o run.csv 2>run.err) || p+=" fitted model does not run: $(head -c 300 out/run.err);"
   [ -s out/run.csv ] || p+=" no output of the fitted model;"
   report fit_small "$p"
 }
