@@ -141,7 +141,7 @@ int dt_cmd_g(int argc, char **argv) {
   if (alpha < 0) return bad("--alpha must be >= 0 (got %g)", alpha);
   double rows_d = floor((to - from) / step * (1.0 + 1e-12) + 1e-9) + 1.0;
   if (rows_d > (double)G_MAX_ROWS)
-    return bad("%.0f points is too many (at most %ld); use a larger --step", rows_d, G_MAX_ROWS);
+    return bad("%.3g points is too many (at most %ld); use a larger --step", rows_d, G_MAX_ROWS);
   long rows = (long)rows_d;
 
   double *vals = NULL;

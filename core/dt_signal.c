@@ -95,6 +95,35 @@ static int inside(const char *p, const char *d) {
   return strncmp(p, d, n) == 0 && (p[n] == '/' || p[n] == '\0');
 }
 
+/* realpath of p; for a file that does not exist, that of its deepest
+ * existing directory with the rest appended, so that the rule also applies
+ * to missing files (a message must not tell whether /etc/x exists).  A rest
+ * with ".." resolves to "/.." (outside everything).  NULL: out of memory. */
+static char *resolve(const char *p) {
+  char *real = realpath(p, NULL);
+  if (real || errno == ENOMEM) return real;
+  char *head = strdup(p);
+  if (!head) return NULL;
+  char *rest = NULL;
+  while (!real) {
+    char *slash = strrchr(head, '/');
+    if (slash == head) slash = NULL; /* "/x": the root */
+    if (slash) *slash = '\0';
+    rest = (char *)p + (slash ? (size_t)(slash - head) : 0);
+    real = realpath(slash ? head : (*p == '/' ? "/" : "."), NULL);
+    if (!real && (!slash || errno == ENOMEM)) break;
+  }
+  free(head);
+  if (!real) return errno == ENOMEM ? NULL : strdup("/..");
+  if (*rest == '/') rest++;
+  int up = strstr(rest, "..") != NULL;
+  size_t n = strlen(real) + strlen(rest) + 2;
+  char *out = malloc(n);
+  if (out) snprintf(out, n, "%s/%s", up ? "/.." : real, up ? "" : rest);
+  free(real);
+  return out;
+}
+
 /* The table file's path (joined to the model's directory) into path, after
  * checking where it resolves to: a model file from a pull request must not
  * read /etc/passwd or another user's data.  A file that does not resolve is
@@ -107,8 +136,8 @@ static int table_path(const dtFiles *fs, const dtNode *f, const char *fname, cha
   int n = fname[0] == '/' || !dir ? snprintf(path, size, "%s", fname) : snprintf(path, size, "%s/%s", dir, fname);
   if (n < 0 || (size_t)n >= size)
     return dt_node_error(f, err, elem, "table file name %s is too long", dt_quote(fname, strlen(fname), q, sizeof q));
-  char *real = realpath(path, NULL);
-  if (!real) return errno == ENOMEM ? dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory") : 0;
+  char *real = resolve(path);
+  if (!real) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
   char *home = realpath(dir ? dir : ".", NULL);
   int ok = home && inside(real, home);
   for (size_t i = 0; !ok && fs && i < fs->ndata; i++) ok = inside(real, fs->data[i]);
