@@ -405,9 +405,7 @@ static int plot_column(const dtCompare *c, const dtCmpSpline *s, int k, const ch
     long first = R->steady0 + (n > TRACE_MAX ? n - TRACE_MAX : 0), nt = R->nrow - first;
     xs[nv] = malloc((size_t)n * sizeof(double));
     ys[nv] = malloc((size_t)n * sizeof(double));
-    if (!xs[nv] || !ys[nv]) {
-      free(xs[nv]);
-      free(ys[nv]);
+    if (!xs[nv] || !ys[nv]) { /* freed at done: (entry nv included) */
       rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
       goto done;
     }

@@ -83,8 +83,10 @@ static void index_refresh(dtNode *map) {
     index_drop(map);
     return;
   }
-  if (!map->index && !(map->index = malloc(sizeof *map->index))) return;
-  dt_index_init(map->index);
+  if (!map->index) {
+    if (!(map->index = malloc(sizeof *map->index))) return;
+    dt_index_init(map->index);
+  }
   if (dt_index_build(map->index, map->n, map, key_of)) index_drop(map);
 }
 

@@ -244,7 +244,12 @@ dtDoc *dt_doc_load(const char *path, dtError *err) {
   text[len] = '\0';
   /* Relative paths inside the model (data files) are relative to its dir. */
   char *dir = strdup(path);
-  char *slash = dir ? strrchr(dir, '/') : NULL;
+  if (!dir) {
+    free(text);
+    dt_error_set(err, DT_ERR_MEMORY, path, 0, 0, NULL, "out of memory reading '%s'", path);
+    return NULL;
+  }
+  char *slash = strrchr(dir, '/');
   if (slash) *(slash == dir ? slash + 1 : slash) = '\0';
   dtDoc *d = load_text(text, len, path, slash ? dir : ".", err);
   free(dir);

@@ -93,6 +93,7 @@ static int parse_errors(const dtNode *en, const dtNode *se, Spline *p, dtGKind k
   dt_error_clear(&gerr);
   rc = dt_spline_g_init(&p->g, p->n, kind, sk, step, vals, m, &gerr);
   free(vals);
+  if (rc == DT_ERR_MEMORY) return dt_error_set(err, rc, NULL, 0, 0, c->name, "%s: %s", c->what, gerr.msg);
   if (rc) return dt_node_error(vn ? vn : (se ? se : en), err, c->name, "%s: %s", c->what, gerr.msg);
   return 0;
 }

@@ -594,6 +594,11 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
   CVodeSetStopTime(cv, tstop);
   while (k_out < nout || t < t_end) {
     flag = CVode(cv, t_end, y, &t, CV_ONE_STEP);
+    if (flag < 0 && d->oom) { /* a stick-slip group rebuild failed to allocate (issue 14 item 8) */
+      rc = dt_error_set(err, DT_ERR_MEMORY, m->file, 0, 0, NULL, "out of memory at t = %.9g s", t);
+      res->t_fail = t;
+      goto cleanup;
+    }
     if (flag < 0) {
       double rate;
       dt_error_clear(err);

@@ -19,3 +19,8 @@ foreach(sh ${DT_CLI_TESTS})
   # 77: skipped (cli_msl without the reference data outside the repository)
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
+
+# Allocation-failure injection: dtsim's own malloc/calloc/realloc/strdup
+# calls go through the test's wrappers (static library, link-time --wrap).
+target_link_options(test_alloc_fail PRIVATE
+  "LINKER:--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=strdup")

@@ -146,6 +146,10 @@ expect meta 0
 if [ "$out" = "$(cat "$work/plain.out")" ] && [ -n "$out" ]; then report meta_same ""; else
   report meta_same " output differs from the model without x- keys"; fi
 
+# --- a unit udunits2's lexer leaks on (suppressed in tests/lsan.supp): a clean exit 2
+run unit_leak run "$src/tests/bad/unit_lexer_leak.yaml"
+expect unit_leak 2 "unit_lexer_leak.yaml:3:19: inertia 'a': 'J': unknown unit 'count^5.0e(-5' in '1 count^5.0e(-5'"
+
 # --- dtsim g --step 1e-300: refused with a short message (no 300-digit count)
 run g_step g --step 1e-300
 expect g_step 2 "dtsim g: 8e+300 points is too many (at most 10000000); use a larger --step"
