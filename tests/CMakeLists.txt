@@ -24,3 +24,9 @@ endforeach()
 # calls go through the test's wrappers (static library, link-time --wrap).
 target_link_options(test_alloc_fail PRIVATE
   "LINKER:--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=strdup")
+
+# libFuzzer harnesses (clang only): tests/fuzz/CMakeLists.txt
+option(DT_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs CC=clang)" OFF)
+if(DT_FUZZ)
+  add_subdirectory(fuzz)
+endif()
