@@ -13,112 +13,218 @@
 #include <string.h>
 #include <yaml.h>
 
+#include "dt_hash.h"
 #include "dt_node.h"
 /* ---------------------------------------------------------------- loading */
 
-typedef struct {
-  yaml_document_t *doc;
-  const char *file;    /* the dtDoc's file string */
-  unsigned char *busy; /* per libyaml node: conversion in progress (cycle) */
-  size_t bytes;        /* scalar text + DT_NODE_COST per node copied so far */
-  size_t limit;        /* bound on bytes: DT_ALIAS_RATIO x the file + DT_ALIAS_SLACK */
-  size_t input;        /* the file's size [bytes] */
-  dtError *err;
-} Loader;
+/* The tree is built straight from libyaml's events (no intermediate
+ * yaml_document_t: half the allocations).  An alias is a deep copy of its
+ * anchored node, paid for in bytes (its cost, known when the node closed)
+ * before it is copied. */
 
-/* Fill the loader's error and return NULL (keeps the converters short). */
-static dtNode *load_err(Loader *L, int code, int line, int col, const char *fmt, ...)
-    __attribute__((format(printf, 5, 6)));
-static dtNode *load_err(Loader *L, int code, int line, int col, const char *fmt, ...) {
-  char msg[sizeof L->err->msg];
+typedef struct {
+  dtNode *node;  /* open map or sequence */
+  dtNode *key;   /* map: the key waiting for its value */
+  char *anchor;  /* its anchor (owned) or NULL */
+  size_t bytes0; /* Builder.bytes when it opened */
+  int height;    /* levels of nesting inside it so far */
+  int line, col;
+} Frame;
+
+typedef struct {
+  char *name;   /* owned */
+  dtNode *node; /* in the tree (not owned) */
+  size_t cost;  /* bytes a copy adds (scalar text + DT_NODE_COST per node) */
+  int height;
+} Anchor;
+
+typedef struct {
+  const char *file;
+  dtError *err;
+  size_t bytes, limit, input; /* copied so far, the bound, the file's size */
+  Frame st[DT_MAX_DEPTH + 2];
+  int depth;
+  Anchor *an;
+  size_t nan, can;
+  dtIndex ax; /* anchor name -> position in an */
+  dtNode *root;
+} Builder;
+
+static int fail(Builder *B, int code, const yaml_mark_t *m, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int fail(Builder *B, int code, const yaml_mark_t *m, const char *fmt, ...) {
+  char msg[sizeof B->err->msg];
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(msg, sizeof msg, fmt, ap);
   va_end(ap);
-  dt_error_set(L->err, code, L->file, line, col, NULL, "%s", msg);
+  dt_error_set(B->err, code, B->file, m ? (int)m->line + 1 : 0, m ? (int)m->column + 1 : 0, NULL, "%s", msg);
+  return code;
+}
+
+static int oom(Builder *B) { return fail(B, DT_ERR_MEMORY, NULL, "out of memory"); }
+
+static const char *anchor_name(const void *an, size_t i) { return ((const Anchor *)an)[i].name; }
+
+static long anchor_find(const Builder *B, const char *name) {
+  if (dt_index_ready(&B->ax)) return dt_index_find(&B->ax, name, B->an, anchor_name);
+  for (size_t i = 0; i < B->nan; i++)
+    if (strcmp(B->an[i].name, name) == 0) return (long)i;
+  return -1;
+}
+
+/* The open container anchored as name (an alias to it would recurse). */
+static const Frame *open_anchor(const Builder *B, const char *name) {
+  for (int i = B->depth - 1; i >= 0; i--)
+    if (B->st[i].anchor && strcmp(B->st[i].anchor, name) == 0) return &B->st[i];
   return NULL;
 }
 
-static dtNode *convert(Loader *L, int index, int depth);
-
-static dtNode *convert_map(Loader *L, yaml_node_t *y, dtNode *m, int depth) {
-  for (yaml_node_pair_t *p = y->data.mapping.pairs.start; p < y->data.mapping.pairs.top; p++) {
-    yaml_node_t *yk = yaml_document_get_node(L->doc, p->key);
-    if (yk && yk->type != YAML_SCALAR_NODE)
-      return load_err(L, DT_ERR_INPUT, (int)yk->start_mark.line + 1, (int)yk->start_mark.column + 1,
-                      "map keys must be scalars");
-    dtNode *k = convert(L, p->key, depth + 1);
-    if (!k) return NULL;
-    const dtNode *first = dt_node_find_key(m, k->str);
-    if (first) {
-      load_err(L, DT_ERR_INPUT, k->line, k->column, "duplicate key '%s' (first at line %d)", k->str,
-               first->line);
-      dt_node_free(k);
-      return NULL;
-    }
-    dtNode *v = convert(L, p->value, depth + 1);
-    if (!v || dt_node_map_append_pair(m, k, v)) {
-      if (v) load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
-      dt_node_free(k);
-      dt_node_free(v);
-      return NULL;
-    }
-  }
-  return m;
+/* libyaml's own loader refuses a second anchor of the same name: so do we. */
+static int anchor_check(Builder *B, const yaml_char_t *name, const yaml_mark_t *m) {
+  if (!name || (anchor_find(B, (const char *)name) < 0 && !open_anchor(B, (const char *)name))) return 0;
+  return fail(B, DT_ERR_INPUT, m, "YAML syntax error: second occurrence (found duplicate anchor; first occurrence)");
 }
 
-static dtNode *convert(Loader *L, int index, int depth) {
-  yaml_node_t *y = yaml_document_get_node(L->doc, index);
-  if (!y) return load_err(L, DT_ERR_INPUT, 0, 0, "YAML syntax error: bad node");
-  int line = (int)y->start_mark.line + 1, col = (int)y->start_mark.column + 1;
-  if (depth > DT_MAX_DEPTH)
-    return load_err(L, DT_ERR_INPUT, line, col, "nesting deeper than %d levels", DT_MAX_DEPTH);
-  if (L->busy[index - 1])
-    return load_err(L, DT_ERR_INPUT, line, col,
-                    "alias refers to a node that contains it (recursive structure)");
-  /* Bound the copy by bytes, not nodes: one big scalar aliased many times
-   * is few nodes but gigabytes. */
-  L->bytes += DT_NODE_COST + (y->type == YAML_SCALAR_NODE ? y->data.scalar.length : 0);
-  if (L->bytes > L->limit)
-    return load_err(L, DT_ERR_INPUT, line, col,
-                    "aliases expand the document beyond %d times the file's size (%zu bytes from a "
-                    "%zu-byte file): refused as an alias bomb; write repeated parts out or use fewer aliases",
-                    DT_ALIAS_RATIO, L->limit, L->input);
-  dtNode *n = NULL;
-  if (y->type == YAML_SCALAR_NODE) {
-    n = dt_node_new_scalar("", L->file, line, col);
-    char *s = n ? malloc(y->data.scalar.length + 1) : NULL;
-    if (s) {
-      memcpy(s, y->data.scalar.value, y->data.scalar.length);
-      s[y->data.scalar.length] = '\0';
-      free(n->str);
-      n->str = s;
-      n->quoted = y->data.scalar.style == YAML_SINGLE_QUOTED_SCALAR_STYLE ||
-                  y->data.scalar.style == YAML_DOUBLE_QUOTED_SCALAR_STYLE;
-      return n;
+/* Register a completed anchored node; name is taken over. */
+static int anchor_add(Builder *B, char *name, dtNode *n, size_t cost, int height) {
+  if (B->nan == B->can) {
+    size_t cap = B->can ? 2 * B->can : 16;
+    Anchor *a = realloc(B->an, cap * sizeof *a);
+    if (!a) {
+      free(name);
+      return oom(B);
     }
-    dt_node_free(n);
-    return load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
+    B->an = a; /* the index holds positions: still valid */
+    B->can = cap;
   }
-  n = y->type == YAML_MAPPING_NODE ? dt_node_new_map(L->file, line, col) : dt_node_new_seq(L->file, line, col);
-  if (!n) return load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
-  L->busy[index - 1] = 1;
-  dtNode *ok = n;
-  if (y->type == YAML_MAPPING_NODE) {
-    ok = convert_map(L, y, n, depth);
+  B->an[B->nan++] = (Anchor){name, n, cost, height};
+  if (dt_index_ready(&B->ax) ? dt_index_add(&B->ax, B->nan - 1, B->an, anchor_name)
+                             : dt_index_build(&B->ax, B->nan, B->an, anchor_name))
+    dt_index_free(&B->ax); /* only speed is lost */
+  return 0;
+}
+
+/* Hang node n (nesting height) into the open container, or make it the
+ * root.  n is owned by the tree afterwards, or freed on error. */
+static int attach(Builder *B, dtNode *n, int height, const yaml_mark_t *m) {
+  if (B->depth == 0) {
+    B->root = n;
+    return 0;
+  }
+  Frame *f = &B->st[B->depth - 1];
+  if (height + 1 > f->height) f->height = height + 1;
+  int rc = 0;
+  if (f->node->kind == DT_NODE_SEQ) {
+    if (dt_node_seq_append(f->node, n)) rc = oom(B);
+  } else if (!f->key) {
+    const dtNode *first = n->kind == DT_NODE_SCALAR ? dt_node_find_key(f->node, n->str) : NULL;
+    if (n->kind != DT_NODE_SCALAR)
+      rc = fail(B, DT_ERR_INPUT, m, "map keys must be scalars");
+    else if (first)
+      rc = fail(B, DT_ERR_INPUT, m, "duplicate key '%s' (first at line %d)", n->str, first->line);
+    else
+      f->key = n;
+    if (!rc) return 0;
+  } else if (dt_node_map_append_pair(f->node, f->key, n)) {
+    rc = oom(B);
   } else {
-    for (yaml_node_item_t *it = y->data.sequence.items.start; it < y->data.sequence.items.top; it++) {
-      dtNode *v = convert(L, *it, depth + 1);
-      if (v && dt_node_seq_append(n, v) == 0) continue;
-      if (v) load_err(L, DT_ERR_MEMORY, 0, 0, "out of memory");
-      dt_node_free(v);
-      ok = NULL;
-      break;
-    }
+    f->key = NULL;
   }
-  L->busy[index - 1] = 0;
-  if (!ok) dt_node_free(n);
-  return ok;
+  if (rc) dt_node_free(n);
+  return rc;
+}
+
+/* Count bytes against the bound (one big scalar aliased many times is few
+ * nodes but gigabytes, so nodes alone are not counted). */
+static int spend(Builder *B, size_t bytes, const yaml_mark_t *m) {
+  B->bytes += bytes;
+  if (B->bytes <= B->limit) return 0;
+  return fail(B, DT_ERR_INPUT, m,
+              "aliases expand the document beyond %d times the file's size (%zu bytes from a %zu-byte file): "
+              "refused as an alias bomb; write repeated parts out or use fewer aliases",
+              DT_ALIAS_RATIO, B->limit, B->input);
+}
+
+static int on_scalar(Builder *B, const yaml_event_t *ev) {
+  const yaml_mark_t *m = &ev->start_mark;
+  size_t len = ev->data.scalar.length;
+  if (B->depth > DT_MAX_DEPTH) return fail(B, DT_ERR_INPUT, m, "nesting deeper than %d levels", DT_MAX_DEPTH);
+  if (anchor_check(B, ev->data.scalar.anchor, m) || spend(B, DT_NODE_COST + len, m)) return B->err->code;
+  /* libyaml ends the value with a NUL (text after an escaped \0 is cut off) */
+  dtNode *n = dt_node_new_scalar((const char *)ev->data.scalar.value, B->file, (int)m->line + 1, (int)m->column + 1);
+  char *an = n && ev->data.scalar.anchor ? strdup((const char *)ev->data.scalar.anchor) : NULL;
+  if (!n || (ev->data.scalar.anchor && !an)) {
+    dt_node_free(n);
+    return oom(B);
+  }
+  n->quoted = ev->data.scalar.style == YAML_SINGLE_QUOTED_SCALAR_STYLE ||
+              ev->data.scalar.style == YAML_DOUBLE_QUOTED_SCALAR_STYLE;
+  if (attach(B, n, 0, m)) {
+    free(an);
+    return B->err->code;
+  }
+  return an ? anchor_add(B, an, n, DT_NODE_COST + len, 0) : 0;
+}
+
+static int on_start(Builder *B, const yaml_event_t *ev) {
+  const yaml_mark_t *m = &ev->start_mark;
+  int map = ev->type == YAML_MAPPING_START_EVENT;
+  const yaml_char_t *anchor = map ? ev->data.mapping_start.anchor : ev->data.sequence_start.anchor;
+  if (B->depth > DT_MAX_DEPTH) return fail(B, DT_ERR_INPUT, m, "nesting deeper than %d levels", DT_MAX_DEPTH);
+  if (B->depth > 0 && B->st[B->depth - 1].node->kind == DT_NODE_MAP && !B->st[B->depth - 1].key)
+    return fail(B, DT_ERR_INPUT, m, "map keys must be scalars");
+  if (anchor_check(B, anchor, m) || spend(B, DT_NODE_COST, m)) return B->err->code;
+  int line = (int)m->line + 1, col = (int)m->column + 1;
+  dtNode *n = map ? dt_node_new_map(B->file, line, col) : dt_node_new_seq(B->file, line, col);
+  char *an = n && anchor ? strdup((const char *)anchor) : NULL;
+  if (!n || (anchor && !an)) {
+    dt_node_free(n);
+    return oom(B);
+  }
+  B->st[B->depth++] = (Frame){n, NULL, an, B->bytes - DT_NODE_COST, 0, line, col};
+  return 0;
+}
+
+static int on_end(Builder *B, const yaml_event_t *ev) {
+  Frame f = B->st[--B->depth];
+  dt_node_free(f.key); /* none left by a well-formed event stream */
+  if (attach(B, f.node, f.height, &ev->start_mark)) {
+    free(f.anchor);
+    return B->err->code;
+  }
+  return f.anchor ? anchor_add(B, f.anchor, f.node, B->bytes - f.bytes0, f.height) : 0;
+}
+
+static int on_alias(Builder *B, const yaml_event_t *ev) {
+  const yaml_mark_t *m = &ev->start_mark;
+  const char *name = (const char *)ev->data.alias.anchor;
+  const Frame *open = open_anchor(B, name);
+  if (open) {
+    yaml_mark_t om = {0, (size_t)open->line - 1, (size_t)open->col - 1};
+    return fail(B, DT_ERR_INPUT, &om, "alias refers to a node that contains it (recursive structure)");
+  }
+  long i = anchor_find(B, name);
+  if (i < 0) return fail(B, DT_ERR_INPUT, m, "YAML syntax error: found undefined alias");
+  const Anchor *a = &B->an[i];
+  if (B->depth + a->height > DT_MAX_DEPTH)
+    return fail(B, DT_ERR_INPUT, m, "nesting deeper than %d levels", DT_MAX_DEPTH);
+  if (spend(B, a->cost, m)) return B->err->code;
+  dtNode *c = dt_node_copy(a->node);
+  if (!c) return oom(B);
+  return attach(B, c, a->height, m);
+}
+
+static void builder_free(Builder *B) {
+  for (int i = 0; i < B->depth; i++) {
+    dt_node_free(B->st[i].node);
+    dt_node_free(B->st[i].key);
+    free(B->st[i].anchor);
+  }
+  for (size_t i = 0; i < B->nan; i++) free(B->an[i].name);
+  free(B->an);
+  dt_index_free(&B->ax);
+  dt_node_free(B->root);
 }
 
 static void parse_error(yaml_parser_t *p, const char *text, size_t len, const char *file, dtError *err) {
@@ -141,54 +247,70 @@ static void parse_error(yaml_parser_t *p, const char *text, size_t len, const ch
     dt_error_set(err, DT_ERR_INPUT, file, line, col, NULL, "YAML syntax error: %s", problem);
 }
 
+/* Run the parser over text into B.root: 0, or the error code (err filled). */
+static int build(yaml_parser_t *p, Builder *B, const char *text, size_t len) {
+  int docs = 0, rc = 0;
+  for (int done = 0; !rc && !done;) {
+    yaml_event_t ev;
+    if (!yaml_parser_parse(p, &ev)) {
+      parse_error(p, text, len, B->file, B->err);
+      return B->err->code;
+    }
+    switch (ev.type) {
+      case YAML_DOCUMENT_START_EVENT:
+        /* A model is one document; a second one is most likely a mistake. */
+        if (docs)
+          rc = fail(B, DT_ERR_INPUT, &ev.start_mark, "more than one YAML document in the file (a model is one document)");
+        break;
+      case YAML_DOCUMENT_END_EVENT: docs++; break;
+      case YAML_STREAM_END_EVENT: done = 1; break;
+      case YAML_SCALAR_EVENT: rc = on_scalar(B, &ev); break;
+      case YAML_SEQUENCE_START_EVENT:
+      case YAML_MAPPING_START_EVENT: rc = on_start(B, &ev); break;
+      case YAML_SEQUENCE_END_EVENT:
+      case YAML_MAPPING_END_EVENT: rc = on_end(B, &ev); break;
+      case YAML_ALIAS_EVENT: rc = on_alias(B, &ev); break;
+      default: break;
+    }
+    yaml_event_delete(&ev);
+  }
+  /* No document at all, or only "---": nothing to simulate. */
+  const dtNode *r = B->root;
+  if (!rc && (!r || (r->kind == DT_NODE_SCALAR && !r->str[0] && !r->quoted)))
+    rc = fail(B, DT_ERR_INPUT, NULL, "empty model file");
+  return rc;
+}
+
 static dtDoc *load_text(const char *text, size_t len, const char *name, const char *dir, dtError *err) {
   yaml_parser_t p;
-  yaml_document_t doc;
   dtDoc *d = calloc(1, sizeof *d);
+  Builder *B = calloc(1, sizeof *B);
   if (d) {
     d->file = strdup(name ? name : "<string>");
     d->dir = strdup(dir ? dir : ".");
   }
-  if (!d || !d->file || !d->dir || !yaml_parser_initialize(&p)) {
+  if (!d || !B || !d->file || !d->dir || !yaml_parser_initialize(&p)) {
     dt_doc_free(d);
+    free(B);
     dt_error_set(err, DT_ERR_MEMORY, name, 0, 0, NULL, "out of memory");
     return NULL;
   }
   yaml_parser_set_input_string(&p, (const unsigned char *)text, len);
-  if (!yaml_parser_load(&p, &doc)) {
-    parse_error(&p, text, len, d->file, err);
-    goto fail_parser;
+  dtError lerr; /* the builder's own: err may be NULL */
+  dt_error_clear(&lerr);
+  B->file = d->file;
+  B->err = &lerr;
+  B->input = len;
+  B->limit = (size_t)DT_ALIAS_RATIO * len + (size_t)DT_ALIAS_SLACK;
+  if (build(&p, B, text, len) == 0) {
+    d->root = B->root;
+    B->root = NULL;
   }
-  yaml_node_t *root = yaml_document_get_root_node(&doc);
-  /* No document at all, or only "---": nothing to simulate. */
-  if (!root || (root->type == YAML_SCALAR_NODE && root->data.scalar.length == 0 &&
-                root->data.scalar.style == YAML_PLAIN_SCALAR_STYLE)) {
-    dt_error_set(err, DT_ERR_INPUT, d->file, 0, 0, NULL, "empty model file");
-    goto fail_doc;
-  }
-  Loader L = {&doc, d->file, NULL, 0, (size_t)DT_ALIAS_RATIO * len + (size_t)DT_ALIAS_SLACK, len, err};
-  L.busy = calloc((size_t)(doc.nodes.top - doc.nodes.start), 1);
-  d->root = L.busy ? convert(&L, 1, 0) : load_err(&L, DT_ERR_MEMORY, 0, 0, "out of memory");
-  free(L.busy);
-  yaml_document_delete(&doc);
-  if (!d->root) goto fail_parser;
-  /* A model is one document; a second one is most likely a mistake. */
-  if (!yaml_parser_load(&p, &doc)) {
-    parse_error(&p, text, len, d->file, err);
-    goto fail_parser;
-  }
-  if (yaml_document_get_root_node(&doc)) {
-    dt_error_set(err, DT_ERR_INPUT, d->file, (int)doc.start_mark.line + 1, (int)doc.start_mark.column + 1,
-                 NULL, "more than one YAML document in the file (a model is one document)");
-    goto fail_doc;
-  }
-  yaml_document_delete(&doc);
+  builder_free(B);
+  free(B);
   yaml_parser_delete(&p);
-  return d;
-fail_doc:
-  yaml_document_delete(&doc);
-fail_parser:
-  yaml_parser_delete(&p);
+  if (d->root) return d;
+  if (err) *err = lerr;
   dt_doc_free(d);
   return NULL;
 }

@@ -132,7 +132,7 @@ open("bomb.yaml", "w").write(s)
 EOF
 start=$(date +%s)
 run bomb run bomb.yaml
-expect bomb 2 "bomb.yaml:1:4: aliases expand the document beyond 16 times the file's size" "refused as an alias bomb"
+expect bomb 2 "bomb.yaml:2:" "aliases expand the document beyond 16 times the file's size" "refused as an alias bomb"
 [ $(($(date +%s) - start)) -lt 10 ] || report bomb_fast " took $(($(date +%s) - start)) s"
 
 # --- x- keys are user metadata (issue 11 item 9): same output as without them

@@ -73,7 +73,7 @@ static void test_alias_bomb_bytes(void **state) {
            "refused as an alias bomb; write repeated parts out or use fewer aliases",
            16 * b.n + (1u << 20), b.n);
   assert_string_equal(err.msg, want);
-  assert_int_equal(err.line, 1); /* the first copy of 'a' that crosses the bound, inside 'c' */
+  assert_int_equal(err.line, 2); /* at the alias (in b, 100 x 200 KB) whose copy would cross the bound */
   free(b.s);
 }
 
@@ -137,6 +137,39 @@ static void test_big_chain_loads(void **state) {
   dt_model_free(m);
   dt_doc_free(d);
   free(b.s);
+}
+
+/* Nesting is bounded, also through aliases: an alias adds the height of
+ * its anchored node where it is used (copies must not recurse deeper). */
+static void test_nesting_bound(void **state) {
+  (void)state;
+  Buf b = {0};
+  put(&b, "a: ");
+  for (int i = 0; i < 450; i++) put(&b, "[");
+  for (int i = 0; i < 450; i++) put(&b, "]");
+  put(&b, "\n");
+  dtError err;
+  dt_error_clear(&err);
+  assert_null(dt_doc_load_string(b.s, "deep.yaml", ".", &err));
+  assert_string_equal(err.msg, "nesting deeper than 400 levels");
+  assert_int_equal(err.column, 3 + 401); /* the 401st "[" */
+  free(b.s);
+  /* 300 levels anchored, used 300 levels deep: 600 > 400 */
+  Buf c = {0};
+  put(&c, "a: &x ");
+  for (int i = 0; i < 300; i++) put(&c, "[");
+  for (int i = 0; i < 300; i++) put(&c, "]");
+  put(&c, "\nb: ");
+  for (int i = 0; i < 300; i++) put(&c, "[");
+  put(&c, "*x");
+  for (int i = 0; i < 300; i++) put(&c, "]");
+  put(&c, "\n");
+  dt_error_clear(&err);
+  assert_null(dt_doc_load_string(c.s, "deep.yaml", ".", &err));
+  assert_string_equal(err.msg, "nesting deeper than 400 levels");
+  assert_int_equal(err.line, 2);
+  assert_int_equal(err.column, 4 + 300); /* at the alias */
+  free(c.s);
 }
 
 /* A hashed map stays consistent through set, remove, copy and metadata. */
@@ -229,7 +262,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_alias_bomb_bytes), cmocka_unit_test(test_dense_without_aliases),
       cmocka_unit_test(test_big_chain_loads),  cmocka_unit_test(test_map_index),
-      cmocka_unit_test(test_x_keys_ignored),
+      cmocka_unit_test(test_x_keys_ignored),   cmocka_unit_test(test_nesting_bound),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
