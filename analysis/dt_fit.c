@@ -194,11 +194,12 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
   if (!r || !col || !snames) goto oom;
   for (int s = 0; s < m->nsensor; s++) snames[s] = m->sensor[s].name;
   r->path = xstrdup(path);
+  if (!r->path) goto oom;
   int it = dt_table_col(tb, "time");
   if (it < 0) {
     const char *dym = dt_did_you_mean(tb->ncol > 0 ? tb->names[0] : "", (const char *const[]){"time", NULL});
     dt_error_set(err, DT_ERR_INPUT, path, 1, 1, NULL,
-                 "recording has no 'time' column%s (columns: first is '%s')",
+                 "recording has no 'time' column%s (columns: first is '%.40s')",
                  dym ? " (the first column looks misspelt)" : "", tb->ncol > 0 ? tb->names[0] : "");
     goto fail;
   }
@@ -218,7 +219,7 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
       }
       for (int k = 0; k < nch; k++)
         if (strcmp(tb->names[col[k]], tb->names[c]) == 0) {
-          dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL, "recording has column '%s' twice", tb->names[c]);
+          dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL, "recording has column '%.40s' twice", tb->names[c]);
           goto fail;
         }
       col[nch++] = c;
@@ -231,11 +232,11 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
     const char *dym = dt_did_you_mean(tb->names[c], snames);
     if (dym) {
       dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL,
-                   "recording column '%s' is not a sensor of the model (did you mean '%s'?)", tb->names[c],
+                   "recording column '%.40s' is not a sensor of the model (did you mean '%s'?)", tb->names[c],
                    dym);
       goto fail;
     }
-    note_add(r, "column '%s' is not a sensor of the model%s: left out", tb->names[c], "");
+    note_add(r, "column '%.40s' is not a sensor of the model%s: left out", tb->names[c], "");
   }
   if (nch == 0) {
     char list[600] = "";

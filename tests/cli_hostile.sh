@@ -94,6 +94,9 @@ for c in "${cmds[@]}"; do
   fi
 done
 
+printf 'time,tq\n0,10\n1,10\n' >m/in.csv
+model plain.yaml in.csv
+
 # --- tables that are not regular text files (issue 14 item 4, issue 11 item 7)
 mkdir -p m/dir.csv
 model dir.yaml dir.csv
@@ -123,6 +126,15 @@ model empty_name.yaml empty_name.csv
 run empty_name run m/empty_name.yaml
 expect empty_name 2 "m/empty_name.csv:1:6: header column 2 has no name (expected a name between the commas)"
 
+# recordings (fit/diagnose --data) go through the same reader: no blocking, no raw bytes
+run rec_dir fit m/plain.yaml --data m/dir.csv --free s.k
+expect rec_dir 2 "m/dir.csv: cannot open table file: Is a directory"
+run rec_fifo diagnose m/plain.yaml --data m/fifo.csv
+expect rec_fifo 2 "m/fifo.csv: cannot open table file: a FIFO, not a regular file"
+printf '%s,wb\n0,1\n' "$(printf 'x%.0s' $(seq 100))" >rec_long.csv
+run rec_long fit m/plain.yaml --data rec_long.csv --free s.k
+expect rec_long 2 "rec_long.csv:1:1: recording has no 'time' column (columns: first is '$(printf 'x%.0s' $(seq 40))')"
+
 # --- alias bomb: a 200 KB scalar aliased 100 x 100 (206 KB, 2 GB expanded)
 "$py" - <<'EOF'
 s = "a: &a '" + "x" * 200000 + "'\n"
@@ -136,8 +148,6 @@ expect bomb 2 "bomb.yaml:2:" "aliases expand the document beyond 16 times the fi
 [ $(($(date +%s) - start)) -lt 10 ] || report bomb_fast " took $(($(date +%s) - start)) s"
 
 # --- x- keys are user metadata (issue 11 item 9): same output as without them
-printf 'time,tq\n0,10\n1,10\n' >m/in.csv
-model plain.yaml in.csv
 sed -e '1i x-notes: {owner: test, list: [1, 2]}' \
     -e 's/c: 1.0}, d:/c: 1.0, x-notes: measured}, x-group: shafts, d:/' m/plain.yaml >m/meta.yaml
 run plain run m/plain.yaml
