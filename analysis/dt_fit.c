@@ -16,6 +16,7 @@
 #include "../core/dt_csv.h"
 #include "../core/dt_units.h"
 #include "../models/dt_loader.h"
+#include "../models/dt_param.h"
 #include "dt_residual.h"
 
 static double now_s(void) {
@@ -24,65 +25,8 @@ static double now_s(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static char *xstrdup(const char *s) { return s ? strdup(s) : NULL; }
 
 /* ================================================================ documents */
-
-/* Element type of a path's first component ("" if it is not an element). */
-static const char *path_elem_type(const dtDoc *d, const char *path) {
-  const dtNode *els = d && d->root ? dt_node_get(d->root, "elements") : NULL;
-  char first[256];
-  size_t k = strcspn(path, ".");
-  if (k >= sizeof first) return "";
-  memcpy(first, path, k);
-  first[k] = '\0';
-  const dtNode *e = els ? dt_node_get(els, first) : NULL;
-  const dtNode *t = e ? dt_node_get(e, "type") : NULL;
-  return t && t->kind == DT_NODE_SCALAR ? t->str : "";
-}
-
-/* SI unit of a parameter, from its key (and the element type for k, c, backlash). */
-static const char *si_unit_of(const dtDoc *d, const char *path) {
-  const char *dot = strrchr(path, '.');
-  const char *key = dot ? dot + 1 : path;
-  int mesh = strcmp(path_elem_type(d, path), "gear_mesh") == 0;
-  static const struct {
-    const char *key, *unit;
-  } tab[] = {
-      {"J", "kg.m2"},  {"speed", "rad/s"}, {"angle", "rad"},  {"k_tooth", "N.m/rad"}, {"torque", "N.m"},
-      {"r_from", "m"}, {"r_to", "m"},      {"alpha", "1"},    {"amplitude", "1"},     {"phase", "rad"},
-      {"freq", "Hz"},  {"amp", "N.m"},     {"mean", "N.m"},   {"offset", "N.m"},      {"height", "N.m"},
-      {"t_end", "s"},  {"dt_out", "s"},    {"t0", "s"},       {"duration", "s"},      {"period", "s"},
-      {"b", "rad"},    {"phi0", "rad"},    {"max_step", "s"},
-  };
-  if (strcmp(key, "k") == 0) return mesh ? "N/m" : "N.m/rad";
-  if (strcmp(key, "c") == 0) return mesh ? "N.s/m" : "N.m.s/rad";
-  if (strcmp(key, "backlash") == 0) return mesh ? "m" : "rad";
-  for (size_t i = 0; i < sizeof tab / sizeof tab[0]; i++)
-    if (strcmp(tab[i].key, key) == 0) return tab[i].unit;
-  return NULL;
-}
-
-int dt_doc_get_number(dtDoc *d, const char *path, double *out, dtError *err) {
-  dtNode *n = dt_doc_find_path(d, path, err);
-  if (!n) return err ? err->code : DT_ERR_INPUT;
-  if (n->kind != DT_NODE_SCALAR)
-    return dt_error_set(err, DT_ERR_INPUT, n->file, n->line, n->column, NULL,
-                        "parameter '%s' is not a number", path);
-  dtError e1;
-  dt_error_clear(&e1);
-  if (dt_units_value(NULL, n, "1", out, path, NULL, &e1) == 0) return 0;
-  const char *si = si_unit_of(d, path);
-  if (!si) {
-    if (err) *err = e1;
-    return e1.code ? e1.code : DT_ERR_INPUT;
-  }
-  dtUnits *u = dt_units_new();
-  if (!u) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  int rc = dt_units_value(u, n, si, out, path, NULL, err);
-  dt_units_free(u);
-  return rc;
-}
 
 static int same_dir(const char *a, const char *b) {
   char ra[PATH_MAX], rb[PATH_MAX];
@@ -133,242 +77,6 @@ int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err) {
   int rc = dt_doc_write(c, path, err);
   dt_doc_free(c);
   return rc;
-}
-
-/* ================================================================ recordings */
-
-/* Column names that table signals of the model read (inputs, not outputs). */
-static void table_columns(const dtNode *n, const char **list, int *nl, int cap) {
-  if (!n) return;
-  if (n->kind == DT_NODE_MAP) {
-    const dtNode *t = dt_node_get(n, "table"), *c = dt_node_get(n, "column");
-    if (t && c && c->kind == DT_NODE_SCALAR && *nl < cap) list[(*nl)++] = c->str;
-    for (size_t i = 0; i < n->n; i++) table_columns(n->items[i], list, nl, cap);
-  } else if (n->kind == DT_NODE_SEQ) {
-    for (size_t i = 0; i < n->n; i++) table_columns(n->items[i], list, nl, cap);
-  }
-}
-
-void dt_recording_free(dtRecording *r) {
-  if (!r) return;
-  free(r->path);
-  free(r->t);
-  for (int c = 0; c < r->nch; c++) free(r->name[c]);
-  free(r->name);
-  free(r->quantity);
-  free(r->offset);
-  free(r->tau);
-  free(r->y);
-  free(r->sigma);
-  free(r->qstep);
-  free(r);
-}
-
-static void note_add(dtRecording *r, const char *fmt, const char *a, const char *b) {
-  size_t len = strlen(r->note);
-  if (len + 8 >= sizeof r->note) return;
-  if (len) {
-    strcat(r->note, "; ");
-    len += 2;
-  }
-  snprintf(r->note + len, sizeof r->note - len, fmt, a, b);
-}
-
-dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *doc, long min_rows,
-                               dtError *err) {
-  dtError terr;
-  dt_error_clear(&terr);
-  dtTable *tb = dt_table_read(path, &terr);
-  if (!tb) {
-    if (err) *err = terr;
-    if (err && !err->code) err->code = DT_ERR_INPUT;
-    if (err && err->code != DT_ERR_MEMORY) err->code = DT_ERR_INPUT;
-    return NULL;
-  }
-  dtRecording *r = calloc(1, sizeof *r);
-  int *col = calloc((size_t)tb->ncol + 1, sizeof *col);
-  const char *tabcols[64];
-  int ntab = 0;
-  table_columns(doc ? doc->root : NULL, tabcols, &ntab, 64);
-  const char **snames = calloc((size_t)m->nsensor + 1, sizeof *snames);
-  if (!r || !col || !snames) goto oom;
-  for (int s = 0; s < m->nsensor; s++) snames[s] = m->sensor[s].name;
-  r->path = xstrdup(path);
-  if (!r->path) goto oom;
-  int it = dt_table_col(tb, "time");
-  if (it < 0) {
-    const char *dym = dt_did_you_mean(tb->ncol > 0 ? tb->names[0] : "", (const char *const[]){"time", NULL});
-    dt_error_set(err, DT_ERR_INPUT, path, 1, 1, NULL,
-                 "recording has no 'time' column%s (columns: first is '%.40s')",
-                 dym ? " (the first column looks misspelt)" : "", tb->ncol > 0 ? tb->names[0] : "");
-    goto fail;
-  }
-  /* channels */
-  int nch = 0;
-  for (int c = 0; c < tb->ncol; c++) {
-    if (c == it) continue;
-    int s = -1;
-    for (int k = 0; k < m->nsensor; k++)
-      if (strcmp(m->sensor[k].name, tb->names[c]) == 0) s = k;
-    if (s >= 0) {
-      dtQuantity q = m->sensor[s].q;
-      if (q == DT_Q_CONTACT || q == DT_Q_MODE) {
-        note_add(r, "column '%s' left out (a discrete %s sensor is not fitted)", tb->names[c],
-                 q == DT_Q_CONTACT ? "contact" : "mode");
-        continue;
-      }
-      for (int k = 0; k < nch; k++)
-        if (strcmp(tb->names[col[k]], tb->names[c]) == 0) {
-          dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL, "recording has column '%.40s' twice", tb->names[c]);
-          goto fail;
-        }
-      col[nch++] = c;
-      continue;
-    }
-    int input = 0;
-    for (int k = 0; k < ntab; k++)
-      if (strcmp(tabcols[k], tb->names[c]) == 0) input = 1;
-    if (input) continue; /* an input the model reads through a table load */
-    const char *dym = dt_did_you_mean(tb->names[c], snames);
-    if (dym) {
-      dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL,
-                   "recording column '%.40s' is not a sensor of the model (did you mean '%s'?)", tb->names[c],
-                   dym);
-      goto fail;
-    }
-    note_add(r, "column '%.40s' is not a sensor of the model%s: left out", tb->names[c], "");
-  }
-  if (nch == 0) {
-    char list[600] = "";
-    for (int s = 0; s < m->nsensor && strlen(list) < 500; s++) {
-      if (s) strcat(list, ", ");
-      strncat(list, m->sensor[s].name, 500 - strlen(list));
-    }
-    dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL,
-                 "no column of the recording matches a (continuous) sensor of the model "
-                 "(sensors: %s)",
-                 list[0] ? list : "none");
-    goto fail;
-  }
-  long n = tb->nrow;
-  if (min_rows < 2) min_rows = 2;
-  if (n < min_rows) {
-    dt_error_set(err, DT_ERR_INPUT, path, 0, 0, NULL,
-                 "recording too short to fit: %ld rows, at least %ld needed", n, min_rows);
-    goto fail;
-  }
-  r->n = n;
-  r->nch = nch;
-  r->t = malloc((size_t)n * sizeof *r->t);
-  r->y = malloc((size_t)n * (size_t)nch * sizeof *r->y);
-  r->name = calloc((size_t)nch, sizeof *r->name);
-  r->quantity = calloc((size_t)nch, sizeof *r->quantity);
-  r->offset = calloc((size_t)nch, sizeof *r->offset);
-  r->tau = calloc((size_t)nch, sizeof *r->tau);
-  r->sigma = calloc((size_t)nch, sizeof *r->sigma);
-  r->qstep = calloc((size_t)nch, sizeof *r->qstep);
-  if (!r->t || !r->y || !r->name || !r->quantity || !r->offset || !r->tau || !r->sigma || !r->qstep) goto oom;
-  for (int c = 0; c < nch; c++) {
-    r->name[c] = xstrdup(tb->names[col[c]]);
-    if (!r->name[c]) goto oom;
-    for (int k = 0; k < m->nsensor; k++)
-      if (strcmp(m->sensor[k].name, r->name[c]) == 0) r->quantity[c] = (int)m->sensor[k].q;
-    r->offset[c] = r->quantity[c] == DT_Q_SPEED || r->quantity[c] == DT_Q_ANGLE;
-  }
-  for (long i = 0; i < n; i++) {
-    const double *row = tb->data + (size_t)i * (size_t)tb->ncol;
-    double t = row[it];
-    if (!isfinite(t)) {
-      dt_error_set(err, DT_ERR_INPUT, path, 0, 0, NULL, "time is not a finite number at data row %ld", i + 1);
-      goto fail;
-    }
-    if (t < 0) {
-      dt_error_set(err, DT_ERR_INPUT, path, 0, 0, NULL,
-                   "time %g at data row %ld is negative (simulations start at t = 0)", t, i + 1);
-      goto fail;
-    }
-    if (i > 0 && !(t > r->t[i - 1])) {
-      dt_error_set(err, DT_ERR_INPUT, path, 0, 0, NULL,
-                   "time is not strictly increasing at data row %ld (%.10g after %.10g)", i + 1, t,
-                   r->t[i - 1]);
-      goto fail;
-    }
-    r->t[i] = t;
-    for (int c = 0; c < nch; c++) {
-      double v = row[col[c]];
-      if (!isfinite(v)) {
-        dt_error_set(err, DT_ERR_INPUT, path, 0, 0, NULL,
-                     "column '%s' is not a finite number at data row %ld", r->name[c], i + 1);
-        goto fail;
-      }
-      r->y[(size_t)i * (size_t)nch + (size_t)c] = v;
-    }
-  }
-  /* sampling interval */
-  {
-    double *d = n > 1 ? malloc((size_t)(n - 1) * sizeof *d) : NULL;
-    if (!d) goto oom;
-    for (long i = 1; i < n; i++) d[i - 1] = r->t[i] - r->t[i - 1];
-    double lo = d[0], hi = d[0];
-    for (long i = 0; i < n - 1; i++) {
-      lo = fmin(lo, d[i]);
-      hi = fmax(hi, d[i]);
-    }
-    r->dt = dt_median(d, n - 1);
-    r->uniform = hi - lo <= 0.01 * r->dt;
-    free(d);
-  }
-  for (int c = 0; c < nch; c++) {
-    double s = dt_noise_sigma(r->y + c, n, nch, &r->qstep[c]);
-    double amax = 0, mean = 0, var = 0;
-    for (long i = 0; i < n; i++) {
-      double v = r->y[(size_t)i * (size_t)nch + (size_t)c];
-      amax = fmax(amax, fabs(v));
-      mean += v;
-    }
-    mean /= (double)n;
-    for (long i = 0; i < n; i++) {
-      double v = r->y[(size_t)i * (size_t)nch + (size_t)c] - mean;
-      var += v * v;
-    }
-    /* a noise-free channel still needs a finite weight: print precision */
-    double floor_ = fmax(1e-9 * amax, 1e-6 * sqrt(var / (double)n));
-    if (!(floor_ > 0)) floor_ = 1e-12;
-    r->sigma[c] = fmax(s, floor_);
-    /* offset prior: angles free, speeds 20 ppm of the mean speed */
-    if (r->quantity[c] == DT_Q_ANGLE)
-      r->tau[c] = HUGE_VAL;
-    else if (r->quantity[c] == DT_Q_SPEED)
-      r->tau[c] = fmax(2e-5 * fabs(mean), 1e-300);
-  }
-  free(col);
-  free(snames);
-  dt_table_free(tb);
-  return r;
-oom:
-  dt_error_set(err, DT_ERR_MEMORY, path, 0, 0, NULL, "out of memory reading the recording");
-fail:
-  free(col);
-  free(snames);
-  dt_table_free(tb);
-  dt_recording_free(r);
-  return NULL;
-}
-
-void dt_recording_refine_sigma(dtRecording *r, const double *yhat, long n, double *before) {
-  if (!r || !yhat || n < 8 || n > r->n) return;
-  double *e = malloc((size_t)n * sizeof *e);
-  if (!e) return;
-  for (int c = 0; c < r->nch; c++) {
-    if (before) before[c] = r->sigma[c];
-    for (long i = 0; i < n; i++)
-      e[i] = r->y[(size_t)i * (size_t)r->nch + (size_t)c] - yhat[(size_t)i * (size_t)r->nch + (size_t)c];
-    double s = dt_noise_sigma(e, n, 1, NULL);
-    /* the quantiser's error is part of the noise however smooth the residual */
-    if (r->qstep[c] > 0) s = fmax(s, r->qstep[c] / sqrt(12.0));
-    if (s > 0 && s < r->sigma[c]) r->sigma[c] = s;
-  }
-  free(e);
 }
 
 /* ================================================================ parameters */
@@ -497,380 +205,10 @@ double dt_fit_report_value(const dtFitParam *p, double th) {
   return th;
 }
 
-/* ================================================================ simulation */
-
-/* UDUNITS-2 reads its XML database with process-wide parser state, so model
- * compilation (which may convert units) is serialised; compiling takes well
- * under a millisecond next to a simulation. */
-static pthread_mutex_t compile_lock = PTHREAD_MUTEX_INITIALIZER;
-
-static void run_job(dtSimJob *j) {
-  double t0 = now_s();
-  dt_error_clear(&j->err);
-  memset(&j->res, 0, sizeof j->res);
-  j->model = NULL;
-  j->rc = 0;
-  j->steps = 0;
-  dtDoc *copy = NULL;
-  const dtDoc *doc = j->doc;
-  dtModel *m = NULL;
-  dtData *d = NULL;
-  if (j->np > 0) {
-    copy = dt_doc_clone(j->doc);
-    if (!copy) {
-      j->rc = dt_error_set(&j->err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-      goto out;
-    }
-    for (int k = 0; k < j->np; k++)
-      if ((j->rc = dt_doc_set_number(copy, j->par[k].path, j->theta[k], 0, &j->err))) goto out;
-    doc = copy;
-  }
-  pthread_mutex_lock(&compile_lock);
-  m = dt_model_compile(doc, &j->err);
-  pthread_mutex_unlock(&compile_lock);
-  if (!m) {
-    j->rc = j->err.code ? j->err.code : DT_ERR_INPUT;
-    goto out;
-  }
-  d = dt_data_new(m, &j->err);
-  if (!d) {
-    j->rc = j->err.code ? j->err.code : DT_ERR_MEMORY;
-    goto out;
-  }
-  dtSimOptions so = {.rtol = j->rtol, .atol = j->atol, .t_out = j->rec->t, .n_out = j->nrows};
-  j->rc = dt_simulate(m, d, &so, &j->res, &j->err);
-  j->steps = dt_data_stats(d)->steps;
-  if (!j->rc && j->res.nrow != j->nrows)
-    j->rc = dt_error_set(&j->err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
-                         "the simulation gave %ld of %ld output rows", j->res.nrow, j->nrows);
-  if (!j->rc && j->yhat) {
-    const dtRecording *r = j->rec;
-    for (int c = 0; c < r->nch && !j->rc; c++) {
-      int s = -1;
-      for (int k = 0; k < m->nsensor; k++)
-        if (strcmp(m->sensor[k].name, r->name[c]) == 0) {
-          s = k;
-          break;
-        }
-      if (s < 0) {
-        j->rc = dt_error_set(&j->err, DT_ERR_INPUT, m->file, 0, 0, NULL,
-                             "the model has no sensor '%s' (a column of the recording)", r->name[c]);
-        break;
-      }
-      const int nc = j->res.ncol;
-      for (long i = 0; i < j->nrows; i++)
-        j->yhat[(size_t)i * (size_t)r->nch + (size_t)c] = j->res.v[(size_t)i * (size_t)nc + 1 + (size_t)s];
-    }
-  }
-out:
-  dt_data_free(d);
-  if (j->keep_result && !j->rc) {
-    j->model = m;
-  } else {
-    dt_result_free(&j->res);
-    dt_model_free(m);
-  }
-  dt_doc_free(copy);
-  j->wall = now_s() - t0;
-}
-
-typedef struct {
-  dtSimJob *jobs;
-  int njobs, next;
-  pthread_mutex_t lock;
-} JobQueue;
-
-static void *worker(void *arg) {
-  JobQueue *q = arg;
-  for (;;) {
-    pthread_mutex_lock(&q->lock);
-    int k = q->next < q->njobs ? q->next++ : -1;
-    pthread_mutex_unlock(&q->lock);
-    if (k < 0) break;
-    run_job(&q->jobs[k]);
-  }
-  return NULL;
-}
-
-int dt_sim_jobs(dtSimJob *jobs, int njobs, int nthreads) {
-  if (njobs <= 0) return 0;
-  if (nthreads < 1) nthreads = 1;
-  if (nthreads > njobs) nthreads = njobs;
-  JobQueue q = {.jobs = jobs, .njobs = njobs, .next = 0};
-  pthread_mutex_init(&q.lock, NULL);
-  pthread_t th[64];
-  int started = 0;
-  if (nthreads > 64) nthreads = 64;
-  for (int i = 1; i < nthreads; i++)
-    if (pthread_create(&th[started], NULL, worker, &q) == 0) started++;
-  worker(&q); /* the calling thread works too */
-  for (int i = 0; i < started; i++) pthread_join(th[i], NULL);
-  pthread_mutex_destroy(&q.lock);
-  int nfail = 0;
-  for (int i = 0; i < njobs; i++) nfail += jobs[i].rc != 0;
-  return nfail;
-}
-
-/* ================================================================ pool */
-
-typedef struct PoolBatch {
-  dtSimJob *jobs;
-  int n, next, running, done;
-  long seq; /* submission order */
-  struct PoolBatch *link;
-} PoolBatch;
-
-struct dtSimPool {
-  pthread_mutex_t lock;
-  pthread_cond_t work, done;
-  PoolBatch *head;
-  long seq;
-  int nthreads, stop;
-  pthread_t th[64];
-};
-
-/* The batch to serve next: fewest jobs running, the oldest at a tie. */
-static PoolBatch *pool_pick(dtSimPool *p) {
-  PoolBatch *best = NULL;
-  for (PoolBatch *b = p->head; b; b = b->link) {
-    if (b->next >= b->n) continue;
-    if (!best || b->running < best->running || (b->running == best->running && b->seq < best->seq)) best = b;
-  }
-  return best;
-}
-
-static void *pool_worker(void *arg) {
-  dtSimPool *p = arg;
-  pthread_mutex_lock(&p->lock);
-  for (;;) {
-    PoolBatch *b = pool_pick(p);
-    if (!b) {
-      if (p->stop) break;
-      pthread_cond_wait(&p->work, &p->lock);
-      continue;
-    }
-    int k = b->next++;
-    b->running++;
-    pthread_mutex_unlock(&p->lock);
-    run_job(&b->jobs[k]);
-    pthread_mutex_lock(&p->lock);
-    b->running--;
-    b->done++;
-    if (b->done == b->n) pthread_cond_broadcast(&p->done);
-  }
-  pthread_mutex_unlock(&p->lock);
-  return NULL;
-}
-
-dtSimPool *dt_sim_pool_new(int nthreads) {
-  if (nthreads < 1) nthreads = 1;
-  if (nthreads > 64) nthreads = 64;
-  dtSimPool *p = calloc(1, sizeof *p);
-  if (!p) return NULL;
-  if (pthread_mutex_init(&p->lock, NULL)) {
-    free(p);
-    return NULL;
-  }
-  if (pthread_cond_init(&p->work, NULL)) {
-    pthread_mutex_destroy(&p->lock);
-    free(p);
-    return NULL;
-  }
-  if (pthread_cond_init(&p->done, NULL)) {
-    pthread_cond_destroy(&p->work);
-    pthread_mutex_destroy(&p->lock);
-    free(p);
-    return NULL;
-  }
-  for (int i = 0; i < nthreads; i++)
-    if (pthread_create(&p->th[p->nthreads], NULL, pool_worker, p) == 0) p->nthreads++;
-  if (p->nthreads == 0) {
-    dt_sim_pool_free(p);
-    return NULL;
-  }
-  return p;
-}
-
-int dt_sim_pool_threads(const dtSimPool *pool) { return pool ? pool->nthreads : 0; }
-
-int dt_sim_pool_run(dtSimPool *p, dtSimJob *jobs, int njobs, int nthreads_fallback) {
-  if (njobs <= 0) return 0;
-  if (!p) return dt_sim_jobs(jobs, njobs, nthreads_fallback);
-  PoolBatch b = {.jobs = jobs, .n = njobs};
-  pthread_mutex_lock(&p->lock);
-  b.seq = p->seq++;
-  b.link = p->head;
-  p->head = &b;
-  pthread_cond_broadcast(&p->work);
-  while (b.done < b.n) pthread_cond_wait(&p->done, &p->lock);
-  PoolBatch **pp = &p->head;
-  while (*pp && *pp != &b) pp = &(*pp)->link;
-  if (*pp) *pp = b.link;
-  pthread_mutex_unlock(&p->lock);
-  int nfail = 0;
-  for (int i = 0; i < njobs; i++) nfail += jobs[i].rc != 0;
-  return nfail;
-}
-
-void dt_sim_pool_free(dtSimPool *p) {
-  if (!p) return;
-  pthread_mutex_lock(&p->lock);
-  p->stop = 1;
-  pthread_cond_broadcast(&p->work);
-  pthread_mutex_unlock(&p->lock);
-  for (int i = 0; i < p->nthreads; i++) pthread_join(p->th[i], NULL);
-  pthread_cond_destroy(&p->work);
-  pthread_cond_destroy(&p->done);
-  pthread_mutex_destroy(&p->lock);
-  free(p);
-}
-
-/* ================================================================ statistics */
-
-int dt_fit_noffset(const dtRecording *rec) {
-  int k = 0;
-  for (int c = 0; c < rec->nch; c++) k += isinf(rec->tau[c]);
-  return k;
-}
-
-long dt_fit_nres(const dtRecording *rec, long len) {
-  long n = (long)rec->nch * len;
-  for (int c = 0; c < rec->nch; c++) n += rec->tau[c] > 0 && isfinite(rec->tau[c]);
-  return n;
-}
-
-double dt_fit_chi2(const dtRecording *rec, const double *yhat, long i0, long i1, double *r, double *chi2c) {
-  const int nch = rec->nch;
-  long len = i1 - i0, kdc = (long)nch * len;
-  double chi2 = 0;
-  for (int c = 0; c < nch; c++) {
-    double m = 0;
-    int off = rec->tau[c] > 0 && len > 0;
-    if (off) {
-      for (long i = i0; i < i1; i++)
-        m += rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c];
-      m /= (double)len;
-    }
-    double w = 1.0 / rec->sigma[c], cc = 0;
-    for (long i = i0; i < i1; i++) {
-      double v =
-          (rec->y[(size_t)i * (size_t)nch + (size_t)c] - yhat[(size_t)i * (size_t)nch + (size_t)c] - m) * w;
-      if (r) r[(size_t)c * (size_t)len + (size_t)(i - i0)] = v;
-      cc += v * v;
-    }
-    if (off && isfinite(rec->tau[c])) {
-      /* the DC part, against its prior and the noise of a mean of len rows */
-      double sdc = sqrt(rec->sigma[c] * rec->sigma[c] / (double)len + rec->tau[c] * rec->tau[c]);
-      double v = m / sdc;
-      if (r) r[kdc] = v;
-      kdc++;
-      cc += v * v;
-    }
-    if (chi2c) chi2c[c] = cc;
-    chi2 += cc;
-  }
-  return chi2;
-}
-
-double dt_fit_loglik(const dtRecording *rec, long i0, long i1, double chi2) {
-  double ll = -0.5 * chi2;
-  long len = i1 - i0;
-  for (int c = 0; c < rec->nch; c++) {
-    double s2 = rec->sigma[c] * rec->sigma[c];
-    ll -= 0.5 * (double)len * log(2 * M_PI * s2);
-    if (rec->tau[c] > 0 && isfinite(rec->tau[c]))
-      ll -= 0.5 * log(1 + (double)len * rec->tau[c] * rec->tau[c] / s2);
-  }
-  return ll;
-}
-
-void dt_fit_nrmse(const dtRecording *rec, const double *yhat, long i0, long i1, double *nrmse) {
-  const int nch = rec->nch;
-  long len = i1 - i0;
-  for (int c = 0; c < nch; c++) {
-    double my = 0, off = 0;
-    for (long i = i0; i < i1; i++) {
-      double y = rec->y[(size_t)i * (size_t)nch + (size_t)c];
-      my += y;
-      off += y - yhat[(size_t)i * (size_t)nch + (size_t)c];
-    }
-    my /= (double)(len > 0 ? len : 1);
-    /* NRMSE as in system identification (fit % = 100 (1 - NRMSE)); only the
-     * arbitrary zero of an angle is taken out */
-    off = isinf(rec->tau[c]) ? off / (double)(len > 0 ? len : 1) : 0;
-    double num = 0, den = 0;
-    for (long i = i0; i < i1; i++) {
-      double y = rec->y[(size_t)i * (size_t)nch + (size_t)c];
-      double e = y - yhat[(size_t)i * (size_t)nch + (size_t)c] - off;
-      num += e * e;
-      den += (y - my) * (y - my);
-    }
-    nrmse[c] = den > 0 ? sqrt(num / den) : (num > 0 ? HUGE_VAL : 0);
-  }
-}
-
-int dt_fit_covariance(int np, const dtFitParam *par, const double *theta, const double *jac, long m,
-                      double s2, double *se, double *corr, int *at_bound) {
-  int rank = 0;
-  double *A = calloc((size_t)np * (size_t)np, sizeof *A), *w = calloc((size_t)np, sizeof *w);
-  double *dsc = calloc((size_t)np, sizeof *dsc), *cx = calloc((size_t)np * (size_t)np, sizeof *cx);
-  if (!A || !w || !dsc || !cx) goto done;
-  for (int a = 0; a < np; a++)
-    for (int b = 0; b <= a; b++) {
-      double s = 0;
-      const double *ja = jac + (size_t)a * (size_t)m, *jb = jac + (size_t)b * (size_t)m;
-      for (long i = 0; i < m; i++) s += ja[i] * jb[i];
-      A[a * np + b] = A[b * np + a] = s;
-    }
-  for (int a = 0; a < np; a++) dsc[a] = A[a * np + a] > 0 ? 1.0 / sqrt(A[a * np + a]) : 0;
-  for (int a = 0; a < np; a++)
-    for (int b = 0; b < np; b++) A[a * np + b] *= dsc[a] * dsc[b];
-  if (LAPACKE_dsyev(LAPACK_ROW_MAJOR, 'V', 'U', np, A, np, w) != 0) goto done;
-  double wmax = 0;
-  for (int a = 0; a < np; a++) wmax = fmax(wmax, w[a]);
-  /* pseudo-inverse of the scaled normal matrix: cx = V diag(1/w) V^T */
-  for (int e = 0; e < np; e++) {
-    if (!(w[e] > 1e-10 * wmax) || !(wmax > 0)) continue;
-    rank++;
-    for (int a = 0; a < np; a++)
-      for (int b = 0; b < np; b++) cx[a * np + b] += A[a * np + e] * A[b * np + e] / w[e];
-  }
-  for (int a = 0; a < np; a++) {
-    double x = dt_fit_to_internal(&par[a], theta[a]);
-    double g = dt_fit_dtheta_dx(&par[a], x);
-    double v = cx[a * np + a] * dsc[a] * dsc[a] * s2;
-    se[a] = (dsc[a] > 0 && v > 0) ? fabs(g) * sqrt(v) : NAN;
-    at_bound[a] = 0;
-    if (par[a].tr == DT_TR_LOGISTIC || par[a].tr == DT_TR_LOGLOGISTIC) {
-      double s = logistic(x);
-      at_bound[a] = s < 1e-4 || s > 1 - 1e-4;
-    }
-  }
-  for (int a = 0; a < np; a++)
-    for (int b = 0; b < np; b++) {
-      double caa = cx[a * np + a], cbb = cx[b * np + b];
-      corr[a * np + b] = (caa > 0 && cbb > 0) ? cx[a * np + b] / sqrt(caa * cbb) : (a == b ? 1 : NAN);
-    }
-  if (rank < np)
-    for (int a = 0; a < np; a++) {
-      /* a direction without curvature: parameters in it are not identifiable */
-      double in_null = 0;
-      for (int e = 0; e < np; e++)
-        if (!(w[e] > 1e-10 * wmax)) in_null += A[a * np + e] * A[a * np + e];
-      if (in_null > 0.1) se[a] = NAN;
-    }
-done:
-  free(A);
-  free(w);
-  free(dsc);
-  free(cx);
-  return rank;
-}
-
 /* ================================================================ fitting */
 
 typedef struct {
-  const dtDoc *doc;
+  const dtModel *model;
   const dtRecording *rec;
   int np;
   const dtFitParam *par;
@@ -899,7 +237,7 @@ static void set_job(LmCtx *L, int k, const double *x) {
   for (int a = 0; a < L->np; a++) th[a] = dt_fit_to_physical(&L->par[a], x[a]);
   dtSimJob *j = &L->jobs[k];
   memset(j, 0, sizeof *j);
-  j->doc = L->doc;
+  j->model = L->model;
   j->np = L->np;
   j->par = L->par;
   j->theta = th;
@@ -1060,7 +398,7 @@ static int central_jacobian(LmCtx *L, const double *x, double *jac) {
     memcpy(xs, x, (size_t)n * sizeof *xs);
     xs[k / 2] += (k % 2) ? -h : h;
     for (int a = 0; a < n; a++) th[(size_t)k * (size_t)n + (size_t)a] = dt_fit_to_physical(&L->par[a], xs[a]);
-    jobs[k] = (dtSimJob){.doc = L->doc,
+    jobs[k] = (dtSimJob){.model = L->model,
                          .np = n,
                          .par = L->par,
                          .theta = th + (size_t)k * (size_t)n,
@@ -1094,7 +432,7 @@ done:
   return rc;
 }
 
-int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+int dt_fit_run(const dtModel *model, const dtRecording *rec, int np, const dtFitParam *par,
                const dtFitOptions *opt, dtFitResult *res, dtError *err) {
   double t0 = now_s();
   dtFitOptions o = opt ? *opt : (dtFitOptions){0};
@@ -1110,7 +448,7 @@ int dt_fit_run(const dtDoc *doc, const dtRecording *rec, int np, const dtFitPara
   if (m > INT_MAX / 2)
     return dt_error_set(err, DT_ERR_INPUT, rec->path, 0, 0, NULL, "recording too long to fit");
   const int nch = rec->nch;
-  LmCtx L = {.doc = doc,
+  LmCtx L = {.model = model,
              .rec = rec,
              .np = np,
              .par = par,
@@ -1244,7 +582,7 @@ done:
 
 /* ================================================================ determination */
 
-long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, const dtFitParam *par,
+long dt_fit_determination(const dtModel *model, const dtRecording *rec, int np, const dtFitParam *par,
                           const double *theta, int nprobe, long i0, long i1, double rel, double dangle,
                           double chi2_ref, dtSimPool *pool, int nthreads, double *dchi2) {
   if (nprobe > np) nprobe = np;
@@ -1274,8 +612,13 @@ long dt_fit_determination(const dtDoc *doc, const dtRecording *rec, int np, cons
       double *t = th + (size_t)nj * (size_t)np;
       memcpy(t, theta, (size_t)np * sizeof *t);
       t[a] = v;
-      jobs[nj] = (dtSimJob){
-          .doc = doc, .np = np, .par = par, .theta = t, .rec = rec, .nrows = i1, .yhat = y + (size_t)nj * nr};
+      jobs[nj] = (dtSimJob){.model = model,
+                            .np = np,
+                            .par = par,
+                            .theta = t,
+                            .rec = rec,
+                            .nrows = i1,
+                            .yhat = y + (size_t)nj * nr};
       slot[nj++] = 2 * a + side;
     }
   dt_sim_pool_run(pool, jobs, nj, nthreads);

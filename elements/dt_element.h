@@ -32,6 +32,34 @@ typedef struct dtParseCtx {
   const char *what; /* "element 'sp1' (spline)" for messages */
 } dtParseCtx;
 
+/* A numeric parameter of an element type: what the parameter API
+ * (models/dt_param.h) and `--set NAME.KEY=V` reach.  The parser applies the
+ * same rule, so a value the API refuses is one the loader refuses, in the
+ * same words. */
+typedef enum {
+  DT_PR_ANY = 0, /* any finite number */
+  DT_PR_NONNEG,  /* >= 0 */
+  DT_PR_POS,     /* > 0 */
+  DT_PR_RANGE    /* lo <= v < hi, stated as rule_text */
+} dtParamRule;
+typedef enum {
+  DT_PD_VALUE = 0, /* one number */
+  DT_PD_ARRAY,     /* numbered: KEY.i, i = 0 .. param_len - 1 */
+  DT_PD_SIGNAL     /* a SIGNAL: KEY.<the signal's own path> (core/dt_signal.h) */
+} dtParamKind;
+typedef struct dtParamDesc {
+  const char *key;  /* path below the element: "k", "stiffness_variation.amplitude" */
+  const char *unit; /* SI unit ("1": dimensionless; SIGNAL: the signal's values) */
+  dtParamKind kind;
+  dtParamRule rule;
+  double lo, hi;         /* DT_PR_RANGE */
+  const char *rule_text; /* DT_PR_RANGE: the rule after the key, "must be in [0, 1)" */
+  size_t off;            /* VALUE without param_ptr: offsetof the double in the type's struct */
+} dtParamDesc;
+
+struct dtChangeHints;
+struct dtChange;
+
 typedef struct dtElemType {
   const char *name; /* YAML "type:" value */
   int ground_from;  /* 1 if `from: ground` is allowed */
@@ -90,9 +118,76 @@ typedef struct dtElemType {
    * and its values (NULL-terminated, stiffest first, the first one rigid). */
   const char *assume_key;
   const char *const *assume_values;
+  /* ---- parameters after compilation (models/dt_param.h) and copies ---- */
+  const dtParamDesc *params; /* its numeric parameters, nparams of them (NULL: none) */
+  int nparams;
+  /* Where parameter d (element i of an ARRAY) lives in e; NULL when this
+   * instance has no such value (e.g. `mu` of a clutch given a mu_table), with
+   * the reason in why (size n).  NULL callback: e->p + d->off. */
+  double *(*param_ptr)(dtElem *e, const dtParamDesc *d, int i, char *why, size_t n);
+  int (*param_len)(const dtElem *e, const dtParamDesc *d);    /* length of an ARRAY parameter */
+  dtSignal *(*param_signal)(dtElem *e, const dtParamDesc *d); /* the SIGNAL of d */
+  /* After parameters of e changed: recompute what derives from them and check
+   * the rules that join several keys (0, or DT_ERR_INPUT with the message in
+   * err, as the loader words it; the caller then restores the old value).
+   * NULL: nothing derives. */
+  int (*refresh)(dtElem *e, dtError *err);
+  size_t psize;                               /* bytes of e->p: a copy is a memcpy unless copy is set */
+  int (*copy)(const dtElem *src, void **dst); /* deep copy of e->p (owned pointers inside) */
+  /* ---- what a diagnosis may change about an element (analysis/dt_diagnose*) ---- */
+  const char *const *recal_keys; /* parameters a recalibration refits ({"c", "k", NULL}; NULL: none) */
+  int friction_across;           /* 1: the two inertias turn at one speed, a Coulomb friction across
+                                    them is a plausible missing effect (shafts, dampers, compliant
+                                    splines; not a mesh) */
+  /* Torsional stiffness between the nodes as seen at node i (0 from, 1 to)
+   * [N·m/rad]: a shaft's k, a spline's teeth x k_tooth, a mesh's k r_i^2;
+   * 0 where there is none (rigid, damper).  NULL: none. */
+  double (*stiffness_at)(const dtElem *e, int node);
+  /* The changes this instance admits, as flags 1 << dtChangeKind (NULL: none). */
+  int (*changes)(const dtElem *e);
+  /* Make change kind in the element's own tree node (the loader's keys,
+   * known only here) and say which of its parameters a fit frees, with start
+   * values from the hints.  0, or -1 when the change does not apply. */
+  int (*change)(const dtElem *e, dtNode *node, int kind, const struct dtChangeHints *hints,
+                struct dtChange *out);
+  /* A valid instance as a YAML flow map with from: a, to: b (conformance tests,
+   * documentation), e.g. "{type: shaft, from: a, to: b, k: 1.0e4, c: 0.5}". */
+  const char *example;
 } dtElemType;
 
 enum { DT_CONTACT_NONE = 0, DT_CONTACT_TEETH, DT_CONTACT_FLANK };
+
+/* Changes of the physics a diagnosis tries at an element of a type that
+ * admits them (dtElemType.changes / .change). */
+typedef enum {
+  DT_CHANGE_CLEARANCE = 1, /* a clearance with tooth spacing errors (added, or an existing one refitted) */
+  DT_CHANGE_BACKLASH,      /* a backlash along a line of action where the model has none */
+  DT_CHANGE_VARIATION,     /* a periodic stiffness variation at the tooth order where there is none */
+  DT_CHANGE_COMPLIANCE     /* a joint modelled rigid that is compliant */
+} dtChangeKind;
+
+/* What the nominal simulation tells a change (scales for start values). */
+typedef struct dtChangeHints {
+  double rel_rms;    /* rms of the element's relative motion (its `rel`: rad, or m for a mesh) */
+  double torque_rms; /* rms of its torque [N·m] */
+  long order;        /* a tooth order the residual shows on the `from` shaft (0: none) */
+} dtChangeHints;
+
+/* A parameter a change frees (a key below the element). */
+typedef struct dtChangePar {
+  const char *key;    /* "backlash", "spacing_errors.alpha" */
+  const char *report; /* the key reported for it ("backlash", "alpha", "k") */
+  double start;       /* start value (SI) */
+  double kscale;      /* reported value = kscale x parameter (a joint's k = teeth x k_tooth) */
+} dtChangePar;
+
+/* A change made: the parameters a fit frees. */
+typedef struct dtChange {
+  int fresh; /* 1: the effect is added (probe over decades); 0: an existing one refitted */
+  int np;
+  dtChangePar par[4];
+  char label[160]; /* what was changed, for people: "G linear -> exact, backlash + spacing errors" */
+} dtChange;
 
 /* Table lookup by type name (NULL if none). */
 const dtElemType *dt_elem_type(const char *name);
@@ -114,6 +209,26 @@ int dt_elem_eval_constraint(const dtElem *e, const dtKin *k, const double *ms, d
 int dt_elem_parse_ratio(const dtNode *n, double *ratio, const dtParseCtx *c, dtError *err);
 /* kin_ratio of a rigid ratio constraint: w_to / w_from = 1 / e->ratio. */
 double dt_elem_kin_ratio_rigid(const dtElem *e);
+/* For the change callbacks: set key of map to text / to the number v
+ * (%.17g: read back exactly), replacing a value there.  0 or -1. */
+int dt_elem_node_set(dtNode *map, const char *key, const char *text);
+int dt_elem_node_setnum(dtNode *map, const char *key, double v);
+/* The sub-map key of map, made if absent (NULL on out of memory or if key
+ * holds something else). */
+dtNode *dt_elem_node_submap(dtNode *map, const char *key);
+
+/* The parameter of type t at key (NULL if none). */
+const dtParamDesc *dt_elem_param_desc(const dtElemType *t, const char *key);
+/* Check v against d's rule: 0, or DT_ERR_INPUT with "WHAT: 'key' must be >= 0,
+ * got -5" (the loader's words, key the last component of d->key, WHAT the
+ * element's what plus the sub-map: "element 'm1' (gear_mesh)
+ * stiffness_variation"; no position) in err. */
+int dt_elem_param_check(const dtParamDesc *d, const char *elem_what, double v, dtError *err);
+/* Read parameter d of map n (key: d->key's last component) into *out: the
+ * default dflt when absent and not required, else converted to d->unit and
+ * checked against d's rule, with the message at the value's position. */
+int dt_elem_param_d(const dtNode *n, const dtParamDesc *d, int required, double dflt, double *out,
+                    const dtParseCtx *c, dtError *err);
 /* Read a required / optional non-negative (or positive) parameter. */
 int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required, double dflt, int positive,
                   double *out, const dtParseCtx *c, dtError *err);
