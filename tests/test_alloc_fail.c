@@ -17,6 +17,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <math.h>
+
+#include "analysis/dt_compare.h"
 #include "core/dt_csv.h"
 #include "models/dt_loader.h"
 #include "models/dt_model_api.h"
@@ -143,7 +146,49 @@ static void test_every_allocation_fails_once(void **state) {
   assert_true(failed > total / 2);
 }
 
+/* Issue 14 item 8: dt_compare_plot with each of its allocations failing
+ * (main freed xs[nv]/ys[nv] twice when one of them failed: ASan reports the
+ * double free). */
+static void test_compare_plot_out_of_memory(void **state) {
+  (void)state;
+  assert_int_equal(system("rm -rf " DIR "c && mkdir " DIR "c"), 0);
+  FILE *f = fopen(DIR "c/m.yaml", "w");
+  assert_non_null(f);
+  fputs("inertias: {a: {J: 0.01}, b: {J: 0.02}}\n"
+        "elements:\n"
+        "  sp: {type: spline, from: a, to: b, teeth: 4, k_tooth: 1.0e5, c: 1, backlash: 1.0e-3, G: exact}\n"
+        "  d: {type: damper, from: b, to: ground, c: 0.1}\n"
+        "loads: [{on: a, torque: {mean: 1, harmonics: [{freq: 40, amp: 2}]}}]\n"
+        "sensors: {w: {quantity: speed, of: b}}\n"
+        "simulation: {t_end: 0.05, dt_out: 0.001}\n",
+        f);
+  fclose(f);
+  dtCompareOptions o = {.nassume = 2, .assume = {DT_G_RIGID_A, DT_G_EXACT_A}, .steady_from = NAN};
+  dtCompare c;
+  memset(&c, 0, sizeof c);
+  dtError err;
+  dt_error_clear(&err);
+  if (dt_compare_run(DIR "c/m.yaml", &o, &c, &err)) fail_msg("compare: %s", err.msg);
+  int nfiles = 0;
+  g_count = 0;
+  g_fail_at = -1;
+  assert_int_equal(dt_compare_plot(&c, DIR "c/plots", &nfiles, &err), 0);
+  long total = g_count;
+  assert_true(total >= 4 && nfiles > 0);
+  for (long k = 1; k <= total; k++) {
+    g_count = 0;
+    g_fail_at = k;
+    dt_error_clear(&err);
+    int rc = dt_compare_plot(&c, DIR "c/plots", &nfiles, &err);
+    g_fail_at = 0;
+    if (rc && (rc != DT_ERR_MEMORY || !strstr(err.msg, "out of memory")))
+      fail_msg("plot allocation %ld of %ld: code %d '%s'", k, total, rc, err.msg);
+  }
+  dt_compare_free(&c);
+}
+
 int main(void) {
-  const struct CMUnitTest tests[] = {cmocka_unit_test(test_every_allocation_fails_once)};
+  const struct CMUnitTest tests[] = {cmocka_unit_test(test_every_allocation_fails_once),
+                                     cmocka_unit_test(test_compare_plot_out_of_memory)};
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
