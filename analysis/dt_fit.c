@@ -148,53 +148,6 @@ int dt_fit_param_init(dtFitParam *p, const char *path, double start, const doubl
   return 0;
 }
 
-static double logistic(double x) { return 1.0 / (1.0 + exp(-x)); }
-
-double dt_fit_to_internal(const dtFitParam *p, double th) {
-  switch (p->tr) {
-    case DT_TR_LOG: return log(th / p->ref);
-    case DT_TR_LOGISTIC: {
-      double s = (th - p->lo) / (p->hi - p->lo);
-      s = fmin(fmax(s, 1e-12), 1 - 1e-12);
-      return log(s / (1 - s));
-    }
-    case DT_TR_LOGLOGISTIC: {
-      double s = (log(th) - log(p->lo)) / (log(p->hi) - log(p->lo));
-      s = fmin(fmax(s, 1e-12), 1 - 1e-12);
-      return log(s / (1 - s));
-    }
-    case DT_TR_ANGLE: return th - p->ref;
-    default: return (th - p->ref) / p->scale;
-  }
-}
-
-double dt_fit_to_physical(const dtFitParam *p, double x) {
-  switch (p->tr) {
-    case DT_TR_LOG: return p->ref * exp(fmin(fmax(x, -700), 700));
-    case DT_TR_LOGISTIC: return fmin(fmax(p->lo + (p->hi - p->lo) * logistic(x), p->lo), p->hi);
-    case DT_TR_LOGLOGISTIC:
-      return fmin(fmax(exp(log(p->lo) + (log(p->hi) - log(p->lo)) * logistic(x)), p->lo), p->hi);
-    case DT_TR_ANGLE: return p->ref + x;
-    default: return p->ref + p->scale * x;
-  }
-}
-
-double dt_fit_dtheta_dx(const dtFitParam *p, double x) {
-  switch (p->tr) {
-    case DT_TR_LOG: return dt_fit_to_physical(p, x);
-    case DT_TR_LOGISTIC: {
-      double s = logistic(x);
-      return (p->hi - p->lo) * s * (1 - s);
-    }
-    case DT_TR_LOGLOGISTIC: {
-      double s = logistic(x), L = log(p->hi) - log(p->lo);
-      return dt_fit_to_physical(p, x) * L * s * (1 - s);
-    }
-    case DT_TR_ANGLE: return 1;
-    default: return p->scale;
-  }
-}
-
 double dt_fit_report_value(const dtFitParam *p, double th) {
   if (p->tr == DT_TR_ANGLE) {
     double w = fmod(th, 2 * M_PI);
