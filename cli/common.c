@@ -8,8 +8,16 @@
 #include "commands.h"
 
 int dt_cli_report(const dtError *err) {
-  char buf[2048];
-  fprintf(stderr, "%s\n", dt_error_format(err, buf, sizeof buf));
+  char buf[2048], out[4 * sizeof buf];
+  dt_error_format(err, buf, sizeof buf);
+  /* A model's text can hold control characters (YAML escapes such as
+   * "\e[2J"): a message never sends them to the terminal raw. */
+  size_t o = 0;
+  for (const unsigned char *p = (const unsigned char *)buf; *p && o + 5 < sizeof out; p++)
+    o += (*p < 0x20 && *p != '\n' && *p != '\t') || *p == 0x7f
+             ? (size_t)snprintf(out + o, sizeof out - o, "\\x%02x", *p)
+             : (size_t)snprintf(out + o, sizeof out - o, "%c", *p);
+  fprintf(stderr, "%s\n", out);
   return err->code ? err->code : 1;
 }
 

@@ -160,6 +160,12 @@ if [ "$out" = "$(cat "$work/plain.out")" ] && [ -n "$out" ]; then report meta_sa
 run unit_leak run "$src/tests/bad/unit_lexer_leak.yaml"
 expect unit_leak 2 "unit_lexer_leak.yaml:3:19: inertia 'a': 'J': unknown unit 'count^5.0e(-5' in '1 count^5.0e(-5'"
 
+# --- control characters from YAML escapes are escaped in messages, never sent raw
+printf 'inertias: {a: {J: 1.0}}\nelements: {e: {type: "\\e[2J\\a", from: a, to: ground}}\nsimulation: {t_end: 0.1, dt_out: 0.1}\n' >esc.yaml
+run esc run esc.yaml
+expect esc 2 "esc.yaml:2:22: element 'e': unknown type '\\x1b[2J\\x07'"
+if LC_ALL=C grep -q "$(printf '\033')" "$work/esc.err"; then report esc_raw " raw ESC in the message"; else report esc_raw ""; fi
+
 # --- dtsim g --step 1e-300: refused with a short message (no 300-digit count)
 run g_step g --step 1e-300
 expect g_step 2 "dtsim g: 8e+300 points is too many (at most 10000000); use a larger --step"
