@@ -80,8 +80,10 @@ static int read_line(FILE *f, char **out, long *nul) {
     int rc = ch == '\0' ? LINE_NUL : n >= (size_t)DT_TABLE_MAX_LINE ? LINE_LONG : 0;
     if (!rc && n + 2 > cap) {
       char *nb = realloc(buf, cap *= 2);
-      if (!nb) rc = LINE_NOMEM;
-      else buf = nb;
+      if (!nb)
+        rc = LINE_NOMEM;
+      else
+        buf = nb;
     }
     if (rc) {
       *nul = (long)n + 1;
@@ -136,7 +138,10 @@ static FILE *open_regular(const char *path, dtError *err) {
  * control, no DEL), or 0. */
 static int printable_utf8(const unsigned char *s) {
   if (s[0] >= 0x20 && s[0] < 0x7f) return 1;
-  int n = s[0] >= 0xc2 && s[0] <= 0xdf ? 2 : s[0] >= 0xe0 && s[0] <= 0xef ? 3 : s[0] >= 0xf0 && s[0] <= 0xf4 ? 4 : 0;
+  int n = s[0] >= 0xc2 && s[0] <= 0xdf   ? 2
+          : s[0] >= 0xe0 && s[0] <= 0xef ? 3
+          : s[0] >= 0xf0 && s[0] <= 0xf4 ? 4
+                                         : 0;
   for (int i = 1; i < n; i++)
     if ((s[i] & 0xc0) != 0x80) return 0;
   if (n == 2 && s[0] == 0xc2 && s[1] < 0xa0) return 0; /* C1 controls U+0080..U+009F */
@@ -200,8 +205,8 @@ static int read_row(dtTable *t, char *s, const char *path, int lineno, dtError *
     p = comma + 1;
   }
   if (col != t->ncol)
-    return dt_error_set(err, DT_ERR_INPUT, path, lineno, 1, NULL, "row has %d values, the header has %d columns",
-                        col, t->ncol);
+    return dt_error_set(err, DT_ERR_INPUT, path, lineno, 1, NULL,
+                        "row has %d values, the header has %d columns", col, t->ncol);
   return 0;
 }
 
@@ -214,7 +219,8 @@ static int line_error(int rc, long at, const char *path, int lineno, dtError *er
   if (rc == LINE_LONG)
     return dt_error_set(err, DT_ERR_INPUT, path, lineno, 1, NULL,
                         "line longer than %ld bytes: not a table (lines are bounded)", DT_TABLE_MAX_LINE);
-  return dt_error_set(err, DT_ERR_INPUT, path, lineno, 0, NULL, "cannot read table file: %s", strerror(errno));
+  return dt_error_set(err, DT_ERR_INPUT, path, lineno, 0, NULL, "cannot read table file: %s",
+                      strerror(errno));
 }
 
 dtTable *dt_table_read(const char *path, dtError *err) {
@@ -253,7 +259,8 @@ dtTable *dt_table_read(const char *path, dtError *err) {
                          ? NULL
                          : realloc(t->data, (size_t)rowcap * (size_t)t->ncol * sizeof *nd);
         if (t->nrow >= DT_TABLE_MAX_ROWS)
-          rc = dt_error_set(err, DT_ERR_INPUT, path, lineno, 1, NULL, "more than %ld data rows", DT_TABLE_MAX_ROWS);
+          rc = dt_error_set(err, DT_ERR_INPUT, path, lineno, 1, NULL, "more than %ld data rows",
+                            DT_TABLE_MAX_ROWS);
         else if (!nd)
           rc = DT_ERR_MEMORY;
         else

@@ -7,10 +7,10 @@
 #include "dt_error.h"
 
 /* Bounds on a table file (see README "Security and limits"). */
-#define DT_TABLE_MAX_LINE  (1L << 20)  /* bytes in one line */
-#define DT_TABLE_MAX_ROWS  100000000L  /* data rows */
-#define DT_QUOTE_MAX       40          /* characters of file content quoted in a message */
-#define DT_QUOTE_BUF       (4 * DT_QUOTE_MAX + 8) /* buffer that holds any dt_quote result */
+#define DT_TABLE_MAX_LINE (1L << 20)             /* bytes in one line */
+#define DT_TABLE_MAX_ROWS 100000000L             /* data rows */
+#define DT_QUOTE_MAX      40                     /* characters of file content quoted in a message */
+#define DT_QUOTE_BUF      (4 * DT_QUOTE_MAX + 8) /* buffer that holds any dt_quote result */
 
 typedef struct dtTable {
   int ncol, nrow;

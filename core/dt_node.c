@@ -192,7 +192,9 @@ int dt_node_map_set(dtNode *map, const char *key, dtNode *value) {
     return 0;
   }
   dtNode *k = dt_node_new_scalar(key, map->file, value->line, value->column);
-  int rc = !k ? DT_ERR_MEMORY : dt_node_is_meta_key(key) ? meta_append(map, k, value) : map_append(map, k, value);
+  int rc = !k                         ? DT_ERR_MEMORY
+           : dt_node_is_meta_key(key) ? meta_append(map, k, value)
+                                      : map_append(map, k, value);
   if (rc) {
     dt_node_free(k);
     return DT_ERR_MEMORY;
@@ -639,8 +641,8 @@ int dt_node_number(const dtNode *n, double *out, const char *what, const char *e
     v = strtod(n->str, NULL);
     ok = isfinite(v);
   }
-  if (!ok) return dt_node_error(n, err, elem, "%s must be a number, got %s", w, dt_node_show_got(n, gb, sizeof gb));
+  if (!ok)
+    return dt_node_error(n, err, elem, "%s must be a number, got %s", w, dt_node_show_got(n, gb, sizeof gb));
   if (out) *out = v;
   return 0;
 }
-

@@ -43,8 +43,8 @@ typedef struct dtNode {
 int dt_node_is_meta_key(const char *key);
 
 typedef struct dtDoc {
-  char *file;       /* path as given (owned) */
-  char *dir;        /* directory of file, for relative paths (owned) */
+  char *file; /* path as given (owned) */
+  char *dir;  /* directory of file, for relative paths (owned) */
   dtNode *root;
   char **data_path; /* directories besides dir's tree that table files may come from
                        (absolute, symlinks resolved; owned) */

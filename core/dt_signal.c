@@ -155,9 +155,11 @@ static int table_path(const dtFiles *fs, const dtNode *f, const char *fname, cha
   char q[DT_QUOTE_BUF];
   const char *dir = fs && fs->dir && *fs->dir ? fs->dir : NULL;
   if (!fname[0]) return dt_node_error(f, err, elem, "'table' needs a file name");
-  int n = fname[0] == '/' || !dir ? snprintf(path, size, "%s", fname) : snprintf(path, size, "%s/%s", dir, fname);
+  int n =
+      fname[0] == '/' || !dir ? snprintf(path, size, "%s", fname) : snprintf(path, size, "%s/%s", dir, fname);
   if (n < 0 || (size_t)n >= size)
-    return dt_node_error(f, err, elem, "table file name %s is too long", dt_quote(fname, strlen(fname), q, sizeof q));
+    return dt_node_error(f, err, elem, "table file name %s is too long",
+                         dt_quote(fname, strlen(fname), q, sizeof q));
   char *real = resolve(path);
   if (!real) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
   char *home = realpath(dir ? dir : ".", NULL);
@@ -196,7 +198,8 @@ static int parse_table(dtSignal *s, const dtNode *map, const dtFiles *fs, const 
     char cols[400] = "";
     /* names are printable (dt_table_read checks); each shown cut at DT_QUOTE_MAX */
     for (int k = 0, len = 0; k < t->ncol && len < (int)sizeof cols - 80; k++)
-      len += snprintf(cols + len, sizeof cols - (size_t)len, "%s%.*s", k ? ", " : "", DT_QUOTE_MAX, t->names[k]);
+      len +=
+          snprintf(cols + len, sizeof cols - (size_t)len, "%s%.*s", k ? ", " : "", DT_QUOTE_MAX, t->names[k]);
     dt_node_error(it < 0 ? f : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)", path,
                   it < 0 ? "time" : "data", it < 0 ? "time" : cname, cols);
     dt_table_free(t);

@@ -83,7 +83,8 @@ static const Frame *open_anchor(const Builder *B, const char *name) {
 /* libyaml's own loader refuses a second anchor of the same name: so do we. */
 static int anchor_check(Builder *B, const yaml_char_t *name, const yaml_mark_t *m) {
   if (!name || (anchor_find(B, (const char *)name) < 0 && !open_anchor(B, (const char *)name))) return 0;
-  return fail(B, DT_ERR_INPUT, m, "YAML syntax error: second occurrence (found duplicate anchor; first occurrence)");
+  return fail(B, DT_ERR_INPUT, m,
+              "YAML syntax error: second occurrence (found duplicate anchor; first occurrence)");
 }
 
 /* Register a completed anchored node; name is taken over. */
@@ -152,7 +153,8 @@ static int on_scalar(Builder *B, const yaml_event_t *ev) {
   if (B->depth > DT_MAX_DEPTH) return fail(B, DT_ERR_INPUT, m, "nesting deeper than %d levels", DT_MAX_DEPTH);
   if (anchor_check(B, ev->data.scalar.anchor, m) || spend(B, DT_NODE_COST + len, m)) return B->err->code;
   /* libyaml ends the value with a NUL (text after an escaped \0 is cut off) */
-  dtNode *n = dt_node_new_scalar((const char *)ev->data.scalar.value, B->file, (int)m->line + 1, (int)m->column + 1);
+  dtNode *n =
+      dt_node_new_scalar((const char *)ev->data.scalar.value, B->file, (int)m->line + 1, (int)m->column + 1);
   char *an = n && ev->data.scalar.anchor ? strdup((const char *)ev->data.scalar.anchor) : NULL;
   if (!n || (ev->data.scalar.anchor && !an)) {
     dt_node_free(n);
@@ -260,7 +262,8 @@ static int build(yaml_parser_t *p, Builder *B, const char *text, size_t len) {
       case YAML_DOCUMENT_START_EVENT:
         /* A model is one document; a second one is most likely a mistake. */
         if (docs)
-          rc = fail(B, DT_ERR_INPUT, &ev.start_mark, "more than one YAML document in the file (a model is one document)");
+          rc = fail(B, DT_ERR_INPUT, &ev.start_mark,
+                    "more than one YAML document in the file (a model is one document)");
         break;
       case YAML_DOCUMENT_END_EVENT: docs++; break;
       case YAML_STREAM_END_EVENT: done = 1; break;
@@ -483,4 +486,3 @@ int dt_doc_write(const dtDoc *d, const char *path, dtError *err) {
   if (ok) return 0;
   return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': %s", path, strerror(e));
 }
-

@@ -392,8 +392,8 @@ dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtE
   return dt_model_load_paths(path, sets, nsets, NULL, 0, err);
 }
 
-dtModel *dt_model_load_paths(const char *path, const char *const *sets, int nsets, const char *const *data_path,
-                             int ndata, dtError *err) {
+dtModel *dt_model_load_paths(const char *path, const char *const *sets, int nsets,
+                             const char *const *data_path, int ndata, dtError *err) {
   dtDoc *doc = dt_doc_load_paths(path, data_path, ndata, err);
   if (!doc) return NULL;
   dtModel *m = NULL;

@@ -13,8 +13,8 @@ dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtE
 /* The same, with ndata more directories that table files may come from
  * besides the model file's directory tree (--data-path, DTSIM_DATA_PATH; see
  * dt_doc_add_data_path).  A directory that does not exist is an error. */
-dtModel *dt_model_load_paths(const char *path, const char *const *sets, int nsets, const char *const *data_path,
-                             int ndata, dtError *err);
+dtModel *dt_model_load_paths(const char *path, const char *const *sets, int nsets,
+                             const char *const *data_path, int ndata, dtError *err);
 /* Load the document at path and allow table files from data_path (as in
  * dt_model_load_paths).  Caller frees with dt_doc_free. */
 dtDoc *dt_doc_load_paths(const char *path, const char *const *data_path, int ndata, dtError *err);

@@ -138,11 +138,12 @@ static void test_every_allocation_fails_once(void **state) {
       for (int c = 0; same && c < n; c++) same = got[c] == ref[c];
       if (!same) why = "absorbed, but the result changed";
     }
-    if (why && bad++ < 40) print_error("allocation %ld of %ld: %s (code %d: '%s')\n", k, total, why, rc, err.msg);
+    if (why && bad++ < 40)
+      print_error("allocation %ld of %ld: %s (code %d: '%s')\n", k, total, why, rc, err.msg);
   }
   if (bad) fail_msg("%ld of %ld allocation failures handled wrongly", bad, total);
-  print_message("%ld allocations: %ld failures reported as out of memory, %ld absorbed (same result)\n", total,
-                failed, silent);
+  print_message("%ld allocations: %ld failures reported as out of memory, %ld absorbed (same result)\n",
+                total, failed, silent);
   assert_true(failed > total / 2);
 }
 
@@ -154,14 +155,15 @@ static void test_compare_plot_out_of_memory(void **state) {
   assert_int_equal(system("rm -rf " DIR "c && mkdir " DIR "c"), 0);
   FILE *f = fopen(DIR "c/m.yaml", "w");
   assert_non_null(f);
-  fputs("inertias: {a: {J: 0.01}, b: {J: 0.02}}\n"
-        "elements:\n"
-        "  sp: {type: spline, from: a, to: b, teeth: 4, k_tooth: 1.0e5, c: 1, backlash: 1.0e-3, G: exact}\n"
-        "  d: {type: damper, from: b, to: ground, c: 0.1}\n"
-        "loads: [{on: a, torque: {mean: 1, harmonics: [{freq: 40, amp: 2}]}}]\n"
-        "sensors: {w: {quantity: speed, of: b}}\n"
-        "simulation: {t_end: 0.05, dt_out: 0.001}\n",
-        f);
+  fputs(
+      "inertias: {a: {J: 0.01}, b: {J: 0.02}}\n"
+      "elements:\n"
+      "  sp: {type: spline, from: a, to: b, teeth: 4, k_tooth: 1.0e5, c: 1, backlash: 1.0e-3, G: exact}\n"
+      "  d: {type: damper, from: b, to: ground, c: 0.1}\n"
+      "loads: [{on: a, torque: {mean: 1, harmonics: [{freq: 40, amp: 2}]}}]\n"
+      "sensors: {w: {quantity: speed, of: b}}\n"
+      "simulation: {t_end: 0.05, dt_out: 0.001}\n",
+      f);
   fclose(f);
   dtCompareOptions o = {.nassume = 2, .assume = {DT_G_RIGID_A, DT_G_EXACT_A}, .steady_from = NAN};
   dtCompare c;

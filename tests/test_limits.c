@@ -114,7 +114,8 @@ static void test_big_chain_loads(void **state) {
   put(&b, "model: chain\ninertias:\n");
   for (int i = 1; i <= n; i++) put(&b, "  n%d: {J: 2.0e-3}\n", i);
   put(&b, "elements:\n");
-  for (int i = 1; i < n; i++) put(&b, "  s%d: {type: shaft, from: n%d, to: n%d, k: 1.0e5, c: 1.0}\n", i, i, i + 1);
+  for (int i = 1; i < n; i++)
+    put(&b, "  s%d: {type: shaft, from: n%d, to: n%d, k: 1.0e5, c: 1.0}\n", i, i, i + 1);
   put(&b, "  drag: {type: damper, from: n%d, to: ground, c: 2.0}\n", n);
   put(&b, "loads:\n  - {on: n1, torque: 100.0}\n");
   put(&b, "sensors:\n  last: {quantity: speed, of: n%d}\n  mid: {quantity: torque, of: s%d}\n", n, n / 2);

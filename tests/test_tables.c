@@ -36,7 +36,8 @@ static void write_text(const char *path, const char *text) { write_bytes(path, t
 
 static int setup(void **state) {
   (void)state;
-  assert_int_equal(system("rm -rf " ROOT " && mkdir -p " ROOT "/model/sub " ROOT "/other " ROOT "/dir.csv"), 0);
+  assert_int_equal(system("rm -rf " ROOT " && mkdir -p " ROOT "/model/sub " ROOT "/other " ROOT "/dir.csv"),
+                   0);
   write_text(ROOT "/model/in.csv", "time,tq\n0,1\n1,3\n");
   write_text(ROOT "/model/sub/in.csv", "time,tq\n0,2\n1,2\n");
   write_text(ROOT "/other/in.csv", "time,tq\n0,5\n1,5\n");
@@ -103,7 +104,10 @@ static void test_line_bound(void **state) {
  * the message raw; non-printable bytes in a header name are escaped. */
 static void test_binary(void **state) {
   (void)state;
-  write_bytes(ROOT "/bin.csv", "\x7f" "ELF\x02\x01\x01\0\0\0", 10);
+  write_bytes(ROOT "/bin.csv",
+              "\x7f"
+              "ELF\x02\x01\x01\0\0\0",
+              10);
   assert_string_equal(table_fail(ROOT "/bin.csv", DT_ERR_INPUT),
                       ROOT "/bin.csv:1:8: binary data (a NUL byte): not a text table");
   write_text(ROOT "/esc.csv", "time,\x1b[31mred\n0,1\n");
@@ -123,15 +127,17 @@ static void test_binary(void **state) {
 static void test_header_and_quotes(void **state) {
   (void)state;
   write_text(ROOT "/empty_name.csv", "time,,x\n0,1,2\n");
-  assert_string_equal(table_fail(ROOT "/empty_name.csv", DT_ERR_INPUT),
-                      ROOT "/empty_name.csv:1:6: header column 2 has no name (expected a name between the commas)");
+  assert_string_equal(
+      table_fail(ROOT "/empty_name.csv", DT_ERR_INPUT),
+      ROOT "/empty_name.csv:1:6: header column 2 has no name (expected a name between the commas)");
   write_text(ROOT "/trail.csv", "time,x,\n0,1,2\n");
-  assert_string_equal(table_fail(ROOT "/trail.csv", DT_ERR_INPUT),
-                      ROOT "/trail.csv:1:8: header column 3 has no name (expected a name between the commas)");
-  write_text(ROOT "/passwd.csv", "root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1:daemon:/usr/sbin:/usr/sbin/nologin\n");
-  assert_string_equal(table_fail(ROOT "/passwd.csv", DT_ERR_INPUT),
-                      ROOT "/passwd.csv:2:1: column 'root:x:0:0:root:/root:/bin/bash': expected a finite "
-                           "number, got 'daemon:x:1:1:daemon:/usr/sbin:/usr/sbin/'...");
+  assert_string_equal(table_fail(ROOT "/trail.csv", DT_ERR_INPUT), ROOT
+                      "/trail.csv:1:8: header column 3 has no name (expected a name between the commas)");
+  write_text(ROOT "/passwd.csv",
+             "root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1:daemon:/usr/sbin:/usr/sbin/nologin\n");
+  assert_string_equal(table_fail(ROOT "/passwd.csv", DT_ERR_INPUT), ROOT
+                      "/passwd.csv:2:1: column 'root:x:0:0:root:/root:/bin/bash': expected a finite "
+                      "number, got 'daemon:x:1:1:daemon:/usr/sbin:/usr/sbin/'...");
   char q[DT_QUOTE_BUF];
   assert_string_equal(dt_quote("a\tb\xff", 4, q, sizeof q), "'a\\x09b\\xff'");
   assert_string_equal(dt_quote("", 0, q, sizeof q), "''");
@@ -224,23 +230,29 @@ static void test_model_table_kinds(void **state) {
   assert_int_equal(system("rm -rf " ROOT "/model/d.csv && mkdir " ROOT "/model/d.csv"), 0);
   assert_null(load_with_table("d.csv", NULL, &err));
   assert_string_equal(dt_error_format(&err, buf, sizeof buf),
-                      "m.yaml:4:29: table file: " ROOT "/model/d.csv: cannot open table file: Is a directory");
+                      "m.yaml:4:29: table file: " ROOT
+                      "/model/d.csv: cannot open table file: Is a directory");
   write_bytes(ROOT "/model/b.csv", "\x89PNG\r\n\x1a\n\0\0", 10);
   assert_null(load_with_table("b.csv", NULL, &err));
   assert_string_equal(dt_error_format(&err, buf, sizeof buf),
-                      "m.yaml:4:29: table file: " ROOT "/model/b.csv:1:1: header column 1: name '\\x89PNG' is not "
+                      "m.yaml:4:29: table file: " ROOT
+                      "/model/b.csv:1:1: header column 1: name '\\x89PNG' is not "
                       "printable text");
   write_bytes(ROOT "/model/z.csv", "time,tq\n0,\0\0", 12);
   assert_null(load_with_table("z.csv", NULL, &err));
   assert_string_equal(dt_error_format(&err, buf, sizeof buf),
-                      "m.yaml:4:29: table file: " ROOT "/model/z.csv:2:3: binary data (a NUL byte): not a text table");
+                      "m.yaml:4:29: table file: " ROOT
+                      "/model/z.csv:2:3: binary data (a NUL byte): not a text table");
 }
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_not_regular_files), cmocka_unit_test(test_line_bound),
-      cmocka_unit_test(test_binary),            cmocka_unit_test(test_header_and_quotes),
-      cmocka_unit_test(test_confinement),       cmocka_unit_test(test_model_table_kinds),
+      cmocka_unit_test(test_not_regular_files),
+      cmocka_unit_test(test_line_bound),
+      cmocka_unit_test(test_binary),
+      cmocka_unit_test(test_header_and_quotes),
+      cmocka_unit_test(test_confinement),
+      cmocka_unit_test(test_model_table_kinds),
   };
   return cmocka_run_group_tests(tests, setup, NULL);
 }
