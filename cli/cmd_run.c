@@ -18,6 +18,7 @@
 
 #include "../models/dt_loader.h"
 #include "../solver/dt_sim.h"
+#include "args.h"
 #include "commands.h"
 
 /* The one piece of global mutable state of the CLI: the signal that asked
@@ -233,93 +234,84 @@ static int simulate_to(const dtModel *m, const char *out, dtSimOptions *opt, int
   return status;
 }
 
+enum { O_OUT, O_SET, O_STATS, O_QUIET, O_RTOL, O_ATOL, O_TEND, O_MAXWALL, O_MAXOUT, O_DENSE, O_DATAPATH, O_N };
+
+static const dtArgOpt run_opts[O_N] = {
+    [O_OUT] = {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
+               "write the table to OUT.csv (default: standard output); rows are streamed to a temporary name "
+               "beside it and renamed at the end, so OUT.csv is never half written (a symlink's target is "
+               "written; a device or FIFO is written directly)"},
+    [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL,
+               "override a parameter before the model is validated: sp1.G=rigid, m1.k=1.5e8, "
+               "motor.J=\"30 g.m2\", simulation.t_end=0.5, loads.0.torque.mean=40"},
+    [O_STATS] = {"stats", 0, DT_ARG_FLAG, NULL, NULL,
+                 "print the solver statistics on standard error: steps, rhs_evals, jac_evals, events, reinits, "
+                 "err_test_fails, conv_fails, wall_time_s"},
+    [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL,
+                 "no progress line on a terminal and no warning about a large output"},
+    [O_RTOL] = {"rtol", 0, DT_ARG_NUMBER, "X", NULL, "relative tolerance (default: simulation.rtol of the model)",
+                .lo_rule = DT_ARG_GT},
+    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL, "absolute tolerance (default: simulation.atol of the model)",
+                .lo_rule = DT_ARG_GT},
+    [O_TEND] = {"t-end", 0, DT_ARG_NUMBER, "T", "s", "end time (default: simulation.t_end of the model)",
+                .lo_rule = DT_ARG_GT},
+    [O_MAXWALL] = {"max-wall", 0, DT_ARG_NUMBER, "S", "s",
+                   "wall-clock limit: the run ends like a solver failure, rows kept (default: "
+                   "simulation.max_wall_s of the model, else none)",
+                   .lo_rule = DT_ARG_GT},
+    [O_MAXOUT] = {"max-output", 0, DT_ARG_STRING, "SIZE", NULL,
+                  "largest output in bytes, checked before simulating from rows x columns (5e9, 500M, 20G; 0: no "
+                  "bound; default 10G)"},
+    [O_DENSE] = {"dense", 0, DT_ARG_FLAG, NULL, NULL,
+                 "SUNDIALS' dense LU instead of KLU (for the benchmark comparison only)"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
+};
+
+const dtArgSpec dt_run_spec = {
+    "run",
+    "MODEL.yaml",
+    "simulate; writes time,<sensor>,... at every dt_out (standard output without -o)",
+    "One column per sensor, in the order of the model file, from 0 to t_end; t_end/dt_out of the model may "
+    "give at most 5e7 rows. Rows are written as they are computed. On a solver failure or the wall-clock "
+    "limit the rows computed so far are kept in OUT.incomplete.csv (first line '# INCOMPLETE ...'; on "
+    "standard output that line comes last); exit status 3. On SIGINT / SIGTERM the row in progress is "
+    "finished, the rows are kept the same way and the exit status is 130 / 143. A progress line (simulated "
+    "time, rate, ETA) is shown on standard error when it is a terminal.",
+    run_opts,
+    O_N};
+
 int dt_cmd_run(int argc, char **argv) {
-  const char *model = NULL, *out = NULL;
-  const char **sets = calloc((size_t)argc + 1, sizeof *sets);
-  int nsets = 0, stats = 0, quiet = 0, status = 0;
-  double max_output = DT_MAX_OUTPUT_DEFAULT;
-  dtSimOptions opt = {0};
-  if (!sets) return 5;
-  dtCliDataPath dpath = {.n = 0};
-  for (int i = 1; i < argc; i++) {
-    int dps;
-    if (dt_cli_data_path_opt(&dpath, "run", argc, argv, &i, &dps)) {
-      if ((status = dps)) goto done;
-      continue;
-    }
-    const char *a = argv[i];
-    if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
-      if (i + 1 >= argc) {
-        fprintf(stderr, "dtsim run: %s needs a file name\n", a);
-        status = 2;
-        goto done;
-      }
-      out = argv[++i];
-    } else if (strcmp(a, "--set") == 0) {
-      if (i + 1 >= argc) {
-        fprintf(stderr, "dtsim run: --set needs PATH=VALUE\n");
-        status = 2;
-        goto done;
-      }
-      sets[nsets++] = argv[++i];
-    } else if (strncmp(a, "--set=", 6) == 0) {
-      sets[nsets++] = a + 6;
-    } else if (strcmp(a, "--stats") == 0) {
-      stats = 1;
-    } else if (strcmp(a, "--quiet") == 0) {
-      quiet = 1;
-    } else if (strcmp(a, "--dense") == 0) {
-      opt.dense_lsolver = 1;
-    } else if (strcmp(a, "--max-output") == 0) {
-      if ((status = parse_size(a, i + 1 < argc ? argv[i + 1] : NULL, &max_output))) goto done;
-      i++;
-    } else if (strcmp(a, "--rtol") == 0 || strcmp(a, "--atol") == 0 || strcmp(a, "--t-end") == 0 ||
-               strcmp(a, "--max-wall") == 0) {
-      double v;
-      if ((status = dt_cli_double("run", a, i + 1 < argc ? argv[i + 1] : NULL, &v))) goto done;
-      i++;
-      if (!(v > 0)) {
-        fprintf(stderr, "dtsim run: %s must be > 0\n", a);
-        status = 2;
-        goto done;
-      }
-      if (a[2] == 'r')
-        opt.rtol = v;
-      else if (a[2] == 'a')
-        opt.atol = v;
-      else if (a[2] == 'm')
-        opt.max_wall_s = v;
-      else
-        opt.t_end = v;
-    } else if (a[0] == '-' && a[1]) {
-      fprintf(stderr, "dtsim run: unknown option '%s'\n", a);
-      status = 2;
-      goto done;
-    } else if (!model) {
-      model = a;
-    } else {
-      fprintf(stderr, "dtsim run: unexpected argument '%s' (one model file)\n", a);
-      status = 2;
-      goto done;
-    }
+  dtArgs a;
+  int status = dt_args_parse(&dt_run_spec, argc, argv, &a);
+  if (status) {
+    dt_args_free(&a);
+    return status == DT_ARGS_HELP ? 0 : status;
   }
-  if (!model) {
-    fprintf(
-        stderr,
-        "dtsim run: missing MODEL.yaml\nusage: dtsim run MODEL.yaml [-o OUT.csv] [--set PATH=VALUE]... [--stats]\n");
-    status = 2;
-    goto done;
+  const char *model = a.pos, *out = a.v[O_OUT].str;
+  const char *const *sets = a.v[O_SET].items;
+  int nsets = a.v[O_SET].nitems, stats = a.v[O_STATS].set > 0, quiet = a.v[O_QUIET].set > 0;
+  double max_output = DT_MAX_OUTPUT_DEFAULT;
+  dtSimOptions opt = {.rtol = a.v[O_RTOL].num,
+                      .atol = a.v[O_ATOL].num,
+                      .t_end = a.v[O_TEND].num,
+                      .max_wall_s = a.v[O_MAXWALL].num,
+                      .dense_lsolver = a.v[O_DENSE].set > 0};
+  if (a.v[O_MAXOUT].set && (status = parse_size("--max-output", a.v[O_MAXOUT].str, &max_output))) {
+    dt_args_free(&a);
+    return status;
   }
   dtError err;
   dt_error_clear(&err);
-  if ((status = dt_cli_data_path_env(&dpath, "run"))) goto done;
-  dtModel *m = dt_model_load_paths(model, sets, nsets, dpath.dir, dpath.n, &err);
-  if (!m)
+  dtCliDataPath dp;
+  status = dt_cli_data_paths(&dp, "run", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems);
+  dtModel *m = status ? NULL : dt_model_load_paths(model, sets, nsets, dp.dir, dp.n, &err);
+  if (status)
+    ;
+  else if (!m)
     status = dt_cli_report(&err);
   else if (!(status = check_size(m, &opt, max_output, quiet)))
     status = simulate_to(m, out, &opt, stats, quiet);
   dt_model_free(m);
-done:
-  free(sets);
+  dt_args_free(&a);
   return status;
 }

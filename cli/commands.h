@@ -1,9 +1,15 @@
 /* dtsim: the CLI subcommands.  Each takes the arguments after "dtsim"
- * (argv[0] is the subcommand name) and returns the process exit status. */
+ * (argv[0] is the subcommand name) and returns the process exit status;
+ * each declares its options in a table (dtArgSpec, cli/args.h) from which
+ * its --help and the overview of `dtsim --help` are printed. */
 #ifndef DT_COMMANDS_H
 #define DT_COMMANDS_H
 
 #include <stdio.h>
+
+#include "../core/dt_error.h"
+#include "../core/dt_model.h"
+#include "args.h"
 
 int dt_cmd_g(int argc, char **argv);
 int dt_cmd_run(int argc, char **argv);
@@ -14,18 +20,16 @@ int dt_cmd_compare(int argc, char **argv);
 int dt_cmd_sweep(int argc, char **argv);
 int dt_cmd_campbell(int argc, char **argv);
 
+/* The option tables (const: no state). */
+extern const dtArgSpec dt_g_spec, dt_run_spec, dt_fit_spec, dt_diagnose_spec, dt_modes_spec, dt_compare_spec,
+    dt_sweep_spec, dt_campbell_spec;
+
 /* Shared helpers (cli/common.c) */
-#include "../core/dt_error.h"
 /* Print err as "file:line:column: message" on stderr; return its exit status. */
 int dt_cli_report(const dtError *err);
-/* Parse a double option value; 0 ok, 2 bad (message printed). */
-int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out);
-/* 1 (message and usage printed) when argv[i] is one of the options in
- * valued (NULL-terminated) and no value follows it; else 0. */
-int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *valued, int argc, char **argv,
-                         int i);
-/* Write text to path as dt_out_write_text does, without a message.  0 or -1. */
-int dt_cli_write_text(const char *path, const char *text);
+/* Message for an option naming an inertia m does not have (`name`): the
+ * closest name, a hint when it names an element, the list.  Returns 2. */
+int dt_cli_no_inertia(const char *cmd, const char *opt, const dtModel *m, const char *name);
 
 /* Directories that table files may come from besides the model file's own
  * tree: every `--data-path DIR` (repeatable), then DTSIM_DATA_PATH
@@ -34,16 +38,17 @@ int dt_cli_write_text(const char *path, const char *text);
 typedef struct dtCliDataPath {
   const char *dir[DT_CLI_MAX_DATA]; /* n entries, into argv or env */
   int n;
-  int env_done;
   char env[8192]; /* copy of DTSIM_DATA_PATH, split at ':' */
 } dtCliDataPath;
-/* 1 if argv[*i] is `--data-path DIR` or `--data-path=DIR` (then *i moves past
- * it and *status is 0, or 2 with a message on a missing value or too many),
- * else 0. */
-int dt_cli_data_path_opt(dtCliDataPath *p, const char *cmd, int argc, char **argv, int *i, int *status);
-/* Add the DTSIM_DATA_PATH entries (once; empty entries skipped).  0, or 2
- * with a message. */
-int dt_cli_data_path_env(dtCliDataPath *p, const char *cmd);
+/* Fill p with the nitems values of --data-path, then the DTSIM_DATA_PATH
+ * entries (empty ones skipped).  0, or 2 with a message (too many, or
+ * DTSIM_DATA_PATH too long). */
+int dt_cli_data_paths(dtCliDataPath *p, const char *cmd, const char *const *items, int nitems);
+/* The --data-path row of every command that loads a model. */
+#define DT_CLI_DATA_PATH_OPT                                                                  \
+  {"data-path", 0, DT_ARG_LIST, "DIR", NULL,                                                  \
+   "also allow table files from DIR and below (DTSIM_DATA_PATH, colon-separated, adds more); " \
+   "by default tables must be inside the model file's directory tree"}
 
 /* Output files (cli/output.c): every -o / --json / CSV output goes through
  * these.  A regular file or a new name is written to a temporary file beside

@@ -1,9 +1,9 @@
 /* dtsim CLI: shared helpers. */
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "../models/dt_model_api.h"
 #include "commands.h"
 
 int dt_cli_report(const dtError *err) {
@@ -20,33 +20,20 @@ int dt_cli_report(const dtError *err) {
   return err->code ? err->code : 1;
 }
 
-int dt_cli_double(const char *cmd, const char *opt, const char *s, double *out) {
-  char *end = NULL;
-  if (!s) {
-    fprintf(stderr, "dtsim %s: option %s needs a value\n", cmd, opt);
-    return 2;
-  }
-  *out = strtod(s, &end);
-  if (!*s || *end || !isfinite(*out)) {
-    fprintf(stderr, "dtsim %s: option %s expects a number, got '%s'\n", cmd, opt, s);
-    return 2;
-  }
-  return 0;
-}
-
-int dt_cli_missing_value(const char *cmd, const char *usage, const char *const *valued, int argc, char **argv,
-                         int i) {
-  if (i + 1 < argc) return 0;
-  for (int k = 0; valued[k]; k++)
-    if (strcmp(argv[i], valued[k]) == 0) {
-      fprintf(stderr, "dtsim %s: %s needs a value\n%s", cmd, argv[i], usage);
-      return 1;
-    }
-  return 0;
-}
-
-int dt_cli_write_text(const char *path, const char *text) {
-  return dt_out_write_text(NULL, path, text) ? -1 : 0;
+int dt_cli_no_inertia(const char *cmd, const char *opt, const dtModel *m, const char *name) {
+  const char **names = calloc((size_t)m->ninertia + 1, sizeof *names);
+  for (int i = 0; names && i < m->ninertia; i++) names[i] = m->inertia[i].name;
+  const char *dym = names ? dt_did_you_mean(name, names) : NULL;
+  fprintf(stderr, "dtsim %s: %s: no inertia '%s' in %s", cmd, opt, name, m->file ? m->file : "the model");
+  if (dym)
+    fprintf(stderr, " (did you mean '%s'?)", dym);
+  else if (dt_model_elem(m, name) >= 0)
+    fprintf(stderr, " ('%s' is an element; %s names an inertia)", name, opt);
+  fprintf(stderr, "; inertias:");
+  for (int i = 0; i < m->ninertia; i++) fprintf(stderr, "%s %s", i ? "," : "", m->inertia[i].name);
+  fputc('\n', stderr);
+  free(names);
+  return 2;
 }
 
 static int data_path_add(dtCliDataPath *p, const char *cmd, const char *dir) {
@@ -58,24 +45,12 @@ static int data_path_add(dtCliDataPath *p, const char *cmd, const char *dir) {
   return 0;
 }
 
-int dt_cli_data_path_opt(dtCliDataPath *p, const char *cmd, int argc, char **argv, int *i, int *status) {
-  const char *a = argv[*i];
-  if (strncmp(a, "--data-path=", 12) == 0) {
-    *status = a[12] ? data_path_add(p, cmd, a + 12) : 2;
-  } else if (strcmp(a, "--data-path") == 0) {
-    *status = *i + 1 < argc && argv[*i + 1][0] ? data_path_add(p, cmd, argv[++*i]) : 2;
-  } else {
-    return 0;
-  }
-  if (*status == 2 && p->n < DT_CLI_MAX_DATA)
-    fprintf(stderr, "dtsim %s: --data-path needs a directory name\n", cmd);
-  return 1;
-}
-
-int dt_cli_data_path_env(dtCliDataPath *p, const char *cmd) {
+int dt_cli_data_paths(dtCliDataPath *p, const char *cmd, const char *const *items, int nitems) {
+  p->n = 0;
+  for (int i = 0; i < nitems; i++)
+    if (data_path_add(p, cmd, items[i])) return 2;
   const char *env = getenv("DTSIM_DATA_PATH");
-  if (p->env_done || !env) return 0;
-  p->env_done = 1;
+  if (!env) return 0;
   if (strlen(env) >= sizeof p->env) {
     fprintf(stderr, "dtsim %s: DTSIM_DATA_PATH is longer than %zu bytes\n", cmd, sizeof p->env - 1);
     return 2;

@@ -66,7 +66,7 @@ expect env_bad 2 "data path '/nonexistent-not-needed-$$': No such file or direct
 DTSIM_DATA_PATH="::$work/d:" run env_ok run m/outside.yaml
 expect env_ok 0
 run data_path_missing run m/outside.yaml --data-path
-expect data_path_missing 2 "dtsim run: --data-path needs a directory name"
+expect data_path_missing 2 "dtsim run: --data-path needs a value (DIR)"
 run data_path_nodir run m/outside.yaml --data-path d/in.csv
 expect data_path_nodir 2 "data path 'd/in.csv': Not a directory"
 # a symlink inside m/ that points outside is judged by its target

@@ -195,7 +195,8 @@ fi
     rc=$?
     [ "$rc" -eq 4 ] || p+=" '$args': exit status $rc (expected 4);"
     grep -qF "cannot write to standard output: No space left on device" full_out.err ||
-      grep -qF "error writing the table to stdout" full_out.err || p+=" '$args': $(head -c 200 full_out.err);"
+      grep -qF "error writing the table to stdout" full_out.err ||
+      grep -qF "cannot write the table: No space left on device" full_out.err || p+=" '$args': $(head -c 200 full_out.err);"
   done
   report stdout_write_errors "$p"
 }
@@ -259,9 +260,9 @@ fi
     rc=$?
     [ "$rc" -eq 2 ] || p+=" --max-wall $v: exit status $rc (expected 2);"
   done
-  [ "$(cat mw.err)" = "dtsim run: --max-wall must be > 0" ] || p+=" --max-wall -1: $(cat mw.err);"
+  [ "$(cat mw.err)" = "dtsim run: --max-wall must be > 0, got '-1'" ] || p+=" --max-wall -1: $(cat mw.err);"
   "$dtsim" run osc.yaml --max-wall 2>mw.err
-  [ "$(cat mw.err)" = "dtsim run: option --max-wall needs a value" ] || p+=" no value: $(cat mw.err);"
+  head -n 1 mw.err | grep -qF "dtsim run: --max-wall needs a value" || p+=" no value: $(cat mw.err);"
   "$dtsim" run osc.yaml --set simulation.max_wall_s=-1 -o mw.csv 2>mw.err
   grep -qF "'simulation': 'max_wall_s' must be >= 0, got -1" mw.err || p+=" max_wall_s -1: $(cat mw.err);"
   report wall_clock_limit "$p"
