@@ -28,7 +28,12 @@ for h in loader:model:model sets:sets:model table:table:table recording:recordin
   rc=$?
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work/log" | grep -o '[0-9]*$')
   cov=$(grep -o 'cov: [0-9]*' "$work/log" | tail -1)
-  if [ "$rc" -ne 0 ]; then
+  edges=$(grep -o 'cov: [0-9]*' "$work/log" | tail -1 | grep -o '[0-9]*$')
+  if [ "$rc" -eq 0 ] && [ "${edges:-0}" -lt 50 ]; then
+    # a harness that reaches a handful of edges runs uninstrumented library code
+    echo "FAIL fuzz_$name: only ${edges:-0} edges covered (is the library built with -fsanitize=fuzzer-no-link?)"
+    bad=1
+  elif [ "$rc" -ne 0 ]; then
     echo "FAIL fuzz_$name: exit $rc"
     grep -m 20 -E "ERROR|SUMMARY|Test unit written|#0 |#1 |#2 " "$work/log"
     bad=1
