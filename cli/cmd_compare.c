@@ -8,7 +8,7 @@
 #include "../analysis/dt_compare.h"
 #include "commands.h"
 
-enum { O_SPLINES, O_JSON, O_PLOT, O_SET, O_TEND, O_STEADY, O_SHIFT, O_TORQUE, O_BAND, O_QUIET, O_N };
+enum { O_SPLINES, O_JSON, O_PLOT, O_SET, O_TEND, O_STEADY, O_SHIFT, O_TORQUE, O_BAND, O_QUIET, O_DATAPATH, O_N };
 
 static const dtArgOpt compare_opts[O_N] = {
     [O_SPLINES] = {"splines", 0, DT_ARG_STRING, "rigid,linear,approximate,exact", NULL,
@@ -30,6 +30,7 @@ static const dtArgOpt compare_opts[O_N] = {
                 "modes above are listed, not judged (default: the output's Nyquist frequency 1/(2 dt_out))",
                 .lo_rule = DT_ARG_GT},
     [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL, "no progress messages on standard error"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_compare_spec = {
@@ -102,6 +103,10 @@ int dt_cmd_compare(int argc, char **argv) {
   o.band_hz = v[O_BAND].num;
   o.sets = v[O_SET].items;
   o.nsets = v[O_SET].nitems;
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "compare", v[O_DATAPATH].items, v[O_DATAPATH].nitems))) goto done;
+  o.data_path = dp.dir;
+  o.ndata = dp.n;
   o.progress = quiet ? NULL : stderr;
   dtError err;
   dt_error_clear(&err);

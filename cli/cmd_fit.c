@@ -26,7 +26,7 @@ enum {
   O_RTOL,
   O_ATOL,
   O_QUIET,
-  O_N
+  O_DATAPATH, O_N
 };
 
 static const dtArgOpt fit_opts[O_N] = {
@@ -64,6 +64,7 @@ static const dtArgOpt fit_opts[O_N] = {
                 .lo_rule = DT_ARG_GT},
     [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL,
                  "print nothing on standard output (the fitted model and --json are still written)"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_fit_spec = {
@@ -219,7 +220,9 @@ int dt_cmd_fit(int argc, char **argv) {
   if (v[O_MAXEV].set) fo.max_fev = v[O_MAXEV].i < 100000 ? v[O_MAXEV].i : 100000;
   fo.rtol = v[O_RTOL].num;
   fo.atol = v[O_ATOL].num;
-  doc = dt_doc_load(a.pos, &err);
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "fit", v[O_DATAPATH].items, v[O_DATAPATH].nitems))) goto done;
+  doc = dt_doc_load_paths(a.pos, dp.dir, dp.n, &err);
   if (!doc || dt_doc_apply_sets(doc, v[O_SET].items, v[O_SET].nitems, &err)) {
     status = dt_cli_report(&err);
     goto done;

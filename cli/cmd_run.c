@@ -234,7 +234,7 @@ static int simulate_to(const dtModel *m, const char *out, dtSimOptions *opt, int
   return status;
 }
 
-enum { O_OUT, O_SET, O_STATS, O_QUIET, O_RTOL, O_ATOL, O_TEND, O_MAXWALL, O_MAXOUT, O_DENSE, O_N };
+enum { O_OUT, O_SET, O_STATS, O_QUIET, O_RTOL, O_ATOL, O_TEND, O_MAXWALL, O_MAXOUT, O_DENSE, O_DATAPATH, O_N };
 
 static const dtArgOpt run_opts[O_N] = {
     [O_OUT] = {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
@@ -264,6 +264,7 @@ static const dtArgOpt run_opts[O_N] = {
                   "bound; default 10G)"},
     [O_DENSE] = {"dense", 0, DT_ARG_FLAG, NULL, NULL,
                  "SUNDIALS' dense LU instead of KLU (for the benchmark comparison only)"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_run_spec = {
@@ -301,8 +302,12 @@ int dt_cmd_run(int argc, char **argv) {
   }
   dtError err;
   dt_error_clear(&err);
-  dtModel *m = dt_model_load(model, sets, nsets, &err);
-  if (!m)
+  dtCliDataPath dp;
+  status = dt_cli_data_paths(&dp, "run", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems);
+  dtModel *m = status ? NULL : dt_model_load_paths(model, sets, nsets, dp.dir, dp.n, &err);
+  if (status)
+    ;
+  else if (!m)
     status = dt_cli_report(&err);
   else if (!(status = check_size(m, &opt, max_output, quiet)))
     status = simulate_to(m, out, &opt, stats, quiet);

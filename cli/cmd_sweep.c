@@ -34,7 +34,7 @@ enum {
   O_JSON,
   O_PLOT,
   O_SET,
-  O_N
+  O_DATAPATH, O_N
 };
 
 static const dtArgOpt sweep_opts[O_N] = {
@@ -93,6 +93,7 @@ static const dtArgOpt sweep_opts[O_N] = {
                 "every harmonic and phase, notes, the options used"},
     [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL, "DIR/sweep_<sensor>.png per sensor; DIR is created"},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_sweep_spec = {
@@ -214,7 +215,9 @@ int dt_cmd_sweep(int argc, char **argv) {
   dt_error_clear(&err);
   int status = dt_args_parse(&dt_sweep_spec, argc, argv, &a);
   if (status || (status = sweep_options(&a, &o))) goto done;
-  m = dt_model_load(a.pos, a.v[O_SET].items, a.v[O_SET].nitems, &err);
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "sweep", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems))) goto done;
+  m = dt_model_load_paths(a.pos, a.v[O_SET].items, a.v[O_SET].nitems, dp.dir, dp.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;

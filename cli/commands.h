@@ -31,6 +31,25 @@ int dt_cli_report(const dtError *err);
  * closest name, a hint when it names an element, the list.  Returns 2. */
 int dt_cli_no_inertia(const char *cmd, const char *opt, const dtModel *m, const char *name);
 
+/* Directories that table files may come from besides the model file's own
+ * tree: every `--data-path DIR` (repeatable), then DTSIM_DATA_PATH
+ * (colon-separated).  No allocation: nothing to free. */
+#define DT_CLI_MAX_DATA 64
+typedef struct dtCliDataPath {
+  const char *dir[DT_CLI_MAX_DATA]; /* n entries, into argv or env */
+  int n;
+  char env[8192]; /* copy of DTSIM_DATA_PATH, split at ':' */
+} dtCliDataPath;
+/* Fill p with the nitems values of --data-path, then the DTSIM_DATA_PATH
+ * entries (empty ones skipped).  0, or 2 with a message (too many, or
+ * DTSIM_DATA_PATH too long). */
+int dt_cli_data_paths(dtCliDataPath *p, const char *cmd, const char *const *items, int nitems);
+/* The --data-path row of every command that loads a model. */
+#define DT_CLI_DATA_PATH_OPT                                                                  \
+  {"data-path", 0, DT_ARG_LIST, "DIR", NULL,                                                  \
+   "also allow table files from DIR and below (DTSIM_DATA_PATH, colon-separated, adds more); " \
+   "by default tables must be inside the model file's directory tree"}
+
 /* Output files (cli/output.c): every -o / --json / CSV output goes through
  * these.  A regular file or a new name is written to a temporary file beside
  * it and renamed by dt_out_commit (never half a file); a symlink is resolved

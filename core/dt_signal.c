@@ -4,6 +4,8 @@
  * offset + height over duration; harmonics are cosines (the core schema). */
 #include "dt_signal.h"
 
+#include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -118,7 +120,72 @@ static int read_fields(const dtNode *n, const char *form, dtSignalTerm *t, const
   return 0;
 }
 
-static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const char *elem, dtError *err) {
+/* 1 if the absolute, resolved path p lies in directory d's tree. */
+static int inside(const char *p, const char *d) {
+  size_t n = strlen(d);
+  if (n == 1 && d[0] == '/') return 1;
+  return strncmp(p, d, n) == 0 && (p[n] == '/' || p[n] == '\0');
+}
+
+/* realpath of p; for a file that does not exist, that of its deepest
+ * existing directory with the rest appended, so that the rule also applies
+ * to missing files (a message must not tell whether /etc/x exists).  A rest
+ * with ".." resolves to "/.." (outside everything).  NULL: out of memory. */
+static char *resolve(const char *p) {
+  char *real = realpath(p, NULL);
+  if (real || errno == ENOMEM) return real;
+  char *head = strdup(p);
+  if (!head) return NULL;
+  char *rest = NULL;
+  while (!real) {
+    char *slash = strrchr(head, '/');
+    if (slash == head) slash = NULL; /* "/x": the root */
+    if (slash) *slash = '\0';
+    rest = (char *)p + (slash ? (size_t)(slash - head) : 0);
+    real = realpath(slash ? head : (*p == '/' ? "/" : "."), NULL);
+    if (!real && (!slash || errno == ENOMEM)) break;
+  }
+  free(head);
+  if (!real) return errno == ENOMEM ? NULL : strdup("/..");
+  if (*rest == '/') rest++;
+  int up = strstr(rest, "..") != NULL;
+  size_t n = strlen(real) + strlen(rest) + 2;
+  char *out = malloc(n);
+  if (out) snprintf(out, n, "%s/%s", up ? "/.." : real, up ? "" : rest);
+  free(real);
+  return out;
+}
+
+/* The table file's path (joined to the model's directory) into path, after
+ * checking where it resolves to: a model file from a pull request must not
+ * read /etc/passwd or another user's data.  A file that does not resolve is
+ * left to dt_table_read to report (it cannot open it either). */
+static int table_path(const dtFiles *fs, const dtNode *f, const char *fname, char *path, size_t size,
+                      const char *elem, dtError *err) {
+  char q[DT_QUOTE_BUF];
+  const char *dir = fs && fs->dir && *fs->dir ? fs->dir : NULL;
+  if (!fname[0]) return dt_node_error(f, err, elem, "'table' needs a file name");
+  int n =
+      fname[0] == '/' || !dir ? snprintf(path, size, "%s", fname) : snprintf(path, size, "%s/%s", dir, fname);
+  if (n < 0 || (size_t)n >= size)
+    return dt_node_error(f, err, elem, "table file name %s is too long",
+                         dt_quote(fname, strlen(fname), q, sizeof q));
+  char *real = resolve(path);
+  if (!real) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
+  char *home = realpath(dir ? dir : ".", NULL);
+  int ok = home && inside(real, home);
+  for (size_t i = 0; !ok && fs && i < fs->ndata; i++) ok = inside(real, fs->data[i]);
+  free(real);
+  free(home);
+  if (ok) return 0;
+  return dt_node_error(f, err, elem,
+                       "table file %s is outside the model file's directory and every data path: a table "
+                       "must be inside the model's directory tree (after symlinks) or a directory given with "
+                       "--data-path DIR or DTSIM_DATA_PATH",
+                       dt_quote(fname, strlen(fname), q, sizeof q));
+}
+
+static int parse_table(dtSignal *s, const dtNode *map, const dtFiles *fs, const char *elem, dtError *err) {
   const dtNode *f = dt_node_get(map, "table"), *c = dt_node_get(map, "column");
   const dtNode *ac = dt_node_get(map, "angle_column");
   const char *fname, *cname, *xname = "time"; /* the abscissa: time, or the angle of `of` */
@@ -128,26 +195,24 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
   if ((rc = dt_node_string(f, &fname, "'table'", elem, err))) return rc;
   if (!c) return dt_node_error(map, err, elem, "a 'table' signal needs 'column: NAME'");
   if ((rc = dt_node_string(c, &cname, "'column'", elem, err))) return rc;
-  char path[1024];
-  if (fname[0] == '/' || !dir || !*dir)
-    snprintf(path, sizeof path, "%s", fname);
-  else
-    snprintf(path, sizeof path, "%s/%s", dir, fname);
+  char path[PATH_MAX];
+  if ((rc = table_path(fs, f, fname, path, sizeof path, elem, err))) return rc;
   dtError terr;
   dt_error_clear(&terr);
   dtTable *t = dt_table_read(path, &terr);
   if (!t) {
     char buf[1400];
     dt_error_format(&terr, buf, sizeof buf);
+    if (terr.code == DT_ERR_MEMORY) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "%s", buf);
     return dt_node_error(f, err, elem, "table file: %s", buf);
   }
   int it = dt_table_col(t, xname), ic = dt_table_col(t, cname);
   if (it < 0 || ic < 0) {
     char cols[400] = "";
-    for (int k = 0; k < t->ncol && strlen(cols) < sizeof cols - 80; k++) {
-      if (k) strcat(cols, ", ");
-      strncat(cols, t->names[k], 64);
-    }
+    /* names are printable (dt_table_read checks); each shown cut at DT_QUOTE_MAX */
+    for (int k = 0, len = 0; k < t->ncol && len < (int)sizeof cols - 80; k++)
+      len +=
+          snprintf(cols + len, sizeof cols - (size_t)len, "%s%.*s", k ? ", " : "", DT_QUOTE_MAX, t->names[k]);
     dt_node_error(it < 0 ? (ac ? ac : f) : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)",
                   path, it < 0 ? (dt_node_get(map, "of") ? "angle" : "time") : "data", it < 0 ? xname : cname,
                   cols);
@@ -275,7 +340,7 @@ static int angle_table(dtSignal *s, const dtNode *n, dtUnits *u, const char *un,
   return 0;
 }
 
-static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *dir,
+static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const dtFiles *files,
                      const char *what, const char *elem, const char *prefix, dtError *err) {
   int rc;
   if (n->kind == DT_NODE_SCALAR) {
@@ -289,7 +354,7 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
       char idx[24], sub[48];
       snprintf(idx, sizeof idx, "%zu", i);
       join_path(sub, sizeof sub, prefix, idx);
-      if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, sub, err))) return rc;
+      if ((rc = parse_one(s, n->items[i], u, un, files, what, elem, sub, err))) return rc;
     }
     return 0;
   }
@@ -360,7 +425,7 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
     if ((rc = add_term(s, t, err))) return rc;
   }
   if (dt_node_get(n, "table")) {
-    if ((rc = parse_table(s, n, dir, elem, err))) return rc;
+    if ((rc = parse_table(s, n, files, elem, err))) return rc;
     if (dt_node_get(n, "of") && (rc = angle_table(s, n, u, un, elem, err))) return rc;
   } else if ((v = dt_node_get(n, "column"))) {
     return dt_node_error(v, err, elem, "'column' needs 'table: FILE'");
@@ -429,10 +494,10 @@ int dt_signal_param(const dtSignal *s, const char *path, const char *value_unit,
                       have[0] ? " (it has: " : "", have, have[0] ? ")" : "");
 }
 
-int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const char *dir,
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const dtFiles *files,
                     const char *what, const char *elem, dtError *err) {
   memset(s, 0, sizeof *s);
-  int rc = parse_one(s, n, u, si_unit, dir, what, elem, "", err);
+  int rc = parse_one(s, n, u, si_unit, files, what, elem, "", err);
   if (rc) dt_signal_free(s);
   return rc;
 }

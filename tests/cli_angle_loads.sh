@@ -7,8 +7,9 @@
 #
 # usage: bash tests/cli_angle_loads.sh DTSIM SOURCE_ROOT
 . "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
-sed "s|  - {on: rotor, torque: 150.0}|  - {on: rotor, torque: {mean: 150.0, harmonics: [{order: 24, amp: 3, phase: 0, of: rotor}]}}\n  - {on: counter, torque: {table: $src/tests/models/combustion_torque.csv, column: torque, of: rotor, angle_column: crank_deg, angle_unit: deg}}|" \
+sed "s|  - {on: rotor, torque: 150.0}|  - {on: rotor, torque: {mean: 150.0, harmonics: [{order: 24, amp: 3, phase: 0, of: rotor}]}}\n  - {on: counter, torque: {table: combustion_torque.csv, column: torque, of: rotor, angle_column: crank_deg, angle_unit: deg}}|" \
   "$src/tests/models/ev_drive.yaml" >evo.yaml
+cp "$src/tests/models/combustion_torque.csv" .  # a table must sit in the model's tree (or --data-path)
 
 # --- 1. run and modes ---------------------------------------------------------------------------
 {

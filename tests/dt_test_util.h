@@ -29,6 +29,13 @@ static inline dtDoc *parse_yaml(const char *yaml) {
   dtError err;
   dt_error_clear(&err);
   dtDoc *doc = dt_doc_load_string(yaml, DT_TEST_NAME, ".", &err);
+#ifdef DT_SOURCE_DIR
+  /* tables of the source tree (tests/models, examples) are trusted data */
+  if (doc && dt_doc_add_data_path(doc, DT_SOURCE_DIR, &err)) {
+    dt_doc_free(doc);
+    doc = NULL;
+  }
+#endif
   if (!doc) {
     char buf[2048];
     fail_msg("YAML does not parse: %s\n%s", dt_error_format(&err, buf, sizeof buf), yaml);
