@@ -29,6 +29,7 @@ static dtNode *node_alloc(dtNodeKind kind, const char *file, int line, int colum
   n->file = file;
   n->line = line;
   n->column = column;
+  n->src0 = n->src1 = -1; /* not from the source until the loader says */
   return n;
 }
 
@@ -66,6 +67,7 @@ void dt_node_free(dtNode *n) {
   }
   index_drop(n);
   dt_node_free(n->meta);
+  free(n->cut);
   free(n->keys);
   free(n->items);
   free(n->str);
@@ -146,6 +148,15 @@ dtNode *dt_node_copy(const dtNode *n) {
                                         : node_alloc(n->kind, n->file, n->line, n->column);
   if (!c) return NULL;
   c->quoted = n->quoted;
+  c->src0 = n->src0, c->src1 = n->src1, c->h0 = n->h0, c->flow = n->flow, c->repl = n->repl;
+  if (n->ncut) {
+    if (!(c->cut = malloc(2 * (size_t)n->ncut * sizeof *c->cut))) {
+      dt_node_free(c);
+      return NULL;
+    }
+    memcpy(c->cut, n->cut, 2 * (size_t)n->ncut * sizeof *c->cut);
+    c->ncut = n->ncut;
+  }
   if (n->kind == DT_NODE_MAP) {
     if (map_copy(n, c)) return c;
     dt_node_free(c);
@@ -187,7 +198,15 @@ int dt_node_map_set(dtNode *map, const char *key, dtNode *value) {
   dtNode *h = (dtNode *)home(map, key);
   long i = map_index(h, key);
   if (i >= 0) {
-    if (h->items[i] != value) dt_node_free(h->items[i]);
+    dtNode *old = h->items[i];
+    if (old != value) {
+      /* a new node in the old one's place is written over the old text */
+      if (value->src0 < 0 && old->src0 >= 0) {
+        value->src0 = old->src0, value->src1 = old->src1;
+        value->repl = 1;
+      }
+      dt_node_free(old);
+    }
     h->items[i] = value;
     return 0;
   }
@@ -213,6 +232,18 @@ int dt_node_map_remove(dtNode *map, const char *key) {
   dtNode *h = (dtNode *)home(map, key);
   long i = map_index(h, key);
   if (i < 0) return 0;
+  /* the source text of the pair goes too: a block map's lines are cut; a
+   * flow map is written anew */
+  if (h->keys[i]->src0 >= 0 && !h->flow) {
+    long *c = realloc(h->cut, 2 * ((size_t)h->ncut + 1) * sizeof *c);
+    if (!c) return DT_ERR_MEMORY;
+    h->cut = c;
+    c[2 * h->ncut] = h->keys[i]->src0;
+    c[2 * h->ncut + 1] = h->items[i]->src1;
+    h->ncut++;
+  } else if (h->src0 >= 0) {
+    h->repl = 1;
+  }
   dt_node_free(h->keys[i]);
   dt_node_free(h->items[i]);
   size_t rest = h->n - (size_t)i - 1;
@@ -242,6 +273,7 @@ const dtNode *dt_node_find_key(const dtNode *map, const char *key) {
 void dt_doc_free(dtDoc *d) {
   if (!d) return;
   dt_node_free(d->root);
+  free(d->src);
   for (size_t i = 0; i < d->ndata; i++) free(d->data_path[i]);
   free(d->data_path);
   free(d->file);
@@ -516,8 +548,13 @@ dtDoc *dt_doc_clone(const dtDoc *d) {
   if (!c) return NULL;
   c->file = strdup(d->file ? d->file : "<model>");
   c->dir = strdup(d->dir ? d->dir : ".");
+  c->aliases = d->aliases;
+  if (d->src && (c->src = malloc(d->srclen + 1))) {
+    memcpy(c->src, d->src, d->srclen + 1);
+    c->srclen = d->srclen;
+  }
   c->root = d->root ? dt_node_copy(d->root) : NULL;
-  int bad = !c->file || !c->dir || (d->root && !c->root);
+  int bad = !c->file || !c->dir || (d->root && !c->root) || (d->src && !c->src);
   if (!bad && d->ndata) {
     c->data_path = calloc(d->ndata, sizeof *c->data_path);
     bad = !c->data_path;
@@ -534,8 +571,12 @@ dtDoc *dt_doc_clone(const dtDoc *d) {
 }
 
 int dt_doc_set_number(dtDoc *d, const char *path, double v, int create, dtError *err) {
+  /* the shortest text that reads back as v */
   char buf[64];
-  snprintf(buf, sizeof buf, "%.17g", v);
+  for (int prec = 15; prec <= 17; prec++) {
+    snprintf(buf, sizeof buf, "%.*g", prec, v);
+    if (strtod(buf, NULL) == v) break;
+  }
   int rc = dt_doc_set_path(d, path, buf, create, err);
   if (rc) return rc;
   dtNode *n = dt_doc_find_path(d, path, NULL);

@@ -34,6 +34,14 @@ typedef struct dtNode {
   struct dtNode **items; /* map: values; seq: items */
   struct dtIndex *index; /* map only: key -> position, once a map has many keys (owned) */
   struct dtNode *meta;   /* map only: its `x-...` pairs (user metadata) as a map, or NULL */
+  /* Where the node stands in the document's source text, so that a document
+   * written back keeps the user's comments and layout (dt_doc_write): */
+  long src0, src1;    /* byte span of its text [src0, src1); -1: not from the source */
+  unsigned long h0;   /* scalar: hash of its text as loaded (an edit in place shows as a change) */
+  unsigned char flow; /* map / sequence written in flow style ({...}, [...]) */
+  unsigned char repl; /* replaced after loading: written whole over its span */
+  long *cut;          /* map: source spans of pairs removed after loading (ncut pairs of offsets) */
+  int ncut;
 } dtNode;
 
 /* Keys starting with "x-" are user metadata, ignored anywhere in a model:
@@ -43,8 +51,11 @@ typedef struct dtNode {
 int dt_node_is_meta_key(const char *key);
 
 typedef struct dtDoc {
-  char *file; /* path as given (owned) */
-  char *dir;  /* directory of file, for relative paths (owned) */
+  char *src; /* the source text as read (owned; NULL for a document built in memory) */
+  size_t srclen;
+  int aliases; /* the source used aliases (copies share its text): written back plainly */
+  char *file;  /* path as given (owned) */
+  char *dir;   /* directory of file, for relative paths (owned) */
   dtNode *root;
   char **data_path; /* directories besides dir's tree that table files may come from
                        (absolute, symlinks resolved; owned) */
@@ -100,7 +111,12 @@ dtDoc *dt_doc_clone(const dtDoc *d);
 /* Set the scalar at path to the number v (%.17g, unquoted); create: as in
  * dt_doc_set_path. */
 int dt_doc_set_number(dtDoc *d, const char *path, double v, int create, dtError *err);
-/* Write the tree as YAML (block style, maps in their order). Returns 0 or err. */
+/* Write the tree as YAML.  A document read from a file keeps its text:
+ * comments, layout and quoting stay as the user wrote them, values changed
+ * since are written in place, pairs and items added after loading are
+ * appended to their map or list (in the map's style), removed pairs are
+ * cut out; a document without its source (or with aliases) is written in
+ * block style, maps in their order. Returns 0 or err. */
 int dt_doc_write(const dtDoc *d, const char *path, dtError *err);
 /* Write into a malloc'd string (caller frees). */
 char *dt_doc_write_string(const dtDoc *d);

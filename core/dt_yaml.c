@@ -15,6 +15,7 @@
 
 #include "dt_hash.h"
 #include "dt_node.h"
+#include "dt_yaml_internal.h"
 /* ---------------------------------------------------------------- loading */
 
 /* The tree is built straight from libyaml's events (no intermediate
@@ -48,7 +49,23 @@ typedef struct {
   size_t nan, can;
   dtIndex ax; /* anchor name -> position in an */
   dtNode *root;
+  const char *text; /* the source, for the nodes' byte spans */
+  size_t len;
+  size_t *lines; /* byte offset of each line's start (nlines of them; NULL: spans not kept) */
+  size_t nlines;
+  int aliases; /* an alias was expanded */
 } Builder;
+
+/* Byte offset of a libyaml mark (its line and column count characters). */
+static long offset_of(const Builder *B, const yaml_mark_t *m) {
+  if (!B->lines || m->line >= B->nlines) return -1;
+  size_t o = B->lines[m->line];
+  for (size_t c = 0; c < m->column && o < B->len && B->text[o] != '\n'; c++) {
+    unsigned char b = (unsigned char)B->text[o];
+    o += b < 0x80 ? 1 : b >= 0xF0 ? 4 : b >= 0xE0 ? 3 : 2; /* one UTF-8 character */
+  }
+  return (long)(o < B->len ? o : B->len);
+}
 
 static int fail(Builder *B, int code, const yaml_mark_t *m, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
@@ -162,6 +179,9 @@ static int on_scalar(Builder *B, const yaml_event_t *ev) {
   }
   n->quoted = ev->data.scalar.style == YAML_SINGLE_QUOTED_SCALAR_STYLE ||
               ev->data.scalar.style == YAML_DOUBLE_QUOTED_SCALAR_STYLE;
+  n->src0 = offset_of(B, m);
+  n->src1 = offset_of(B, &ev->end_mark);
+  n->h0 = dt_yaml_text_hash(n->str);
   if (attach(B, n, 0, m)) {
     free(an);
     return B->err->code;
@@ -184,6 +204,9 @@ static int on_start(Builder *B, const yaml_event_t *ev) {
     dt_node_free(n);
     return oom(B);
   }
+  n->src0 = offset_of(B, m);
+  n->flow = map ? ev->data.mapping_start.style == YAML_FLOW_MAPPING_STYLE
+                : ev->data.sequence_start.style == YAML_FLOW_SEQUENCE_STYLE;
   B->st[B->depth++] = (Frame){n, NULL, an, B->bytes - DT_NODE_COST, 0, line, col};
   return 0;
 }
@@ -191,6 +214,10 @@ static int on_start(Builder *B, const yaml_event_t *ev) {
 static int on_end(Builder *B, const yaml_event_t *ev) {
   Frame f = B->st[--B->depth];
   dt_node_free(f.key); /* none left by a well-formed event stream */
+  /* a flow collection ends at its bracket; a block one with its last item
+   * (its end event stands at the next token, past comments) */
+  dtNode *fn = f.node;
+  fn->src1 = fn->flow ? offset_of(B, &ev->end_mark) : fn->n ? fn->items[fn->n - 1]->src1 : fn->src0;
   if (attach(B, f.node, f.height, &ev->start_mark)) {
     free(f.anchor);
     return B->err->code;
@@ -214,6 +241,7 @@ static int on_alias(Builder *B, const yaml_event_t *ev) {
   if (spend(B, a->cost, m)) return B->err->code;
   dtNode *c = dt_node_copy(a->node);
   if (!c) return oom(B);
+  B->aliases = 1; /* the copy shares its anchor's text: no span-true write back */
   return attach(B, c, a->height, m);
 }
 
@@ -225,6 +253,7 @@ static void builder_free(Builder *B) {
   }
   for (size_t i = 0; i < B->nan; i++) free(B->an[i].name);
   free(B->an);
+  free(B->lines);
   dt_index_free(&B->ax);
   dt_node_free(B->root);
 }
@@ -305,9 +334,27 @@ static dtDoc *load_text(const char *text, size_t len, const char *name, const ch
   B->err = &lerr;
   B->input = len;
   B->limit = (size_t)DT_ALIAS_RATIO * len + (size_t)DT_ALIAS_SLACK;
+  /* line starts, for the nodes' byte spans (without them the document is
+   * written back plainly) */
+  B->text = text;
+  B->len = len;
+  size_t nl = 1;
+  for (size_t i = 0; i < len; i++) nl += text[i] == '\n';
+  if ((B->lines = malloc(nl * sizeof *B->lines))) {
+    B->lines[0] = 0;
+    for (size_t i = 0, k = 1; i < len; i++)
+      if (text[i] == '\n') B->lines[k++] = i + 1;
+    B->nlines = nl;
+  }
   if (build(&p, B, text, len) == 0) {
     d->root = B->root;
     B->root = NULL;
+    d->aliases = B->aliases;
+    if (B->lines && (d->src = malloc(len + 1))) {
+      memcpy(d->src, text, len);
+      d->src[len] = '\0';
+      d->srclen = len;
+    }
   }
   builder_free(B);
   free(B);
@@ -464,15 +511,43 @@ static char *emit_doc(const dtDoc *d, const char **problem) {
   return o.buf;
 }
 
+/* Same content (kinds, texts, keys in order, metadata), positions aside. */
+static int same_tree(const dtNode *a, const dtNode *b) {
+  if (!a || !b) return a == b;
+  if (a->kind != b->kind || a->n != b->n) return 0;
+  if (a->kind == DT_NODE_SCALAR) return strcmp(a->str, b->str) == 0;
+  for (size_t i = 0; i < a->n; i++) {
+    if (a->kind == DT_NODE_MAP && strcmp(a->keys[i]->str, b->keys[i]->str) != 0) return 0;
+    if (!same_tree(a->items[i], b->items[i])) return 0;
+  }
+  return a->kind != DT_NODE_MAP || same_tree(a->meta, b->meta);
+}
+
+/* The document in its own source text (dt_yaml_keep.c) when that reads
+ * back as the same tree, else NULL (then the tree is written plainly). */
+static char *keep_checked(const dtDoc *d) {
+  char *kept = d ? dt_yaml_keep(d) : NULL;
+  if (!kept) return NULL;
+  dtError e;
+  dtDoc *back = load_text(kept, strlen(kept), d->file, d->dir, &e);
+  int ok = back && same_tree(back->root, d->root);
+  dt_doc_free(back);
+  if (ok) return kept;
+  free(kept);
+  return NULL;
+}
+
 char *dt_doc_write_string(const dtDoc *d) {
   const char *problem;
-  return emit_doc(d, &problem);
+  char *kept = keep_checked(d);
+  return kept ? kept : emit_doc(d, &problem);
 }
 
 int dt_doc_write(const dtDoc *d, const char *path, dtError *err) {
   /* Emit to memory first so a failure never leaves a half-written file. */
-  const char *problem;
-  char *s = emit_doc(d, &problem);
+  const char *problem = "out of memory";
+  char *s = keep_checked(d);
+  if (!s) s = emit_doc(d, &problem);
   if (!s) return dt_error_set(err, DT_ERR_IO, path, 0, 0, NULL, "cannot write YAML: %s", problem);
   FILE *f = fopen(path, "w");
   size_t len = strlen(s);

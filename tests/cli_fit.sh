@@ -32,13 +32,18 @@ awk 'BEGIN { print "time,motor_torque"
     printf "%.6f,%.6f\n", t, 10 + 5 * cos(2 * 3.141592653589793 * 25 * t) + 2 * cos(2 * 3.141592653589793 * 110 * t + 0.5) } }' \
   >data/input.csv
 cat >data/small.yaml <<'EOF'
+# the rig's two-inertia model
 model: small
 inertias:
   motor: {J: 0.02}
   load:  {J: 0.1}
 elements:
-  sh:   {type: shaft, from: motor, to: load, k: 1.0e4, c: 3.0}
-  drag: {type: damper, from: load, to: ground, c: 0.2}
+  sh:   {type: shaft, from: motor, to: load, k: 1.0e4, c: 3.0}  # the coupling
+  drag:
+    type: damper   # bearings and windage
+    from: load
+    to: ground
+    c: 0.2
 loads:
   - {on: motor, torque: {table: input.csv, column: motor_torque}}
 sensors:
@@ -75,6 +80,15 @@ awk -F, -v OFS=, 'NR == FNR { if (FNR > 1) u[$1 + 0] = $2; next }
     p+=" no fit.json;"
   fi
   grep -q "log-likelihood" fit.out || p+=" report has no log-likelihood;"
+  # the fitted model is the user's file with the estimates in place: comments and layout kept
+  for line in "# the rig's two-inertia model" "    type: damper   # bearings and windage"; do
+    grep -qxF "$line" out/fitted.yaml || p+=" fitted model lacks the line '$line';"
+  done
+  kf=$(sed -n 's/^  sh:   {type: shaft, from: motor, to: load, k: \([^,]*\), c: 3.0}  # the coupling$/\1/p' out/fitted.yaml)
+  cf=$(sed -n 's/^    c: \(.*\)$/\1/p' out/fitted.yaml)
+  awk -v a="$kf" -v b="$k" -v x="$cf" -v y="$c" 'BEGIN { exit !(a != "" && x != "" &&
+    (a - b) ^ 2 <= (1e-12 * b) ^ 2 && (x - y) ^ 2 <= (1e-12 * y) ^ 2) }' ||
+    p+=" fitted model's sh line / drag.c are '$kf' / '$cf', not the estimates $k / $c in place;"
   grep -q "std.error" fit.out || p+=" report has no standard errors;"
   # its table stays in data/, outside out/: allowed with --data-path (issue 14 item 5)
   (cd out && "$dtsim" run fitted.yaml --data-path ../data -o run.csv 2>run.err) || p+=" fitted model does not run: $(head -c 300 out/run.err);"

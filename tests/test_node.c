@@ -534,6 +534,14 @@ static void test_write(void **state) {
 
   dtDoc *d = load_ok("x: {J: 0.02, name: 'motor one'}\ny: [1, 2]\n");
   char *out = dt_doc_write_string(d);
+  /* Unchanged: the text as the user wrote it. */
+  assert_string_equal(out, "x: {J: 0.02, name: 'motor one'}\ny: [1, 2]\n");
+  free(out);
+  /* Without its source (a document built in memory): block style. */
+  free(d->src);
+  d->src = NULL;
+  d->srclen = 0;
+  out = dt_doc_write_string(d);
   assert_string_equal(out, "x:\n  J: 0.02\n  name: 'motor one'\ny:\n- 1\n- 2\n");
   free(out);
   /* Values set through the API: strings that cannot be plain get quoted. */
@@ -574,6 +582,90 @@ static void test_write(void **state) {
   dt_doc_free(d);
 }
 
+/* A document written back keeps the user's comments, layout and quoting;
+ * changed values go in place, added pairs join their map in its style,
+ * removed pairs take their lines with them. */
+static void test_write_keeps_comments(void **state) {
+  (void)state;
+  const char *src =
+      "# gearbox of the rig\n"
+      "simulation:\n"
+      "  t_end: 2.5   # long enough for the run-up\n"
+      "  name: 'run one'\n"
+      "inertias:\n"
+      "  motor: {J: 0.02, label: \"m\"}  # measured\n"
+      "  # the load side\n"
+      "  load:\n"
+      "    J: 0.5\n"
+      "    x-note: keep me\n"
+      "elements:\n"
+      "  sp1: {type: spline, between: [motor, load], k_tooth: 1.0e8, backlash: 1e-4}\n"
+      "  d1:\n"
+      "    type: damper\n"
+      "    c: 3      # N.m.s/rad\n"
+      "    between: [motor, ground]\n";
+  dtDoc *d = load_ok(src);
+  dtError err;
+  assert_int_equal(dt_doc_set_number(d, "simulation.t_end", 4.25, 0, &err), 0);
+  assert_int_equal(dt_doc_set_number(d, "motor.J", 0.0125, 0, &err), 0);
+  assert_int_equal(dt_doc_set_number(d, "sp1.backlash", 3.5e-4, 0, &err), 0);
+  assert_int_equal(dt_doc_set_number(d, "sp1.alpha", 0.25, 1, &err), 0);    /* added to a flow map */
+  assert_int_equal(dt_doc_set_number(d, "load.c_ground", 0.5, 1, &err), 0); /* added to a block map */
+  assert_int_equal(dt_doc_set_path(d, "simulation.name", "it's two", 0, &err), 0);
+  dtNode *d1 = dt_doc_find_path(d, "d1", &err);
+  assert_non_null(d1);
+  assert_int_equal(dt_node_map_remove(d1, "c"), 1);
+  char *out = dt_doc_write_string(d);
+  assert_non_null(out);
+  /* Numbers as the shortest text that reads back as the value. */
+  const char *exp =
+      "# gearbox of the rig\n"
+      "simulation:\n"
+      "  t_end: 4.25   # long enough for the run-up\n"
+      "  name: \"it's two\"\n"
+      "inertias:\n"
+      "  motor: {J: 0.0125, label: \"m\"}  # measured\n"
+      "  # the load side\n"
+      "  load:\n"
+      "    J: 0.5\n"
+      "    c_ground: 0.5\n" /* after the map's last pair (metadata keys are not pairs) */
+      "    x-note: keep me\n"
+      "elements:\n"
+      "  sp1: {type: spline, between: [motor, load], k_tooth: 1.0e8, backlash: 0.00035, alpha: 0.25}\n"
+      "  d1:\n"
+      "    type: damper\n"
+      "    between: [motor, ground]\n";
+  assert_string_equal(out, exp);
+  /* It reads back as the tree it was written from. */
+  dtDoc *d2 = load_ok(out);
+  assert_true(node_equal(d->root, d2->root, 0));
+  dt_doc_free(d2);
+  free(out);
+  /* A pair replaced by a map is written whole over the old value. */
+  dtNode *m = dt_node_new_map("m.yaml", 0, 0);
+  assert_int_equal(dt_node_map_set(m, "pattern", dt_node_new_scalar("linear", "m.yaml", 0, 0)), 0);
+  dtNode *sp1 = dt_doc_find_path(d, "sp1", &err);
+  assert_int_equal(dt_node_map_set(sp1, "spacing_errors", m), 0);
+  out = dt_doc_write_string(d);
+  assert_non_null(strstr(out, "alpha: 0.25, spacing_errors: {pattern: linear}}\n"));
+  assert_non_null(strstr(out, "# the load side\n"));
+  d2 = load_ok(out);
+  assert_true(node_equal(d->root, d2->root, 0));
+  dt_doc_free(d2);
+  free(out);
+  dt_doc_free(d);
+  /* With aliases the copies share text: written plainly, still equal. */
+  d = load_ok("a: &A {J: 1}  # c\nb: *A\n");
+  assert_int_equal(dt_doc_set_number(d, "b.J", 2, 0, &err), 0);
+  out = dt_doc_write_string(d);
+  assert_null(strstr(out, "# c"));
+  d2 = load_ok(out);
+  assert_true(node_equal(d->root, d2->root, 0));
+  dt_doc_free(d2);
+  free(out);
+  dt_doc_free(d);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_error_format), cmocka_unit_test(test_parse_good),
@@ -582,7 +674,7 @@ int main(void) {
       cmocka_unit_test(test_did_you_mean), cmocka_unit_test(test_check_keys),
       cmocka_unit_test(test_int),          cmocka_unit_test(test_number_string),
       cmocka_unit_test(test_find_path),    cmocka_unit_test(test_set_path),
-      cmocka_unit_test(test_write),
+      cmocka_unit_test(test_write),        cmocka_unit_test(test_write_keeps_comments),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
