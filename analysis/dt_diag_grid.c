@@ -77,7 +77,7 @@ double dt_diag_spline_grid(Diag *D, dtHypothesis *h) {
   enum { MAXC = MAXG + 12 };
   double ct[MAXC][DT_HYP_MAXP], cc[MAXC];
   int nc = 0;
-  double best = D->chi2_s_nom - h->score2, cg[MAXG];
+  double best = D->chi2_s_nom - h->score2, cg[MAXG] = {0};
   for (int q = 0; q < NG; q++) {
     cg[q] = (jobs[q].rc || !yh[q]) ? HUGE_VAL : dt_fit_chi2(D->rec, yh[q], 0, D->n_s, NULL, NULL);
     memcpy(ct[nc], theta[q], sizeof ct[nc]);
@@ -186,7 +186,7 @@ double dt_diag_spline_grid(Diag *D, dtHypothesis *h) {
    * longer, and the start is the best of them there. */
   {
     enum { K = 5 };
-    int pick[K], np_ = 0;
+    int pick[K] = {0}, np_ = 0;
     for (int r = 0; r < 3; r++) {
       int bq = -1;
       for (int q = 0; q < nc; q++) {
@@ -229,7 +229,7 @@ double dt_diag_spline_grid(Diag *D, dtHypothesis *h) {
        * that step */
       enum { KJ = 3 * K };
       dtSimJob jf[KJ];
-      double *yf[KJ], tf[KJ][DT_HYP_MAXP], cf[KJ];
+      double *yf[KJ], tf[KJ][DT_HYP_MAXP], cf[KJ] = {0};
       int nf = 0;
       for (int u = 0; u < np_; u++) memcpy(tf[nf++], ct[pick[u]], sizeof tf[0]);
       for (int u = nbase; u < np_; u++) {

@@ -212,6 +212,8 @@ int dt_sim_pool_run(dtSimPool *p, dtSimJob *jobs, int njobs, int nthreads_fallba
   pthread_mutex_lock(&p->lock);
   b.seq = p->seq++;
   b.link = p->head;
+  /* the batch lives on this stack until it is unlinked below, before return */
+  // cppcheck-suppress autoVariables
   p->head = &b;
   pthread_cond_broadcast(&p->work);
   while (b.done < b.n) pthread_cond_wait(&p->done, &p->lock);

@@ -202,8 +202,11 @@ static int simulate_to(const dtModel *m, const char *out, dtSimOptions *opt, int
   char *buf = dt_out_direct(o) ? NULL : malloc(1 << 20);
   if (buf) setvbuf(ro.f, buf, _IOFBF, 1 << 20); /* fewer, larger writes to the file */
   opt->row = row_sink;
+  /* ro outlives the simulation; the pointers are cleared before return */
+  // cppcheck-suppress autoVariables
   opt->row_ctx = &ro;
   opt->progress = on_progress;
+  // cppcheck-suppress autoVariables
   opt->progress_ctx = &ro;
   dtError err;
   dt_error_clear(&err);
@@ -227,14 +230,31 @@ static int simulate_to(const dtModel *m, const char *out, dtSimOptions *opt, int
     status = dt_cli_report(&err);
     dt_out_discard(o);
   }
-  free(buf); /* after the stream that used it is closed */
+  free(buf);       /* after the stream that used it is closed */
+  opt->row = NULL; /* ro ends here: the caller's options must not point at it */
+  opt->row_ctx = NULL;
+  opt->progress = NULL;
+  opt->progress_ctx = NULL;
   if (stats && d) print_stats(dt_data_stats(d));
   dt_result_free(&res);
   dt_data_free(d);
   return status;
 }
 
-enum { O_OUT, O_SET, O_STATS, O_QUIET, O_RTOL, O_ATOL, O_TEND, O_MAXWALL, O_MAXOUT, O_DENSE, O_DATAPATH, O_N };
+enum {
+  O_OUT,
+  O_SET,
+  O_STATS,
+  O_QUIET,
+  O_RTOL,
+  O_ATOL,
+  O_TEND,
+  O_MAXWALL,
+  O_MAXOUT,
+  O_DENSE,
+  O_DATAPATH,
+  O_N
+};
 
 static const dtArgOpt run_opts[O_N] = {
     [O_OUT] = {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
@@ -244,24 +264,26 @@ static const dtArgOpt run_opts[O_N] = {
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL,
                "override a parameter before the model is validated: sp1.G=rigid, m1.k=1.5e8, "
                "motor.J=\"30 g.m2\", simulation.t_end=0.5, loads.0.torque.mean=40"},
-    [O_STATS] = {"stats", 0, DT_ARG_FLAG, NULL, NULL,
-                 "print the solver statistics on standard error: steps, rhs_evals, jac_evals, events, reinits, "
-                 "err_test_fails, conv_fails, wall_time_s"},
+    [O_STATS] =
+        {"stats", 0, DT_ARG_FLAG, NULL, NULL,
+         "print the solver statistics on standard error: steps, rhs_evals, jac_evals, events, reinits, "
+         "err_test_fails, conv_fails, wall_time_s"},
     [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL,
                  "no progress line on a terminal and no warning about a large output"},
-    [O_RTOL] = {"rtol", 0, DT_ARG_NUMBER, "X", NULL, "relative tolerance (default: simulation.rtol of the model)",
-                .lo_rule = DT_ARG_GT},
-    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL, "absolute tolerance (default: simulation.atol of the model)",
-                .lo_rule = DT_ARG_GT},
+    [O_RTOL] = {"rtol", 0, DT_ARG_NUMBER, "X", NULL,
+                "relative tolerance (default: simulation.rtol of the model)", .lo_rule = DT_ARG_GT},
+    [O_ATOL] = {"atol", 0, DT_ARG_NUMBER, "X", NULL,
+                "absolute tolerance (default: simulation.atol of the model)", .lo_rule = DT_ARG_GT},
     [O_TEND] = {"t-end", 0, DT_ARG_NUMBER, "T", "s", "end time (default: simulation.t_end of the model)",
                 .lo_rule = DT_ARG_GT},
     [O_MAXWALL] = {"max-wall", 0, DT_ARG_NUMBER, "S", "s",
                    "wall-clock limit: the run ends like a solver failure, rows kept (default: "
                    "simulation.max_wall_s of the model, else none)",
                    .lo_rule = DT_ARG_GT},
-    [O_MAXOUT] = {"max-output", 0, DT_ARG_STRING, "SIZE", NULL,
-                  "largest output in bytes, checked before simulating from rows x columns (5e9, 500M, 20G; 0: no "
-                  "bound; default 10G)"},
+    [O_MAXOUT] =
+        {"max-output", 0, DT_ARG_STRING, "SIZE", NULL,
+         "largest output in bytes, checked before simulating from rows x columns (5e9, 500M, 20G; 0: no "
+         "bound; default 10G)"},
     [O_DENSE] = {"dense", 0, DT_ARG_FLAG, NULL, NULL,
                  "SUNDIALS' dense LU instead of KLU (for the benchmark comparison only)"},
     [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,

@@ -53,18 +53,24 @@ typedef struct {
   size_t len;
   size_t *lines; /* byte offset of each line's start (nlines of them; NULL: spans not kept) */
   size_t nlines;
-  int aliases; /* an alias was expanded */
+  size_t cline, ccol, coff; /* the last mark placed: its line, column and offset (marks come in order) */
+  int aliases;              /* an alias was expanded */
 } Builder;
 
-/* Byte offset of a libyaml mark (its line and column count characters). */
-static long offset_of(const Builder *B, const yaml_mark_t *m) {
+/* Byte offset of a libyaml mark (its line and column count characters).
+ * The walk along the line starts at the previous mark when it is on the
+ * same line and not after this one, so a long line costs linear time. */
+static long offset_of(Builder *B, const yaml_mark_t *m) {
   if (!B->lines || m->line >= B->nlines) return -1;
-  size_t o = B->lines[m->line];
-  for (size_t c = 0; c < m->column && o < B->len && B->text[o] != '\n'; c++) {
+  size_t o = B->lines[m->line], c = 0;
+  if (B->cline == m->line && B->ccol <= m->column && B->coff >= o) c = B->ccol, o = B->coff;
+  for (; c < m->column && o < B->len && B->text[o] != '\n'; c++) {
     unsigned char b = (unsigned char)B->text[o];
     o += b < 0x80 ? 1 : b >= 0xF0 ? 4 : b >= 0xE0 ? 3 : 2; /* one UTF-8 character */
   }
-  return (long)(o < B->len ? o : B->len);
+  if (o > B->len) o = B->len;
+  B->cline = m->line, B->ccol = c, B->coff = o;
+  return (long)o;
 }
 
 static int fail(Builder *B, int code, const yaml_mark_t *m, const char *fmt, ...)

@@ -111,6 +111,8 @@ double *dt_clutch_law_param_ptr(dtElem *e, const dtParamDesc *d, int i, char *wh
     snprintf(why, n, "its friction coefficient is a 'mu_table'");
     return NULL;
   }
+  /* a double member at its offsetof() in the parameter struct */
+  // cppcheck-suppress invalidPointerCast
   return (double *)((char *)L + d->off);
 }
 

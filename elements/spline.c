@@ -90,6 +90,8 @@ static double *param_ptr(dtElem *e, const dtParamDesc *d, int i, char *why, size
     return NULL;
   }
   if (k == P_VALUES || k == P_SAMPLE) return i >= 0 && i < p->m ? &p->beta[i] : NULL;
+  /* a double member at its offsetof() in the parameter struct */
+  // cppcheck-suppress invalidPointerCast
   return (double *)((char *)p + d->off);
 }
 

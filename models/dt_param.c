@@ -213,6 +213,8 @@ static double *locate(dtModel *m, const dtParam *h) {
         return h->term >= 0 && h->term < s->n ? &s->terms[h->term].a[h->slot] : NULL;
       }
       if (t->param_ptr) return t->param_ptr(e, d, h->item, why, sizeof why);
+      /* a double member at its offsetof() in the parameter struct */
+      // cppcheck-suppress invalidPointerCast
       return (double *)((char *)e->p + d->off);
     }
     case DT_PO_INERTIA: {

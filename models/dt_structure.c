@@ -191,7 +191,7 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
       goto done;
     }
     /* pivot: the coordinate whose own body becomes dependent */
-    int best = -1, bscore = -1;
+    int best = 0, bscore = -1; /* n >= 2: the first coordinate scores above -1 */
     for (int k = 0; k < n; k++) {
       int z = q.z[k], score = 0;
       if (!ssat[z]) score += 8;

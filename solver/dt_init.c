@@ -297,11 +297,12 @@ int dt_guard_stiffest(const dtModel *m, const dtData *d, double *tscale) {
 static int stiffest_ahead(const dtModel *m, dtData *d, double t, const double *y, double scale, int best,
                           double *ts) {
   size_t n = (size_t)m->nstate;
-  double *yd = malloc((2 * n + 1) * sizeof *yd), *yp = yd + n;
+  double *yd = malloc((2 * n + 1) * sizeof *yd);
   if (!yd || dt_rhs_eval(m, d, t, y, yd)) {
     free(yd);
     return best;
   }
+  double *yp = yd + n;
   for (double delta = 1e-16 * scale; delta <= 1e-6 * scale; delta *= 100) {
     for (size_t i = 0; i < n; i++) yp[i] = y[i] + delta * yd[i];
     double tsp;
