@@ -246,6 +246,8 @@ void dt_fit_result_free(dtFitResult *r) {
   free(r->nrmse_start);
   free(r->nrmse);
   free(r->yhat);
+  free(r->jac);
+  dt_fit_uncert_free(&r->unc);
   memset(r, 0, sizeof *r);
 }
 
@@ -414,9 +416,20 @@ int dt_fit_run(const dtModel *model, const dtRecording *rec, int np, const dtFit
   res->s2 = m > res->k ? res->chi2 / (double)(m - res->k) : NAN;
   for (int a = 0; a < np; a++) res->se[a] = NAN;
   for (int a = 0; a < np * np; a++) res->corr[a] = NAN;
-  if (np > 0 && o.covariance) {
-    if (central_jacobian(&L, x, fjac) == 0)
-      res->rank = dt_fit_covariance(np, par, res->theta, fjac, m, res->s2, res->se, res->corr, res->at_bound);
+  if (np > 0 && o.covariance && central_jacobian(&L, x, fjac) == 0) {
+    /* standard errors of a white residual at the noise estimate's level,
+     * then made honest (dt_fit.h): scaled by chi2/(N-k) when the noise
+     * cannot explain it and by the residual's autocorrelation */
+    res->rank = dt_fit_covariance(np, par, res->theta, fjac, m, 1.0, res->se, res->corr, res->at_bound);
+    double *rv = malloc((size_t)m * sizeof *rv);
+    if (rv) {
+      dt_fit_chi2(rec, res->yhat, i0, i1, rv, NULL);
+      if (dt_fit_uncertainty(rec, i0, i1, rv, fjac, m, np, par, res->theta, res->chi2, res->k, &res->unc) == 0)
+        for (int a = 0; a < np; a++) res->se[a] *= sqrt(res->unc.factor[a]);
+    }
+    free(rv);
+    res->jac = fjac; /* kept for profiles and combinations */
+    fjac = NULL;
   }
 done:
   if (L.yh)

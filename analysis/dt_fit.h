@@ -32,10 +32,13 @@
  * Jacobian next).  Finite differences, not sensitivities, because a
  * parameter such as a backlash moves a kink.
  *
- * Statistics.  Covariance (J^T J)^-1 s^2, s^2 = chi2/(N - k), from a
- * central-difference Jacobian at the optimum (LAPACKE eigen-decomposition,
- * pseudo-inverse when not identifiable), standard errors and correlations
- * of the physical parameters (delta method); Gaussian log-likelihood with
+ * Statistics.  Covariance (J^T J)^-1 times the honest factor below (the
+ * level chi2/(N-k) when the noise cannot explain it, the residual's
+ * autocorrelation), from a central-difference Jacobian at the optimum
+ * (LAPACKE eigen-decomposition, pseudo-inverse when not identifiable),
+ * standard errors and correlations of the physical parameters (delta
+ * method); profile-likelihood intervals and identifiable combinations in
+ * dt_fit_profile.h; Gaussian log-likelihood with
  * the estimated sigmas, AIC = 2k - 2 logL, BIC = k ln N - 2 logL;
  * NRMSE_c = ||y_c - yhat_c - o_c|| / ||y_c - mean(y_c)|| (fit % = 100 (1 - NRMSE)). */
 #ifndef DT_FIT_H
@@ -120,10 +123,61 @@ typedef struct dtFitOptions {
   dtSimPool *pool; /* optional: run the simulations on this pool (threads_now is not used) */
 } dtFitOptions;
 
+/* ------------------------------------------------------------ honest uncertainty
+ *
+ * The weights 1/sigma_c^2 come from a noise estimate, so chi2 at the
+ * optimum is what the noise alone explains only when the model is right.
+ * Two corrections, both stated in the output:
+ *  - level: s2 = chi2/(N - k) above what the noise estimate allows
+ *    (DT_S2_ALLOWED: 1 + 3 sqrt(2/(N-k)) for chi2's own spread + 0.1 for
+ *    the noise estimate, about 5 % in sigma) means the residual is model
+ *    error: variances are scaled by s2, else by 1;
+ *  - correlation: a model error (or coloured noise) is correlated in time,
+ *    so there are fewer independent rows than N.  The covariance of the
+ *    estimate is the sandwich H^-1 S H^-1 (H = J'J) with S the long-run
+ *    variance of the per-row scores g_i = sum over channels of J_ci r_ci
+ *    (VAR(1) prewhitening as Andrews and Monahan 1992, then Newey-West
+ *    with Bartlett weights and Andrews' AR(1) plug-in bandwidth); per
+ *    parameter, tau = that variance over the white one (s2 H^-1), at
+ *    least 1: the effective sample size is N_eff = rows / tau, and the
+ *    interval uses Student's t with N_eff - k degrees of freedom
+ *    (q = (t_0.975 / 1.96)^2).
+ * A parameter's interval (profile likelihood or Wald) is then the one of
+ * chi2 / factor with factor = (s2 used ? s2 : 1) * tau * q. */
+typedef struct dtFitUncert {
+  int np;
+  double s2;         /* chi2 / (N - k) */
+  double s2_allowed; /* the largest s2 the noise estimate explains */
+  int s2_used;       /* 1: s2 > s2_allowed, variances scaled by s2 (model error) */
+  long lags;         /* Newey-West bandwidth [rows] */
+  double tau_max;    /* largest tau */
+  double *tau;       /* per parameter: variance inflation from the residual's autocorrelation (>= 1) */
+  double *factor;    /* per parameter: the chi2 scale of its interval */
+  double *se_white;  /* standard errors with the noise estimate's sigma and white residuals */
+} dtFitUncert;
+
+#define DT_NOISE_TOL 0.1 /* what the noise estimate is trusted to in variance */
+
+/* Fill u (arrays malloc'd: dt_fit_uncert_free) from the residual r (m
+ * values, dt_fit_chi2's layout over rows [i0, i1)) and the Jacobian jac
+ * (m x np, column major, in the internal variables x) at the optimum theta,
+ * chi2 and k counted parameters.  Returns 0 or DT_ERR_MEMORY. */
+int dt_fit_uncertainty(const dtRecording *rec, long i0, long i1, const double *r, const double *jac, long m,
+                       int np, const dtFitParam *par, const double *theta, double chi2, int k,
+                       dtFitUncert *u);
+void dt_fit_uncert_free(dtFitUncert *u);
+/* Which correction was applied to parameter a: "noise estimate" (none),
+ * "chi2/(N-k)", "autocorrelation" or "chi2/(N-k) and autocorrelation". */
+const char *dt_fit_uncert_method(const dtFitUncert *u, int a);
+/* The pseudo-inverse of J'J (np x np, row major) for jac (m x np, column
+ * major): eigenvalues below 1e-10 of the largest (after scaling the columns
+ * to unit norm) count as zero.  Returns the rank, -1 on out of memory. */
+int dt_fit_normal_pinv(int np, const double *jac, long m, double *hinv);
+
 typedef struct dtFitResult {
   int np;
   double *theta; /* fitted physical values */
-  double *se;    /* standard errors (NaN when not identifiable) */
+  double *se;    /* standard errors, honest (unc.factor applied; NaN when not identifiable) */
   double *corr;  /* np x np correlations */
   int *at_bound; /* 1: the estimate sits at a bound (its se is not meaningful) */
   double chi2_start, chi2;
@@ -138,6 +192,9 @@ typedef struct dtFitResult {
   long nsim;   /* simulations run */
   double wall; /* seconds */
   int rank;    /* numerical rank of J */
+  /* with covariance: */
+  dtFitUncert unc; /* how the standard errors were made honest */
+  double *jac;     /* central-difference Jacobian at the optimum, nobs x np, column major, in x (owned) */
 } dtFitResult;
 
 /* Fit par (np) of model to rec (the paths are parameter handles of model,
