@@ -16,7 +16,7 @@ typedef struct {
 } FitCtx;
 
 /* Evaluate the fitted hypothesis over the whole record and on held-out data. */
-static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *par, const double *th,
+void dt_diag_evaluate(Diag *D, dtHypothesis *h, int np, const dtFitParam *par, const double *th,
                             const double *yfit) {
   h->nrmse_after = calloc((size_t)D->nch, sizeof *h->nrmse_after);
   h->yhat_full = dt_diag_alloc_y(D->rec);
@@ -207,7 +207,7 @@ static void fit_one(Diag *D, dtHypothesis *h, int max_fev) {
     h->chi2_fit = res.chi2;
     h->bic_gain = (D->chi2_fit_nom - res.chi2) - h->np * log((double)res.nobs);
     for (int a = 0; a < np; a++) th[a] = res.theta[a];
-    evaluate_fitted(D, h, np, par, th, res.yhat);
+    dt_diag_evaluate(D, h, np, par, th, res.yhat);
     h->accepted = h->fitted && h->bic_gain >= BIC_THRESHOLD && h->validated;
   }
   free(th);

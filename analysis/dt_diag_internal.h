@@ -5,6 +5,8 @@
  *   dt_diag_screen.c    screening of the candidates (dt_diagnose_hyp.c builds them)
  *   dt_diag_grid.c      the spline clearance start (grid + Gauss-Newton)
  *   dt_diag_fit.c       refinement, fits, validation, determination, ranking
+ *   dt_diag_refit.c     the verdict's joint refit with correlated nominal parameters
+ *   dt_diag_profile.c   what the record determines: profiles, combinations, their plots
  *   dt_diag_output.c    JSON, summary, augmented model (plots: dt_diagnose_report.c)
  *   dt_diagnose.c       the nominal simulation and the driver.
  * Private to analysis/. */
@@ -120,7 +122,9 @@ double *dt_diag_alloc_y(const dtRecording *r);                 /* n x nch predic
 double dt_diag_sim_cost(const Diag *D, double t_end);          /* CPU seconds of a simulation to t_end */
 double *dt_diag_row_energy(const Diag *D, const double *yhat); /* per row: sum over channels of r^2 */
 int dt_diag_threads_now(void *ctx);                            /* threads a running fit may use now */
-int dt_diag_determined(const dtHypothesis *h, int k);          /* parameter k resolved on both sides */
+int dt_diag_determined(const dtHypothesis *h, int k);          /* parameter k determined (profile, else -/+ 10 %) */
+int dt_diag_screen_determined(const dtHypothesis *h, int k);   /* the -/+ 10 % screening says so */
+int dt_diag_all_params(const Diag *D, const dtHypothesis *h, dtFitParam *par, double *theta);
 /* ---- dt_diag_evidence.c ---- */
 void dt_diag_channel_tests(Diag *D);
 void dt_diag_spectral_peaks(Diag *D);
@@ -135,6 +139,27 @@ double dt_diag_spline_grid(Diag *D, dtHypothesis *h);
 void dt_diag_fit_hypotheses(Diag *D);
 void dt_diag_determine(Diag *D);
 void dt_diag_rank(Diag *D);
+/* the fitted hypothesis over the whole record and the held-out data (sets
+ * yhat_full, nrmse_after, nrmse_val, dchi2_val, validated, fitted) */
+void dt_diag_evaluate(Diag *D, dtHypothesis *h, int np, const dtFitParam *par, const double *th,
+                      const double *yfit);
+/* ---- dt_diag_refit.c ---- */
+/* Joint refit of the verdict with the nominal parameters it correlates with
+ * (screening's recalibration candidates, damping next to the effect, constant
+ * loads): scored at the optimum (one Jacobian), refitted together, kept where
+ * determined and BIC and the held-out chi2 drop; leaves the verdict's
+ * Jacobian and residual at its optimum for the profiles. */
+void dt_diag_refit(Diag *D);
+/* ---- dt_diag_profile.c ---- */
+/* What the record determines about the verdict: honest factors, profile
+ * intervals of every parameter, combinations of the undetermined ones. */
+void dt_diag_identify(Diag *D);
+/* One plot per profiled parameter into dir (chi2 against the value, the
+ * threshold and the interval marked). */
+int dt_diag_profile_plots(const Diag *D, const char *dir, dtError *err);
+/* Words for the verdict's parameter k of the all-parameter order ("95 % [..]"
+ * or "not determined (...)") into buf; NULL when not profiled. */
+const char *dt_diag_param_words(const Diag *D, const dtHypothesis *h, int k, char *buf, size_t size);
 /* ---- dt_diag_output.c ---- */
 int dt_diag_write_json(const Diag *D, dtError *err);
 void dt_diag_print_summary(const Diag *D);

@@ -1,6 +1,7 @@
 /* dtsim diagnose: outputs: the JSON contract, the summary table and the
  * augmented model (see dt_diagnose.h step 7). */
 #include <cjson/cJSON.h>
+#include <limits.h>
 #include <math.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -24,6 +25,98 @@ static void add_num(cJSON *o, const char *k, double v) {
     cJSON_AddNumberToObject(o, k, v);
   else
     cJSON_AddNullToObject(o, k);
+}
+
+static cJSON *pair(double lo, double hi) {
+  cJSON *a = cJSON_CreateArray();
+  cJSON_AddItemToArray(a, isfinite(lo) ? cJSON_CreateNumber(lo) : cJSON_CreateNull());
+  cJSON_AddItemToArray(a, isfinite(hi) ? cJSON_CreateNumber(hi) : cJSON_CreateNull());
+  return a;
+}
+
+/* The verdict's determination (the -/+ 10 % screening of the effect's
+ * parameters and, per parameter, the profile interval), its combinations,
+ * joint refit and honest uncertainty. */
+static void json_determination(const Diag *D, const dtHypothesis *h, cJSON *o) {
+  cJSON *dt = cJSON_AddObjectToObject(o, "determination");
+  int n = h->prof_done ? h->nall : h->np;
+  for (int k = 0; k < n; k++) {
+    const dtFitParam *par = k < h->np               ? &h->par[k]
+                            : k < h->np + h->nrefit ? &h->refit_par[k - h->np]
+                                                    : &D->freep[k - h->np - h->nrefit];
+    cJSON *e = cJSON_AddObjectToObject(dt, k < h->np ? h->key[k] : par->path);
+    if (k < h->np && h->det_done) {
+      add_num(e, "step", h->par[k].tr == DT_TR_ANGLE ? DET_ANGLE : DET_REL);
+      cJSON_AddStringToObject(e, "step_kind", h->par[k].tr == DT_TR_ANGLE ? "absolute (rad)" : "relative");
+      add_num(e, "dchi2_down", h->det[k][0]);
+      add_num(e, "dchi2_up", h->det[k][1]);
+      cJSON_AddBoolToObject(e, "determined_screening", dt_diag_screen_determined(h, k));
+    }
+    const dtProfile *p = h->prof_done ? dt_profile_of(&h->prof, k) : NULL;
+    cJSON_AddBoolToObject(e, "determined", p ? p->determined : dt_diag_screen_determined(h, k));
+    if (!p) {
+      cJSON_AddStringToObject(e, "method", "screening");
+      continue;
+    }
+    double ks = k < h->np ? h->kscale[k] : 1.0;
+    cJSON_AddItemToObject(e, "interval", pair(ks * p->lo, ks * p->hi));
+    cJSON_AddStringToObject(e, "method", "profile");
+    add_num(e, "value", k < h->np ? dt_diag_reported(h, k) : dt_fit_report_value(par, h->refit_to[k - h->np]));
+    add_num(e, "threshold", p->threshold);
+    if (h->unc.factor) {
+      add_num(e, "factor", h->unc.factor[k]);
+      cJSON_AddStringToObject(e, "uncertainty_method", dt_fit_uncert_method(&h->unc, k));
+    }
+    cJSON_AddItemToObject(e, "range", pair(p->range_lo, p->range_hi));
+    cJSON_AddBoolToObject(e, "open_below", p->lo_open);
+    cJSON_AddBoolToObject(e, "open_above", p->hi_open);
+    cJSON_AddNumberToObject(e, "simulations", (double)p->nevals);
+    cJSON *pts = cJSON_AddArrayToObject(e, "points");
+    for (int i = 0; i < p->npt; i++) {
+      cJSON *q = cJSON_CreateArray();
+      cJSON_AddItemToArray(q, cJSON_CreateNumber(p->value[i] * ks));
+      cJSON_AddItemToArray(q, cJSON_CreateNumber(p->chi2[i] - h->prof.chi2_min));
+      cJSON_AddItemToArray(pts, q);
+    }
+  }
+  cJSON *cb = cJSON_AddArrayToObject(o, "combinations");
+  for (int q = 0; q < h->ncb; q++) {
+    cJSON *c = cJSON_CreateObject();
+    cJSON_AddStringToObject(c, "expr", h->cb[q].expr);
+    add_num(c, "value", h->cb[q].value);
+    cJSON_AddItemToObject(c, "interval", pair(h->cb[q].lo, h->cb[q].hi));
+    cJSON_AddStringToObject(c, "unit", h->cb[q].unit);
+    cJSON_AddBoolToObject(c, "confirmed_by_profile", h->cb[q].confirmed);
+    cJSON_AddItemToArray(cb, c);
+  }
+  cJSON *rf = cJSON_AddObjectToObject(o, "refit");
+  for (int k = 0; k < h->nrefit; k++) {
+    cJSON *e = cJSON_AddObjectToObject(rf, h->refit_par[k].path);
+    add_num(e, "from", h->refit_from[k]);
+    add_num(e, "to", h->refit_to[k]);
+  }
+  cJSON *rc = cJSON_AddObjectToObject(o, "refit_candidates");
+  for (int q = 0; q < h->ncand; q++) {
+    cJSON *e = cJSON_AddObjectToObject(rc, h->cand_path[q]);
+    add_num(e, "predicted_dchi2", h->cand_drop[q]);
+    add_num(e, "sensitivity_correlation", h->cand_corr[q]);
+  }
+  cJSON_AddBoolToObject(o, "refit_tried", h->refit_tried);
+  if (h->refit_tried) {
+    add_num(o, "refit_bic_drop", h->refit_dbic);
+    add_num(o, "refit_heldout_dchi2", h->refit_dheld);
+  }
+  if (h->unc.factor) {
+    cJSON *u = cJSON_AddObjectToObject(o, "uncertainty");
+    add_num(u, "chi2_per_dof", h->unc.s2);
+    add_num(u, "chi2_per_dof_allowed", h->unc.s2_allowed);
+    cJSON_AddBoolToObject(u, "scaled_by_chi2_per_dof", h->unc.s2_used);
+    add_num(u, "largest_autocorrelation_factor", h->unc.tau_max);
+    cJSON_AddNumberToObject(u, "newey_west_lags", (double)h->unc.lags);
+  }
+  cJSON_AddNumberToObject(o, "identification_simulations", (double)h->nsim_post);
+  add_num(o, "identification_cpu_s", h->cpu_post);
+  add_num(o, "identification_wall_s", h->wall_post);
 }
 
 int dt_diag_write_json(const Diag *D, dtError *err) {
@@ -78,17 +171,9 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
     cJSON_AddNumberToObject(o, "lm_evaluations", h->lm_nfev);
     cJSON_AddNumberToObject(o, "lm_jacobians", h->lm_njev);
     add_num(o, "wall_s", h->wall);
-    if (h->det_done) {
-      cJSON *dt = cJSON_AddObjectToObject(o, "determination");
-      for (int k = 0; k < h->np; k++) {
-        cJSON *e = cJSON_AddObjectToObject(dt, h->key[k]);
-        add_num(e, "step", h->par[k].tr == DT_TR_ANGLE ? DET_ANGLE : DET_REL);
-        cJSON_AddStringToObject(e, "step_kind", h->par[k].tr == DT_TR_ANGLE ? "absolute (rad)" : "relative");
-        add_num(e, "dchi2_down", h->det[k][0]);
-        add_num(e, "dchi2_up", h->det[k][1]);
-        cJSON_AddBoolToObject(e, "determined", dt_diag_determined(h, k));
-      }
-    }
+    for (int k = 0; k < h->nrefit; k++)
+      add_num(fp, h->refit_par[k].path, dt_fit_report_value(&h->refit_par[k], h->refit_to[k]));
+    if (h->det_done || h->prof_done) json_determination(D, h, o);
     cJSON_AddItemToArray(hs, o);
   }
   cJSON *v = cJSON_AddObjectToObject(j, "verdict");
@@ -203,6 +288,78 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
   return 0;
 }
 
+/* The verdict: what the record determines first (profile intervals,
+ * combinations), then what it does not, the joint refit, how the
+ * uncertainty was made honest and the -/+ 10 % screening. */
+static void print_verdict(const Diag *D, FILE *o) {
+  const dtHypothesis *h = &D->hyp[D->verdict];
+  fprintf(o, "\nverdict: %s at %s (BIC gain %.1f, held-out chi2 drop %.1f)\n", dt_effect_name(h->effect),
+          h->element, h->bic_gain, h->dchi2_val);
+  if (h->prof_done) {
+    int nund = 0;
+    fprintf(o, "  determined by the record (95 %% profile-likelihood intervals):\n");
+    for (int k = 0; k < h->nall; k++) {
+      char w[300];
+      if (!dt_diag_determined(h, k)) {
+        nund++;
+        continue;
+      }
+      const char *nm = k < h->np ? h->key[k] : (k < h->np + h->nrefit ? h->refit_par[k - h->np].path : D->freep[k - h->np - h->nrefit].path);
+      double v = k < h->np ? dt_diag_reported(h, k) : (k < h->np + h->nrefit ? h->refit_to[k - h->np] : NAN);
+      const dtProfile *p = dt_profile_of(&h->prof, k);
+      double ks = k < h->np ? h->kscale[k] : 1.0;
+      dt_diag_param_words(D, h, k, w, sizeof w);
+      if (ks != 1.0 && p) snprintf(w, sizeof w, "95 %% [%.4g, %.4g]", ks * p->lo, ks * p->hi);
+      fprintf(o, "    %s = %.5g: %s (%s)\n", nm, v, w, h->unc.factor ? dt_fit_uncert_method(&h->unc, k) : "");
+    }
+    for (int q = 0; q < h->ncb; q++)
+      fprintf(o, "    %s = %.4g%s%s, 95 %% [%.4g, %.4g]%s\n", h->cb[q].expr, h->cb[q].value,
+              strcmp(h->cb[q].unit, "1") ? " " : "", strcmp(h->cb[q].unit, "1") ? h->cb[q].unit : "", h->cb[q].lo,
+              h->cb[q].hi, h->cb[q].confirmed ? " (constant along the profile's ridge)" : "");
+    if (nund) {
+      fprintf(o, "  NOT determined by the record (the value is one of those that fit equally):\n");
+      for (int k = 0; k < h->nall; k++) {
+        if (dt_diag_determined(h, k)) continue;
+        char w[300];
+        const char *nm = k < h->np ? h->key[k] : (k < h->np + h->nrefit ? h->refit_par[k - h->np].path : D->freep[k - h->np - h->nrefit].path);
+        double v = k < h->np ? dt_diag_reported(h, k) : (k < h->np + h->nrefit ? h->refit_to[k - h->np] : NAN);
+        fprintf(o, "    %s = %.5g: %s\n", nm, v, dt_diag_param_words(D, h, k, w, sizeof w) ? w : "not profiled");
+      }
+    }
+  }
+  if (h->nrefit) {
+    fprintf(o, "  joint refit (BIC -%.1f, held-out chi2 %+.1f):", h->refit_dbic, -h->refit_dheld);
+    for (int k = 0; k < h->nrefit; k++)
+      fprintf(o, "%s %s %.5g -> %.5g (%+.1f %%)", k ? "," : "", h->refit_par[k].path, h->refit_from[k],
+              h->refit_to[k], 100 * (h->refit_to[k] / h->refit_from[k] - 1));
+    for (int a = 0; a < h->np; a++)
+      if (h->theta_effect_only[a] != h->theta[a])
+        fprintf(o, "; %s %.5g alone", h->key[a], h->kscale[a] * dt_fit_report_value(&h->par[a], h->theta_effect_only[a]));
+    fprintf(o, "\n");
+  } else if (h->ncand > 0) {
+    int b = 0;
+    for (int q = 1; q < h->ncand; q++)
+      if (h->cand_drop[q] > h->cand_drop[b]) b = q;
+    fprintf(o, "  joint refit: no nominal parameter kept (%d scored; best %s, predicted chi2 drop %.1f%s)\n",
+            h->ncand, h->cand_path[b], h->cand_drop[b],
+            h->refit_tried ? ", not kept: BIC, held-out or not determined" : " < ln N");
+  }
+  if (h->unc.factor) {
+    fprintf(o, "  uncertainty: chi2/(N-k) = %.4g, %s what the noise estimate allows (%.3g)", h->unc.s2,
+            h->unc.s2_used ? "above" : "within", h->unc.s2_allowed);
+    fprintf(o, h->unc.tau_max > 1 + 1e-9 ? "; residual autocorrelation: variance x %.3g at most (%ld lags)\n"
+                                           : "; the residual is white\n",
+            h->unc.tau_max, h->unc.lags);
+  }
+  for (int k = 0; k < h->np && h->det_done; k++) {
+    const char *step = h->par[k].tr == DT_TR_ANGLE ? "0.15 rad" : "10 %";
+    fprintf(o, "  screening: %s chi2 %+.1f / %+.1f for -/+ %s, the others held%s\n", h->key[k], h->det[k][0],
+            h->det[k][1], step, dt_diag_screen_determined(h, k) ? "" : " (flat on a side)");
+  }
+  if (h->prof_done)
+    fprintf(o, "  identification: %ld simulations, %.1f s CPU (%.1f s wall)\n", h->nsim_post, h->cpu_post, h->wall_post);
+}
+
 void dt_diag_print_summary(const Diag *D) {
   FILE *o = D->o.out;
   if (!o) return;
@@ -305,32 +462,68 @@ void dt_diag_print_summary(const Diag *D) {
       free(ord);
     }
   }
-  if (D->verdict >= 0) {
-    const dtHypothesis *h = &D->hyp[D->verdict];
-    fprintf(o, "\nverdict: %s at %s (BIC gain %.1f, held-out chi2 drop %.1f)\n", dt_effect_name(h->effect),
-            h->element, h->bic_gain, h->dchi2_val);
-    for (int k = 0; k < h->np && h->det_done; k++) {
-      const char *step = h->par[k].tr == DT_TR_ANGLE ? "0.15 rad" : "10 %";
-      if (dt_diag_determined(h, k)) {
-        fprintf(o, "  %s = %.5g: determined (chi2 +%.1f / +%.1f for -/+ %s)\n", h->key[k],
-                dt_diag_reported(h, k), h->det[k][0], h->det[k][1], step);
-      } else {
-        int flat_up = !(h->det[k][1] >= 1.0), flat_dn = !(h->det[k][0] >= 1.0);
-        fprintf(o, "  %s = %.5g: NOT determined by the record (chi2 %+.2f / %+.2f for -/+ %s)%s\n", h->key[k],
-                dt_diag_reported(h, k), h->det[k][0], h->det[k][1], step,
-                flat_up && !flat_dn ? ": only a lower bound"
-                                    : (flat_dn && !flat_up ? ": only an upper bound" : ""));
-      }
-    }
-  } else {
+  if (D->verdict >= 0)
+    print_verdict(D, o);
+  else
     fprintf(o, "\nverdict: none\n");
-  }
   fprintf(o, "augmented model: %s\n", D->aug_path);
   fprintf(o,
           "time: %.1f s, CPU %.1f s (nominal simulation %.2f s, screening %.1f s with %ld simulations, "
           "refinement %.1f s with %ld, fits %.1f s); %ld simulations\n",
           dt_diag_now() - D->t0, dt_diag_cpu() - D->cpu0, D->wall_nominal, D->wall_screen, D->nsim_screen,
           D->wall_refine, D->nsim_refine, D->wall_fits, D->nsim_total);
+}
+
+/* The augmented model keeps a value for every parameter; a comment at its
+ * top says which of them the record determines and which not. */
+static void comment_lines(const Diag *D, const dtHypothesis *h, FILE *f) {
+  fprintf(f, "# dtsim diagnose: %s at %s (BIC gain %.1f), from %s\n", dt_effect_name(h->effect), h->element,
+          h->bic_gain, D->o.data_path);
+  if (!h->prof_done) return;
+  for (int pass = 0; pass < 2; pass++) {
+    int any = 0;
+    for (int k = 0; k < h->nall; k++) {
+      if (dt_diag_determined(h, k) != !pass) continue;
+      const dtFitParam *par = k < h->np               ? &h->par[k]
+                              : k < h->np + h->nrefit ? &h->refit_par[k - h->np]
+                                                      : &D->freep[k - h->np - h->nrefit];
+      char w[300];
+      if (!any)
+        fprintf(f, pass ? "# NOT determined by the record (the value below is one of those that fit equally):\n"
+                        : "# determined by the record (95 %% profile-likelihood intervals):\n");
+      any = 1;
+      if (!dt_diag_param_words(D, h, k, w, sizeof w)) snprintf(w, sizeof w, "not profiled");
+      fprintf(f, "#   %s: %s\n", par->path, w);
+    }
+    for (int q = 0; pass == 0 && q < h->ncb; q++)
+      fprintf(f, "#   %s = %.4g %s, 95 %% [%.4g, %.4g]\n", h->cb[q].expr, h->cb[q].value,
+              strcmp(h->cb[q].unit, "1") ? h->cb[q].unit : "", h->cb[q].lo, h->cb[q].hi);
+  }
+  for (int k = 0; k < h->nrefit; k++)
+    fprintf(f, "# joint refit: %s %.5g -> %.5g (%+.1f %%)\n", h->refit_par[k].path, h->refit_from[k], h->refit_to[k],
+            100 * (h->refit_to[k] / h->refit_from[k] - 1));
+}
+
+static int prepend_comment(const Diag *D, const dtHypothesis *h, dtError *err) {
+  FILE *in = fopen(D->aug_path, "r");
+  if (!in) return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot read back '%s'", D->aug_path);
+  char tmp[PATH_MAX + 8];
+  snprintf(tmp, sizeof tmp, "%.*s.tmp", PATH_MAX - 1, D->aug_path);
+  FILE *out = fopen(tmp, "w");
+  int ok = out != NULL;
+  if (ok) {
+    comment_lines(D, h, out);
+    char buf[8192];
+    size_t nr;
+    while (ok && (nr = fread(buf, 1, sizeof buf, in)) > 0) ok = fwrite(buf, 1, nr, out) == nr;
+  }
+  fclose(in);
+  if (out && fclose(out)) ok = 0;
+  if (!ok || rename(tmp, D->aug_path)) {
+    remove(tmp);
+    return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s'", D->aug_path);
+  }
+  return 0;
 }
 
 int dt_diag_write_augmented(Diag *D, dtError *err) {
@@ -345,8 +538,11 @@ int dt_diag_write_augmented(Diag *D, dtError *err) {
     for (int k = 0; k < D->nfree && !rc && h->free_theta; k++)
       rc =
           dt_doc_set_number(d, D->freep[k].path, dt_fit_report_value(&D->freep[k], h->free_theta[k]), 0, err);
+    for (int k = 0; k < h->nrefit && !rc; k++)
+      rc = dt_doc_set_number(d, h->refit_par[k].path, dt_fit_report_value(&h->refit_par[k], h->refit_to[k]), 0, err);
   }
   if (!rc) rc = dt_fit_write_doc(d, D->aug_path, err);
+  if (!rc && D->verdict >= 0) rc = prepend_comment(D, &D->hyp[D->verdict], err);
   if (rc && err && err->code != DT_ERR_MEMORY) err->code = DT_ERR_IO;
   dt_doc_free(d);
   return rc;

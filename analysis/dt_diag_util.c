@@ -61,8 +61,36 @@ int dt_diag_threads_now(void *ctx) {
   return n < D->o.nthreads ? n : D->o.nthreads;
 }
 
-/* 1: parameter k of h changes chi2 by at least 1 on both sides of +-10 %. */
+/* 1: parameter k of h is determined: its profile interval is closed on both
+ * sides; without a profile, the screening: chi2 changes by at least 1 on
+ * both sides of -/+ 10 %. */
 int dt_diag_determined(const dtHypothesis *h, int k) {
+  const dtProfile *p = h->prof_done ? dt_profile_of(&h->prof, k) : NULL;
+  if (p) return p->determined;
+  return dt_diag_screen_determined(h, k);
+}
+
+/* The screening's answer (-/+ 10 %, the others held). */
+int dt_diag_screen_determined(const dtHypothesis *h, int k) {
   return h->det_done && isfinite(h->det[k][0]) && isfinite(h->det[k][1]) && h->det[k][0] >= 1.0 &&
          h->det[k][1] >= 1.0;
+}
+
+/* The verdict's parameters in the order effect, refit, user-free, at their
+ * current values (par and theta hold h->np + h->nrefit + D->nfree). */
+int dt_diag_all_params(const Diag *D, const dtHypothesis *h, dtFitParam *par, double *theta) {
+  int n = 0;
+  for (int a = 0; a < h->np; a++, n++) {
+    par[n] = h->par[a];
+    theta[n] = h->theta[a];
+  }
+  for (int a = 0; a < h->nrefit; a++, n++) {
+    par[n] = h->refit_par[a];
+    theta[n] = h->refit_to[a];
+  }
+  for (int a = 0; a < D->nfree; a++, n++) {
+    par[n] = D->freep[a];
+    theta[n] = h->free_theta ? h->free_theta[a] : D->free_theta[a];
+  }
+  return n;
 }

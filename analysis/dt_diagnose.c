@@ -535,6 +535,9 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   }
   dt_diag_rank(D);
   dt_diag_determine(D);
+  /* what the record determines about the verdict: joint refit, profiles */
+  dt_diag_refit(D);
+  dt_diag_identify(D);
   LOG(D, "done: %ld simulations\n", D->nsim_total);
   /* time windows after the change */
   if (D->verdict >= 0 && D->hyp[D->verdict].yhat_full) {
@@ -578,7 +581,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
                          .state_T = sT};
     dtError perr;
     dt_error_clear(&perr);
-    if (dt_diag_plots(D->o.report_dir, &pd, &perr)) {
+    if (dt_diag_plots(D->o.report_dir, &pd, &perr) || dt_diag_profile_plots(D, D->o.report_dir, &perr)) {
       rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "report: %s", perr.msg);
       goto done;
     }

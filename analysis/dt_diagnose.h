@@ -83,6 +83,7 @@
 #include "../core/dt_error.h"
 #include "../core/dt_node.h"
 #include "dt_fit.h"
+#include "dt_fit_profile.h"
 
 typedef struct dtDiagOptions {
   const char *model_path;        /* model file (names the augmented model) */
@@ -124,6 +125,8 @@ typedef enum {
 const char *dt_effect_name(dtEffect e);
 
 #define DT_HYP_MAXP 4
+#define DT_HYP_MAXR 3 /* nominal parameters a joint refit keeps at most */
+#define DT_HYP_MAXC 8 /* candidates it scores */
 /* how the start values follow from the probe coefficients beta */
 enum { IK_SCALE = 1, IK_INV, IK_LOGSTEP, IK_MIXED, IK_PHASOR };
 #define DT_HYP_MAXPROBE 4
@@ -172,6 +175,33 @@ typedef struct dtHypothesis {
   int det_done;                  /* determination check run (the verdict only) */
   double det[DT_HYP_MAXP][2];    /* chi2 change with the parameter -10 % / +10 % (angles -+0.15 rad) */
   char note[256];                /* why not fitted / failed */
+  /* joint refit (the verdict, dt_diag_refit.c): nominal parameters the
+   * effect's correlate with, refitted with them where the record determines
+   * them and BIC drops */
+  int nrefit;                                /* nominal parameters kept */
+  dtFitParam refit_par[DT_HYP_MAXR];         /* their paths and transforms */
+  double refit_from[DT_HYP_MAXR];            /* nominal value */
+  double refit_to[DT_HYP_MAXR];              /* refitted value */
+  int ncand;                                 /* candidates scored */
+  char cand_path[DT_HYP_MAXC][160];          /* their paths */
+  double cand_drop[DT_HYP_MAXC];             /* predicted chi2 drop when freed (score test) */
+  double cand_corr[DT_HYP_MAXC];             /* largest |correlation| with a parameter of the effect */
+  int refit_tried;                           /* a joint fit ran */
+  double refit_dbic;                         /* its BIC drop against the effect alone (NAN: not run) */
+  double refit_dheld;                        /* its held-out chi2 drop against the effect alone */
+  double theta_effect_only[DT_HYP_MAXP];     /* the effect's parameters before the refit */
+  /* what the record determines (the verdict, dt_diag_profile.c); the
+   * parameters in the order effect, refit, user-free */
+  int nall;                                  /* parameters profiled: np + nrefit + nfree */
+  double *jac, *r0;                          /* Jacobian (nres x nall, in x) and residual at the optimum */
+  long nres;                                 /* residuals of the fit window */
+  dtFitUncert unc;                           /* honest factors */
+  dtProfileSet prof;                         /* profiles */
+  int prof_done;
+  dtCombination cb[4];                       /* determined combinations of undetermined parameters */
+  int ncb;
+  long nsim_post;                            /* simulations of the refit, Jacobian and profiles */
+  double cpu_post, wall_post;                /* their CPU and wall seconds */
 } dtHypothesis;
 
 /* What the nominal simulation with extra sensors gives the catalogue. */

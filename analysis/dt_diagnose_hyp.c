@@ -36,6 +36,10 @@ void dt_diag_hyp_free(dtHypothesis *h) {
   free(h->nrmse_after);
   free(h->nrmse_val);
   free(h->yhat_full);
+  free(h->jac);
+  free(h->r0);
+  dt_fit_uncert_free(&h->unc);
+  dt_profile_free(&h->prof);
   memset(h, 0, sizeof *h);
 }
 

@@ -147,4 +147,30 @@ void dt_profile_print(FILE *f, const dtProfileSet *s, const dtFitParam *par, con
  * value above 2.1e-4 rad fits equally)", ... into buf. */
 const char *dt_profile_words(const dtProfile *p, const char *unit, char *buf, size_t size);
 
+/* ------------------------------------------------------------ a fit's report */
+
+/* Everything `dtsim fit --profile` says about what the record determines. */
+typedef struct dtFitIdent {
+  dtProfileSet ps;
+  dtCombination cb[8];
+  int ncb;
+  char (*unit)[48]; /* np units (SI) */
+} dtFitIdent;
+
+/* Profiles of every parameter of the fit res (made with covariance) and
+ * the combinations of those not determined.  Returns 0 or an error code. */
+int dt_fit_identify(const dtModel *model, const dtRecording *rec, int np, const dtFitParam *par,
+                    const dtFitResult *res, const dtFitOptions *fo, dtFitIdent *out, dtError *err);
+void dt_fit_ident_free(dtFitIdent *id);
+/* How the standard errors of res were made honest, in one or two lines. */
+void dt_fit_print_uncertainty(FILE *f, const dtFitResult *res, const dtFitParam *par);
+/* Profile intervals and combinations (what is determined first). */
+void dt_fit_print_ident(FILE *f, const dtFitIdent *id, const dtFitParam *par, const dtFitResult *res);
+/* Extensions of the fit JSON j: "uncertainty" (s2, what was applied), per
+ * entry of j's "parameters" "se_white", "factor", "uncertainty_method" and,
+ * with id, "determination" {determined, interval [lo, hi] (null: open),
+ * method "profile"}; "combinations" [{expr, unit, value, interval}]. */
+struct cJSON;
+void dt_fit_json_ident(struct cJSON *j, const dtFitResult *res, const dtFitParam *par, const dtFitIdent *id);
+
 #endif

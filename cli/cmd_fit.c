@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "../analysis/dt_fit.h"
+#include "../analysis/dt_fit_profile.h"
 #include "../models/dt_loader.h"
 #include "../models/dt_param.h"
 #include "commands.h"
@@ -16,7 +17,7 @@
 static const char fit_usage[] =
     "usage: dtsim fit MODEL.yaml --data REC.csv --free PATH[,PATH...] [--bounds PATH=LO:HI[,...]]\n"
     "                 [--set PATH=VALUE]... [-o FITTED.yaml] [--json OUT.json] [--window T0:T1]\n"
-    "                 [--threads N] [--max-evals N] [--rtol X] [--atol X] [--quiet]\n";
+    "                 [--threads N] [--max-evals N] [--rtol X] [--atol X] [--profile] [--quiet]\n";
 
 /* Split a comma-separated list into a NULL-terminated array of strdup'd items. */
 static int split_list(const char *s, char ***items, int *n) {
@@ -79,7 +80,7 @@ static const char *minpack_info(int info) {
 int dt_cmd_fit(int argc, char **argv) {
   const char *model = NULL, *data = NULL, *out = NULL, *json = NULL;
   char **freep = NULL, **bounds = NULL;
-  int nfree = 0, nbounds = 0, nsets = 0, status = 0, quiet = 0;
+  int nfree = 0, nbounds = 0, nsets = 0, status = 0, quiet = 0, profile = 0;
   const char **sets = calloc((size_t)argc + 1, sizeof *sets);
   double w0 = -1, w1 = -1;
   dtFitOptions fo = {.nthreads = 2, .covariance = 1};
@@ -89,6 +90,7 @@ int dt_cmd_fit(int argc, char **argv) {
   dtRecording *rec = NULL;
   dtFitParam *par = NULL;
   dtFitResult res = {0};
+  dtFitIdent ident = {0};
   dtError err;
   dt_error_clear(&err);
   if (!sets) return 5;
@@ -130,6 +132,8 @@ int dt_cmd_fit(int argc, char **argv) {
       json = v;
     } else if (strcmp(a, "--quiet") == 0)
       quiet = 1;
+    else if (strcmp(a, "--profile") == 0)
+      profile = 1;
     else if (strcmp(a, "--window") == 0) {
       NEED_VALUE();
       char *end;
@@ -271,6 +275,10 @@ int dt_cmd_fit(int argc, char **argv) {
     status = dt_cli_report(&err);
     goto done;
   }
+  if (profile && (rc = dt_fit_identify(m, rec, nfree, par, &res, &fo, &ident, &err))) {
+    status = dt_cli_report(&err);
+    goto done;
+  }
   /* fitted model */
   if (!out) out = outbuf = default_output(model, ".fitted.yaml");
   {
@@ -308,6 +316,8 @@ int dt_cmd_fit(int argc, char **argv) {
       printf("%-34s %13.6g %13.6g %11.3g %7.2f%%%s\n", par[k].path, par[k].start, v, res.se[k],
              100 * res.se[k] / fabs(v), res.at_bound[k] ? "  (at a bound)" : "");
     }
+    dt_fit_print_uncertainty(stdout, &res, par);
+    if (profile) dt_fit_print_ident(stdout, &ident, par, &res);
     if (nfree > 1) {
       printf("\ncorrelations\n%-34s", "");
       for (int b = 0; b < nfree; b++) printf(" %8d", b + 1);
@@ -381,6 +391,7 @@ int dt_cmd_fit(int argc, char **argv) {
     cJSON_AddNumberToObject(j, "simulations", (double)res.nsim);
     cJSON_AddNumberToObject(j, "wall_s", res.wall);
     cJSON_AddStringToObject(j, "fitted_model", out);
+    dt_fit_json_ident(j, &res, par, profile ? &ident : NULL);
     char *s = cJSON_Print(j);
     cJSON_Delete(j);
     FILE *f = s ? fopen(json, "w") : NULL;
@@ -393,6 +404,7 @@ int dt_cmd_fit(int argc, char **argv) {
     }
   }
 done:
+  dt_fit_ident_free(&ident);
   dt_fit_result_free(&res);
   free(par);
   dt_recording_free(rec);
