@@ -229,7 +229,8 @@ static double fit_cost(const Diag *D, const dtHypothesis *h, int mf) {
 static void *fit_worker(void *arg) {
   FitCtx *fc = arg;
   Diag *D = fc->D;
-  const double budget = D->o.budget_s * D->o.nthreads; /* CPU seconds */
+  /* CPU seconds; the verdict's refit and profiles keep their share */
+  const double budget = D->o.budget_s * D->o.nthreads * (1 - DIAG_POST_SHARE);
   for (;;) {
     pthread_mutex_lock(&D->lock);
     int k = D->next_fit < D->nfit_list ? D->fit_list[D->next_fit++] : -1;

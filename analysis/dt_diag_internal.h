@@ -37,6 +37,9 @@ double dt_diag_cpu(void);
   } while (0)
 
 #define BIC_THRESHOLD 10.0
+/* Share of the time budget kept for the verdict's joint refit and profiles
+ * (the fits get the rest after the screening). */
+#define DIAG_POST_SHARE 0.10
 
 typedef struct {
   double level, lb_p, lag1, chi2n;

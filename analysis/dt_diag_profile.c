@@ -15,7 +15,6 @@
 #include "dt_diag_internal.h"
 #include "dt_plot_xy.h"
 
-#define POST_SHARE 0.12 /* share of the time budget the verdict's refit and profiles get */
 
 /* Name of parameter k of the all-parameter order: the contract key of an
  * effect parameter, else the path. */
@@ -68,8 +67,8 @@ void dt_diag_identify(Diag *D) {
     goto done;
   /* the profiles may use what the fits left of the budget, at least their share */
   const double budget = D->o.budget_s * D->o.nthreads, now = dt_diag_cpu();
-  double until = D->cpu0 + budget * (1 + POST_SHARE);
-  if (until < now + 0.5 * POST_SHARE * budget) until = now + 0.5 * POST_SHARE * budget;
+  double until = D->cpu0 + budget;
+  if (until < now + 0.5 * DIAG_POST_SHARE * budget) until = now + 0.5 * DIAG_POST_SHARE * budget;
   dtProfileModel pm = {.model = h->model,
                        .rec = D->rec,
                        .par = par,
@@ -92,7 +91,9 @@ void dt_diag_identify(Diag *D) {
   h->nsim_post += h->prof.nevals;
   D->nsim_total += h->prof.nevals;
   /* a better point than the fit's: the profile walked into a lower valley */
-  if (h->prof.chi2_opt - h->prof.chi2_min > 1.0) {
+  double tmin = HUGE_VAL;
+  for (int k = 0; k < h->prof.nprof; k++) tmin = fmin(tmin, h->prof.prof[k].threshold);
+  if (h->prof.chi2_opt - h->prof.chi2_min > 0.25 * tmin) {
     LOG(D, "a profile found a better fit (chi2 %.1f against %.1f): moved there\n", h->prof.chi2_min,
         h->prof.chi2_opt);
     move_to(D, h, par, n);

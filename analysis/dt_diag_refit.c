@@ -19,7 +19,8 @@
 #include "dt_diag_internal.h"
 
 #define FD_STEP    1e-2 /* forward-difference step in x (as the fits) */
-#define MAX_SCREEN 4    /* recalibration candidates taken from the screening */
+#define MAX_SCREEN 3    /* recalibration candidates taken from the screening */
+#define MAX_CAND   6    /* candidates scored at most (one simulation each) */
 
 /* The inertias the effect sits at: itself (an inertia), or an element's ends. */
 static int effect_inertias(const Diag *D, const dtHypothesis *h, const char *at[2]) {
@@ -38,7 +39,7 @@ static int effect_inertias(const Diag *D, const dtHypothesis *h, const char *at[
 }
 
 static int add_cand(const Diag *D, dtHypothesis *h, const char *path) {
-  if (h->ncand >= DT_HYP_MAXC) return 0;
+  if (h->ncand >= DT_HYP_MAXC || h->ncand >= MAX_CAND) return 0;
   for (int a = 0; a < h->np; a++)
     if (strcmp(h->par[a].path, path) == 0) return 0;
   for (int a = 0; a < D->nfree; a++)
@@ -55,7 +56,8 @@ static int add_cand(const Diag *D, dtHypothesis *h, const char *path) {
   return 1;
 }
 
-/* Candidates: screening's recalibrations, neighbouring damping, offsets. */
+/* Candidates: screening's recalibrations, offsets (constant loads), the
+damping of the elements next to the effect. */
 static void candidates(const Diag *D, dtHypothesis *h) {
   h->ncand = 0;
   int *ord = malloc((size_t)D->nhyp * sizeof *ord + 1), n = 0;
@@ -70,6 +72,18 @@ static void candidates(const Diag *D, dtHypothesis *h) {
       }
   for (int a = 0, taken = 0; a < n && taken < MAX_SCREEN; a++) taken += add_cand(D, h, D->hyp[ord[a]].par[0].path);
   free(ord);
+  const dtNode *loads = dt_node_get(D->base->root, "loads");
+  for (size_t i = 0; loads && loads->kind == DT_NODE_SEQ && i < loads->n; i++) {
+    const dtNode *tq = dt_node_get(loads->items[i], "torque");
+    char path[64];
+    if (tq && tq->kind == DT_NODE_SCALAR)
+      snprintf(path, sizeof path, "loads.%zu.torque", i);
+    else if (tq && tq->kind == DT_NODE_MAP && dt_node_get(tq, "mean"))
+      snprintf(path, sizeof path, "loads.%zu.torque.mean", i);
+    else
+      continue;
+    add_cand(D, h, path);
+  }
   const char *at[2];
   int nat = effect_inertias(D, h, at);
   const dtNode *els = dt_node_get(D->base->root, "elements");
@@ -82,18 +96,6 @@ static void candidates(const Diag *D, dtHypothesis *h) {
     char path[300];
     snprintf(path, sizeof path, "%s.c", els->keys[i]->str);
     if (touch) add_cand(D, h, path);
-  }
-  const dtNode *loads = dt_node_get(D->base->root, "loads");
-  for (size_t i = 0; loads && loads->kind == DT_NODE_SEQ && i < loads->n; i++) {
-    const dtNode *tq = dt_node_get(loads->items[i], "torque");
-    char path[64];
-    if (tq && tq->kind == DT_NODE_SCALAR)
-      snprintf(path, sizeof path, "loads.%zu.torque", i);
-    else if (tq && tq->kind == DT_NODE_MAP && dt_node_get(tq, "mean"))
-      snprintf(path, sizeof path, "loads.%zu.torque.mean", i);
-    else
-      continue;
-    add_cand(D, h, path);
   }
 }
 

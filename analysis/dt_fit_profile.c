@@ -496,7 +496,14 @@ int dt_profile_run(dtResidualFn fn, void *ctx, long m, int np, const dtFitParam 
   }
   out->chi2_opt = S.chi2_0;
   out->chi2_min = cmin;
-  out->improved = cmin < S.chi2_0 - 0.1;
+  /* better than the optimum by a tenth of the smallest threshold: the fit had not converged
+   * there, or a profile walked into another valley */
+  double tmin = HUGE_VAL;
+  for (int k = 0; k < nprof; k++) {
+    int a = S.side[2 * k].a;
+    tmin = fmin(tmin, S.level * (oo.factor && oo.factor[a] > 0 ? oo.factor[a] : 1.0));
+  }
+  out->improved = cmin < S.chi2_0 - 0.1 * tmin;
   for (int b = 0; b < np; b++) out->theta_min[b] = dt_fit_to_physical(&par[b], xmin[b]);
   for (int k = 0; k < nprof; k++) {
     dtProfile *p = &out->prof[k];

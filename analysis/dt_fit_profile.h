@@ -74,7 +74,7 @@ typedef struct dtProfileSet {
   double chi2_opt;    /* at the optimum given */
   double chi2_min;    /* the best chi2 seen (optimum or a profile point) */
   double *theta_min;  /* where (np) */
-  int improved;       /* 1: a profile point is better than the optimum by more than 0.1 */
+  int improved;       /* 1: a profile point is better than the optimum by 0.1 of the smallest threshold */
   long nevals;        /* objective evaluations (simulations) */
   double cpu_s, wall; /* seconds */
 } dtProfileSet;

@@ -258,7 +258,7 @@ class Topology:
     REC_validate.csv (interpolated at the recorded times)."""
 
     def __init__(self, name, base_model, catalogue, sensors, speed_channels, make_inputs,
-                 dt_out, windows, windows_quick, seed_tag=()):
+                 dt_out, windows, windows_quick, seed_tag=(), true_rtol=None):
         self.name = name
         self.base_model = base_model
         self.catalogue = catalogue
@@ -269,6 +269,7 @@ class Topology:
         self.windows = windows            # (t_rec, t_val)
         self.windows_quick = windows_quick
         self.seed_tag = list(seed_tag)     # extra entropy of the per-case streams
+        self.true_rtol = true_rtol         # rtol of the TRUE simulations (None: the model's)
 
 
 TOPOLOGY_A = Topology("a", base_model, CATALOGUE, SENSORS, SPEED_CHANNELS, inputs_a, 1.0e-4,
@@ -278,9 +279,12 @@ TOPOLOGY_A = Topology("a", base_model, CATALOGUE, SENSORS, SPEED_CHANNELS, input
 def get_topology(name):
     if name == "a":
         return TOPOLOGY_A
-    # topology_b imports this module: make sure it finds this copy when run as a script
+    # topology_b / topology_a1 import this module: make sure they find this copy
     sys.modules.setdefault("gen_cases", sys.modules[__name__])
     sys.path.insert(0, HERE)
+    if name == "a1":
+        import topology_a1
+        return topology_a1.TOPOLOGY_A1
     import topology_b
     return topology_b.TOPOLOGY_B
 
@@ -495,6 +499,39 @@ def identifiability_runs(best, eff, setup, sim, cdir, rec_mask, rtol=1e-9):
     return out
 
 
+RIDGE_FACTOR = 1.5
+
+
+def ridge_runs(best, eff, setup, sim, cdir, rec_mask, rtol=1e-9):
+    """A spline clearance moved along a*alpha = const: TRUE with (a x F, alpha / F) and
+    (a / F, alpha x F), F = RIDGE_FACTOR, against TRUE (noise-free, tight rtol).  With one flank
+    loaded only a*alpha (the spacing of the teeth's engagement angles) is in the record and the
+    moves change nothing; with both flanks striking, a itself shows.  {} for other effects."""
+    if eff["effect"] != "spline_clearance":
+        return {}
+    m0 = copy.deepcopy(best["model"])
+    m0["simulation"]["rtol"] = rtol
+    _, ref = sim.run(m0, cdir, "_ridge_true")
+    pa, pal = eff["scored"]["backlash"], eff["scored"]["alpha"]
+    rows = []
+    for f in (RIDGE_FACTOR, 1.0 / RIDGE_FACTOR):
+        m = copy.deepcopy(m0)
+        _path_set(m, pa, float(_path_get(m, pa)) * f)
+        _path_set(m, pal, float(_path_get(m, pal)) / f)
+        _, ch = sim.run(m, cdir, "_ridge")
+        rows.append({"backlash_factor": f, "rms_diff": rms_diff(ch, ref, rec_mask, setup.sensors)})
+    return {"rows": rows}
+
+
+def ridge_table(runs, noise_rms, n):
+    """dchi2 of the two ridge moves; product_only when both stay below IDENT_DCHI2."""
+    if not runs:
+        return None
+    d2 = [delta_chi2(r["rms_diff"], noise_rms, n) for r in runs["rows"]]
+    return {"backlash_factors": [r["backlash_factor"] for r in runs["rows"]], "dchi2": d2,
+            "product_only": max(d2) < IDENT_DCHI2}
+
+
 def identifiability_table(runs, noise_rms, n):
     """dchi2 of each side and whether both reach IDENT_DCHI2."""
     out = {}
@@ -592,6 +629,8 @@ def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
     def trial(s):
         m = copy.deepcopy(nominal["model"])
         truep = eff["apply"](m, s, p)
+        if topo.true_rtol:
+            m["simulation"]["rtol"] = topo.true_rtol
         tt, ch = sim.run(m, cdir, "_trial")
         if len(tt) != len(t) or np.max(np.abs(tt - t)) > 1e-9:
             raise RuntimeError("%s: time grids differ" % cid)
@@ -647,6 +686,7 @@ def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
         concealed = False
     identifiability = identifiability_table(ident_runs, noise_rms, n_rec)
     identifiable = all(v["identifiable"] for v in identifiability.values())
+    ridge = ridge_table(ridge_runs(best, eff, setup, sim, cdir, rec_mask), noise_rms, n_rec)
     # what run_cases.py accepts: (element, factor on the location-dependent parameter)
     accept = [{"element": eff["element"], "factor": 1.0}]
     equivalents = None
@@ -659,6 +699,11 @@ def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
     expected = {"effect": eff["effect"], "element": eff["element"], "accept": accept,
                 "param_tolerance": 0.10 if eff["effect"] in ("spline_clearance",
                                                              "coulomb_friction") else 0.15}
+    if ridge and ridge["product_only"]:
+        # neither factor is in the record, their product is
+        expected["not_identifiable"] = ["backlash", "alpha"]
+        expected["combination"] = {"expr": "backlash * alpha", "tolerance": 0.10,
+                                   "value": best["true"]["backlash"] * best["true"]["alpha"]}
     info = {
         "case": cid,
         "topology": topo.name,
@@ -669,6 +714,8 @@ def build_case(eff, level, seed, outdir, setup, sim, nominal, log):
         "friction_equivalents": equivalents,
         "identifiability": identifiability,
         "identifiable": identifiable,
+        "ridge": ridge,
+        "true_rtol": topo.true_rtol,
         "alpha_redraws": redraws,
         "scale_of": eff["scale_of"],
         "scale": best["s"],
@@ -742,10 +789,15 @@ def fmt_params(d, effect):
 
 
 def fmt_ident(i):
-    """min(dchi2 at x0.9, x1.1) of each scored parameter; '!' below IDENT_DCHI2."""
+    """min(dchi2 at x0.9, x1.1) of each scored parameter; '!' below IDENT_DCHI2; the ridge
+    a*alpha = const of a spline clearance (max dchi2 of its two moves)."""
     idt = i.get("identifiability") or {}
-    return ", ".join("%s %.3g%s" % (k, min(v["dchi2"]), "" if v["identifiable"] else " !")
-                     for k, v in idt.items()) or "-"
+    txt = ", ".join("%s %.3g%s" % (k, min(v["dchi2"]), "" if v["identifiable"] else " !")
+                    for k, v in idt.items()) or "-"
+    rg = i.get("ridge")
+    if rg:
+        txt += "; ridge %.3g%s" % (max(rg["dchi2"]), " (only a*alpha)" if rg["product_only"] else "")
+    return txt
 
 
 def summary_md(infos, seconds, sim, catalogue=CATALOGUE):
@@ -790,9 +842,10 @@ def main():
                     help="skip the friction-location equivalence simulations")
     ap.add_argument("--only", default=None,
                     help="comma-separated effects (or effect@element) to generate")
-    ap.add_argument("--topology", default="a", choices=["a", "b"],
-                    help="a: the 8-inertia gearbox (default); b: a transaxle with a clutch "
-                         "damper, two meshes and a measured motor torque (topology_b.py)")
+    ap.add_argument("--topology", default="a", choices=["a", "a1", "b"],
+                    help="a: the 8-inertia gearbox (default); a1: the same under a steady drive "
+                         "(one flank of each spline loaded, topology_a1.py); b: a transaxle with "
+                         "a clutch damper, two meshes and a measured motor torque (topology_b.py)")
     a = ap.parse_args()
     if not os.access(a.dtsim, os.X_OK):
         sys.exit("gen_cases: %s is not an executable (build dtsim or pass --dtsim)" % a.dtsim)

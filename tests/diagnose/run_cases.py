@@ -113,7 +113,82 @@ def check_params(case, factor, got):
     return ok, notes
 
 
-def score(case, out):
+def inside(lo, hi, w, key):
+    """truth w in [lo, hi] (None: an open end); a phase modulo 2 pi."""
+    lo = -math.inf if lo is None else lo
+    hi = math.inf if hi is None else hi
+    if key in PHASE_KEYS:
+        return any(lo <= w + 2 * math.pi * k <= hi for k in (-2, -1, 0, 1, 2))
+    return lo <= w <= hi
+
+
+def score_intervals(case, factor, hyp, stats):
+    """What the record determines: every truth inside its reported interval, every
+    not-identifiable parameter flagged, no false "not determined".  Updates stats (counts over
+    the cases) and returns (ok, notes); ok is False only for a missed flag or combination."""
+    exp = case["expected"]
+    want, tol = expected_params(case, factor)
+    det = hyp.get("determination") or {}
+    nid = set(exp.get("not_identifiable") or [])
+    notes, ok = [], True
+    got = dict(hyp.get("params") or {})
+    for key, w in want.items():
+        d = det.get(key)
+        if case["effect"] == "missing_compliance" and d is None and "k_tooth" in det:
+            d = det["k_tooth"]
+        if not isinstance(d, dict) or d.get("method") != "profile":
+            if key in nid or case["effect"] != "recalibrate":
+                notes.append("%s not profiled" % key)
+                stats["not_profiled"] += 1
+            continue
+        if case["effect"] in ("mesh_stiffness_variation", "excitation_harmonic") and key in ("amp", "amplitude", "phase"):
+            amp = got.get("amp", got.get("amplitude"))
+            if isinstance(amp, (int, float)) and amp < 0:
+                continue        # reported with the other sign: the interval is of that one
+        lo, hi = (d.get("interval") or [None, None])[:2]
+        if key in nid:
+            stats["nid_total"] += 1
+            if d.get("determined") is False:
+                stats["nid_flagged"] += 1
+                notes.append("%s flagged not determined" % key)
+            else:
+                ok = False
+                notes.append("%s NOT flagged (interval [%s, %s])" % (key, lo, hi))
+            continue
+        stats["det_total"] += 1
+        if d.get("determined") is not True:
+            stats["false_undetermined"] += 1
+            notes.append("%s falsely not determined" % key)
+        stats["truth_total"] += 1
+        if inside(lo, hi, w, key):
+            stats["truth_inside"] += 1
+        else:
+            notes.append("%s truth %.4g outside [%s, %s]" % (key, w, "%.4g" % lo if lo is not None else "-",
+                                                                "%.4g" % hi if hi is not None else "-"))
+    cb = exp.get("combination")
+    if cb:
+        stats["combo_total"] += 1
+        hit = [c for c in hyp.get("combinations") or [] if c.get("expr") == cb["expr"]]
+        if not hit:
+            ok = False
+            notes.append("combination %s missing" % cb["expr"])
+        else:
+            c = hit[0]
+            rel = abs(c["value"] - cb["value"]) / abs(cb["value"])
+            lo, hi = (c.get("interval") or [None, None])[:2]
+            stats["truth_total"] += 1
+            ins = inside(lo, hi, cb["value"], cb["expr"])
+            stats["truth_inside"] += ins
+            good = rel <= cb.get("tolerance", 0.1)
+            stats["combo_ok"] += good
+            ok = ok and good
+            notes.append("%s %.4g (true %.4g, %+.1f%%)%s%s" % (
+                cb["expr"], c["value"], cb["value"], 100 * (c["value"] / cb["value"] - 1),
+                "" if good else " FAIL", "" if ins else " truth outside its interval"))
+    return ok, notes
+
+
+def score(case, out, stats=None):
     """Return (passed, verdict label, notes)."""
     exp = case["expected"]
     verdict = out.get("verdict") or {}
@@ -155,9 +230,21 @@ def score(case, out):
     if hyp.get("validated") is not True:
         ok = False
         notes.append("not validated")
-    pok, pnotes = check_params(case, factor, hyp.get("params"))
+    nid = set(exp.get("not_identifiable") or [])
+    if nid:
+        # any value of these fits equally: scored by their flag and the combination instead
+        keep = {k: v for k, v in (hyp.get("params") or {}).items() if k not in nid}
+        pok, pnotes = check_params(dict(case, true_params={k: v for k, v in case["true_params"].items()
+                                                           if k not in nid}), factor, keep) \
+            if case["effect"] != "spline_clearance" else (True, [])
+    else:
+        pok, pnotes = check_params(case, factor, hyp.get("params"))
     ok = ok and pok
     notes += pnotes
+    if stats is not None:
+        iok, inotes = score_intervals(case, factor, hyp, stats)
+        ok = ok and iok
+        notes += inotes
     w = case.get("most_affected")
     before = ((out.get("fit_before") or {}).get("nrmse") or {}).get(w)
     after = (hyp.get("nrmse_after") or {}).get(w)
@@ -182,8 +269,9 @@ def run_one(dtsim, cdir, timeout):
 
 
 def diagnose_missing(dtsim, cdir):
-    r = subprocess.run([dtsim, "diagnose", "nominal.yaml", "--data", "REC.csv", "--json",
-                        os.devnull], cwd=cdir, capture_output=True, text=True, timeout=3600)
+    # without arguments diagnose stops at its usage (exit 2); only a dtsim without the command
+    # says "unknown command"
+    r = subprocess.run([dtsim, "diagnose"], cwd=cdir, capture_output=True, text=True, timeout=60)
     return r.returncode == 2 and "unknown command" in (r.stderr + r.stdout)
 
 
@@ -208,6 +296,8 @@ def main():
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=1800.0, help="per case, seconds")
     ap.add_argument("--only", default=None, help="run only cases whose name contains this")
+    ap.add_argument("--no-run", action="store_true",
+                    help="score the diagnose.json already in the case directories")
     ap.add_argument("--strict-element", action="store_true",
                     help="do not accept friction at an inertia equivalent to the true one")
     a = ap.parse_args()
@@ -234,8 +324,13 @@ def main():
               " nothing was scored." % dtsim)
         return 3
 
+    stats = collections.Counter()
+
     def work(c):
-        rc, err, secs, jpath = run_one(dtsim, c["_dir"], a.timeout)
+        if a.no_run:
+            rc, err, secs, jpath = 0, "", float("nan"), os.path.join(c["_dir"], "diagnose.json")
+        else:
+            rc, err, secs, jpath = run_one(dtsim, c["_dir"], a.timeout)
         row = {"case": c["case"], "true": label(c["effect"], c["element"]), "seconds": secs,
                "ratio": c["max_ratio"], "noise": c["noise_level"]}
         if rc != 0 or not os.path.exists(jpath):
@@ -246,7 +341,18 @@ def main():
         try:
             with open(jpath) as f:
                 out = json.load(f)
-            ok, vlab, notes = score(c, out)
+            ok, vlab, notes = score(c, out, stats)
+            ti = out.get("timing") or {}
+            row["cpu"] = ti.get("cpu_s", float("nan"))
+            row["sims"] = ti.get("simulations", 0)
+            if not a.no_run and isinstance(ti.get("total_s"), (int, float)):
+                row["seconds"] = secs
+            elif isinstance(ti.get("total_s"), (int, float)):
+                row["seconds"] = ti["total_s"]
+            vh = [h for h in out.get("hypotheses") or [] if h.get("effect") == (out.get("verdict") or {}).get("effect")
+                  and h.get("element") == (out.get("verdict") or {}).get("element")]
+            row["ident_cpu"] = vh[0].get("identification_cpu_s", float("nan")) if vh else float("nan")
+            row["ident_sims"] = vh[0].get("identification_simulations", 0) if vh else 0
         except (ValueError, KeyError, TypeError, AttributeError) as e:
             ok, vlab, notes = False, "(bad json)", [repr(e)]
         row.update(passed=ok, verdict=vlab, notes=notes)
@@ -265,14 +371,33 @@ def main():
     md = ["## dtsim diagnose on %d concealed-effect cases" % len(rows), "",
           "### Confusion matrix (cases x verdicts)", "", confusion(rows), "",
           "### Per case", "",
-          "| case | error/noise | verdict | pass | time [s] | notes |", "|---|---|---|---|---|---|"]
+          "| case | error/noise | verdict | pass | wall [s] | CPU [s] | simulations | "
+          "identification CPU [s] / simulations | notes |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        md.append("| %s | %.2f | %s | %s | %.1f | %s |" % (
+        md.append("| %s | %.2f | %s | %s | %.1f | %.1f | %d | %.1f / %d | %s |" % (
             r["case"], r["ratio"], r["verdict"], "yes" if r["passed"] else "**no**",
-            r["seconds"], "; ".join(r["notes"]).replace("|", "/")))
+            r["seconds"], r.get("cpu", float("nan")), r.get("sims", 0),
+            r.get("ident_cpu", float("nan")), r.get("ident_sims", 0),
+            "; ".join(r["notes"]).replace("|", "/")))
     times = sorted(r["seconds"] for r in rows)
-    md += ["", "Run time: total %.1f s, per case median %.1f s, max %.1f s (%d job%s)."
-           % (wall, times[len(times) // 2], times[-1], a.jobs, "" if a.jobs == 1 else "s"),
+    cpus = sorted(r.get("cpu", float("nan")) for r in rows)
+    icpu = sorted(r["ident_cpu"] for r in rows if isinstance(r.get("ident_cpu"), float)
+                  and not math.isnan(r["ident_cpu"]))
+    md += ["", "Run time: total %.1f s, per case median %.1f s, max %.1f s (%d job%s); CPU per case "
+           "median %.1f s, max %.1f s; of it the verdict's identification (joint refit, profiles) "
+           "median %.1f s, max %.1f s."
+           % (wall, times[len(times) // 2], times[-1], a.jobs, "" if a.jobs == 1 else "s",
+              cpus[len(cpus) // 2], cpus[-1], icpu[len(icpu) // 2] if icpu else float("nan"),
+              icpu[-1] if icpu else float("nan")),
+           "", "What the record determines (profile-likelihood intervals of the verdict): "
+           "%d of %d truths inside their 95 %% interval (%.1f %%); not-identifiable parameters "
+           "flagged %d of %d; false \"not determined\" %d of %d; combinations within tolerance "
+           "%d of %d; parameters not profiled %d."
+           % (stats["truth_inside"], stats["truth_total"],
+              100.0 * stats["truth_inside"] / max(1, stats["truth_total"]), stats["nid_flagged"],
+              stats["nid_total"], stats["false_undetermined"], stats["det_total"],
+              stats["combo_ok"], stats["combo_total"], stats["not_profiled"]),
            "", "%d passed, %d failed" % (npass, len(rows) - npass)]
     text = "\n".join(md) + "\n"
     if a.out:
