@@ -40,6 +40,7 @@ double dt_diag_cpu(void);
 /* Share of the time budget kept for the verdict's joint refit and profiles
  * (the fits get the rest after the screening). */
 #define DIAG_POST_SHARE 0.10
+#define DIAG_IDENT_RTOL 1e-9 /* solver tolerance of the verdict's refit and profiles */
 
 typedef struct {
   double level, lb_p, lag1, chi2n;
@@ -128,6 +129,7 @@ int dt_diag_threads_now(void *ctx);                            /* threads a runn
 int dt_diag_determined(const dtHypothesis *h, int k);          /* parameter k determined (profile, else -/+ 10 %) */
 int dt_diag_screen_determined(const dtHypothesis *h, int k);   /* the -/+ 10 % screening says so */
 int dt_diag_all_params(const Diag *D, const dtHypothesis *h, dtFitParam *par, double *theta);
+double dt_diag_ident_rtol(const dtModel *m);                   /* rtol of refit and profiles */
 /* ---- dt_diag_evidence.c ---- */
 void dt_diag_channel_tests(Diag *D);
 void dt_diag_spectral_peaks(Diag *D);

@@ -75,6 +75,7 @@ void dt_diag_identify(Diag *D) {
                        .np = n,
                        .i0 = 0,
                        .i1 = D->n_fit,
+                       .rtol = dt_diag_ident_rtol(h->model),
                        .pool = D->pool,
                        .nthreads = D->o.nthreads};
   dtProfileOptions po = {.factor = h->unc.factor, .cpu_until = until};

@@ -133,6 +133,7 @@ static int jacobian_batch(Diag *D, dtHypothesis *h, int n, const dtFitParam *par
                          .theta = tk,
                          .rec = D->rec,
                          .nrows = D->n_fit,
+                         .rtol = dt_diag_ident_rtol(h->model),
                          .yhat = y + (size_t)k * (size_t)D->n_fit * (size_t)D->nch};
   }
   dt_sim_pool_run(D->pool, jobs, nj, D->o.nthreads);
@@ -213,6 +214,7 @@ static int joint_fit(Diag *D, dtHypothesis *h, int n, dtFitParam *par, const dou
                      .fd_step = FD_STEP,
                      .ftol = 3e-5,
                      .xtol = 1e-4,
+                     .rtol = dt_diag_ident_rtol(h->model),
                      .pool = D->pool};
   dtError err;
   dt_error_clear(&err);
@@ -255,6 +257,8 @@ void dt_diag_refit(Diag *D) {
   if (!h->jac || !h->r0) goto done;
   memcpy(h->jac, jac, (size_t)m * (size_t)n * sizeof *jac);
   memcpy(h->r0, r0, (size_t)m * sizeof *r0);
+  double chi2_eff = 0; /* the effect alone, at the identification's tolerance */
+  for (long i = 0; i < m; i++) chi2_eff += r0[i] * r0[i];
   /* freeing a candidate must be predicted to pay its BIC cost ln N; the
    * best DT_HYP_MAXR by predicted drop */
   int sel[DT_HYP_MAXC], nsel = 0;
@@ -292,7 +296,7 @@ void dt_diag_refit(Diag *D) {
     dt_fit_result_free(&res);
     if (joint_fit(D, h, nj, pj, tj, &res)) goto done;
     h->refit_tried = 1;
-    h->refit_dbic = (h->chi2_fit - res.chi2) - nsel * log((double)m);
+    h->refit_dbic = (chi2_eff - res.chi2) - nsel * log((double)m);
     if (!(h->refit_dbic > 0)) goto done;
     /* determined: the honest standard error at the joint optimum */
     if (jacobian_batch(D, h, nj, pj, res.theta, 0, NULL, r0, jac, NULL)) goto done;
@@ -300,12 +304,17 @@ void dt_diag_refit(Diag *D) {
     if (dt_fit_uncertainty(D->rec, 0, D->n_fit, r0, jac, m, nj, pj, res.theta, res.chi2,
                            nj + dt_fit_noffset(D->rec), &u))
       goto done;
+    /* each kept parameter is determined (honest standard error below half
+     * its value) and pays its own BIC cost: moving it back to the nominal
+     * value would raise chi2 by more than ln N (Wald, at the noise level) */
     int keep[DT_HYP_MAXC], nkeep = 0;
     for (int k = 0; k < nsel; k++) {
       int a = h->np + k;
       double se = u.se_white[a] * sqrt(u.factor[a]);
+      double z = (dt_fit_to_internal(&pj[a], res.theta[a]) - dt_fit_to_internal(&pj[a], ex[sel[k]].start)) /
+                 (u.se_white[a] / fabs(dt_fit_dtheta_dx(&pj[a], dt_fit_to_internal(&pj[a], res.theta[a]))));
       keep[nkeep] = sel[k];
-      nkeep += isfinite(se) && se < 0.5 * fabs(res.theta[a]);
+      nkeep += isfinite(se) && se < 0.5 * fabs(res.theta[a]) && z * z > log((double)m);
     }
     if (nkeep < nsel) {
       /* refit with the determined ones only */

@@ -94,3 +94,14 @@ int dt_diag_all_params(const Diag *D, const dtHypothesis *h, dtFitParam *par, do
   }
   return n;
 }
+
+/* The tolerance of the verdict's identification (refit, profiles): a
+ * profile compares chi2 to a few units, and the solver's error moves chi2 by
+ * several units between neighbouring parameter values at the usual 1e-7
+ * (an exact spline's kinks): 1e-9, or the model's if tighter. */
+double dt_diag_ident_rtol(const dtModel *m) {
+  dtParam hp;
+  double r = 0;
+  if (m && dt_param_find(m, "simulation.rtol", &hp, NULL) == 0) r = dt_param_get(m, &hp);
+  return r > 0 && r < DIAG_IDENT_RTOL ? r : DIAG_IDENT_RTOL;
+}

@@ -28,6 +28,7 @@
 #include <unistd.h>
 
 #include "analysis/dt_diagnose.h"
+#include "analysis/dt_fit.h"
 #include "models/dt_loader.h"
 #include "solver/dt_sim.h"
 
@@ -222,8 +223,19 @@ static void test_clearance_found(void **state) {
                   cJSON_GetObjectItem(e, "dchi2_up")->valuedouble);
     assert_true(cJSON_GetObjectItem(e, "dchi2_down")->valuedouble >= 1.0);
     assert_true(cJSON_GetObjectItem(e, "dchi2_up")->valuedouble >= 1.0);
+    assert_true(cJSON_IsTrue(cJSON_GetObjectItem(e, "determined_screening")));
+    /* and the profile likelihood: a closed 95 % interval that holds the truth */
+    assert_string_equal(cJSON_GetObjectItem(e, "method")->valuestring, "profile");
     assert_true(cJSON_IsTrue(cJSON_GetObjectItem(e, "determined")));
+    cJSON *iv = cJSON_GetObjectItem(e, "interval");
+    double lo = cJSON_GetArrayItem(iv, 0)->valuedouble, hi = cJSON_GetArrayItem(iv, 1)->valuedouble;
+    double t = k ? 0.2 : 1e-3, v = cJSON_GetObjectItem(p, k ? "alpha" : "backlash")->valuedouble;
+    print_message("%s: 95 %% [%.5g, %.5g] (truth %g)\n", k ? "alpha" : "backlash", lo, hi, t);
+    assert_true(lo < v && v < hi && lo < t && t < hi);
   }
+  /* both are determined: no combination; the nominal parameters are right: no refit */
+  assert_int_equal(cJSON_GetArraySize(cJSON_GetObjectItem(h0, "combinations")), 0);
+  assert_int_equal(cJSON_GetArraySize(cJSON_GetObjectItem(h0, "refit")), 0);
   /* ranked best first; the NRMSE after is below the one before on every channel */
   for (int k = 1; k < cJSON_GetArraySize(hs); k++) {
     cJSON *hk = cJSON_GetArrayItem(hs, k);
@@ -267,7 +279,8 @@ static void test_clearance_found(void **state) {
   cJSON_Delete(j);
   /* report plots */
   const char *plots[] = {"channel_motor_speed.png", "spectrum_motor_speed.png", "residual_sh_torque.png",
-                         "localisation_time.png", "localisation_state.png"};
+                         "localisation_time.png",  "localisation_state.png",   "profile_backlash.png",
+                         "profile_alpha.png"};
   for (size_t k = 0; k < sizeof plots / sizeof plots[0]; k++) {
     char path[256];
     snprintf(path, sizeof path, "tdiag_report/%s", plots[k]);
@@ -408,6 +421,70 @@ static void test_refusals(void **state) {
   remove("tdiag_nominal.yaml");
 }
 
+/* Joint refit: a Coulomb friction missing from a model whose damping and
+ * offset were fitted without it (they absorbed part of it).  The verdict's
+ * friction torque, fitted alone, is biased; refitted with the damping and
+ * the offset it correlates with, it comes back to the truth, the refit
+ * reports how far they moved, and the profile interval holds the truth.
+ * (With the damping fitted without the friction, 2.99, the friction alone
+ * does not validate on the held-out data: no verdict, nothing to refit.) */
+static const char *friction_yaml =
+    "model: cart\n"
+    "inertias: {cart: {J: 1.0}}\n"
+    "elements:\n"
+    "  d: {type: damper, from: cart, to: ground, c: 2.0}\n"
+    "  brg: {type: friction, from: cart, to: ground, torque: 0.6}\n"
+    "loads:\n"
+    "  - {on: cart, torque: {mean: 0.3, harmonics: [{freq: 0.7, amp: 4.0, phase: 0.0},\n"
+    "                                               {freq: 1.9, amp: 2.0, phase: 1.0}]}}\n"
+    "sensors: {w: {quantity: speed, of: cart}}\n"
+    "simulation: {t_end: 6.0, dt_out: 5.0e-3, rtol: 1.0e-9, atol: 1.0e-11}\n"
+    "initial: {speed: 0.0}\n";
+
+static void test_refit_absorbed(void **state) {
+  (void)state;
+  write_text("tdiag_fr_truth.yaml", friction_yaml);
+  make_recording("tdiag_fr_truth.yaml", "tdiag_fr.csv", 0.5, 0.01);
+  /* the nominal model: no friction, the damping 25 % high (it took up part of the friction) */
+  write_variant(friction_yaml, "  brg: {type: friction, from: cart, to: ground, torque: 0.6}\n", "",
+                "tdiag_fr_nom0.yaml");
+  dtDoc *doc = load_doc("tdiag_fr_nom0.yaml");
+  dtError err;
+  dt_error_clear(&err);
+  const double c_abs = 2.5;
+  assert_int_equal(dt_doc_set_number(doc, "d.c", c_abs, 0, &err), 0);
+  assert_int_equal(dt_fit_write_doc(doc, "tdiag_fr_nom.yaml", &err), 0);
+  dt_doc_free(doc);
+  assert_int_equal(run_diagnose("tdiag_fr_nom.yaml", "tdiag_fr.csv", "tdiag_fr.json", NULL, &err), 0);
+  cJSON *j = read_json("tdiag_fr.json");
+  cJSON *v = cJSON_GetObjectItem(j, "verdict");
+  assert_string_equal(cJSON_GetObjectItem(v, "effect")->valuestring, "coulomb_friction");
+  cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
+  double tc = cJSON_GetObjectItem(cJSON_GetObjectItem(h0, "params"), "torque")->valuedouble;
+  cJSON *rf = cJSON_GetObjectItem(h0, "refit"), *dc = cJSON_GetObjectItem(rf, "d.c");
+  assert_non_null(dc);
+  double from = cJSON_GetObjectItem(dc, "from")->valuedouble, to = cJSON_GetObjectItem(dc, "to")->valuedouble;
+  print_message("friction %.4g (true 0.6); refit d.c %.4g -> %.4g (true 2); %d nominal parameter(s) refitted\n", tc,
+                from, to, cJSON_GetArraySize(rf));
+  assert_true(fabs(from - c_abs) < 1e-9 * c_abs);
+  assert_true(fabs(to / 2.0 - 1) < 0.05);
+  assert_true(fabs(tc / 0.6 - 1) < 0.05);
+  /* the friction's profile interval holds the truth */
+  cJSON *dt = cJSON_GetObjectItem(cJSON_GetObjectItem(h0, "determination"), "torque");
+  assert_string_equal(cJSON_GetObjectItem(dt, "method")->valuestring, "profile");
+  cJSON *iv = cJSON_GetObjectItem(dt, "interval");
+  double lo = cJSON_GetArrayItem(iv, 0)->valuedouble, hi = cJSON_GetArrayItem(iv, 1)->valuedouble;
+  print_message("torque 95 %% [%.4g, %.4g]\n", lo, hi);
+  assert_true(cJSON_IsTrue(cJSON_GetObjectItem(dt, "determined")) && lo < 0.6 && 0.6 < hi);
+  remove(cJSON_GetObjectItem(j, "augmented_model")->valuestring);
+  cJSON_Delete(j);
+  remove("tdiag_fr_truth.yaml");
+  remove("tdiag_fr_nom0.yaml");
+  remove("tdiag_fr_nom.yaml");
+  remove("tdiag_fr.csv");
+  remove("tdiag_fr.json");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_clearance_found),
@@ -415,6 +492,7 @@ int main(void) {
       cmocka_unit_test(test_recalibrate_inertia),
       cmocka_unit_test(test_noise_only),
       cmocka_unit_test(test_refusals),
+      cmocka_unit_test(test_refit_absorbed),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
