@@ -70,6 +70,8 @@ static void json_determination(const Diag *D, const dtHypothesis *h, cJSON *o) {
     cJSON_AddItemToObject(e, "range", pair(p->range_lo, p->range_hi));
     cJSON_AddBoolToObject(e, "open_below", p->lo_open);
     cJSON_AddBoolToObject(e, "open_above", p->hi_open);
+    cJSON_AddBoolToObject(e, "stopped_below", p->lo_cut);
+    cJSON_AddBoolToObject(e, "stopped_above", p->hi_cut);
     cJSON_AddNumberToObject(e, "simulations", (double)p->nevals);
     cJSON *pts = cJSON_AddArrayToObject(e, "points");
     for (int i = 0; i < p->npt; i++) {

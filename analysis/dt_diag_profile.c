@@ -68,7 +68,7 @@ void dt_diag_identify(Diag *D) {
   /* the profiles may use what the fits left of the budget, at least their share */
   const double budget = D->o.budget_s * D->o.nthreads, now = dt_diag_cpu();
   double until = D->cpu0 + budget;
-  if (until < now + 0.5 * DIAG_POST_SHARE * budget) until = now + 0.5 * DIAG_POST_SHARE * budget;
+  if (until < now + DIAG_POST_SHARE * budget) until = now + DIAG_POST_SHARE * budget;
   dtProfileModel pm = {.model = h->model,
                        .rec = D->rec,
                        .par = par,

@@ -147,7 +147,7 @@ static double optimise_point(Shared *S, Side *sd, double *J, double *x, double *
   memcpy(xp, x, (size_t)np * sizeof *xp);
   memcpy(rp, r, (size_t)m * sizeof *rp);
   double chi2 = sumsq(r, m), lambda = 0;
-  int iters = S->o->max_iter > 0 ? S->o->max_iter : 3;
+  int iters = S->o->max_iter > 0 ? S->o->max_iter : 4;
   for (int it = 0; np > 1 && it < iters; it++) {
     normal(J, m, np, r, H, g);
     double rhs[DT_COMBO_MAXP * 2];
@@ -205,89 +205,158 @@ static double ridge(const double *J, long m, int np, int a, double *slope) {
   return sc > 1e-12 * H[a * np + a] ? sc : 0;
 }
 
+/* The working state of one walk. */
+typedef struct {
+  Shared *S;
+  Side *sd;
+  double *J, *r, *rt, *rp, *xp; /* Broyden Jacobian, residual work arrays, last evaluated point */
+  double slope[DT_COMBO_MAXP * 2];
+  double T;
+} Walk;
+
+/* The point at distance d: the others guessed along the secant of the two
+ * nearest points below the threshold closer to the optimum (the optimum
+ * and the quadratic model's ridge to begin with), re-optimised, stored (a
+ * repeat of d keeps the better chi2).  Returns chi2 - chi2_0, NAN on failure. */
+static double walk_point(Walk *W, double d) {
+  Shared *S = W->S;
+  Side *sd = W->sd;
+  const int np = S->np, a = sd->a;
+  double x[DT_COMBO_MAXP * 2];
+  int i1 = -1, i2 = -1; /* nearest and second nearest below-threshold points inside d */
+  for (int k = 0; k < sd->npt; k++) {
+    if (!(sd->d[k] < d - 1e-12) || !(sd->chi2[k] - S->chi2_0 < W->T)) continue;
+    if (i1 < 0 || sd->d[k] > sd->d[i1]) {
+      i2 = i1;
+      i1 = k;
+    } else if (i2 < 0 || sd->d[k] > sd->d[i2]) {
+      i2 = k;
+    }
+  }
+  double d1 = i2 >= 0 ? sd->d[i2] : 0, d2 = i1 >= 0 ? sd->d[i1] : 0;
+  const double *x1 = i2 >= 0 ? sd->x[i2] : S->x0, *x2 = i1 >= 0 ? sd->x[i1] : S->x0;
+  memcpy(x, S->x0, (size_t)np * sizeof *x);
+  x[a] = S->x0[a] + sd->s * d;
+  for (int b = 0; b < np; b++) {
+    if (b == a) continue;
+    if (i1 >= 0 && fabs(d2 - d1) > 1e-12)
+      x[b] = x2[b] + (x2[b] - x1[b]) * (d - d2) / (d2 - d1);
+    else
+      x[b] = S->x0[b] + W->slope[b] * sd->s * d;
+  }
+  double chi2 = optimise_point(S, sd, W->J, x, W->r, W->rt, W->xp, W->rp, W->T);
+  if (!isfinite(chi2)) return NAN;
+  int k = 0;
+  while (k < sd->npt && fabs(sd->d[k] - d) > 1e-12) k++;
+  if (k == sd->npt) {
+    if (sd->npt >= MAXPT) return chi2 - S->chi2_0;
+    sd->npt++;
+  } else if (sd->chi2[k] <= chi2) {
+    return sd->chi2[k] - S->chi2_0;
+  }
+  sd->d[k] = d;
+  sd->chi2[k] = chi2;
+  memcpy(sd->x[k], x, (size_t)np * sizeof *x);
+  return chi2 - S->chi2_0;
+}
+
+/* Walk one side: steps out while below the threshold, to the end of the
+ * range (open) or to a point above it; then the bracket is narrowed (the
+ * signed-root interpolation, or halving when the point above is far above:
+ * a long step may have left the others' guess far from their optimum, so
+ * the point above is evaluated once more from the nearer points). */
 static void walk(Shared *S, Side *sd) {
-  const int np = S->np, a = sd->a, s = sd->s;
+  const int np = S->np, a = sd->a;
   const long m = S->m;
   const dtProfileOptions *o = S->o;
-  double T = S->level * (o->factor && o->factor[a] > 0 ? o->factor[a] : 1.0);
-  double *J = malloc((size_t)m * (size_t)np * sizeof *J), *r = malloc((size_t)m * sizeof *r);
-  double *rt = malloc((size_t)m * sizeof *rt), *rp = malloc((size_t)m * sizeof *rp);
-  double x[DT_COMBO_MAXP * 2], xp[DT_COMBO_MAXP * 2], slope[DT_COMBO_MAXP * 2];
-  if (!J || !r || !rt || !rp) {
+  Walk W = {.S = S, .sd = sd, .T = S->level * (o->factor && o->factor[a] > 0 ? o->factor[a] : 1.0)};
+  W.J = malloc((size_t)m * (size_t)np * sizeof *W.J);
+  W.r = malloc((size_t)m * sizeof *W.r);
+  W.rt = malloc((size_t)m * sizeof *W.rt);
+  W.rp = malloc((size_t)m * sizeof *W.rp);
+  W.xp = malloc((size_t)np * sizeof *W.xp);
+  if (!W.J || !W.r || !W.rt || !W.rp || !W.xp) {
     sd->cut = 1;
     goto done;
   }
-  memcpy(J, S->jac0, (size_t)m * (size_t)np * sizeof *J);
-  memcpy(rp, S->r0, (size_t)m * sizeof *rp);
-  memcpy(xp, S->x0, (size_t)np * sizeof *xp);
-  double dend = range_end(&S->par[a], S->x0[a], s);
+  memcpy(W.J, S->jac0, (size_t)m * (size_t)np * sizeof *W.J);
+  memcpy(W.rp, S->r0, (size_t)m * sizeof *W.rp);
+  memcpy(W.xp, S->x0, (size_t)np * sizeof *W.xp);
+  const double T = W.T;
+  double dend = range_end(&S->par[a], S->x0[a], sd->s);
   if (S->par[a].tr == DT_TR_LOG) dend = o->range_log > 0 ? o->range_log : log(100.0);
-  double sc = ridge(J, m, np, a, slope);
+  double sc = ridge(W.J, m, np, a, W.slope);
   double d = sc > 0 ? sqrt(T / sc) : HUGE_VAL;
   if (!(d < 0.25 * dend)) d = 0.25 * dend;
   if (d < 1e-4) d = fmin(1e-4, dend);
-  double dprev = 0, qprev = 0;
-  int maxpt = o->max_points > 0 ? o->max_points : 6, refined = 0;
-  if (maxpt > MAXPT - 1) maxpt = MAXPT - 1;
-  while (sd->npt < maxpt + refined && dend > 0) {
-    if (o->cpu_until > 0 && cpu_now() > o->cpu_until) {
-      sd->cut = 1;
-      break;
-    }
-    int last = 0;
-    if (d >= dend) {
-      d = dend;
-      last = 1;
-    }
-    /* the others from the ridge, then the secant of the last two points */
-    memcpy(x, S->x0, (size_t)np * sizeof *x);
-    x[a] = S->x0[a] + s * d;
-    int k = sd->npt;
-    double d1 = k >= 2 ? sd->d[k - 2] : 0, d2 = k >= 1 ? sd->d[k - 1] : 0;
-    const double *x1 = k >= 2 ? sd->x[k - 2] : S->x0, *x2 = k >= 1 ? sd->x[k - 1] : S->x0;
-    for (int b = 0; b < np; b++) {
-      if (b == a) continue;
-      if (k >= 1 && fabs(d2 - d1) > 1e-12)
-        x[b] = x2[b] + (x2[b] - x1[b]) * (d - d2) / (d2 - d1);
-      else
-        x[b] = S->x0[b] + slope[b] * s * d;
-    }
-    double chi2 = optimise_point(S, sd, J, x, r, rt, xp, rp, T);
-    if (!isfinite(chi2)) {
-      sd->cut = 1;
-      break;
-    }
-    sd->d[k] = d;
-    sd->chi2[k] = chi2;
-    memcpy(sd->x[k], x, (size_t)np * sizeof *x);
-    sd->npt++;
-    double q = chi2 - S->chi2_0;
-    if (refined) break;
-    if (q >= T) {
-      if (q <= 3 * T) break;
-      /* a coarse bracket: one more point at the interpolated crossing */
-      double u1 = sqrt(fmax(qprev, 0)), u2 = sqrt(q);
-      d = dprev + (d - dprev) * (sqrt(T) - u1) / (u2 - u1);
-      refined = 1;
+  int maxpt = o->max_points > 0 ? o->max_points : 6;
+  if (maxpt > MAXPT - 4) maxpt = MAXPT - 4;
+#define OUT_OF_TIME() (o->cpu_until > 0 && cpu_now() > o->cpu_until)
+  double lo = 0, qlo = 0;
+  while (dend > 0 && sd->npt < maxpt) {
+    if (OUT_OF_TIME()) break;
+    int last = d >= dend;
+    if (last) d = dend;
+    double q = walk_point(&W, d);
+    if (!isfinite(q)) break;
+    if (q < T) {
+      lo = d;
+      qlo = q;
+      if (last) {
+        sd->reached_end = 1;
+        break;
+      }
+      double dn = q > 0.05 * T ? d * sqrt(T / q) * 1.1 : 2.5 * d;
+      d = fmin(fmax(dn, 1.3 * d), 2.5 * d);
       continue;
     }
-    if (last) {
-      sd->reached_end = 1;
-      break;
+    /* above: narrow the bracket (lo, hi) */
+    double hi = d, qhi = q;
+    int rechecked = 0;
+    for (int nb = 0; nb < 4 && sd->npt < maxpt + 4 && !OUT_OF_TIME(); nb++) {
+      if (qhi <= 3 * T && hi - lo <= 0.5) break;
+      double u1 = sqrt(fmax(qlo, 0)), u2 = sqrt(qhi), f = (sqrt(T) - u1) / (u2 - u1);
+      double mid = lo + (hi - lo) * (qhi > 10 * T ? 0.5 : fmin(fmax(f, 0.2), 0.8));
+      double qm = walk_point(&W, mid);
+      if (!isfinite(qm)) break;
+      if (qm < T) {
+        lo = mid;
+        qlo = qm;
+        /* the point above once more, from the nearer points below */
+        if (!rechecked && hi - lo < 0.3 * (hi - 0)) {
+          rechecked = 1;
+          double q2 = walk_point(&W, hi);
+          if (isfinite(q2) && q2 < T) {
+            lo = hi;
+            qlo = q2;
+            if (hi >= dend) {
+              sd->reached_end = 1;
+              break;
+            }
+            d = fmin(2.5 * hi, dend);
+            hi = -1; /* go on stepping out */
+            break;
+          }
+          if (isfinite(q2)) qhi = fmin(qhi, q2);
+        }
+      } else {
+        hi = mid;
+        qhi = qm;
+      }
     }
-    double dn = q > 0.05 * T ? d * sqrt(T / q) * 1.1 : 4 * d;
-    dprev = d;
-    qprev = q;
-    d = fmin(fmax(dn, 1.3 * d), 4 * d);
+    if (hi < 0 && !sd->reached_end) continue;
+    break;
   }
+#undef OUT_OF_TIME
   int crossed = 0;
   for (int k = 0; k < sd->npt; k++) crossed |= sd->chi2[k] - S->chi2_0 >= T;
   if (!sd->reached_end && !crossed) sd->cut = 1;
 done:
-  free(J);
-  free(r);
-  free(rt);
-  free(rp);
+  free(W.J);
+  free(W.r);
+  free(W.rt);
+  free(W.rp);
+  free(W.xp);
 }
 
 static void *walker(void *arg) {

@@ -46,7 +46,7 @@ typedef struct dtProfileOptions {
   double level;         /* chi2 quantile (0: 3.8415, 95 % for one parameter) */
   const double *factor; /* per parameter: chi2 scale (honest uncertainty, dt_fit.h; NULL: 1) */
   int max_points;       /* per side (0: 6) */
-  int max_iter;         /* Gauss-Newton steps of the others per point (0: 3) */
+  int max_iter;         /* Gauss-Newton steps of the others per point (0: 4) */
   double range_log;     /* half range of a log parameter [ln units] (0: ln 100) */
   int nthreads;         /* walks at once (0: every side of every parameter) */
   double cpu_until;     /* process CPU time [s] after which no walk starts a point (0: none) */

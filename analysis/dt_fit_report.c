@@ -120,6 +120,10 @@ void dt_fit_json_ident(cJSON *j, const dtFitResult *res, const dtFitParam *par, 
     cJSON_AddStringToObject(d, "method", "profile");
     num(d, "threshold", pr->threshold);
     cJSON_AddItemToObject(d, "range", interval(pr->range_lo, pr->range_hi));
+    cJSON_AddBoolToObject(d, "open_below", pr->lo_open);
+    cJSON_AddBoolToObject(d, "open_above", pr->hi_open);
+    cJSON_AddBoolToObject(d, "stopped_below", pr->lo_cut);
+    cJSON_AddBoolToObject(d, "stopped_above", pr->hi_cut);
     cJSON *pts = cJSON_AddArrayToObject(d, "points");
     for (int i = 0; i < pr->npt; i++) {
       cJSON *q = cJSON_CreateArray();
