@@ -198,6 +198,9 @@ const char *dt_profile_words(const dtProfile *p, const char *unit, char *buf, si
   int lo_ok = isfinite(p->lo), hi_ok = isfinite(p->hi);
   if (p->determined)
     snprintf(buf, size, "95 %% [%.4g, %.4g]%s%s", p->lo, p->hi, sp, u);
+  else if (lo_ok && hi_ok)
+    snprintf(buf, size, "not determined (only bounded: any value from %.3g to %.3g%s%s fits, a factor %.3g)",
+             p->lo, p->hi, sp, u, p->lo > 0 ? p->hi / p->lo : NAN);
   else if (!lo_ok && !hi_ok)
     snprintf(buf, size, "not determined (any value from %.3g to %.3g%s%s fits equally%s)", p->range_lo,
              p->range_hi, sp, u, p->lo_cut || p->hi_cut ? "; profile stopped early" : "");

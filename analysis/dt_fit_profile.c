@@ -440,7 +440,19 @@ static int assemble(const Shared *S, const Side *lo, const Side *hi, double chi2
     p->hi_cut = 1;
   p->range_lo = p->value[0];
   p->range_hi = p->value[n - 1];
-  p->determined = isfinite(p->lo) && isfinite(p->hi);
+  /* closed on both sides, and narrow enough to be an estimate rather than
+   * bounds: a positive parameter within a factor DT_PROFILE_SPAN, another
+   * within its size either way (a phase: +-pi/2) */
+  const dtFitParam *pa = &S->par[a];
+  double v = dt_fit_to_physical(pa, S->x0[a]), wid = p->hi - p->lo;
+  int narrow;
+  if (pa->tr == DT_TR_ANGLE)
+    narrow = wid <= M_PI;
+  else if (p->lo > 0 && (pa->tr == DT_TR_LOG || pa->tr == DT_TR_LOGISTIC || pa->tr == DT_TR_LOGLOGISTIC))
+    narrow = p->hi / p->lo <= DT_PROFILE_SPAN;
+  else
+    narrow = wid <= 2 * fabs(v);
+  p->determined = isfinite(p->lo) && isfinite(p->hi) && narrow;
   free(pt);
   return 0;
 }

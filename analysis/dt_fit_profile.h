@@ -16,7 +16,9 @@
  * bounds; angles: +-pi).  The crossing is interpolated in the signed root
  * (exact for a quadratic chi2).  A side that stays below the threshold to
  * the end of the range is open (the parameter is not determined there:
- * "any value above ... fits equally").  The walks run at once, each on
+ * "any value above ... fits equally"); a closed interval wider than a
+ * factor DT_PROFILE_SPAN (a positive parameter) bounds the parameter but
+ * does not determine it either.  The walks run at once, each on
  * its own thread, their simulations on the caller's pool.
  *
  * Identifiable combinations.  In log coordinates u = ln theta (positive
@@ -52,6 +54,8 @@ typedef struct dtProfileOptions {
   double cpu_until;     /* process CPU time [s] after which no walk starts a point (0: none) */
 } dtProfileOptions;
 
+#define DT_PROFILE_SPAN 3.0 /* a closed interval wider than this factor gives bounds, not an estimate */
+
 typedef struct dtProfile {
   int param;                 /* index into the parameters */
   int npt;                   /* points, ascending in the parameter (the optimum among them) */
@@ -63,7 +67,7 @@ typedef struct dtProfile {
   int lo_open, hi_open;      /* 1: below the threshold up to the end of the range walked */
   int lo_cut, hi_cut;        /* 1: that side stopped (points or time) before the end */
   double range_lo, range_hi; /* physical ends of the range */
-  int determined;            /* both ends closed */
+  int determined;            /* both ends closed and hi/lo <= DT_PROFILE_SPAN (else only bounds) */
   long nevals;
 } dtProfile;
 
