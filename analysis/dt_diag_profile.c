@@ -15,7 +15,6 @@
 #include "dt_diag_internal.h"
 #include "dt_plot_xy.h"
 
-
 /* Name of parameter k of the all-parameter order: the contract key of an
  * effect parameter, else the path. */
 static const char *param_name(const Diag *D, const dtHypothesis *h, int k) {
@@ -106,7 +105,8 @@ void dt_diag_identify(Diag *D) {
     units[k] = param_unit(h, &par[k]);
     und[k] = p && !p->determined;
   }
-  h->ncb = dt_fit_combinations(n, par, names, units, th, h->jac, m, h->unc.factor, und, &h->prof, 0, h->cb, 4);
+  h->ncb =
+      dt_fit_combinations(n, par, names, units, th, h->jac, m, h->unc.factor, und, &h->prof, 0, h->cb, 4);
   LOG(D, "profiles: %ld simulations, %.1f s CPU; %d combination(s)\n", h->prof.nevals, h->prof.cpu_s, h->ncb);
 done:
   free(par);
@@ -131,7 +131,8 @@ const char *dt_diag_param_words(const Diag *D, const dtHypothesis *h, int k, cha
 
 static void safe(const char *s, char *out, size_t size) {
   size_t k = 0;
-  for (; *s && k + 1 < size; s++) out[k++] = (isalnum((unsigned char)*s) || *s == '_' || *s == '-') ? *s : '_';
+  for (; *s && k + 1 < size; s++)
+    out[k++] = (isalnum((unsigned char)*s) || *s == '_' || *s == '-') ? *s : '_';
   out[k] = '\0';
 }
 
@@ -164,12 +165,18 @@ int dt_diag_profile_plots(const Diag *D, const char *dir, dtError *err) {
     hx[0] = hx[1] = lg && p->hi > 0 ? log10(p->hi) : p->hi;
     dtPlotSeries s[5];
     int ns = 0;
-    s[ns++] = (dtPlotSeries){
-        .n = p->npt, .x = x, .y = y, .label = "profile (others re-optimised)", .style = DT_PLOT_LINE, .color = 1};
+    s[ns++] = (dtPlotSeries){.n = p->npt,
+                             .x = x,
+                             .y = y,
+                             .label = "profile (others re-optimised)",
+                             .style = DT_PLOT_LINE,
+                             .color = 1};
     s[ns++] = (dtPlotSeries){.n = p->npt, .x = x, .y = y, .label = NULL, .style = DT_PLOT_MARKS, .color = 1};
-    s[ns++] = (dtPlotSeries){.n = 2, .x = tx, .y = ty, .label = "95 % threshold", .style = DT_PLOT_DASHED, .color = 3};
+    s[ns++] = (dtPlotSeries){
+        .n = 2, .x = tx, .y = ty, .label = "95 % threshold", .style = DT_PLOT_DASHED, .color = 3};
     if (isfinite(p->lo))
-      s[ns++] = (dtPlotSeries){.n = 2, .x = lx, .y = vy, .label = "interval", .style = DT_PLOT_LINE, .color = 2};
+      s[ns++] =
+          (dtPlotSeries){.n = 2, .x = lx, .y = vy, .label = "interval", .style = DT_PLOT_LINE, .color = 2};
     if (isfinite(p->hi))
       s[ns++] = (dtPlotSeries){
           .n = 2, .x = hx, .y = vy, .label = ns == 3 ? "interval" : NULL, .style = DT_PLOT_LINE, .color = 2};

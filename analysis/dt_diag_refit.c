@@ -70,7 +70,8 @@ static void candidates(const Diag *D, dtHypothesis *h) {
         ord[a] = ord[b];
         ord[b] = t;
       }
-  for (int a = 0, taken = 0; a < n && taken < MAX_SCREEN; a++) taken += add_cand(D, h, D->hyp[ord[a]].par[0].path);
+  for (int a = 0, taken = 0; a < n && taken < MAX_SCREEN; a++)
+    taken += add_cand(D, h, D->hyp[ord[a]].par[0].path);
   free(ord);
   const dtNode *loads = dt_node_get(D->base->root, "loads");
   for (size_t i = 0; loads && loads->kind == DT_NODE_SEQ && i < loads->n; i++) {
@@ -102,8 +103,8 @@ static void candidates(const Diag *D, dtHypothesis *h) {
 /* One batch at (par, th) over the fit window: the residual r0 and the
  * forward-difference columns of the first n parameters (jac, nres x n) and of
  * the extra candidates ex (nex, columns jex); returns 0 when the centre ran. */
-static int jacobian_batch(Diag *D, dtHypothesis *h, int n, const dtFitParam *par, const double *th,
-                          int nex, const dtFitParam *ex, double *r0, double *jac, double *jex) {
+static int jacobian_batch(Diag *D, dtHypothesis *h, int n, const dtFitParam *par, const double *th, int nex,
+                          const dtFitParam *ex, double *r0, double *jac, double *jex) {
   int nj = 1 + n + nex, rc = -1;
   long m = dt_fit_nres(D->rec, D->n_fit);
   dtSimJob *jobs = calloc((size_t)nj, sizeof *jobs);
@@ -164,7 +165,8 @@ done:
  * columns J, n of them, re-optimised: c projected off their span), and c's
  * largest |correlation| with them. */
 static double score_drop(const double *J, int n, long m, const double *c, const double *r0, double *corr) {
-  double H[(DT_HYP_MAXP + 16) * (DT_HYP_MAXP + 16)], g[DT_HYP_MAXP + 16], hinv[(DT_HYP_MAXP + 16) * (DT_HYP_MAXP + 16)];
+  double H[(DT_HYP_MAXP + 16) * (DT_HYP_MAXP + 16)], g[DT_HYP_MAXP + 16],
+      hinv[(DT_HYP_MAXP + 16) * (DT_HYP_MAXP + 16)];
   double *cp = malloc((size_t)m * sizeof *cp);
   *corr = NAN;
   if (!cp || n > 16) {
@@ -188,7 +190,8 @@ static double score_drop(const double *J, int n, long m, const double *c, const 
     for (long i = 0; i < m; i++) cc += c[i] * c[i];
     for (int a = 0; a < n; a++) {
       H[0] = 0;
-      for (long i = 0; i < m; i++) H[0] += J[(size_t)a * (size_t)m + (size_t)i] * J[(size_t)a * (size_t)m + (size_t)i];
+      for (long i = 0; i < m; i++)
+        H[0] += J[(size_t)a * (size_t)m + (size_t)i] * J[(size_t)a * (size_t)m + (size_t)i];
       if (H[0] > 0 && cc > 0) best = fmax(best, fabs(g[a]) / sqrt(H[0] * cc));
     }
     *corr = best;
@@ -224,6 +227,106 @@ static int joint_fit(Diag *D, dtHypothesis *h, int n, dtFitParam *par, const dou
   return rc;
 }
 
+/* The joint fit of the effect with the selected candidates ex[sel[0..nsel)),
+ * kept or not (see the top); r0 and jac are work arrays (nres, nres x
+ * (n + DT_HYP_MAXR)). */
+static void joint(Diag *D, dtHypothesis *h, int n, const dtFitParam *par, const double *th,
+                  const dtFitParam *ex, int *sel, int nsel, double chi2_eff, long m, double *r0,
+                  double *jac) {
+  dtFitResult res = {0};
+  dtFitUncert u = {0};
+  /* effect, selected nominal, user-free: the order of dt_diag_all_params */
+  for (int pass = 0; pass < 2 && nsel > 0; pass++) {
+    dtFitParam pj[DT_HYP_MAXP + DT_HYP_MAXR + 16];
+    double tj[DT_HYP_MAXP + DT_HYP_MAXR + 16];
+    int nj = 0;
+    if (n + nsel > DT_HYP_MAXP + 16) goto out;
+    for (int a = 0; a < h->np; a++, nj++) {
+      pj[nj] = par[a];
+      tj[nj] = th[a];
+    }
+    for (int k = 0; k < nsel; k++, nj++) {
+      pj[nj] = ex[sel[k]];
+      tj[nj] = ex[sel[k]].start;
+    }
+    for (int a = h->np; a < n; a++, nj++) {
+      pj[nj] = par[a];
+      tj[nj] = th[a];
+    }
+    dt_fit_result_free(&res);
+    if (joint_fit(D, h, nj, pj, tj, &res)) goto out;
+    h->refit_tried = 1;
+    h->refit_dbic = (chi2_eff - res.chi2) - nsel * log((double)m);
+    if (!(h->refit_dbic > 0)) goto out;
+    /* determined: the honest standard error at the joint optimum */
+    if (jacobian_batch(D, h, nj, pj, res.theta, 0, NULL, r0, jac, NULL)) goto out;
+    dt_fit_uncert_free(&u);
+    if (dt_fit_uncertainty(D->rec, 0, D->n_fit, r0, jac, m, nj, pj, res.theta, res.chi2,
+                           nj + dt_fit_noffset(D->rec), &u))
+      goto out;
+    /* each kept parameter is determined (honest standard error below half
+     * its value) and pays its own BIC cost: moving it back to the nominal
+     * value would raise chi2 by more than ln N (Wald, at the noise level) */
+    int keep[DT_HYP_MAXC], nkeep = 0;
+    for (int k = 0; k < nsel; k++) {
+      int a = h->np + k;
+      double se = u.se_white[a] * sqrt(u.factor[a]);
+      double z = (dt_fit_to_internal(&pj[a], res.theta[a]) - dt_fit_to_internal(&pj[a], ex[sel[k]].start)) /
+                 (u.se_white[a] / fabs(dt_fit_dtheta_dx(&pj[a], dt_fit_to_internal(&pj[a], res.theta[a]))));
+      keep[nkeep] = sel[k];
+      nkeep += isfinite(se) && se < 0.5 * fabs(res.theta[a]) && z * z > log((double)m);
+    }
+    if (nkeep < nsel) {
+      /* refit with the determined ones only */
+      memcpy(sel, keep, (size_t)nkeep * sizeof *sel);
+      nsel = nkeep;
+      continue;
+    }
+    /* held out: the joint fit must not do worse than the effect alone */
+    double *old_y = h->yhat_full, *old_n = h->nrmse_after, *old_v = h->nrmse_val, old_d = h->dchi2_val;
+    int old_valid = h->validated;
+    h->yhat_full = h->nrmse_after = h->nrmse_val = NULL;
+    dt_diag_evaluate(D, h, nj, pj, res.theta, D->n_fit == D->n ? res.yhat : NULL);
+    h->nsim_post += 2;
+    h->refit_dheld = h->dchi2_val - old_d;
+    if (!h->yhat_full || !(h->refit_dheld > -2.0 * nsel)) {
+      free(h->yhat_full);
+      free(h->nrmse_after);
+      free(h->nrmse_val);
+      h->yhat_full = old_y;
+      h->nrmse_after = old_n;
+      h->nrmse_val = old_v;
+      h->dchi2_val = old_d;
+      h->validated = old_valid;
+      goto out;
+    }
+    free(old_y);
+    free(old_n);
+    free(old_v);
+    /* kept: the effect's new values, the nominal ones moved, the Jacobian there */
+    for (int a = 0; a < h->np; a++) h->theta[a] = res.theta[a];
+    h->nrefit = nsel;
+    for (int k = 0; k < nsel; k++) {
+      h->refit_par[k] = ex[sel[k]];
+      h->refit_from[k] = ex[sel[k]].start;
+      h->refit_to[k] = res.theta[h->np + k];
+    }
+    for (int a = 0; a < D->nfree && h->free_theta; a++) h->free_theta[a] = res.theta[h->np + nsel + a];
+    h->chi2_fit = res.chi2;
+    h->nall = nj;
+    free(h->jac);
+    h->jac = malloc((size_t)m * (size_t)nj * sizeof *h->jac);
+    if (h->jac) memcpy(h->jac, jac, (size_t)m * (size_t)nj * sizeof *jac);
+    memcpy(h->r0, r0, (size_t)m * sizeof *r0);
+    LOG(D, "joint refit kept %d nominal parameter(s): BIC -%.1f, held-out chi2 %+.1f\n", nsel, h->refit_dbic,
+        -h->refit_dheld);
+    break;
+  }
+out:
+  dt_fit_result_free(&res);
+  dt_fit_uncert_free(&u);
+}
+
 void dt_diag_refit(Diag *D) {
   if (D->verdict < 0) return;
   dtHypothesis *h = &D->hyp[D->verdict];
@@ -236,9 +339,8 @@ void dt_diag_refit(Diag *D) {
   const long m = dt_fit_nres(D->rec, D->n_fit);
   dtFitParam *par = calloc((size_t)nmax, sizeof *par), *ex = calloc((size_t)nc + 1, sizeof *ex);
   double *th = calloc((size_t)nmax, sizeof *th), *r0 = malloc((size_t)m * sizeof *r0);
-  double *jac = malloc((size_t)m * (size_t)nmax * sizeof *jac), *jex = malloc((size_t)m * (size_t)(nc + 1) * sizeof *jex);
-  dtFitResult res = {0};
-  dtFitUncert u = {0};
+  double *jac = malloc((size_t)m * (size_t)nmax * sizeof *jac),
+         *jex = malloc((size_t)m * (size_t)(nc + 1) * sizeof *jex);
   if (!par || !ex || !th || !r0 || !jac || !jex) goto done;
   dt_diag_all_params(D, h, par, th);
   for (int q = 0; q < nc; q++) {
@@ -275,96 +377,8 @@ void dt_diag_refit(Diag *D) {
   if (nsel > DT_HYP_MAXR) nsel = DT_HYP_MAXR;
   if (nsel == 0) goto done;
   LOG(D, "joint refit of %s with %d nominal parameter(s)\n", h->label, nsel);
-  /* effect, selected nominal, user-free: the order of dt_diag_all_params */
-  for (int pass = 0; pass < 2 && nsel > 0; pass++) {
-    dtFitParam pj[DT_HYP_MAXP + DT_HYP_MAXR + 16];
-    double tj[DT_HYP_MAXP + DT_HYP_MAXR + 16];
-    int nj = 0;
-    if (n + nsel > DT_HYP_MAXP + 16) goto done;
-    for (int a = 0; a < h->np; a++, nj++) {
-      pj[nj] = par[a];
-      tj[nj] = th[a];
-    }
-    for (int k = 0; k < nsel; k++, nj++) {
-      pj[nj] = ex[sel[k]];
-      tj[nj] = ex[sel[k]].start;
-    }
-    for (int a = h->np; a < n; a++, nj++) {
-      pj[nj] = par[a];
-      tj[nj] = th[a];
-    }
-    dt_fit_result_free(&res);
-    if (joint_fit(D, h, nj, pj, tj, &res)) goto done;
-    h->refit_tried = 1;
-    h->refit_dbic = (chi2_eff - res.chi2) - nsel * log((double)m);
-    if (!(h->refit_dbic > 0)) goto done;
-    /* determined: the honest standard error at the joint optimum */
-    if (jacobian_batch(D, h, nj, pj, res.theta, 0, NULL, r0, jac, NULL)) goto done;
-    dt_fit_uncert_free(&u);
-    if (dt_fit_uncertainty(D->rec, 0, D->n_fit, r0, jac, m, nj, pj, res.theta, res.chi2,
-                           nj + dt_fit_noffset(D->rec), &u))
-      goto done;
-    /* each kept parameter is determined (honest standard error below half
-     * its value) and pays its own BIC cost: moving it back to the nominal
-     * value would raise chi2 by more than ln N (Wald, at the noise level) */
-    int keep[DT_HYP_MAXC], nkeep = 0;
-    for (int k = 0; k < nsel; k++) {
-      int a = h->np + k;
-      double se = u.se_white[a] * sqrt(u.factor[a]);
-      double z = (dt_fit_to_internal(&pj[a], res.theta[a]) - dt_fit_to_internal(&pj[a], ex[sel[k]].start)) /
-                 (u.se_white[a] / fabs(dt_fit_dtheta_dx(&pj[a], dt_fit_to_internal(&pj[a], res.theta[a]))));
-      keep[nkeep] = sel[k];
-      nkeep += isfinite(se) && se < 0.5 * fabs(res.theta[a]) && z * z > log((double)m);
-    }
-    if (nkeep < nsel) {
-      /* refit with the determined ones only */
-      memcpy(sel, keep, (size_t)nkeep * sizeof *sel);
-      nsel = nkeep;
-      continue;
-    }
-    /* held out: the joint fit must not do worse than the effect alone */
-    double *old_y = h->yhat_full, *old_n = h->nrmse_after, *old_v = h->nrmse_val, old_d = h->dchi2_val;
-    int old_valid = h->validated;
-    h->yhat_full = h->nrmse_after = h->nrmse_val = NULL;
-    dt_diag_evaluate(D, h, nj, pj, res.theta, D->n_fit == D->n ? res.yhat : NULL);
-    h->nsim_post += 2;
-    h->refit_dheld = h->dchi2_val - old_d;
-    if (!h->yhat_full || !(h->refit_dheld > -2.0 * nsel)) {
-      free(h->yhat_full);
-      free(h->nrmse_after);
-      free(h->nrmse_val);
-      h->yhat_full = old_y;
-      h->nrmse_after = old_n;
-      h->nrmse_val = old_v;
-      h->dchi2_val = old_d;
-      h->validated = old_valid;
-      goto done;
-    }
-    free(old_y);
-    free(old_n);
-    free(old_v);
-    /* kept: the effect's new values, the nominal ones moved, the Jacobian there */
-    for (int a = 0; a < h->np; a++) h->theta[a] = res.theta[a];
-    h->nrefit = nsel;
-    for (int k = 0; k < nsel; k++) {
-      h->refit_par[k] = ex[sel[k]];
-      h->refit_from[k] = ex[sel[k]].start;
-      h->refit_to[k] = res.theta[h->np + k];
-    }
-    for (int a = 0; a < D->nfree && h->free_theta; a++) h->free_theta[a] = res.theta[h->np + nsel + a];
-    h->chi2_fit = res.chi2;
-    h->nall = nj;
-    free(h->jac);
-    h->jac = malloc((size_t)m * (size_t)nj * sizeof *h->jac);
-    if (h->jac) memcpy(h->jac, jac, (size_t)m * (size_t)nj * sizeof *jac);
-    memcpy(h->r0, r0, (size_t)m * sizeof *r0);
-    LOG(D, "joint refit kept %d nominal parameter(s): BIC -%.1f, held-out chi2 %+.1f\n", nsel, h->refit_dbic,
-        -h->refit_dheld);
-    break;
-  }
+  joint(D, h, n, par, th, ex, sel, nsel, chi2_eff, m, r0, jac);
 done:
-  dt_fit_result_free(&res);
-  dt_fit_uncert_free(&u);
   free(par);
   free(ex);
   free(th);

@@ -113,13 +113,15 @@ int dt_fit_combinations(int np, const dtFitParam *par, const char *const *names,
     int a = ix[k];
     double x = dt_fit_to_internal(&par[a], theta[a]), dth = dt_fit_dtheta_dx(&par[a], x);
     double g = dth != 0 ? theta[a] / dth : 0; /* dx/du */
-    for (long i = 0; i < m; i++) Ju[(size_t)k * (size_t)m + (size_t)i] = jac[(size_t)a * (size_t)m + (size_t)i] * g;
+    for (long i = 0; i < m; i++)
+      Ju[(size_t)k * (size_t)m + (size_t)i] = jac[(size_t)a * (size_t)m + (size_t)i] * g;
     if (factor && factor[a] > f) f = factor[a];
   }
   for (int k = 0; k < n; k++)
     for (int l = 0; l <= k; l++) {
       double s = 0;
-      for (long i = 0; i < m; i++) s += Ju[(size_t)k * (size_t)m + (size_t)i] * Ju[(size_t)l * (size_t)m + (size_t)i];
+      for (long i = 0; i < m; i++)
+        s += Ju[(size_t)k * (size_t)m + (size_t)i] * Ju[(size_t)l * (size_t)m + (size_t)i];
       F[k * n + l] = F[l * n + k] = s / f;
     }
   free(Ju);
@@ -228,8 +230,8 @@ void dt_profile_print(FILE *f, const dtProfileSet *s, const dtFitParam *par, con
       int a = p->param;
       char w[256];
       fprintf(f, "  %s = %.5g: %s (profile, chi2 threshold %.3g)\n", names ? names[a] : par[a].path,
-              dt_fit_report_value(&par[a], theta[a]), dt_profile_words(p, units ? units[a] : NULL, w, sizeof w),
-              p->threshold);
+              dt_fit_report_value(&par[a], theta[a]),
+              dt_profile_words(p, units ? units[a] : NULL, w, sizeof w), p->threshold);
     }
   for (int q = 0; q < ncb; q++)
     fprintf(f, "  determined combination: %s = %.4g%s%s, 95 %% [%.4g, %.4g]%s\n", cb[q].expr, cb[q].value,

@@ -29,8 +29,8 @@ static double wall_now(void) {
 
 /* One side of one parameter. */
 typedef struct {
-  int a, s;                  /* parameter, direction -1 / +1 */
-  int npt;                   /* points (the optimum is not among them) */
+  int a, s; /* parameter, direction -1 / +1 */
+  int npt;  /* points (the optimum is not among them) */
   double d[MAXPT], chi2[MAXPT];
   double x[MAXPT][DT_COMBO_MAXP * 2];
   int reached_end, cut;
@@ -416,15 +416,16 @@ static int assemble(const Shared *S, const Side *lo, const Side *hi, double chi2
   for (int i = 0; i < n; i++) {
     p->value[i] = dt_fit_to_physical(&S->par[a], pt[i].x);
     p->chi2[i] = pt[i].chi2;
-    for (int b = 0; b < np; b++) p->theta[(size_t)i * (size_t)np + (size_t)b] = dt_fit_to_physical(&S->par[b], pt[i].xs[b]);
+    for (int b = 0; b < np; b++)
+      p->theta[(size_t)i * (size_t)np + (size_t)b] = dt_fit_to_physical(&S->par[b], pt[i].xs[b]);
     if (pt[i].chi2 < pt[im].chi2) im = i;
   }
   p->lo = p->hi = NAN;
   int j = im - 1;
   while (j >= 0 && pt[j].chi2 - chi2_min < T) j--;
   if (j >= 0)
-    p->lo = dt_fit_to_physical(&S->par[a], crossing(pt[j + 1].x, pt[j + 1].chi2 - chi2_min, pt[j].x,
-                                                    pt[j].chi2 - chi2_min, T));
+    p->lo = dt_fit_to_physical(
+        &S->par[a], crossing(pt[j + 1].x, pt[j + 1].chi2 - chi2_min, pt[j].x, pt[j].chi2 - chi2_min, T));
   else if (lo->reached_end)
     p->lo_open = 1;
   else
@@ -432,8 +433,8 @@ static int assemble(const Shared *S, const Side *lo, const Side *hi, double chi2
   j = im + 1;
   while (j < n && pt[j].chi2 - chi2_min < T) j++;
   if (j < n)
-    p->hi = dt_fit_to_physical(&S->par[a], crossing(pt[j - 1].x, pt[j - 1].chi2 - chi2_min, pt[j].x,
-                                                    pt[j].chi2 - chi2_min, T));
+    p->hi = dt_fit_to_physical(
+        &S->par[a], crossing(pt[j - 1].x, pt[j - 1].chi2 - chi2_min, pt[j].x, pt[j].chi2 - chi2_min, T));
   else if (hi->reached_end)
     p->hi_open = 1;
   else
@@ -486,8 +487,7 @@ static int fd_jacobian(Shared *S, const double *r0, double *jac) {
   if (!th || !rr || !ok) rc = DT_ERR_MEMORY;
   for (int k = 0; !rc && k < np; k++) {
     rr[k] = jac + (size_t)k * (size_t)m;
-    for (int b = 0; b < np; b++)
-      th[k * np + b] = dt_fit_to_physical(&S->par[b], S->x0[b] + (b == k ? h : 0));
+    for (int b = 0; b < np; b++) th[k * np + b] = dt_fit_to_physical(&S->par[b], S->x0[b] + (b == k ? h : 0));
   }
   if (!rc) S->fn(S->ctx, np, th, rr, ok);
   for (int k = 0; !rc && k < np; k++)

@@ -120,14 +120,14 @@ int dt_fit_profile(const dtModel *model, const dtRecording *rec, int np, const d
 
 #define DT_COMBO_MAXP 8
 typedef struct dtCombination {
-  char expr[256];        /* "backlash * alpha" */
-  char unit[128];        /* "rad" */
+  char expr[256]; /* "backlash * alpha" */
+  char unit[128]; /* "rad" */
   int nterm;
-  int idx[DT_COMBO_MAXP]; /* parameters */
+  int idx[DT_COMBO_MAXP];  /* parameters */
   double e[DT_COMBO_MAXP]; /* their exponents */
-  double value, lo, hi;  /* the combination and its 95 % interval */
-  double ridge_spread;   /* largest |ln change| along the profile ridge (NAN: no ridge) */
-  int confirmed;         /* 1: constant along the ridge of the undetermined parameter's profile */
+  double value, lo, hi;    /* the combination and its 95 % interval */
+  double ridge_spread;     /* largest |ln change| along the profile ridge (NAN: no ridge) */
+  int confirmed;           /* 1: constant along the ridge of the undetermined parameter's profile */
 } dtCombination;
 
 /* Combinations the record determines among parameters the profiles leave

@@ -108,8 +108,10 @@ static long bartlett(const double *g, long n, int np, double *S) {
  * needs no long bandwidth.  Returns the lags, -1 on failure. */
 static long long_run(const double *g, long n, int np, double *S) {
   if (n < 8) return bartlett(g, n, np, S);
-  double *Sxx = calloc((size_t)np * (size_t)np, sizeof *Sxx), *Sxy = calloc((size_t)np * (size_t)np, sizeof *Sxy);
-  double *A = calloc((size_t)np * (size_t)np, sizeof *A), *e = malloc((size_t)(n - 1) * (size_t)np * sizeof *e);
+  double *Sxx = calloc((size_t)np * (size_t)np, sizeof *Sxx),
+         *Sxy = calloc((size_t)np * (size_t)np, sizeof *Sxy);
+  double *A = calloc((size_t)np * (size_t)np, sizeof *A),
+         *e = malloc((size_t)(n - 1) * (size_t)np * sizeof *e);
   double *sv = malloc((size_t)np * sizeof *sv), *U = malloc((size_t)np * (size_t)np * sizeof *U);
   double *VT = malloc((size_t)np * (size_t)np * sizeof *VT), *sup = malloc((size_t)np * sizeof *sup);
   double *B = calloc((size_t)np * (size_t)np, sizeof *B), *Se = calloc((size_t)np * (size_t)np, sizeof *Se);
@@ -211,7 +213,8 @@ int dt_fit_uncertainty(const dtRecording *rec, long i0, long i1, const double *r
   u->factor = malloc((size_t)np * sizeof *u->factor + 1);
   u->se_white = malloc((size_t)np * sizeof *u->se_white + 1);
   double *g = calloc((size_t)(len > 0 ? len : 1) * (size_t)np + 1, sizeof *g);
-  double *S = calloc((size_t)np * (size_t)np + 1, sizeof *S), *hinv = calloc((size_t)np * (size_t)np + 1, sizeof *hinv);
+  double *S = calloc((size_t)np * (size_t)np + 1, sizeof *S),
+         *hinv = calloc((size_t)np * (size_t)np + 1, sizeof *hinv);
   double *V = calloc((size_t)np * (size_t)np + 1, sizeof *V);
   int *null = calloc((size_t)np + 1, sizeof *null);
   int rc = 0;
@@ -242,7 +245,9 @@ int dt_fit_uncertainty(const dtRecording *rec, long i0, long i1, const double *r
   /* the DC residuals of the speed channels: one independent row each */
   for (long q = (long)nch * len; q < m; q++)
     for (int a = 0; a < np; a++)
-      for (int b = 0; b < np; b++) S[a * np + b] += jac[(size_t)a * (size_t)m + (size_t)q] * r[q] * jac[(size_t)b * (size_t)m + (size_t)q] * r[q];
+      for (int b = 0; b < np; b++)
+        S[a * np + b] +=
+            jac[(size_t)a * (size_t)m + (size_t)q] * r[q] * jac[(size_t)b * (size_t)m + (size_t)q] * r[q];
   /* V = H^-1 S H^-1 (diagonal only needed) */
   for (int a = 0; a < np; a++) {
     double v = 0;

@@ -114,8 +114,8 @@ static void test_profile_quadratic(void **state) {
       const dtProfile *p = dt_profile_of(&ps, a);
       assert_non_null(p);
       double half = sqrt(LEVEL95 * fac[a] * C[a][a]);
-      print_message("param %d: %.6g, profile [%.8g, %.8g], analytic [%.8g, %.8g], %d points\n", a, th[a], p->lo,
-                    p->hi, th[a] - half, th[a] + half, p->npt);
+      print_message("param %d: %.6g, profile [%.8g, %.8g], analytic [%.8g, %.8g], %d points\n", a, th[a],
+                    p->lo, p->hi, th[a] - half, th[a] + half, p->npt);
       assert_true(p->determined);
       /* exact for a quadratic chi2 (the others re-optimised: the marginal
        * variance C_aa, not the conditional 1/H_aa) */
@@ -185,7 +185,8 @@ static void fit(const dtModel *m, const dtRecording *rec, int np, dtFitParam *pa
                 const double *start, dtFitResult *res) {
   dtError err;
   dt_error_clear(&err);
-  for (int a = 0; a < np; a++) assert_int_equal(dt_fit_param_init(&par[a], paths[a], start[a], NULL, NULL, &err), 0);
+  for (int a = 0; a < np; a++)
+    assert_int_equal(dt_fit_param_init(&par[a], paths[a], start[a], NULL, NULL, &err), 0);
   dtFitOptions fo = {.nthreads = 2, .covariance = 1, .max_fev = 40};
   if (dt_fit_run(m, rec, np, par, &fo, res, &err)) fail_msg("fit: %s", err.msg);
 }
@@ -260,8 +261,8 @@ static void test_profile_model_affine(void **state) {
   for (int a = 0; a < 2; a++) {
     const dtProfile *p = dt_profile_of(&ps, a);
     double half = sqrt(LEVEL95 * C[a][a]);
-    print_message("M%d: profile [%.7f, %.7f] (%d points, %ld simulations), analytic [%.7f, %.7f]\n", a + 1, p->lo,
-                  p->hi, p->npt, p->nevals, ls[a] - half, ls[a] + half);
+    print_message("M%d: profile [%.7f, %.7f] (%d points, %ld simulations), analytic [%.7f, %.7f]\n", a + 1,
+                  p->lo, p->hi, p->npt, p->nevals, ls[a] - half, ls[a] + half);
     assert_true(p->determined);
     assert_true(fabs(p->lo - (ls[a] - half)) < 2e-3 * half);
     assert_true(fabs(p->hi - (ls[a] + half)) < 2e-3 * half);
@@ -319,7 +320,8 @@ static void test_product_identifiable(void **state) {
   }
   const char *names[2] = {"amp", "J"}, *units[2] = {"N.m", "kg.m2"};
   dtCombination cb[4];
-  int nc = dt_fit_combinations(2, par, names, units, res.theta, res.jac, res.nobs, res.unc.factor, und, &ps, 0, cb, 4);
+  int nc = dt_fit_combinations(2, par, names, units, res.theta, res.jac, res.nobs, res.unc.factor, und, &ps,
+                               0, cb, 4);
   assert_int_equal(nc, 1);
   print_message("combination %s = %.6g %s, 95 %% [%.6g, %.6g], confirmed %d, ridge spread %.2g\n", cb[0].expr,
                 cb[0].value, cb[0].unit, cb[0].lo, cb[0].hi, cb[0].confirmed, cb[0].ridge_spread);
@@ -420,17 +422,16 @@ static void test_coverage_model_error(void **state) {
   (void)state;
   double cp, cw, f;
   coverage(1, 200, &cp, &cw, &f);
-  print_message("model error: coverage %.3f (profile, honest), %.3f (white Wald), mean factor %.3g\n", cp, cw, f);
+  print_message("model error: coverage %.3f (profile, honest), %.3f (white Wald), mean factor %.3g\n", cp, cw,
+                f);
   assert_true(cp >= 0.90 && cp <= 0.99);
   assert_true(cw < 0.5); /* the white-noise interval is far too narrow there */
 }
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_profile_quadratic),
-      cmocka_unit_test(test_profile_model_affine),
-      cmocka_unit_test(test_product_identifiable),
-      cmocka_unit_test(test_coverage_white),
+      cmocka_unit_test(test_profile_quadratic),    cmocka_unit_test(test_profile_model_affine),
+      cmocka_unit_test(test_product_identifiable), cmocka_unit_test(test_coverage_white),
       cmocka_unit_test(test_coverage_model_error),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
