@@ -14,6 +14,7 @@
 
 #include <stddef.h>
 #include "dt_error.h"
+#include "dt_hash.h"
 #include "dt_node.h"
 #include "dt_signal.h"
 
@@ -88,7 +89,12 @@ typedef struct dtSimSettings {
   double rtol, atol;
   double max_step;      /* [s], 0 = no limit */
   int restart_at_kinks; /* 1: re-initialise CVODE at every contact change too */
+  double max_wall_s;    /* [s] wall-clock limit of a simulation, 0 = none */
 } dtSimSettings;
+
+/* Integrator steps one simulation may take: t_end / max_step beyond it is
+ * refused before simulating, and a run that reaches it is a solver failure. */
+#define DT_MAX_STEPS 100000000L
 
 typedef struct dtModel {
   char *name;
@@ -133,6 +139,9 @@ typedef struct dtModel {
   int *inc_ptr, *inc_elem;
   int nrootel; /* elements with root functions (non-rigid) */
   int *rootel; /* their indices */
+  /* name -> inertia / element index (owned; a copy of the model rebuilds
+   * them with dt_model_index_names, models/dt_model_api.h) */
+  dtIndex iname, ename;
 } dtModel;
 
 /* What works on a dtModel (free, look-ups, parameters, clones) is declared

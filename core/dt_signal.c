@@ -4,6 +4,8 @@
  * offset + height over duration; harmonics are cosines (the core schema). */
 #include "dt_signal.h"
 
+#include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,6 +17,7 @@ static int add_term(dtSignal *s, dtSignalTerm t, dtError *err) {
   dtSignalTerm *nt = realloc(s->terms, (size_t)(s->n + 1) * sizeof *nt);
   if (!nt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   s->terms = nt;
+  t.of = -1; /* angle terms: resolved later (dt_signal_resolve) */
   s->terms[s->n++] = t;
   return 0;
 }
@@ -27,11 +30,14 @@ static const char *const form_keys[][7] = {
     [DT_SIG_SINE] = {"amp", "freq", "phase", "offset", "t0", NULL},
     [DT_SIG_RAMP] = {"height", "duration", "t0", "offset", NULL},
     [DT_SIG_PULSE] = {"amp", "width", "period", "offset", "t0", "count", NULL},
+    [DT_SIG_ORDER] = {"order", "amp", "phase", NULL},
+    [DT_SIG_ANGLE_TABLE] = {NULL},
 };
 static const char *const form_units[][6] = {
     [DT_SIG_HARMONIC] = {"Hz", NULL, "rad"},           [DT_SIG_STEP] = {"s", NULL, NULL},
     [DT_SIG_SINE] = {NULL, "Hz", "rad", NULL, "s"},    [DT_SIG_RAMP] = {NULL, "s", "s", NULL},
     [DT_SIG_PULSE] = {NULL, "1", "s", NULL, "s", "1"},
+    [DT_SIG_ORDER] = {"1", NULL, "rad"},
 };
 
 /* dst = prefix "." part (or part alone), truncated to the term's path size. */
@@ -44,6 +50,7 @@ void dt_signal_free(dtSignal *s) {
   for (int i = 0; i < s->n; i++) {
     free(s->terms[i].tt);
     free(s->terms[i].yy);
+    free(s->terms[i].of_name);
   }
   free(s->terms);
   s->terms = NULL;
@@ -66,7 +73,12 @@ int dt_signal_copy(dtSignal *dst, const dtSignal *src) {
   for (int i = 0; i < src->n; i++) {
     dst->terms[i] = src->terms[i];
     dst->terms[i].tt = dst->terms[i].yy = NULL;
-    if (src->terms[i].kind == DT_SIG_TABLE) {
+    dst->terms[i].of_name = NULL;
+    if (src->terms[i].of_name && !(dst->terms[i].of_name = strdup(src->terms[i].of_name))) {
+      dt_signal_free(dst);
+      return DT_ERR_MEMORY;
+    }
+    if (src->terms[i].kind == DT_SIG_TABLE || src->terms[i].kind == DT_SIG_ANGLE_TABLE) {
       size_t nb = (size_t)src->terms[i].nt * sizeof(double);
       dst->terms[i].tt = malloc(nb);
       dst->terms[i].yy = malloc(nb);
@@ -108,35 +120,102 @@ static int read_fields(const dtNode *n, const char *form, dtSignalTerm *t, const
   return 0;
 }
 
-static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const char *elem, dtError *err) {
+/* 1 if the absolute, resolved path p lies in directory d's tree. */
+static int inside(const char *p, const char *d) {
+  size_t n = strlen(d);
+  if (n == 1 && d[0] == '/') return 1;
+  return strncmp(p, d, n) == 0 && (p[n] == '/' || p[n] == '\0');
+}
+
+/* realpath of p; for a file that does not exist, that of its deepest
+ * existing directory with the rest appended, so that the rule also applies
+ * to missing files (a message must not tell whether /etc/x exists).  A rest
+ * with ".." resolves to "/.." (outside everything).  NULL: out of memory. */
+static char *resolve(const char *p) {
+  char *real = realpath(p, NULL);
+  if (real || errno == ENOMEM) return real;
+  char *head = strdup(p);
+  if (!head) return NULL;
+  char *rest = NULL;
+  while (!real) {
+    char *slash = strrchr(head, '/');
+    if (slash == head) slash = NULL; /* "/x": the root */
+    if (slash) *slash = '\0';
+    rest = (char *)p + (slash ? (size_t)(slash - head) : 0);
+    real = realpath(slash ? head : (*p == '/' ? "/" : "."), NULL);
+    if (!real && (!slash || errno == ENOMEM)) break;
+  }
+  free(head);
+  if (!real) return errno == ENOMEM ? NULL : strdup("/..");
+  if (*rest == '/') rest++;
+  int up = strstr(rest, "..") != NULL;
+  size_t n = strlen(real) + strlen(rest) + 2;
+  char *out = malloc(n);
+  if (out) snprintf(out, n, "%s/%s", up ? "/.." : real, up ? "" : rest);
+  free(real);
+  return out;
+}
+
+/* The table file's path (joined to the model's directory) into path, after
+ * checking where it resolves to: a model file from a pull request must not
+ * read /etc/passwd or another user's data.  A file that does not resolve is
+ * left to dt_table_read to report (it cannot open it either). */
+static int table_path(const dtFiles *fs, const dtNode *f, const char *fname, char *path, size_t size,
+                      const char *elem, dtError *err) {
+  char q[DT_QUOTE_BUF];
+  const char *dir = fs && fs->dir && *fs->dir ? fs->dir : NULL;
+  if (!fname[0]) return dt_node_error(f, err, elem, "'table' needs a file name");
+  int n =
+      fname[0] == '/' || !dir ? snprintf(path, size, "%s", fname) : snprintf(path, size, "%s/%s", dir, fname);
+  if (n < 0 || (size_t)n >= size)
+    return dt_node_error(f, err, elem, "table file name %s is too long",
+                         dt_quote(fname, strlen(fname), q, sizeof q));
+  char *real = resolve(path);
+  if (!real) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
+  char *home = realpath(dir ? dir : ".", NULL);
+  int ok = home && inside(real, home);
+  for (size_t i = 0; !ok && fs && i < fs->ndata; i++) ok = inside(real, fs->data[i]);
+  free(real);
+  free(home);
+  if (ok) return 0;
+  return dt_node_error(f, err, elem,
+                       "table file %s is outside the model file's directory and every data path: a table "
+                       "must be inside the model's directory tree (after symlinks) or a directory given with "
+                       "--data-path DIR or DTSIM_DATA_PATH",
+                       dt_quote(fname, strlen(fname), q, sizeof q));
+}
+
+static int parse_table(dtSignal *s, const dtNode *map, const dtFiles *fs, const char *elem, dtError *err) {
   const dtNode *f = dt_node_get(map, "table"), *c = dt_node_get(map, "column");
-  const char *fname, *cname;
+  const dtNode *ac = dt_node_get(map, "angle_column");
+  const char *fname, *cname, *xname = "time"; /* the abscissa: time, or the angle of `of` */
   int rc;
+  if (ac && (rc = dt_node_string(ac, &xname, "'angle_column'", elem, err))) return rc;
+  if (!ac && dt_node_get(map, "of")) xname = "angle";
   if ((rc = dt_node_string(f, &fname, "'table'", elem, err))) return rc;
   if (!c) return dt_node_error(map, err, elem, "a 'table' signal needs 'column: NAME'");
   if ((rc = dt_node_string(c, &cname, "'column'", elem, err))) return rc;
-  char path[1024];
-  if (fname[0] == '/' || !dir || !*dir)
-    snprintf(path, sizeof path, "%s", fname);
-  else
-    snprintf(path, sizeof path, "%s/%s", dir, fname);
+  char path[PATH_MAX];
+  if ((rc = table_path(fs, f, fname, path, sizeof path, elem, err))) return rc;
   dtError terr;
   dt_error_clear(&terr);
   dtTable *t = dt_table_read(path, &terr);
   if (!t) {
     char buf[1400];
     dt_error_format(&terr, buf, sizeof buf);
+    if (terr.code == DT_ERR_MEMORY) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "%s", buf);
     return dt_node_error(f, err, elem, "table file: %s", buf);
   }
-  int it = dt_table_col(t, "time"), ic = dt_table_col(t, cname);
+  int it = dt_table_col(t, xname), ic = dt_table_col(t, cname);
   if (it < 0 || ic < 0) {
     char cols[400] = "";
-    for (int k = 0; k < t->ncol && strlen(cols) < sizeof cols - 80; k++) {
-      if (k) strcat(cols, ", ");
-      strncat(cols, t->names[k], 64);
-    }
-    dt_node_error(it < 0 ? f : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)", path,
-                  it < 0 ? "time" : "data", it < 0 ? "time" : cname, cols);
+    /* names are printable (dt_table_read checks); each shown cut at DT_QUOTE_MAX */
+    for (int k = 0, len = 0; k < t->ncol && len < (int)sizeof cols - 80; k++)
+      len +=
+          snprintf(cols + len, sizeof cols - (size_t)len, "%s%.*s", k ? ", " : "", DT_QUOTE_MAX, t->names[k]);
+    dt_node_error(it < 0 ? (ac ? ac : f) : c, err, elem, "table '%s' has no %s column '%s' (it has: %s)",
+                  path, it < 0 ? (dt_node_get(map, "of") ? "angle" : "time") : "data", it < 0 ? xname : cname,
+                  cols);
     dt_table_free(t);
     return DT_ERR_INPUT;
   }
@@ -158,8 +237,8 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
     term.tt[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)it];
     term.yy[r] = t->data[(size_t)r * (size_t)t->ncol + (size_t)ic];
     if (r > 0 && term.tt[r] < term.tt[r - 1]) {
-      dt_node_error(f, err, elem, "table '%s': time is not increasing at data row %d (%g after %g)", path,
-                    r + 1, term.tt[r], term.tt[r - 1]);
+      dt_node_error(f, err, elem, "table '%s': %s is not increasing at data row %d (%g after %g)", path,
+                    xname, r + 1, term.tt[r], term.tt[r - 1]);
       free(term.tt);
       free(term.yy);
       dt_table_free(t);
@@ -174,7 +253,94 @@ static int parse_table(dtSignal *s, const dtNode *map, const char *dir, const ch
   return rc;
 }
 
-static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *dir,
+/* The `of: INERTIA` of an angle term (name kept until the model resolves it);
+ * only a torque may follow a shaft's angle. */
+static int parse_of(dtSignalTerm *t, const dtNode *of, const char *un, const char *elem, dtError *err) {
+  const char *name;
+  int rc;
+  if (strcmp(un, "N.m") != 0)
+    return dt_node_error(of, err, elem,
+                         "'of' (a torque that follows a shaft's angle) is allowed only in a load's torque");
+  if ((rc = dt_node_string(of, &name, "'of' (an inertia name)", elem, err))) return rc;
+  if (!(t->of_name = strdup(name)))
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, elem, "out of memory");
+  t->line = of->line;
+  t->column = of->column;
+  return 0;
+}
+
+/* One harmonic {freq, amp, phase} of time or {order, amp, phase, of} of an angle. */
+static int parse_harmonic(dtSignal *s, const dtNode *h, dtUnits *u, const char *un, const char *elem,
+                          const char *path, dtError *err) {
+  static const char *const hk[] = {"freq", "order", "amp", "phase", "of", NULL};
+  int rc;
+  if (h->kind != DT_NODE_MAP)
+    return dt_node_error(h, err, elem, "'harmonics' must be a map of its parameters");
+  if ((rc = dt_node_check_keys(h, hk, "signal 'harmonics'", elem, err))) return rc;
+  const dtNode *fr = dt_node_get(h, "freq"), *od = dt_node_get(h, "order"), *of = dt_node_get(h, "of");
+  const dtNode *am = dt_node_get(h, "amp"), *ph = dt_node_get(h, "phase");
+  if (fr && (od || of))
+    return dt_node_error(od ? od : of, err, elem,
+                         "signal 'harmonics': give 'freq' (a harmonic of time) or 'order' and 'of' (of a "
+                         "shaft's angle), not both");
+  if (!od && of)
+    return dt_node_error(of, err, elem, "signal 'harmonics': 'of' needs 'order' (events per revolution)");
+  if (!fr && !od)
+    return dt_node_error(h, err, elem,
+                         "signal 'harmonics': missing required key 'freq' (or 'order' with 'of')");
+  if (od && !of)
+    return dt_node_error(
+        od, err, elem, "signal 'harmonics': 'order' needs 'of: INERTIA' (the shaft whose angle it follows)");
+  if (!am) return dt_node_error(h, err, elem, "signal 'harmonics': missing required key 'amp'");
+  dtSignalTerm t = {.kind = fr ? DT_SIG_HARMONIC : DT_SIG_ORDER};
+  snprintf(t.path, sizeof t.path, "%s", path);
+  if ((rc = dt_units_value(u, fr ? fr : od, fr ? "Hz" : "1", &t.a[0],
+                           fr ? "harmonics.freq" : "harmonics.order", elem, err)) ||
+      (rc = dt_units_value(u, am, un, &t.a[1], "harmonics.amp", elem, err)) ||
+      (ph && (rc = dt_units_value(u, ph, "rad", &t.a[2], "harmonics.phase", elem, err))))
+    return rc;
+  if (od && !(isfinite(t.a[0]) && t.a[0] > 0))
+    return dt_node_error(od, err, elem, "signal 'harmonics': 'order' must be > 0, got %g", t.a[0]);
+  if (of && (rc = parse_of(&t, of, un, elem, err))) return rc;
+  if ((rc = add_term(s, t, err))) free(t.of_name);
+  return rc;
+}
+
+/* The last term (a table just read) as a table of an angle: `of`, the
+ * angle unit, a span > 0 (one cycle). */
+static int angle_table(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const char *elem,
+                       dtError *err) {
+  dtSignalTerm *t = &s->terms[s->n - 1];
+  const dtNode *au = dt_node_get(n, "angle_unit");
+  double f = 1.0;
+  int rc;
+  if ((rc = parse_of(t, dt_node_get(n, "of"), un, elem, err))) return rc;
+  if (au) {
+    const char *us;
+    char expr[96];
+    if ((rc = dt_node_string(au, &us, "'angle_unit'", elem, err))) return rc;
+    /* the usual short names UDUNITS-2 does not know */
+    snprintf(expr, sizeof expr, "1 %.80s",
+             strcmp(us, "deg") == 0   ? "degree"
+             : strcmp(us, "rev") == 0 ? "revolution"
+                                      : us);
+    dtError e2;
+    dt_error_clear(&e2);
+    if (dt_units_parse(u, expr, "rad", &f, &e2) || !(f > 0))
+      return dt_node_error(
+          au, err, elem,
+          "'angle_unit' must be a unit of angle (rad, deg or degree, rev or revolution), got '%s'", us);
+  }
+  for (int k = 0; k < t->nt; k++) t->tt[k] *= f;
+  t->kind = DT_SIG_ANGLE_TABLE;
+  if (t->nt < 2 || !(t->tt[t->nt - 1] > t->tt[0]))
+    return dt_node_error(dt_node_get(n, "table"), err, elem,
+                         "a table of an angle needs at least two rows over a span > 0 (one cycle), got %d",
+                         t->nt);
+  return 0;
+}
+
+static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, const dtFiles *files,
                      const char *what, const char *elem, const char *prefix, dtError *err) {
   int rc;
   if (n->kind == DT_NODE_SCALAR) {
@@ -188,15 +354,18 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
       char idx[24], sub[48];
       snprintf(idx, sizeof idx, "%zu", i);
       join_path(sub, sizeof sub, prefix, idx);
-      if ((rc = parse_one(s, n->items[i], u, un, dir, what, elem, sub, err))) return rc;
+      if ((rc = parse_one(s, n->items[i], u, un, files, what, elem, sub, err))) return rc;
     }
     return 0;
   }
-  static const char *const keys[] = {"mean",  "harmonics", "step",   "sine", "ramp",
-                                     "pulse", "table",     "column", NULL};
+  /* a torque may follow a shaft's angle; other signals (engagement) may not */
+  static const char *const keys[] = {"mean",  "harmonics", "step", "sine",         "ramp",       "pulse",
+                                     "table", "column",    "of",   "angle_column", "angle_unit", NULL};
+  static const char *const time_keys[] = {"mean",  "harmonics", "step",   "sine", "ramp",
+                                          "pulse", "table",     "column", NULL};
   char w[128];
   snprintf(w, sizeof w, "%s", what);
-  if ((rc = dt_node_check_keys(n, keys, w, elem, err))) return rc;
+  if ((rc = dt_node_check_keys(n, strcmp(un, "N.m") == 0 ? keys : time_keys, w, elem, err))) return rc;
   if (n->n == 0) return dt_node_error(n, err, elem, "%s: empty signal map", what);
   const dtNode *v;
   if ((v = dt_node_get(n, "mean"))) {
@@ -207,16 +376,13 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
   }
   if ((v = dt_node_get(n, "harmonics"))) {
     if (v->kind != DT_NODE_SEQ)
-      return dt_node_error(v, err, elem, "'harmonics' must be a list of {freq, amp, phase}");
-    static const double hd[] = {0, 0, 0};
-    static const int hr[] = {1, 1, 0};
+      return dt_node_error(v, err, elem,
+                           "'harmonics' must be a list of {freq, amp, phase} or {order, amp, phase, of}");
     for (size_t i = 0; i < v->n; i++) {
-      dtSignalTerm t = {.kind = DT_SIG_HARMONIC};
-      char part[40];
+      char part[40], path[48];
       snprintf(part, sizeof part, "harmonics.%zu", i);
-      join_path(t.path, sizeof t.path, prefix, part);
-      if ((rc = read_fields(v->items[i], "harmonics", &t, un, hd, hr, u, elem, err))) return rc;
-      if ((rc = add_term(s, t, err))) return rc;
+      join_path(path, sizeof path, prefix, part);
+      if ((rc = parse_harmonic(s, v->items[i], u, un, elem, path, err))) return rc;
     }
   }
   if ((v = dt_node_get(n, "step"))) {
@@ -259,22 +425,32 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
     if ((rc = add_term(s, t, err))) return rc;
   }
   if (dt_node_get(n, "table")) {
-    if ((rc = parse_table(s, n, dir, elem, err))) return rc;
+    if ((rc = parse_table(s, n, files, elem, err))) return rc;
+    if (dt_node_get(n, "of") && (rc = angle_table(s, n, u, un, elem, err))) return rc;
   } else if ((v = dt_node_get(n, "column"))) {
     return dt_node_error(v, err, elem, "'column' needs 'table: FILE'");
   }
+  if (!dt_node_get(n, "table") && (v = dt_node_get(n, "of")))
+    return dt_node_error(v, err, elem,
+                         "'of' here needs 'table: FILE' (a table of torque against the angle); a "
+                         "harmonic of an angle goes in 'harmonics' as {order, amp, phase, of}");
+  if (!dt_node_get(n, "of") && ((v = dt_node_get(n, "angle_column")) || (v = dt_node_get(n, "angle_unit"))))
+    return dt_node_error(v, err, elem, "'%s' needs 'of: INERTIA' (the shaft whose angle the table follows)",
+                         v == dt_node_get(n, "angle_column") ? "angle_column" : "angle_unit");
   return 0;
 }
 
 const char *dt_signal_slot_key(const dtSignalTerm *t, int slot) {
   if (t->kind == DT_SIG_CONST) return slot == 0 ? "" : NULL;
-  if (t->kind == DT_SIG_TABLE || slot < 0 || slot >= 7) return NULL;
+  if (t->kind == DT_SIG_TABLE || t->kind == DT_SIG_ANGLE_TABLE || slot < 0 || slot >= 7) return NULL;
   return form_keys[t->kind][slot];
 }
 
 int dt_signal_param_check(const dtSignalTerm *t, int slot, double v, dtError *err) {
   if (!isfinite(v))
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "must be a finite number, got %g", v);
+  if (t->kind == DT_SIG_ORDER && slot == 0 && !(v > 0))
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "signal 'harmonics': 'order' must be > 0, got %g", v);
   if (t->kind == DT_SIG_RAMP && slot == 1 && v < 0)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "ramp: 'duration' must be >= 0");
   if (t->kind == DT_SIG_PULSE && slot == 2 && v <= 0)
@@ -300,7 +476,7 @@ int dt_signal_param(const dtSignal *s, const char *path, const char *value_unit,
                  t->path[0] ? t->path : "(the number itself)");
       continue;
     }
-    if (t->kind == DT_SIG_TABLE) continue;
+    if (t->kind == DT_SIG_TABLE || t->kind == DT_SIG_ANGLE_TABLE) continue;
     const char *const *keys = form_keys[t->kind];
     int under = strncmp(path, t->path, lp) == 0 && (lp == 0 || path[lp] == '.');
     for (int k = 0; keys[k]; k++) {
@@ -318,10 +494,10 @@ int dt_signal_param(const dtSignal *s, const char *path, const char *value_unit,
                       have[0] ? " (it has: " : "", have, have[0] ? ")" : "");
 }
 
-int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const char *dir,
+int dt_signal_parse(dtSignal *s, const dtNode *n, dtUnits *u, const char *si_unit, const dtFiles *files,
                     const char *what, const char *elem, dtError *err) {
   memset(s, 0, sizeof *s);
-  int rc = parse_one(s, n, u, si_unit, dir, what, elem, "", err);
+  int rc = parse_one(s, n, u, si_unit, files, what, elem, "", err);
   if (rc) dt_signal_free(s);
   return rc;
 }
@@ -361,8 +537,55 @@ static double term_eval(const dtSignalTerm *s, double t) {
       return a[3] + (tin < a[1] / 100.0 * a[2] ? a[0] : 0.0);
     }
     case DT_SIG_TABLE: return table_eval(s, t);
+    case DT_SIG_ORDER:
+    case DT_SIG_ANGLE_TABLE: return 0.0; /* of an angle: dt_signal_angle_term */
   }
   return 0.0;
+}
+
+double dt_signal_angle_term(const dtSignalTerm *s, double theta, double *dv) {
+  const double *a = s->a;
+  double d = 0.0, v = 0.0;
+  if (s->kind == DT_SIG_ORDER) {
+    double x = a[0] * theta + a[2];
+    v = a[1] * cos(x);
+    d = -a[1] * a[0] * sin(x);
+  } else if (s->kind == DT_SIG_ANGLE_TABLE) {
+    /* periodic over the span: theta mapped into [tt[0], tt[nt-1]) */
+    double t0 = s->tt[0], P = s->tt[s->nt - 1] - t0, x = theta - P * floor((theta - t0) / P);
+    if (x < t0) x = t0;
+    int lo = 0, hi = s->nt - 1; /* tt[lo] <= x < tt[hi] */
+    while (hi - lo > 1) {
+      int mid = (lo + hi) / 2;
+      if (s->tt[mid] <= x)
+        lo = mid;
+      else
+        hi = mid;
+    }
+    double dt = s->tt[hi] - s->tt[lo];
+    d = dt > 0 ? (s->yy[hi] - s->yy[lo]) / dt : 0.0;
+    v = s->yy[lo] + d * (x - s->tt[lo]);
+  }
+  if (dv) *dv = d;
+  return v;
+}
+
+int dt_signal_angle_terms(const dtSignal *s) {
+  int n = 0;
+  for (int i = 0; i < s->n; i++)
+    n += s->terms[i].kind == DT_SIG_ORDER || s->terms[i].kind == DT_SIG_ANGLE_TABLE;
+  return n;
+}
+
+void dt_signal_resolve(dtSignal *s, int (*find)(const void *ctx, const char *name), const void *ctx,
+                       const dtSignalTerm **bad) {
+  *bad = NULL;
+  for (int i = 0; i < s->n; i++) {
+    dtSignalTerm *t = &s->terms[i];
+    if (!t->of_name) continue;
+    t->of = find(ctx, t->of_name);
+    if (t->of < 0 && !*bad) *bad = t;
+  }
 }
 
 double dt_signal_eval(const dtSignal *s, double t) {
@@ -412,6 +635,8 @@ static double term_mean(const dtSignalTerm *s) {
     case DT_SIG_SINE: return a[3];
     case DT_SIG_RAMP: return a[3] + a[0];
     case DT_SIG_PULSE: return a[5] < 0 ? a[3] + a[0] * a[1] / 100.0 : a[3];
+    case DT_SIG_ORDER: return 0.0;
+    case DT_SIG_ANGLE_TABLE:
     case DT_SIG_TABLE: {
       if (s->nt < 1) return 0.0;
       double span = s->tt[s->nt - 1] - s->tt[0];

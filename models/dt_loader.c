@@ -105,7 +105,7 @@ static int parse_node_ref(const dtModel *m, const dtNode *el, const char *key, i
   return 0;
 }
 
-static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_MAP)
     return dt_node_error(sec, err, NULL, "'elements' must be a map of name -> element");
@@ -146,7 +146,7 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
     if ((rc = parse_node_ref(m, v, "to", e->type->ground_to, what, name, &e->node[1], err))) return rc;
     if (e->node[0] == e->node[1])
       return dt_node_error(dt_node_get(v, "to"), err, name, "%s: 'from' and 'to' are the same inertia", what);
-    dtParseCtx ctx = {.units = u, .dir = dir, .name = name, .what = what};
+    dtParseCtx ctx = {.units = u, .dir = files->dir, .files = files, .name = name, .what = what};
     e->ratio = 1.0;
     e->support = DT_GROUND;
     if ((rc = e->type->parse(e, v, &ctx, err))) return rc;
@@ -162,7 +162,7 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
   return 0;
 }
 
-static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_SEQ)
     return dt_node_error(sec, err, NULL, "'loads' must be a list of {on: INERTIA, torque: SIGNAL}");
@@ -184,7 +184,7 @@ static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *di
     dtLoad *l = &m->load[m->nload];
     l->inertia = dt_model_inertia(m, on->str);
     if (l->inertia < 0) return unknown_name(m, on, what, NULL, 0, err);
-    if ((rc = dt_signal_parse(&l->torque, tq, u, "N.m", dir, what, on->str, err))) return rc;
+    if ((rc = dt_signal_parse(&l->torque, tq, u, "N.m", files, what, on->str, err))) return rc;
     m->nload++;
   }
   return 0;
@@ -271,7 +271,8 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
     return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
                         "missing required section 'simulation' ({t_end, dt_out, rtol, atol})");
   if (sec->kind != DT_NODE_MAP) return dt_node_error(sec, err, NULL, "'simulation' must be a map");
-  static const char *const keys[] = {"t_end", "dt_out", "rtol", "atol", "max_step", "restart_at_kinks", NULL};
+  static const char *const keys[] = {"t_end",      "dt_out",           "rtol", "atol", "max_step",
+                                     "max_wall_s", "restart_at_kinks", NULL};
   int rc = dt_node_check_keys(sec, keys, "'simulation'", NULL, err);
   if (rc) return rc;
   const dtNode *rk = dt_node_get(sec, "restart_at_kinks");
@@ -280,9 +281,10 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
       return dt_node_error(rk, err, NULL, "'simulation': 'restart_at_kinks' must be true or false");
     m->sim.restart_at_kinks = strcmp(rk->str, "true") == 0;
   }
-  const char *units[] = {"s", "s", "1", "1", "s"};
-  double *dst[] = {&m->sim.t_end, &m->sim.dt_out, &m->sim.rtol, &m->sim.atol, &m->sim.max_step};
-  for (int i = 0; i < 5; i++) {
+  const char *units[] = {"s", "s", "1", "1", "s", "s"};
+  double *dst[] = {&m->sim.t_end, &m->sim.dt_out,   &m->sim.rtol,
+                   &m->sim.atol,  &m->sim.max_step, &m->sim.max_wall_s};
+  for (int i = 0; i < 6; i++) {
     const dtNode *v = dt_node_get(sec, keys[i]);
     if (!v) {
       if (i < 2) return dt_node_error(sec, err, NULL, "'simulation': missing required key '%s' [s]", keys[i]);
@@ -291,9 +293,10 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
     char w[80];
     snprintf(w, sizeof w, "'simulation': '%s'", keys[i]);
     if ((rc = dt_units_value(u, v, units[i], dst[i], w, NULL, err))) return rc;
-    if (i == 4 ? *dst[i] < 0 : !(*dst[i] > 0))
+    /* max_step, max_wall_s: 0 means none */
+    if (i >= 4 ? *dst[i] < 0 : !(*dst[i] > 0))
       return dt_node_error(v, err, NULL, "'simulation': '%s' must be %s 0, got %g", keys[i],
-                           i == 4 ? ">=" : ">", *dst[i]);
+                           i >= 4 ? ">=" : ">", *dst[i]);
   }
   if (m->sim.dt_out > m->sim.t_end)
     return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
@@ -302,6 +305,12 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
   if (m->sim.t_end / m->sim.dt_out > 5e7)
     return dt_node_error(dt_node_get(sec, "dt_out"), err, NULL,
                          "'simulation': t_end/dt_out gives more than 5e7 output rows");
+  /* a run that needs more steps than the solver may take cannot finish */
+  if (m->sim.max_step > 0 && !(m->sim.t_end / m->sim.max_step <= (double)DT_MAX_STEPS))
+    return dt_node_error(dt_node_get(sec, "max_step"), err, NULL,
+                         "'simulation': t_end/max_step = %.3g steps is beyond the solver's cap of %ld steps: "
+                         "'max_step' must be 0 (none) or >= %.3g s",
+                         m->sim.t_end / m->sim.max_step, DT_MAX_STEPS, m->sim.t_end / (double)DT_MAX_STEPS);
   return 0;
 }
 
@@ -333,6 +342,7 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   }
   m->file = xstrdup(doc->file ? doc->file : "");
   const dtNode *r = doc->root;
+  const dtFiles files = {.dir = doc->dir, .data = doc->data_path, .ndata = doc->ndata};
   if (!r || r->kind != DT_NODE_MAP) {
     dt_error_set(err, DT_ERR_INPUT, m->file, r ? r->line : 1, r ? r->column : 1, NULL,
                  "a model file must be a map with sections inertias, elements, loads, sensors, simulation");
@@ -344,8 +354,10 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   const dtNode *mn = dt_node_get(r, "model");
   m->name = xstrdup(mn && mn->kind == DT_NODE_SCALAR ? mn->str : "model");
   if (parse_inertias(m, dt_node_get(r, "inertias"), u, err)) goto fail;
-  if (parse_elements(m, dt_node_get(r, "elements"), u, doc->dir, err)) goto fail;
-  if (parse_loads(m, dt_node_get(r, "loads"), u, doc->dir, err)) goto fail;
+  dt_model_index_names(m); /* O(1) name look-ups: loading stays linear in the model's size */
+  if (parse_elements(m, dt_node_get(r, "elements"), u, &files, err)) goto fail;
+  dt_model_index_names(m);
+  if (parse_loads(m, dt_node_get(r, "loads"), u, &files, err)) goto fail;
   if (parse_sensors(m, dt_node_get(r, "sensors"), err)) goto fail;
   if (parse_simulation(m, dt_node_get(r, "simulation"), u, err)) goto fail;
   if (parse_initial(m, dt_node_get(r, "initial"), u, err)) goto fail;
@@ -375,8 +387,23 @@ int dt_doc_apply_sets(dtDoc *doc, const char *const *sets, int nsets, dtError *e
   return 0;
 }
 
-dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtError *err) {
+dtDoc *dt_doc_load_paths(const char *path, const char *const *data_path, int ndata, dtError *err) {
   dtDoc *doc = dt_doc_load(path, err);
+  for (int i = 0; doc && i < ndata; i++)
+    if (dt_doc_add_data_path(doc, data_path[i], err)) {
+      dt_doc_free(doc);
+      doc = NULL;
+    }
+  return doc;
+}
+
+dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtError *err) {
+  return dt_model_load_paths(path, sets, nsets, NULL, 0, err);
+}
+
+dtModel *dt_model_load_paths(const char *path, const char *const *sets, int nsets,
+                             const char *const *data_path, int ndata, dtError *err) {
+  dtDoc *doc = dt_doc_load_paths(path, data_path, ndata, err);
   if (!doc) return NULL;
   dtModel *m = NULL;
   if (dt_doc_apply_sets(doc, sets, nsets, err) == 0) m = dt_model_compile(doc, err);
