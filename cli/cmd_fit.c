@@ -26,6 +26,7 @@ enum {
   O_RTOL,
   O_ATOL,
   O_QUIET,
+  O_PROFILE,
   O_DATAPATH, O_N
 };
 
@@ -64,6 +65,9 @@ static const dtArgOpt fit_opts[O_N] = {
                 .lo_rule = DT_ARG_GT},
     [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL,
                  "print nothing on standard output (the fitted model and --json are still written)"},
+    [O_PROFILE] = {"profile", 0, DT_ARG_FLAG, NULL, NULL,
+                   "profile-likelihood 95 % intervals of every parameter (the others re-optimised; open when "
+                   "the record does not determine it) and the combinations it determines instead"},
     [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
@@ -171,9 +175,14 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
   int nfree = a->v[O_FREE].nitems, status = 0;
   char *outbuf = NULL;
   dtFitResult res = {0};
+  dtFitIdent ident = {0};
   int rc = dt_fit_run(m, rec, nfree, par, fo, &res, err);
   if (rc) {
     if (rc == DT_ERR_SOLVER) fprintf(stderr, "dtsim fit: the model fails to simulate at the start values\n");
+    status = dt_cli_report(err);
+    goto done;
+  }
+  if (a->v[O_PROFILE].set && (rc = dt_fit_identify(m, rec, nfree, par, &res, fo, &ident, err))) {
     status = dt_cli_report(err);
     goto done;
   }
@@ -188,7 +197,7 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
     goto done;
   }
   dtFitReport rp = {model, a->v[O_DATA].str, out, rec, fo->i0, fo->i1 > 0 ? fo->i1 : rec->n, nfree, par,
-                    &res};
+                    &res, a->v[O_PROFILE].set ? &ident : NULL};
   if (!a->v[O_QUIET].set && dt_fit_print(&rp, stdout, err)) {
     fprintf(stderr, "dtsim fit: %s\n", err->msg);
     status = 4;
@@ -198,6 +207,7 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
     status = 4;
   }
 done:
+  dt_fit_ident_free(&ident);
   dt_fit_result_free(&res);
   free(outbuf);
   return status;
