@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "../core/dt_file_write.h"
 #include "dt_campbell.h"
 #include "dt_linear.h"
 #include "dt_plot_xy.h"
@@ -138,20 +139,9 @@ int dt_campbell_write_json(const dtCampbell *c, const char *path, dtError *err) 
   char *txt = cJSON_Print(j);
   cJSON_Delete(j);
   if (!txt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  size_t n = strlen(path) + 32;
-  char *tmp = malloc(n);
-  int bad = !tmp;
-  if (tmp) {
-    snprintf(tmp, n, "%s.tmp%ld", path, (long)getpid());
-    FILE *f = fopen(tmp, "w");
-    bad = !f || fputs(txt, f) < 0 || fputc('\n', f) == EOF;
-    if (f && fclose(f)) bad = 1;
-    if (!bad && rename(tmp, path)) bad = 1;
-    if (bad) remove(tmp);
-  }
-  free(tmp);
+  int rc = dt_file_write_line(path, txt, err);
   free(txt);
-  return bad ? dt_error_set(err, DT_ERR_IO, path, 0, 0, NULL, "cannot write '%s'", path) : 0;
+  return rc;
 }
 
 int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {

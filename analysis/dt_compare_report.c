@@ -10,6 +10,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "../core/dt_file_write.h"
 #include "dt_plot.h"
 #include "dt_plot_xy.h"
 
@@ -284,19 +285,6 @@ static cJSON *variant_json(const dtCompare *c, const dtCmpSpline *s, int si, con
   return o;
 }
 
-static int write_text_file(const char *path, const char *text, dtError *err) {
-  size_t n = strlen(path) + 32;
-  char *tmp = malloc(n);
-  if (!tmp) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  snprintf(tmp, n, "%s.tmp%ld", path, (long)getpid());
-  FILE *f = fopen(tmp, "w");
-  int bad = !f || fputs(text, f) < 0 || fputc('\n', f) == EOF;
-  if (f && fclose(f)) bad = 1;
-  if (!bad && rename(tmp, path)) bad = 1;
-  if (bad) remove(tmp);
-  free(tmp);
-  return bad ? dt_error_set(err, DT_ERR_IO, path, 0, 0, NULL, "cannot write '%s'", path) : 0;
-}
 
 int dt_compare_write_json(const dtCompare *c, const char *path, dtError *err) {
   cJSON *j = cJSON_CreateObject();
@@ -358,7 +346,7 @@ int dt_compare_write_json(const dtCompare *c, const char *path, dtError *err) {
   char *txt = cJSON_Print(j);
   cJSON_Delete(j);
   if (!txt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  int rc = write_text_file(path, txt, err);
+  int rc = dt_file_write_line(path, txt, err);
   free(txt);
   return rc;
 }

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../core/dt_file_write.h"
 #include "dt_diag_internal.h"
 
 static void json_channels(cJSON *obj, const char *key, const dtRecording *r, const double *v) {
@@ -281,13 +282,10 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
   }
   char *s = cJSON_Print(j);
   cJSON_Delete(j);
-  int rcw = 0;
-  FILE *f = s ? fopen(D->o.json_path, "w") : NULL;
-  if (!f || fputs(s, f) < 0 || fputc('\n', f) == EOF) rcw = 1;
-  if (f && fclose(f)) rcw = 1;
+  if (!s) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  int rcw = dt_file_write_line(D->o.json_path, s, err);
   free(s);
-  if (rcw) return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s'", D->o.json_path);
-  return 0;
+  return rcw;
 }
 
 /* The verdict: what the record determines first (profile intervals,
@@ -509,26 +507,18 @@ static void comment_lines(const Diag *D, const dtHypothesis *h, FILE *f) {
             100 * (h->refit_to[k] / h->refit_from[k] - 1));
 }
 
-static int prepend_comment(const Diag *D, const dtHypothesis *h, dtError *err) {
-  FILE *in = fopen(D->aug_path, "r");
-  if (!in) return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot read back '%s'", D->aug_path);
-  char tmp[PATH_MAX + 8];
-  snprintf(tmp, sizeof tmp, "%.*s.tmp", PATH_MAX - 1, D->aug_path);
-  FILE *out = fopen(tmp, "w");
-  int ok = out != NULL;
-  if (ok) {
-    comment_lines(D, h, out);
-    char buf[8192];
-    size_t nr;
-    while (ok && (nr = fread(buf, 1, sizeof buf, in)) > 0) ok = fwrite(buf, 1, nr, out) == nr;
+/* The verdict's comment lines as a malloc'd string (NULL: out of memory). */
+static char *comment_text(const Diag *D, const dtHypothesis *h) {
+  char *s = NULL;
+  size_t n = 0;
+  FILE *f = open_memstream(&s, &n);
+  if (!f) return NULL;
+  comment_lines(D, h, f);
+  if (fclose(f)) {
+    free(s);
+    return NULL;
   }
-  fclose(in);
-  if (out && fclose(out)) ok = 0;
-  if (!ok || rename(tmp, D->aug_path)) {
-    remove(tmp);
-    return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s'", D->aug_path);
-  }
-  return 0;
+  return s;
 }
 
 int dt_diag_write_augmented(Diag *D, dtError *err) {
@@ -546,8 +536,11 @@ int dt_diag_write_augmented(Diag *D, dtError *err) {
     for (int k = 0; k < h->nrefit && !rc; k++)
       rc = dt_doc_set_number(d, h->refit_par[k].path, dt_fit_report_value(&h->refit_par[k], h->refit_to[k]), 0, err);
   }
-  if (!rc) rc = dt_fit_write_doc(d, D->aug_path, err);
-  if (!rc && D->verdict >= 0) rc = prepend_comment(D, &D->hyp[D->verdict], err);
+  char *head = NULL;
+  if (!rc && D->verdict >= 0 && !(head = comment_text(D, &D->hyp[D->verdict])))
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  if (!rc) rc = dt_fit_write_doc_head(d, D->aug_path, head, err);
+  free(head);
   if (rc && err && err->code != DT_ERR_MEMORY) err->code = DT_ERR_IO;
   dt_doc_free(d);
   return rc;

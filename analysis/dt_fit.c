@@ -14,6 +14,7 @@
 #include <time.h>
 
 #include "../core/dt_csv.h"
+#include "../core/dt_file_write.h"
 #include "../core/dt_units.h"
 #include "../models/dt_loader.h"
 #include "../models/dt_param.h"
@@ -60,7 +61,29 @@ static int absolutise_tables(dtNode *n, const char *dir) {
   return 0;
 }
 
+/* d written to path with head (may be NULL) before it, in one write. */
+static int write_with_head(const dtDoc *d, const char *path, const char *head, dtError *err) {
+  if (!head) return dt_doc_write(d, path, err);
+  char *s = dt_doc_write_string(d);
+  if (!s) return dt_doc_write(d, path, err); /* it cannot be written: the reason, nothing written */
+  size_t hn = strlen(head), sn = strlen(s);
+  char *all = malloc(hn + sn + 1);
+  int rc = all ? 0 : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  if (all) {
+    memcpy(all, head, hn);
+    memcpy(all + hn, s, sn + 1);
+    rc = dt_file_write_text(path, all, err);
+  }
+  free(all);
+  free(s);
+  return rc;
+}
+
 int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err) {
+  return dt_fit_write_doc_head(d, path, NULL, err);
+}
+
+int dt_fit_write_doc_head(const dtDoc *d, const char *path, const char *head, dtError *err) {
   char dir[PATH_MAX];
   snprintf(dir, sizeof dir, "%s", path);
   char *slash = strrchr(dir, '/');
@@ -68,13 +91,13 @@ int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err) {
     *(slash == dir ? slash + 1 : slash) = '\0';
   else
     snprintf(dir, sizeof dir, ".");
-  if (same_dir(dir, d->dir ? d->dir : ".")) return dt_doc_write(d, path, err);
+  if (same_dir(dir, d->dir ? d->dir : ".")) return write_with_head(d, path, head, err);
   dtDoc *c = dt_doc_clone(d);
   if (!c || absolutise_tables(c->root, d->dir ? d->dir : ".")) {
     dt_doc_free(c);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
-  int rc = dt_doc_write(c, path, err);
+  int rc = write_with_head(c, path, head, err);
   dt_doc_free(c);
   return rc;
 }

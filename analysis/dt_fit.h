@@ -88,6 +88,8 @@ double dt_fit_report_value(const dtFitParam *p, double theta);
 /* Write doc as YAML to path; relative `table:` files are rewritten as
  * absolute paths when path's directory is not the document's. */
 int dt_fit_write_doc(const dtDoc *d, const char *path, dtError *err);
+/* The same with the text head (comment lines; NULL: none) written before the YAML. */
+int dt_fit_write_doc_head(const dtDoc *d, const char *path, const char *head, dtError *err);
 
 /* ------------------------------------------------------------ statistics */
 

@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "dt_file_write.h"
+#include "../core/dt_file_write.h"
 #include "dt_fit_write.h"
 
 /* What MINPACK lmder's info code says. */

@@ -11,7 +11,7 @@
 #include <string.h>
 
 #include "../elements/dt_element.h"
-#include "dt_file_write.h"
+#include "../core/dt_file_write.h"
 #include "dt_modes_write.h"
 #include "dt_plot.h"
 

@@ -10,7 +10,7 @@
 #include <string.h>
 
 #include "../elements/dt_element.h"
-#include "dt_file_write.h"
+#include "../core/dt_file_write.h"
 #include "dt_plot_modes.h"
 #include "dt_modes_write.h"
 #include "dt_plot.h"

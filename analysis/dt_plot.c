@@ -12,9 +12,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <plplot/plplot.h>
 
+#include "../core/dt_file_write.h"
 #include "dt_plot_impl.h"
 
 #define DT_PLOT_MAX_SERIES 64
@@ -104,20 +106,39 @@ void dt_plot_pad(double *lo, double *hi, double frac) {
   }
 }
 
+/* PLplot draws into a temporary file beside the target (a symlink's target
+ * resolved); dt_plot_close writes it to png_path as every output is written
+ * (core/dt_file_write.h: whole or not at all, a special file written as
+ * such).  The name: "<target>.tmp<pid>.png", in tmp (n bytes); 0 or -1. */
+static int temp_name(const char *png_path, char *tmp, size_t n) {
+  char *target = dt_file_resolve(png_path);
+  if (!target) return -1;
+  int k = snprintf(tmp, n, "%s.tmp%ld.png", target, (long)getpid());
+  free(target);
+  return k > 0 && (size_t)k < n ? 0 : -1;
+}
+
 int dt_plot_open(const char *png_path, int w, int h, int *prev, dtError *err) {
   /* PLplot reports an unwritable file late (or by exiting): check first. */
-  FILE *f = fopen(png_path, "wb");
+  dtError ce;
+  if (dt_file_check(png_path, &ce))
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: %s", ce.msg);
+  char tmp[4200];
+  FILE *f = temp_name(png_path, tmp, sizeof tmp) ? NULL : fopen(tmp, "wb");
   if (!f)
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s", png_path,
-                        strerror(errno));
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write a temporary file beside '%s': %s",
+                        png_path, strerror(errno));
   fclose(f);
   PLINT pv = 0, strm = -1;
   plgstrm(&pv);
   plmkstrm(&strm);
-  if (strm < 0) return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot open a PLplot stream");
+  if (strm < 0) {
+    remove(tmp);
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot open a PLplot stream");
+  }
   *prev = (int)pv;
   plsdev("pngcairo");
-  plsfnam(png_path);
+  plsfnam(tmp);
   plspage(0.0, 0.0, w, h, 0, 0);
   plscmap0n(3 + DT_PLOT_NCOLORS);
   plscol0(0, 255, 255, 255); /* white background */
@@ -129,16 +150,42 @@ int dt_plot_open(const char *png_path, int w, int h, int *prev, dtError *err) {
   return 0;
 }
 
+void dt_plot_abandon(const char *png_path, int prev) {
+  plend1();
+  plsstrm(prev);
+  char tmp[4200];
+  if (!temp_name(png_path, tmp, sizeof tmp)) remove(tmp);
+}
+
+/* Copy the file named by ctx to f. */
+static int copy_file(FILE *f, const void *ctx) {
+  FILE *in = fopen(ctx, "rb");
+  if (!in) return -1;
+  char buf[65536];
+  size_t n;
+  int bad = 0;
+  while (!bad && (n = fread(buf, 1, sizeof buf, in)) > 0) bad = fwrite(buf, 1, n, f) != n;
+  if (ferror(in)) bad = 1;
+  fclose(in);
+  return bad;
+}
+
 int dt_plot_close(const char *png_path, int prev, dtError *err) {
   plend1(); /* writes the PNG and frees the stream */
   plsstrm(prev);
-  FILE *f = fopen(png_path, "rb");
+  char tmp[4200];
+  if (temp_name(png_path, tmp, sizeof tmp))
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s", png_path,
+                        strerror(errno));
+  FILE *f = fopen(tmp, "rb");
   long size = -1;
   if (f && fseek(f, 0, SEEK_END) == 0) size = ftell(f);
   if (f) fclose(f);
-  if (size <= 0)
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'", png_path);
-  return 0;
+  int rc = size <= 0 ? dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: PLplot wrote no image to '%s'",
+                                    png_path)
+                     : dt_file_write(png_path, copy_file, tmp, err);
+  remove(tmp);
+  return rc;
 }
 
 int dt_plot_lines(const char *png_path, const char *title, const char *xlabel, const char *ylabel,

@@ -19,8 +19,11 @@ void dt_plot_pad(double *lo, double *hi, double frac);
  * palette, initialised; *prev receives the caller's stream.  The file is
  * checked writable first (PLplot reports that late).  0 or DT_ERR_IO. */
 int dt_plot_open(const char *png_path, int w, int h, int *prev, dtError *err);
-/* End the stream, restore the caller's, check that an image was written.
- * 0 or DT_ERR_IO. */
+/* End the stream, restore the caller's, check that an image was written and
+ * write it to png_path whole (core/dt_file_write.h: PLplot draws into a
+ * temporary file beside it).  0 or DT_ERR_IO. */
 int dt_plot_close(const char *png_path, int prev, dtError *err);
+/* End the stream after a failure: the caller's restored, nothing written. */
+void dt_plot_abandon(const char *png_path, int prev);
 
 #endif

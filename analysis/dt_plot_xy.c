@@ -190,8 +190,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   pllab(names ? "" : t_x, t_y, t_title);
   if (names && draw_xnames(fr, xmin, xmax, t_x)) {
     rc = dt_error_set(err, DT_ERR_MEMORY, png_path, 0, 0, "", "plot: out of memory");
-    plend1();
-    plsstrm(prev);
+    dt_plot_abandon(png_path, prev);
     goto done;
   }
   if (fr->note) {

@@ -10,7 +10,7 @@
 #include <cjson/cJSON.h>
 
 #include "../models/dt_model_api.h"
-#include "dt_file_write.h"
+#include "../core/dt_file_write.h"
 #include "dt_plot_xy.h"
 #include "dt_sweep_write.h"
 

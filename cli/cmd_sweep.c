@@ -8,7 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "../analysis/dt_file_write.h"
+#include "../core/dt_file_write.h"
 #include "../analysis/dt_sweep_write.h"
 #include "../models/dt_loader.h"
 #include "commands.h"

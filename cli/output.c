@@ -22,7 +22,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "../analysis/dt_file_write.h"
+#include "../core/dt_file_write.h"
 #include "commands.h"
 
 enum { OUT_STDOUT, OUT_FILE, OUT_SPECIAL };
@@ -64,7 +64,7 @@ static void out_free(dtOut *o) {
   free(o);
 }
 
-/* Classify the target (analysis/dt_file_write.h); 0 or an errno (a directory: EISDIR). */
+/* Classify the target (core/dt_file_write.h); 0 or an errno (a directory: EISDIR). */
 static int classify(dtOut *o) {
   int kind, e = dt_file_kind(o->target, &kind);
   if (!e) o->kind = kind == DT_FILE_SPECIAL ? OUT_SPECIAL : OUT_FILE;

@@ -13,6 +13,7 @@
 #include <string.h>
 #include <yaml.h>
 
+#include "dt_file_write.h"
 #include "dt_hash.h"
 #include "dt_node.h"
 #include "dt_yaml_internal.h"
@@ -555,15 +556,8 @@ int dt_doc_write(const dtDoc *d, const char *path, dtError *err) {
   char *s = keep_checked(d);
   if (!s) s = emit_doc(d, &problem);
   if (!s) return dt_error_set(err, DT_ERR_IO, path, 0, 0, NULL, "cannot write YAML: %s", problem);
-  FILE *f = fopen(path, "w");
-  size_t len = strlen(s);
-  int ok = f && fwrite(s, 1, len, f) == len;
-  int e = errno;
-  if (f && fclose(f) != 0 && ok) {
-    ok = 0;
-    e = errno;
-  }
+  /* whole or not at all; a symlink's target or a special file written as such */
+  int rc = dt_file_write_text(path, s, err);
   free(s);
-  if (ok) return 0;
-  return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': %s", path, strerror(e));
+  return rc;
 }

@@ -151,7 +151,16 @@ done
   "$dtsim" campbell "$gear" --orders 1 --rpm 1000:2000 --json campbell_link.json >/dev/null 2>&1 ||
     p+=" campbell --json: exit status $?;"
   [ -L campbell_link.json ] && grep -q '"rpm_range"' tdir/campbell.json || p+=" campbell --json did not write the target;"
-  [ -z "$(leftovers 'tdir/*.tmp*')$(leftovers '*.tmp*')" ] || p+=" temporary files left;"
+  # plots (PLplot draws into a temporary file) and compare's JSON the same way
+  mkdir -p pdir
+  ln -s ../tdir/shapes.png pdir/mode_shapes.png
+  "$dtsim" modes "$gear" --plot pdir >/dev/null 2>&1 || p+=" modes --plot: exit status $?;"
+  [ -L pdir/mode_shapes.png ] && [ "$(head -c 4 tdir/shapes.png | tail -c 3)" = "PNG" ] ||
+    p+=" modes --plot did not write the link's target;"
+  ln -s tdir/compare.json compare_link.json
+  "$dtsim" compare "$gear" --splines rigid --t-end 0.05 --json compare_link.json >/dev/null 2>&1
+  [ -L compare_link.json ] && grep -q '"splines"' tdir/compare.json || p+=" compare --json did not write the target;"
+  [ -z "$(leftovers 'tdir/*.tmp*')$(leftovers '*.tmp*')$(leftovers 'pdir/*.tmp*')" ] || p+=" temporary files left;"
   report symlink_target_written "$p"
 }
 
@@ -163,7 +172,8 @@ if [ "$(id -u)" -eq 0 ] && mknod full c 1 7 2>/dev/null && mknod null c 1 3 2>/d
   [ "$rc" -eq 0 ] || p+=" null: exit status $rc: $(cat null.err);"
   [ -c null ] || p+=" the null device was replaced;"
   for cmd in "run osc.yaml -o full" "modes $gear --json full" "campbell $gear --orders 1 --rpm 1000:2000 --json full" \
-             "sweep $gear --excite load --freq 10:20 --points 2 -o full"; do
+             "sweep $gear --excite load --freq 10:20 --points 2 -o full" \
+             "compare $gear --splines rigid --t-end 0.05 --json full"; do
     # shellcheck disable=SC2086
     "$dtsim" $cmd >/dev/null 2>full.err
     rc=$?

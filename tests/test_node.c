@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "core/dt_error.h"
@@ -568,6 +569,21 @@ static void test_write(void **state) {
   assert_non_null(d3);
   assert_true(node_equal(d->root, d3->root, 0));
   dt_doc_free(d3);
+  /* Onto a symlink: its target is written, the link stays. */
+  char target[64], link[64];
+  snprintf(target, sizeof target, "%s.target", path);
+  snprintf(link, sizeof link, "%s.link", path);
+  assert_int_equal(symlink(target, link), 0);
+  assert_int_equal(dt_doc_write(d, link, &err), 0);
+  struct stat lsb;
+  assert_int_equal(lstat(link, &lsb), 0);
+  assert_true(S_ISLNK(lsb.st_mode));
+  d3 = dt_doc_load(target, &err);
+  assert_non_null(d3);
+  assert_true(node_equal(d->root, d3->root, 0));
+  dt_doc_free(d3);
+  unlink(link);
+  unlink(target);
   unlink(path);
   char buf[1200], want[600];
   assert_int_equal(dt_doc_write(d, "/nonexistent/dir/out.yaml", &err), DT_ERR_IO);

@@ -23,7 +23,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "analysis/dt_file_write.h"
+#include "core/dt_file_write.h"
 #include "analysis/dt_fit_write.h"
 #include "analysis/dt_modes_write.h"
 #include "analysis/dt_sweep_write.h"

@@ -1,4 +1,4 @@
-/* dtsim: output files written whole or not at all (analysis/dt_file_write.h). */
+/* dtsim: output files written whole or not at all (core/dt_file_write.h). */
 #include "dt_file_write.h"
 
 #include <errno.h>
@@ -118,6 +118,12 @@ static int put_text(FILE *f, const void *text) { return fputs(text, f) < 0; }
 
 int dt_file_write_text(const char *path, const char *text, dtError *err) {
   return dt_file_write(path, put_text, text, err);
+}
+
+static int put_line(FILE *f, const void *ctx) { return put_text(f, ctx) || fputc('\n', f) == EOF; }
+
+int dt_file_write_line(const char *path, const char *text, dtError *err) {
+  return dt_file_write(path, put_line, text, err);
 }
 
 int dt_file_check(const char *path, dtError *err) {

@@ -10,7 +10,7 @@
 
 #include <stdio.h>
 
-#include "../core/dt_error.h"
+#include "dt_error.h"
 
 enum { DT_FILE_REGULAR = 1, DT_FILE_SPECIAL };
 
@@ -21,6 +21,9 @@ int dt_file_write(const char *path, int (*fn)(FILE *f, const void *ctx), const v
 
 /* Write the string text (not modified, not freed) to path as dt_file_write. */
 int dt_file_write_text(const char *path, const char *text, dtError *err);
+
+/* The same with a newline after text (JSON documents). */
+int dt_file_write_line(const char *path, const char *text, dtError *err);
 
 /* Check that path can be written (its directory takes a new file; a special
  * file is writable) before a long computation.  0, or DT_ERR_IO with
