@@ -62,7 +62,8 @@ static void json_determination(const Diag *D, const dtHypothesis *h, cJSON *o) {
     double ks = k < h->np ? h->kscale[k] : 1.0;
     cJSON_AddItemToObject(e, "interval", pair(ks * p->lo, ks * p->hi));
     cJSON_AddStringToObject(e, "method", "profile");
-    add_num(e, "value", k < h->np ? dt_diag_reported(h, k) : dt_fit_report_value(par, h->refit_to[k - h->np]));
+    add_num(e, "value",
+            k < h->np ? dt_diag_reported(h, k) : dt_fit_report_value(par, h->refit_to[k - h->np]));
     add_num(e, "threshold", p->threshold);
     if (h->unc.factor) {
       add_num(e, "factor", h->unc.factor[k]);
@@ -122,16 +123,9 @@ static void json_determination(const Diag *D, const dtHypothesis *h, cJSON *o) {
   add_num(o, "identification_wall_s", h->wall_post);
 }
 
-int dt_diag_write_json(const Diag *D, dtError *err) {
-  cJSON *j = cJSON_CreateObject();
+/* "fit_before" and "residual_test": the nominal model against the record. */
+static void json_before(cJSON *j, const Diag *D) {
   const dtRecording *r = D->rec;
-  cJSON_AddStringToObject(j, "data", D->o.data_path);
-  cJSON_AddStringToObject(j, "model", D->o.model_path ? D->o.model_path : "");
-  if (D->o.validate_path)
-    cJSON_AddStringToObject(j, "validate", D->o.validate_path);
-  else
-    cJSON_AddNullToObject(j, "validate");
-  json_channels(j, "noise_rms", r, r->sigma);
   cJSON *fb = cJSON_AddObjectToObject(j, "fit_before");
   json_channels(fb, "nrmse", r, D->nrmse_nom);
   add_num(fb, "loglik", dt_fit_loglik(r, 0, D->n, D->chi2_full_nom));
@@ -148,6 +142,11 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
     add_num(o, "lag1_autocorrelation", D->ct[c].lag1);
     if (r->tau[c] > 0 && isfinite(r->tau[c])) add_num(o, "dc_z", D->ct[c].dcz);
   }
+}
+
+/* "hypotheses": every fitted one in the order of its score. */
+static void json_hypotheses(cJSON *j, const Diag *D) {
+  const dtRecording *r = D->rec;
   cJSON *hs = cJSON_AddArrayToObject(j, "hypotheses");
   for (int a = 0; a < D->nhyp && D->order; a++) {
     const dtHypothesis *h = &D->hyp[D->order[a]];
@@ -179,15 +178,11 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
     if (h->det_done || h->prof_done) json_determination(D, h, o);
     cJSON_AddItemToArray(hs, o);
   }
-  cJSON *v = cJSON_AddObjectToObject(j, "verdict");
-  if (D->verdict >= 0) {
-    cJSON_AddStringToObject(v, "element", D->hyp[D->verdict].element);
-    cJSON_AddStringToObject(v, "effect", dt_effect_name(D->hyp[D->verdict].effect));
-  } else {
-    cJSON_AddNullToObject(v, "element");
-    cJSON_AddStringToObject(v, "effect", "none");
-  }
-  cJSON_AddStringToObject(j, "augmented_model", D->aug_path);
+}
+
+/* "localisation": where and when the residual is (time windows, spectral peaks, contact states, network). */
+static void json_localisation(cJSON *j, const Diag *D) {
+  const dtRecording *r = D->rec;
   /* localisation evidence */
   cJSON *lo = cJSON_AddObjectToObject(j, "localisation");
   cJSON *tw = cJSON_AddArrayToObject(lo, "time");
@@ -242,6 +237,10 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
     cJSON_AddItemToArray(nw, o);
   }
   free(seen);
+}
+
+/* "screening": every candidate and its score. */
+static void json_screening(cJSON *j, const Diag *D) {
   cJSON *sc = cJSON_AddArrayToObject(j, "screening");
   for (int a = 0; a < D->nhyp && D->order; a++) {
     const dtHypothesis *h = &D->hyp[D->order[a]];
@@ -254,6 +253,11 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
     if (h->note[0]) cJSON_AddStringToObject(o, "note", h->note);
     cJSON_AddItemToArray(sc, o);
   }
+}
+
+/* "timing" and "windows". */
+static void json_timing(cJSON *j, const Diag *D) {
+  const dtRecording *r = D->rec;
   cJSON *ti = cJSON_AddObjectToObject(j, "timing");
   add_num(ti, "total_s", dt_diag_now() - D->t0);
   add_num(ti, "cpu_s", dt_diag_cpu() - D->cpu0);
@@ -280,6 +284,31 @@ int dt_diag_write_json(const Diag *D, dtError *err) {
     cJSON_AddItemToArray(hw, cJSON_CreateNumber(r->t[D->v0]));
     cJSON_AddItemToArray(hw, cJSON_CreateNumber(r->t[D->v1 - 1]));
   }
+}
+int dt_diag_write_json(const Diag *D, dtError *err) {
+  cJSON *j = cJSON_CreateObject();
+  const dtRecording *r = D->rec;
+  cJSON_AddStringToObject(j, "data", D->o.data_path);
+  cJSON_AddStringToObject(j, "model", D->o.model_path ? D->o.model_path : "");
+  if (D->o.validate_path)
+    cJSON_AddStringToObject(j, "validate", D->o.validate_path);
+  else
+    cJSON_AddNullToObject(j, "validate");
+  json_channels(j, "noise_rms", r, r->sigma);
+  json_before(j, D);
+  json_hypotheses(j, D);
+  cJSON *v = cJSON_AddObjectToObject(j, "verdict");
+  if (D->verdict >= 0) {
+    cJSON_AddStringToObject(v, "element", D->hyp[D->verdict].element);
+    cJSON_AddStringToObject(v, "effect", dt_effect_name(D->hyp[D->verdict].effect));
+  } else {
+    cJSON_AddNullToObject(v, "element");
+    cJSON_AddStringToObject(v, "effect", "none");
+  }
+  cJSON_AddStringToObject(j, "augmented_model", D->aug_path);
+  json_localisation(j, D);
+  json_screening(j, D);
+  json_timing(j, D);
   char *s = cJSON_Print(j);
   cJSON_Delete(j);
   if (!s) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -304,7 +333,9 @@ static void print_verdict(const Diag *D, FILE *o) {
         nund++;
         continue;
       }
-      const char *nm = k < h->np ? h->key[k] : (k < h->np + h->nrefit ? h->refit_par[k - h->np].path : D->freep[k - h->np - h->nrefit].path);
+      const char *nm = k < h->np ? h->key[k]
+                                 : (k < h->np + h->nrefit ? h->refit_par[k - h->np].path
+                                                          : D->freep[k - h->np - h->nrefit].path);
       double v = k < h->np ? dt_diag_reported(h, k) : (k < h->np + h->nrefit ? h->refit_to[k - h->np] : NAN);
       const dtProfile *p = dt_profile_of(&h->prof, k);
       double ks = k < h->np ? h->kscale[k] : 1.0;
@@ -314,16 +345,20 @@ static void print_verdict(const Diag *D, FILE *o) {
     }
     for (int q = 0; q < h->ncb; q++)
       fprintf(o, "    %s = %.4g%s%s, 95 %% [%.4g, %.4g]%s\n", h->cb[q].expr, h->cb[q].value,
-              strcmp(h->cb[q].unit, "1") ? " " : "", strcmp(h->cb[q].unit, "1") ? h->cb[q].unit : "", h->cb[q].lo,
-              h->cb[q].hi, h->cb[q].confirmed ? " (constant along the profile's ridge)" : "");
+              strcmp(h->cb[q].unit, "1") ? " " : "", strcmp(h->cb[q].unit, "1") ? h->cb[q].unit : "",
+              h->cb[q].lo, h->cb[q].hi, h->cb[q].confirmed ? " (constant along the profile's ridge)" : "");
     if (nund) {
       fprintf(o, "  NOT determined by the record (the value is one of those that fit equally):\n");
       for (int k = 0; k < h->nall; k++) {
         if (dt_diag_determined(h, k)) continue;
         char w[300];
-        const char *nm = k < h->np ? h->key[k] : (k < h->np + h->nrefit ? h->refit_par[k - h->np].path : D->freep[k - h->np - h->nrefit].path);
-        double v = k < h->np ? dt_diag_reported(h, k) : (k < h->np + h->nrefit ? h->refit_to[k - h->np] : NAN);
-        fprintf(o, "    %s = %.5g: %s\n", nm, v, dt_diag_param_words(D, h, k, w, sizeof w) ? w : "not profiled");
+        const char *nm = k < h->np ? h->key[k]
+                                   : (k < h->np + h->nrefit ? h->refit_par[k - h->np].path
+                                                            : D->freep[k - h->np - h->nrefit].path);
+        double v =
+            k < h->np ? dt_diag_reported(h, k) : (k < h->np + h->nrefit ? h->refit_to[k - h->np] : NAN);
+        fprintf(o, "    %s = %.5g: %s\n", nm, v,
+                dt_diag_param_words(D, h, k, w, sizeof w) ? w : "not profiled");
       }
     }
   }
@@ -334,7 +369,8 @@ static void print_verdict(const Diag *D, FILE *o) {
               h->refit_to[k], 100 * (h->refit_to[k] / h->refit_from[k] - 1));
     for (int a = 0; a < h->np; a++)
       if (h->theta_effect_only[a] != h->theta[a])
-        fprintf(o, "; %s %.5g alone", h->key[a], h->kscale[a] * dt_fit_report_value(&h->par[a], h->theta_effect_only[a]));
+        fprintf(o, "; %s %.5g alone", h->key[a],
+                h->kscale[a] * dt_fit_report_value(&h->par[a], h->theta_effect_only[a]));
     fprintf(o, "\n");
   } else if (h->ncand > 0) {
     int b = 0;
@@ -347,8 +383,9 @@ static void print_verdict(const Diag *D, FILE *o) {
   if (h->unc.factor) {
     fprintf(o, "  uncertainty: chi2/(N-k) = %.4g, %s what the noise estimate allows (%.3g)", h->unc.s2,
             h->unc.s2_used ? "above" : "within", h->unc.s2_allowed);
-    fprintf(o, h->unc.tau_max > 1 + 1e-9 ? "; residual autocorrelation: variance x %.3g at most (%ld lags)\n"
-                                           : "; the residual is white\n",
+    fprintf(o,
+            h->unc.tau_max > 1 + 1e-9 ? "; residual autocorrelation: variance x %.3g at most (%ld lags)\n"
+                                      : "; the residual is white\n",
             h->unc.tau_max, h->unc.lags);
   }
   for (int k = 0; k < h->np && h->det_done; k++) {
@@ -357,7 +394,8 @@ static void print_verdict(const Diag *D, FILE *o) {
             h->det[k][1], step, dt_diag_screen_determined(h, k) ? "" : " (flat on a side)");
   }
   if (h->prof_done)
-    fprintf(o, "  identification: %ld simulations, %.1f s CPU (%.1f s wall)\n", h->nsim_post, h->cpu_post, h->wall_post);
+    fprintf(o, "  identification: %ld simulations, %.1f s CPU (%.1f s wall)\n", h->nsim_post, h->cpu_post,
+            h->wall_post);
 }
 
 void dt_diag_print_summary(const Diag *D) {
@@ -492,8 +530,9 @@ static void comment_lines(const Diag *D, const dtHypothesis *h, FILE *f) {
                                                       : &D->freep[k - h->np - h->nrefit];
       char w[300];
       if (!any)
-        fprintf(f, pass ? "# NOT determined by the record (the value below is one of those that fit equally):\n"
-                        : "# determined by the record (95 %% profile-likelihood intervals):\n");
+        fprintf(f,
+                pass ? "# NOT determined by the record (the value below is one of those that fit equally):\n"
+                     : "# determined by the record (95 %% profile-likelihood intervals):\n");
       any = 1;
       if (!dt_diag_param_words(D, h, k, w, sizeof w)) snprintf(w, sizeof w, "not profiled");
       fprintf(f, "#   %s: %s\n", par->path, w);
@@ -503,8 +542,8 @@ static void comment_lines(const Diag *D, const dtHypothesis *h, FILE *f) {
               strcmp(h->cb[q].unit, "1") ? h->cb[q].unit : "", h->cb[q].lo, h->cb[q].hi);
   }
   for (int k = 0; k < h->nrefit; k++)
-    fprintf(f, "# joint refit: %s %.5g -> %.5g (%+.1f %%)\n", h->refit_par[k].path, h->refit_from[k], h->refit_to[k],
-            100 * (h->refit_to[k] / h->refit_from[k] - 1));
+    fprintf(f, "# joint refit: %s %.5g -> %.5g (%+.1f %%)\n", h->refit_par[k].path, h->refit_from[k],
+            h->refit_to[k], 100 * (h->refit_to[k] / h->refit_from[k] - 1));
 }
 
 /* The verdict's comment lines as a malloc'd string (NULL: out of memory). */
@@ -534,7 +573,8 @@ int dt_diag_write_augmented(Diag *D, dtError *err) {
       rc =
           dt_doc_set_number(d, D->freep[k].path, dt_fit_report_value(&D->freep[k], h->free_theta[k]), 0, err);
     for (int k = 0; k < h->nrefit && !rc; k++)
-      rc = dt_doc_set_number(d, h->refit_par[k].path, dt_fit_report_value(&h->refit_par[k], h->refit_to[k]), 0, err);
+      rc = dt_doc_set_number(d, h->refit_par[k].path, dt_fit_report_value(&h->refit_par[k], h->refit_to[k]),
+                             0, err);
   }
   char *head = NULL;
   if (!rc && D->verdict >= 0 && !(head = comment_text(D, &D->hyp[D->verdict])))

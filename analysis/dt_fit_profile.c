@@ -67,7 +67,7 @@ static double range_end(const dtFitParam *p, double x0, int s) {
 }
 
 static int eval_x(Shared *S, const double *x, double *r) {
-  double th[DT_COMBO_MAXP * 2];
+  double th[DT_COMBO_MAXP * 2] = {0};
   for (int b = 0; b < S->np; b++) th[b] = dt_fit_to_physical(&S->par[b], x[b]);
   int ok = 0;
   double *rr[1] = {r};
