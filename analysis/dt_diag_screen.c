@@ -25,14 +25,11 @@ static int effect_priority(const dtHypothesis *h) {
   }
 }
 
-int dt_diag_screen(Diag *D, dtError *err) {
-  double t0 = dt_diag_now(), c0 = dt_diag_cpu();
+/* Mark in keep the candidates screened, in priority order while their
+ * probes (t_sim CPU seconds each) fit in allow; a note on the others.
+ * Returns the number of probe simulations. */
+static int select_probes(Diag *D, int *keep, double t_sim, double allow) {
   int nj = 0;
-  double t_sim = dt_diag_sim_cost(D, D->rec->t[D->n_s - 1]);
-  double allow = 0.3 * D->o.budget_s * D->o.nthreads; /* CPU seconds for probes */
-  /* keep candidates in priority order while the probes fit in the budget */
-  int *keep = calloc((size_t)D->nhyp + 1, sizeof *keep);
-  if (!keep) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   double cost = 0;
   for (int pr = 0; pr <= 5; pr++)
     for (int k = 0; k < D->nhyp; k++) {
@@ -47,6 +44,114 @@ int dt_diag_screen(Diag *D, dtError *err) {
         snprintf(h->note, sizeof h->note, "not screened: time budget");
       }
     }
+  return nj;
+}
+
+/* Score h from the probes that ran (ok[p]): dv[p] the change of the
+ * weighted residual a probe made (m values), r0 the nominal residual.  The
+ * score is the chi2 reduction the change promises (probe_mode 0: the best
+ * probe alone, its linear extrapolation trusted to twice the probe; 1: the
+ * probes jointly), beta the step, chsens the per-channel sensitivity. */
+static void score_hypothesis(const Diag *D, dtHypothesis *h, const int *ok, double *const *dv,
+                             const double *r0, long m) {
+  double G[DT_HYP_MAXPROBE][DT_HYP_MAXPROBE] = {{0}}, b[DT_HYP_MAXPROBE] = {0};
+  h->direct_best = -HUGE_VAL;
+  h->direct_probe = -1;
+  for (int p = 0; p < h->nprobe; p++) {
+    if (!ok[p]) continue;
+    for (long i = 0; i < m; i++) b[p] += dv[p][i] * r0[i];
+    for (int q = 0; q <= p; q++) {
+      if (!ok[q]) continue;
+      double s = 0;
+      for (long i = 0; i < m; i++) s += dv[p][i] * dv[q][i];
+      G[p][q] = G[q][p] = s;
+    }
+  }
+  for (int p = 0; p < h->nprobe; p++) {
+    double direct = -(2 * b[p] + G[p][p]);
+    h->direct[p] = ok[p] ? direct : NAN;
+    if (ok[p] && direct > h->direct_best) {
+      h->direct_best = direct;
+      h->direct_probe = p;
+    }
+  }
+  int best = -1;
+  if (h->probe_mode == 0) {
+    double bs = 0;
+    for (int p = 0; p < h->nprobe; p++) {
+      if (!ok[p] || !(G[p][p] > 0)) continue;
+      double beta = -b[p] / G[p][p], lin = b[p] * b[p] / G[p][p];
+      /* the reduction the probe itself achieved, and the linear
+       * extrapolation, trusted up to twice the probe */
+      double direct = -(2 * b[p] + G[p][p]);
+      h->beta[p] = beta;
+      double s = direct;
+      if (beta > 0)
+        s = fmax(direct, lin * fmin(1.0, 2.0 / beta));
+      else if (direct <= 0)
+        continue; /* the change would have to go the impossible way */
+      if (beta <= 0) h->beta[p] = 1.0;
+      if (s > bs) {
+        bs = s;
+        best = p;
+      }
+    }
+    h->score = bs;
+    h->best_probe = best >= 0 ? best : 0;
+  } else {
+    /* joint: solve G beta = -b on the probes that ran (2x2 or 1x1) */
+    int idx[DT_HYP_MAXPROBE], nk = 0;
+    for (int p = 0; p < h->nprobe; p++)
+      if (ok[p] && G[p][p] > 0) idx[nk++] = p;
+    for (int p = 0; p < DT_HYP_MAXPROBE; p++) h->beta[p] = 0;
+    if (nk == 1) {
+      int p = idx[0];
+      h->beta[p] = -b[p] / G[p][p];
+      h->score = b[p] * b[p] / G[p][p];
+    } else if (nk >= 2) {
+      int p = idx[0], q = idx[1];
+      double det = G[p][p] * G[q][q] - G[p][q] * G[p][q];
+      if (det > 1e-12 * G[p][p] * G[q][q]) {
+        h->beta[p] = -(G[q][q] * b[p] - G[p][q] * b[q]) / det;
+        h->beta[q] = -(G[p][p] * b[q] - G[p][q] * b[p]) / det;
+        h->score = -(h->beta[p] * b[p] + h->beta[q] * b[q]);
+      } else {
+        h->beta[p] = -b[p] / G[p][p];
+        h->score = b[p] * b[p] / G[p][p];
+      }
+    }
+    for (int k = 0; k < nk; k++) h->score = fmax(h->score, -(2 * b[idx[k]] + G[idx[k]][idx[k]]));
+    best = nk > 0 ? idx[0] : -1;
+    h->best_probe = best >= 0 ? best : 0;
+  }
+  /* sensitivity of each channel to this change (chi2 units) */
+  if (best >= 0) {
+    double scale = h->probe_mode == 0 ? h->beta[best] : 1.0;
+    for (int c = 0; c < D->nch; c++) {
+      double s = 0;
+      for (long i = 0; i < D->n_s; i++) {
+        double v = 0;
+        if (h->probe_mode == 0)
+          v = scale * dv[best][(size_t)c * (size_t)D->n_s + (size_t)i];
+        else
+          for (int p = 0; p < h->nprobe; p++)
+            if (ok[p]) v += h->beta[p] * dv[p][(size_t)c * (size_t)D->n_s + (size_t)i];
+        s += v * v;
+      }
+      if (h->chsens) h->chsens[c] = s;
+    }
+  }
+}
+
+int dt_diag_screen(Diag *D, dtError *err) {
+  double t0 = dt_diag_now(), c0 = dt_diag_cpu();
+  int nj = 0;
+  double t_sim = dt_diag_sim_cost(D, D->rec->t[D->n_s - 1]);
+  double allow = 0.3 * D->o.budget_s * D->o.nthreads; /* CPU seconds for probes */
+  /* keep candidates in priority order while the probes fit in the budget */
+  int *keep = calloc((size_t)D->nhyp + 1, sizeof *keep);
+  if (!keep) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  nj = select_probes(D, keep, t_sim, allow);
   dtSimJob *jobs = calloc((size_t)nj + 1, sizeof *jobs);
   int *owner = calloc((size_t)nj + 1, sizeof *owner), *pidx = calloc((size_t)nj + 1, sizeof *pidx);
   double **yh = calloc((size_t)nj + 1, sizeof *yh);
@@ -109,93 +214,7 @@ int dt_diag_screen(Diag *D, dtError *err) {
       for (long i = 0; i < m; i++) dv[p][i] = rk[i] - r0[i];
       ok[p] = 1;
     }
-    double G[DT_HYP_MAXPROBE][DT_HYP_MAXPROBE] = {{0}}, b[DT_HYP_MAXPROBE] = {0};
-    h->direct_best = -HUGE_VAL;
-    h->direct_probe = -1;
-    for (int p = 0; p < h->nprobe; p++) {
-      if (!ok[p]) continue;
-      for (long i = 0; i < m; i++) b[p] += dv[p][i] * r0[i];
-      for (int q = 0; q <= p; q++) {
-        if (!ok[q]) continue;
-        double s = 0;
-        for (long i = 0; i < m; i++) s += dv[p][i] * dv[q][i];
-        G[p][q] = G[q][p] = s;
-      }
-    }
-    for (int p = 0; p < h->nprobe; p++) {
-      double direct = -(2 * b[p] + G[p][p]);
-      h->direct[p] = ok[p] ? direct : NAN;
-      if (ok[p] && direct > h->direct_best) {
-        h->direct_best = direct;
-        h->direct_probe = p;
-      }
-    }
-    int best = -1;
-    if (h->probe_mode == 0) {
-      double bs = 0;
-      for (int p = 0; p < h->nprobe; p++) {
-        if (!ok[p] || !(G[p][p] > 0)) continue;
-        double beta = -b[p] / G[p][p], lin = b[p] * b[p] / G[p][p];
-        /* the reduction the probe itself achieved, and the linear
-         * extrapolation, trusted up to twice the probe */
-        double direct = -(2 * b[p] + G[p][p]);
-        h->beta[p] = beta;
-        double s = direct;
-        if (beta > 0)
-          s = fmax(direct, lin * fmin(1.0, 2.0 / beta));
-        else if (direct <= 0)
-          continue; /* the change would have to go the impossible way */
-        if (beta <= 0) h->beta[p] = 1.0;
-        if (s > bs) {
-          bs = s;
-          best = p;
-        }
-      }
-      h->score = bs;
-      h->best_probe = best >= 0 ? best : 0;
-    } else {
-      /* joint: solve G beta = -b on the probes that ran (2x2 or 1x1) */
-      int idx[DT_HYP_MAXPROBE], nk = 0;
-      for (int p = 0; p < h->nprobe; p++)
-        if (ok[p] && G[p][p] > 0) idx[nk++] = p;
-      for (int p = 0; p < DT_HYP_MAXPROBE; p++) h->beta[p] = 0;
-      if (nk == 1) {
-        int p = idx[0];
-        h->beta[p] = -b[p] / G[p][p];
-        h->score = b[p] * b[p] / G[p][p];
-      } else if (nk >= 2) {
-        int p = idx[0], q = idx[1];
-        double det = G[p][p] * G[q][q] - G[p][q] * G[p][q];
-        if (det > 1e-12 * G[p][p] * G[q][q]) {
-          h->beta[p] = -(G[q][q] * b[p] - G[p][q] * b[q]) / det;
-          h->beta[q] = -(G[p][p] * b[q] - G[p][q] * b[p]) / det;
-          h->score = -(h->beta[p] * b[p] + h->beta[q] * b[q]);
-        } else {
-          h->beta[p] = -b[p] / G[p][p];
-          h->score = b[p] * b[p] / G[p][p];
-        }
-      }
-      for (int k = 0; k < nk; k++) h->score = fmax(h->score, -(2 * b[idx[k]] + G[idx[k]][idx[k]]));
-      best = nk > 0 ? idx[0] : -1;
-      h->best_probe = best >= 0 ? best : 0;
-    }
-    /* sensitivity of each channel to this change (chi2 units) */
-    if (best >= 0) {
-      double scale = h->probe_mode == 0 ? h->beta[best] : 1.0;
-      for (int c = 0; c < D->nch; c++) {
-        double s = 0;
-        for (long i = 0; i < D->n_s; i++) {
-          double v = 0;
-          if (h->probe_mode == 0)
-            v = scale * dv[best][(size_t)c * (size_t)D->n_s + (size_t)i];
-          else
-            for (int p = 0; p < h->nprobe; p++)
-              if (ok[p]) v += h->beta[p] * dv[p][(size_t)c * (size_t)D->n_s + (size_t)i];
-          s += v * v;
-        }
-        if (h->chsens) h->chsens[c] = s;
-      }
-    }
+    score_hypothesis(D, h, ok, dv, r0, m);
     if (!(h->score > 0)) h->score = 0;
     dt_diag_hyp_init(h);
   }
