@@ -13,6 +13,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "../core/dt_file_write.h"
 #include "../elements/dt_element.h"
 #include "../models/dt_loader.h"
 #include "../models/dt_param.h"
@@ -354,6 +355,165 @@ static void diag_free(Diag *D) {
   dt_sim_pool_free(D->pool);
 }
 
+/* The validation record (or the held-out part of the record), the fit and
+ * screening windows, the augmented model's name; the outputs checked
+ * writable.  0 or an error. */
+static int set_windows(Diag *D, dtError *err) {
+  int rc = 0;
+  if (D->o.validate_path) {
+    D->val = dt_recording_load(D->o.validate_path, D->model, D->base, 32, err);
+    if (!D->val) {
+      rc = err && err->code ? err->code : DT_ERR_INPUT;
+      return rc;
+    }
+    if (D->val->note[0]) LOG(D, "%s: %s\n", D->o.validate_path, D->val->note);
+    char dreal[PATH_MAX], vreal[PATH_MAX];
+    if (realpath(D->o.data_path, dreal) && realpath(D->o.validate_path, vreal)) {
+      snprintf(D->swap_from, sizeof D->swap_from, "%s", dreal);
+      snprintf(D->swap_to, sizeof D->swap_to, "%s", vreal);
+      /* only when a table load of the model reads the data file */
+      dtDoc *probe = dt_doc_clone(D->base);
+      D->swap =
+          probe && swap_tables(probe->root, D->base->dir ? D->base->dir : ".", D->swap_from, D->swap_to) > 0;
+      dt_doc_free(probe);
+    }
+    D->n_fit = D->n;
+    if (!D->swap) D->uni = union_times(D->rec, D->val);
+  } else {
+    D->n_fit = (long)floor((1 - D->o.holdout) * (double)D->n);
+    D->v0 = D->n_fit;
+    D->v1 = D->n;
+  }
+  if (D->n_fit < 48 || (!D->val && D->n - D->n_fit < 16)) {
+    rc = dt_error_set(err, DT_ERR_INPUT, D->o.data_path, 0, 0, NULL,
+                      "recording too short to diagnose: %ld rows", D->n);
+    return rc;
+  }
+  /* screening window: the first 20 % of the fit window (at least 1000 rows) */
+  D->n_s = (long)(0.2 * (double)D->n_fit);
+  if (D->n_s < 1000) D->n_s = D->n_fit < 1000 ? D->n_fit : 1000;
+  augmented_name(D);
+  /* outputs must be writable before a minute is spent */
+  const char *outs[2] = {D->aug_path, D->o.json_path};
+  for (int k = 0; k < 2; k++)
+    if (outs[k] && (rc = dt_file_check(outs[k], err))) return rc;
+  return 0;
+}
+
+/* The user's --free parameters fitted in the nominal model first; their
+ * values go into the model and the tree the hypotheses start from. */
+static int fit_free(Diag *D, dtError *err) {
+  int rc = 0;
+  D->nfree = D->o.nfree;
+  D->freep = calloc((size_t)D->nfree, sizeof *D->freep);
+  D->free_theta = calloc((size_t)D->nfree, sizeof *D->free_theta);
+  if (!D->freep || !D->free_theta) {
+    rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    return rc;
+  }
+  for (int k = 0; k < D->nfree; k++) {
+    double v;
+    dtParam hf;
+    if ((rc = dt_param_find(D->model, D->o.free_paths[k], &hf, err))) return rc;
+    v = dt_param_get(D->model, &hf);
+    if ((rc = dt_fit_param_init(&D->freep[k], D->o.free_paths[k], v, NULL, NULL, err))) return rc;
+  }
+  dtFitOptions fo = {.i1 = D->n_fit, .nthreads = D->o.nthreads, .max_fev = 20};
+  dtFitResult fr;
+  LOG(D, "fitting the free parameters in the nominal model\n");
+  if ((rc = dt_fit_run(D->model, D->rec, D->nfree, D->freep, &fo, &fr, err))) return rc;
+  D->nsim_total += fr.nsim;
+  /* the fitted values in the model and in the tree the hypotheses start from */
+  for (int k = 0; k < D->nfree; k++) {
+    D->free_theta[k] = fr.theta[k];
+    dtParam hf;
+    if (dt_param_find(D->model, D->freep[k].path, &hf, NULL) == 0)
+      dt_param_set(D->model, &hf, fr.theta[k], NULL);
+    dt_doc_set_number(D->base, D->freep[k].path, fr.theta[k], 1, NULL);
+  }
+  dt_fit_result_free(&fr);
+  return 0;
+}
+
+/* The --report directory: the recording against the nominal and augmented
+ * models, the residual per time window, the contact state of the verdict's
+ * element (else the one with the strongest evidence), the profiles. */
+static int write_report(Diag *D, dtError *err) {
+  mkdir(D->o.report_dir, 0777);
+  const dtHypothesis *vh = D->verdict >= 0 ? &D->hyp[D->verdict] : NULL;
+  const char *sel = vh ? vh->element : NULL;
+  const double *sT = NULL;
+  for (int k = 0; sel && k < D->nom.nelem; k++)
+    if (strcmp(D->nom.ename[k], sel) == 0) sT = D->nom.T[k];
+  if (!sT && D->nom.nelem > 0) {
+    /* the element with the strongest screening evidence */
+    double bs = -1;
+    for (int k = 0; k < D->nhyp; k++)
+      for (int e = 0; e < D->nom.nelem; e++)
+        if (strcmp(D->nom.ename[e], D->hyp[k].element) == 0 && D->nom.T[e] && D->hyp[k].score > bs) {
+          bs = D->hyp[k].score;
+          sT = D->nom.T[e];
+          sel = D->nom.ename[e];
+        }
+  }
+  dtDiagPlotData pd = {.rec = D->rec,
+                       .model = D->model,
+                       .yhat_nom = D->yhat_nom,
+                       .yhat_aug = vh ? vh->yhat_full : NULL,
+                       .aug_label = vh ? vh->label : NULL,
+                       .win_t = D->win_t,
+                       .win_ratio = D->win_ratio,
+                       .win_ratio_after = D->win_after,
+                       .nwin = D->nwin,
+                       .state_element = sT ? sel : NULL,
+                       .state_T = sT};
+  dtError perr;
+  dt_error_clear(&perr);
+  if (dt_diag_plots(D->o.report_dir, &pd, &perr) || dt_diag_profile_plots(D, D->o.report_dir, &perr))
+    return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "report: %s", perr.msg);
+  return 0;
+}
+
+/* The nominal model's residual on the record and the held-out data (the
+ * validation record simulated on its own when its time base differs), the
+ * noise levels refined from it.  0 or an error. */
+static int nominal_residual(Diag *D, dtError *err) {
+  int rc = 0;
+  /* noise levels from the nominal residual where that is smaller (signal
+   * content the model explains no longer inflates them) */
+  dt_recording_refine_sigma(D->rec, D->yhat_nom, D->n, NULL);
+  if (D->val && D->uni) dt_recording_refine_sigma(D->val, D->yhat_val_nom, D->val->n, NULL);
+  D->chi2_full_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n, NULL, NULL);
+  D->chi2_fit_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_fit, NULL, NULL);
+  D->chi2_s_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_s, NULL, NULL);
+  dt_fit_nrmse(D->rec, D->yhat_nom, 0, D->n, D->nrmse_nom);
+  if (D->val && D->uni) {
+    D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
+  } else if (D->val) {
+    dtDoc *vd = val_doc(D, D->base);
+    dtModel *vm = vd ? dt_model_compile(vd, err) : NULL;
+    dt_doc_free(vd);
+    if (!vm) {
+      rc = err && err->code ? err->code : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+      return rc;
+    }
+    dtSimJob j = {.model = vm, .rec = D->val, .nrows = D->val->n, .yhat = D->yhat_val_nom};
+    dt_sim_pool_run(D->pool, &j, 1, 1);
+    D->nsim_total++;
+    dt_model_free(vm);
+    if (j.rc) {
+      if (err) *err = j.err;
+      rc = j.rc;
+      return rc;
+    }
+    dt_recording_refine_sigma(D->val, D->yhat_val_nom, D->val->n, NULL);
+    D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
+  } else {
+    D->chi2_val_nom = dt_fit_chi2(D->rec, D->yhat_nom, D->v0, D->v1, NULL, NULL);
+  }
+  return 0;
+}
+
 int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   Diag Dd, *D = &Dd;
   memset(D, 0, sizeof *D);
@@ -385,59 +545,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
   if (D->rec->note[0]) LOG(D, "%s: %s\n", D->o.data_path, D->rec->note);
   D->n = D->rec->n;
   D->nch = D->rec->nch;
-  if (D->o.validate_path) {
-    D->val = dt_recording_load(D->o.validate_path, D->model, D->base, 32, err);
-    if (!D->val) {
-      rc = err && err->code ? err->code : DT_ERR_INPUT;
-      goto done;
-    }
-    if (D->val->note[0]) LOG(D, "%s: %s\n", D->o.validate_path, D->val->note);
-    char dreal[PATH_MAX], vreal[PATH_MAX];
-    if (realpath(D->o.data_path, dreal) && realpath(D->o.validate_path, vreal)) {
-      snprintf(D->swap_from, sizeof D->swap_from, "%s", dreal);
-      snprintf(D->swap_to, sizeof D->swap_to, "%s", vreal);
-      /* only when a table load of the model reads the data file */
-      dtDoc *probe = dt_doc_clone(D->base);
-      D->swap =
-          probe && swap_tables(probe->root, D->base->dir ? D->base->dir : ".", D->swap_from, D->swap_to) > 0;
-      dt_doc_free(probe);
-    }
-    D->n_fit = D->n;
-    if (!D->swap) D->uni = union_times(D->rec, D->val);
-  } else {
-    D->n_fit = (long)floor((1 - D->o.holdout) * (double)D->n);
-    D->v0 = D->n_fit;
-    D->v1 = D->n;
-  }
-  if (D->n_fit < 48 || (!D->val && D->n - D->n_fit < 16)) {
-    rc = dt_error_set(err, DT_ERR_INPUT, D->o.data_path, 0, 0, NULL,
-                      "recording too short to diagnose: %ld rows", D->n);
-    goto done;
-  }
-  /* screening window: the first 20 % of the fit window (at least 1000 rows) */
-  D->n_s = (long)(0.2 * (double)D->n_fit);
-  if (D->n_s < 1000) D->n_s = D->n_fit < 1000 ? D->n_fit : 1000;
-  augmented_name(D);
-  /* outputs must be writable before a minute is spent */
-  {
-    const char *outs[2] = {D->aug_path, D->o.json_path};
-    for (int k = 0; k < 2; k++) {
-      if (!outs[k]) continue;
-      char dir[PATH_MAX];
-      snprintf(dir, sizeof dir, "%s", outs[k]);
-      char *sl = strrchr(dir, '/');
-      if (sl)
-        *(sl == dir ? sl + 1 : sl) = '\0';
-      else
-        snprintf(dir, sizeof dir, ".");
-      if (access(dir, W_OK) != 0) {
-        rc =
-            dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL,
-                         "cannot write '%s': directory '%s' does not exist or is not writable", outs[k], dir);
-        goto done;
-      }
-    }
-  }
+  if ((rc = set_windows(D, err))) goto done;
   D->yhat_nom = dt_diag_alloc_y(D->rec);
   D->nrmse_nom = calloc((size_t)D->nch, sizeof *D->nrmse_nom);
   if (D->val) D->yhat_val_nom = dt_diag_alloc_y(D->val);
@@ -446,36 +554,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     goto done;
   }
   /* user-free parameters: fitted in the nominal model first */
-  if (D->o.nfree > 0) {
-    D->nfree = D->o.nfree;
-    D->freep = calloc((size_t)D->nfree, sizeof *D->freep);
-    D->free_theta = calloc((size_t)D->nfree, sizeof *D->free_theta);
-    if (!D->freep || !D->free_theta) {
-      rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-      goto done;
-    }
-    for (int k = 0; k < D->nfree; k++) {
-      double v;
-      dtParam hf;
-      if ((rc = dt_param_find(D->model, D->o.free_paths[k], &hf, err))) goto done;
-      v = dt_param_get(D->model, &hf);
-      if ((rc = dt_fit_param_init(&D->freep[k], D->o.free_paths[k], v, NULL, NULL, err))) goto done;
-    }
-    dtFitOptions fo = {.i1 = D->n_fit, .nthreads = D->o.nthreads, .max_fev = 20};
-    dtFitResult fr;
-    LOG(D, "fitting the free parameters in the nominal model\n");
-    if ((rc = dt_fit_run(D->model, D->rec, D->nfree, D->freep, &fo, &fr, err))) goto done;
-    D->nsim_total += fr.nsim;
-    /* the fitted values in the model and in the tree the hypotheses start from */
-    for (int k = 0; k < D->nfree; k++) {
-      D->free_theta[k] = fr.theta[k];
-      dtParam hf;
-      if (dt_param_find(D->model, D->freep[k].path, &hf, NULL) == 0)
-        dt_param_set(D->model, &hf, fr.theta[k], NULL);
-      dt_doc_set_number(D->base, D->freep[k].path, fr.theta[k], 1, NULL);
-    }
-    dt_fit_result_free(&fr);
-  }
+  if (D->o.nfree > 0 && (rc = fit_free(D, err))) goto done;
   LOG(D, "nominal simulation (%ld rows)\n", D->n);
   if ((rc = run_nominal(D, err))) {
     if (rc == DT_ERR_SOLVER && err) {
@@ -485,38 +564,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     }
     goto done;
   }
-  /* noise levels from the nominal residual where that is smaller (signal
-   * content the model explains no longer inflates them) */
-  dt_recording_refine_sigma(D->rec, D->yhat_nom, D->n, NULL);
-  if (D->val && D->uni) dt_recording_refine_sigma(D->val, D->yhat_val_nom, D->val->n, NULL);
-  D->chi2_full_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n, NULL, NULL);
-  D->chi2_fit_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_fit, NULL, NULL);
-  D->chi2_s_nom = dt_fit_chi2(D->rec, D->yhat_nom, 0, D->n_s, NULL, NULL);
-  dt_fit_nrmse(D->rec, D->yhat_nom, 0, D->n, D->nrmse_nom);
-  if (D->val && D->uni) {
-    D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
-  } else if (D->val) {
-    dtDoc *vd = val_doc(D, D->base);
-    dtModel *vm = vd ? dt_model_compile(vd, err) : NULL;
-    dt_doc_free(vd);
-    if (!vm) {
-      rc = err && err->code ? err->code : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-      goto done;
-    }
-    dtSimJob j = {.model = vm, .rec = D->val, .nrows = D->val->n, .yhat = D->yhat_val_nom};
-    dt_sim_pool_run(D->pool, &j, 1, 1);
-    D->nsim_total++;
-    dt_model_free(vm);
-    if (j.rc) {
-      if (err) *err = j.err;
-      rc = j.rc;
-      goto done;
-    }
-    dt_recording_refine_sigma(D->val, D->yhat_val_nom, D->val->n, NULL);
-    D->chi2_val_nom = dt_fit_chi2(D->val, D->yhat_val_nom, 0, D->val->n, NULL, NULL);
-  } else {
-    D->chi2_val_nom = dt_fit_chi2(D->rec, D->yhat_nom, D->v0, D->v1, NULL, NULL);
-  }
+  if ((rc = nominal_residual(D, err))) goto done;
   dt_diag_channel_tests(D);
   dt_diag_spectral_peaks(D);
   dt_diag_time_windows(D);
@@ -551,42 +599,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     free(e);
   }
   if ((rc = dt_diag_write_augmented(D, err))) goto done;
-  if (D->o.report_dir) {
-    mkdir(D->o.report_dir, 0777);
-    const dtHypothesis *vh = D->verdict >= 0 ? &D->hyp[D->verdict] : NULL;
-    const char *sel = vh ? vh->element : NULL;
-    const double *sT = NULL;
-    for (int k = 0; sel && k < D->nom.nelem; k++)
-      if (strcmp(D->nom.ename[k], sel) == 0) sT = D->nom.T[k];
-    if (!sT && D->nom.nelem > 0) {
-      /* the element with the strongest screening evidence */
-      double bs = -1;
-      for (int k = 0; k < D->nhyp; k++)
-        for (int e = 0; e < D->nom.nelem; e++)
-          if (strcmp(D->nom.ename[e], D->hyp[k].element) == 0 && D->nom.T[e] && D->hyp[k].score > bs) {
-            bs = D->hyp[k].score;
-            sT = D->nom.T[e];
-            sel = D->nom.ename[e];
-          }
-    }
-    dtDiagPlotData pd = {.rec = D->rec,
-                         .model = D->model,
-                         .yhat_nom = D->yhat_nom,
-                         .yhat_aug = vh ? vh->yhat_full : NULL,
-                         .aug_label = vh ? vh->label : NULL,
-                         .win_t = D->win_t,
-                         .win_ratio = D->win_ratio,
-                         .win_ratio_after = D->win_after,
-                         .nwin = D->nwin,
-                         .state_element = sT ? sel : NULL,
-                         .state_T = sT};
-    dtError perr;
-    dt_error_clear(&perr);
-    if (dt_diag_plots(D->o.report_dir, &pd, &perr) || dt_diag_profile_plots(D, D->o.report_dir, &perr)) {
-      rc = dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "report: %s", perr.msg);
-      goto done;
-    }
-  }
+  if (D->o.report_dir && (rc = write_report(D, err))) goto done;
   if (D->o.json_path && (rc = dt_diag_write_json(D, err))) goto done;
   dt_diag_print_summary(D);
 done:
