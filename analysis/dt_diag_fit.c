@@ -17,7 +17,7 @@ typedef struct {
 
 /* Evaluate the fitted hypothesis over the whole record and on held-out data. */
 void dt_diag_evaluate(Diag *D, dtHypothesis *h, int np, const dtFitParam *par, const double *th,
-                            const double *yfit) {
+                      const double *yfit) {
   h->nrmse_after = calloc((size_t)D->nch, sizeof *h->nrmse_after);
   h->yhat_full = dt_diag_alloc_y(D->rec);
   double *yv = D->val ? dt_diag_alloc_y(D->val) : NULL;
@@ -274,6 +274,61 @@ static void *fit_worker(void *arg) {
 /* Refinement of the best screened candidates on the screening window: the
  * chi2 reduction achieved at their start values (the linear extrapolation
  * of the screening can be far off for kinks). */
+/* A one-parameter candidate's next point: the vertex of a parabola through
+ * its best point and neighbours (probes, the nominal model, the refinement
+ * points of owner self), in the transformed parameter, or a step beyond an
+ * end point.  1 with *xn (transformed) when it is new, 0 when there is none. */
+static int parabola_next(const Diag *D, const dtHypothesis *h, int self, const int *owner,
+                         double (*theta)[DT_HYP_MAXP], const double *tchi2, int nt, double *xn) {
+  const dtFitParam *p = &h->par[0];
+  double xs[16], cs[16];
+  int np = 0;
+  for (int k = 0; k < h->nprobe && np < 16; k++)
+    if (isfinite(h->direct[k])) {
+      xs[np] = dt_fit_to_internal(p, h->probe[k][0]);
+      cs[np++] = D->chi2_s_nom - h->direct[k];
+    }
+  if (h->init_kind == IK_LOGSTEP) {
+    xs[np] = 0;
+    cs[np++] = D->chi2_s_nom;
+  } /* the start is the nominal model */
+  for (int q = 0; q < nt && np < 16; q++)
+    if (owner[q] == self && isfinite(tchi2[q])) {
+      xs[np] = dt_fit_to_internal(p, theta[q][0]);
+      cs[np++] = tchi2[q];
+    }
+  if (np < 2) return 0;
+  for (int i = 0; i < np; i++) /* sort by x */
+    for (int j = i + 1; j < np; j++)
+      if (xs[j] < xs[i]) {
+        double t = xs[i];
+        xs[i] = xs[j];
+        xs[j] = t;
+        t = cs[i];
+        cs[i] = cs[j];
+        cs[j] = t;
+      }
+  int ib = 0;
+  for (int i = 1; i < np; i++)
+    if (cs[i] < cs[ib]) ib = i;
+  if (ib == 0)
+    *xn = xs[0] - (xs[1] - xs[0]);
+  else if (ib == np - 1)
+    *xn = xs[np - 1] + (xs[np - 1] - xs[np - 2]);
+  else {
+    double x0 = xs[ib - 1], x1 = xs[ib], x2 = xs[ib + 1], c0 = cs[ib - 1], c1 = cs[ib], c2 = cs[ib + 1];
+    double den = (x1 - x0) * (c1 - c2) - (x1 - x2) * (c1 - c0);
+    if (!(fabs(den) > 0)) return 0;
+    *xn = x1 - 0.5 * ((x1 - x0) * (x1 - x0) * (c1 - c2) - (x1 - x2) * (x1 - x2) * (c1 - c0)) / den;
+    if (!(*xn > x0 && *xn < x2)) return 0;
+  }
+  int near = 0;
+  for (int i = 0; i < np; i++)
+    if (fabs(xs[i] - *xn) < 0.03) near = 1;
+  if (near || !isfinite(*xn)) return 0;
+  return 1;
+}
+
 static void refine(Diag *D, int *ord, int nord) {
   double t0 = dt_diag_now(), c0 = dt_diag_cpu();
   enum { MAXTR = 96 };
@@ -357,53 +412,9 @@ static void refine(Diag *D, int *ord, int nord) {
   for (int a = 0; a < nord && n2 < MAXTR; a++) {
     dtHypothesis *h = &D->hyp[ord[a]];
     if (h->np != 1) continue;
-    const dtFitParam *p = &h->par[0];
-    double xs[16], cs[16];
-    int np = 0;
-    for (int k = 0; k < h->nprobe && np < 16; k++)
-      if (isfinite(h->direct[k])) {
-        xs[np] = dt_fit_to_internal(p, h->probe[k][0]);
-        cs[np++] = D->chi2_s_nom - h->direct[k];
-      }
-    if (h->init_kind == IK_LOGSTEP) {
-      xs[np] = 0;
-      cs[np++] = D->chi2_s_nom;
-    } /* the start is the nominal model */
-    for (int q = 0; q < nt && np < 16; q++)
-      if (owner[q] == ord[a] && isfinite(tchi2[q])) {
-        xs[np] = dt_fit_to_internal(p, theta[q][0]);
-        cs[np++] = tchi2[q];
-      }
-    if (np < 2) continue;
-    for (int i = 0; i < np; i++) /* sort by x */
-      for (int j = i + 1; j < np; j++)
-        if (xs[j] < xs[i]) {
-          double t = xs[i];
-          xs[i] = xs[j];
-          xs[j] = t;
-          t = cs[i];
-          cs[i] = cs[j];
-          cs[j] = t;
-        }
-    int ib = 0;
-    for (int i = 1; i < np; i++)
-      if (cs[i] < cs[ib]) ib = i;
     double xn;
-    if (ib == 0)
-      xn = xs[0] - (xs[1] - xs[0]);
-    else if (ib == np - 1)
-      xn = xs[np - 1] + (xs[np - 1] - xs[np - 2]);
-    else {
-      double x0 = xs[ib - 1], x1 = xs[ib], x2 = xs[ib + 1], c0 = cs[ib - 1], c1 = cs[ib], c2 = cs[ib + 1];
-      double den = (x1 - x0) * (c1 - c2) - (x1 - x2) * (c1 - c0);
-      if (!(fabs(den) > 0)) continue;
-      xn = x1 - 0.5 * ((x1 - x0) * (x1 - x0) * (c1 - c2) - (x1 - x2) * (x1 - x2) * (c1 - c0)) / den;
-      if (!(xn > x0 && xn < x2)) continue;
-    }
-    int near = 0;
-    for (int i = 0; i < np; i++)
-      if (fabs(xs[i] - xn) < 0.03) near = 1;
-    if (near || !isfinite(xn)) continue;
+    if (!parabola_next(D, h, ord[a], owner, theta, tchi2, nt, &xn)) continue;
+    const dtFitParam *p = &h->par[0];
     owner2[n2] = ord[a];
     memcpy(theta2[n2], h->init, sizeof theta2[n2]);
     theta2[n2][0] = dt_fit_to_physical(p, xn);
