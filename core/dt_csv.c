@@ -249,6 +249,7 @@ dtTable *dt_table_read(const char *path, dtError *err) {
   }
   free(line);
   line = NULL;
+  if (!rc && t->ncol < 1) rc = DT_ERR_INPUT; /* cannot be: a header read has a column (for the analyzer) */
   while (!rc && (got = read_line(f, &line, &at)) == LINE_OK) {
     lineno++;
     char *s = trim(line);

@@ -96,11 +96,11 @@ static void index_refresh(dtNode *map) {
 static int node_grow(dtNode *n) {
   if (n->n < n->cap) return 0;
   size_t cap = n->cap ? 2 * n->cap : 4;
-  dtNode **items = realloc(n->items, cap * sizeof *items);
+  dtNode **items = realloc(n->items, cap * sizeof(dtNode *));
   if (!items) return DT_ERR_MEMORY;
   n->items = items;
   if (n->kind == DT_NODE_MAP) {
-    dtNode **keys = realloc(n->keys, cap * sizeof *keys);
+    dtNode **keys = realloc(n->keys, cap * sizeof(dtNode *));
     if (!keys) return DT_ERR_MEMORY;
     n->keys = keys;
   }
@@ -238,8 +238,8 @@ int dt_node_map_remove(dtNode *map, const char *key) {
     long *c = realloc(h->cut, 2 * ((size_t)h->ncut + 1) * sizeof *c);
     if (!c) return DT_ERR_MEMORY;
     h->cut = c;
-    c[2 * h->ncut] = h->keys[i]->src0;
-    c[2 * h->ncut + 1] = h->items[i]->src1;
+    c[2 * (size_t)h->ncut] = h->keys[i]->src0;
+    c[2 * (size_t)h->ncut + 1] = h->items[i]->src1;
     h->ncut++;
   } else if (h->src0 >= 0) {
     h->repl = 1;
@@ -247,8 +247,8 @@ int dt_node_map_remove(dtNode *map, const char *key) {
   dt_node_free(h->keys[i]);
   dt_node_free(h->items[i]);
   size_t rest = h->n - (size_t)i - 1;
-  memmove(h->keys + i, h->keys + i + 1, rest * sizeof *h->keys);
-  memmove(h->items + i, h->items + i + 1, rest * sizeof *h->items);
+  memmove(h->keys + i, h->keys + i + 1, rest * sizeof(dtNode *));
+  memmove(h->items + i, h->items + i + 1, rest * sizeof(dtNode *));
   h->n--;
   /* positions after i moved: the index must be rebuilt (removal is rare) */
   if (h->index) index_refresh(h);
@@ -313,15 +313,18 @@ typedef struct {
 static int path_split(const char *path, Path *p, dtError *err) {
   p->nc = 0;
   p->buf = strdup(path ? path : "");
-  if (!p->buf) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  if (!p->buf) {
+    dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    return DT_ERR_MEMORY; /* (the analyzer cannot see dt_error_set return it) */
+  }
   for (char *s = p->buf;;) {
     char *dot = strchr(s, '.');
     if (dot) *dot = '\0';
     if (!*s || p->nc == DT_MAX_PATH) {
       free(p->buf);
       p->buf = NULL;
-      return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "invalid parameter path '%s'",
-                          path ? path : "");
+      dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "invalid parameter path '%s'", path ? path : "");
+      return DT_ERR_INPUT;
     }
     p->comp[p->nc++] = s;
     if (!dot) break;

@@ -15,7 +15,10 @@
 
 static int add_term(dtSignal *s, dtSignalTerm t, dtError *err) {
   dtSignalTerm *nt = realloc(s->terms, (size_t)(s->n + 1) * sizeof *nt);
-  if (!nt) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  if (!nt) {
+    dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    return DT_ERR_MEMORY;
+  }
   s->terms = nt;
   t.of = -1; /* angle terms: resolved later (dt_signal_resolve) */
   s->terms[s->n++] = t;
@@ -36,8 +39,7 @@ static const char *const form_keys[][7] = {
 static const char *const form_units[][6] = {
     [DT_SIG_HARMONIC] = {"Hz", NULL, "rad"},           [DT_SIG_STEP] = {"s", NULL, NULL},
     [DT_SIG_SINE] = {NULL, "Hz", "rad", NULL, "s"},    [DT_SIG_RAMP] = {NULL, "s", "s", NULL},
-    [DT_SIG_PULSE] = {NULL, "1", "s", NULL, "s", "1"},
-    [DT_SIG_ORDER] = {"1", NULL, "rad"},
+    [DT_SIG_PULSE] = {NULL, "1", "s", NULL, "s", "1"}, [DT_SIG_ORDER] = {"1", NULL, "rad"},
 };
 
 /* dst = prefix "." part (or part alone), truncated to the term's path size. */
@@ -95,9 +97,9 @@ int dt_signal_copy(dtSignal *dst, const dtSignal *src) {
 
 /* Read the fields of a sub-map ({step: {...}} etc.) into t->a: the keys of
  * t->kind, in the signal's unit un where form_units says NULL; defaults
- * dflt[i]; required when req[i]. */
+ * dflt[i]; required when req[i] (nf entries each: the form's keys). */
 static int read_fields(const dtNode *n, const char *form, dtSignalTerm *t, const char *un, const double *dflt,
-                       const int *req, dtUnits *u, const char *elem, dtError *err) {
+                       const int *req, size_t nf, dtUnits *u, const char *elem, dtError *err) {
   const char *const *keys = form_keys[t->kind];
   if (n->kind != DT_NODE_MAP)
     return dt_node_error(n, err, elem, "'%s' must be a map of its parameters", form);
@@ -105,7 +107,7 @@ static int read_fields(const dtNode *n, const char *form, dtSignalTerm *t, const
   snprintf(what, sizeof what, "signal '%s'", form);
   int rc = dt_node_check_keys(n, keys, what, elem, err);
   if (rc) return rc;
-  for (int i = 0; keys[i]; i++) {
+  for (size_t i = 0; i < nf && keys[i]; i++) {
     const dtNode *v = dt_node_get(n, keys[i]);
     t->a[i] = dflt[i];
     if (!v) {
@@ -390,7 +392,7 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
     static const int r[] = {0, 1, 0};
     dtSignalTerm t = {.kind = DT_SIG_STEP};
     join_path(t.path, sizeof t.path, prefix, "step");
-    if ((rc = read_fields(v, "step", &t, un, d, r, u, elem, err))) return rc;
+    if ((rc = read_fields(v, "step", &t, un, d, r, sizeof d / sizeof *d, u, elem, err))) return rc;
     if ((rc = add_term(s, t, err))) return rc;
   }
   if ((v = dt_node_get(n, "sine"))) {
@@ -398,7 +400,7 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
     static const int r[] = {1, 1, 0, 0, 0};
     dtSignalTerm t = {.kind = DT_SIG_SINE};
     join_path(t.path, sizeof t.path, prefix, "sine");
-    if ((rc = read_fields(v, "sine", &t, un, d, r, u, elem, err))) return rc;
+    if ((rc = read_fields(v, "sine", &t, un, d, r, sizeof d / sizeof *d, u, elem, err))) return rc;
     if ((rc = add_term(s, t, err))) return rc;
   }
   if ((v = dt_node_get(n, "ramp"))) {
@@ -406,7 +408,7 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
     static const int r[] = {1, 1, 0, 0};
     dtSignalTerm t = {.kind = DT_SIG_RAMP};
     join_path(t.path, sizeof t.path, prefix, "ramp");
-    if ((rc = read_fields(v, "ramp", &t, un, d, r, u, elem, err))) return rc;
+    if ((rc = read_fields(v, "ramp", &t, un, d, r, sizeof d / sizeof *d, u, elem, err))) return rc;
     dtError e2;
     if (dt_signal_param_check(&t, 1, t.a[1], &e2)) return dt_node_error(v, err, elem, "%s", e2.msg);
     if ((rc = add_term(s, t, err))) return rc;
@@ -416,7 +418,7 @@ static int parse_one(dtSignal *s, const dtNode *n, dtUnits *u, const char *un, c
     static const int r[] = {1, 0, 1, 0, 0, 0};
     dtSignalTerm t = {.kind = DT_SIG_PULSE};
     join_path(t.path, sizeof t.path, prefix, "pulse");
-    if ((rc = read_fields(v, "pulse", &t, un, d, r, u, elem, err))) return rc;
+    if ((rc = read_fields(v, "pulse", &t, un, d, r, sizeof d / sizeof *d, u, elem, err))) return rc;
     dtError e2;
     static const int order[] = {2, 1}; /* the period first, as the messages always did */
     for (int k = 0; k < 2; k++)
@@ -450,7 +452,8 @@ int dt_signal_param_check(const dtSignalTerm *t, int slot, double v, dtError *er
   if (!isfinite(v))
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "must be a finite number, got %g", v);
   if (t->kind == DT_SIG_ORDER && slot == 0 && !(v > 0))
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "signal 'harmonics': 'order' must be > 0, got %g", v);
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+                        "signal 'harmonics': 'order' must be > 0, got %g", v);
   if (t->kind == DT_SIG_RAMP && slot == 1 && v < 0)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "ramp: 'duration' must be >= 0");
   if (t->kind == DT_SIG_PULSE && slot == 2 && v <= 0)

@@ -218,6 +218,9 @@ static int on_start(Builder *B, const yaml_event_t *ev) {
 }
 
 static int on_end(Builder *B, const yaml_event_t *ev) {
+  /* libyaml's events are balanced: an end closes an open collection */
+  if (B->depth < 1 || !B->st[B->depth - 1].node)
+    return fail(B, DT_ERR_INPUT, &ev->start_mark, "YAML syntax error: end of a collection never opened");
   Frame f = B->st[--B->depth];
   dt_node_free(f.key); /* none left by a well-formed event stream */
   /* a flow collection ends at its bracket; a block one with its last item
@@ -240,7 +243,8 @@ static int on_alias(Builder *B, const yaml_event_t *ev) {
     return fail(B, DT_ERR_INPUT, &om, "alias refers to a node that contains it (recursive structure)");
   }
   long i = anchor_find(B, name);
-  if (i < 0) return fail(B, DT_ERR_INPUT, m, "YAML syntax error: found undefined alias");
+  if (i < 0 || (size_t)i >= B->nan || !B->an)
+    return fail(B, DT_ERR_INPUT, m, "YAML syntax error: found undefined alias");
   const Anchor *a = &B->an[i];
   if (B->depth + a->height > DT_MAX_DEPTH)
     return fail(B, DT_ERR_INPUT, m, "nesting deeper than %d levels", DT_MAX_DEPTH);

@@ -40,7 +40,7 @@ typedef struct {
 
 static void put(Str *o, const char *t, size_t k) {
   if (o->bad) return;
-  if (o->n + k + 1 > o->cap) {
+  if (!o->s || o->n + k + 1 > o->cap) {
     size_t cap = o->cap ? 2 * o->cap : 64;
     while (cap < o->n + k + 1) cap *= 2;
     char *s = realloc(o->s, cap);
@@ -222,7 +222,7 @@ static void walk(Patch *P, const dtNode *n) {
   int map = n->kind == DT_NODE_MAP;
   for (int c = 0; c < n->ncut; c++) { /* removed pairs of a block map: their whole lines */
     Str t = {0};
-    edit(P, line_start(P, n->cut[2 * c]), line_end(P, n->cut[2 * c + 1]), &t);
+    edit(P, line_start(P, n->cut[2 * (size_t)c]), line_end(P, n->cut[2 * (size_t)c + 1]), &t);
   }
   for (size_t i = 0; i < n->n; i++)
     if ((map ? n->keys[i] : n->items[i])->src0 >= 0) walk(P, n->items[i]);
@@ -242,7 +242,7 @@ char *dt_yaml_keep(const dtDoc *d) {
   walk(&P, d->root);
   char *out = NULL;
   if (!P.bad) {
-    qsort(P.e, P.n, sizeof *P.e, by_start);
+    if (P.n > 1) qsort(P.e, P.n, sizeof *P.e, by_start); /* P.e may be NULL when there are no edits */
     for (size_t i = 1; i < P.n; i++)
       if (P.e[i].a < P.e[i - 1].b) P.bad = 1; /* overlapping: not placed */
   }
