@@ -14,7 +14,7 @@
 static int dup_array(void *dst, const void *src, size_t n, size_t sz) {
   void **d = dst;
   *d = NULL;
-  if (!src) return 0;
+  if (!src) return n ? -1 : 0; /* n items without an array: not a model */
   *d = malloc((n ? n : 1) * sz);
   if (!*d) return -1;
   if (n) memcpy(*d, src, n * sz);

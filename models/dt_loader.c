@@ -13,8 +13,9 @@
 #include "../elements/dt_element.h"
 
 static char *xstrdup(const char *s) {
-  char *r = malloc(strlen(s) + 1);
-  if (r) strcpy(r, s);
+  size_t n = strlen(s) + 1;
+  char *r = malloc(n);
+  if (r) memcpy(r, s, n);
   return r;
 }
 
@@ -277,7 +278,7 @@ static int parse_simulation(dtModel *m, const dtNode *sec, dtUnits *u, dtError *
   if (rc) return rc;
   const dtNode *rk = dt_node_get(sec, "restart_at_kinks");
   if (rk) {
-    if (rk->kind != DT_NODE_SCALAR || (strcmp(rk->str, "true") && strcmp(rk->str, "false")))
+    if (rk->kind != DT_NODE_SCALAR || (strcmp(rk->str, "true") != 0 && strcmp(rk->str, "false") != 0))
       return dt_node_error(rk, err, NULL, "'simulation': 'restart_at_kinks' must be true or false");
     m->sim.restart_at_kinks = strcmp(rk->str, "true") == 0;
   }

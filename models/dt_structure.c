@@ -145,9 +145,10 @@ static void comb_add(Comb *q, const Expr *x, double f) {
  * and substituted into every expression that used it. */
 static int supported_gears(dtModel *m, int nprim, dtError *err) {
   int N = m->ninertia, rc = 0;
-  Expr *ex = malloc((size_t)(nprim ? nprim : 1) * sizeof *ex);
+  /* zeroed: every inertia's body is < nprim, so all entries read are set below */
+  Expr *ex = calloc((size_t)(nprim ? nprim : 1), sizeof *ex);
   int *elim = calloc((size_t)nprim + 1, sizeof *elim), *ssat = calloc((size_t)nprim + 1, sizeof *ssat);
-  int *zmap = malloc((size_t)(nprim ? nprim : 1) * sizeof *zmap);
+  int *zmap = calloc((size_t)(nprim ? nprim : 1), sizeof *zmap);
   dtBody *nbody = NULL;
   if (!ex || !elim || !ssat || !zmap) {
     rc = oom(err);
