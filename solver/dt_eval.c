@@ -80,7 +80,7 @@ int dt_rhs_eval(const dtModel *m, dtData *d, double t, const double *y, double *
   int rc = dt_eval_state(m, d, t, y, 0);
   if (rc) return rc;
   for (int b = 0; b < m->nbody; b++) {
-    ydot[2 * b] = y[2 * b + 1];
+    ydot[2 * (size_t)b] = y[2 * (size_t)b + 1];
     ydot[2 * b + 1] = d->alpha[b];
   }
   return 0;
@@ -148,7 +148,7 @@ int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *
     dt_lg_apply(m, d, y); /* loss torques and tau_a at y (for their slopes) */
   }
   memset(vals, 0, (size_t)m->nnz * sizeof *vals);
-  for (int b = 0; b < m->nbody; b++) vals[m->rowptr[2 * b] + 1] = 1.0; /* dq/dt = w */
+  for (int b = 0; b < m->nbody; b++) vals[m->rowptr[2 * (size_t)b] + 1] = 1.0; /* dq/dt = w */
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     if (el->rigid) continue;
@@ -157,7 +157,7 @@ int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *
       jac_multi(m, el, o, vals);
       continue;
     }
-    const int *slot = m->eslot + 8 * e;
+    const int *slot = m->eslot + 8 * (size_t)e;
     double s[2];
     for (int j = 0; j < 2; j++) s[j] = el->node[j] >= 0 ? m->inertia[el->node[j]].s : 0.0;
     for (int r = 0; r < 2; r++)

@@ -26,15 +26,15 @@
  * per-inertia overrides. Angles 0 (all elements untwisted) unless overridden. */
 static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err) {
   int N = m->ninertia;
+  for (int i = 0; i < N; i++) {
+    w[i] = 0;
+    th[i] = 0;
+  }
   int *seen = calloc((size_t)N, sizeof *seen), *q = malloc((size_t)N * sizeof *q);
   if (!seen || !q) {
     free(seen);
     free(q);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  }
-  for (int i = 0; i < N; i++) {
-    w[i] = 0;
-    th[i] = 0;
   }
   int qh = 0, qt = 0;
   w[m->init_at] = m->init_speed;
@@ -120,13 +120,13 @@ int dt_initial_state(const dtModel *m, dtData *d, double *y0, dtError *err) {
     /* a body takes the state of an overridden member if any, else its lead */
     for (int b = 0; b < m->nbody; b++) {
       int i = m->body[b].lead;
-      y0[2 * b] = th[i] / m->inertia[i].s;
-      y0[2 * b + 1] = w[i] / m->inertia[i].s;
+      y0[2 * (size_t)b] = th[i] / m->inertia[i].s;
+      y0[2 * (size_t)b + 1] = w[i] / m->inertia[i].s;
     }
     for (int i = 0; i < N; i++) {
       const dtInertia *in = &m->inertia[i];
-      if (in->has_speed0) y0[2 * in->body + 1] = w[i] / in->s;
-      if (in->has_angle0) y0[2 * in->body] = th[i] / in->s;
+      if (in->has_speed0) y0[2 * (size_t)in->body + 1] = w[i] / in->s;
+      if (in->has_angle0) y0[2 * (size_t)in->body] = th[i] / in->s;
     }
     memset(d->ms, 0, (size_t)m->nms * sizeof *d->ms);
     dt_update_brackets(m, d, 0.0, y0);
@@ -303,6 +303,10 @@ static int stiffest_ahead(const dtModel *m, dtData *d, double t, const double *y
     return best;
   }
   double *yp = yd + n;
+  /* deltas 1e-16 scale, x100 each, up to 1e-6 scale; whether the last (1e-6) one is
+   * reached depends on rounding (5 or 6 deltas).  Kept as it is: changing it would
+   * change which element a stall message names. */
+  // NOLINTNEXTLINE(cert-flp30-c,clang-analyzer-security.FloatLoopCounter): see above
   for (double delta = 1e-16 * scale; delta <= 1e-6 * scale; delta *= 100) {
     for (size_t i = 0; i < n; i++) yp[i] = y[i] + delta * yd[i];
     double tsp;

@@ -19,7 +19,7 @@ void dt_elem_kin(const dtModel *m, const dtElem *el, double t, const double *y, 
     } else {
       const dtInertia *in = &m->inertia[i];
       if (in->nt == 1) {
-        k->th[j] = in->s * y[2 * in->body];
+        k->th[j] = in->s * y[2 * (size_t)in->body];
         k->w[j] = in->s * y[2 * in->body + 1];
       } else {
         k->th[j] = dt_in_state(in, y, 0);

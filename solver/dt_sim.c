@@ -318,7 +318,7 @@ int dt_simulate(const dtModel *m, dtData *d, const dtSimOptions *opt, dtResult *
     }
     /* rows inside this step, by interpolation */
     while (k_out < nout) {
-      double tk = o.t_out ? o.t_out[k_out] : k_out * dt_out;
+      double tk = o.t_out ? o.t_out[k_out] : (double)k_out * dt_out;
       if (!o.t_out && k_out == nout - 1 && fabs(tk - t_end) < 1e-9 * dt_out) tk = t_end;
       if (tk > t * (1 + 1e-15) + 1e-300) break;
       if (CVodeGetDky(cv, tk, 0, ydky) < 0) break;

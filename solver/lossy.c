@@ -117,8 +117,8 @@ void dt_lg_apply(const dtModel *m, dtData *d, const double *y) {
     double c1, c0, dc1, dc0;
     coef(&v, dir, q, &c1, &c0, &dc1, &dc0);
     d->lgc1[k] = c1;
-    d->lgdc[2 * k] = dc1;
-    d->lgdc[2 * k + 1] = dc0;
+    d->lgdc[2 * (size_t)k] = dc1;
+    d->lgdc[2 * (size_t)k + 1] = dc0;
     double t0 = 0;
     const double *h = d->lgh + (size_t)k * N;
     const int *hi = d->lghi + (size_t)k * N;
@@ -197,7 +197,7 @@ void dt_lg_jac(const dtModel *m, dtData *d, const double *y, double *vals) {
     /* the table's slope in |w_from| */
     double w = fi->s * y[2 * fi->body + 1];
     double sg = w > 0 ? 1.0 : w < 0 ? -1.0 : (double)d->ssmode[s];
-    double g = (d->lgdc[2 * k] * d->lgta[e] + d->lgdc[2 * k + 1]) * sg * fi->s;
+    double g = (d->lgdc[2 * (size_t)k] * d->lgta[e] + d->lgdc[2 * (size_t)k + 1]) * sg * fi->s;
     if (g != 0.0) rk[m->diag[row] - base] += g;
   }
   /* dL = A^-1 rows (A is block diagonal over pattern components) */
@@ -259,4 +259,3 @@ void dt_lg_roots(const dtModel *m, const dtData *d, int e, const double *y, doub
   int q = d->lgq[s] ? d->lgq[s] : 1;
   g[1] = te + q * eps;
 }
-
