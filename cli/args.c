@@ -250,6 +250,7 @@ static int store(dtArgs *a, int k, const char *s) {
   int rc = 0;
   v->set++;
   v->str = s;
+  if (!s) return 0; /* a flag (no value); the others get one from getopt */
   if (o->kind == DT_ARG_LIST) return add_list(a, o, v, s);
   if (o->kind != DT_ARG_NUMBER && o->kind != DT_ARG_INT) return 0;
   double x;

@@ -26,7 +26,8 @@ enum {
   O_RTOL,
   O_ATOL,
   O_QUIET,
-  O_DATAPATH, O_N
+  O_DATAPATH,
+  O_N
 };
 
 static const dtArgOpt fit_opts[O_N] = {
@@ -84,10 +85,12 @@ static char *default_output(const char *model, const char *suffix) {
   size_t len = strlen(base);
   const char *dot = strrchr(base, '.');
   if (dot && (strcmp(dot, ".yaml") == 0 || strcmp(dot, ".yml") == 0)) len = (size_t)(dot - base);
-  char *s = malloc(len + strlen(suffix) + 1);
+  size_t slen = strlen(suffix);
+  char *s = malloc(len + slen + 1);
   if (!s) return NULL;
   memcpy(s, base, len);
-  strcpy(s + len, suffix);
+  memcpy(s + len, suffix, slen);
+  s[len + slen] = '\0';
   return s;
 }
 
@@ -115,7 +118,7 @@ static int fit_params(const dtModel *m, const char *const *freep, int nfree, con
     for (int b = 0; b < nbounds; b++) {
       const char *eq = strchr(bounds[b], '=');
       if (!eq || (size_t)(eq - bounds[b]) != strlen(freep[k]) ||
-          strncmp(bounds[b], freep[k], (size_t)(eq - bounds[b])))
+          strncmp(bounds[b], freep[k], (size_t)(eq - bounds[b])) != 0)
         continue;
       char *end;
       lo = strtod(eq + 1, &end);

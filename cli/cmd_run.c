@@ -98,12 +98,13 @@ static int on_progress(void *ctx, const dtProgress *p) {
 
 /* Size in bytes from "5e9", "20G", "500M", "0" (no bound).  0 or 2. */
 static int parse_size(const char *opt, const char *s, double *out) {
+  const char *text = s ? s : ""; /* no value: "" reads no number */
   char *end = NULL;
-  double v = s ? strtod(s, &end) : NAN;
+  double v = strtod(text, &end);
   const char *units = "kMGT";
-  const char *u = end && *end ? strchr(units, *end) : NULL;
+  const char *u = *end ? strchr(units, *end) : NULL;
   if (u && end[1] == '\0') v *= pow(1000.0, (double)(u - units + 1));
-  if (!s || end == s || (*end && !(u && end[1] == '\0')) || !(v >= 0) || !isfinite(v)) {
+  if (end == text || (*end && !(u && end[1] == '\0')) || !(v >= 0) || !isfinite(v)) {
     fprintf(stderr, "dtsim run: %s expects a size in bytes (e.g. 5e9, 500M, 20G; 0: no bound), got '%s'\n",
             opt, s ? s : "");
     return 2;

@@ -38,7 +38,8 @@ int dt_cli_no_inertia(const char *cmd, const char *opt, const dtModel *m, const 
 
 static int data_path_add(dtCliDataPath *p, const char *cmd, const char *dir) {
   if (p->n == DT_CLI_MAX_DATA) {
-    fprintf(stderr, "dtsim %s: at most %d data paths (--data-path and DTSIM_DATA_PATH)\n", cmd, DT_CLI_MAX_DATA);
+    fprintf(stderr, "dtsim %s: at most %d data paths (--data-path and DTSIM_DATA_PATH)\n", cmd,
+            DT_CLI_MAX_DATA);
     return 2;
   }
   p->dir[p->n++] = dir;
@@ -51,11 +52,12 @@ int dt_cli_data_paths(dtCliDataPath *p, const char *cmd, const char *const *item
     if (data_path_add(p, cmd, items[i])) return 2;
   const char *env = getenv("DTSIM_DATA_PATH");
   if (!env) return 0;
-  if (strlen(env) >= sizeof p->env) {
+  size_t envlen = strlen(env);
+  if (envlen >= sizeof p->env) {
     fprintf(stderr, "dtsim %s: DTSIM_DATA_PATH is longer than %zu bytes\n", cmd, sizeof p->env - 1);
     return 2;
   }
-  strcpy(p->env, env);
+  memcpy(p->env, env, envlen + 1);
   for (char *s = p->env, *colon; s; s = colon ? colon + 1 : NULL) {
     colon = strchr(s, ':');
     if (colon) *colon = '\0';
