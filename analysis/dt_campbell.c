@@ -51,7 +51,7 @@ static void assign_colors(dtCampbell *c) {
   for (int q = 0; q < c->norder; q++) {
     dtCampbellOrder *o = &c->ord[q];
     if (o->elem >= 0)
-      o->color = mesh_pal[(o->harmonic == 2 ? nm - 1 : nm++) % 4];
+      o->color = mesh_pal[(o->harmonic == 2 && nm > 0 ? nm - 1 : nm++) % 4]; /* x2 follows its x1 */
     else if (o->load >= 0)
       o->color = load_pal[nl++ % 4];
     else
@@ -208,7 +208,7 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
   for (int e = 0; e < m->nelem; e++)
     if (o->mesh_orders && m->elem[e].type->excite_order) nmesh++;
   for (int l = 0; l < m->nload; l++) nload += TABLE_ORDERS * dt_signal_angle_terms(&m->load[l].torque);
-  c->ord = calloc((size_t)(o->norders + 2 * nmesh + nload + 1), sizeof *c->ord);
+  c->ord = calloc((size_t)o->norders + 2 * (size_t)nmesh + (size_t)nload + 1, sizeof *c->ord);
   double *ratio = calloc((size_t)m->ninertia, sizeof *ratio);
   if (!c->ord || !ratio) {
     free(ratio);

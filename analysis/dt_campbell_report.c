@@ -204,7 +204,7 @@ int dt_campbell_plot(const dtCampbell *c, const char *dir, dtError *err) {
                           .style = DT_PLOT_DASHED,
                           .color = c->mode[k].color};
     n++;
-    b += 2 * c->points;
+    b += 2 * (ptrdiff_t)c->points;
   }
   for (int k = 0; k < c->nmode && !c->fgrid; k++) {
     if (c->mode[k].freq_hz > ftop) continue;

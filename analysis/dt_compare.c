@@ -493,7 +493,7 @@ static void conclude(dtCompare *c, dtCmpSpline *s) {
 
 static int find_run(const dtCompare *c, const int *G) {
   for (int r = 0; r < c->nrun; r++)
-    if (memcmp(c->run[r].G, G, (size_t)c->nspline * sizeof *G) == 0) return r;
+    if (c->run[r].G && memcmp(c->run[r].G, G, (size_t)c->nspline * sizeof *G) == 0) return r;
   return -1;
 }
 

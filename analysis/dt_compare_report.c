@@ -236,7 +236,7 @@ static cJSON *variant_json(const dtCompare *c, const dtCmpSpline *s, int si, con
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "G", dt_compare_assume_name(vv->assume));
   const dtCmpRun *R = vv->run >= 0 ? &c->run[vv->run] : NULL;
-  if (vv->skipped) {
+  if (vv->skipped || !R) { /* a variant not skipped has its run */
     cJSON_AddStringToObject(o, "status", "skipped");
     cJSON_AddStringToObject(o, "reason", vv->why);
     return o;
@@ -383,7 +383,8 @@ static void file_part(char *out, size_t n, const char *s) {
     char ch = *s;
     int ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '-' ||
              ch == '_' || ch == '.';
-    out[k] = ok ? ch : '_';
+    out[k] = ch;
+    if (!ok) out[k] = '_';
   }
   out[k] = '\0';
 }

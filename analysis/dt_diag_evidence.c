@@ -388,7 +388,7 @@ void dt_diag_state_evidence(Diag *D) {
     int ei = dt_model_elem(D->model, nm->ename[k]);
     const dtElem *el = ei >= 0 ? &D->model->elem[ei] : NULL;
     double zz = el && el->type->excite_order ? el->type->excite_order(el) : 0;
-    if (res && zz > 0 && el->node[0] != DT_GROUND) {
+    if (res && el && zz > 0 && el->node[0] != DT_GROUND) {
       const double *q = NULL;
       for (int i = 0; i < nm->ninertia; i++)
         if (strcmp(nm->iname[i], D->model->inertia[el->node[0]].name) == 0) q = nm->q[i];

@@ -23,7 +23,7 @@ static void evaluate_fitted(Diag *D, dtHypothesis *h, int np, const dtFitParam *
   double *yv = D->val ? dt_diag_alloc_y(D->val) : NULL;
   if (!h->nrmse_after || !h->yhat_full || (D->val && !yv)) goto fail;
   int ok_full = 0, ok_val = 0;
-  if (D->uni) {
+  if (D->uni && D->val) { /* the union exists only with validation data */
     /* one run over data and validation times */
     double *yu = dt_diag_alloc_y(D->uni);
     if (!yu) goto fail;
@@ -560,7 +560,7 @@ void dt_diag_determine(Diag *D) {
     long ns = dt_fit_determination(h->model, D->rec, np, par, th, h->np, 0, D->n_fit, DET_REL, DET_ANGLE,
                                    h->chi2_fit, D->pool, D->o.nthreads, dc);
     for (int a = 0; a < h->np; a++) {
-      h->det[a][0] = dc[2 * a];
+      h->det[a][0] = dc[2 * (size_t)a];
       h->det[a][1] = dc[2 * a + 1];
     }
     h->det_done = 1;

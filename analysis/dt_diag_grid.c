@@ -59,7 +59,8 @@ double dt_diag_spline_grid(Diag *D, dtHypothesis *h) {
   double *yh[MAXG];
   for (int q = 0; q < NG; q++) {
     memcpy(theta[q], h->init, sizeof theta[q]);
-    theta[q][0] = lo * pow(hi / lo, (double)(q / NL) / (NA - 1));
+    int ia = q / NL; /* grid row: q = ia NL + (q % NL) */
+    theta[q][0] = lo * pow(hi / lo, (double)ia / (NA - 1));
     theta[q][1] = al[q % NL];
     yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
     jobs[q] = (dtSimJob){.model = h->model,

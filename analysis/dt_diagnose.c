@@ -64,7 +64,7 @@ static dtDoc *val_doc(const Diag *D, const dtDoc *doc) {
 static dtRecording *union_times(const dtRecording *a, const dtRecording *b) {
   if (!a || !b || a->nch != b->nch || !(b->t[0] > a->t[a->n - 1])) return NULL;
   for (int c = 0; c < a->nch; c++)
-    if (strcmp(a->name[c], b->name[c])) return NULL;
+    if (strcmp(a->name[c], b->name[c]) != 0) return NULL;
   dtRecording *u = calloc(1, sizeof *u);
   if (!u) return NULL;
   u->n = a->n + b->n;
@@ -193,8 +193,9 @@ static int run_nominal(Diag *D, dtError *err) {
   dtError lerr;
   dtModel *lm = dt_model_compile(ld, &lerr); /* NULL: an element type without those sensors */
   dt_doc_free(ld);
-  const dtRecording *rr = D->uni ? D->uni : D->rec;
-  double *yu = D->uni ? dt_diag_alloc_y(D->uni) : D->yhat_nom;
+  const dtRecording *uni = D->val ? D->uni : NULL; /* the union exists only with validation data */
+  const dtRecording *rr = uni ? uni : D->rec;
+  double *yu = uni ? dt_diag_alloc_y(uni) : D->yhat_nom;
   if (!yu) {
     dt_model_free(lm);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -209,7 +210,7 @@ static int run_nominal(Diag *D, dtError *err) {
     return j.rc;
   }
   D->t_nom_end = rr->t[rr->n - 1];
-  if (D->uni) {
+  if (uni) {
     size_t nr = (size_t)D->n * (size_t)D->nch;
     memcpy(D->yhat_nom, yu, nr * sizeof *yu);
     memcpy(D->yhat_val_nom, yu + nr, (size_t)D->val->n * (size_t)D->nch * sizeof *yu);
@@ -558,7 +559,7 @@ int dt_diagnose(const dtDoc *doc, const dtDiagOptions *opt, dtError *err) {
     if (!sT && D->nom.nelem > 0) {
       /* the element with the strongest screening evidence */
       double bs = -1;
-      for (int k = 0; k < D->nhyp; k++)
+      for (int k = 0; D->hyp && k < D->nhyp; k++)
         for (int e = 0; e < D->nom.nelem; e++)
           if (strcmp(D->nom.ename[e], D->hyp[k].element) == 0 && D->nom.T[e] && D->hyp[k].score > bs) {
             bs = D->hyp[k].score;

@@ -17,8 +17,11 @@
 /* File-name-safe copy of a sensor name. */
 static void safe_name(const char *s, char *out, size_t size) {
   size_t k = 0;
-  for (; *s && k + 1 < size; s++)
-    out[k++] = (isalnum((unsigned char)*s) || *s == '_' || *s == '-') ? *s : '_';
+  for (; *s && k + 1 < size; s++) {
+    char ch = *s;
+    if (!(isalnum((unsigned char)ch) || ch == '_' || ch == '-')) ch = '_';
+    out[k++] = ch;
+  }
   out[k] = '\0';
 }
 

@@ -63,8 +63,9 @@ FILE *dt_file_temp(char *tmpl) {
 int dt_file_kind(const char *target, int *kind) {
   struct stat sb;
   if (stat(target, &sb) != 0) {
-    if (errno != ENOENT) return errno;
-    *kind = DT_FILE_REGULAR; /* a new file; its directory is checked by creating the temp */
+    int e = errno;
+    if (e != ENOENT) return e ? e : EIO; /* never 0: *kind is not set */
+    *kind = DT_FILE_REGULAR;             /* a new file; its directory is checked by creating the temp */
     return 0;
   }
   if (S_ISDIR(sb.st_mode)) return EISDIR;

@@ -25,7 +25,6 @@ static double now_s(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-
 /* ================================================================ documents */
 
 static int same_dir(const char *a, const char *b) {
@@ -253,8 +252,8 @@ void dt_fit_result_free(dtFitResult *r) {
 static int central_jacobian(LmCtx *L, const double *x, double *jac) {
   int n = L->np;
   double h = L->o->fd_step > 0 ? L->o->fd_step : 1e-3;
-  dtSimJob *jobs = calloc((size_t)(2 * n), sizeof *jobs);
-  double **yh = calloc((size_t)(2 * n), sizeof *yh);
+  dtSimJob *jobs = calloc(2 * (size_t)n, sizeof *jobs);
+  double **yh = calloc(2 * (size_t)n, sizeof *yh);
   double *th = calloc((size_t)(2 * n) * (size_t)n, sizeof *th);
   double *xs = malloc((size_t)n * sizeof *xs);
   double *r1 = malloc((size_t)L->m * sizeof *r1), *r2 = malloc((size_t)L->m * sizeof *r2);
@@ -283,14 +282,14 @@ static int central_jacobian(LmCtx *L, const double *x, double *jac) {
                          .yhat = yh[k]};
   }
   dt_sim_pool_run(L->o->pool, jobs, 2 * n, L->o->nthreads > 0 ? L->o->nthreads : 2);
-  L->nsim += 2 * n;
+  L->nsim += 2 * (long)n;
   for (int a = 0; a < n; a++) {
     double *col = jac + (size_t)a * (size_t)L->m;
-    if (jobs[2 * a].rc || jobs[2 * a + 1].rc) {
+    if (jobs[2 * (size_t)a].rc || jobs[2 * (size_t)a + 1].rc) {
       for (long i = 0; i < L->m; i++) col[i] = 0;
       continue;
     }
-    dt_fit_chi2(L->rec, yh[2 * a], L->i0, L->i1, r1, NULL);
+    dt_fit_chi2(L->rec, yh[2 * (size_t)a], L->i0, L->i1, r1, NULL);
     dt_fit_chi2(L->rec, yh[2 * a + 1], L->i0, L->i1, r2, NULL);
     for (long i = 0; i < L->m; i++) col[i] = (r1[i] - r2[i]) / (2 * h);
   }
@@ -463,7 +462,7 @@ long dt_fit_determination(const dtModel *model, const dtRecording *rec, int np, 
   for (int k = 0; k < 2 * nprobe; k++) dchi2[k] = NAN;
   if (nprobe <= 0 || i1 <= i0 || i1 > rec->n) return 0;
   const size_t nr = (size_t)i1 * (size_t)rec->nch;
-  dtSimJob *jobs = calloc((size_t)(2 * nprobe), sizeof *jobs);
+  dtSimJob *jobs = calloc(2 * (size_t)nprobe, sizeof *jobs);
   double *th = malloc((size_t)(2 * nprobe) * (size_t)np * sizeof *th);
   double *y = malloc((size_t)(2 * nprobe) * nr * sizeof *y);
   int *slot = malloc((size_t)(2 * nprobe) * sizeof *slot);

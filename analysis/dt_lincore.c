@@ -186,9 +186,11 @@ void dt_trip_free(dtTrip *t) {
 int dt_csc_build(const dtTrip *t, int n, int **Ap, int **Ai, double **Ax) {
   int tot = t->n + n;
   int *cnt = calloc((size_t)n + 1, sizeof *cnt), *p = malloc(((size_t)n + 1) * sizeof *p);
-  int *ri = malloc((size_t)tot * sizeof *ri), *mark = malloc((size_t)n * sizeof *mark);
+  /* ri, rv zeroed: every slot is written by the counting sort below, but the
+   * analyzer cannot follow it */
+  int *ri = calloc((size_t)tot, sizeof *ri), *mark = malloc((size_t)n * sizeof *mark);
   int *np_ = malloc(((size_t)n + 1) * sizeof *np_);
-  double *rv = malloc((size_t)tot * sizeof *rv);
+  double *rv = calloc((size_t)tot, sizeof *rv);
   if (!cnt || !p || !ri || !rv || !mark || !np_) {
     free(cnt);
     free(p);

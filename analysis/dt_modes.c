@@ -153,9 +153,10 @@ static int dense_condense(dtModesWork *W, Dense *D) {
   D->nm = nm;
   D->nz = nz;
   D->Tg = calloc((size_t)n * (nm ? nm : 1), sizeof *D->Tg); /* n x nm */
-  double *Kzz = malloc(((size_t)nz * nz + 1) * sizeof *Kzz),
-         *Kzm = malloc(((size_t)nz * nm + 1) * sizeof *Kzm);
-  int *zi = malloc(((size_t)nz + 1) * sizeof *zi);
+  /* zeroed: the loops below write every entry they read (by counting the
+   * kept and eliminated coordinates), which the analyzer cannot follow */
+  double *Kzz = calloc((size_t)nz * nz + 1, sizeof *Kzz), *Kzm = calloc((size_t)nz * nm + 1, sizeof *Kzm);
+  int *zi = calloc((size_t)nz + 1, sizeof *zi);
   lapack_int *ip = malloc(((size_t)nz + 1) * sizeof *ip);
   if (!D->Tg || !Kzz || !Kzm || !zi || !ip) {
     rc = -1;
@@ -167,8 +168,9 @@ static int dense_condense(dtModesWork *W, Dense *D) {
     int a = 0;
     for (int i = 0; i < n; i++)
       if (keep[i] < 0) zi[a++] = i;
-    for (int r = 0; r < nz; r++) {
-      for (int c2 = 0; c2 < nz; c2++) Kzz[r * nz + c2] = D->K[(size_t)zi[r] * n + zi[c2]];
+    /* a == nz: the loops run over the zi written */
+    for (int r = 0; r < a; r++) {
+      for (int c2 = 0; c2 < a; c2++) Kzz[r * nz + c2] = D->K[(size_t)zi[r] * n + zi[c2]];
       for (int j = 0; j < n; j++)
         if (keep[j] >= 0) Kzm[(size_t)r * nm + keep[j]] = -D->K[(size_t)zi[r] * n + j];
     }
@@ -428,7 +430,7 @@ static int modes_setup(dtModesWork *W, const dtOpPoint *op, dtError *err) {
   for (int b = 0; b < m->nbody; b++) {
     int j = W->L.pc[b];
     if (j >= 0 && W->L.g[b] != 0.0) {
-      p[j] = op->y[2 * b] / W->L.g[b];
+      p[j] = op->y[2 * (size_t)b] / W->L.g[b];
       pw[j] = op->y[2 * b + 1] / W->L.g[b];
     }
   }

@@ -75,9 +75,10 @@ static int dead_probe(dtOpWork *w, int e, DeadSide side[2]) {
       el->type->eval_mean ? el->type->eval_mean : el->type->eval;
   int any = 0;
   for (int sd = 0; sd < 2; sd++) {
-    double s = sd ? -1.0 : 1.0, h = 1e-12 * (1.0 + fabs(k0.th[0]));
+    double s = sd ? -1.0 : 1.0, h0 = 1e-12 * (1.0 + fabs(k0.th[0]));
     side[sd].found = 0;
-    for (int it = 0; it < 90; it++, h *= 2) {
+    for (int it = 0; it < 90; it++) {
+      double h = ldexp(h0, it); /* h0 2^it: exact, as doubling was */
       dtKin k2 = k0;
       k2.th[0] += s * h;
       k2.w[0] = k0.w[1] + s * 1e-30;
@@ -258,8 +259,8 @@ static int op_step(dtOpWork *w, dtTrip *tr, double dmax, double *mu) {
       *mu = *mu > 0 ? *mu * 10 : 1e-12;
       continue;
     }
-    double lam = 1.0;
-    for (int bt = 0; bt < 12; bt++, lam *= 0.5) {
+    for (int bt = 0; bt < 12; bt++) {
+      double lam = ldexp(1.0, -bt); /* 1, 1/2, 1/4, ... (exact) */
       for (int j = 0; j < n; j++) w->Rt[j] = w->x[j] + lam * w->dx[j];
       if (dt_op_resid(w, w->Rt, w->R)) return 2;
       double r2 = vmaxabs(w->R, n);

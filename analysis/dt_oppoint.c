@@ -381,14 +381,16 @@ static int op_link_torques(const dtOpWork *w, dtOpPoint *op) {
 
 /* Reported components: every group (components that move together) and
  * every grounded component, in the order of their first coordinate; oc[c]
- * receives each component's; returns their number. */
-static int op_out_comps(const dtOpWork *w, int *oc) {
+ * receives each component's, first[k] the first component of each; returns
+ * their number. */
+static int op_out_comps(const dtOpWork *w, int *oc, int *first) {
   int nout = 0;
   for (int c = 0; c < w->nc; c++) oc[c] = -1;
   for (int c = 0; c < w->nc; c++) {
     if (oc[c] >= 0) continue;
     int g = w->G.grp[c];
     oc[c] = nout;
+    first[nout] = c;
     for (int d = c + 1; g >= 0 && d < w->nc; d++)
       if (w->G.grp[d] == g) oc[d] = nout;
     nout++;
@@ -411,14 +413,13 @@ static int comp_ref_inertia(const dtOpWork *w, int c) {
  * ratios of the accelerations; standing: 0). */
 static int op_components(const dtOpWork *w, dtOpPoint *op) {
   const dtModel *m = w->m;
-  int *oc = malloc(((size_t)w->nc + 1) * sizeof *oc), *first = malloc(((size_t)w->nc + 1) * sizeof *first);
+  int *oc = calloc((size_t)w->nc + 1, sizeof *oc), *first = calloc((size_t)w->nc + 1, sizeof *first);
   if (!oc || !first) {
     free(oc);
     free(first);
     return -1;
   }
-  op->ncomp = op_out_comps(w, oc);
-  for (int c = w->nc - 1; c >= 0; c--) first[oc[c]] = c;
+  op->ncomp = op_out_comps(w, oc, first);
   for (int k = 0; k < op->ncomp; k++) {
     int c = first[k], ld = w->lead[c], r = comp_ref_inertia(w, ld);
     double wr = dt_lin_val(&w->L, r, w->rho);
@@ -461,7 +462,7 @@ static int op_outputs(dtOpWork *w, dtOpPoint *op, dtError *err) {
   }
   for (int b = 0; b < m->nbody; b++) {
     int j = w->L.pc[b];
-    op->y[2 * b] = j >= 0 ? w->L.g[b] * w->p[j] : 0.0;
+    op->y[2 * (size_t)b] = j >= 0 ? w->L.g[b] * w->p[j] : 0.0;
     op->y[2 * b + 1] = j >= 0 ? w->L.g[b] * w->pw[j] : 0.0;
   }
   if (op_link_torques(w, op) || op_components(w, op)) return oom(err);

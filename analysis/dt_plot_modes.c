@@ -51,7 +51,7 @@ int dt_plot_mode_shapes(const char *png_path, const dtModel *m, const dtModes *m
     snprintf(lab[ns], sizeof lab[ns], "mode %d: %.5g Hz%s%.60s%s", md->number[k], md->freq_hz[k],
              g >= 0 ? " (" : "", g >= 0 ? m->elem[g].name : "", g >= 0 ? ")" : "");
     const double *y = md->shape + (size_t)k * md->ninertia;
-    ser[2 * ns] =
+    ser[2 * (size_t)ns] =
         (dtPlotSeries){.n = N, .x = x, .y = y, .label = lab[ns], .style = DT_PLOT_LINE, .color = ns};
     ser[2 * ns + 1] =
         (dtPlotSeries){.n = N, .x = x, .y = y, .label = NULL, .style = DT_PLOT_MARKS, .color = ns};
@@ -223,7 +223,7 @@ int dt_mode_track_plot(const dtModeTrack *t, const dtModel *m, const char *png_p
   }
   for (int q = 0; q < nd; q++) {
     /* the line: a NAN point between two points where it breaks */
-    double *x = buf + (size_t)q * 4 * P, *y = x + 2 * P;
+    double *x = buf + (size_t)q * 4 * P, *y = x + 2 * (size_t)P;
     const double *f = t->freq + (size_t)q * t->cap;
     int n = 0;
     for (int k = 0; k < P; k++) {
@@ -244,7 +244,8 @@ int dt_mode_track_plot(const dtModeTrack *t, const dtModel *m, const char *png_p
     if (a == b && range[0]) snprintf(range, sizeof range, ", at %.4g", t->scale[a]);
     snprintf(lab[q], sizeof lab[q], "mode %d%s%.60s%s%s", t->number[q], g >= 0 ? " (" : "",
              g >= 0 ? m->elem[g].name : "", g >= 0 ? ")" : "", range);
-    ser[2 * q] = (dtPlotSeries){.n = n, .x = x, .y = y, .label = lab[q], .style = DT_PLOT_LINE, .color = q};
+    ser[2 * (size_t)q] =
+        (dtPlotSeries){.n = n, .x = x, .y = y, .label = lab[q], .style = DT_PLOT_LINE, .color = q};
     ser[2 * q + 1] =
         (dtPlotSeries){.n = P, .x = t->scale, .y = f, .label = NULL, .style = DT_PLOT_MARKS, .color = q};
   }

@@ -108,14 +108,10 @@ static int xy_range(const char *png_path, const dtPlotFrame *fr, int nseries, co
   if (!fr->fixed_x && fr->xnames && fr->nxnames > 0) { /* half a slot either side of the names */
     xmin = 0.5;
     xmax = fr->nxnames + 0.5;
-  } else if (!fr->fixed_x)
+  } else if (!fr->fixed_x || xmax <= xmin) {
     dt_plot_pad(&xmin, &xmax, 0.0);
-  else if (xmax <= xmin)
-    dt_plot_pad(&xmin, &xmax, 0.0);
-  if (!fr->fixed_y)
-    dt_plot_pad(&ymin, &ymax, 0.05);
-  else if (ymax <= ymin)
-    dt_plot_pad(&ymin, &ymax, 0.05);
+  }
+  if (!fr->fixed_y || ymax <= ymin) dt_plot_pad(&ymin, &ymax, 0.05);
 
   r[0] = xmin;
   r[1] = xmax;
@@ -184,7 +180,7 @@ int dt_plot_xy(const char *png_path, const dtPlotFrame *fr, int nseries, const d
   plwind(xmin, xmax, ymin, ymax);
   plcol0(2);
   plwidth(1.0);
-  plbox(names ? "g" : "g", names ? 1.0 : 0.0, 0, fr->logy ? "gl" : "g", 0.0, 0);
+  plbox("g", names ? 1.0 : 0.0, 0, fr->logy ? "gl" : "g", 0.0, 0);
   plcol0(1);
   plbox(names ? "bcst" : "bcnst", names ? 1.0 : 0.0, names ? 1 : 0, fr->logy ? "bcnstvl" : "bcnstv", 0.0, 0);
   pllab(names ? "" : t_x, t_y, t_title);

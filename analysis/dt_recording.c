@@ -49,7 +49,7 @@ static void note_add(dtRecording *r, const char *fmt, const char *a, const char 
   size_t len = strlen(r->note);
   if (len + 8 >= sizeof r->note) return;
   if (len) {
-    strcat(r->note, "; ");
+    memcpy(r->note + len, "; ", 3);
     len += 2;
   }
   snprintf(r->note + len, sizeof r->note - len, fmt, a, b);
@@ -100,7 +100,8 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
       }
       for (int k = 0; k < nch; k++)
         if (strcmp(tb->names[col[k]], tb->names[c]) == 0) {
-          dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL, "recording has column '%.40s' twice", tb->names[c]);
+          dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL, "recording has column '%.40s' twice",
+                       tb->names[c]);
           goto fail;
         }
       col[nch++] = c;
@@ -122,7 +123,7 @@ dtRecording *dt_recording_load(const char *path, const dtModel *m, const dtDoc *
   if (nch == 0) {
     char list[600] = "";
     for (int s = 0; s < m->nsensor && strlen(list) < 500; s++) {
-      if (s) strcat(list, ", ");
+      if (s) memcpy(list + strlen(list), ", ", 3); /* strlen(list) < 500 < sizeof list - 3 */
       strncat(list, m->sensor[s].name, 500 - strlen(list));
     }
     dt_error_set(err, DT_ERR_INPUT, path, 1, 0, NULL,

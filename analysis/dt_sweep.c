@@ -167,8 +167,12 @@ static int run_continuation(const dtSweepJob *j, double *ycur, dtError *err) {
   int rc = 0;
   r->threads_used = 1;
   double *ya = malloc((size_t)m->nstate * sizeof *ya), *yb = malloc((size_t)m->nstate * sizeof *yb);
-  if (!ya || !yb) rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  if (rc == 0) dt_sweep_linear_start(j, &j->base, r->freq[0], ycur);
+  if (!ya || !yb) {
+    free(ya);
+    free(yb);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
+  dt_sweep_linear_start(j, &j->base, r->freq[0], ycur);
   for (int i = 0; i < r->npts && rc == 0; i++) {
     /* predictor: move the linear part of the orbit from the previous
      * frequency to this one; the nonlinear part (the branch) carries on */

@@ -19,11 +19,11 @@
 static void regauge(const dtSweepJob *j, double *y) {
   if (!j->g_ratio) return;
   for (int c = 0; c < j->g_ncomp; c++) {
-    double th = j->g_refs[c] * y[2 * j->g_refbody[c]], P = j->g_period[c];
+    double th = j->g_refs[c] * y[2 * (size_t)j->g_refbody[c]], P = j->g_period[c];
     double sh = P > 0 ? P * floor(th / P + 0.5) : th;
     if (sh == 0.0) continue;
     for (int b = 0; b < j->m->nbody; b++)
-      if (j->g_comp[b] == c) y[2 * b] -= j->g_ratio[b] * sh;
+      if (j->g_comp[b] == c) y[2 * (size_t)b] -= j->g_ratio[b] * sh;
   }
 }
 
@@ -174,7 +174,7 @@ static int analyse(const dtSweepJob *j, const dtResult *res, int i, double rtol)
     if (ang) {
       for (int k = 0; k < N; k++) off += v[(N + k) * st] - v[k * st];
       off /= N;
-      slope = (v[2 * N * st] - v[N * st]) / N;
+      slope = (v[2 * (long)N * st] - v[N * st]) / N;
     }
     double mean = 0.0, lo = HUGE_VAL, hi = -HUGE_VAL, big = 0.0, diff = 0.0;
     for (int k = 0; k < N; k++) {
@@ -234,6 +234,7 @@ static int analyse_quasi(const dtSweepJob *j, const dtResult *res, int i, double
   const dtModel *m = j->m;
   dtSweepResult *r = j->r;
   int H = r->nharm, M = B * N, ok = 1;
+  if (q > B) q = 1; /* the caller makes B >= q: the last q periods and the q before are there */
   double worst = 0.0;
   double *x = malloc((size_t)(2 * M + 1) * sizeof *x), *re = malloc((size_t)4 * H * sizeof *re);
   if (!x || !re) {
@@ -241,7 +242,7 @@ static int analyse_quasi(const dtSweepJob *j, const dtResult *res, int i, double
     free(re);
     return -1;
   }
-  double *im = re + H, *re1 = re + 2 * H, *im1 = re + 3 * H;
+  double *im = re + H, *re1 = re + 2 * (size_t)H, *im1 = re + 3 * (size_t)H;
   for (int s = 0; s < m->nsensor; s++) {
     const double *v = res->v + 1 + s;
     long stp = res->ncol;
@@ -260,9 +261,12 @@ static int analyse_quasi(const dtSweepJob *j, const dtResult *res, int i, double
     int L = q > 1 ? q * N : M; /* the reported window: the last common period, or the last block */
     for (int k = 2 * M - L; k < 2 * M; k++) mean += v[k * stp];
     if (q > 1) { /* the last q periods against the q before */
+      /* k - L >= 2 (M - L) >= 0 as L = q N <= B N = M; the analyzer does not
+       * follow the products and takes M, L anywhere */
+      // NOLINTNEXTLINE(clang-analyzer-core.UndefinedBinaryOperatorResult): x[0..2M] all set
       for (int k = 2 * M - L; k < 2 * M; k++) diff = fmax(diff, fabs(x[k] - x[k - L]));
-      block_stats(x + 2 * M - L, L, s2);
-      harmonics(x + 2 * M - L, L, N, H, 0, re, im);
+      block_stats(x + (2 * (ptrdiff_t)M - L), L, s2);
+      harmonics(x + (2 * (ptrdiff_t)M - L), L, N, H, 0, re, im);
     } else {
       block_stats(x, M, s1);
       block_stats(x + M, M, s2);
@@ -329,7 +333,7 @@ int dt_sweep_run_point(const dtSweepJob *j, const dtSweepStart *st, int i, const
   int N = o->samples, Nd = dense_samples(j, st, f), q = common_period(j, st, f), rc = 0, done = 0, quasi = 0;
   int B = o->chunk / 2 > 2 ? o->chunk / 2 : 2;
   if (q > B) B = q;
-  size_t nt = (size_t)2 * B * Nd + 2 * N + 2;
+  size_t nt = (size_t)2 * B * Nd + 2 * (size_t)N + 2;
   double *tout = malloc(nt * sizeof *tout), *ybuf = malloc((size_t)m->nstate * sizeof *ybuf);
   dtData *d = dt_data_new(m, err);
   if (!tout || !ybuf || !d) {

@@ -96,7 +96,7 @@ static void choose_amp(const dtSweepJob *j, const dtOpPoint *op) {
       big = v;
       at = l;
     }
-    if (rx != 0.0 && op->comp_of[i] == op->comp_of[x] && v * fabs(op->ratio[i] / rx) > bigref) {
+    if (op && rx != 0.0 && op->comp_of[i] == op->comp_of[x] && v * fabs(op->ratio[i] / rx) > bigref) {
       bigref = v * fabs(op->ratio[i] / rx);
       atref = l;
     }
@@ -200,7 +200,7 @@ static int param_probe(dtSweepJob *j, const dtOpPoint *op, dtError *err) {
     double w = op->ratio[i] * op->comp_speed[op->comp_of[i]], sh = 0.5 * M_PI / z / op->ratio[i];
     memcpy(y, op->y, (size_t)m->nstate * sizeof *y);
     for (int b = 0; b < m->nbody; b++)
-      if (op->comp_of[m->body[b].lead] == op->comp_of[i]) y[2 * b] += op->ratio[m->body[b].lead] * sh;
+      if (op->comp_of[m->body[b].lead] == op->comp_of[i]) y[2 * (size_t)b] += op->ratio[m->body[b].lead] * sh;
     if (dt_elem_torques(m, d, 0.0, y, T1) || !(fabs(T1[e] - T0[e]) > 1e-9 * (fabs(T0[e]) + 1e-300)) || w == 0)
       continue;
     j->fpar[j->nparam++] = fabs(z * w) / (2 * M_PI);
@@ -240,7 +240,7 @@ static int drifting_sensors(dtSweepJob *j, dtError *err) {
   if ((rc = dt_initial_state(m, d, y, err))) goto cleanup;
   memcpy(y, j->base.y, (size_t)n * sizeof *y);
   dt_sensors_eval(m, d, 0.0, y, s0);
-  for (int b = 0; b < n / 2; b++) y[2 * b] += eps * y[2 * b + 1];
+  for (int b = 0; b < n / 2; b++) y[2 * (size_t)b] += eps * y[2 * (size_t)b + 1];
   dt_sensors_eval(m, d, 0.0, y, s1);
   for (int s = 0; s < S; s++)
     j->drift[s] = is_angle(m->sensor[s].q) && fabs(s1[s] - s0[s]) > 1e-12 * (1.0 + fabs(s0[s]));
@@ -411,7 +411,7 @@ int dt_sweep_order_start(const dtSweepJob *j, int i, dtSweepStart *st, dtError *
   /* in phase with cos(2 pi f t) from the start: -order theta_x */
   const dtInertia *in = &m->inertia[x];
   double th = 0;
-  for (int k = 0; k < in->nt; k++) th += in->ts[k] * st->y[2 * in->tb[k]];
+  for (int k = 0; k < in->nt; k++) th += in->ts[k] * st->y[2 * (size_t)in->tb[k]];
   st->phase = -j->o.order * th;
   j->r->load_scale[i] = s1;
   j->r->speed[i] = w1;

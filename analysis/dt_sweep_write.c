@@ -142,7 +142,8 @@ int dt_sweep_print(const dtModel *m, const dtSweepResult *r, const char *model, 
   if (r->start_note[0]) fprintf(out, "# note: %s\n", r->start_note);
   if (r->time_note[0]) fprintf(out, "# note: %s\n", r->time_note);
   if (o->order > 0)
-    fprintf(out, "# order %g of '%s': each point at the speed 2 pi f / %g, the mean loads scaled to give it\n",
+    fprintf(out,
+            "# order %g of '%s': each point at the speed 2 pi f / %g, the mean loads scaled to give it\n",
             o->order, m->inertia[excite].name, o->order);
   dt_sweep_print_notes(r, "# ", out);
   fprintf(out,
@@ -187,7 +188,9 @@ int dt_sweep_print(const dtModel *m, const dtSweepResult *r, const char *model, 
     fputc('\n', out);
   }
   fflush(out); /* a full device shows only when the buffer is written */
-  return ferror(out) ? dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the table: %s", strerror(errno ? errno : EIO)) : 0;
+  return ferror(out) ? dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write the table: %s",
+                                    strerror(errno ? errno : EIO))
+                     : 0;
 }
 
 /* Per sensor sweep_<sensor>.png: amplitude of every harmonic against
@@ -234,7 +237,7 @@ int dt_sweep_plot(const char *dir, const dtModel *m, const dtSweepResult *r, con
         }
         snprintf(lab[k], sizeof lab[k], "%s harmonic%s", hn, nb == 2 ? (b == 0 ? ", up" : ", down") : "");
         ser[k] = (dtPlotSeries){.n = per,
-                                .x = x + b * per,
+                                .x = x + (long)b * per,
                                 .y = yy,
                                 .label = lab[k],
                                 .style = b == 0 ? DT_PLOT_LINE : DT_PLOT_DASHED,
