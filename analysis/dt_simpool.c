@@ -54,13 +54,17 @@ static void run_job(dtSimJob *j) {
     j->rc = j->err.code ? j->err.code : DT_ERR_MEMORY;
     goto out;
   }
-  dtSimOptions so = {.rtol = j->rtol, .atol = j->atol, .t_out = j->rec->t, .n_out = j->nrows};
+  dtSimOptions so = {.rtol = j->rtol, .atol = j->atol};
+  if (j->rec) {
+    so.t_out = j->rec->t;
+    so.n_out = j->nrows;
+  }
   j->rc = dt_simulate(m, d, &so, &j->res, &j->err);
   j->steps = dt_data_stats(d)->steps;
-  if (!j->rc && j->res.nrow != j->nrows)
+  if (!j->rc && j->rec && j->res.nrow != j->nrows)
     j->rc = dt_error_set(&j->err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
                          "the simulation gave %ld of %ld output rows", j->res.nrow, j->nrows);
-  if (!j->rc && j->yhat) {
+  if (!j->rc && j->yhat && j->rec) {
     const dtRecording *r = j->rec;
     for (int c = 0; c < r->nch && !j->rc; c++) {
       int s = -1;
@@ -79,6 +83,7 @@ static void run_job(dtSimJob *j) {
         j->yhat[(size_t)i * (size_t)r->nch + (size_t)c] = j->res.v[(size_t)i * (size_t)nc + 1 + (size_t)s];
     }
   }
+  if (!j->rc && j->post) j->rc = j->post(j, m, j->post_ctx);
 out:
   dt_data_free(d);
   if (!(j->keep_result && !j->rc)) dt_result_free(&j->res);

@@ -19,7 +19,8 @@ typedef struct dtSimJob {
   int np;                       /* parameters to set (0: none) */
   const struct dtFitParam *par; /* np parameters: their paths are handles of model (dt_fit.h) */
   const double *theta;          /* np physical values */
-  const dtRecording *rec;       /* output at rec->t[0 .. nrows) */
+  const dtRecording *rec;       /* output at rec->t[0 .. nrows); NULL: the model's own output
+                                   (every dt_out to t_end), nrows not checked */
   long nrows;
   double rtol, atol; /* > 0: override the model's tolerances */
   double *yhat;      /* out (caller allocated, nrows x rec->nch), may be NULL */
@@ -29,6 +30,12 @@ typedef struct dtSimJob {
   dtError err;
   double wall; /* seconds */
   long steps;
+  /* Optional: called on the worker thread after a simulation that succeeded,
+   * with the model simulated (the clone with the parameters) and j->res,
+   * before they are freed: reduce the rows there (checks, study metrics).  A
+   * non-zero return becomes rc (post fills j->err). */
+  int (*post)(struct dtSimJob *j, const dtModel *m, void *ctx);
+  void *post_ctx;
 } dtSimJob;
 
 /* Run njobs simulations on up to nthreads threads.  Returns the number of

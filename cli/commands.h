@@ -19,10 +19,12 @@ int dt_cmd_modes(int argc, char **argv);
 int dt_cmd_compare(int argc, char **argv);
 int dt_cmd_sweep(int argc, char **argv);
 int dt_cmd_campbell(int argc, char **argv);
+int dt_cmd_check(int argc, char **argv);
+int dt_cmd_study(int argc, char **argv);
 
 /* The option tables (const: no state). */
 extern const dtArgSpec dt_g_spec, dt_run_spec, dt_fit_spec, dt_diagnose_spec, dt_modes_spec, dt_compare_spec,
-    dt_sweep_spec, dt_campbell_spec;
+    dt_sweep_spec, dt_campbell_spec, dt_check_spec, dt_study_spec;
 
 /* Shared helpers (cli/common.c) */
 /* Print err as "file:line:column: message" on stderr; return its exit status. */

@@ -15,7 +15,8 @@ static const Command commands[] = {
     {&dt_run_spec, dt_cmd_run},           {&dt_fit_spec, dt_cmd_fit},
     {&dt_diagnose_spec, dt_cmd_diagnose}, {&dt_modes_spec, dt_cmd_modes},
     {&dt_compare_spec, dt_cmd_compare},   {&dt_sweep_spec, dt_cmd_sweep},
-    {&dt_campbell_spec, dt_cmd_campbell}, {&dt_g_spec, dt_cmd_g},
+    {&dt_campbell_spec, dt_cmd_campbell}, {&dt_check_spec, dt_cmd_check},
+    {&dt_study_spec, dt_cmd_study},       {&dt_g_spec, dt_cmd_g},
 };
 #define NCMD ((int)(sizeof commands / sizeof commands[0]))
 
@@ -25,7 +26,7 @@ static void usage(FILE *f) {
   fputs(
       "  --version | --help\n"
       "'dtsim COMMAND --help' (or 'dtsim help COMMAND') describes every option of COMMAND.\n"
-      "exit status: 0 ok, 2 invalid input, 3 solver failure, 4 cannot write output\n",
+      "exit status: 0 ok, 1 a check failed (check), 2 invalid input, 3 solver failure, 4 cannot write output\n",
       f);
 }
 

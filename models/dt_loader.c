@@ -347,8 +347,9 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
                  "a model file must be a map with sections inertias, elements, loads, sensors, simulation");
     goto fail;
   }
-  static const char *const top[] = {"model",   "inertias",   "elements", "loads",
-                                    "sensors", "simulation", "initial",  NULL};
+  /* load_cases and checks are read by the checks (analysis/dt_check*), not compiled */
+  static const char *const top[] = {"model",      "inertias", "elements", "loads",      "sensors",
+                                    "simulation", "initial",  "checks",   "load_cases", NULL};
   if (dt_node_check_keys(r, top, "the model file", NULL, err)) goto fail;
   const dtNode *mn = dt_node_get(r, "model");
   m->name = xstrdup(mn && mn->kind == DT_NODE_SCALAR ? mn->str : "model");
