@@ -61,6 +61,9 @@ file(GLOB DT_LIB_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_SOURCE_DIR}/core/*.c ${CMAKE_SOURCE_DIR}/elements/*.c
   ${CMAKE_SOURCE_DIR}/models/*.c ${CMAKE_SOURCE_DIR}/solver/*.c
   ${CMAKE_SOURCE_DIR}/analysis/*.c)
+# MPI studies (analysis/dt_study_mpi.c) go into the dtsim program only: the
+# library does not depend on MPI
+list(REMOVE_ITEM DT_LIB_SOURCES ${CMAKE_SOURCE_DIR}/analysis/dt_study_mpi.c)
 set(DT_BUILD_INCLUDES ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/include
   ${CMAKE_BINARY_DIR}/include)
 
@@ -99,8 +102,20 @@ target_link_libraries(dtsim_shared PRIVATE dtsim_deps)
 target_link_options(dtsim_shared PRIVATE -Wl,--no-undefined)
 
 file(GLOB DT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
-add_executable(dtsim ${DT_CLI_SOURCES})
+add_executable(dtsim ${DT_CLI_SOURCES} ${CMAKE_SOURCE_DIR}/analysis/dt_study_mpi.c)
 target_link_libraries(dtsim PRIVATE dtsim_lib)
+# `mpirun -n N dtsim study ...`: on when MPI is found (Debian: libopenmpi-dev)
+option(DT_MPI "Build dtsim study with MPI when MPI is found" ON)
+if(DT_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+endif()
+if(DT_MPI AND MPI_C_FOUND)
+  target_compile_definitions(dtsim PRIVATE DT_HAVE_MPI=1)
+  target_link_libraries(dtsim PRIVATE MPI::MPI_C)
+  message(STATUS "dtsim study: MPI ${MPI_C_VERSION}")
+else()
+  message(STATUS "dtsim study: threads only (no MPI)")
+endif()
 
 # ---- install: dtsim, libdtsim.so, the public headers, CMake package, pkg-config ----
 # The public headers are the ones include/dtsim/dtsim.h includes and, in turn,

@@ -310,6 +310,10 @@ static int unknown_long(const dtArgSpec *s, const char *el) {
 /* A command-line argument that is not an option: the model file. */
 static int positional(const dtArgSpec *s, dtArgs *a, const char *arg) {
   if (!s->pos) return usage_error(s, "unexpected argument '%s'%s", arg, "");
+  if (a->pos && strchr(s->pos, ' ') && !a->pos2) {
+    a->pos2 = arg; /* a command with two (dtsim study MODEL STUDY) */
+    return 0;
+  }
   if (a->pos) return usage_error(s, "unexpected argument '%s' (only one %s)", arg, s->pos);
   a->pos = arg;
   return 0;
@@ -374,7 +378,7 @@ int dt_args_parse(const dtArgSpec *s, int argc, char **argv, dtArgs *a) {
   /* what follows "--" is positional too */
   for (int i = optind; i < argc; i++)
     if ((rc = positional(s, a, argv[i]))) return rc;
-  if (s->pos && !a->pos) return usage_error(s, "missing %s%s", s->pos, "");
+  if (s->pos && (!a->pos || (strchr(s->pos, ' ') && !a->pos2))) return usage_error(s, "missing %s%s", s->pos, "");
   for (int k = 0; k < s->nopt; k++) {
     const dtArgOpt *o = &s->opts[k];
     if (o->required && (!a->v[k].set || (o->kind == DT_ARG_LIST && a->v[k].nitems == 0))) {

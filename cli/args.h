@@ -39,7 +39,8 @@ typedef struct dtArgOpt {
 
 typedef struct dtArgSpec {
   const char *cmd;      /* "run" */
-  const char *pos;      /* the positional argument ("MODEL.yaml"), NULL: none */
+  const char *pos;      /* the positional argument ("MODEL.yaml"), NULL: none; two names with a blank
+                           between them ("MODEL.yaml STUDY.yaml") ask for two (dtArgs.pos, .pos2) */
   const char *summary;  /* one line for `dtsim --help` */
   const char *about;    /* paragraph(s) after the synopsis in `--help` (may be NULL) */
   const dtArgOpt *opts; /* the table */
@@ -58,7 +59,8 @@ typedef struct dtArgVal {
 typedef struct dtArgs {
   const dtArgSpec *spec;
   dtArgVal *v;     /* one per table row, indexed like spec->opts */
-  const char *pos; /* the positional argument, NULL when absent */
+  const char *pos;  /* the positional argument, NULL when absent */
+  const char *pos2; /* the second one, when spec->pos names two */
   char **owned;    /* split copies of LIST values */
   int nowned, cap; /* of owned */
   dtUnits *units;  /* created on the first number with a unit */
