@@ -36,8 +36,7 @@ int dt_design_matrix(int sampling, long n, int d, unsigned long seed, double *U,
                           "sampling sobol: %d dimensions, GSL's Sobol sequence has at most 40 (use latin_hypercube)", d);
     gsl_qrng *q = gsl_qrng_alloc(gsl_qrng_sobol, (unsigned)d);
     if (!q) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-    double x[40];
-    gsl_qrng_get(q, x); /* the first point (all 0) is skipped */
+    double x[40]; /* GSL's sequence starts at (0.5, ...), not at the origin */
     for (long i = 0; i < n; i++) {
       gsl_qrng_get(q, x);
       for (int k = 0; k < d; k++) U[i * d + k] = clamp01(x[k]);

@@ -35,9 +35,12 @@ static int histogram(const char *png, const dtStudyStat *st, const double *x, lo
   int prev, rc = dt_plot_open(png, 900, 600, &prev, err);
   if (rc) return rc;
   int nb = n < 20 ? 5 : n < 200 ? 12 : 30;
+  /* bins over the values; the axis also shows the limit */
   double lo = st->min, hi = st->max;
-  if (st->is_check && isfinite(st->limit)) lo = fmin(lo, st->limit), hi = fmax(hi, st->limit);
-  dt_plot_pad(&lo, &hi, 0.05);
+  dt_plot_pad(&lo, &hi, 0.02);
+  double ax0 = lo, ax1 = hi;
+  if (st->is_check && isfinite(st->limit)) ax0 = fmin(ax0, st->limit), ax1 = fmax(ax1, st->limit);
+  dt_plot_pad(&ax0, &ax1, 0.03);
   double *cnt = calloc((size_t)nb, sizeof *cnt), *edge = malloc((size_t)nb * sizeof *edge), ymax = 1;
   if (cnt && edge) {
     for (int b = 0; b < nb; b++) edge[b] = lo + (hi - lo) * b / nb;
@@ -47,9 +50,11 @@ static int histogram(const char *png, const dtStudyStat *st, const double *x, lo
     }
     for (int b = 0; b < nb; b++) ymax = fmax(ymax, cnt[b]);
     plcol0(1);
-    plenv(lo, hi, 0, 1.1 * ymax, 0, 0);
+    plenv(ax0, ax1, 0, 1.1 * ymax, 0, 0);
     plcol0(3);
     plbin(nb, edge, cnt, PL_BIN_NOEXPAND);
+    PLFLT ex[2] = {hi, hi}, ey[2] = {0, cnt[nb - 1]}; /* close the last bin */
+    plline(2, ex, ey);
     if (st->is_check && isfinite(st->limit)) {
       PLFLT lx[2] = {st->limit, st->limit}, ly[2] = {0, 1.1 * ymax};
       plcol0(4);
@@ -57,7 +62,7 @@ static int histogram(const char *png, const dtStudyStat *st, const double *x, lo
       plline(2, lx, ly);
     }
     char t[400];
-    snprintf(t, sizeof t, "%s: %ld samples%s", st->name, n, st->is_check ? " (red: limit)" : "");
+    snprintf(t, sizeof t, "%s: %ld samples%s", st->name, n, st->is_check ? " (vertical line: limit)" : "");
     labels(st->name, "samples", t);
   }
   free(cnt);
