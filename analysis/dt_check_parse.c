@@ -530,10 +530,16 @@ static int compile_unit(dtChecks *c, const dtCheckSource *src, const dtModel *ba
   if (!rc && !(un->m = dt_model_compile(d, err))) {
     rc = err->code ? err->code : DT_ERR_INPUT;
     if (lc->nsets || rigid >= 0) {
-      char pre[300];
-      snprintf(pre, sizeof pre, "load case '%s'%s%.100s%s: ", lc->name, rigid >= 0 ? " with " : "",
-               rigid >= 0 ? base->elem[rigid].name : "", rigid >= 0 ? " made rigid" : "");
+      /* the base model compiled: the case's overrides are the cause, shown
+       * where the case is defined, with the model's position in the text */
+      char pre[900];
+      snprintf(pre, sizeof pre, "load case '%s'%s%.100s%s: %.500s:%d:%d: ", lc->name, rigid >= 0 ? " with " : "",
+               rigid >= 0 ? base->elem[rigid].name : "", rigid >= 0 ? " made rigid" : "", err->file, err->line,
+               err->column);
       prefix_msg(err->msg, sizeof err->msg, pre);
+      copy_str(err->file, sizeof err->file, lc->file);
+      err->line = lc->line;
+      err->column = lc->column;
     }
   }
   un->lcase = ci;
