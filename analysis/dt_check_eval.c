@@ -205,8 +205,10 @@ int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
         if (g < best) best = g, best_rpm = rpm, best_f = f, bm = i, bo = q;
       }
     }
-  for (int p = 0; p < cb.npoint; p++) /* a crossing is a margin of 0 */
-    if (best > 0) best = 0, best_rpm = cb.pt[p].rpm, best_f = cb.pt[p].freq_hz, bm = cb.pt[p].mode, bo = cb.pt[p].order;
+  if (cb.npoint > 0) { /* crossings: a margin of 0, the lowest speed named first */
+    const dtCampbellPoint *p = &cb.pt[0];
+    best = 0, best_rpm = p->rpm, best_f = p->freq_hz, bm = p->mode, bo = p->order;
+  }
   r->value = best;
   if (bm >= 0)
     snprintf(r->msg, sizeof r->msg, "mode %d (%.4g Hz%s%s) is %.3g %% from order %s at %.0f rpm", cb.mode[bm].index,
@@ -214,6 +216,12 @@ int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
              cb.ord[bo].label, best_rpm);
   else
     snprintf(r->msg, sizeof r->msg, "no elastic mode");
+  for (int p = 1; p < cb.npoint && p < 6; p++) {
+    char more[200];
+    snprintf(more, sizeof more, "%s mode %d x order %s at %.0f rpm", p == 1 ? "; also" : ",",
+             cb.mode[cb.pt[p].mode].index, cb.ord[cb.pt[p].order].label, cb.pt[p].rpm);
+    strncat(r->msg, more, sizeof r->msg - strlen(r->msg) - 1);
+  }
   if (bm < 0) r->value = INFINITY;
   dt_campbell_free(&cb);
   return 0;
