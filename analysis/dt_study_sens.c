@@ -1,6 +1,6 @@
 /* dtsim: a study's summary: statistics and pass rates per metric, Spearman
  * rank correlations with every factor, Sobol first-order and total indices
- * (Saltelli 2010's first-order and Jansen's total estimator) with bootstrap
+ * (Saltelli 2010's first-order estimator on centred values, Jansen's total) with bootstrap
  * percentile intervals. */
 #include "dt_study.h"
 
@@ -25,7 +25,9 @@ static void sobol_once(const double *f, int d, const long *g, long ng, double *s
     double a1 = 0, at = 0;
     for (long a = 0; a < ng; a++) {
       const double *r = f + (size_t)g[a] * (size_t)(d + 2);
-      a1 += r[1] * (r[2 + i] - r[0]);
+      /* f_B centred: the same expectation, far less variance when the
+       * metric's mean is large against its spread (a peak torque) */
+      a1 += (r[1] - mean) * (r[2 + i] - r[0]);
       at += (r[0] - r[2 + i]) * (r[0] - r[2 + i]);
     }
     s1[i] = V > 0 ? a1 / (double)ng / V : NAN;

@@ -68,8 +68,8 @@ void dt_study_print(const dtStudy *s, const dtStudySummary *sum, FILE *f) {
       fputc('\n', f);
     }
     if (top >= 0)
-      fprintf(f, "  -> %s explains %.0f %% of the variance of %s\n", sum->factor[top],
-              100 * fmax(0, sum->ix[(size_t)m * (size_t)sum->nfactor + (size_t)top].s1), sum->st[m].name);
+      fprintf(f, "  -> %s explains %.0f %% of the variance of %s (first-order index)\n", sum->factor[top],
+              100 * fmin(1, fmax(0, sum->ix[(size_t)m * (size_t)sum->nfactor + (size_t)top].s1)), sum->st[m].name);
   }
 }
 
