@@ -10,7 +10,6 @@
 #include "../models/dt_model_api.h"
 #include "dt_campbell.h"
 #include "dt_rainflow.h"
-#include "dt_sigstat.h"
 
 static const char *const kind_names[] = {"?",        "signal",  "min_teeth_in_contact", "no_separation",
                                          "max_tooth_torque", "max_separation_fraction", "max_impacts_per_s",

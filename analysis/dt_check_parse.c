@@ -11,7 +11,7 @@
 #include "../core/dt_units.h"
 #include "../elements/dt_element.h"
 #include "../models/dt_loader.h"
-#include "dt_sigstat.h"
+#include "dt_rainflow.h"
 
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
 

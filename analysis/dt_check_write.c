@@ -11,7 +11,7 @@
 #include <cjson/cJSON.h>
 
 #include "dt_file_write.h"
-#include "dt_sigstat.h"
+#include "dt_rainflow.h"
 
 static void fmt_num(double v, char *buf, size_t n) {
   if (isnan(v))

@@ -10,7 +10,7 @@
 
 #include <gsl/gsl_rng.h>
 
-#include "dt_sigstat.h"
+#include "dt_rainflow.h"
 
 /* s1, st of every factor from the groups g[0..ng) (indices of base rows). */
 static void sobol_once(const double *f, int d, const long *g, long ng, double *s1, double *st) {

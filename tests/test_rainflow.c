@@ -11,7 +11,6 @@
 #include <cmocka.h>
 
 #include "analysis/dt_rainflow.h"
-#include "analysis/dt_sigstat.h"
 
 static const double astm[] = {-2, 1, -3, 5, -1, 3, -4, 4, -2};
 

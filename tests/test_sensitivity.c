@@ -15,7 +15,7 @@
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
 
-#include "analysis/dt_sigstat.h"
+#include "analysis/dt_rainflow.h"
 #include "analysis/dt_study.h"
 
 /* Ishigami, a = 7, b = 0.1, x uniform on [-pi, pi]^3 */
