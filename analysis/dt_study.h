@@ -107,6 +107,7 @@ typedef struct dtStudyRows {
   double *v;    /* n x s->ncol values (NAN: empty) */
   int *status;  /* per sample: 0 ok, 1 failed, -1 not run */
   long ndone, nfailed;
+  long nkept;   /* rows found in the results file by --resume (not run again) */
   int stopped;  /* 1: cancelled before every sample ran */
   double wall_s, sim_s; /* wall time of the run, summed time inside the samples [s] */
 } dtStudyRows;

@@ -7,6 +7,7 @@
 #ifdef DT_HAVE_MPI
 #include <mpi.h>
 #include <pthread.h>
+#include <time.h>
 
 enum { TAG_WORK = 1, TAG_RESULT = 2 };
 
@@ -107,8 +108,14 @@ static int root_rank(const dtStudy *s, const char *path, const dtStudyRunOptions
   int active = size - 1;
   while (active > 0) {
     MPI_Status st;
-    int n;
-    MPI_Probe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &st);
+    int n, have = 0;
+    /* poll with a pause: a blocking MPI_Probe spins a core that rank 0's own
+     * simulation threads need */
+    for (;;) {
+      MPI_Iprobe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &have, &st);
+      if (have) break;
+      nanosleep(&(struct timespec){0, 1000000}, NULL);
+    }
     MPI_Get_count(&st, MPI_BYTE, &n);
     char *b = malloc((size_t)n + 1);
     MPI_Recv(b, n, MPI_BYTE, st.MPI_SOURCE, TAG_RESULT, MPI_COMM_WORLD, MPI_STATUS_IGNORE);

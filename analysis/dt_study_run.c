@@ -215,6 +215,7 @@ static int read_rows(const dtStudy *s, FILE *f, const char *path, dtStudyRows *r
   }
   if (!rc && ln < 2 && off > 0) rc = dt_error_set(err, DT_ERR_INPUT, path, 1, 1, NULL, "--resume: no header line");
   *good = off;
+  rows->nkept = rows->ndone;
   free(line);
   free(cols);
   return rc;

@@ -79,11 +79,22 @@ int main(int argc, char **argv) {
   for (long i = 0; i < n; i++) {
     double ma = 1e300, mb = 1e300, mw = 1e300;
     for (int r = 0; r < reps; r++) {
-      double c0 = clock_of(CLOCK_THREAD_CPUTIME_ID);
-      bare(&s, i, theta);
-      double c1 = clock_of(CLOCK_THREAD_CPUTIME_ID);
-      char *line = dt_study_sample(&s, i, NULL);
-      double c2 = clock_of(CLOCK_THREAD_CPUTIME_ID);
+      /* alternate which runs first: no advantage from a warm cache */
+      double c0 = clock_of(CLOCK_THREAD_CPUTIME_ID), c1, c2;
+      char *line;
+      if (r % 2 == 0) {
+        bare(&s, i, theta);
+        c1 = clock_of(CLOCK_THREAD_CPUTIME_ID);
+        line = dt_study_sample(&s, i, NULL);
+        c2 = clock_of(CLOCK_THREAD_CPUTIME_ID);
+      } else {
+        line = dt_study_sample(&s, i, NULL);
+        double cm = clock_of(CLOCK_THREAD_CPUTIME_ID);
+        bare(&s, i, theta);
+        c2 = clock_of(CLOCK_THREAD_CPUTIME_ID);
+        c1 = c0 + (c2 - cm); /* c1 - c0: the bare run, c2 - c1: the sample */
+        c2 = c1 + (cm - c0);
+      }
       /* what recording a row costs: append and flush */
       if (f && line) fputs(line, f), fputc('\n', f), fflush(f);
       double c3 = clock_of(CLOCK_THREAD_CPUTIME_ID);

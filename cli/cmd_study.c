@@ -12,7 +12,7 @@
 #include "../analysis/dt_study_mpi.h"
 #include "commands.h"
 
-enum { O_JOBS, O_OUT, O_RESUME, O_JSON, O_PLOT, O_QUIET, O_N };
+enum { O_JOBS, O_OUT, O_RESUME, O_JSON, O_PLOT, O_QUIET, O_SAMPLE, O_N };
 
 static const dtArgOpt study_opts[O_N] = {
     [O_JOBS] = {"jobs", 'j', DT_ARG_INT, "N", NULL,
@@ -27,6 +27,10 @@ static const dtArgOpt study_opts[O_N] = {
     [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL,
                 "histograms with limits, metric-vs-parameter scatter and tornado plots as PNG files in DIR"},
     [O_QUIET] = {"quiet", 'q', DT_ARG_FLAG, NULL, NULL, "no progress bar (it is shown only on a terminal anyway)"},
+    [O_SAMPLE] = {"sample", 0, DT_ARG_INT, "I", NULL,
+                  "run sample I (0-based) alone and print its results row (header first) on standard output: the "
+                  "same inputs, spacing errors included, as in the study; no results file",
+                  .lo = 0, .hi = 2e9},
 };
 
 const dtArgSpec dt_study_spec = {
@@ -151,6 +155,21 @@ int dt_cmd_study(int argc, char **argv) {
     status = rank == 0 ? dt_cli_report(&err) : rc;
     goto done;
   }
+  if (a.v[O_SAMPLE].set) { /* one sample alone, on this thread */
+    if (a.v[O_SAMPLE].num >= (double)s.nrow) {
+      fprintf(stderr, "dtsim study: --sample %ld: the study has samples 0 to %ld\n", (long)a.v[O_SAMPLE].num, s.nrow - 1);
+      status = 2;
+      goto done;
+    }
+    double w;
+    char *line = dt_study_sample(&s, (long)a.v[O_SAMPLE].num, &w);
+    printf("sample,status,error");
+    for (int k = 0; k < s.ncol; k++) printf(",%s", s.col[k]);
+    printf("\n%s\n", line ? line : "");
+    status = line ? 0 : 5;
+    free(line);
+    goto done;
+  }
   if (rank == 0 && ((json && dt_out_check("study", json)) || dt_out_check("study", out))) {
     status = 4;
     if (mpi) dt_study_mpi_abort(4);
@@ -182,8 +201,8 @@ int dt_cmd_study(int argc, char **argv) {
     status = 130;
     goto done;
   }
-  fprintf(stderr, "dtsim study: %ld samples (%ld failed) in '%s', %.1f s\n", rows.ndone, rows.nfailed, out,
-          rows.wall_s);
+  fprintf(stderr, "dtsim study: %ld samples (%ld failed; %ld from the file, %ld run) in '%s', %.1f s\n", rows.ndone,
+          rows.nfailed, rows.nkept, rows.ndone - rows.nkept, out, rows.wall_s);
   status = report(&s, &rows, json, plot);
 done:
   if (mpi) dt_study_mpi_end();

@@ -74,6 +74,11 @@ p=""
 [ $st -eq 0 ] || p="$p resume exit $st: $(cat k.err)"
 cmp -s k.csv j1.csv || p="$p resumed file differs"
 cmp -s k.txt j1.txt || p="$p summary differs"
+# only the missing samples ran
+grep -q "10 samples (0 failed; $((n - 1)) from the file, $((11 - n)) run)" k.err || p="$p reran: $(cat k.err)"
+# any sample alone: the same row
+"$dtsim" study "$gb" s.yaml --sample 6 >one.csv 2>/dev/null || p="$p --sample failed"
+[ "$(tail -1 one.csv)" = "$(grep '^6,' j1.csv)" ] || p="$p --sample 6 row differs"
 report "study: kill -9 half-way and --resume equals an uninterrupted run ($((n - 1)) of 10 kept)" "$p"
 
 # SIGINT: the running sample finishes, exit 130, --resume runs the rest
