@@ -2,7 +2,8 @@
  * every sample's metric against the formula with its drawn J, the same file
  * with 1 and 3 threads, a cancelled study resumed equal to an uninterrupted
  * one, a refused sample recorded with its error while the study goes on,
- * Saltelli rows, and the bad-input classes of a study file. */
+ * Saltelli rows, a modal-margin check per sample on threads against the
+ * two-inertia frequency, and the bad-input classes of a study file. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -221,6 +222,39 @@ static void test_saltelli_rows(void **state) {
   dt_study_free(&s);
 }
 
+/* A modal-margin check per sample on threads: two inertias on a shaft have
+ * one mode f = sqrt(k (1/J1 + 1/J2)) / 2 pi above order 1's line over
+ * 600-6000 rpm (10-100 Hz), so the margin is (f - 100) / 100. */
+static void test_modal_margin_samples(void **state) {
+  (void)state;
+  const char *m = write_file("two.yaml",
+                             "inertias:\n  a: {J: 0.01}\n  b: {J: 0.02}\n"
+                             "elements:\n  sh: {type: shaft, from: a, to: b, k: 1.0e4, c: 0.01}\n"
+                             "sensors:\n  wa: {quantity: speed, of: a}\n"
+                             "simulation: {t_end: 0.01, dt_out: 0.001}\n"
+                             "checks:\n  clear: {mode_margin: {orders: [1], rpm: [600, 6000], min_margin: 1.0e-1}}\n");
+  char mp[600];
+  snprintf(mp, sizeof mp, "%s", m);
+  const char *sp = write_file("two_s.yaml",
+                              "samples: 6\nseed: 4\nparameters:\n  sh.k: {dist: uniform, lo: 5.0e3, hi: 2.0e4}\n"
+                              "metrics:\n  wa_max: {signal: wa, stat: max}\n");
+  dtStudy s;
+  dtStudyRows rows;
+  dtError err;
+  assert_int_equal(dt_study_load(mp, sp, &s, &err), 0);
+  dtStudyRunOptions o = {.nthreads = 3};
+  assert_int_equal(dt_study_run(&s, path_of("two.csv"), &o, &rows, &err), 0);
+  assert_int_equal(rows.nfailed, 0);
+  for (long i = 0; i < rows.n; i++) {
+    const double *v = rows.v + i * s.ncol;
+    double f = sqrt(v[0] * (1 / 0.01 + 1 / 0.02)) / (2 * M_PI);
+    assert_float_equal(v[1], (f - 100) / 100, 1e-6);
+    assert_float_equal(v[3], 1, 0); /* clear.pass */
+  }
+  dt_study_rows_free(&rows);
+  dt_study_free(&s);
+}
+
 typedef struct {
   const char *study;
   int line, column;
@@ -273,7 +307,8 @@ static int teardown(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_closed_form),   cmocka_unit_test(test_resume),    cmocka_unit_test(test_failed_sample),
-      cmocka_unit_test(test_saltelli_rows), cmocka_unit_test(test_bad_study),
+      cmocka_unit_test(test_saltelli_rows), cmocka_unit_test(test_modal_margin_samples),
+      cmocka_unit_test(test_bad_study),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
