@@ -2,6 +2,7 @@
  * spin-up w(t) = T/c (1 - exp(-c t / J)) (max, min, p2p, rms over a window,
  * a load case that doubles T), simulations shared between the checks of a
  * load case, a solver failure as an error while the other case still runs,
+ * fatigue of a steady sine against Miner's rule by hand,
  * and every bad-input class with its file:line:column and message. */
 #include <math.h>
 #include <setjmp.h>
@@ -145,6 +146,45 @@ static void test_solver_failure(void **state) {
   dt_checks_free(&c);
 }
 
+/* Fatigue of a steady sine: an inertia on a torsion spring to ground (k, c)
+ * driven by A sin(w t) carries T = k th + c th' of amplitude
+ * a = A |k + i c w| / |k - J w^2 + i c w|; ten periods in the window are ten
+ * periods: 19 half-period ranges of 2a (9.5 cycles) and two shorter half
+ * cycles at the window's edges, so Miner's damage lies in [9.5, 10.5]
+ * (a / S_ref)^m / N_ref, and `hours` scales it by
+ * H 3600 s / (window length) exactly. */
+static void test_fatigue_sine(void **state) {
+  (void)state;
+  const char *m = write_file("sine.yaml",
+                             "inertias:\n  m: {J: 0.01}\n"
+                             "elements:\n  sp: {type: shaft, from: m, to: ground, k: 1000.0, c: 0.5}\n"
+                             "loads:\n  - {on: m, torque: {sine: {amp: 10.0, freq: 5.0}}}\n"
+                             "sensors:\n  T: {quantity: torque, of: sp}\n"
+                             "simulation: {t_end: 3.0, dt_out: 0.0005, rtol: 1.0e-9, atol: 1.0e-11}\n");
+  char mp[600];
+  snprintf(mp, sizeof mp, "%s", m);
+  const char *ck = write_file("cf.yaml",
+                              "checks:\n"
+                              "  life: {signal: T, window: [1.0, 3.0], rainflow: {m: 3, N_ref: 1.0e6, S_ref: 5.0}, max_damage: 1}\n"
+                              "  duty: {signal: T, window: [1.0, 3.0], rainflow: {m: 3, N_ref: 1.0e6, S_ref: 5.0, hours: 2},"
+                              " max_damage: 1.0e-2}\n");
+  dtChecks c;
+  dtError err;
+  assert_int_equal(dt_checks_load(mp, ck, NULL, 0, &c, &err), 0);
+  assert_int_equal(c.nunit, 1);
+  assert_int_equal(dt_checks_run(&c, 1, &err), 0);
+  double w = 2 * M_PI * 5, k = 1000, cc = 0.5, J = 0.01;
+  double a = 10 * hypot(k, cc * w) / hypot(k - J * w * w, cc * w);
+  double d1 = pow(a / 5.0, 3) / 1e6; /* one cycle */
+  const dtCkResult *life = result(&c, "life", "nominal"), *duty = result(&c, "duty", "nominal");
+  /* 19 full half-period ranges (9.5 cycles) and two partial ones at the edges */
+  assert_true(life->value >= 9.5 * d1 * (1 - 1e-3) && life->value <= 10.5 * d1 * (1 + 1e-3));
+  assert_int_equal(life->status, DT_CK_PASS);
+  assert_float_equal(duty->value / life->value, 2 * 3600 / 2.0, 1e-9);
+  assert_int_equal(duty->status, duty->value <= 1e-2 ? DT_CK_PASS : DT_CK_FAIL);
+  dt_checks_free(&c);
+}
+
 typedef struct {
   const char *checks;
   int line, column;
@@ -208,6 +248,7 @@ int main(void) {
       cmocka_unit_test(test_signal_limits),
       cmocka_unit_test(test_in_model),
       cmocka_unit_test(test_solver_failure),
+      cmocka_unit_test(test_fatigue_sine),
       cmocka_unit_test(test_bad_input),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
