@@ -24,8 +24,14 @@ spacing_errors:
 metrics:
   peak: {signal: shaft_torque, stat: abs_max, window: [1.0, 2.0], below: 160}
 YAML
+# the same study on 0.15 s of the gearbox: a sample's fixed costs weigh more
+sed -e 's/^seed: 1$/seed: 1\nset: {simulation.t_end: 0.15}/' -e 's/window: \[1.0, 2.0\]/window: [0.05, 0.15]/' \
+  "$work/study.yaml" >"$work/short.yaml"
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
+echo "== examples/gearbox.yaml as it is (2 s)"
 "$build/study_bench" "$root/examples/gearbox.yaml" "$work/study.yaml" "$reps"
+echo "== the first 0.15 s"
+"$build/study_bench" "$root/examples/gearbox.yaml" "$work/short.yaml" "$reps"
 if command -v mpirun >/dev/null && ldd "$build/dtsim" | grep libmpi >/dev/null; then
   for np in 1 2; do
     t0=$(date +%s.%N)
