@@ -24,8 +24,8 @@ typedef enum { DT_DIST_UNIFORM = 1, DT_DIST_NORMAL, DT_DIST_TRUNCNORM, DT_DIST_G
 typedef enum { DT_SAMPLING_MC = 1, DT_SAMPLING_LHS, DT_SAMPLING_SOBOL } dtSampling;
 
 typedef struct dtStudyParam {
-  char path[256]; /* parameter path ("m1.k") */
-  int dist;       /* dtDist */
+  char path[256];          /* parameter path ("m1.k") */
+  int dist;                /* dtDist */
   double mean, sd, lo, hi; /* uniform [lo, hi]; normal (mean, sd); truncated: and [lo, hi] */
   int nval;
   double *val; /* grid (nval points lo..hi) / list values (SI) */
@@ -86,13 +86,16 @@ void dt_study_inputs(const dtStudy *s, long i, double *theta);
 int dt_design_matrix(int sampling, long n, int d, unsigned long seed, double *U, dtError *err);
 /* A value of parameter p at the uniform u (inverse CDF). */
 double dt_study_quantile(const dtStudyParam *p, double u);
+/* The probability of N(mean, sd) on [lo, hi] of a truncated normal (0 when
+ * it underflows: an interval some 38 sd or more from the mean). */
+double dt_study_truncnorm_mass(const dtStudyParam *p);
 /* A seed for stream (a, b, c) of seed (splitmix64). */
 unsigned long dt_study_stream(unsigned long seed, unsigned long a, unsigned long b, unsigned long c);
 
 /* ---- running (dt_study_run.c) ---- */
 typedef struct dtStudyRunOptions {
   int nthreads;
-  int resume;      /* 1: keep the rows of an existing results file, run the rest */
+  int resume; /* 1: keep the rows of an existing results file, run the rest */
   /* progress after every finished sample (may be NULL): done of total, elapsed [s] */
   void (*progress)(void *ctx, long done, long total, double elapsed_s);
   void *progress_ctx;
@@ -102,13 +105,13 @@ typedef struct dtStudyRunOptions {
 
 /* The rows of a study: one text line and its numbers per sample. */
 typedef struct dtStudyRows {
-  long n;       /* = s->nrow */
-  char **line;  /* per sample: its CSV line without newline (NULL: not run) */
-  double *v;    /* n x s->ncol values (NAN: empty) */
-  int *status;  /* per sample: 0 ok, 1 failed, -1 not run */
+  long n;      /* = s->nrow */
+  char **line; /* per sample: its CSV line without newline (NULL: not run) */
+  double *v;   /* n x s->ncol values (NAN: empty) */
+  int *status; /* per sample: 0 ok, 1 failed, -1 not run */
   long ndone, nfailed;
-  long nkept;   /* rows found in the results file by --resume (not run again) */
-  int stopped;  /* 1: cancelled before every sample ran */
+  long nkept;           /* rows found in the results file by --resume (not run again) */
+  int stopped;          /* 1: cancelled before every sample ran */
   double wall_s, sim_s; /* wall time of the run, summed time inside the samples [s] */
 } dtStudyRows;
 
@@ -127,8 +130,8 @@ char *dt_study_sample(const dtStudy *s, long i, double *wall_s);
  * finished line (appended, flushed; takes line), and finish (close; rewrite
  * path sorted unless cancelled).  next and done are thread-safe. */
 typedef struct dtStudyExec dtStudyExec;
-dtStudyExec *dt_study_exec_new(const dtStudy *s, const char *path, const dtStudyRunOptions *o, dtStudyRows *rows,
-                               dtError *err);
+dtStudyExec *dt_study_exec_new(const dtStudy *s, const char *path, const dtStudyRunOptions *o,
+                               dtStudyRows *rows, dtError *err);
 long dt_study_exec_next(dtStudyExec *x);
 void dt_study_exec_done(dtStudyExec *x, long i, char *line, double wall_s);
 void *dt_study_exec_work(void *x); /* a thread's loop: next, sample, done */
@@ -141,17 +144,17 @@ int dt_study_finish(const dtStudy *s, FILE *f, const char *path, dtStudyRows *ro
 /* ---- summary (dt_study_sens.c) ---- */
 typedef struct dtStudyStat {
   char name[300];
-  long n;                   /* samples with a value */
+  long n; /* samples with a value */
   double mean, sd, min, max, p5, p50, p95, p99;
-  int is_check;             /* 1: a check with a limit */
+  int is_check; /* 1: a check with a limit */
   long npass, nfail, nerror;
   double limit;
   int sense;
 } dtStudyStat;
 
 typedef struct dtSensIndex {
-  double rho;         /* Spearman rank correlation */
-  double s1, st;      /* Sobol first-order and total indices (NAN without Saltelli) */
+  double rho;                        /* Spearman rank correlation */
+  double s1, st;                     /* Sobol first-order and total indices (NAN without Saltelli) */
   double s1_lo, s1_hi, st_lo, st_hi; /* bootstrap 95 % intervals */
 } dtSensIndex;
 

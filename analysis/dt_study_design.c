@@ -32,8 +32,9 @@ enum { STREAM_ROW = 1, STREAM_LHS_PERM, STREAM_PATTERN };
 int dt_design_matrix(int sampling, long n, int d, unsigned long seed, double *U, dtError *err) {
   if (sampling == DT_SAMPLING_SOBOL) {
     if (d > 40)
-      return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL,
-                          "sampling sobol: %d dimensions, GSL's Sobol sequence has at most 40 (use latin_hypercube)", d);
+      return dt_error_set(
+          err, DT_ERR_INPUT, NULL, 0, 0, NULL,
+          "sampling sobol: %d dimensions, GSL's Sobol sequence has at most 40 (use latin_hypercube)", d);
     gsl_qrng *q = gsl_qrng_alloc(gsl_qrng_sobol, (unsigned)d);
     if (!q) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
     double x[40]; /* GSL's sequence starts at (0.5, ...), not at the origin */
@@ -79,21 +80,33 @@ int dt_study_design(dtStudy *s, dtError *err) {
 
 double dt_study_quantile(const dtStudyParam *p, double u) {
   switch (p->dist) {
-  case DT_DIST_UNIFORM: return p->lo + u * (p->hi - p->lo);
-  case DT_DIST_NORMAL: return p->mean + gsl_cdf_gaussian_Pinv(u, p->sd);
-  case DT_DIST_TRUNCNORM: {
-    double a = gsl_cdf_ugaussian_P((p->lo - p->mean) / p->sd), b = gsl_cdf_ugaussian_P((p->hi - p->mean) / p->sd);
-    double x = p->mean + p->sd * gsl_cdf_ugaussian_Pinv(a + u * (b - a));
-    return fmin(fmax(x, p->lo), p->hi);
+    case DT_DIST_UNIFORM: return p->lo + u * (p->hi - p->lo);
+    case DT_DIST_NORMAL: return p->mean + gsl_cdf_gaussian_Pinv(u, p->sd);
+    case DT_DIST_TRUNCNORM: {
+      double za = (p->lo - p->mean) / p->sd, zb = (p->hi - p->mean) / p->sd, x;
+      if (za > 0) { /* [lo, hi] above the mean: upper tail probabilities keep their digits */
+        double a = gsl_cdf_ugaussian_Q(za), b = gsl_cdf_ugaussian_Q(zb);
+        x = p->mean + p->sd * gsl_cdf_ugaussian_Qinv(a - u * (a - b));
+      } else {
+        double a = gsl_cdf_ugaussian_P(za), b = gsl_cdf_ugaussian_P(zb);
+        x = p->mean + p->sd * gsl_cdf_ugaussian_Pinv(a + u * (b - a));
+      }
+      return fmin(fmax(x, p->lo), p->hi);
+    }
+    case DT_DIST_GRID:
+    case DT_DIST_LIST: {
+      long k = (long)floor(u * p->nval);
+      if (k >= p->nval) k = p->nval - 1;
+      return p->val[k < 0 ? 0 : k];
+    }
+    default: return NAN;
   }
-  case DT_DIST_GRID:
-  case DT_DIST_LIST: {
-    long k = (long)floor(u * p->nval);
-    if (k >= p->nval) k = p->nval - 1;
-    return p->val[k < 0 ? 0 : k];
-  }
-  default: return NAN;
-  }
+}
+
+double dt_study_truncnorm_mass(const dtStudyParam *p) {
+  double za = (p->lo - p->mean) / p->sd, zb = (p->hi - p->mean) / p->sd;
+  return za > 0 ? gsl_cdf_ugaussian_Q(za) - gsl_cdf_ugaussian_Q(zb)
+                : gsl_cdf_ugaussian_P(zb) - gsl_cdf_ugaussian_P(za);
 }
 
 /* Which design column factor f reads in row i: A (its own) or B (Saltelli). */
@@ -106,7 +119,8 @@ static int from_b(const dtStudy *s, long i, int f) {
 void dt_study_inputs(const dtStudy *s, long i, double *theta) {
   long j = s->saltelli ? i / (s->nfactor + 2) : i;
   const double *u = s->U + (size_t)j * (size_t)s->ndim;
-  for (int p = 0; p < s->np; p++) theta[p] = dt_study_quantile(&s->par[p], u[from_b(s, i, p) ? s->nfactor + p : p]);
+  for (int p = 0; p < s->np; p++)
+    theta[p] = dt_study_quantile(&s->par[p], u[from_b(s, i, p) ? s->nfactor + p : p]);
   int k = s->np;
   gsl_rng *r = s->npat ? gsl_rng_alloc(gsl_rng_mt19937) : NULL;
   if (s->npat && !r) {
@@ -120,7 +134,8 @@ void dt_study_inputs(const dtStudy *s, long i, double *theta) {
     gsl_rng_set(r, dt_study_stream(s->seed, STREAM_PATTERN, (unsigned long)j, (unsigned long)(2 * f + b)));
     double mn = INFINITY;
     for (int t = 0; t < pt->teeth; t++) {
-      double e = pt->uniform ? gsl_ran_flat(r, -pt->width, pt->width) : gsl_ran_gaussian_ziggurat(r, pt->width);
+      double e =
+          pt->uniform ? gsl_ran_flat(r, -pt->width, pt->width) : gsl_ran_gaussian_ziggurat(r, pt->width);
       theta[k + t] = e;
       mn = fmin(mn, e);
     }

@@ -22,8 +22,8 @@ static char *xstrdup(const char *s) {
   return r;
 }
 
-static int number(dtUnits *u, const dtNode *map, const char *key, const char *unit, double *out, const char *what,
-                  int required, dtError *err) {
+static int number(dtUnits *u, const dtNode *map, const char *key, const char *unit, double *out,
+                  const char *what, int required, dtError *err) {
   const dtNode *n = dt_node_get(map, key);
   if (!n) return required ? dt_node_error(map, err, NULL, "%s: missing required key '%s'", what, key) : 0;
   char w[400];
@@ -53,8 +53,9 @@ static int parse_dist(dtUnits *u, const char *unit, const dtNode *kn, const dtNo
     const char *dym = dn && dn->kind == DT_NODE_SCALAR ? dt_did_you_mean(dn->str, dists) : NULL;
     char hint[100] = "";
     if (dym) snprintf(hint, sizeof hint, " (did you mean '%s'?)", dym);
-    return dt_node_error(dn ? dn : v, err, NULL, "%s: 'dist' must be one of uniform, normal, truncated_normal, grid, list%s",
-                         what, hint);
+    return dt_node_error(dn ? dn : v, err, NULL,
+                         "%s: 'dist' must be one of uniform, normal, truncated_normal, grid, list%s", what,
+                         hint);
   }
   p->dist = d;
   if (d == DT_DIST_LIST) {
@@ -77,7 +78,13 @@ static int parse_dist(dtUnits *u, const char *unit, const dtNode *kn, const dtNo
       (rc = number(u, v, "sd", unit, &p->sd, what, needs_ms, err)))
     return rc;
   if (needs_lohi && !(p->hi > p->lo)) return dt_node_error(v, err, NULL, "%s: needs lo < hi", what);
-  if (needs_ms && !(p->sd > 0)) return dt_node_error(dt_node_get(v, "sd"), err, NULL, "%s: 'sd' must be > 0", what);
+  if (needs_ms && !(p->sd > 0))
+    return dt_node_error(dt_node_get(v, "sd"), err, NULL, "%s: 'sd' must be > 0", what);
+  if (d == DT_DIST_TRUNCNORM && !(dt_study_truncnorm_mass(p) >= 1e-300))
+    return dt_node_error(v, err, NULL,
+                         "%s: N(mean, sd) has no probability on [lo, hi] (%.3g to %.3g sd from the mean): "
+                         "a truncated normal needs an interval within some 37 sd of its mean",
+                         what, (p->lo - p->mean) / p->sd, (p->hi - p->mean) / p->sd);
   if (d == DT_DIST_GRID) {
     long n = 0;
     const dtNode *nn = dt_node_get(v, "n");
@@ -87,10 +94,16 @@ static int parse_dist(dtUnits *u, const char *unit, const dtNode *kn, const dtNo
     for (long i = 0; i < n; i++) p->val[i] = p->lo + (p->hi - p->lo) * (double)i / (double)(n - 1);
     p->nval = (int)n;
   }
-  const char *stray = d == DT_DIST_UNIFORM ? (dt_node_get(v, "mean") ? "mean" : dt_node_get(v, "sd") ? "sd" : NULL)
-                      : d == DT_DIST_NORMAL ? (dt_node_get(v, "lo") ? "lo" : dt_node_get(v, "hi") ? "hi" : NULL)
+  const char *stray = d == DT_DIST_UNIFORM  ? (dt_node_get(v, "mean") ? "mean"
+                                               : dt_node_get(v, "sd") ? "sd"
+                                                                      : NULL)
+                      : d == DT_DIST_NORMAL ? (dt_node_get(v, "lo")   ? "lo"
+                                               : dt_node_get(v, "hi") ? "hi"
+                                                                      : NULL)
                                             : NULL;
-  if (stray) return dt_node_error(dt_node_get(v, stray), err, NULL, "%s: '%s' does not belong to dist %s", what, stray, dists[d - 1]);
+  if (stray)
+    return dt_node_error(dt_node_get(v, stray), err, NULL, "%s: '%s' does not belong to dist %s", what, stray,
+                         dists[d - 1]);
   return 0;
 }
 
@@ -108,13 +121,16 @@ static int parse_pattern(dtUnits *u, dtDoc *doc, const dtModel *m, const dtNode 
   p->column = kn->column;
   int e = dt_model_elem(m, kn->str);
   if (e < 0 || m->elem[e].type->contact != DT_CONTACT_TEETH)
-    return dt_node_error(kn, err, NULL, "%s: '%s' is not a spline (an element with teeth in contact)", what, kn->str);
-  if (v->kind != DT_NODE_MAP) return dt_node_error(v, err, NULL, "%s must be a map {pattern, sigma | tol}", what);
+    return dt_node_error(kn, err, NULL, "%s: '%s' is not a spline (an element with teeth in contact)", what,
+                         kn->str);
+  if (v->kind != DT_NODE_MAP)
+    return dt_node_error(v, err, NULL, "%s must be a map {pattern, sigma | tol}", what);
   int rc = dt_node_check_keys(v, keys, what, NULL, err);
   if (rc) return rc;
   const dtNode *pn = dt_node_get(v, "pattern");
   if (!pn || pn->kind != DT_NODE_SCALAR || (strcmp(pn->str, "random") && strcmp(pn->str, "uniform")))
-    return dt_node_error(pn ? pn : v, err, NULL, "%s: 'pattern' must be random (normal, sigma) or uniform (+-tol)", what);
+    return dt_node_error(pn ? pn : v, err, NULL,
+                         "%s: 'pattern' must be random (normal, sigma) or uniform (+-tol)", what);
   p->uniform = strcmp(pn->str, "uniform") == 0;
   double radius = 0;
   if ((rc = number(u, v, "radius", "m", &radius, what, 0, err))) return rc;
@@ -129,7 +145,8 @@ static int parse_pattern(dtUnits *u, dtDoc *doc, const dtModel *m, const dtNode 
     return dt_node_error(kn, err, NULL, "%s: the spline's 'teeth' is not a number", what);
   p->teeth = (int)teeth;
   dt_node_map_remove(el, "spacing_errors");
-  dtNode *se = dt_node_new_map(kn->file, kn->line, kn->column), *vs = dt_node_new_seq(kn->file, kn->line, kn->column);
+  dtNode *se = dt_node_new_map(kn->file, kn->line, kn->column),
+         *vs = dt_node_new_seq(kn->file, kn->line, kn->column);
   if (!se || !vs || dt_node_map_set(el, "spacing_errors", se)) {
     dt_node_free(se);
     dt_node_free(vs);
@@ -148,7 +165,8 @@ static int parse_pattern(dtUnits *u, dtDoc *doc, const dtModel *m, const dtNode 
 static int parse_top(dtStudy *s, dtUnits *u, const dtNode *r, dtError *err) {
   static const char *const samp[] = {"monte_carlo", "latin_hypercube", "sobol", NULL};
   long n = 0;
-  const dtNode *nn = dt_node_get(r, "samples"), *sd = dt_node_get(r, "seed"), *sm = dt_node_get(r, "sampling");
+  const dtNode *nn = dt_node_get(r, "samples"), *sd = dt_node_get(r, "seed"),
+               *sm = dt_node_get(r, "sampling");
   int rc;
   if (!nn) return dt_node_error(r, err, NULL, "study: missing required key 'samples' (how many)");
   if ((rc = dt_node_int(nn, &n, 1, 100000000, "'samples'", NULL, err))) return rc;
@@ -168,7 +186,8 @@ static int parse_top(dtStudy *s, dtUnits *u, const dtNode *r, dtError *err) {
   const dtNode *se = dt_node_get(r, "sensitivity");
   if (se) {
     static const char *const keys[] = {"sobol", "bootstrap", NULL};
-    if (se->kind != DT_NODE_MAP) return dt_node_error(se, err, NULL, "study: 'sensitivity' must be a map {sobol, bootstrap}");
+    if (se->kind != DT_NODE_MAP)
+      return dt_node_error(se, err, NULL, "study: 'sensitivity' must be a map {sobol, bootstrap}");
     if ((rc = dt_node_check_keys(se, keys, "study 'sensitivity'", NULL, err))) return rc;
     const dtNode *so = dt_node_get(se, "sobol"), *bo = dt_node_get(se, "bootstrap");
     if (so && (so->kind != DT_NODE_SCALAR || (strcmp(so->str, "true") && strcmp(so->str, "false"))))
@@ -202,7 +221,8 @@ static int fixed_sets(const dtNode *st, char ***out, int *n, dtError *err) {
 
 static int parse_params(dtStudy *s, dtUnits *u, const dtNode *ps, dtError *err) {
   if (!ps) return 0;
-  if (ps->kind != DT_NODE_MAP) return dt_node_error(ps, err, NULL, "study: 'parameters' must be a map PATH: {dist, ...}");
+  if (ps->kind != DT_NODE_MAP)
+    return dt_node_error(ps, err, NULL, "study: 'parameters' must be a map PATH: {dist, ...}");
   if (!(s->par = calloc(ps->n + 1, sizeof *s->par))) return oom(err);
   for (size_t i = 0; i < ps->n; i++) {
     const dtNode *kn = ps->keys[i];
@@ -220,7 +240,8 @@ static int parse_params(dtStudy *s, dtUnits *u, const dtNode *ps, dtError *err) 
       if (!unit) unit = dt_param_unit(s->ck.unit[k].m, &h);
     }
     for (int j = 0; j + 1 < s->np; j++)
-      if (!strcmp(s->par[j].path, p->path)) return dt_node_error(kn, err, NULL, "parameter '%s' given twice", kn->str);
+      if (!strcmp(s->par[j].path, p->path))
+        return dt_node_error(kn, err, NULL, "parameter '%s' given twice", kn->str);
     int rc = parse_dist(u, unit ? unit : "1", kn, ps->items[i], p, err);
     if (rc) return rc;
   }
@@ -258,18 +279,20 @@ static int make_columns(dtStudy *s, dtError *err) {
     }
   const char *mb = strrchr(s->model, '/'), *sb = strrchr(s->file, '/');
   static const char *const samp[] = {"", "monte_carlo", "latin_hypercube", "sobol"};
-  snprintf(s->header, sizeof s->header, "# dtsim study: model %.200s, study %.200s, %ld samples%s, %s, seed %lu, %ld rows",
+  snprintf(s->header, sizeof s->header,
+           "# dtsim study: model %.200s, study %.200s, %ld samples%s, %s, seed %lu, %ld rows",
            mb ? mb + 1 : s->model, sb ? sb + 1 : s->file, s->nbase, s->saltelli ? " (Saltelli)" : "",
            samp[s->sampling], s->seed, s->nrow);
   return 0;
 }
 
 static int load_study(dtStudy *s, dtDoc *doc, const dtDoc *sdoc, dtUnits *u, dtError *err) {
-  static const char *const top[] = {"samples", "seed", "sampling", "sensitivity", "set", "checks",
-                                    "parameters", "spacing_errors", "metrics", NULL};
+  static const char *const top[] = {"samples", "seed",       "sampling",       "sensitivity", "set",
+                                    "checks",  "parameters", "spacing_errors", "metrics",     NULL};
   const dtNode *r = sdoc->root;
   if (!r || r->kind != DT_NODE_MAP)
-    return dt_error_set(err, DT_ERR_INPUT, s->file, 1, 1, NULL, "a study file is a map (samples, parameters, ...)");
+    return dt_error_set(err, DT_ERR_INPUT, s->file, 1, 1, NULL,
+                        "a study file is a map (samples, parameters, ...)");
   int rc = dt_node_check_keys(r, top, "the study file", NULL, err);
   if (rc || (rc = parse_top(s, u, r, err))) return rc;
   char **sets = NULL;
@@ -280,7 +303,8 @@ static int load_study(dtStudy *s, dtDoc *doc, const dtDoc *sdoc, dtUnits *u, dtE
   if (!rc && !(base = dt_model_compile(doc, err))) rc = err->code ? err->code : DT_ERR_INPUT;
   const dtNode *pats = dt_node_get(r, "spacing_errors");
   if (!rc && pats && pats->kind != DT_NODE_MAP)
-    rc = dt_node_error(pats, err, NULL, "study: 'spacing_errors' must be a map SPLINE: {pattern, sigma | tol}");
+    rc = dt_node_error(pats, err, NULL,
+                       "study: 'spacing_errors' must be a map SPLINE: {pattern, sigma | tol}");
   if (!rc && pats && !(s->pat = calloc(pats->n + 1, sizeof *s->pat))) rc = oom(err);
   for (size_t i = 0; !rc && pats && i < pats->n; i++)
     rc = parse_pattern(u, doc, base, pats->keys[i], pats->items[i], &s->pat[s->npat++], err);
@@ -288,23 +312,27 @@ static int load_study(dtStudy *s, dtDoc *doc, const dtDoc *sdoc, dtUnits *u, dtE
   const dtNode *ck = dt_node_get(r, "checks"), *mt = dt_node_get(r, "metrics");
   int with_checks = 1;
   if (!rc && ck && (ck->kind != DT_NODE_SCALAR || (strcmp(ck->str, "true") && strcmp(ck->str, "false"))))
-    rc = dt_node_error(ck, err, NULL, "study: 'checks' must be true (the model's checks are metrics) or false");
+    rc = dt_node_error(ck, err, NULL,
+                       "study: 'checks' must be true (the model's checks are metrics) or false");
   if (!rc && ck) with_checks = !strcmp(ck->str, "true");
   const dtNode *mc = with_checks ? dt_node_get(doc->root, "checks") : NULL;
   if (!rc && !mc && !mt)
     rc = dt_node_error(r, err, NULL, "study: nothing to measure: give 'metrics:' or a model with 'checks:'");
   if (!rc) {
-    dtCheckSource src = {.model = doc, .cases = dt_node_get(doc->root, "load_cases"), .checks = mc, .metrics = mt};
+    dtCheckSource src = {
+        .model = doc, .cases = dt_node_get(doc->root, "load_cases"), .checks = mc, .metrics = mt};
     rc = dt_checks_prepare(&src, &s->ck, err);
   }
   for (int i = 0; i < nsets; i++) free(sets[i]);
   free(sets);
   if (rc || (rc = parse_params(s, u, dt_node_get(r, "parameters"), err))) return rc;
   s->nfactor = s->np + s->npat;
-  if (s->nfactor == 0) return dt_node_error(r, err, NULL, "study: no 'parameters' and no 'spacing_errors' to vary");
+  if (s->nfactor == 0)
+    return dt_node_error(r, err, NULL, "study: no 'parameters' and no 'spacing_errors' to vary");
   s->ndim = s->saltelli ? 2 * s->nfactor : s->nfactor;
   s->nrow = s->saltelli ? s->nbase * (s->nfactor + 2) : s->nbase;
-  if (s->saltelli && s->nbase < 2) return dt_node_error(r, err, NULL, "study: Sobol indices need samples >= 2");
+  if (s->saltelli && s->nbase < 2)
+    return dt_node_error(r, err, NULL, "study: Sobol indices need samples >= 2");
   if ((rc = make_columns(s, err))) return rc;
   return dt_study_design(s, err);
 }

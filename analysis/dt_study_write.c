@@ -27,11 +27,11 @@ static double pass_rate(const dtStudyStat *st) {
 }
 
 void dt_study_print(const dtStudy *s, const dtStudySummary *sum, FILE *f) {
-  fprintf(f, "study %s on %s: %ld samples%s, %ld rows run, %ld ok, %ld failed; %s, seed %lu\n", s->file, s->model,
-          s->nbase, s->saltelli ? " (Saltelli)" : "", sum->nrow, sum->nok, sum->nfailed, sampling_name(s->sampling),
-          s->seed);
-  fprintf(f, "%-32s %6s %11s %11s %11s %11s %11s %11s %9s\n", "metric", "n", "mean", "sd", "P5", "P50", "P95", "P99",
-          "pass");
+  fprintf(f, "study %s on %s: %ld samples%s, %ld rows run, %ld ok, %ld failed; %s, seed %lu\n", s->file,
+          s->model, s->nbase, s->saltelli ? " (Saltelli)" : "", sum->nrow, sum->nok, sum->nfailed,
+          sampling_name(s->sampling), s->seed);
+  fprintf(f, "%-32s %6s %11s %11s %11s %11s %11s %11s %9s\n", "metric", "n", "mean", "sd", "P5", "P50", "P95",
+          "P99", "pass");
   for (int m = 0; m < sum->nmetric; m++) {
     const dtStudyStat *st = &sum->st[m];
     char c[8][24];
@@ -41,13 +41,13 @@ void dt_study_print(const dtStudy *s, const dtStudySummary *sum, FILE *f) {
       snprintf(c[6], 24, "%.1f%%", 100 * pass_rate(st));
     else
       snprintf(c[6], 24, "-");
-    fprintf(f, "%-32s %6ld %11s %11s %11s %11s %11s %11s %9s\n", st->name, st->n, c[0], c[1], c[2], c[3], c[4], c[5],
-            c[6]);
+    fprintf(f, "%-32s %6ld %11s %11s %11s %11s %11s %11s %9s\n", st->name, st->n, c[0], c[1], c[2], c[3],
+            c[4], c[5], c[6]);
   }
   fprintf(f, "\nsensitivity: Spearman rank correlation%s\n",
           sum->saltelli ? "; Sobol first-order S1 and total ST with 95 % bootstrap intervals" : "");
   fprintf(f, "%-32s %-36s %7s", "metric", "factor", "rho");
-  if (sum->saltelli) fprintf(f, " %22s %22s", "S1 [95% CI]", "ST [95% CI]");
+  if (sum->saltelli) fprintf(f, " %10s %-23s %10s %s", "S1", "[95% CI]", "ST", "[95% CI]");
   fputc('\n', f);
   for (int m = 0; m < sum->nmetric; m++) {
     int top = -1;
@@ -60,16 +60,19 @@ void dt_study_print(const dtStudy *s, const dtStudySummary *sum, FILE *f) {
         char s1[80], st[80];
         g(a[0], 24, ix->s1), g(a[1], 24, ix->s1_lo), g(a[2], 24, ix->s1_hi);
         g(b[0], 24, ix->st), g(b[1], 24, ix->st_lo), g(b[2], 24, ix->st_hi);
-        snprintf(s1, sizeof s1, "%s [%s, %s]", a[0], a[1], a[2]);
-        snprintf(st, sizeof st, "%s [%s, %s]", b[0], b[1], b[2]);
-        fprintf(f, " %22s %22s", s1, st);
-        if (isfinite(ix->s1) && (top < 0 || ix->s1 > sum->ix[(size_t)m * (size_t)sum->nfactor + (size_t)top].s1)) top = q;
+        snprintf(s1, sizeof s1, "[%s, %s]", a[1], a[2]);
+        snprintf(st, sizeof st, "[%s, %s]", b[1], b[2]);
+        fprintf(f, " %10s %-23s %10s %s", a[0], s1, b[0], st);
+        if (isfinite(ix->s1) &&
+            (top < 0 || ix->s1 > sum->ix[(size_t)m * (size_t)sum->nfactor + (size_t)top].s1))
+          top = q;
       }
       fputc('\n', f);
     }
     if (top >= 0)
       fprintf(f, "  -> %s explains %.0f %% of the variance of %s (first-order index)\n", sum->factor[top],
-              100 * fmin(1, fmax(0, sum->ix[(size_t)m * (size_t)sum->nfactor + (size_t)top].s1)), sum->st[m].name);
+              100 * fmin(1, fmax(0, sum->ix[(size_t)m * (size_t)sum->nfactor + (size_t)top].s1)),
+              sum->st[m].name);
   }
 }
 
@@ -90,7 +93,8 @@ typedef struct {
 static int json_fn(FILE *f, const void *ctx) {
   const dtStudy *s = ((const Ctx *)ctx)->s;
   const dtStudySummary *sum = ((const Ctx *)ctx)->sum;
-  cJSON *root = cJSON_CreateObject(), *ms = cJSON_CreateArray(), *fs = cJSON_CreateArray(), *sens = cJSON_CreateArray();
+  cJSON *root = cJSON_CreateObject(), *ms = cJSON_CreateArray(), *fs = cJSON_CreateArray(),
+        *sens = cJSON_CreateArray();
   cJSON_AddStringToObject(root, "study", s->file);
   cJSON_AddStringToObject(root, "model", s->model);
   cJSON_AddNumberToObject(root, "samples", (double)s->nbase);

@@ -146,7 +146,15 @@ void dt_args_help(const dtArgSpec *s, FILE *f) {
         "[unit]: the value is in that SI unit, or a number with any unit of the same dimension\n"
         "(UDUNITS-2), e.g. --t-end \"10 ms\", --speed \"1500 rpm\", --freq \"20 Hz:0.4 kHz\".\n",
         f);
-  fputs("exit status: 0 ok, 2 invalid input, 3 solver failure, 4 cannot write output\n", f);
+  /* check and study have exit statuses of their own (1 a check failed; 130 interrupted) */
+  const char *exits =
+      !strcmp(s->cmd, "check")
+          ? "0 every check passed, 1 a check failed, 2 invalid input, 3 solver failure, 4 cannot write "
+            "output"
+      : !strcmp(s->cmd, "study")
+          ? "0 ok, 2 invalid input, 3 the --sample failed, 4 cannot write output, 130 interrupted"
+          : "0 ok, 2 invalid input, 3 solver failure, 4 cannot write output";
+  fprintf(f, "exit status: %s\n", exits);
 }
 
 /* ---- parsing ---- */
@@ -378,7 +386,8 @@ int dt_args_parse(const dtArgSpec *s, int argc, char **argv, dtArgs *a) {
   /* what follows "--" is positional too */
   for (int i = optind; i < argc; i++)
     if ((rc = positional(s, a, argv[i]))) return rc;
-  if (s->pos && (!a->pos || (strchr(s->pos, ' ') && !a->pos2))) return usage_error(s, "missing %s%s", s->pos, "");
+  if (s->pos && (!a->pos || (strchr(s->pos, ' ') && !a->pos2)))
+    return usage_error(s, "missing %s%s", s->pos, "");
   for (int k = 0; k < s->nopt; k++) {
     const dtArgOpt *o = &s->opts[k];
     if (o->required && (!a->v[k].set || (o->kind == DT_ARG_LIST && a->v[k].nitems == 0))) {

@@ -1,10 +1,12 @@
 /* dtsim study: a tolerance study of a model (threads, or ranks under
  * mpirun): one row per sample in the results file, a summary with
  * sensitivities, plots. */
+#include <errno.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -17,20 +19,24 @@ enum { O_JOBS, O_OUT, O_RESUME, O_JSON, O_PLOT, O_QUIET, O_SAMPLE, O_N };
 static const dtArgOpt study_opts[O_N] = {
     [O_JOBS] = {"jobs", 'j', DT_ARG_INT, "N", NULL,
                 "simulate N samples at once (default 1); results do not depend on it", .lo = 1, .hi = 64},
-    [O_OUT] = {"output", 'o', DT_ARG_STRING, "results.csv", NULL,
-               "one row per sample, appended and flushed as each finishes, sorted at the end (default: the study "
-               "file with .csv)"},
-    [O_RESUME] = {"resume", 0, DT_ARG_FLAG, NULL, NULL,
-                  "keep the rows of an existing results file of this study and run only the samples it lacks"},
+    [O_OUT] =
+        {"output", 'o', DT_ARG_STRING, "results.csv", NULL,
+         "one row per sample, appended and flushed as each finishes, sorted at the end (default: the study "
+         "file with .csv)"},
+    [O_RESUME] =
+        {"resume", 0, DT_ARG_FLAG, NULL, NULL,
+         "keep the rows of an existing results file of this study and run only the samples it lacks"},
     [O_JSON] = {"json", 0, DT_ARG_STRING, "OUT.json", NULL,
                 "the summary (statistics, pass rates, sensitivities) as JSON"},
     [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL,
                 "histograms with limits, metric-vs-parameter scatter and tornado plots as PNG files in DIR"},
-    [O_QUIET] = {"quiet", 'q', DT_ARG_FLAG, NULL, NULL, "no progress bar (it is shown only on a terminal anyway)"},
-    [O_SAMPLE] = {"sample", 0, DT_ARG_INT, "I", NULL,
-                  "run sample I (0-based) alone and print its results row (header first) on standard output: the "
-                  "same inputs, spacing errors included, as in the study; no results file",
-                  .lo = 0, .hi = 2e9},
+    [O_QUIET] = {"quiet", 'q', DT_ARG_FLAG, NULL, NULL,
+                 "no progress bar (it is shown only on a terminal anyway)"},
+    [O_SAMPLE] =
+        {"sample", 0, DT_ARG_INT, "I", NULL,
+         "run sample I (0-based) alone and print its results row (header first) on standard output: the "
+         "same inputs, spacing errors included, as in the study; no results file",
+         .lo = 0, .hi = 2e9},
 };
 
 const dtArgSpec dt_study_spec = {
@@ -43,7 +49,8 @@ const dtArgSpec dt_study_spec = {
     "of MPI ranks. A failed sample is a row with its error; Ctrl-C or a kill leaves every finished row in "
     "the results file and --resume runs the rest. Under mpirun rank 0 hands out the samples and writes the "
     "files; the other ranks read the inputs and write nothing. Exit status 0 when the study ran (whatever "
-    "the checks say), 2 on invalid input, 4 when an output cannot be written, 130 when interrupted.",
+    "the checks say), 2 on invalid input, 4 when an output cannot be written, 130 when interrupted; --sample "
+    "I exits 3 when that sample fails (its row says why).",
     study_opts,
     O_N};
 
@@ -132,6 +139,22 @@ static int report(const dtStudy *s, const dtStudyRows *rows, const char *json, c
   return status;
 }
 
+/* --plot DIR made (or found writable) before anything runs: a study of hours
+ * does not end on a directory it cannot write.  0, or 4 with the message. */
+static int plot_dir_check(const char *plot) {
+  if (!plot) return 0;
+  struct stat st;
+  if (stat(plot, &st) != 0 && mkdir(plot, 0777) != 0) {
+    fprintf(stderr, "dtsim study: cannot create plot directory '%s': %s\n", plot, strerror(errno));
+    return 4;
+  }
+  if (stat(plot, &st) != 0 || !S_ISDIR(st.st_mode) || access(plot, W_OK) != 0) {
+    fprintf(stderr, "dtsim study: cannot write into plot directory '%s'\n", plot);
+    return 4;
+  }
+  return 0;
+}
+
 int dt_cmd_study(int argc, char **argv) {
   dtArgs a;
   dtStudy s;
@@ -157,7 +180,8 @@ int dt_cmd_study(int argc, char **argv) {
   }
   if (a.v[O_SAMPLE].set) { /* one sample alone, on this thread */
     if (a.v[O_SAMPLE].num >= (double)s.nrow) {
-      fprintf(stderr, "dtsim study: --sample %ld: the study has samples 0 to %ld\n", (long)a.v[O_SAMPLE].num, s.nrow - 1);
+      fprintf(stderr, "dtsim study: --sample %ld: the study has samples 0 to %ld\n", (long)a.v[O_SAMPLE].num,
+              s.nrow - 1);
       status = 2;
       goto done;
     }
@@ -166,11 +190,15 @@ int dt_cmd_study(int argc, char **argv) {
     printf("sample,status,error");
     for (int k = 0; k < s.ncol; k++) printf(",%s", s.col[k]);
     printf("\n%s\n", line ? line : "");
-    status = line ? 0 : 5;
+    /* the row is "I,ok,..." or "I,failed,"ERROR",...": a failed sample exits 3 */
+    const char *st = line ? strchr(line, ',') : NULL;
+    if (!line) fprintf(stderr, "dtsim study: out of memory\n");
+    status = !line ? 2 : st && !strncmp(st, ",failed,", 8) ? 3 : 0;
     free(line);
     goto done;
   }
-  if (rank == 0 && ((json && dt_out_check("study", json)) || dt_out_check("study", out))) {
+  if (rank == 0 &&
+      ((json && dt_out_check("study", json)) || dt_out_check("study", out) || plot_dir_check(plot))) {
     status = 4;
     if (mpi) dt_study_mpi_abort(4);
     goto done;
@@ -182,8 +210,11 @@ int dt_cmd_study(int argc, char **argv) {
   sigaction(SIGINT, &sa, &old_int);
   sigaction(SIGTERM, &sa, &old_term);
   Bar bar = {.tty = rank == 0 && !a.v[O_QUIET].set && isatty(2)};
-  dtStudyRunOptions ro = {.nthreads = a.v[O_JOBS].set ? a.v[O_JOBS].i : 1, .resume = a.v[O_RESUME].set,
-                          .progress = progress, .progress_ctx = &bar, .cancel = cancelled};
+  dtStudyRunOptions ro = {.nthreads = a.v[O_JOBS].set ? a.v[O_JOBS].i : 1,
+                          .resume = a.v[O_RESUME].set,
+                          .progress = progress,
+                          .progress_ctx = &bar,
+                          .cancel = cancelled};
   rc = mpi ? dt_study_mpi_run(&s, out, &ro, &rows, &err) : dt_study_run(&s, out, &ro, &rows, &err);
   sigaction(SIGINT, &old_int, NULL);
   sigaction(SIGTERM, &old_term, NULL);
@@ -196,13 +227,13 @@ int dt_cmd_study(int argc, char **argv) {
     goto done;
   }
   if (rows.stopped) {
-    fprintf(stderr, "dtsim study: interrupted: %ld of %ld samples in '%s'; --resume runs the rest\n", rows.ndone,
-            s.nrow, out);
+    fprintf(stderr, "dtsim study: interrupted: %ld of %ld samples in '%s'; --resume runs the rest\n",
+            rows.ndone, s.nrow, out);
     status = 130;
     goto done;
   }
-  fprintf(stderr, "dtsim study: %ld samples (%ld failed; %ld from the file, %ld run) in '%s', %.1f s\n", rows.ndone,
-          rows.nfailed, rows.nkept, rows.ndone - rows.nkept, out, rows.wall_s);
+  fprintf(stderr, "dtsim study: %ld samples (%ld failed; %ld from the file, %ld run) in '%s', %.1f s\n",
+          rows.ndone, rows.nfailed, rows.nkept, rows.ndone - rows.nkept, out, rows.wall_s);
   status = report(&s, &rows, json, plot);
 done:
   if (mpi) dt_study_mpi_end();

@@ -123,6 +123,16 @@ no=$(grep -c ",ok,\"\"," f.csv)
 grep -q "'J' must be > 0" f.csv || p="$p no error text"
 $py -c "import json,sys; d=json.load(open('f.json')); sys.exit(0 if d['failed']==$nf and d['ok']==$no else 1)" || p="$p JSON counts"
 report "study: failed samples are recorded with their error" "$p"
+# a failed sample re-run alone: its row (the same error), exit 3; an ok one exits 0
+i=$(grep -m1 ",failed,\"" f.csv | cut -d, -f1)
+j=$(grep -m1 ",ok,\"\"," f.csv | cut -d, -f1)
+"$dtsim" study "$src/examples/embed/embed.yaml" f.yaml --sample "$i" >one.csv 2>/dev/null
+st=$?
+"$dtsim" study "$src/examples/embed/embed.yaml" f.yaml --sample "$j" >/dev/null 2>&1
+st2=$?
+[ $st -eq 3 ] && [ $st2 -eq 0 ] && [ "$(tail -1 one.csv)" = "$(grep "^$i," f.csv)" ] &&
+  report "study: --sample of a failed sample prints its row and exits 3" "" ||
+  report "study: --sample of a failed sample" " exit $st/$st2: $(tail -1 one.csv)"
 
 # bad input: file:line:column, exit 2, nothing written
 cat >b.yaml <<'YAML'
@@ -142,6 +152,27 @@ report "study: unknown parameter path is file:line:column, exit 2" "$p"
 "$dtsim" study "$src/examples/embed/embed.yaml" >/dev/null 2>e.txt
 [ $? -eq 2 ] && grep -q "missing MODEL.yaml STUDY.yaml" e.txt && report "study: one argument is a usage error" "" ||
   report "study: one argument" " $(cat e.txt)"
+
+# outputs that cannot be written: exit 4 before any sample runs, no results file
+p=""
+touch plotfile
+for o in "-o /nonexistent/dir/r.csv" "--json /nonexistent/dir/r.json" "--plot /nonexistent/dir/plots" "--plot plotfile"; do
+  rm -f u.csv
+  # shellcheck disable=SC2086
+  "$dtsim" study "$src/examples/embed/embed.yaml" f.yaml -o u.csv $o >u.txt 2>e.txt
+  st=$?
+  o2=${o#* }
+  o2=${o2%/dir/*}
+  [ $st -eq 4 ] || p="$p $o: exit $st"
+  grep -q "^dtsim study: cannot .*'$o2" e.txt || p="$p $o: message $(cat e.txt)"
+  [ -s u.txt ] && p="$p $o: stdout not empty"
+  case "$o" in -o*) ;; *) [ -e u.csv ] && p="$p $o: ran the study" ;; esac
+done
+report "study: an unwritable -o, --json or --plot exits 4 before any sample runs" "$p"
+"$dtsim" study "$gb" s.yaml --sample 10 >/dev/null 2>e.txt
+st=$?
+[ $st -eq 2 ] && grep -q "^dtsim study: --sample 10: the study has samples 0 to 9" e.txt &&
+  report "study: --sample past the last sample, exit 2" "" || report "study: --sample past the end" " exit $st: $(cat e.txt)"
 
 # the progress bar: on a terminal (stderr a pty) with rate and ETA
 $py - "$dtsim" "$src/examples/embed/embed.yaml" f.yaml <<'PY' >pty.txt 2>&1

@@ -19,7 +19,9 @@
 #include "analysis/dt_study.h"
 
 /* Ishigami, a = 7, b = 0.1, x uniform on [-pi, pi]^3 */
-static double ishigami(const double *x) { return sin(x[0]) + 7 * pow(sin(x[1]), 2) + 0.1 * pow(x[2], 4) * sin(x[0]); }
+static double ishigami(const double *x) {
+  return sin(x[0]) + 7 * pow(sin(x[1]), 2) + 0.1 * pow(x[2], 4) * sin(x[0]);
+}
 
 static void ishigami_exact(double s1[3], double st[3]) {
   const double a = 7, b = 0.1, p4 = pow(M_PI, 4), p8 = pow(M_PI, 8);
@@ -169,6 +171,22 @@ static void test_quantiles(void **state) {
   assert_float_equal(dt_study_quantile(&p, 0.5),
                      gsl_cdf_ugaussian_Pinv((gsl_cdf_ugaussian_P(-0.5) + gsl_cdf_ugaussian_P(2)) / 2), 1e-12);
   assert_float_equal(dt_study_quantile(&p, 0.5), 0.36620, 1e-5);
+  /* far in the upper tail, N(0,1) on [10, 11]: P(10) and P(11) are both 1 in
+   * double, the upper tail probabilities Q are not; the median solves
+   * Q(x) = (Q(10) + Q(11)) / 2 (x = 10.068409..., by bisection of erfc) */
+  p = (dtStudyParam){.dist = DT_DIST_TRUNCNORM, .mean = 0, .sd = 1, .lo = 10, .hi = 11};
+  double med = dt_study_quantile(&p, 0.5);
+  assert_true(med > 10 && med < 11);
+  assert_float_equal(gsl_cdf_ugaussian_Q(med) / ((gsl_cdf_ugaussian_Q(10) + gsl_cdf_ugaussian_Q(11)) / 2), 1,
+                     1e-9);
+  assert_float_equal(med, 10.0684094, 1e-6);
+  assert_true(dt_study_quantile(&p, 0.01) > 10 && dt_study_quantile(&p, 0.01) < med);
+  /* the same interval mirrored below the mean */
+  p = (dtStudyParam){.dist = DT_DIST_TRUNCNORM, .mean = 0, .sd = 1, .lo = -11, .hi = -10};
+  assert_float_equal(dt_study_quantile(&p, 0.5), -med, 1e-9);
+  assert_float_equal(dt_study_truncnorm_mass(&p), gsl_cdf_ugaussian_Q(10) - gsl_cdf_ugaussian_Q(11), 1e-35);
+  p = (dtStudyParam){.dist = DT_DIST_TRUNCNORM, .mean = 0, .sd = 1, .lo = 300, .hi = 400};
+  assert_true(dt_study_truncnorm_mass(&p) == 0);
   double g[3] = {1, 2, 3};
   p = (dtStudyParam){.dist = DT_DIST_GRID, .nval = 3, .val = g};
   assert_float_equal(dt_study_quantile(&p, 0.1), 1, 0);
@@ -179,8 +197,9 @@ static void test_quantiles(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_ishigami_sobol), cmocka_unit_test(test_failed_rows), cmocka_unit_test(test_spearman),
-      cmocka_unit_test(test_designs),        cmocka_unit_test(test_quantiles),
+      cmocka_unit_test(test_ishigami_sobol), cmocka_unit_test(test_failed_rows),
+      cmocka_unit_test(test_spearman),       cmocka_unit_test(test_designs),
+      cmocka_unit_test(test_quantiles),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

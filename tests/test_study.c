@@ -72,11 +72,12 @@ static const char *study_yaml =
     "metrics:\n"
     "  w_end: {signal: w, stat: max}\n";
 
-static void run_study(const char *sp, const char *out, int threads, int resume, int (*cancel)(void *), void *ctx,
-                      dtStudy *s, dtStudyRows *rows) {
+static void run_study(const char *sp, const char *out, int threads, int resume, int (*cancel)(void *),
+                      void *ctx, dtStudy *s, dtStudyRows *rows) {
   dtError err;
   dt_error_clear(&err);
-  if (dt_study_load(model, sp, s, &err)) fail_msg("study: %s:%d:%d: %s", err.file, err.line, err.column, err.msg);
+  if (dt_study_load(model, sp, s, &err))
+    fail_msg("study: %s:%d:%d: %s", err.file, err.line, err.column, err.msg);
   dtStudyRunOptions o = {.nthreads = threads, .resume = resume, .cancel = cancel, .cancel_ctx = ctx};
   if (dt_study_run(s, out, &o, rows, &err)) fail_msg("run: %s", err.msg);
 }
@@ -109,7 +110,8 @@ static void test_closed_form(void **state) {
   /* results: the model's check first, then the study's metric */
   assert_true(sum.st[0].is_check && sum.st[0].npass + sum.st[0].nfail == 12);
   assert_false(sum.st[1].is_check);
-  assert_true(sum.st[1].p5 <= sum.st[1].p50 && sum.st[1].p50 <= sum.st[1].p95 && sum.st[1].p95 <= sum.st[1].p99);
+  assert_true(sum.st[1].p5 <= sum.st[1].p50 && sum.st[1].p50 <= sum.st[1].p95 &&
+              sum.st[1].p95 <= sum.st[1].p99);
   assert_int_equal(dt_study_write_json(&s, &sum, path_of("s.json"), &err), 0);
   dt_study_summary_free(&sum);
   dt_study_rows_free(&rows);
@@ -174,9 +176,10 @@ static void test_resume(void **state) {
 /* J = -1 is refused by the model: that sample is a row with the error */
 static void test_failed_sample(void **state) {
   (void)state;
-  const char *sp = write_file("f.yaml",
-                              "samples: 20\nseed: 1\nparameters:\n  motor.J: {dist: list, values: [0.01, -1]}\n"
-                              "metrics:\n  w_end: {signal: w, stat: max}\n");
+  const char *sp =
+      write_file("f.yaml",
+                 "samples: 20\nseed: 1\nparameters:\n  motor.J: {dist: list, values: [0.01, -1]}\n"
+                 "metrics:\n  w_end: {signal: w, stat: max}\n");
   dtStudy s;
   dtStudyRows rows;
   run_study(sp, path_of("f.csv"), 2, 0, NULL, NULL, &s, &rows);
@@ -193,11 +196,12 @@ static void test_failed_sample(void **state) {
 
 static void test_saltelli_rows(void **state) {
   (void)state;
-  const char *sp = write_file("sa.yaml",
-                              "samples: 8\nseed: 2\nsampling: sobol\nsensitivity: {sobol: true, bootstrap: 20}\n"
-                              "checks: false\nparameters:\n  motor.J: {dist: uniform, lo: 0.008, hi: 0.016}\n"
-                              "  drag.c: {dist: normal, mean: 0.06, sd: 0.001}\n"
-                              "metrics:\n  w_end: {signal: w, stat: max}\n");
+  const char *sp =
+      write_file("sa.yaml",
+                 "samples: 8\nseed: 2\nsampling: sobol\nsensitivity: {sobol: true, bootstrap: 20}\n"
+                 "checks: false\nparameters:\n  motor.J: {dist: uniform, lo: 0.008, hi: 0.016}\n"
+                 "  drag.c: {dist: normal, mean: 0.06, sd: 0.001}\n"
+                 "metrics:\n  w_end: {signal: w, stat: max}\n");
   dtStudy s;
   dtError err;
   assert_int_equal(dt_study_load(model, sp, &s, &err), 0);
@@ -227,17 +231,19 @@ static void test_saltelli_rows(void **state) {
  * 600-6000 rpm (10-100 Hz), so the margin is (f - 100) / 100. */
 static void test_modal_margin_samples(void **state) {
   (void)state;
-  const char *m = write_file("two.yaml",
-                             "inertias:\n  a: {J: 0.01}\n  b: {J: 0.02}\n"
-                             "elements:\n  sh: {type: shaft, from: a, to: b, k: 1.0e4, c: 0.01}\n"
-                             "sensors:\n  wa: {quantity: speed, of: a}\n"
-                             "simulation: {t_end: 0.01, dt_out: 0.001}\n"
-                             "checks:\n  clear: {mode_margin: {orders: [1], rpm: [600, 6000], min_margin: 1.0e-1}}\n");
+  const char *m =
+      write_file("two.yaml",
+                 "inertias:\n  a: {J: 0.01}\n  b: {J: 0.02}\n"
+                 "elements:\n  sh: {type: shaft, from: a, to: b, k: 1.0e4, c: 0.01}\n"
+                 "sensors:\n  wa: {quantity: speed, of: a}\n"
+                 "simulation: {t_end: 0.01, dt_out: 0.001}\n"
+                 "checks:\n  clear: {mode_margin: {orders: [1], rpm: [600, 6000], min_margin: 1.0e-1}}\n");
   char mp[600];
   snprintf(mp, sizeof mp, "%s", m);
-  const char *sp = write_file("two_s.yaml",
-                              "samples: 6\nseed: 4\nparameters:\n  sh.k: {dist: uniform, lo: 5.0e3, hi: 2.0e4}\n"
-                              "metrics:\n  wa_max: {signal: wa, stat: max}\n");
+  const char *sp =
+      write_file("two_s.yaml",
+                 "samples: 6\nseed: 4\nparameters:\n  sh.k: {dist: uniform, lo: 5.0e3, hi: 2.0e4}\n"
+                 "metrics:\n  wa_max: {signal: wa, stat: max}\n");
   dtStudy s;
   dtStudyRows rows;
   dtError err;
@@ -270,11 +276,14 @@ static void test_bad_study(void **state) {
       {"parameters:\n  motor.J: {dist: uniform, lo: 1, hi: 2}\n", 1, 1, "missing required key 'samples'"},
       {"samples: 4\nsampling: random\nparameters:\n  motor.J: {dist: uniform, lo: 1, hi: 2}\n", 2, 11,
        "'sampling' must be"},
-      {"samples: 4\nspacing_errors:\n  drag: {pattern: random, sigma: 1e-5}\n", 3, 3, "'drag' is not a spline"},
+      {"samples: 4\nspacing_errors:\n  drag: {pattern: random, sigma: 1e-5}\n", 3, 3,
+       "'drag' is not a spline"},
       {"samples: 4\nparameters:\n  motor.J: {dist: uniform, lo: 2, hi: 1}\n", 3, 12, "needs lo < hi"},
-      {"samples: 4\nmetrics:\n  m: {signal: x, stat: max}\nparameters:\n  motor.J: {dist: list, values: [1]}\n", 3,
-       15, "unknown signal 'x'"},
+      {"samples: 4\nmetrics:\n  m: {signal: x, stat: max}\nparameters:\n  motor.J: {dist: list, values: [1]}\n",
+       3, 15, "unknown signal 'x'"},
       {"samples: 4\nsampels: 3\n", 2, 1, "unknown key 'sampels'"},
+      {"samples: 4\nparameters:\n  motor.J: {dist: truncated_normal, mean: 0.01, sd: 0.001, lo: 0.3, hi: 0.4}\n",
+       3, 12, "N(mean, sd) has no probability on [lo, hi] (290 to 390 sd from the mean)"},
   };
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
     const char *sp = write_file("bad.yaml", bad[i].study);
@@ -282,7 +291,8 @@ static void test_bad_study(void **state) {
     dtError err;
     dt_error_clear(&err);
     int rc = dt_study_load(model, sp, &s, &err);
-    if (rc != DT_ERR_INPUT || err.line != bad[i].line || err.column != bad[i].column || !strstr(err.msg, bad[i].msg))
+    if (rc != DT_ERR_INPUT || err.line != bad[i].line || err.column != bad[i].column ||
+        !strstr(err.msg, bad[i].msg))
       fail_msg("case %zu: rc %d at %d:%d '%s', expected %d:%d '%s'", i, rc, err.line, err.column, err.msg,
                bad[i].line, bad[i].column, bad[i].msg);
     dt_study_free(&s);
@@ -306,9 +316,9 @@ static int teardown(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_closed_form),   cmocka_unit_test(test_resume),    cmocka_unit_test(test_failed_sample),
-      cmocka_unit_test(test_saltelli_rows), cmocka_unit_test(test_modal_margin_samples),
-      cmocka_unit_test(test_bad_study),
+      cmocka_unit_test(test_closed_form),          cmocka_unit_test(test_resume),
+      cmocka_unit_test(test_failed_sample),        cmocka_unit_test(test_saltelli_rows),
+      cmocka_unit_test(test_modal_margin_samples), cmocka_unit_test(test_bad_study),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
