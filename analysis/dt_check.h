@@ -52,9 +52,9 @@ typedef struct dtCheck {
   int *cases; /* indices into dtChecks.lc */
   /* signal, fatigue, assumption */
   char signal[128];
-  int stat;       /* dtStat */
-  double t0, t1;  /* window [s]; t1 INFINITY: to t_end */
-  int elem;       /* spline / mesh element index (-1 none) */
+  int stat;      /* dtStat */
+  double t0, t1; /* window [s]; t1 INFINITY: to t_end */
+  int elem;      /* spline / mesh element index (-1 none) */
   char elem_name[128];
   /* modal margin */
   double *orders;
@@ -93,7 +93,7 @@ typedef struct dtCkUnit {
 /* The result of one check on one load case. */
 typedef struct dtCkResult {
   int check, lcase;
-  int status; /* DT_CK_PASS / FAIL / ERROR / INFO */
+  int status;                  /* DT_CK_PASS / FAIL / ERROR / INFO */
   double value, limit, margin; /* margin: (limit - value)/|limit| below, (value - limit)/|limit| above */
   double time_s;               /* wall time of the simulations and analyses it read [s] */
   char msg[1200];              /* the failure or error; for a pass, the detail ("mode 2 ... order 20") */

@@ -11,9 +11,16 @@
 #include "dt_campbell.h"
 #include "dt_rainflow.h"
 
-static const char *const kind_names[] = {"?",        "signal",  "min_teeth_in_contact", "no_separation",
-                                         "max_tooth_torque", "max_separation_fraction", "max_impacts_per_s",
-                                         "mode_margin", "fatigue", "rigid_ok_within"};
+static const char *const kind_names[] = {"?",
+                                         "signal",
+                                         "min_teeth_in_contact",
+                                         "no_separation",
+                                         "max_tooth_torque",
+                                         "max_separation_fraction",
+                                         "max_impacts_per_s",
+                                         "mode_margin",
+                                         "fatigue",
+                                         "rigid_ok_within"};
 
 const char *dt_check_kind_name(int kind) {
   return kind >= DT_CK_SIGNAL && kind <= DT_CK_ASSUME ? kind_names[kind] : "?";
@@ -21,10 +28,10 @@ const char *dt_check_kind_name(int kind) {
 
 const char *dt_check_status_name(int status) {
   switch (status) {
-  case DT_CK_PASS: return "pass";
-  case DT_CK_FAIL: return "FAIL";
-  case DT_CK_ERROR: return "ERROR";
-  default: return "-";
+    case DT_CK_PASS: return "pass";
+    case DT_CK_FAIL: return "FAIL";
+    case DT_CK_ERROR: return "ERROR";
+    default: return "-";
   }
 }
 
@@ -43,11 +50,11 @@ void dt_checks_count(const dtChecks *c, int *pass, int *fail, int *error) {
 /* What a check measures, for the table: "shaft_torque abs_max", "sp1 teeth". */
 void dt_check_label(const dtCheck *k, char *buf, size_t n) {
   switch (k->kind) {
-  case DT_CK_SIGNAL: snprintf(buf, n, "%s %s", k->signal, dt_stat_name(k->stat)); break;
-  case DT_CK_FATIGUE: snprintf(buf, n, "%s damage", k->signal); break;
-  case DT_CK_MODES: snprintf(buf, n, "mode margin"); break;
-  case DT_CK_ASSUME: snprintf(buf, n, "%s rigid vs compliant", k->elem_name); break;
-  default: snprintf(buf, n, "%s %s", k->elem_name, dt_check_kind_name(k->kind)); break;
+    case DT_CK_SIGNAL: snprintf(buf, n, "%s %s", k->signal, dt_stat_name(k->stat)); break;
+    case DT_CK_FATIGUE: snprintf(buf, n, "%s damage", k->signal); break;
+    case DT_CK_MODES: snprintf(buf, n, "mode margin"); break;
+    case DT_CK_ASSUME: snprintf(buf, n, "%s rigid vs compliant", k->elem_name); break;
+    default: snprintf(buf, n, "%s %s", k->elem_name, dt_check_kind_name(k->kind)); break;
   }
 }
 
@@ -74,15 +81,15 @@ static double contact_value(const dtCheck *k, const double *v, int ncol, int cc,
     const double *row = v + (size_t)i * (size_t)ncol;
     double n = row[cc];
     switch (k->kind) {
-    case DT_CK_TEETH_MIN:
-    case DT_CK_NO_SEP: best = fmin(best, n); break;
-    case DT_CK_TOOTH_TORQUE:
-      if (n > 0.5) best = fmax(best, fabs(row[ct]) / n);
-      break;
-    default:
-      apart += n < 0.5;
-      /* an impact: the flanks meet again after being apart */
-      impacts += i > i0 && n >= 0.5 && v[(size_t)(i - 1) * (size_t)ncol + (size_t)cc] < 0.5;
+      case DT_CK_TEETH_MIN:
+      case DT_CK_NO_SEP: best = fmin(best, n); break;
+      case DT_CK_TOOTH_TORQUE:
+        if (n > 0.5) best = fmax(best, fabs(row[ct]) / n);
+        break;
+      default:
+        apart += n < 0.5;
+        /* an impact: the flanks meet again after being apart */
+        impacts += i > i0 && n >= 0.5 && v[(size_t)(i - 1) * (size_t)ncol + (size_t)cc] < 0.5;
     }
   }
   double dur = v[(size_t)(i1 - 1) * (size_t)ncol] - v[(size_t)i0 * (size_t)ncol];
@@ -91,7 +98,8 @@ static double contact_value(const dtCheck *k, const double *v, int ncol, int cc,
   return best;
 }
 
-static double fatigue_value(const dtCheck *k, const double *v, int ncol, int col, long i0, long i1, dtError *err) {
+static double fatigue_value(const dtCheck *k, const double *v, int ncol, int col, long i0, long i1,
+                            dtError *err) {
   dtRfCycle *cyc = NULL;
   long n = 0;
   if (dt_rainflow(v + (size_t)i0 * (size_t)ncol + (size_t)col, i1 - i0, ncol, &cyc, &n, err)) return NAN;
@@ -171,9 +179,15 @@ static double line_margin(double f, double q, double rpm0, double rpm1, double *
 }
 
 int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
-  dtCampbellOptions o = {.orders = k->orders, .norders = k->norders, .rpm0 = k->rpm0, .rpm1 = k->rpm1,
-                         .shaft = k->shaft[0] ? dt_model_inertia(m, k->shaft) : -1, .mesh_orders = k->mesh_orders,
-                         .load_scale = k->load_scale, .load_exp = k->load_exp, .rpm_ref = k->rpm_ref};
+  dtCampbellOptions o = {.orders = k->orders,
+                         .norders = k->norders,
+                         .rpm0 = k->rpm0,
+                         .rpm1 = k->rpm1,
+                         .shaft = k->shaft[0] ? dt_model_inertia(m, k->shaft) : -1,
+                         .mesh_orders = k->mesh_orders,
+                         .load_scale = k->load_scale,
+                         .load_exp = k->load_exp,
+                         .rpm_ref = k->rpm_ref};
   dtCampbell cb;
   memset(&cb, 0, sizeof cb);
   dtError err;
@@ -210,9 +224,9 @@ int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
   }
   r->value = best;
   if (bm >= 0)
-    snprintf(r->msg, sizeof r->msg, "mode %d (%.4g Hz%s%s) is %.3g %% from order %s at %.0f rpm", cb.mode[bm].index,
-             best_f, cb.mode[bm].govern_name[0] ? ", governed by " : "", cb.mode[bm].govern_name, 100 * best,
-             cb.ord[bo].label, best_rpm);
+    snprintf(r->msg, sizeof r->msg, "mode %d (%.4g Hz%s%s) is %.3g %% from order %s at %.0f rpm",
+             cb.mode[bm].index, best_f, cb.mode[bm].govern_name[0] ? ", governed by " : "",
+             cb.mode[bm].govern_name, 100 * best, cb.ord[bo].label, best_rpm);
   else
     snprintf(r->msg, sizeof r->msg, "no elastic mode");
   for (int p = 1; p < cb.npoint && p < 6; p++) {

@@ -90,8 +90,8 @@ static int parse_case(dtChecks *c, const dtNode *kn, const dtNode *v, dtError *e
     return 0;
   }
   if (v->kind == DT_NODE_SCALAR && v->str[0] == '\0') return 0; /* an empty case: the model as is */
-  return dt_node_error(v, err, NULL,
-                       "load case '%s' must be a map PATH: VALUE or a list of PATH=VALUE (as --set)", kn->str);
+  return dt_node_error(
+      v, err, NULL, "load case '%s' must be a map PATH: VALUE or a list of PATH=VALUE (as --set)", kn->str);
 }
 
 static int parse_cases(dtChecks *c, const dtNode *sec, dtError *err) {
@@ -115,7 +115,8 @@ static int check_cases(dtChecks *c, dtCheck *k, const dtNode *n, dtError *err) {
   size_t cnt = !n ? 1 : n->kind == DT_NODE_SEQ ? n->n : 1;
   k->cases = calloc(cnt ? cnt : 1, sizeof *k->cases);
   if (!k->cases) return oom(err);
-  if (n && n->kind == DT_NODE_MAP) return dt_node_error(n, err, NULL, "check '%s': 'load_case' must be a name or a list of names", k->name);
+  if (n && n->kind == DT_NODE_MAP)
+    return dt_node_error(n, err, NULL, "check '%s': 'load_case' must be a name or a list of names", k->name);
   if (n && n->kind == DT_NODE_SEQ && n->n == 0)
     return dt_node_error(n, err, NULL, "check '%s': 'load_case' is an empty list", k->name);
   for (size_t i = 0; i < cnt; i++) {
@@ -141,7 +142,8 @@ static int check_cases(dtChecks *c, dtCheck *k, const dtNode *n, dtError *err) {
                            k->name, name, hint, c->nlc ? "defines the cases" : "is missing");
     }
     for (int j = 0; j < k->ncase; j++)
-      if (k->cases[j] == ci) return dt_node_error(s, err, NULL, "check '%s': load case '%s' named twice", k->name, name);
+      if (k->cases[j] == ci)
+        return dt_node_error(s, err, NULL, "check '%s': load case '%s' named twice", k->name, name);
     k->cases[k->ncase++] = ci;
   }
   return 0;
@@ -162,7 +164,8 @@ static int num(dtUnits *u, const dtNode *n, const char *unit, double *out, const
 static int need(const dtNode *map, const char *key, const dtCheck *k, const char *hint, const dtNode **out,
                 dtError *err) {
   *out = dt_node_get(map, key);
-  if (!*out) return dt_node_error(map, err, NULL, "check '%s': missing required key '%s'%s", k->name, key, hint);
+  if (!*out)
+    return dt_node_error(map, err, NULL, "check '%s': missing required key '%s'%s", k->name, key, hint);
   return 0;
 }
 
@@ -176,14 +179,15 @@ static int parse_window(dtUnits *u, const dtNode *w, dtCheck *k, dtError *err) {
   if (!rc) rc = num(u, w->items[1], "s", &k->t1, k, "window", err);
   if (rc) return rc;
   if (!(k->t0 >= 0 && k->t1 > k->t0))
-    return dt_node_error(w, err, NULL, "check '%s': 'window' needs 0 <= t0 < t1, got [%g, %g]", k->name, k->t0,
-                         k->t1);
+    return dt_node_error(w, err, NULL, "check '%s': 'window' needs 0 <= t0 < t1, got [%g, %g]", k->name,
+                         k->t0, k->t1);
   return 0;
 }
 
 /* The sensor `name` of m (the node for messages). */
 static int find_signal(const dtModel *m, const dtNode *n, const dtCheck *k, char *dst, dtError *err) {
-  if (!n || n->kind != DT_NODE_SCALAR) return dt_node_error(n, err, NULL, "check '%s': expected a sensor name", k->name);
+  if (!n || n->kind != DT_NODE_SCALAR)
+    return dt_node_error(n, err, NULL, "check '%s': expected a sensor name", k->name);
   if (sensor_index(m, n->str) < 0) {
     const char **names = calloc((size_t)m->nsensor + 1, sizeof *names);
     if (!names) return oom(err);
@@ -197,8 +201,8 @@ static int find_signal(const dtModel *m, const dtNode *n, const dtCheck *k, char
     }
     hint_of(n->str, names, m->nsensor, hint, sizeof hint);
     free(names);
-    return dt_node_error(n, err, NULL, "check '%s': unknown signal '%s'%s; the model's sensors are: %s", k->name,
-                         n->str, hint, m->nsensor ? list : "(none)");
+    return dt_node_error(n, err, NULL, "check '%s': unknown signal '%s'%s; the model's sensors are: %s",
+                         k->name, n->str, hint, m->nsensor ? list : "(none)");
   }
   copy_str(dst, 128, n->str);
   return 0;
@@ -206,8 +210,10 @@ static int find_signal(const dtModel *m, const dtNode *n, const dtCheck *k, char
 
 /* The element `n` of m, of contact kind `contact` (or with an assumption key
  * when contact < 0). */
-static int find_elem(const dtModel *m, const dtNode *n, dtCheck *k, int contact, const char *role, dtError *err) {
-  if (n->kind != DT_NODE_SCALAR) return dt_node_error(n, err, NULL, "check '%s': expected an element name", k->name);
+static int find_elem(const dtModel *m, const dtNode *n, dtCheck *k, int contact, const char *role,
+                     dtError *err) {
+  if (n->kind != DT_NODE_SCALAR)
+    return dt_node_error(n, err, NULL, "check '%s': expected an element name", k->name);
   int e = dt_model_elem(m, n->str);
   if (e < 0) {
     const char **names = calloc((size_t)m->nelem + 1, sizeof *names);
@@ -221,7 +227,8 @@ static int find_elem(const dtModel *m, const dtNode *n, dtCheck *k, int contact,
   const dtElemType *t = m->elem[e].type;
   int ok = contact >= 0 ? t->contact == contact : t->assume_key && t->assume_values && t->assume_values[0];
   if (!ok)
-    return dt_node_error(n, err, n->str, "check '%s': '%s' is a %s, not a %s", k->name, n->str, t->name, role);
+    return dt_node_error(n, err, n->str, "check '%s': '%s' is a %s, not a %s", k->name, n->str, t->name,
+                         role);
   k->elem = e;
   copy_str(k->elem_name, sizeof k->elem_name, n->str);
   return 0;
@@ -238,15 +245,17 @@ static int parse_bool(const dtNode *n, int *out, const dtCheck *k, const char *k
 /* ---------------------------------------------------------------- kinds */
 
 static int parse_modes(dtUnits *u, const dtModel *m, const dtNode *mm, dtCheck *k, dtError *err) {
-  static const char *const keys[] = {"orders", "rpm", "min_margin", "load_law", "rpm_ref", "load_scale",
-                                     "shaft", "mesh_orders", NULL};
+  static const char *const keys[] = {"orders",     "rpm",   "min_margin",  "load_law", "rpm_ref",
+                                     "load_scale", "shaft", "mesh_orders", NULL};
   char what[200];
   snprintf(what, sizeof what, "check '%s' mode_margin", k->name);
-  if (mm->kind != DT_NODE_MAP) return dt_node_error(mm, err, NULL, "%s must be a map {orders, rpm, min_margin}", what);
+  if (mm->kind != DT_NODE_MAP)
+    return dt_node_error(mm, err, NULL, "%s must be a map {orders, rpm, min_margin}", what);
   int rc = dt_node_check_keys(mm, keys, what, NULL, err);
   const dtNode *o, *r, *mg;
   if (rc || (rc = need(mm, "orders", k, " (a list of orders > 0)", &o, err)) ||
-      (rc = need(mm, "rpm", k, " ([rpm0, rpm1])", &r, err)) || (rc = need(mm, "min_margin", k, " (e.g. 0.10)", &mg, err)))
+      (rc = need(mm, "rpm", k, " ([rpm0, rpm1])", &r, err)) ||
+      (rc = need(mm, "min_margin", k, " (e.g. 0.10)", &mg, err)))
     return rc;
   if (o->kind != DT_NODE_SEQ || o->n == 0)
     return dt_node_error(o, err, NULL, "%s: 'orders' must be a non-empty list of numbers > 0", what);
@@ -258,20 +267,24 @@ static int parse_modes(dtUnits *u, const dtModel *m, const dtNode *mm, dtCheck *
   }
   if (r->kind != DT_NODE_SEQ || r->n != 2)
     return dt_node_error(r, err, NULL, "%s: 'rpm' must be [rpm0, rpm1] (plain numbers in rpm)", what);
-  if ((rc = num(u, r->items[0], "1", &k->rpm0, k, "rpm", err)) || (rc = num(u, r->items[1], "1", &k->rpm1, k, "rpm", err)))
+  if ((rc = num(u, r->items[0], "1", &k->rpm0, k, "rpm", err)) ||
+      (rc = num(u, r->items[1], "1", &k->rpm1, k, "rpm", err)))
     return rc;
   if (!(k->rpm0 >= 0 && k->rpm1 > k->rpm0))
     return dt_node_error(r, err, NULL, "%s: 'rpm' needs 0 <= rpm0 < rpm1", what);
   if ((rc = num(u, mg, "1", &k->limit, k, "min_margin", err))) return rc;
   if (!(k->limit >= 0 && k->limit < 1))
-    return dt_node_error(mg, err, NULL, "%s: 'min_margin' must be in [0, 1) (a fraction of the order frequency)", what);
+    return dt_node_error(mg, err, NULL,
+                         "%s: 'min_margin' must be in [0, 1) (a fraction of the order frequency)", what);
   k->sense = DT_CK_ABOVE;
   k->load_scale = 1;
   const dtNode *n;
   if ((n = dt_node_get(mm, "load_law")) && (rc = num(u, n, "1", &k->load_exp, k, "load_law", err))) return rc;
   if ((n = dt_node_get(mm, "rpm_ref")) && (rc = num(u, n, "1", &k->rpm_ref, k, "rpm_ref", err))) return rc;
-  if ((n = dt_node_get(mm, "load_scale")) && (rc = num(u, n, "1", &k->load_scale, k, "load_scale", err))) return rc;
-  if ((n = dt_node_get(mm, "mesh_orders")) && (rc = parse_bool(n, &k->mesh_orders, k, "mesh_orders", err))) return rc;
+  if ((n = dt_node_get(mm, "load_scale")) && (rc = num(u, n, "1", &k->load_scale, k, "load_scale", err)))
+    return rc;
+  if ((n = dt_node_get(mm, "mesh_orders")) && (rc = parse_bool(n, &k->mesh_orders, k, "mesh_orders", err)))
+    return rc;
   if ((n = dt_node_get(mm, "shaft"))) {
     if (n->kind != DT_NODE_SCALAR || dt_model_inertia(m, n->str) < 0)
       return dt_node_error(n, err, NULL, "%s: 'shaft' must name an inertia of the model", what);
@@ -286,14 +299,18 @@ static int parse_fatigue(dtUnits *u, const dtNode *v, dtCheck *k, dtError *err) 
   const dtNode *rf = dt_node_get(v, "rainflow"), *md;
   char what[200];
   snprintf(what, sizeof what, "check '%s' rainflow", k->name);
-  if (rf->kind != DT_NODE_MAP) return dt_node_error(rf, err, NULL, "%s must be a map {m, N_ref, S_ref}", what);
+  if (rf->kind != DT_NODE_MAP)
+    return dt_node_error(rf, err, NULL, "%s must be a map {m, N_ref, S_ref}", what);
   int rc = dt_node_check_keys(rf, keys, what, NULL, err);
   const dtNode *a, *b, *s;
-  if (rc || (rc = need(rf, "m", k, " (S-N slope)", &a, err)) || (rc = need(rf, "N_ref", k, " (cycles)", &b, err)) ||
-      (rc = need(rf, "S_ref", k, " (signal units)", &s, err)) || (rc = need(v, "max_damage", k, "", &md, err)))
+  if (rc || (rc = need(rf, "m", k, " (S-N slope)", &a, err)) ||
+      (rc = need(rf, "N_ref", k, " (cycles)", &b, err)) ||
+      (rc = need(rf, "S_ref", k, " (signal units)", &s, err)) ||
+      (rc = need(v, "max_damage", k, "", &md, err)))
     return rc;
   if ((rc = num(u, a, "1", &k->m, k, "m", err)) || (rc = num(u, b, "1", &k->N_ref, k, "N_ref", err)) ||
-      (rc = num(u, s, k->unit, &k->S_ref, k, "S_ref", err)) || (rc = num(u, md, "1", &k->limit, k, "max_damage", err)))
+      (rc = num(u, s, k->unit, &k->S_ref, k, "S_ref", err)) ||
+      (rc = num(u, md, "1", &k->limit, k, "max_damage", err)))
     return rc;
   if (!(k->m > 0 && k->N_ref > 0 && k->S_ref > 0))
     return dt_node_error(rf, err, NULL, "%s: m, N_ref and S_ref must be > 0", what);
@@ -333,8 +350,9 @@ static int parse_signal(dtUnits *u, const dtModel *m, const dtNode *v, dtCheck *
   k->stat = DT_STAT_ABS_MAX;
   const dtNode *st = dt_node_get(v, "stat"), *be = dt_node_get(v, "below"), *ab = dt_node_get(v, "above");
   if (st && (st->kind != DT_NODE_SCALAR || (k->stat = dt_stat_parse(st->str)) < 0))
-    return dt_node_error(st, err, NULL, "%s: unknown stat '%s'; expected one of: abs_max, max, min, rms, p2p, mean",
-                         what, st->kind == DT_NODE_SCALAR ? st->str : "?");
+    return dt_node_error(st, err, NULL,
+                         "%s: unknown stat '%s'; expected one of: abs_max, max, min, rms, p2p, mean", what,
+                         st->kind == DT_NODE_SCALAR ? st->str : "?");
   if (be && ab) return dt_node_error(ab, err, NULL, "%s: give one of 'below' and 'above', not both", what);
   if (!be && !ab) {
     if (metric) {
@@ -348,11 +366,20 @@ static int parse_signal(dtUnits *u, const dtModel *m, const dtNode *v, dtCheck *
 }
 
 /* {spline, ...} or {mesh, ...}. */
-static int parse_elem_check(dtUnits *u, const dtModel *m, const dtNode *v, dtCheck *k, int spline, dtError *err) {
-  static const char *const kspl[] = {"spline", "min_teeth_in_contact", "no_separation", "max_tooth_torque",
-                                     "rigid_ok_within", "signals", "stat", "window", "load_case", NULL};
-  static const char *const kmesh[] = {"mesh", "max_separation_fraction", "max_impacts_per_s", "window",
-                                      "load_case", NULL};
+static int parse_elem_check(dtUnits *u, const dtModel *m, const dtNode *v, dtCheck *k, int spline,
+                            dtError *err) {
+  static const char *const kspl[] = {"spline",
+                                     "min_teeth_in_contact",
+                                     "no_separation",
+                                     "max_tooth_torque",
+                                     "rigid_ok_within",
+                                     "signals",
+                                     "stat",
+                                     "window",
+                                     "load_case",
+                                     NULL};
+  static const char *const kmesh[] = {
+      "mesh", "max_separation_fraction", "max_impacts_per_s", "window", "load_case", NULL};
   static const char *const spl_kinds[] = {"min_teeth_in_contact", "no_separation", "max_tooth_torque",
                                           "rigid_ok_within", NULL};
   static const char *const mesh_kinds[] = {"max_separation_fraction", "max_impacts_per_s", NULL};
@@ -365,7 +392,9 @@ static int parse_elem_check(dtUnits *u, const dtModel *m, const dtNode *v, dtChe
   int which = -1;
   for (int i = 0; kinds[i]; i++)
     if (dt_node_get(v, kinds[i])) {
-      if (lim) return dt_node_error(dt_node_get(v, kinds[i]), err, NULL, "%s: one requirement per check ('%s' and '%s')", what, kinds[which], kinds[i]);
+      if (lim)
+        return dt_node_error(dt_node_get(v, kinds[i]), err, NULL,
+                             "%s: one requirement per check ('%s' and '%s')", what, kinds[which], kinds[i]);
       lim = dt_node_get(v, kinds[i]);
       which = i;
     }
@@ -375,13 +404,18 @@ static int parse_elem_check(dtUnits *u, const dtModel *m, const dtNode *v, dtChe
                                 : "max_separation_fraction, max_impacts_per_s");
   const dtNode *en = dt_node_get(v, spline ? "spline" : "mesh");
   int assume = spline && which == 3;
-  if ((rc = find_elem(m, en, k, assume ? -1 : spline ? DT_CONTACT_TEETH : DT_CONTACT_FLANK,
-                      assume ? "spline with a rigid assumption" : spline ? "spline (teeth in contact)" : "gear mesh (flank contact)",
+  if ((rc = find_elem(m, en, k,
+                      assume   ? -1
+                      : spline ? DT_CONTACT_TEETH
+                               : DT_CONTACT_FLANK,
+                      assume   ? "spline with a rigid assumption"
+                      : spline ? "spline (teeth in contact)"
+                               : "gear mesh (flank contact)",
                       err)))
     return rc;
   if ((dt_node_get(v, "signals") || dt_node_get(v, "stat")) && !assume)
-    return dt_node_error(dt_node_get(v, "signals") ? dt_node_get(v, "signals") : dt_node_get(v, "stat"), err, NULL,
-                         "%s: 'signals' and 'stat' belong to rigid_ok_within", what);
+    return dt_node_error(dt_node_get(v, "signals") ? dt_node_get(v, "signals") : dt_node_get(v, "stat"), err,
+                         NULL, "%s: 'signals' and 'stat' belong to rigid_ok_within", what);
   if (!spline) {
     k->kind = which == 0 ? DT_CK_SEPARATION : DT_CK_IMPACTS;
     k->sense = DT_CK_BELOW;
@@ -391,7 +425,9 @@ static int parse_elem_check(dtUnits *u, const dtModel *m, const dtNode *v, dtChe
   if (which == 1) {
     int yes;
     if ((rc = parse_bool(lim, &yes, k, "no_separation", err))) return rc;
-    if (!yes) return dt_node_error(lim, err, NULL, "%s: 'no_separation: false' checks nothing; remove the check", what);
+    if (!yes)
+      return dt_node_error(lim, err, NULL, "%s: 'no_separation: false' checks nothing; remove the check",
+                           what);
     k->kind = DT_CK_NO_SEP;
     k->sense = DT_CK_ABOVE;
     k->limit = 1;
@@ -411,12 +447,13 @@ static int parse_elem_check(dtUnits *u, const dtModel *m, const dtNode *v, dtChe
     if ((rc = find_signal(m, sg->items[i], k, k->sigs[i], err))) return rc;
   k->stat = DT_STAT_ABS_MAX;
   if (st && (st->kind != DT_NODE_SCALAR || (k->stat = dt_stat_parse(st->str)) < 0))
-    return dt_node_error(st, err, NULL, "%s: unknown stat; expected one of: abs_max, max, min, rms, p2p, mean", what);
+    return dt_node_error(st, err, NULL,
+                         "%s: unknown stat; expected one of: abs_max, max, min, rms, p2p, mean", what);
   return 0;
 }
 
-static int parse_check(dtChecks *c, dtUnits *u, const dtModel *m, const dtNode *kn, const dtNode *v, int metric,
-                       dtError *err) {
+static int parse_check(dtChecks *c, dtUnits *u, const dtModel *m, const dtNode *kn, const dtNode *v,
+                       int metric, dtError *err) {
   dtCheck *k = &c->ck[c->ncheck++];
   copy_str(k->name, sizeof k->name, kn->str);
   copy_str(k->file, sizeof k->file, kn->file);
@@ -426,12 +463,14 @@ static int parse_check(dtChecks *c, dtUnits *u, const dtModel *m, const dtNode *
   k->t1 = INFINITY;
   for (int i = 0; i < c->ncheck - 1; i++)
     if (strcmp(c->ck[i].name, k->name) == 0)
-      return dt_node_error(kn, err, NULL, "duplicate check name '%s' (checks and metrics share names)", k->name);
+      return dt_node_error(kn, err, NULL, "duplicate check name '%s' (checks and metrics share names)",
+                           k->name);
   if (v->kind != DT_NODE_MAP) return dt_node_error(v, err, NULL, "check '%s' must be a map", k->name);
   int rc = check_cases(c, k, dt_node_get(v, "load_case"), err);
   if (rc) return rc;
   if (metric && !dt_node_get(v, "signal"))
-    return dt_node_error(v, err, NULL, "metric '%s': a metric is {signal, stat, window} (limits optional)", k->name);
+    return dt_node_error(v, err, NULL, "metric '%s': a metric is {signal, stat, window} (limits optional)",
+                         k->name);
   const dtNode *mm = dt_node_get(v, "mode_margin");
   if (mm) {
     static const char *const km[] = {"mode_margin", "load_case", NULL};
@@ -445,7 +484,8 @@ static int parse_check(dtChecks *c, dtUnits *u, const dtModel *m, const dtNode *
   if (dt_node_get(v, "spline")) return parse_elem_check(u, m, v, k, 1, err);
   if (dt_node_get(v, "mesh")) return parse_elem_check(u, m, v, k, 0, err);
   return dt_node_error(v, err, NULL,
-                       "check '%s': say what it checks: one of the keys signal, spline, mesh, mode_margin", k->name);
+                       "check '%s': say what it checks: one of the keys signal, spline, mesh, mode_margin",
+                       k->name);
 }
 
 static int parse_checks(dtChecks *c, const dtCheckSource *src, const dtModel *m, dtError *err) {
@@ -453,7 +493,8 @@ static int parse_checks(dtChecks *c, const dtCheckSource *src, const dtModel *m,
   size_t n = 0;
   for (int i = 0; i < 2; i++) {
     if (secs[i] && secs[i]->kind != DT_NODE_MAP)
-      return dt_node_error(secs[i], err, NULL, "'%s' must be a map of name -> check", i ? "metrics" : "checks");
+      return dt_node_error(secs[i], err, NULL, "'%s' must be a map of name -> check",
+                           i ? "metrics" : "checks");
     n += secs[i] ? secs[i]->n : 0;
   }
   c->ck = calloc(n ? n : 1, sizeof *c->ck);
@@ -473,7 +514,8 @@ static int parse_checks(dtChecks *c, const dtCheckSource *src, const dtModel *m,
 static int add_sensor(dtNode *root, const char *name, const char *quantity, const char *of) {
   dtNode *sens = dt_node_get(root, "sensors");
   if (!sens) {
-    if (!(sens = dt_node_new_map(root->file, root->line, root->column)) || dt_node_map_set(root, "sensors", sens))
+    if (!(sens = dt_node_new_map(root->file, root->line, root->column)) ||
+        dt_node_map_set(root, "sensors", sens))
       return -1;
   }
   if (sens->kind != DT_NODE_MAP) return -1;
@@ -491,8 +533,8 @@ static int add_sensor(dtNode *root, const char *name, const char *quantity, cons
 }
 
 /* Compile load case ci (rigid: the element made rigid, -1 none) into unit u. */
-static int compile_unit(dtChecks *c, const dtCheckSource *src, const dtModel *base, int ci, int rigid, dtCkUnit *un,
-                        dtError *err) {
+static int compile_unit(dtChecks *c, const dtCheckSource *src, const dtModel *base, int ci, int rigid,
+                        dtCkUnit *un, dtError *err) {
   const dtLoadCase *lc = &c->lc[ci];
   dtDoc *d = dt_doc_clone(src->model);
   if (!d) return oom(err);
@@ -533,9 +575,9 @@ static int compile_unit(dtChecks *c, const dtCheckSource *src, const dtModel *ba
       /* the base model compiled: the case's overrides are the cause, shown
        * where the case is defined, with the model's position in the text */
       char pre[900];
-      snprintf(pre, sizeof pre, "load case '%s'%s%.100s%s: %.500s:%d:%d: ", lc->name, rigid >= 0 ? " with " : "",
-               rigid >= 0 ? base->elem[rigid].name : "", rigid >= 0 ? " made rigid" : "", err->file, err->line,
-               err->column);
+      snprintf(pre, sizeof pre, "load case '%s'%s%.100s%s: %.500s:%d:%d: ", lc->name,
+               rigid >= 0 ? " with " : "", rigid >= 0 ? base->elem[rigid].name : "",
+               rigid >= 0 ? " made rigid" : "", err->file, err->line, err->column);
       prefix_msg(err->msg, sizeof err->msg, pre);
       copy_str(err->file, sizeof err->file, lc->file);
       err->line = lc->line;
@@ -672,8 +714,11 @@ int dt_checks_load(const char *path, const char *checks_path, const char *const 
                       "no 'checks:' section in %s (name -> {signal: ..., below: ...}; see the README)",
                       cdoc ? "the checks file" : "the model file (or give --checks FILE)");
   if (!rc) {
-    dtCheckSource src = {.model = doc, .cases = dt_node_get(from, "load_cases"), .checks = dt_node_get(from, "checks"),
-                         .sets = sets, .nsets = nsets};
+    dtCheckSource src = {.model = doc,
+                         .cases = dt_node_get(from, "load_cases"),
+                         .checks = dt_node_get(from, "checks"),
+                         .sets = sets,
+                         .nsets = nsets};
     rc = dt_checks_prepare(&src, c, err);
   }
   dt_doc_free(cdoc);

@@ -63,8 +63,8 @@ static void collect(const dtChecks *c, const dtSimJob *jobs, const int *job_unit
 static int init_results(const dtChecks *c, dtCkResult *res, dtError *err) {
   for (int i = 0; i < c->nres; i++) {
     const dtCheck *k = &c->ck[c->res[i].check];
-    res[i] = (dtCkResult){.check = c->res[i].check, .lcase = c->res[i].lcase, .limit = k->limit,
-                          .value = NAN, .margin = NAN};
+    res[i] = (dtCkResult){
+        .check = c->res[i].check, .lcase = c->res[i].lcase, .limit = k->limit, .value = NAN, .margin = NAN};
     if (k->nsig && !(res[i].aux = calloc(2 * (size_t)k->nsig, sizeof *res[i].aux))) return oom(err);
   }
   return 0;
@@ -87,8 +87,8 @@ static int run_all(const dtChecks *c, int np, const char *const *paths, const do
   for (int u = 0; u < c->nunit; u++) {
     if (!c->unit[u].need_sim) continue;
     ctx[nj] = (PostCtx){c, u, res};
-    jobs[nj] = (dtSimJob){.model = c->unit[u].m, .np = np, .par = par, .theta = theta, .post = post_unit,
-                          .post_ctx = &ctx[nj]};
+    jobs[nj] = (dtSimJob){
+        .model = c->unit[u].m, .np = np, .par = par, .theta = theta, .post = post_unit, .post_ctx = &ctx[nj]};
     ju[nj++] = u;
   }
   dt_sim_jobs(jobs, nj, nthreads);

@@ -23,8 +23,8 @@ static void fmt_num(double v, char *buf, size_t n) {
 void dt_checks_print(const dtChecks *c, FILE *f) {
   int pass, fail, error;
   dt_checks_count(c, &pass, &fail, &error);
-  fprintf(f, "%-24s %-12s %-30s %12s %14s %9s  %s\n", "check", "load case", "measures", "value", "limit", "margin",
-          "verdict");
+  fprintf(f, "%-24s %-12s %-30s %12s %14s %9s  %s\n", "check", "load case", "measures", "value", "limit",
+          "margin", "verdict");
   for (int i = 0; i < c->nres; i++) {
     const dtCkResult *r = &c->res[i];
     const dtCheck *k = &c->ck[r->check];
@@ -84,11 +84,17 @@ static int json_fn(FILE *f, const void *ctx) {
     cJSON_AddStringToObject(o, "load_case", c->lc[r->lcase].name);
     cJSON_AddItemToObject(o, "value", num_or_null(r->value));
     cJSON_AddItemToObject(o, "limit", k->sense == DT_CK_NOLIMIT ? cJSON_CreateNull() : num_or_null(r->limit));
-    cJSON_AddStringToObject(o, "sense", k->sense == DT_CK_BELOW ? "below" : k->sense == DT_CK_ABOVE ? "above" : "none");
+    cJSON_AddStringToObject(o, "sense",
+                            k->sense == DT_CK_BELOW   ? "below"
+                            : k->sense == DT_CK_ABOVE ? "above"
+                                                      : "none");
     cJSON_AddItemToObject(o, "margin", num_or_null(r->margin));
     cJSON_AddStringToObject(o, "unit", k->unit ? k->unit : "1");
-    cJSON_AddStringToObject(o, "status", r->status == DT_CK_PASS ? "pass" : r->status == DT_CK_FAIL ? "fail"
-                                         : r->status == DT_CK_ERROR ? "error" : "info");
+    cJSON_AddStringToObject(o, "status",
+                            r->status == DT_CK_PASS    ? "pass"
+                            : r->status == DT_CK_FAIL  ? "fail"
+                            : r->status == DT_CK_ERROR ? "error"
+                                                       : "info");
     cJSON_AddStringToObject(o, "message", r->msg);
     cJSON_AddNumberToObject(o, "time_s", r->time_s);
     cJSON_AddStringToObject(o, "file", k->file);
@@ -115,13 +121,13 @@ static void xml_put(FILE *f, const char *s) {
   for (; *s; s++) {
     unsigned char ch = (unsigned char)*s;
     switch (ch) {
-    case '<': fputs("&lt;", f); break;
-    case '>': fputs("&gt;", f); break;
-    case '&': fputs("&amp;", f); break;
-    case '"': fputs("&quot;", f); break;
-    case '\'': fputs("&apos;", f); break;
-    default:
-      if (ch >= 0x20 || ch == '\n' || ch == '\t') fputc(ch, f);
+      case '<': fputs("&lt;", f); break;
+      case '>': fputs("&gt;", f); break;
+      case '&': fputs("&amp;", f); break;
+      case '"': fputs("&quot;", f); break;
+      case '\'': fputs("&apos;", f); break;
+      default:
+        if (ch >= 0x20 || ch == '\n' || ch == '\t') fputc(ch, f);
     }
   }
 }
@@ -148,13 +154,15 @@ static int junit_fn(FILE *f, const void *ctx) {
   char *dot = strrchr(suite, '.');
   if (dot && dot != suite) *dot = '\0';
   fprintf(f, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-  fprintf(f, "<testsuites name=\"dtsim check\" tests=\"%d\" failures=\"%d\" errors=\"%d\" time=\"%.3f\">\n", c->nres,
-          fail, error, total);
+  fprintf(f, "<testsuites name=\"dtsim check\" tests=\"%d\" failures=\"%d\" errors=\"%d\" time=\"%.3f\">\n",
+          c->nres, fail, error, total);
   fprintf(f, "  <testsuite name=\"");
   xml_put(f, suite);
-  fprintf(f, "\" package=\"dtsim\" id=\"0\" tests=\"%d\" failures=\"%d\" errors=\"%d\" skipped=\"0\" time=\"%.3f\" "
-             "timestamp=\"%s\" hostname=\"",
-          c->nres, fail, error, total, stamp);
+  fprintf(
+      f,
+      "\" package=\"dtsim\" id=\"0\" tests=\"%d\" failures=\"%d\" errors=\"%d\" skipped=\"0\" time=\"%.3f\" "
+      "timestamp=\"%s\" hostname=\"",
+      c->nres, fail, error, total, stamp);
   xml_put(f, host);
   fprintf(f, "\">\n    <properties>\n      <property name=\"model\" value=\"");
   xml_put(f, c->model);

@@ -127,13 +127,13 @@ double dt_stat_rows(const double *v, int ncol, int col, long i0, long i1, int st
   }
   double n = (double)(i1 - i0);
   switch (stat) {
-  case DT_STAT_ABS_MAX: return fmax(fabs(mx), fabs(mn));
-  case DT_STAT_MAX: return mx;
-  case DT_STAT_MIN: return mn;
-  case DT_STAT_RMS: return sqrt(s2 / n);
-  case DT_STAT_P2P: return mx - mn;
-  case DT_STAT_MEAN: return s / n;
-  default: return NAN;
+    case DT_STAT_ABS_MAX: return fmax(fabs(mx), fabs(mn));
+    case DT_STAT_MAX: return mx;
+    case DT_STAT_MIN: return mn;
+    case DT_STAT_RMS: return sqrt(s2 / n);
+    case DT_STAT_P2P: return mx - mn;
+    case DT_STAT_MEAN: return s / n;
+    default: return NAN;
   }
 }
 

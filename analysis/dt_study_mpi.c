@@ -85,8 +85,8 @@ static void *local_threads(void *arg) {
 
 /* Rank 0: serve the other ranks on this (the main) thread while its own
  * threads run samples from the same queue. */
-static int root_rank(const dtStudy *s, const char *path, const dtStudyRunOptions *o, dtStudyRows *rows, int size,
-                     dtError *err) {
+static int root_rank(const dtStudy *s, const char *path, const dtStudyRunOptions *o, dtStudyRows *rows,
+                     int size, dtError *err) {
   dtStudyExec *x = dt_study_exec_new(s, path, o, rows, err);
   if (!x) {
     for (int r = 1; r < size; r++) { /* release the ranks */

@@ -18,7 +18,11 @@
 /* A file name from a metric or factor name. */
 static void slug(const char *s, char *out, size_t n) {
   size_t k = 0;
-  for (; *s && k + 1 < n; s++) out[k++] = (char)((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') || *s == '-' ? *s : '_');
+  for (; *s && k + 1 < n; s++)
+    out[k++] =
+        (char)((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9') || *s == '-'
+                   ? *s
+                   : '_');
   out[k] = '\0';
 }
 
@@ -70,8 +74,8 @@ static int histogram(const char *png, const dtStudyStat *st, const double *x, lo
   return dt_plot_close(png, prev, err);
 }
 
-static int scatter(const char *png, const char *xn, const dtStudyStat *st, const double *x, const double *y, long n,
-                   dtError *err) {
+static int scatter(const char *png, const char *xn, const dtStudyStat *st, const double *x, const double *y,
+                   long n, dtError *err) {
   int prev, rc = dt_plot_open(png, 900, 600, &prev, err);
   if (rc) return rc;
   double x0 = INFINITY, x1 = -INFINITY, y0 = st->min, y1 = st->max;
@@ -125,8 +129,8 @@ static int tornado(const char *png, const dtStudySummary *sum, int m, dtError *e
       plfill(4, bx, by);
       char *lab = dt_plot_plain(sum->factor[q]);
       plcol0(1);
-      plptex(sum->saltelli ? 0.02 : (val[q] >= 0 ? -0.02 : 0.02), k + 0.5, 1, 0, sum->saltelli || val[q] < 0 ? 0 : 1,
-             lab ? lab : "");
+      plptex(sum->saltelli ? 0.02 : (val[q] >= 0 ? -0.02 : 0.02), k + 0.5, 1, 0,
+             sum->saltelli || val[q] < 0 ? 0 : 1, lab ? lab : "");
       free(lab);
     }
     char t[400];
@@ -142,7 +146,8 @@ int dt_study_plot(const dtStudy *s, const dtStudyRows *rows, const dtStudySummar
                   int *nfiles, dtError *err) {
   if (nfiles) *nfiles = 0;
   if (mkdir(dir, 0777) != 0 && errno != EEXIST)
-    return dt_error_set(err, DT_ERR_IO, dir, 0, 0, NULL, "cannot make directory '%s': %s", dir, strerror(errno));
+    return dt_error_set(err, DT_ERR_IO, dir, 0, 0, NULL, "cannot make directory '%s': %s", dir,
+                        strerror(errno));
   double *x = malloc(((size_t)rows->n + 1) * sizeof *x), *y = malloc(((size_t)rows->n + 1) * sizeof *y);
   int rc = x && y ? 0 : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   for (int m = 0; m < sum->nmetric && !rc; m++) {

@@ -79,7 +79,8 @@ char *dt_study_sample(const dtStudy *s, long i, double *wall_s) {
   snprintf(head, sizeof head, "%ld,%s", i, why ? "failed" : "ok");
   int bad = put(&b, head) || put_quoted(&b, why ? why : "");
   for (int k = 0; k < s->nin && !bad; k++) bad = put_num(&b, theta[k]);
-  for (int r = 0; r < c->nres && !bad; r++) bad = put_num(&b, res[r].status == DT_CK_ERROR ? NAN : res[r].value);
+  for (int r = 0; r < c->nres && !bad; r++)
+    bad = put_num(&b, res[r].status == DT_CK_ERROR ? NAN : res[r].value);
   for (int r = 0; r < c->nres && !bad; r++) {
     if (c->ck[c->res[r].check].sense == DT_CK_NOLIMIT) continue;
     int st = res[r].status;
@@ -187,7 +188,8 @@ static char *col_line(const dtStudy *s) {
 
 /* The rows a previous run of the same study left in f; the torn last line
  * of a killed run is cut off (*good: the length of the complete lines). */
-static int read_rows(const dtStudy *s, FILE *f, const char *path, dtStudyRows *rows, long *good, dtError *err) {
+static int read_rows(const dtStudy *s, FILE *f, const char *path, dtStudyRows *rows, long *good,
+                     dtError *err) {
   char *line = NULL, *cols = col_line(s);
   size_t cap = 0;
   ssize_t n;
@@ -204,7 +206,8 @@ static int read_rows(const dtStudy *s, FILE *f, const char *path, dtStudyRows *r
                         "--resume: this results file is not of this study (expected '%.300s')", want);
     else if (!want) {
       char *copy = strdup(line);
-      if (!copy) rc = oom(err);
+      if (!copy)
+        rc = oom(err);
       else if (keep(s, rows, copy)) {
         free(copy);
         rc = dt_error_set(err, DT_ERR_INPUT, path, (int)ln, 1, NULL,
@@ -213,7 +216,8 @@ static int read_rows(const dtStudy *s, FILE *f, const char *path, dtStudyRows *r
     }
     off += (long)n;
   }
-  if (!rc && ln < 2 && off > 0) rc = dt_error_set(err, DT_ERR_INPUT, path, 1, 1, NULL, "--resume: no header line");
+  if (!rc && ln < 2 && off > 0)
+    rc = dt_error_set(err, DT_ERR_INPUT, path, 1, 1, NULL, "--resume: no header line");
   *good = off;
   rows->nkept = rows->ndone;
   free(line);
@@ -314,8 +318,8 @@ struct dtStudyExec {
   double t0;
 };
 
-dtStudyExec *dt_study_exec_new(const dtStudy *s, const char *path, const dtStudyRunOptions *o, dtStudyRows *rows,
-                               dtError *err) {
+dtStudyExec *dt_study_exec_new(const dtStudy *s, const char *path, const dtStudyRunOptions *o,
+                               dtStudyRows *rows, dtError *err) {
   dtStudyExec *x = calloc(1, sizeof *x);
   if (!x) {
     oom(err);
@@ -385,7 +389,8 @@ int dt_study_exec_finish(dtStudyExec *x, dtError *err) {
   return rc;
 }
 
-int dt_study_run(const dtStudy *s, const char *path, const dtStudyRunOptions *o, dtStudyRows *rows, dtError *err) {
+int dt_study_run(const dtStudy *s, const char *path, const dtStudyRunOptions *o, dtStudyRows *rows,
+                 dtError *err) {
   dtStudyExec *x = dt_study_exec_new(s, path, o, rows, err);
   if (!x) return err->code ? err->code : DT_ERR_IO;
   int nt = o->nthreads < 1 ? 1 : o->nthreads > 64 ? 64 : o->nthreads;

@@ -42,7 +42,8 @@ long dt_sobol_indices(const double *f, long nbase, int d, int nboot, unsigned lo
   double *b1 = malloc((size_t)d * (size_t)(nboot + 1) * sizeof *b1);
   double *bt = malloc((size_t)d * (size_t)(nboot + 1) * sizeof *bt);
   gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
-  for (int i = 0; i < d; i++) ix[i].s1 = ix[i].st = ix[i].s1_lo = ix[i].s1_hi = ix[i].st_lo = ix[i].st_hi = NAN;
+  for (int i = 0; i < d; i++)
+    ix[i].s1 = ix[i].st = ix[i].s1_lo = ix[i].s1_hi = ix[i].st_lo = ix[i].st_hi = NAN;
   if (!g || !bg || !s1 || !st || !b1 || !bt || !r) goto done;
   /* a group with a failed row is dropped whole */
   for (long j = 0; j < nbase; j++) {
@@ -58,7 +59,8 @@ long dt_sobol_indices(const double *f, long nbase, int d, int nboot, unsigned lo
   for (int b = 0; b < nboot; b++) {
     for (long a = 0; a < ng; a++) bg[a] = g[gsl_rng_uniform_int(r, (unsigned long)ng)];
     sobol_once(f, d, bg, ng, s1, st);
-    for (int i = 0; i < d; i++) b1[(size_t)i * (size_t)nboot + (size_t)b] = s1[i], bt[(size_t)i * (size_t)nboot + (size_t)b] = st[i];
+    for (int i = 0; i < d; i++)
+      b1[(size_t)i * (size_t)nboot + (size_t)b] = s1[i], bt[(size_t)i * (size_t)nboot + (size_t)b] = st[i];
   }
   for (int i = 0; i < d; i++) {
     double *x1 = b1 + (size_t)i * (size_t)nboot, *xt = bt + (size_t)i * (size_t)nboot;
@@ -88,7 +90,8 @@ static double factor_value(const dtStudy *s, const double *row, int f) {
   return mx;
 }
 
-static void metric_stats(const dtStudy *s, const dtStudyRows *rows, int m, int vcol, dtStudyStat *st, double *buf) {
+static void metric_stats(const dtStudy *s, const dtStudyRows *rows, int m, int vcol, dtStudyStat *st,
+                         double *buf) {
   const dtCheck *k = &s->ck.ck[s->ck.res[m].check];
   snprintf(st->name, sizeof st->name, "%s[%s]", k->name, s->ck.lc[s->ck.res[m].lcase].name);
   st->is_check = k->sense != DT_CK_NOLIMIT;
@@ -189,7 +192,8 @@ int dt_study_summarize(const dtStudy *s, const dtStudyRows *rows, dtStudySummary
       rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
       goto done;
     }
-    sum->nbase_used = dt_sobol_indices(f, s->nbase, nf, s->nboot, dt_study_stream(s->seed, 0x5E45, (unsigned long)m, 0), tmp);
+    sum->nbase_used = dt_sobol_indices(f, s->nbase, nf, s->nboot,
+                                       dt_study_stream(s->seed, 0x5E45, (unsigned long)m, 0), tmp);
     for (int q = 0; q < nf; q++) {
       dtSensIndex *ix = &sum->ix[(size_t)m * (size_t)nf + (size_t)q];
       double rho = ix->rho;

@@ -109,7 +109,8 @@ int main(int argc, char **argv) {
   free(theta);
   printf("samples %ld, repeats %d (the smallest CPU time per sample kept)\n", n, reps);
   printf("bare simulation (clone, set, simulate): %.4f s cpu per sample\n", ta / n);
-  printf("dtsim study sample (+ checks' reductions, row text): %.4f s; row append + flush %.2e s\n", tb / n, tw / n);
+  printf("dtsim study sample (+ checks' reductions, row text): %.4f s; row append + flush %.2e s\n", tb / n,
+         tw / n);
   printf("overhead per sample: %+.2f %% (%+.2f ms)\n", 100 * (tb + tw - ta) / ta, 1e3 * (tb + tw - ta) / n);
   double w1 = 1e300, w2 = 1e300, w;
   for (int r = 0; r < reps; r++) {

@@ -37,7 +37,8 @@ const dtArgSpec dt_check_spec = {
     O_N};
 
 /* A library writer onto a staged output, then committed.  0 or the exit status. */
-static int write_out(const char *path, int (*fn)(const dtChecks *, const char *, dtError *), const dtChecks *c) {
+static int write_out(const char *path, int (*fn)(const dtChecks *, const char *, dtError *),
+                     const dtChecks *c) {
   dtError err;
   dt_error_clear(&err);
   dtOut *o = dt_out_open_staged("check", path);

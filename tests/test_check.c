@@ -47,7 +47,8 @@ static double w_exact(double t, double T) { return T / 0.06 * (1 - exp(-0.06 * t
 
 static const dtCkResult *result(const dtChecks *c, const char *check, const char *lcase) {
   for (int i = 0; i < c->nres; i++)
-    if (!strcmp(c->ck[c->res[i].check].name, check) && !strcmp(c->lc[c->res[i].lcase].name, lcase)) return &c->res[i];
+    if (!strcmp(c->ck[c->res[i].check].name, check) && !strcmp(c->lc[c->res[i].lcase].name, lcase))
+      return &c->res[i];
   fail_msg("no result %s [%s]", check, lcase);
   return NULL;
 }
@@ -55,14 +56,15 @@ static const dtCkResult *result(const dtChecks *c, const char *check, const char
 static void test_signal_limits(void **state) {
   (void)state;
   const char *m = write_file("m.yaml", model_yaml);
-  const char *ck = write_file("c.yaml",
-                              "load_cases:\n"
-                              "  heavy: {loads.0.torque: 2.4}\n"
-                              "checks:\n"
-                              "  w_max: {signal: w, stat: max, window: [0.2, 1.0], below: 19, load_case: [nominal, heavy]}\n"
-                              "  w_min: {signal: w, stat: min, window: [0.2, 1.0], above: 5}\n"
-                              "  w_p2p: {signal: w, stat: p2p, window: [0.2, 1.0], below: \"100 rpm\"}\n"
-                              "  w_rms: {signal: w, stat: rms, window: [0.2, 1.0], below: 30}\n");
+  const char *ck = write_file(
+      "c.yaml",
+      "load_cases:\n"
+      "  heavy: {loads.0.torque: 2.4}\n"
+      "checks:\n"
+      "  w_max: {signal: w, stat: max, window: [0.2, 1.0], below: 19, load_case: [nominal, heavy]}\n"
+      "  w_min: {signal: w, stat: min, window: [0.2, 1.0], above: 5}\n"
+      "  w_p2p: {signal: w, stat: p2p, window: [0.2, 1.0], below: \"100 rpm\"}\n"
+      "  w_rms: {signal: w, stat: rms, window: [0.2, 1.0], below: 30}\n");
   dtChecks c;
   dtError err;
   dt_error_clear(&err);
@@ -163,11 +165,12 @@ static void test_fatigue_sine(void **state) {
                              "simulation: {t_end: 3.0, dt_out: 0.0005, rtol: 1.0e-9, atol: 1.0e-11}\n");
   char mp[600];
   snprintf(mp, sizeof mp, "%s", m);
-  const char *ck = write_file("cf.yaml",
-                              "checks:\n"
-                              "  life: {signal: T, window: [1.0, 3.0], rainflow: {m: 3, N_ref: 1.0e6, S_ref: 5.0}, max_damage: 1}\n"
-                              "  duty: {signal: T, window: [1.0, 3.0], rainflow: {m: 3, N_ref: 1.0e6, S_ref: 5.0, hours: 2},"
-                              " max_damage: 1.0e-2}\n");
+  const char *ck = write_file(
+      "cf.yaml",
+      "checks:\n"
+      "  life: {signal: T, window: [1.0, 3.0], rainflow: {m: 3, N_ref: 1.0e6, S_ref: 5.0}, max_damage: 1}\n"
+      "  duty: {signal: T, window: [1.0, 3.0], rainflow: {m: 3, N_ref: 1.0e6, S_ref: 5.0, hours: 2},"
+      " max_damage: 1.0e-2}\n");
   dtChecks c;
   dtError err;
   assert_int_equal(dt_checks_load(mp, ck, NULL, 0, &c, &err), 0);
@@ -194,12 +197,13 @@ typedef struct {
 static void test_bad_input(void **state) {
   (void)state;
   static const BadCase bad[] = {
-      {"checks:\n  c1:\n    signal: ww\n    below: 3\n", 3, 13, "check 'c1': unknown signal 'ww' (did you mean 'w'?)"},
+      {"checks:\n  c1:\n    signal: ww\n    below: 3\n", 3, 13,
+       "check 'c1': unknown signal 'ww' (did you mean 'w'?)"},
       {"checks:\n  c1:\n    spline: sp9\n    min_teeth_in_contact: 2\n", 3, 13, "unknown element 'sp9'"},
       {"checks:\n  c1:\n    mesh: drag\n    max_separation_fraction: 0.1\n", 3, 11,
        "'drag' is a damper, not a gear mesh"},
-      {"load_cases:\n  heavy: {loads.0.torque: 2}\nchecks:\n  c1:\n    signal: w\n    below: 3\n    load_case: hevy\n", 7,
-       16, "unknown load case 'hevy' (did you mean 'heavy'?)"},
+      {"load_cases:\n  heavy: {loads.0.torque: 2}\nchecks:\n  c1:\n    signal: w\n    below: 3\n    load_case: hevy\n",
+       7, 16, "unknown load case 'hevy' (did you mean 'heavy'?)"},
       {"checks:\n  c1:\n    signal: w\n    window: [0, 2]\n    below: 3\n", 2, 3, "ends after t_end = 1 s"},
       {"checks:\n  c1:\n    signal: w\n    stat: max\n", 3, 5, "missing the limit"},
       {"checks:\n  c1:\n    signal: w\n    belwo: 3\n", 4, 5, "unknown key 'belwo'"},
@@ -210,8 +214,8 @@ static void test_bad_input(void **state) {
       {"checks:\n  c1:\n    mode_margin: {orders: [1], rpm: [900, 100], min_margin: 0.1}\n", 3, 37,
        "'rpm' needs 0 <= rpm0 < rpm1"},
       {"checks:\n  c1:\n    what: 1\n", 3, 5, "say what it checks"},
-      {"load_cases:\n  heavy: {loads.0.torqe: 2}\nchecks:\n  c1: {signal: w, below: 3, load_case: heavy}\n", 2, 3,
-       "load case 'heavy': "},
+      {"load_cases:\n  heavy: {loads.0.torqe: 2}\nchecks:\n  c1: {signal: w, below: 3, load_case: heavy}\n",
+       2, 3, "load case 'heavy': "},
       {"checkz:\n  c1: {signal: w, below: 3}\n", 1, 1, "unknown key 'checkz'"},
   };
   char m[600];
@@ -222,7 +226,8 @@ static void test_bad_input(void **state) {
     dtError err;
     dt_error_clear(&err);
     int rc = dt_checks_load(m, ck, NULL, 0, &c, &err);
-    if (rc != DT_ERR_INPUT || err.line != bad[i].line || err.column != bad[i].column || !strstr(err.msg, bad[i].msg))
+    if (rc != DT_ERR_INPUT || err.line != bad[i].line || err.column != bad[i].column ||
+        !strstr(err.msg, bad[i].msg))
       fail_msg("case %zu: rc %d at %d:%d '%s', expected %d:%d '%s'", i, rc, err.line, err.column, err.msg,
                bad[i].line, bad[i].column, bad[i].msg);
     assert_non_null(strstr(err.file, "bad.yaml"));
@@ -245,10 +250,8 @@ static int teardown(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_signal_limits),
-      cmocka_unit_test(test_in_model),
-      cmocka_unit_test(test_solver_failure),
-      cmocka_unit_test(test_fatigue_sine),
+      cmocka_unit_test(test_signal_limits),  cmocka_unit_test(test_in_model),
+      cmocka_unit_test(test_solver_failure), cmocka_unit_test(test_fatigue_sine),
       cmocka_unit_test(test_bad_input),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
