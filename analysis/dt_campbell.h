@@ -4,7 +4,9 @@
  * excites q events per revolution, at f = q * rpm / 60 [Hz].  Orders are the
  * user's plus, for every gear mesh with teeth, the mesh order
  * teeth_from * (w_from / w_shaft) (from dt_speed_ratios) and its second
- * harmonic.  An interference point is where an order's line crosses a mode:
+ * harmonic, and for every load that follows a shaft's angle its order (a
+ * harmonic {order, of}) or the strongest harmonics of its table of torque
+ * against angle, referred to the shaft.  An interference point is where an order's line crosses a mode:
  * rpm = 60 f_mode / q inside the speed range, with the element that governs
  * the mode (largest strain-energy share).  With a load law (the mean loads
  * scale with (rpm / rpm_ref)^p) the operating point and the modes are
@@ -31,6 +33,8 @@ typedef struct dtCampbellOptions {
   double load_exp;   /* load law: the mean loads scale with (rpm / rpm_ref)^load_exp (e.g. 2
                               for a fan or propeller); 0: the same load at every speed */
   double rpm_ref;    /* speed where the load is load_scale x the model's; 0: rpm1 */
+  double max_zeta;   /* interference only for modes with damping ratio zeta < max_zeta
+                              (overdamped modes never); 0: 0.3 */
 } dtCampbellOptions;
 
 typedef struct dtCampbellOrder {
@@ -38,6 +42,9 @@ typedef struct dtCampbellOrder {
   char label[160]; /* "2" or "m1 mesh", "m1 mesh x2" */
   int elem;        /* mesh element, -1 for a user order */
   int harmonic;    /* 1 or 2 for a mesh order, 0 for a user order */
+  int load;        /* a load's order (a term that follows a shaft's angle): its load, else -1 */
+  int color;       /* plot colour (dt_plot_xy palette index): user, mesh and load orders from
+                      three families distinct from the modes' */
 } dtCampbellOrder;
 
 typedef struct dtCampbellMode {
@@ -46,7 +53,12 @@ typedef struct dtCampbellMode {
   double zeta;    /* damping ratio (NAN if unknown) */
   int govern;     /* governing element (-1 unknown) */
   char govern_name[128];
+  int left_out; /* DT_CAMPBELL_DAMPED (zeta >= max_zeta) or DT_CAMPBELL_OVERDAMPED: no
+                     interference points; 0: judged (also when its damping is unknown) */
+  int color;    /* plot colour: one per mode (8 distinct) */
 } dtCampbellMode;
+
+enum { DT_CAMPBELL_DAMPED = 1, DT_CAMPBELL_OVERDAMPED = 2 };
 
 typedef struct dtCampbellPoint {
   double rpm;      /* shaft speed of the crossing [rpm] */
@@ -66,6 +78,8 @@ typedef struct dtCampbell {
   dtCampbellPoint *pt;      /* ascending rpm */
   char method[96];          /* eigen-solver used (dt_modes) */
   double load_exp, rpm_ref; /* load law (load_exp 0: none) */
+  double max_zeta;          /* damping above which a mode has no interference points */
+  int nbelow;               /* crossings below rpm0 left out (constant modes) */
   double *fgrid;            /* with a load law: nmode x points, frequency of each elastic mode at
                               each grid speed (NAN where the mode does not exist); else NULL */
   int nnote;
@@ -79,7 +93,9 @@ int dt_campbell(const dtModel *m, const dtCampbellOptions *o, dtCampbell *c, dtE
 void dt_campbell_free(dtCampbell *c);
 
 /* The interference points of c's modes and orders in [rpm0, rpm1] (replaces
- * c->pt).  0 or DT_ERR_MEMORY.  dt_campbell calls it; exposed for tests. */
+ * c->pt), for the modes not left out (left_out: too damped to resonate);
+ * nbelow counts the crossings below rpm0.  0 or DT_ERR_MEMORY.  dt_campbell
+ * calls it; exposed for tests. */
 int dt_campbell_points(dtCampbell *c, dtError *err);
 
 /* Table of modes, orders and interference points. */

@@ -11,6 +11,7 @@
 
 #include "../elements/dt_element.h"
 #include "dt_file_write.h"
+#include "dt_plot_modes.h"
 #include "dt_modes_write.h"
 #include "dt_plot.h"
 
@@ -66,7 +67,12 @@ static cJSON *modes_json(const dtModel *m, const dtModes *md) {
   cJSON *a = cJSON_CreateArray();
   for (int k = 0; k < md->nmodes; k++) {
     cJSON *jm = cJSON_CreateObject();
-    cJSON_AddNumberToObject(jm, "mode", k + 1);
+    /* elastic modes numbered from 1 (as compare and campbell); rigid-body: null */
+    if (md->number[k] > 0)
+      cJSON_AddNumberToObject(jm, "mode", md->number[k]);
+    else
+      cJSON_AddNullToObject(jm, "mode");
+    cJSON_AddNumberToObject(jm, "position", k + 1);
     cJSON_AddNumberToObject(jm, "freq_hz", md->freq_hz[k]);
     cJSON_AddBoolToObject(jm, "rigid", md->rigid[k]);
     cJSON_AddItemToObject(jm, "damped_freq_hz", num_or_null(md->dfreq_hz[k]));
@@ -130,60 +136,29 @@ int dt_op_print(const dtModel *m, const dtOpPoint *op, double scale, FILE *out, 
 
 int dt_modes_print(const dtModel *m, const dtModes *md, int limit, FILE *out, dtError *err) {
   fprintf(out, "modes: %d coordinates, %s; damping: %s\n", md->n, md->method, md->damped_method);
+  if (md->nrigid)
+    fprintf(out, "  %d rigid-body mode%s at 0 Hz (listed apart; elastic modes are numbered from 1)\n",
+            md->nrigid, md->nrigid == 1 ? "" : "s");
   fprintf(out, "  %4s %14s %14s %10s  %s\n", "mode", "f [Hz]", "f_d [Hz]", "zeta",
           "governed by (energy share)");
   for (int k = 0; k < md->nmodes && k < limit; k++) {
-    if (md->rigid[k]) {
-      fprintf(out, "  %4d %14s %14s %10s  rigid-body mode\n", k + 1, "0", "-", "-");
-      continue;
-    }
-    char gov[160] = "";
+    if (md->rigid[k]) continue;
+    char gov[160] = "", fd[32], z[32];
     if (k < md->nshape && md->govern[k] >= 0)
       snprintf(gov, sizeof gov, "%s (%.0f %%)", m->elem[md->govern[k]].name,
                100 * md->energy[(size_t)k * md->nelem + md->govern[k]]);
-    fprintf(out, "  %4d %14.6g %14.6g %10.4g  %s\n", k + 1, md->freq_hz[k], md->dfreq_hz[k], md->zeta[k],
-            gov);
+    fprintf(out, "  %4d %14.6g %14s %10s  %s\n", md->number[k], md->freq_hz[k],
+            dt_modes_fd_text(md, k, fd, sizeof fd), dt_zeta_text(md->zeta[k], z, sizeof z), gov);
   }
   if (md->nmodes > limit) fprintf(out, "  ... %d more modes (see --json)\n", md->nmodes - limit);
+  if (md->note[0]) fprintf(out, "note: %s\n", md->note);
   return written(out, err);
 }
 
 int dt_modes_plot_shapes(const char *dir, const dtModel *m, const dtModes *md, dtError *err) {
   char path[4096];
   snprintf(path, sizeof path, "%s/mode_shapes.png", dir);
-  int ns = 0;
-  int npts[6];
-  const double *xs[6], *ys[6];
-  char lab[6][64];
-  const char *labels[6];
-  double *x = malloc((size_t)md->ninertia * sizeof *x);
-  if (!x) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
-  for (int i = 0; i < md->ninertia; i++) x[i] = i + 1;
-  for (int k = 0; k < md->nshape && ns < 6; k++) {
-    if (md->rigid[k]) continue;
-    npts[ns] = md->ninertia;
-    xs[ns] = x;
-    ys[ns] = md->shape + (size_t)k * md->ninertia;
-    snprintf(lab[ns], sizeof lab[ns], "mode %d: %.4g Hz", k + 1, md->freq_hz[k]);
-    labels[ns] = lab[ns];
-    ns++;
-  }
-  int rc = 0;
-  if (ns) {
-    char title[256];
-    snprintf(title, sizeof title, "%s: mode shapes (inertias in file order 1..%d)",
-             m->name ? m->name : "model", md->ninertia);
-    char xl[512] = "inertia (file order)";
-    if (md->ninertia <= 8) {
-      size_t o = (size_t)snprintf(xl, sizeof xl, "inertia:");
-      for (int i = 0; i < md->ninertia && o < sizeof xl; i++)
-        o += (size_t)snprintf(xl + o, sizeof xl - o, " %d %s%s", i + 1, m->inertia[i].name,
-                              i + 1 < md->ninertia ? "," : "");
-    }
-    rc = dt_plot_lines(path, title, xl, "normalised angle [-]", ns, npts, xs, ys, labels, err);
-  }
-  free(x);
-  return rc;
+  return dt_plot_mode_shapes(path, m, md, err);
 }
 
 int dt_modes_write_json(const char *path, const char *model, const dtModel *m, const dtOpPoint *op,
@@ -195,6 +170,7 @@ int dt_modes_write_json(const char *path, const char *model, const dtModel *m, c
   cJSON_AddStringToObject(root, "method", md->method);
   cJSON_AddStringToObject(root, "damped_method", md->damped_method);
   cJSON_AddItemToObject(root, "modes", modes_json(m, md));
+  if (md->note[0]) cJSON_AddItemToArray(cJSON_AddArrayToObject(root, "notes"), cJSON_CreateString(md->note));
   char *text = cJSON_Print(root);
   cJSON_Delete(root);
   int rc = text ? dt_file_write_text(path, text, err)

@@ -10,6 +10,7 @@
 
 #include "../core/dt_model.h"
 #include "dt_linear.h"
+#include "dt_plot_modes.h"
 
 /* Print the operating point of m solved at mean loads x scale on out: each
  * component's state and reference speed [rad/s] (and rpm), each element's
@@ -49,6 +50,7 @@ typedef struct dtLoadSweep {
   int *nmodes;     /* np: modes found at each scale (at most nmax kept) */
   double *freq;    /* nmax x np: frequency of mode q at point k [Hz] (slot q * np + k) */
   int *rigid;      /* nmax x np: 1 where that mode is a rigid-body mode */
+  dtModeTrack trk; /* the modes followed by their shapes across the scales (the plot's lines) */
 } dtLoadSweep;
 
 /* Solve the operating point (options oo, its load_scale replaced by each
@@ -70,6 +72,6 @@ int dt_load_sweep_write_json(const char *path, const char *model, const dtModel 
 
 /* Plot the non-rigid frequencies of the lowest eight mode slots against the
  * load scale into DIR/load_sweep.png (dir must exist).  0 or the plot's error. */
-int dt_load_sweep_plot(const char *dir, const dtLoadSweep *ls, dtError *err);
+int dt_load_sweep_plot(const char *dir, const dtModel *m, const dtLoadSweep *ls, dtError *err);
 
 #endif

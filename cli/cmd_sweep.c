@@ -29,11 +29,12 @@ enum {
   O_RTOL,
   O_ATOL,
   O_START,
+  O_ORDER,
   O_OUT,
   O_JSON,
   O_PLOT,
   O_SET,
-  O_N
+  O_DATAPATH, O_N
 };
 
 static const dtArgOpt sweep_opts[O_N] = {
@@ -80,6 +81,10 @@ static const dtArgOpt sweep_opts[O_N] = {
         {"start", 0, DT_ARG_STRING, "auto|op|initial", NULL,
          "start from the operating point (op), the model's initial state (initial) or the operating point "
          "where one exists (auto, the default)"},
+    [O_ORDER] = {"order", 0, DT_ARG_NUMBER, "Q", NULL,
+                 "excite at order Q of the excited inertia's angle (A cos(Q theta)), each point at the speed "
+                 "2 pi f / Q of that inertia (the mean loads scaled to give it)",
+                 .lo_rule = DT_ARG_GT},
     [O_OUT] =
         {"output", 'o', DT_ARG_STRING, "OUT.csv", NULL,
          "the CSV: a row per frequency, columns freq_hz, branch, converged, periods and per sensor <s>_mean, "
@@ -88,6 +93,7 @@ static const dtArgOpt sweep_opts[O_N] = {
                 "every harmonic and phase, notes, the options used"},
     [O_PLOT] = {"plot", 0, DT_ARG_STRING, "DIR", NULL, "DIR/sweep_<sensor>.png per sensor; DIR is created"},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_sweep_spec = {
@@ -127,6 +133,7 @@ static int sweep_options(dtArgs *a, dtSweepOptions *o) {
                         .atol = v[O_ATOL].num,
                         .start = start_kind(v[O_START].str)};
   if (v[O_THREADS].set) o->threads = v[O_THREADS].i;
+  if (v[O_ORDER].set) o->order = v[O_ORDER].num;
   if (dt_args_range(a, O_FREQ, 2, f)) {
     fprintf(stderr, "dtsim sweep: --freq expects F0:F1 in Hz (e.g. 20:400), got '%s'\n", v[O_FREQ].str);
     return 2;
@@ -208,7 +215,9 @@ int dt_cmd_sweep(int argc, char **argv) {
   dt_error_clear(&err);
   int status = dt_args_parse(&dt_sweep_spec, argc, argv, &a);
   if (status || (status = sweep_options(&a, &o))) goto done;
-  m = dt_model_load(a.pos, a.v[O_SET].items, a.v[O_SET].nitems, &err);
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "sweep", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems))) goto done;
+  m = dt_model_load_paths(a.pos, a.v[O_SET].items, a.v[O_SET].nitems, dp.dir, dp.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;
