@@ -60,6 +60,7 @@ typedef struct dtCheck {
   double *orders;
   int norders;
   double rpm0, rpm1, load_exp, rpm_ref, load_scale;
+  double max_zeta; /* modes with damping ratio >= max_zeta are not judged (campbell's); 0: 0.3 */
   int mesh_orders;
   char shaft[128];
   /* fatigue */

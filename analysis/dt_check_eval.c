@@ -187,7 +187,8 @@ int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
                          .mesh_orders = k->mesh_orders,
                          .load_scale = k->load_scale,
                          .load_exp = k->load_exp,
-                         .rpm_ref = k->rpm_ref};
+                         .rpm_ref = k->rpm_ref,
+                         .max_zeta = k->max_zeta};
   dtCampbell cb;
   memset(&cb, 0, sizeof cb);
   dtError err;
@@ -201,7 +202,12 @@ int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
   }
   double best = INFINITY, best_rpm = NAN, best_f = NAN;
   int bm = -1, bo = -1;
-  for (int i = 0; i < cb.nmode; i++)
+  int judged = 0;
+  for (int i = 0; i < cb.nmode; i++) {
+    /* as campbell: a mode too damped to resonate (zeta >= max_zeta, or
+     * overdamped) has no interference points, and no margin either */
+    if (cb.mode[i].left_out) continue;
+    judged++;
     for (int q = 0; q < cb.norder; q++) {
       double oq = cb.ord[q].order;
       if (!cb.fgrid) {
@@ -218,6 +224,7 @@ int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
         if (g < best) best = g, best_rpm = rpm, best_f = f, bm = i, bo = q;
       }
     }
+  }
   if (cb.npoint > 0) { /* crossings: a margin of 0, the lowest speed named first */
     const dtCampbellPoint *p = &cb.pt[0];
     best = 0, best_rpm = p->rpm, best_f = p->freq_hz, bm = p->mode, bo = p->order;
@@ -227,6 +234,9 @@ int dt_check_modes(const dtCheck *k, const dtModel *m, dtCkResult *r) {
     snprintf(r->msg, sizeof r->msg, "mode %d (%.4g Hz%s%s) is %.3g %% from order %s at %.0f rpm",
              cb.mode[bm].index, best_f, cb.mode[bm].govern_name[0] ? ", governed by " : "",
              cb.mode[bm].govern_name, 100 * best, cb.ord[bo].label, best_rpm);
+  else if (cb.nmode > judged)
+    snprintf(r->msg, sizeof r->msg, "no elastic mode with a damping ratio below max_zeta = %g (%d left out)",
+             cb.max_zeta, cb.nmode - judged);
   else
     snprintf(r->msg, sizeof r->msg, "no elastic mode");
   for (int p = 1; p < cb.npoint && p < 6; p++) {

@@ -246,7 +246,7 @@ static int parse_bool(const dtNode *n, int *out, const dtCheck *k, const char *k
 
 static int parse_modes(dtUnits *u, const dtModel *m, const dtNode *mm, dtCheck *k, dtError *err) {
   static const char *const keys[] = {"orders",     "rpm",   "min_margin",  "load_law", "rpm_ref",
-                                     "load_scale", "shaft", "mesh_orders", NULL};
+                                     "load_scale", "shaft", "mesh_orders", "max_zeta", NULL};
   char what[200];
   snprintf(what, sizeof what, "check '%s' mode_margin", k->name);
   if (mm->kind != DT_NODE_MAP)
@@ -285,6 +285,11 @@ static int parse_modes(dtUnits *u, const dtModel *m, const dtNode *mm, dtCheck *
     return rc;
   if ((n = dt_node_get(mm, "mesh_orders")) && (rc = parse_bool(n, &k->mesh_orders, k, "mesh_orders", err)))
     return rc;
+  if ((n = dt_node_get(mm, "max_zeta"))) {
+    if ((rc = num(u, n, "1", &k->max_zeta, k, "max_zeta", err))) return rc;
+    if (!(k->max_zeta > 0) || !isfinite(k->max_zeta))
+      return dt_node_error(n, err, NULL, "%s: 'max_zeta' must be a damping ratio > 0", what);
+  }
   if ((n = dt_node_get(mm, "shaft"))) {
     if (n->kind != DT_NODE_SCALAR || dt_model_inertia(m, n->str) < 0)
       return dt_node_error(n, err, NULL, "%s: 'shaft' must name an inertia of the model", what);

@@ -188,6 +188,54 @@ static void test_fatigue_sine(void **state) {
   dt_checks_free(&c);
 }
 
+/* Modal margin and damping, as campbell judges it: two inertias on a shaft,
+ * one mode f = sqrt(k (1/J1 + 1/J2)) / 2 pi = 194.9 Hz with zeta =
+ * c / (2 sqrt(k J1 J2 / (J1 + J2))); order 2 meets it at 60 f / 2 = 5847 rpm
+ * inside 600-6000 rpm.  Lightly damped (c = 0.01, zeta 6e-4): margin 0, fail.
+ * c = 6 (zeta 0.367 >= the default max_zeta 0.3): the mode is left out, as
+ * campbell leaves out its interference point: passes with "no elastic mode
+ * with a damping ratio below"; with max_zeta: 0.5 it is judged again. */
+static void test_modal_damping(void **state) {
+  (void)state;
+  const double f = sqrt(1.0e4 * (1 / 0.01 + 1 / 0.02)) / (2 * M_PI);
+  const char *cs[] = {"0.01", "6", "6"};
+  const char *mz[] = {"", "", ", max_zeta: 0.5"};
+  for (int t = 0; t < 3; t++) {
+    char text[1200];
+    snprintf(text, sizeof text,
+             "inertias:\n  a: {J: 0.01}\n  b: {J: 0.02}\n"
+             "elements:\n  sh: {type: shaft, from: a, to: b, k: 1.0e4, c: %s}\n"
+             "sensors:\n  wa: {quantity: speed, of: a}\n"
+             "simulation: {t_end: 0.01, dt_out: 0.001}\n"
+             "checks:\n  clear: {mode_margin: {orders: [2], rpm: [600, 6000], min_margin: 0.1%s}}\n"
+             "  low: {mode_margin: {orders: [1], rpm: [600, 6000], min_margin: 0.1%s}}\n",
+             cs[t], mz[t], mz[t]);
+    const char *m = write_file("zeta.yaml", text);
+    dtChecks c;
+    dtError err;
+    dt_error_clear(&err);
+    assert_int_equal(dt_checks_load(m, NULL, NULL, 0, &c, &err), 0);
+    assert_int_equal(dt_checks_run(&c, 1, &err), 0);
+    const dtCkResult *r = result(&c, "clear", "nominal"), *l = result(&c, "low", "nominal");
+    if (t == 1) {
+      assert_int_equal(r->status, DT_CK_PASS);
+      assert_non_null(
+          strstr(r->msg, "no elastic mode with a damping ratio below max_zeta = 0.3 (1 left out)"));
+      assert_int_equal(l->status, DT_CK_PASS);
+    } else {
+      assert_int_equal(r->status, DT_CK_FAIL);
+      assert_float_equal(r->value, 0, 0);
+      char at[64];
+      snprintf(at, sizeof at, "order 2 at %.0f rpm", 60 * f / 2);
+      assert_non_null(strstr(r->msg, at));
+      /* order 1 reaches 100 Hz at 6000 rpm: (f - 100) / 100 */
+      assert_int_equal(l->status, DT_CK_PASS);
+      assert_float_equal(l->value, (f - 100) / 100, 1e-3);
+    }
+    dt_checks_free(&c);
+  }
+}
+
 typedef struct {
   const char *checks;
   int line, column;
@@ -214,6 +262,8 @@ static void test_bad_input(void **state) {
       {"checks:\n  c1:\n    mode_margin: {orders: [1], rpm: [900, 100], min_margin: 0.1}\n", 3, 37,
        "'rpm' needs 0 <= rpm0 < rpm1"},
       {"checks:\n  c1:\n    what: 1\n", 3, 5, "say what it checks"},
+      {"checks:\n  c1:\n    mode_margin: {orders: [1], rpm: [100, 900], min_margin: 0.1, max_zeta: 0}\n", 3,
+       76, "'max_zeta' must be a damping ratio > 0"},
       {"load_cases:\n  heavy: {loads.0.torqe: 2}\nchecks:\n  c1: {signal: w, below: 3, load_case: heavy}\n",
        2, 3, "load case 'heavy': "},
       {"checkz:\n  c1: {signal: w, below: 3}\n", 1, 1, "unknown key 'checkz'"},
@@ -252,7 +302,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_signal_limits),  cmocka_unit_test(test_in_model),
       cmocka_unit_test(test_solver_failure), cmocka_unit_test(test_fatigue_sine),
-      cmocka_unit_test(test_bad_input),
+      cmocka_unit_test(test_bad_input),      cmocka_unit_test(test_modal_damping),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
