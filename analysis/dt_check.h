@@ -135,6 +135,10 @@ void dt_checks_free(dtChecks *c);
  * file checks_path (NULL: the model's); sets as `--set`.  Loads, prepares. */
 int dt_checks_load(const char *path, const char *checks_path, const char *const *sets, int nsets, dtChecks *c,
                    dtError *err);
+/* The same, table files also allowed from the ndata directories of
+ * data_path (--data-path, as dt_model_load_paths). */
+int dt_checks_load_paths(const char *path, const char *checks_path, const char *const *sets, int nsets,
+                         const char *const *data_path, int ndata, dtChecks *c, dtError *err);
 
 /* Run every unit (nthreads threads) and evaluate every check into c->res.
  * Returns 0 (look at the verdicts) or DT_ERR_MEMORY; a failed simulation

@@ -701,8 +701,13 @@ void dt_checks_free(dtChecks *c) {
 
 int dt_checks_load(const char *path, const char *checks_path, const char *const *sets, int nsets, dtChecks *c,
                    dtError *err) {
+  return dt_checks_load_paths(path, checks_path, sets, nsets, NULL, 0, c, err);
+}
+
+int dt_checks_load_paths(const char *path, const char *checks_path, const char *const *sets, int nsets,
+                         const char *const *data_path, int ndata, dtChecks *c, dtError *err) {
   memset(c, 0, sizeof *c);
-  dtDoc *doc = dt_doc_load(path, err), *cdoc = NULL;
+  dtDoc *doc = dt_doc_load_paths(path, data_path, ndata, err), *cdoc = NULL;
   if (!doc) return err->code;
   int rc = 0;
   if (checks_path) {

@@ -75,6 +75,10 @@ typedef struct dtStudy {
  * metrics prepared), then make the design.  0 or DT_ERR_INPUT with
  * file:line:column; free with dt_study_free (also after an error). */
 int dt_study_load(const char *model_path, const char *study_path, dtStudy *s, dtError *err);
+/* The same, table files also allowed from the ndata directories of
+ * data_path (--data-path, as dt_model_load_paths). */
+int dt_study_load_paths(const char *model_path, const char *study_path, const char *const *data_path,
+                        int ndata, dtStudy *s, dtError *err);
 void dt_study_free(dtStudy *s);
 
 /* ---- design (dt_study_design.c) ---- */

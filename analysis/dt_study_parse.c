@@ -338,10 +338,15 @@ static int load_study(dtStudy *s, dtDoc *doc, const dtDoc *sdoc, dtUnits *u, dtE
 }
 
 int dt_study_load(const char *model_path, const char *study_path, dtStudy *s, dtError *err) {
+  return dt_study_load_paths(model_path, study_path, NULL, 0, s, err);
+}
+
+int dt_study_load_paths(const char *model_path, const char *study_path, const char *const *data_path,
+                        int ndata, dtStudy *s, dtError *err) {
   memset(s, 0, sizeof *s);
   snprintf(s->file, sizeof s->file, "%s", study_path);
   snprintf(s->model, sizeof s->model, "%s", model_path);
-  dtDoc *doc = dt_doc_load(model_path, err), *sdoc = NULL;
+  dtDoc *doc = dt_doc_load_paths(model_path, data_path, ndata, err), *sdoc = NULL;
   dtUnits *u = dt_units_new();
   int rc = 0;
   if (!doc) rc = err->code;

@@ -7,7 +7,7 @@
 #include "../analysis/dt_check.h"
 #include "commands.h"
 
-enum { O_CHECKS, O_JUNIT, O_JSON, O_JOBS, O_SET, O_N };
+enum { O_CHECKS, O_JUNIT, O_JSON, O_JOBS, O_SET, O_DATAPATH, O_N };
 
 static const dtArgOpt check_opts[O_N] = {
     [O_CHECKS] = {"checks", 0, DT_ARG_STRING, "FILE", NULL,
@@ -21,6 +21,7 @@ static const dtArgOpt check_opts[O_N] = {
                 .hi = 64},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL,
                "override a model parameter in every load case (as for run)"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_check_spec = {
@@ -63,7 +64,10 @@ int dt_cmd_check(int argc, char **argv) {
   }
   dtError err;
   dt_error_clear(&err);
-  if (dt_checks_load(a.pos, a.v[O_CHECKS].str, a.v[O_SET].items, a.v[O_SET].nitems, &c, &err) ||
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "check", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems))) goto done;
+  if (dt_checks_load_paths(a.pos, a.v[O_CHECKS].str, a.v[O_SET].items, a.v[O_SET].nitems, dp.dir, dp.n, &c,
+                           &err) ||
       dt_checks_run(&c, a.v[O_JOBS].set ? a.v[O_JOBS].i : 1, &err)) {
     status = dt_cli_report(&err);
     goto done;

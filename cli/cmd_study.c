@@ -14,7 +14,7 @@
 #include "../analysis/dt_study_mpi.h"
 #include "commands.h"
 
-enum { O_JOBS, O_OUT, O_RESUME, O_JSON, O_PLOT, O_QUIET, O_SAMPLE, O_N };
+enum { O_JOBS, O_OUT, O_RESUME, O_JSON, O_PLOT, O_QUIET, O_SAMPLE, O_DATAPATH, O_N };
 
 static const dtArgOpt study_opts[O_N] = {
     [O_JOBS] = {"jobs", 'j', DT_ARG_INT, "N", NULL,
@@ -37,6 +37,7 @@ static const dtArgOpt study_opts[O_N] = {
          "run sample I (0-based) alone and print its results row (header first) on standard output: the "
          "same inputs, spacing errors included, as in the study; no results file",
          .lo = 0, .hi = 2e9},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_study_spec = {
@@ -172,7 +173,13 @@ int dt_cmd_study(int argc, char **argv) {
   const char *json = a.v[O_JSON].str, *plot = a.v[O_PLOT].str;
   dtError err;
   dt_error_clear(&err);
-  int rc = dt_study_load(a.pos, a.pos2, &s, &err);
+  dtCliDataPath dp;
+  int rc = dt_cli_data_paths(&dp, "study", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems);
+  if (rc) { /* the message is printed (by every rank) */
+    status = rc;
+    goto done;
+  }
+  rc = dt_study_load_paths(a.pos, a.pos2, dp.dir, dp.n, &s, &err);
   if (mpi) rc = dt_study_mpi_agree(rc);
   if (rc) {
     status = rank == 0 ? dt_cli_report(&err) : rc;

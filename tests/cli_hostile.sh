@@ -94,6 +94,21 @@ for c in "${cmds[@]}"; do
   fi
 done
 
+# check and study load the model too (the checks / study file beside it in m/)
+printf 'checks:\n  peak: {signal: wb, stat: abs_max, below: 100}\n' >m/checks.yaml
+printf 'samples: 2\nparameters:\n  s.k: {dist: uniform, lo: 9.0e3, hi: 1.1e4}\nmetrics:\n  w: {signal: wb, stat: max}\n' \
+  >m/study.yaml
+for c in "check --checks m/checks.yaml m/outside.yaml" "study m/outside.yaml m/study.yaml -o $work/st.csv"; do
+  name=${c%% *}
+  # shellcheck disable=SC2086
+  run "${name}_confined" $c
+  expect "${name}_confined" 2 "$rule"
+  # shellcheck disable=SC2086
+  run "${name}_data_path" $c --data-path d
+  expect "${name}_data_path" 0
+done
+grep -q "^1,ok," "$work/st.csv" || report study_data_path_rows " no sample 1 in: $(head -c 300 "$work/st.csv")"
+
 printf 'time,tq\n0,10\n1,10\n' >m/in.csv
 model plain.yaml in.csv
 
