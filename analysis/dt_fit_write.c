@@ -54,6 +54,8 @@ int dt_fit_print(const dtFitReport *rp, FILE *out, dtError *err) {
     fprintf(out, "%-34s %13.6g %13.6g %11.3g %7.2f%%%s\n", par[k].path, par[k].start, v, res->se[k],
             100 * res->se[k] / fabs(v), res->at_bound[k] ? "  (at a bound)" : "");
   }
+  dt_fit_print_uncertainty(out, res, par);
+  if (rp->ident) dt_fit_print_ident(out, rp->ident, par, res);
   if (nfree > 1) {
     fprintf(out, "\ncorrelations\n%-34s", "");
     for (int b = 0; b < nfree; b++) fprintf(out, " %8d", b + 1);
@@ -138,6 +140,7 @@ static char *json_text(const dtFitReport *rp) {
   cJSON_AddNumberToObject(j, "simulations", (double)res->nsim);
   cJSON_AddNumberToObject(j, "wall_s", res->wall);
   cJSON_AddStringToObject(j, "fitted_model", out_path);
+  dt_fit_json_ident(j, res, par, rp->ident);
   char *s = cJSON_Print(j);
   cJSON_Delete(j);
   return s;
