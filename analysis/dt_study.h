@@ -81,6 +81,11 @@ int dt_study_load_paths(const char *model_path, const char *study_path, const ch
                         int ndata, dtStudy *s, dtError *err);
 void dt_study_free(dtStudy *s);
 
+/* The value of factor f (0 .. np + npat - 1) in a results row: the
+ * parameter, or a spline pattern's largest beta (what Spearman's rho and the
+ * scatter plot use for a pattern).  In dt_study_sens.c. */
+double dt_study_factor_value(const dtStudy *s, const double *row, int f);
+
 /* ---- design (dt_study_design.c) ---- */
 /* Make s->U from the seed (called by dt_study_load). 0 or DT_ERR_MEMORY / INPUT. */
 int dt_study_design(dtStudy *s, dtError *err);

@@ -162,16 +162,27 @@ int dt_study_plot(const dtStudy *s, const dtStudyRows *rows, const dtStudySummar
     snprintf(png, sizeof png, "%s/hist_%s.png", dir, base);
     if ((rc = histogram(png, &sum->st[m], y, n, err))) break;
     if (nfiles) (*nfiles)++;
-    for (int q = 0; q < s->np && !rc; q++) { /* the parameters (a pattern has no one axis) */
+    /* every parameter, and every spacing-error pattern against its largest
+     * beta (the value its Spearman rho is computed on) */
+    for (int q = 0; q < s->np + s->npat && !rc; q++) {
       n = 0;
       for (long i = 0; i < rows->n; i++) {
         const double *row = rows->v + (size_t)i * (size_t)s->ncol;
-        if (rows->status[i] == 0 && isfinite(row[s->nin + m])) x[n] = row[q], y[n++] = row[s->nin + m];
+        if (rows->status[i] == 0 && isfinite(row[s->nin + m]))
+          x[n] = dt_study_factor_value(s, row, q), y[n++] = row[s->nin + m];
       }
-      char fs[300];
-      slug(s->par[q].path, fs, sizeof fs);
+      char fs[300], xn[300];
+      if (q < s->np) {
+        slug(s->par[q].path, fs, sizeof fs);
+        snprintf(xn, sizeof xn, "%s", s->par[q].path);
+      } else {
+        char e[200];
+        slug(s->pat[q - s->np].elem, e, sizeof e);
+        snprintf(fs, sizeof fs, "%s_spacing_errors", e);
+        snprintf(xn, sizeof xn, "%s largest spacing error beta [rad]", s->pat[q - s->np].elem);
+      }
       snprintf(png, sizeof png, "%s/scatter_%s__%s.png", dir, base, fs);
-      if (!(rc = scatter(png, s->par[q].path, &sum->st[m], x, y, n, err)) && nfiles) (*nfiles)++;
+      if (!(rc = scatter(png, xn, &sum->st[m], x, y, n, err)) && nfiles) (*nfiles)++;
     }
     snprintf(png, sizeof png, "%s/tornado_%s.png", dir, base);
     if (!rc && !(rc = tornado(png, sum, m, err)) && nfiles) (*nfiles)++;

@@ -80,8 +80,7 @@ done:
   return ng;
 }
 
-/* Value of factor f in row i: the parameter, or a pattern's largest beta. */
-static double factor_value(const dtStudy *s, const double *row, int f) {
+double dt_study_factor_value(const dtStudy *s, const double *row, int f) {
   if (f < s->np) return row[f];
   int k = s->np;
   for (int q = 0; q < f - s->np; q++) k += s->pat[q].teeth;
@@ -173,7 +172,7 @@ int dt_study_summarize(const dtStudy *s, const dtStudyRows *rows, dtStudySummary
         if (s->saltelli && i % (nf + 2) > 1) continue;
         const double *row = rows->v + (size_t)i * (size_t)s->ncol;
         if (!isfinite(row[s->nin + m])) continue;
-        x[n] = factor_value(s, row, q);
+        x[n] = dt_study_factor_value(s, row, q);
         y[n++] = row[s->nin + m];
       }
       sum->ix[(size_t)m * (size_t)nf + (size_t)q].rho = dt_spearman(x, y, n);

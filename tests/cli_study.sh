@@ -33,7 +33,8 @@ cmp -s j1.json j2.json || p="$p summaries differ"
 cmp -s j1.txt j2.txt || p="$p tables differ"
 head -2 j1.csv | tail -1 | grep -q "^sample,status,error,input_shaft.k,m1.k,sp1.spacing_errors.values.0," || p="$p header"
 [ "$(cut -d, -f1 j1.csv | tail -n +3 | tr '\n' ' ')" = "0 1 2 3 4 5 6 7 8 9 " ] || p="$p not sorted"
-for f in hist_peak_nominal_.png scatter_peak_nominal___m1_k.png tornado_peak_nominal_.png; do
+for f in hist_peak_nominal_.png scatter_peak_nominal___m1_k.png scatter_peak_nominal___sp1_spacing_errors.png \
+  tornado_peak_nominal_.png; do
   is_png "plots/$f" || p="$p no plots/$f"
 done
 grep -q "ETA" j1.err && p="$p progress bar without a terminal"
