@@ -10,7 +10,7 @@
 
 #include <cjson/cJSON.h>
 
-#include "dt_file_write.h"
+#include "../core/dt_file_write.h"
 #include "dt_rainflow.h"
 
 static void fmt_num(double v, char *buf, size_t n) {

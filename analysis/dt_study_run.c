@@ -12,7 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "dt_file_write.h"
+#include "../core/dt_file_write.h"
 
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
 

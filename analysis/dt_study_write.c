@@ -8,7 +8,7 @@
 
 #include <cjson/cJSON.h>
 
-#include "dt_file_write.h"
+#include "../core/dt_file_write.h"
 
 static const char *sampling_name(int s) {
   return s == DT_SAMPLING_LHS ? "latin_hypercube" : s == DT_SAMPLING_SOBOL ? "sobol" : "monte_carlo";
