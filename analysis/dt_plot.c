@@ -122,12 +122,16 @@ int dt_plot_open(const char *png_path, int w, int h, int *prev, dtError *err) {
   /* PLplot reports an unwritable file late (or by exiting): check first. */
   dtError ce;
   if (dt_file_check(png_path, &ce))
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: %s", ce.msg);
+    return dt_error_set(err, ce.code == DT_ERR_MEMORY ? DT_ERR_MEMORY : DT_ERR_IO, png_path, 0, 0, "",
+                        "plot: %s", ce.msg);
   char tmp[4200];
+  errno = 0;
   FILE *f = temp_name(png_path, tmp, sizeof tmp) ? NULL : fopen(tmp, "wb");
+  if (!f && errno == ENOMEM)
+    return dt_error_set(err, DT_ERR_MEMORY, png_path, 0, 0, "", "plot: out of memory");
   if (!f)
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write a temporary file beside '%s': %s",
-                        png_path, strerror(errno));
+    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "",
+                        "plot: cannot write a temporary file beside '%s': %s", png_path, strerror(errno));
   fclose(f);
   PLINT pv = 0, strm = -1;
   plgstrm(&pv);
@@ -174,9 +178,11 @@ int dt_plot_close(const char *png_path, int prev, dtError *err) {
   plend1(); /* writes the PNG and frees the stream */
   plsstrm(prev);
   char tmp[4200];
+  errno = 0;
   if (temp_name(png_path, tmp, sizeof tmp))
-    return dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s", png_path,
-                        strerror(errno));
+    return errno == ENOMEM ? dt_error_set(err, DT_ERR_MEMORY, png_path, 0, 0, "", "plot: out of memory")
+                           : dt_error_set(err, DT_ERR_IO, png_path, 0, 0, "", "plot: cannot write '%s': %s",
+                                          png_path, strerror(errno));
   FILE *f = fopen(tmp, "rb");
   long size = -1;
   if (f && fseek(f, 0, SEEK_END) == 0) size = ftell(f);

@@ -73,6 +73,7 @@ int dt_file_kind(const char *target, int *kind) {
 }
 
 static int io_error(dtError *err, const char *path, int e) {
+  if (e == ENOMEM) return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   return dt_error_set(err, DT_ERR_IO, NULL, 0, 0, NULL, "cannot write '%s': %s", path, strerror(e ? e : EIO));
 }
 
