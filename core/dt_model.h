@@ -8,7 +8,16 @@
  * gear with a support inertia (a three-node constraint) removes one more
  * coordinate: the inertias of the eliminated body then depend on up to
  * DT_MAXTERM body coordinates, theta_i = sum_k ts_k * q_{tb_k}, and the
- * generalised mass matrix S^T diag(J) S gets small dense blocks. */
+ * generalised mass matrix S^T diag(J) S gets small dense blocks.
+ *
+ * Elements of more than two nodes: a rigid three-node constraint
+ * (`tri`: c_0 theta_from + c_1 theta_to + c_2 theta_support = 0, any node
+ * on ground: a planetary's Willis equation, a differential) is eliminated the
+ * same way; a compliant element with a support measures its nodes in the
+ * support's frame (theta_j - theta_support, the support takes the reaction:
+ * a planet's mesh in its carrier).  An element may stand for several: its
+ * type expands it when the model is loaded into generated inertias
+ * (dtInertia.gen) and elements (dtElem.gen), reached through it. */
 #ifndef DT_MODEL_H
 #define DT_MODEL_H
 
@@ -35,6 +44,7 @@ typedef struct dtInertia {
   double angle0; /* initial angle override [rad] */
   int line, column;
   int jline, jcolumn; /* position of its J value (messages) */
+  int gen;            /* 1 + the element whose type made it (a planet), 0: from the model file */
 } dtInertia;
 
 typedef struct dtBody {
@@ -54,7 +64,17 @@ typedef struct dtElem {
   int stickslip; /* 1: Coulomb/clutch element handled by the mode machine */
   int lossy;     /* 1: lossy gear (rigid ratio + loss torque with stuck/rolling modes;
                         also rigid and stickslip) */
-  int multi;     /* 1: a node depends on more than one body coordinate */
+  int multi;     /* 1: a node depends on more than one body coordinate, or it has a
+                        compliant support (evaluated through its ports) */
+  int tri;       /* rigid three-node linear constraint with coefficients cc (support set,
+                        any node may be ground) */
+  double cc[3];  /* tri: c_from, c_to, c_support */
+  int has_tie;   /* 1: the speeds tie[0] w_from + tie[1] w_to + tie[2] w_support = 0
+                        (initial speeds, steady rotation) */
+  double tie[3];
+  int gen;       /* 1 + the element whose type generated it (a planet's mesh), 0: from the model file */
+  int child0, nchild; /* the elements it generated: child0 .. child0 + nchild - 1 */
+  int gin0, ngin;     /* the inertias it generated */
   int nroots;    /* root functions it contributes */
   int nms;       /* doubles of discrete state it keeps in dtData */
   int line, column;
@@ -73,7 +93,8 @@ typedef enum {
   DT_Q_RELANGLE,
   DT_Q_CONTACT,
   DT_Q_RELSPEED,
-  DT_Q_MODE
+  DT_Q_MODE,
+  DT_Q_FORCE /* force along a mesh's line of action [N] */
 } dtQuantity;
 
 typedef struct dtSensor {
@@ -138,6 +159,8 @@ typedef struct dtModel {
   int *inc_ptr, *inc_elem;
   int nrootel; /* elements with root functions (non-rigid) */
   int *rootel; /* their indices */
+  int peel;    /* link torques by peeling leaves (three-node constraints, generated elements)
+                  instead of the tree of links */
 } dtModel;
 
 /* What works on a dtModel (free, look-ups, parameters, clones) is declared

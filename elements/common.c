@@ -157,3 +157,37 @@ dtNode *dt_elem_node_submap(dtNode *map, const char *key) {
   }
   return m;
 }
+
+double *dt_elem_param_loc(dtElem *e, const char *key, int i) {
+  const dtParamDesc *d = dt_elem_param_desc(e->type, key);
+  if (!d || d->kind == DT_PD_SIGNAL) return NULL;
+  char why[200];
+  if (e->type->param_ptr) return e->type->param_ptr(e, d, i, why, sizeof why);
+  return d->kind == DT_PD_VALUE ? (double *)((char *)e->p + d->off) : NULL;
+}
+
+int dt_elem_param_put(dtElem *e, const char *key, double v, dtError *err) {
+  double *p = dt_elem_param_loc(e, key, 0);
+  if (!p)
+    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, e->name, "element '%s' (%s) has no parameter '%s'",
+                        e->name, e->type->name, key);
+  char what[300];
+  snprintf(what, sizeof what, "element '%s' (%s)", e->name, e->type->name);
+  int rc = dt_elem_param_check(dt_elem_param_desc(e->type, key), what, v, err);
+  if (rc) return rc;
+  double old = *p;
+  *p = v;
+  if (e->type->refresh && (rc = e->type->refresh(e, err))) {
+    *p = old;
+    dtError e2;
+    e->type->refresh(e, &e2);
+  }
+  return rc;
+}
+
+void dt_elem_kin_frame(dtKin *k, double th_s, double w_s) {
+  for (int j = 0; j < 2; j++) {
+    k->th[j] -= th_s;
+    k->w[j] -= w_s;
+  }
+}

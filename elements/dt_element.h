@@ -21,6 +21,7 @@ typedef struct dtElemOut {
   double torque;   /* reported torque [N·m] (T on `to` for 2-node elements) */
   double rel;      /* relative angle phi [rad] (gear mesh: delta [m]) */
   double contact;  /* teeth in contact (spline), contact flag (mesh) */
+  double force;    /* types with mesh_force: the force along the line of action [N] */
 } dtElemOut;
 
 /* Context handed to parse: units, directory for files, element name. */
@@ -63,6 +64,23 @@ typedef struct dtElemType {
   const char *name; /* YAML "type:" value */
   int ground_from;  /* 1 if `from: ground` is allowed */
   int ground_to;    /* 1 if `to: ground` is allowed */
+  /* The YAML keys naming node[0], node[1] and the support, e.g. {"sun",
+   * "ring", "carrier"}: all three are read (any may be `ground`) before
+   * parse, which checks what the type needs.  NULL: `from`, `to` and, where
+   * the type's parse accepts it, `support`. */
+  const char *const *node_keys;
+  /* Optional: an element that stands for several bodies and contacts (a
+   * planetary stage's planets and meshes).  After parse (nodes and support
+   * known), write what it stands for into ins (name -> {J: ...}) and els
+   * (name -> element map, as a model file would give them; names start
+   * with "NAME."); the loader compiles them as generated inertias and
+   * elements (dtInertia.gen, dtElem.gen) right after it.  0 or an error. */
+  int (*expand)(const dtElem *e, const dtNode *n, const dtParseCtx *c, dtNode *ins, dtNode *els, dtError *err);
+  /* Optional, with expand: after a parameter of element e of m changed,
+   * bring what it generated up to date (the generated elements' parameters,
+   * the generated inertias' J; the caller recomputes the mass matrix).  0, or
+   * DT_ERR_INPUT when a value cannot be applied. */
+  int (*sync)(dtModel *m, int e, dtError *err);
   /* Parse the element's own keys (from/to/type are handled by the loader)
    * into e->p, set e->rigid/ratio/stickslip/nroots/nms.  0 or DT_ERR_INPUT. */
   int (*parse)(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err);
@@ -85,6 +103,14 @@ typedef struct dtElemType {
    * freewheel).  All three 0: free (disengaged). */
   int (*friction)(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw,
                   double *t_stick_fwd, double *t_stick_bwd);
+  /* Optional: friction limits that grow with a sensed torque: the solver
+   * passes s = tau_from + tau_to, the sum of the torques the other elements
+   * and the loads apply on the element's two inertias (a torque-sensing
+   * limited-slip clutch); ds: d t_slip / d s.  The element is engaged while
+   * its engagement is > 0 whatever the limits (friction is then this with
+   * s = 0, for the analyses). */
+  int (*friction_sensed)(const dtElem *e, double t, double w_rel, double s, double *t_slip, double *dt_slip_dw,
+                         double *dt_slip_ds, double *t_stick_fwd, double *t_stick_bwd);
   /* Optional: signed engagement (e.g. normal force fn(t)); <= 0 means free.
    * Its zero crossings are located by root finding. NULL: always engaged. */
   double (*engagement)(const dtElem *e, double t);
@@ -113,6 +139,9 @@ typedef struct dtElemType {
    * teeth_in_contact sensor is refused), DT_CONTACT_TEETH (engaged teeth, a
    * spline) or DT_CONTACT_FLANK (1 in contact, 0 separated: meshes, clearances). */
   int contact;
+  /* 1: eval reports the force along a line of action (dtElemOut.force), the
+   * sensor quantity `mesh_force` [N]. */
+  int mesh_force;
   /* A modelling assumption that compare varies, e.g. a spline's `G`: the key
    * and its values (NULL-terminated, stiffest first, the first one rigid). */
   const char *assume_key;
@@ -228,6 +257,19 @@ int dt_elem_param_check(const dtParamDesc *d, const char *elem_what, double v, d
  * checked against d's rule, with the message at the value's position. */
 int dt_elem_param_d(const dtNode *n, const dtParamDesc *d, int required, double dflt, double *out,
                     const dtParseCtx *c, dtError *err);
+/* Where parameter key (item i of an ARRAY) of element e lives (NULL if the
+ * type has none there): for a type's expand/sync callbacks, which set the
+ * parameters of the elements they generated through their declared keys. */
+double *dt_elem_param_loc(dtElem *e, const char *key, int i);
+/* Set parameter key of e to v (its rule checked) and refresh e: 0 or
+ * DT_ERR_INPUT with the reason (nothing changed then). */
+int dt_elem_param_put(dtElem *e, const char *key, double v, dtError *err);
+/* The kinematics of a compliant element with a support (e->support >= 0,
+ * not rigid): its nodes in the support's frame, k->th[j] -= th_s (a ground
+ * node: -th_s), likewise the speeds. */
+void dt_elem_kin_frame(dtKin *k, double th_s, double w_s);
+/* Does compliant element e measure its nodes in its support's frame? */
+static inline int dt_elem_framed(const dtElem *e) { return !e->rigid && e->support >= 0; }
 /* Read a required / optional non-negative (or positive) parameter. */
 int dt_elem_param(const dtNode *n, const char *key, const char *unit, int required, double dflt, int positive,
                   double *out, const dtParseCtx *c, dtError *err);

@@ -35,20 +35,22 @@ static int unknown_name(const dtModel *m, const dtNode *n, const char *what, con
   return dt_node_error(n, err, elem, "%s: unknown inertia '%s'%s", what, n->str, hint);
 }
 
-static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
-  if (!sec)
-    return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
-                        "missing required section 'inertias' (name -> {J: ...})");
-  if (sec->kind != DT_NODE_MAP || sec->n == 0)
-    return dt_node_error(sec, err, NULL, "'inertias' must be a non-empty map of name -> {J: ...}");
-  m->inertia = calloc(sec->n, sizeof *m->inertia);
-  if (!m->inertia) return oom(err);
+/* The entries of an inertias map appended to m->inertia: the model file's,
+ * then those an element's type generates (expand_element). */
+static int inertia_entries(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
+  dtInertia *grown = realloc(m->inertia, ((size_t)m->ninertia + sec->n + 1) * sizeof *grown);
+  if (!grown) return oom(err);
+  m->inertia = grown;
+  memset(m->inertia + m->ninertia, 0, (sec->n + 1) * sizeof *grown);
   static const char *const keys[] = {"J", "speed", "angle", NULL};
   for (size_t i = 0; i < sec->n; i++) {
     const dtNode *kn = sec->keys[i], *v = sec->items[i];
     dtInertia *in = &m->inertia[m->ninertia];
     if (strcmp(kn->str, "ground") == 0)
       return dt_node_error(kn, err, kn->str, "'ground' is reserved for the fixed frame; rename the inertia");
+    if (dt_model_inertia(m, kn->str) >= 0 || dt_model_elem(m, kn->str) >= 0)
+      return dt_node_error(kn, err, kn->str, "duplicate name '%s': already used by an %s", kn->str,
+                           dt_model_inertia(m, kn->str) >= 0 ? "inertia" : "element");
     in->name = xstrdup(kn->str);
     if (!in->name) return oom(err);
     m->ninertia++;
@@ -86,6 +88,15 @@ static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *er
   return 0;
 }
 
+static int parse_inertias(dtModel *m, const dtNode *sec, dtUnits *u, dtError *err) {
+  if (!sec)
+    return dt_error_set(err, DT_ERR_INPUT, m->file, 1, 1, NULL,
+                        "missing required section 'inertias' (name -> {J: ...})");
+  if (sec->kind != DT_NODE_MAP || sec->n == 0)
+    return dt_node_error(sec, err, NULL, "'inertias' must be a non-empty map of name -> {J: ...}");
+  return inertia_entries(m, sec, u, err);
+}
+
 static int parse_node_ref(const dtModel *m, const dtNode *el, const char *key, int allow_ground,
                           const char *what, const char *elem, int *out, dtError *err) {
   const dtNode *n = dt_node_get(el, key);
@@ -105,17 +116,63 @@ static int parse_node_ref(const dtModel *m, const dtNode *el, const char *key, i
   return 0;
 }
 
+/* The nodes of a type with its own node keys (node_keys: any may be
+ * ground), read before its parse; the support must be a third inertia. */
+static int node_key_refs(const dtModel *m, const dtNode *v, const char *const *nk, const char *what,
+                         const char *name, dtElem *e, dtError *err) {
+  if (!dt_node_get(v, nk[2])) return 0;
+  int rc = parse_node_ref(m, v, nk[2], 1, what, name, &e->support, err);
+  if (!rc && e->support >= 0 && (e->support == e->node[0] || e->support == e->node[1]))
+    return dt_node_error(dt_node_get(v, nk[2]), err, name, "%s: '%s' must be a third inertia, not '%s' or '%s'",
+                         what, nk[2], nk[0], nk[1]);
+  return rc;
+}
+
+static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err);
+
+/* An element whose type stands for several (dtElemType.expand): its
+ * generated inertias and elements, compiled as if the file gave them. */
+static int expand_element(dtModel *m, int ie, const dtNode *v, const dtParseCtx *c, dtUnits *u,
+                          const char *dir, dtError *err) {
+  dtNode *ins = dt_node_new_map(v->file, v->line, v->column), *els = dt_node_new_map(v->file, v->line, v->column);
+  int rc = ins && els ? m->elem[ie].type->expand(&m->elem[ie], v, c, ins, els, err) : oom(err);
+  int i0 = m->ninertia, e0 = m->nelem;
+  if (!rc && ins->n) rc = inertia_entries(m, ins, u, err);
+  for (int i = i0; i < m->ninertia; i++) m->inertia[i].gen = ie + 1;
+  if (!rc && els->n) rc = element_entries(m, els, u, dir, err);
+  for (int k = e0; k < m->nelem; k++)
+    if (!m->elem[k].gen) m->elem[k].gen = ie + 1;
+  dtElem *e = &m->elem[ie];
+  e->gin0 = i0;
+  e->ngin = m->ninertia - i0;
+  e->child0 = e0;
+  e->nchild = m->nelem - e0;
+  dt_node_free(ins);
+  dt_node_free(els);
+  return rc;
+}
+
 static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_MAP)
     return dt_node_error(sec, err, NULL, "'elements' must be a map of name -> element");
-  m->elem = calloc(sec->n ? sec->n : 1, sizeof *m->elem);
-  if (!m->elem) return oom(err);
+  return element_entries(m, sec, u, dir, err);
+}
+
+/* The entries of an elements map appended to m->elem (the file's; those a
+ * type generates follow the element that made them). */
+static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
   for (size_t i = 0; i < sec->n; i++) {
     const dtNode *kn = sec->keys[i], *v = sec->items[i];
     const char *name = kn->str;
     if (dt_model_inertia(m, name) >= 0 || strcmp(name, "ground") == 0)
       return dt_node_error(kn, err, name, "duplicate name '%s': already used by an inertia", name);
+    if (dt_model_elem(m, name) >= 0)
+      return dt_node_error(kn, err, name, "duplicate name '%s': already used by an element", name);
+    dtElem *grown = realloc(m->elem, ((size_t)m->nelem + 2) * sizeof *grown);
+    if (!grown) return oom(err);
+    m->elem = grown;
+    memset(m->elem + m->nelem, 0, 2 * sizeof *grown);
     dtElem *e = &m->elem[m->nelem];
     e->name = xstrdup(name);
     if (!e->name) return oom(err);
@@ -142,22 +199,28 @@ static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char 
     char what[200];
     snprintf(what, sizeof what, "element '%s' (%s)", name, e->type->name);
     int rc;
-    if ((rc = parse_node_ref(m, v, "from", e->type->ground_from, what, name, &e->node[0], err))) return rc;
-    if ((rc = parse_node_ref(m, v, "to", e->type->ground_to, what, name, &e->node[1], err))) return rc;
-    if (e->node[0] == e->node[1])
-      return dt_node_error(dt_node_get(v, "to"), err, name, "%s: 'from' and 'to' are the same inertia", what);
+    static const char *const fromto[] = {"from", "to", "support"};
+    const char *const *nk = e->type->node_keys ? e->type->node_keys : fromto;
+    int own = e->type->node_keys != NULL;
+    if ((rc = parse_node_ref(m, v, nk[0], own || e->type->ground_from, what, name, &e->node[0], err))) return rc;
+    if ((rc = parse_node_ref(m, v, nk[1], own || e->type->ground_to, what, name, &e->node[1], err))) return rc;
+    if (e->node[0] == e->node[1] && !(own && e->node[0] < 0))
+      return dt_node_error(dt_node_get(v, nk[1]), err, name, "%s: '%s' and '%s' are the same inertia", what, nk[0],
+                           nk[1]);
     dtParseCtx ctx = {.units = u, .dir = dir, .name = name, .what = what};
     e->ratio = 1.0;
     e->support = DT_GROUND;
+    if (own && (rc = node_key_refs(m, v, nk, what, name, e, err))) return rc;
     if ((rc = e->type->parse(e, v, &ctx, err))) return rc;
     /* `support: INERTIA` (the housing of a gear); the type's parse has
      * accepted the key (others reject it as unknown) */
-    if (dt_node_get(v, "support")) {
+    if (!own && dt_node_get(v, "support")) {
       if ((rc = parse_node_ref(m, v, "support", 1, what, name, &e->support, err))) return rc;
       if (e->support >= 0 && (e->support == e->node[0] || e->support == e->node[1]))
         return dt_node_error(dt_node_get(v, "support"), err, name,
                              "%s: 'support' must be a third inertia (the housing), not 'from' or 'to'", what);
     }
+    if (e->type->expand && (rc = expand_element(m, m->nelem - 1, v, &ctx, u, dir, err))) return rc;
   }
   return 0;
 }
@@ -191,6 +254,7 @@ static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *di
 }
 
 static int has_contact(const dtElemType *t) { return t->contact != DT_CONTACT_NONE; }
+static int has_force(const dtElemType *t) { return t->mesh_force; }
 
 static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
   if (!sec) return 0;
@@ -201,9 +265,10 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
   static const char *const keys[] = {"quantity", "of", NULL};
   static const char *const qn[] = {"speed",          "angle",          "acceleration",
                                    "torque",         "relative_angle", "teeth_in_contact",
-                                   "relative_speed", "mode",           NULL};
-  static const dtQuantity qv[] = {DT_Q_SPEED,    DT_Q_ANGLE,   DT_Q_ACCEL,    DT_Q_TORQUE,
-                                  DT_Q_RELANGLE, DT_Q_CONTACT, DT_Q_RELSPEED, DT_Q_MODE};
+                                   "relative_speed", "mode",           "mesh_force",
+                                   NULL};
+  static const dtQuantity qv[] = {DT_Q_SPEED,    DT_Q_ANGLE,   DT_Q_ACCEL, DT_Q_TORQUE, DT_Q_RELANGLE,
+                                  DT_Q_CONTACT,  DT_Q_RELSPEED, DT_Q_MODE, DT_Q_FORCE};
   for (size_t i = 0; i < sec->n; i++) {
     const dtNode *kn = sec->keys[i], *v = sec->items[i];
     char what[200];
@@ -229,7 +294,7 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
       return dt_node_error(q, err, kn->str,
                            "%s: unknown quantity '%s'%s; expected one of: speed, angle, "
                            "acceleration, torque, relative_angle, relative_speed, "
-                           "teeth_in_contact, mode",
+                           "teeth_in_contact, mode, mesh_force",
                            what, q->str, hint);
     }
     dtSensor *s = &m->sensor[m->nsensor];
@@ -254,6 +319,12 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
       return dt_node_error(of, err, kn->str,
                            "%s: teeth_in_contact needs an element with a contact state (%s), '%s' is a %s",
                            what, list, of->str, m->elem[s->index].type->name);
+    }
+    if (s->q == DT_Q_FORCE && !m->elem[s->index].type->mesh_force) {
+      char list[300];
+      dt_elem_type_list(has_force, NULL, 0, ", ", list, sizeof list);
+      return dt_node_error(of, err, kn->str, "%s: mesh_force needs a gear mesh (%s), '%s' is a %s", what, list,
+                           of->str, m->elem[s->index].type->name);
     }
     if (s->q == DT_Q_MODE && !m->elem[s->index].stickslip)
       return dt_node_error(of, err, kn->str, "%s: 'mode' needs a friction or clutch element, '%s' is a %s",

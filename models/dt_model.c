@@ -68,6 +68,7 @@ const char *dt_sensor_unit(const dtModel *m, int s) {
     case DT_Q_RELANGLE: return t && t->rel_unit ? t->rel_unit : "rad";
     case DT_Q_RELSPEED: return t && t->rel_rate_unit ? t->rel_rate_unit : "rad/s";
     case DT_Q_CONTACT: return t && t->contact == DT_CONTACT_TEETH ? "teeth" : "-";
+    case DT_Q_FORCE: return "N";
     default: return "-";
   }
 }

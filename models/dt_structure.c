@@ -36,7 +36,7 @@ static int primary_bodies(dtModel *m, int *nprim, dtError *err) {
   }
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
-    if (!el->rigid) continue;
+    if (!el->rigid || el->tri) continue; /* a three-node constraint: phase 2 */
     if (el->node[0] < 0 || el->node[1] < 0) {
       rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                         "element '%s': a rigid connection to ground is not supported (it would "
@@ -57,7 +57,7 @@ static int primary_bodies(dtModel *m, int *nprim, dtError *err) {
     goto done;
   }
   for (int e = 0; e < m->nelem; e++) {
-    if (!m->elem[e].rigid || m->elem[e].support >= 0) continue;
+    if (!m->elem[e].rigid || m->elem[e].support >= 0 || m->elem[e].tri) continue;
     for (int k = 0; k < 2; k++) {
       int i = m->elem[e].node[k];
       adj[adjp[i] + fill[i]++] = e;
@@ -119,11 +119,12 @@ typedef struct {
   double c[DT_MAXTERM];
 } Expr;
 
-/* Combination buffer for one constraint (3 expressions). */
+/* Combination buffer for one constraint (3 expressions, and one more while
+ * substituting). */
 typedef struct {
   int n;
-  int z[3 * DT_MAXTERM];
-  double c[3 * DT_MAXTERM];
+  int z[4 * DT_MAXTERM];
+  double c[4 * DT_MAXTERM];
 } Comb;
 
 static void comb_add(Comb *q, const Expr *x, double f) {
@@ -136,6 +137,100 @@ static void comb_add(Comb *q, const Expr *x, double f) {
     }
     q->c[j] += f * x->c[k];
   }
+}
+
+/* Substitute coordinate q->z[best] (from the constraint q = 0) into every
+ * expression that uses it. */
+static int substitute(const dtModel *m, const dtElem *el, Expr *ex, int nprim, const Comb *cq, int best,
+                      dtError *err) {
+  int n = cq->n;
+  int zj = cq->z[best];
+  double aj = cq->c[best];
+  for (int p = 0; p < nprim; p++) {
+    int kj = -1;
+    for (int k = 0; k < ex[p].n; k++)
+      if (ex[p].z[k] == zj) kj = k;
+    if (kj < 0) continue;
+    double cj = ex[p].c[kj];
+    Comb y = {0};
+    for (int k = 0; k < ex[p].n; k++)
+      if (k != kj) {
+        y.z[y.n] = ex[p].z[k];
+        y.c[y.n++] = ex[p].c[k];
+      }
+    for (int k = 0; k < n; k++) {
+      if (k == best) continue;
+      int j = 0;
+      while (j < y.n && y.z[j] != cq->z[k]) j++;
+      if (j == y.n) {
+        y.z[y.n] = cq->z[k];
+        y.c[y.n++] = 0.0;
+      }
+      y.c[j] += -cj * cq->c[k] / aj;
+    }
+    int yn = 0;
+    for (int k = 0; k < y.n; k++)
+      if (y.c[k] != 0.0) {
+        y.z[yn] = y.z[k];
+        y.c[yn++] = y.c[k];
+      }
+    if (yn > DT_MAXTERM) {
+      return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                          "element '%s': supported gears chained so that an inertia's angle "
+                          "depends on more than %d coordinates (not supported)",
+                          el->name, DT_MAXTERM);
+    }
+    ex[p].n = yn;
+    for (int k = 0; k < yn; k++) {
+      ex[p].z[k] = y.z[k];
+      ex[p].c[k] = y.c[k];
+    }
+  }
+  return 0;
+}
+
+/* A three-node constraint c_f theta_f + c_t theta_t + c_s theta_s = 0 (a
+ * planetary's Willis equation, a differential; a node on ground drops out):
+ * one coordinate is eliminated, preferably a massless body's (which cannot
+ * be a coordinate), then one without friction elements, then `to`'s. */
+static int tri_constraint(const dtModel *m, const dtElem *el, Expr *ex, int *elim, const int *ssat, int nprim,
+                          dtError *err) {
+  const int nd[3] = {el->node[0], el->node[1], el->support};
+  Comb q = {0};
+  for (int k = 0; k < 3; k++)
+    if (nd[k] >= 0) comb_add(&q, &ex[m->inertia[nd[k]].body], el->cc[k] * m->inertia[nd[k]].s);
+  double amax = 0;
+  for (int k = 0; k < q.n; k++) amax = fmax(amax, fabs(q.c[k]));
+  int n = 0;
+  for (int k = 0; k < q.n; k++)
+    if (fabs(q.c[k]) > 1e-13 * amax) {
+      q.z[n] = q.z[k];
+      q.c[n++] = q.c[k];
+    }
+  q.n = n;
+  if (n < 2)
+    return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                        "element '%s' (%s): its constraint closes a loop of rigid elements that leaves no "
+                        "motion (or is redundant); make one element compliant",
+                        el->name, el->type->name);
+  int best = -1, bscore = -1;
+  for (int k = 0; k < n; k++) {
+    int z = q.z[k], score = 0;
+    double J = 0;
+    for (int i = 0; i < m->ninertia; i++)
+      if (m->inertia[i].body == z) J += m->inertia[i].J;
+    if (!(J > 0)) score += 16;
+    if (!ssat[z]) score += 8;
+    for (int j = 0; j < 3; j++)
+      if (nd[j] >= 0 && z == m->inertia[nd[j]].body) score += j == 1 ? 4 : j == 0 ? 2 : 1;
+    if (score > bscore) {
+      bscore = score;
+      best = k;
+    }
+  }
+  int rc = substitute(m, el, ex, nprim, &q, best, err);
+  if (!rc) elim[q.z[best]] = 1;
+  return rc;
 }
 
 /* Phase 2: each ideal gear with a support inertia is the linear constraint
@@ -165,8 +260,12 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
   int any = 0;
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
-    if (!el->rigid || el->support < 0) continue;
+    if (!el->rigid || (el->support < 0 && !el->tri)) continue;
     any = 1;
+    if (el->tri) {
+      if ((rc = tri_constraint(m, el, ex, elim, ssat, nprim, err))) goto done;
+      continue;
+    }
     const dtInertia *f = &m->inertia[el->node[0]], *t = &m->inertia[el->node[1]],
                     *sp = &m->inertia[el->support];
     double r = el->ratio;
@@ -206,50 +305,8 @@ static int supported_gears(dtModel *m, int nprim, dtError *err) {
         best = k;
       }
     }
-    int zj = q.z[best];
-    double aj = q.c[best];
-    for (int p = 0; p < nprim; p++) {
-      int kj = -1;
-      for (int k = 0; k < ex[p].n; k++)
-        if (ex[p].z[k] == zj) kj = k;
-      if (kj < 0) continue;
-      double cj = ex[p].c[kj];
-      Comb y = {0};
-      for (int k = 0; k < ex[p].n; k++)
-        if (k != kj) {
-          y.z[y.n] = ex[p].z[k];
-          y.c[y.n++] = ex[p].c[k];
-        }
-      for (int k = 0; k < n; k++) {
-        if (k == best) continue;
-        int j = 0;
-        while (j < y.n && y.z[j] != q.z[k]) j++;
-        if (j == y.n) {
-          y.z[y.n] = q.z[k];
-          y.c[y.n++] = 0.0;
-        }
-        y.c[j] += -cj * q.c[k] / aj;
-      }
-      int yn = 0;
-      for (int k = 0; k < y.n; k++)
-        if (y.c[k] != 0.0) {
-          y.z[yn] = y.z[k];
-          y.c[yn++] = y.c[k];
-        }
-      if (yn > DT_MAXTERM) {
-        rc = dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
-                          "element '%s': supported gears chained so that an inertia's angle "
-                          "depends on more than %d coordinates (not supported)",
-                          el->name, DT_MAXTERM);
-        goto done;
-      }
-      ex[p].n = yn;
-      for (int k = 0; k < yn; k++) {
-        ex[p].z[k] = y.z[k];
-        ex[p].c[k] = y.c[k];
-      }
-    }
-    elim[zj] = 1;
+    if ((rc = substitute(m, el, ex, nprim, &q, best, err))) goto done;
+    elim[q.z[best]] = 1;
   }
   /* final coordinates: the primary bodies whose coordinate remains */
   int nb = 0;
@@ -441,6 +498,32 @@ done:
 }
 
 /* Checks on inertias whose angle depends on several coordinates. */
+int dt_model_wrel_terms(const dtModel *m, const dtElem *el, int *tb, double *ts) {
+  int n = 0;
+  for (int j = 0; j < (el->lossy ? 1 : 2); j++) {
+    if (el->node[j] < 0) continue;
+    const dtInertia *in = &m->inertia[el->node[j]];
+    for (int k = 0; k < in->nt; k++) {
+      int q = 0;
+      while (q < n && tb[q] != in->tb[k]) q++;
+      if (q == n) {
+        tb[n] = in->tb[k];
+        ts[n++] = 0.0;
+      }
+      ts[q] += j ? -in->ts[k] : in->ts[k];
+    }
+  }
+  double amax = 0;
+  for (int q = 0; q < n; q++) amax = fmax(amax, fabs(ts[q]));
+  int nn = 0;
+  for (int q = 0; q < n; q++)
+    if (fabs(ts[q]) > 1e-13 * amax) {
+      tb[nn] = tb[q];
+      ts[nn++] = ts[q];
+    }
+  return nn;
+}
+
 static int multi_checks(dtModel *m, dtError *err) {
   for (int i = 0; i < m->ninertia; i++) {
     const dtInertia *in = &m->inertia[i];
@@ -451,23 +534,41 @@ static int multi_checks(dtModel *m, dtError *err) {
                           "'angle'; give them to the gear's other inertias",
                           in->name, in->nt);
   }
+  m->peel = 0;
+  for (int e = 0; e < m->nelem; e++) m->peel |= m->elem[e].tri || m->elem[e].gen;
   for (int e = 0; e < m->nelem; e++) {
     dtElem *el = &m->elem[e];
-    el->multi = 0;
+    el->multi = dt_elem_framed(el) && !el->stickslip;
     for (int k = 0; k < 2; k++)
       if (el->node[k] >= 0 && m->inertia[el->node[k]].nt > 1) {
         el->multi = 1;
-        if (el->stickslip)
+        /* stuck, a friction element ties its coordinates: at most two of
+         * them (a body held, or two bodies at a fixed ratio), in a model
+         * whose link torques are peeled (three-node constraints) */
+        int tb[2 * DT_MAXTERM];
+        double ts[2 * DT_MAXTERM];
+        if (el->stickslip && (el->lossy || !m->peel))
           return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                               "element '%s' (%s): inertia '%s' moves with %d coordinates (it is fixed "
                               "by supported ideal_gears); friction, clutch and lossy-gear elements "
                               "on such an inertia are not supported",
                               el->name, el->type->name, m->inertia[el->node[k]].name,
                               m->inertia[el->node[k]].nt);
+        if (el->stickslip && dt_model_wrel_terms(m, el, tb, ts) > 2)
+          return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                              "element '%s' (%s): inertia '%s' moves with %d coordinates; a friction or "
+                              "clutch element whose relative speed moves more than two coordinates is "
+                              "not supported",
+                              el->name, el->type->name, m->inertia[el->node[k]].name,
+                              m->inertia[el->node[k]].nt);
       }
     if (el->support >= 0 && el->lossy)
       return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
                           "element '%s': a lossy gear with a support inertia is not supported", el->name);
+    if (dt_elem_framed(el) && el->stickslip)
+      return dt_error_set(err, DT_ERR_INPUT, m->file, el->line, el->column, el->name,
+                          "element '%s' (%s): a friction element with a support is not supported", el->name,
+                          el->type->name);
   }
   return 0;
 }
@@ -630,7 +731,7 @@ static int pattern(dtModel *m, dtError *err) {
       }
       continue;
     }
-    int n = elem_bodies(m, el, 2, eb);
+    int n = elem_bodies(m, el, dt_elem_framed(el) ? 3 : 2, eb);
     for (int j = 0; j < n; j++) cnt[eb[j]] += n - 1;
     if (el->stickslip)
       for (int j = 1; j < n; j++) unite(par, eb[0], eb[j]);
@@ -656,7 +757,7 @@ static int pattern(dtModel *m, dtError *err) {
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     if (el->rigid) continue;
-    int n = elem_bodies(m, el, 2, eb);
+    int n = elem_bodies(m, el, dt_elem_framed(el) ? 3 : 2, eb);
     for (int j = 0; j < n; j++)
       for (int k = 0; k < n; k++)
         if (k != j) nb[nbp[eb[j]] + cnt[eb[j]]++] = eb[k];

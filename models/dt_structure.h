@@ -15,4 +15,9 @@ int dt_model_build_structure(dtModel *m, dtError *err);
  * structure builder and after a parameter change of a J. 0 or DT_ERR_INPUT. */
 int dt_model_mass_values(dtModel *m, dtError *err);
 
+/* The relative speed of stick-slip element el (w_from - w_to; a lossy gear:
+ * w_from) over the body coordinates: sum_q ts[q] w_{tb[q]}, terms that cancel
+ * dropped; returns their number (arrays of 2 DT_MAXTERM). */
+int dt_model_wrel_terms(const dtModel *m, const dtElem *el, int *tb, double *ts);
+
 #endif

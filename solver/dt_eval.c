@@ -20,12 +20,47 @@ static double ss_torque(const dtElem *el, int mode, double t, double wrel, doubl
   return mode * ts;
 }
 
+/* A slipping stick-slip element whose limits grow with the torques on its
+ * inertias (friction_sensed): evaluated after every other element and the
+ * loads (its own torque cancels in tau_from + tau_to). */
+static void eval_sensed(const dtModel *m, dtData *d, double t, const double *y, int e) {
+  const dtElem *el = &m->elem[e];
+  dtElemOut *o = &d->eo[e];
+  dtKin k;
+  dt_elem_kin(m, el, t, y, &k);
+  int mode = d->ssmode[d->ss_of[e]];
+  double wrel = k.w[0] - k.w[1], T = 0, dT = 0, dS = 0;
+  if (mode == DT_SS_FORWARD || mode == DT_SS_BACKWARD) {
+    double ts = 0, dts = 0, dss = 0, f = 0, b = 0;
+    el->type->friction_sensed(el, t, fabs(wrel), dt_ss_sensed(m, d, el), &ts, &dts, &dss, &f, &b);
+    T = mode * ts;
+    dT = dts;
+    dS = mode * dss;
+  }
+  memset(o, 0, sizeof *o);
+  o->Q[0] = -T;
+  o->Q[1] = T;
+  o->dQ[0][2] = -dT;
+  o->dQ[0][3] = dT;
+  o->dQ[1][2] = dT;
+  o->dQ[1][3] = -dT;
+  o->torque = T;
+  o->rel = k.th[0] - k.th[1];
+  d->sdS[e] = dS;
+  dt_elem_scatter(m, el, o, d->tau);
+}
+
 static int eval_forces(const dtModel *m, dtData *d, double t, const double *y) {
   memset(d->tau, 0, (size_t)m->ninertia * sizeof *d->tau);
+  int nsensed = 0;
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     dtElemOut *o = &d->eo[e];
     if (el->rigid) continue;
+    if (el->stickslip && el->type->friction_sensed) {
+      nsensed++;
+      continue;
+    }
     dtKin k;
     dt_elem_kin(m, el, t, y, &k);
     if (el->stickslip) {
@@ -44,8 +79,7 @@ static int eval_forces(const dtModel *m, dtData *d, double t, const double *y) {
       int rc = el->type->eval(el, &k, d->ms + m->ms_off[e], o);
       if (rc) return rc;
     }
-    if (el->node[0] >= 0) d->tau[el->node[0]] += o->Q[0];
-    if (el->node[1] >= 0) d->tau[el->node[1]] += o->Q[1];
+    dt_elem_scatter(m, el, o, d->tau);
   }
   const dtDrive *dr = &d->drive;
   for (int l = 0; l < m->nload; l++) {
@@ -62,6 +96,8 @@ static int eval_forces(const dtModel *m, dtData *d, double t, const double *y) {
                                 : 2.0 * M_PI * dr->x_freq * t;
     d->tau[dr->x_inertia] += dr->x_amp * cos(ph + dr->x_phase);
   }
+  for (int e = 0; nsensed && e < m->nelem; e++)
+    if (m->elem[e].stickslip && m->elem[e].type->friction_sensed) eval_sensed(m, d, t, y, e);
   dt_eval_F(m, d);
   return 0;
 }
@@ -86,24 +122,25 @@ int dt_rhs_eval(const dtModel *m, dtData *d, double t, const double *y, double *
   return 0;
 }
 
-/* Element rows when a node depends on several coordinates. */
+/* Element rows through its ports (a node on several coordinates, or a
+ * framed element: dt_elem_port_terms). */
 static void jac_multi(const dtModel *m, const dtElem *el, const dtElemOut *o, double *vals) {
-  for (int r = 0; r < 2; r++) {
-    if (el->node[r] < 0) continue;
-    const dtInertia *ir = &m->inertia[el->node[r]];
-    for (int a = 0; a < ir->nt; a++) {
-      int row = 2 * ir->tb[a] + 1;
+  int tb[2][2 * DT_MAXTERM], np[2];
+  double ts[2][2 * DT_MAXTERM];
+  for (int j = 0; j < 2; j++) np[j] = dt_elem_port_terms(m, el, j, tb[j], ts[j]);
+  for (int r = 0; r < 2; r++)
+    for (int a = 0; a < np[r]; a++) {
+      int row = 2 * tb[r][a] + 1;
       for (int c = 0; c < 4; c++) {
-        int nd = el->node[c % 2];
-        if (nd < 0 || o->dQ[r][c] == 0.0) continue;
-        const dtInertia *ic = &m->inertia[nd];
-        for (int q = 0; q < ic->nt; q++) {
-          int k = dt_find_slot(m, row, 2 * ic->tb[q] + (c >= 2));
-          if (k >= 0) vals[k] += ir->ts[a] * o->dQ[r][c] * ic->ts[q];
+        if (o->dQ[r][c] == 0.0) continue;
+        const int *cb = tb[c % 2];
+        const double *cs = ts[c % 2];
+        for (int q = 0; q < np[c % 2]; q++) {
+          int k = dt_find_slot(m, row, 2 * cb[q] + (c >= 2));
+          if (k >= 0) vals[k] += ts[r][a] * o->dQ[r][c] * cs[q];
         }
       }
     }
-  }
 }
 
 /* d tau_on / d theta_of of a load (or the excitation) that follows the
@@ -139,6 +176,66 @@ static void jac_loads(const dtModel *m, const dtData *d, const double *y, double
   }
 }
 
+/* f d tau_i / dy into g (dense over the state): the torques of the
+ * compliant and slipping elements (except element skip) and of the loads
+ * that follow an angle, on inertia i. */
+static void tau_grad(const dtModel *m, const dtData *d, const double *y, int i, int skip, double f, double *g) {
+  for (int q = m->inc_ptr[i]; q < m->inc_ptr[i + 1]; q++) {
+    int e = m->inc_elem[q];
+    const dtElem *el = &m->elem[e];
+    if (e == skip || el->rigid) continue;
+    double rc[2] = {el->node[0] == i, el->node[1] == i}; /* the rows of Q on i */
+    if (dt_elem_framed(el) && el->support == i) rc[0] = rc[1] = -1.0;
+    if (rc[0] == 0.0 && rc[1] == 0.0) continue;
+    int tb[2][2 * DT_MAXTERM], np[2];
+    double ts[2][2 * DT_MAXTERM];
+    for (int j = 0; j < 2; j++) np[j] = dt_elem_port_terms(m, el, j, tb[j], ts[j]);
+    const dtElemOut *o = &d->eo[e];
+    for (int c = 0; c < 4; c++) {
+      double v = f * (rc[0] * o->dQ[0][c] + rc[1] * o->dQ[1][c]);
+      if (v == 0.0) continue;
+      for (int k = 0; k < np[c % 2]; k++) g[2 * tb[c % 2][k] + (c >= 2)] += v * ts[c % 2][k];
+    }
+  }
+  const dtDrive *dr = &d->drive;
+  for (int l = 0; l < m->nload && !dr->mean_loads; l++) {
+    if (m->load[l].inertia != i) continue;
+    const dtSignal *sg = &m->load[l].torque;
+    for (int k = 0; k < sg->n; k++) {
+      int of = sg->terms[k].of;
+      if (of < 0) continue;
+      double dT;
+      dt_signal_angle_term(&sg->terms[k], dt_in_state(&m->inertia[of], y, 0), &dT);
+      const dtInertia *ic = &m->inertia[of];
+      for (int q = 0; q < ic->nt; q++) g[2 * ic->tb[q]] += f * dr->load_scale * dT * ic->ts[q];
+    }
+  }
+}
+
+/* Jacobian rows of the slipping elements whose limits follow the torques on
+ * their inertias: d T / d y = dT/ds (d tau_from / dy + d tau_to / dy). */
+static void jac_sensed(const dtModel *m, dtData *d, const double *y, double *vals) {
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (!el->stickslip || !el->type->friction_sensed || d->sdS[e] == 0.0) continue;
+    int mode = d->ssmode[d->ss_of[e]];
+    if (mode != DT_SS_FORWARD && mode != DT_SS_BACKWARD) continue;
+    double *g = d->ytmp;
+    memset(g, 0, (size_t)m->nstate * sizeof *g);
+    for (int j = 0; j < 2; j++)
+      if (el->node[j] >= 0) tau_grad(m, d, y, el->node[j], e, 1.0, g);
+    for (int r = 0; r < 2; r++) {
+      if (el->node[r] < 0) continue;
+      const dtInertia *in = &m->inertia[el->node[r]];
+      double sg = r ? d->sdS[e] : -d->sdS[e];
+      for (int a = 0; a < in->nt; a++) {
+        int row = 2 * in->tb[a] + 1;
+        for (int k = m->rowptr[row]; k < m->rowptr[row + 1]; k++) vals[k] += in->ts[a] * sg * g[m->colind[k]];
+      }
+    }
+  }
+}
+
 int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *vals) {
   if (d->oom) return DT_ERR_MEMORY;
   int rc = eval_forces(m, d, t, y);
@@ -165,6 +262,7 @@ int dt_jac_eval(const dtModel *m, dtData *d, double t, const double *y, double *
         if (slot[4 * r + c] >= 0) vals[slot[4 * r + c]] += s[r] * o->dQ[r][c] * s[c % 2];
   }
   jac_loads(m, d, y, vals);
+  jac_sensed(m, d, y, vals);
   if (d->nlr) dt_lg_jac(m, d, y, vals);
   for (int b = 0; b < m->nbody; b++) {
     if (d->clus[b] >= 0) continue;
@@ -234,9 +332,9 @@ int dt_sensors_eval(const dtModel *m, dtData *d, double t, const double *y, doub
         el->type->eval(el, &k, d->ms + m->ms_off[sn->index], &d->eo[sn->index]);
       switch (sn->q) {
         case DT_Q_TORQUE:
-          v = (el->rigid || (ss >= 0 && d->ssmode[ss] == DT_SS_STUCK)) ? d->linkT[sn->index]
-                                                                       : d->eo[sn->index].torque;
+          v = dt_elem_reported_torque(m, d, sn->index);
           break;
+        case DT_Q_FORCE: v = d->eo[sn->index].force; break;
         case DT_Q_RELANGLE: v = el->stickslip || el->rigid ? k.th[0] - k.th[1] : d->eo[sn->index].rel; break;
         case DT_Q_RELSPEED: v = k.w[0] - k.w[1]; break;
         case DT_Q_CONTACT: v = d->eo[sn->index].contact; break;

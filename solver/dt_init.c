@@ -21,6 +21,36 @@
 
 /* ---- initial state ---- */
 
+/* Speed ties of three nodes (tie[0] w_from + tie[1] w_to + tie[2] w_support
+ * = 0: a planetary, a differential, a framed mesh; ground at rest): the
+ * first with one speed unknown gives it.  1 if one was found. */
+static int tie_speeds(const dtModel *m, double *w, int *seen, int *q, int *qt) {
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (!el->has_tie) continue;
+    const int nd[3] = {el->node[0], el->node[1], el->support};
+    int unk = -1, nunk = 0;
+    double known = 0;
+    for (int k = 0; k < 3; k++) {
+      if (nd[k] >= 0 && !seen[nd[k]]) {
+        if (el->tie[k] != 0.0) {
+          unk = k;
+          nunk++;
+        }
+        continue;
+      }
+      if (nd[k] >= 0) known += el->tie[k] * w[nd[k]];
+    }
+    if (nunk != 1) continue;
+    int v = nd[unk];
+    w[v] = -known / el->tie[unk];
+    seen[v] = 1;
+    q[(*qt)++] = v;
+    return 1;
+  }
+  return 0;
+}
+
 /* Speeds: initial.speed at the reference inertia, propagated through every
  * element that ties speeds (kin_ratio: gear ratios r_from/r_to), then the
  * per-inertia overrides. Angles 0 (all elements untwisted) unless overridden. */
@@ -45,7 +75,7 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
       int u = q[qh++];
       for (int k = m->inc_ptr[u]; k < m->inc_ptr[u + 1]; k++) {
         const dtElem *el = &m->elem[m->inc_elem[k]];
-        if (el->node[0] < 0 || el->node[1] < 0 || el->support >= 0) continue;
+        if (el->node[0] < 0 || el->node[1] < 0 || el->support >= 0 || el->tri) continue;
         double r = el->rigid ? 1.0 / el->ratio : (el->type->kin_ratio ? el->type->kin_ratio(el) : 0.0);
         if (r == 0.0) continue;
         int v = el->node[0] == u ? el->node[1] : el->node[0];
@@ -61,7 +91,7 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
     for (int pass = 0; pass < 2 && !progress; pass++)
       for (int e = 0; e < m->nelem && !progress; e++) {
         const dtElem *el = &m->elem[e];
-        if (el->support < 0) continue;
+        if (el->support < 0 || !el->rigid || el->tri) continue;
         int f = el->node[0], t = el->node[1], sp = el->support;
         double r = el->ratio;
         int nk = seen[f] + seen[t] + seen[sp];
@@ -86,6 +116,7 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
         q[qt++] = v;
         progress = 1;
       }
+    if (!progress) progress = tie_speeds(m, w, seen, q, &qt);
     if (!progress) break;
   }
   for (int i = 0; i < N; i++) {

@@ -44,6 +44,9 @@ struct dtData {
   int *upar, *ugid, *uzid; /* union-find scratch over units (2 * nbody) */
   int *gfill;              /* per group scratch */
   int *redundant;          /* per ss element: stuck link closing a loop (torque 0) */
+  int *pdone;              /* link peeling (m->peel): per unknown (2 nelem) resolved */
+  double *pT;              /* per unknown: its torque */
+  double *sdS;             /* per element: d T / d s of a slipping sensing element */
   /* link-tree scratch (per inertia) */
   int *tpar, *tord, *tseen;
   double *tres;
@@ -86,6 +89,14 @@ static inline double dt_in_accel(const dtInertia *in, const double *alpha) {
 
 /* Kinematics of element e at state y. */
 void dt_elem_kin(const dtModel *m, const dtElem *el, double t, const double *y, dtKin *k);
+/* The terms of port j (0 from, 1 to) of element el over the body
+ * coordinates: the node's angle, less its support's when the element is
+ * framed (dt_elem_framed): theta_port = sum_q ts[q] q_{tb[q]}; returns their
+ * number (arrays of 2 DT_MAXTERM). */
+int dt_elem_port_terms(const dtModel *m, const dtElem *el, int j, int *tb, double *ts);
+/* Add an element's torques to the inertia torques tau (a framed element's
+ * support takes -(Q_from + Q_to)). */
+void dt_elem_scatter(const dtModel *m, const dtElem *el, const dtElemOut *o, double *tau);
 /* Pieces of it: generalised forces F from tau; accelerations from F; link
  * torques from tau and alpha. */
 void dt_eval_F(const dtModel *m, dtData *d);
@@ -99,6 +110,18 @@ typedef struct dtSsLim {
   int engaged;
 } dtSsLim;
 void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L);
+/* The same at the state d was evaluated at: limits that follow a sensed
+ * torque (friction_sensed) take it from d->tau. */
+void dt_ss_limits_at(const dtModel *m, const dtData *d, const dtElem *el, double t, double wrel, dtSsLim *L);
+/* The torque a sensing stick-slip element feels: tau_from + tau_to. */
+double dt_ss_sensed(const dtModel *m, const dtData *d, const dtElem *el);
+/* Torque element e applies on its node slot k (0 from, 1 to, 2 support) at
+ * the state d was evaluated at (links included: call after dt_eval_links). */
+double dt_elem_torque_on(const dtModel *m, const dtData *d, int e, int k);
+/* The reported torque of element e (its `torque` sensor): a link's or a
+ * stuck element's link torque, else its own; an element that generated
+ * others: what they all apply on its `to` node. */
+double dt_elem_reported_torque(const dtModel *m, const dtData *d, int e);
 /* Stuck margin: > 0 while the torque T is within the limits. */
 double dt_ss_margin(const dtSsLim *L, double T);
 /* Relative speed of a stick-slip element (lossy gear: w_from). */

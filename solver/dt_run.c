@@ -135,7 +135,7 @@ static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *ud) {
     } else if (el->stickslip) {
       int s = d->ss_of[e];
       dtSsLim L;
-      dt_ss_limits(el, t, 0.0, &L);
+      dt_ss_limits_at(m, d, el, t, 0.0, &L);
       switch (d->ssmode[s]) {
         case DT_SS_STUCK:
           g[off] = d->redundant[s] && !dt_ss_local(m, d, s) ? 1.0 : dt_ss_margin(&L, d->linkT[e]);

@@ -47,6 +47,9 @@ dtData *dt_data_new(const dtModel *m, dtError *err) {
   d->uzid = calloc(2 * B + 1, sizeof *d->uzid);
   d->gfill = calloc(B + 1, sizeof *d->gfill);
   d->redundant = calloc(S, sizeof *d->redundant);
+  d->pdone = calloc(2 * E, sizeof *d->pdone);
+  d->pT = calloc(2 * E, sizeof *d->pT);
+  d->sdS = calloc(E, sizeof *d->sdS);
   d->tpar = calloc(N, sizeof *d->tpar);
   d->tord = calloc(N, sizeof *d->tord);
   d->tseen = calloc(N, sizeof *d->tseen);
@@ -73,7 +76,7 @@ dtData *dt_data_new(const dtModel *m, dtError *err) {
   d->drive = (dtDrive){.mean_loads = 0, .load_scale = 1.0, .x_inertia = -1};
   if (!d->ms || !d->ssmode || !d->ss_of || !d->wsign || !d->tau || !d->F || !d->alpha || !d->eo ||
       !d->linkT || !d->clus || !d->zi || !d->cf || !d->cptr || !d->cmem || !d->gz || !d->goff || !d->zF ||
-      !d->zA || !d->upar || !d->ugid || !d->uzid || !d->gfill || !d->redundant || !d->tpar || !d->tord ||
+      !d->zA || !d->upar || !d->ugid || !d->uzid || !d->gfill || !d->redundant || !d->pdone || !d->pT || !d->sdS || !d->tpar || !d->tord ||
       !d->tseen || !d->tres || !d->rowtmp || !d->ytmp || !d->lgq || !d->lgL || !d->lgta || !d->lgQa ||
       !d->lgr || !d->lgh || !d->lghn || !d->lghi || !d->lgA || !d->lgW || !d->lgb || !d->lgx || !d->lgc1 ||
       !d->lgdc || !d->lgrow || !d->lgset || !d->yfin)
@@ -120,6 +123,9 @@ void dt_data_free(dtData *d) {
   free(d->uzid);
   free(d->gfill);
   free(d->redundant);
+  free(d->pdone);
+  free(d->pT);
+  free(d->sdS);
   free(d->tpar);
   free(d->tord);
   free(d->tseen);
@@ -194,11 +200,7 @@ int dt_elem_torques(const dtModel *m, dtData *d, double t, const double *y, doub
   dt_ss_engage(m, d, t, yc);
   dt_ss_resolve(m, d, t, yc);
   int rc = dt_eval_state(m, d, t, yc, 1);
-  for (int e = 0; rc == 0 && e < m->nelem; e++) {
-    const dtElem *el = &m->elem[e];
-    int ss = el->stickslip ? d->ss_of[e] : -1;
-    T[e] = (el->rigid || (ss >= 0 && d->ssmode[ss] == DT_SS_STUCK)) ? d->linkT[e] : d->eo[e].torque;
-  }
+  for (int e = 0; rc == 0 && e < m->nelem; e++) T[e] = dt_elem_reported_torque(m, d, e);
   free(yc);
   return rc;
 }

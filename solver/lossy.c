@@ -160,6 +160,25 @@ void dt_lg_apply(const dtModel *m, dtData *d, const double *y) {
   dt_eval_accel(m, d);
 }
 
+/* hv d tau_i / dy of a framed element (its support takes -(Q_from + Q_to))
+ * into the row scratch rk of Jacobian row `row`. */
+static void framed_row(const dtModel *m, const dtElem *oe, const dtElemOut *o, int i, double hv, int row, int base,
+                       double *rk) {
+  double rc[2] = {oe->node[0] == i, oe->node[1] == i};
+  if (oe->support == i) rc[0] = rc[1] = -1.0;
+  int tb[2][2 * DT_MAXTERM], np[2];
+  double ts[2][2 * DT_MAXTERM];
+  for (int j = 0; j < 2; j++) np[j] = dt_elem_port_terms(m, oe, j, tb[j], ts[j]);
+  for (int c = 0; c < 4; c++) {
+    double v = hv * (rc[0] * o->dQ[0][c] + rc[1] * o->dQ[1][c]);
+    if (v == 0.0) continue;
+    for (int k = 0; k < np[c % 2]; k++) {
+      int sl = dt_find_slot(m, row, 2 * tb[c % 2][k] + (c >= 2));
+      if (sl >= 0) rk[sl - base] += v * ts[c % 2][k];
+    }
+  }
+}
+
 void dt_lg_jac(const dtModel *m, dtData *d, const double *y, double *vals) {
   int n = d->nlr, N = m->ninertia;
   size_t R = d->rowmax;
@@ -181,6 +200,10 @@ void dt_lg_jac(const dtModel *m, dtData *d, const double *y, double *vals) {
         int ee = m->inc_elem[q];
         const dtElem *oe = &m->elem[ee];
         if (oe->rigid) continue;
+        if (dt_elem_framed(oe)) {
+          framed_row(m, oe, &d->eo[ee], i, hv, row, base, rk);
+          continue;
+        }
         int r = oe->node[0] == i ? 0 : 1;
         const dtElemOut *o = &d->eo[ee];
         for (int c = 0; c < 4; c++) {

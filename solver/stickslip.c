@@ -23,6 +23,8 @@
 
 #include "dt_stickslip.h"
 
+#include "../models/dt_structure.h"
+
 int dt_ss_engage(const dtModel *m, dtData *d, double t, const double *y) {
   int changes = 0;
   for (int s = 0; s < m->nss; s++) {
@@ -68,6 +70,21 @@ static double mass_entry(const dtModel *m, int k, int ia, int ib) {
   return m->mb_M[m->mb_off[k] + ia * n + ib];
 }
 
+/* The bodies a stuck element ties (models with peeled links): its relative
+ * speed over the body coordinates, su w_bu - sv w_bv (bv -1: bu held).
+ * Returns 0 when it ties nothing (identically 0). */
+static int tie_bodies(const dtModel *m, const dtElem *el, int *bu, double *su, int *bv, double *sv) {
+  int tb[2 * DT_MAXTERM];
+  double ts[2 * DT_MAXTERM];
+  int n = dt_model_wrel_terms(m, el, tb, ts);
+  if (n == 0) return 0;
+  *bu = tb[0];
+  *su = ts[0];
+  *bv = n > 1 ? tb[1] : -1;
+  *sv = n > 1 ? -ts[1] : 0.0;
+  return 1;
+}
+
 int dt_ss_clusters(const dtModel *m, dtData *d) {
   int B = m->nbody;
   int *cg = d->tseen; /* per provisional cluster id: locked to ground */
@@ -89,6 +106,11 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
       if (el->lossy != (pass == 0)) continue; /* lossy gears first: they hold */
       int u = el->node[0], v = el->lossy ? DT_GROUND : el->node[1];
       int bu = u >= 0 ? m->inertia[u].body : -1, bv = v >= 0 ? m->inertia[v].body : -1;
+      double su = u >= 0 ? m->inertia[u].s : 0.0, sv = v >= 0 ? m->inertia[v].s : 0.0;
+      if (m->peel && !tie_bodies(m, el, &bu, &su, &bv, &sv)) {
+        d->redundant[s] = 1; /* w_rel is 0 in every motion */
+        continue;
+      }
       for (int k = 0; k < 2; k++) {
         int b = k ? bv : bu;
         if (b >= 0 && d->clus[b] < 0) {
@@ -104,7 +126,6 @@ int dt_ss_clusters(const dtModel *m, dtData *d) {
         continue;
       }
       int cu = d->clus[bu], cv = d->clus[bv];
-      double su = m->inertia[u].s, sv = m->inertia[v].s;
       if (cu == cv) {
         /* inconsistent speed ratios around a loop allow only standstill */
         if (fabs(su * d->cf[bu] - sv * d->cf[bv]) > 1e-12 * fabs(su * d->cf[bu])) cg[cu] = 1;
@@ -277,7 +298,7 @@ static double overload(const dtModel *m, const dtData *d, int s, double t, int *
     return lim > 0 ? fabs(L) / lim : (fabs(L) > 1e-12 ? HUGE_VAL : 0.0);
   }
   dtSsLim L;
-  dt_ss_limits(el, t, 0.0, &L);
+  dt_ss_limits_at(m, d, el, t, 0.0, &L);
   double T = d->linkT[e], lim = T > 0 ? L.fwd : L.bwd;
   *dir = T > 0 ? DT_SS_FORWARD : DT_SS_BACKWARD;
   return isinf(lim) ? 0.0 : lim > 0 ? fabs(T) / lim : (fabs(T) > 1e-12 ? HUGE_VAL : 0.0);
