@@ -16,11 +16,16 @@ extern const dtElemType dt_one_way_clutch_type;
 extern const dtElemType dt_ideal_gear_type;
 extern const dtElemType dt_clearance_type;
 extern const dtElemType dt_lossy_gear_type;
+extern const dtElemType dt_planet_mesh_type;
+extern const dtElemType dt_planetary_type;
+extern const dtElemType dt_limited_slip_type;
+extern const dtElemType dt_differential_type;
 
 static const dtElemType *const types[] = {
     &dt_shaft_type,      &dt_damper_type,    &dt_spline_type,     &dt_gear_mesh_type,
     &dt_friction_type,   &dt_clutch_type,    &dt_brake_type,      &dt_one_way_clutch_type,
-    &dt_ideal_gear_type, &dt_clearance_type, &dt_lossy_gear_type,
+    &dt_ideal_gear_type, &dt_clearance_type, &dt_lossy_gear_type, &dt_planet_mesh_type,
+    &dt_planetary_type,  &dt_limited_slip_type, &dt_differential_type,
 };
 
 const dtElemType *dt_elem_type(const char *name) {

@@ -352,7 +352,11 @@ static void place(const dtModel *m, const dtParam *h, dtError *err) {
 static int derive(dtModel *m, const dtParam *h, dtError *err) {
   if (h->owner == DT_PO_ELEM) {
     dtElem *e = &m->elem[h->index];
-    return e->type->refresh ? e->type->refresh(e, err) : 0;
+    int rc = e->type->refresh ? e->type->refresh(e, err) : 0;
+    /* what the element generated follows it (planets, meshes, a clutch) */
+    if (!rc && e->type->sync) rc = e->type->sync(m, h->index, err);
+    if (!rc && m->elem[h->index].ngin) rc = dt_model_mass_values(m, err);
+    return rc;
   }
   if (h->owner == DT_PO_INERTIA && h->field == 0) return dt_model_mass_values(m, err);
   if (h->owner == DT_PO_INERTIA) m->inertia[h->index].has_speed0 |= h->field == 1;
@@ -416,8 +420,10 @@ static int each_signal(const dtSignal *s, dtParam *h, const char *prefix, int (*
 int dt_param_each(const dtModel *m, int (*fn)(const dtParam *h, void *ctx), void *ctx) {
   dtParam h;
   int rc;
+  /* generated inertias and elements are reached through the element that
+   * made them (its parameters) */
   for (int i = 0; i < m->ninertia; i++)
-    for (int k = 0; k < 3; k++) {
+    for (int k = 0; k < 3 && !m->inertia[i].gen; k++) {
       h = (dtParam){.owner = DT_PO_INERTIA, .index = i, .field = k, .term = -1, .slot = -1};
       snprintf(h.path, sizeof h.path, "%s.%s", m->inertia[i].name, inertia_keys[k]);
       if ((rc = fn(&h, ctx))) return rc;
@@ -425,7 +431,7 @@ int dt_param_each(const dtModel *m, int (*fn)(const dtParam *h, void *ctx), void
   for (int e = 0; e < m->nelem; e++) {
     dtElem *el = &m->elem[e];
     const dtElemType *t = el->type;
-    for (int k = 0; k < t->nparams; k++) {
+    for (int k = 0; k < t->nparams && !el->gen; k++) {
       const dtParamDesc *d = &t->params[k];
       h = (dtParam){.owner = DT_PO_ELEM, .index = e, .field = k, .term = -1, .slot = -1};
       char why[200] = "";

@@ -28,12 +28,14 @@
 #include "models/dt_param.h"
 #include "solver/dt_sim.h"
 
-/* The example placed between inertias a and b (or a and ground), a torque
- * on a, and sensors of the element's torque and relative motion. */
+/* The example placed between inertias a and b (or a and ground; a third
+ * node, a support or carrier, on c), a torque on a, and sensors of the
+ * element's torque and relative motion. */
 static char *model_of(const dtElemType *t) {
   static const char *fmt =
-      "inertias:\n  a: {J: 0.01}\n  b: {J: 0.02}\n"
+      "inertias:\n  a: {J: 0.01}\n  b: {J: 0.02}\n  c: {J: 0.015}\n"
       "elements:\n  e: %s\n  guide: {type: damper, from: b, to: ground, c: 0.05}\n"
+      "  guide_c: {type: damper, from: c, to: ground, c: 0.03}\n"
       "loads:\n  - {on: a, torque: {mean: 0.5, harmonics: [{freq: 35, amp: 3.0, phase: 0.2}]}}\n"
       "sensors:\n  T: {quantity: torque, of: e}\n  rel: {quantity: relative_angle, of: e}\n"
       "  wa: {quantity: speed, of: a}\n"
@@ -238,7 +240,7 @@ static void check_changes(const dtElemType *t, const dtModel *m, const dtDoc *do
 static void test_every_type(void **state) {
   (void)state;
   int n = dt_elem_type_count();
-  assert_true(n >= 11);
+  assert_true(n >= 15);
   for (int i = 0; i < n; i++) {
     const dtElemType *t = dt_elem_type_at(i);
     if (!t->example) fail_msg("element type '%s' has no example instance in its table entry", t->name);

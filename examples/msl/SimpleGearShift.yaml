@@ -3,48 +3,42 @@
 #   torqueStep -> engine -> planetary.sun; planetary.carrier -> load <- quadratic
 #   speed dependent load torque; clutch between sun and ring; brake on the ring.
 #
-# dtsim has no three-shaft planetary element, but the planetary's ring has no
-# inertia here, so the ring is not a degree of freedom: with r = 1.5 (ring/sun
-# teeth 75/50) the ring turns at w_ring = ((1 + r) w_load - w_engine) / r, and
-# clutch and brake can be written exactly as two-inertia friction elements on
-# the engine (sun) and load (carrier) coordinates (same power, same stick
-# conditions, same kinetic energy):
-#   brake on the ring (w_ring = 0 <=> w_engine = (1 + r) w_load): a clutch from
-#     engine to `carrier_x` (an image of the load turning at (1 + r) w_load,
-#     rigidly geared to it), w_rel = -r w_ring, cgeo / r = 2/1.5;
-#   clutch sun-ring (w_ring = w_sun <=> w_engine = w_load): a clutch from engine
-#     to load, w_rel = w_engine - w_load = -(r/(1+r)) MSL w_rel,
-#     cgeo (1+r)/r = 2*2.5/1.5;  MSL phi_rel, w_rel = -(1+r)/r x dtsim's.
-#   The load inertia 10 kg.m2 is split exactly: load 9 + carrier_x 0.16*2.5^2.
+# The IdealPlanetary (ratio = ring/sun teeth = 75/50 = 1.5) is a `planetary`:
+# the Willis equation theta_sun + r theta_ring = (1 + r) theta_carrier is a
+# rigid three-node constraint; the ring has no inertia (J: 0), so its angle is
+# eliminated (it follows sun and carrier), and the brake (ring to ground) and
+# the clutch (ring to sun) act on it as in MSL: stuck, the brake holds
+# w_engine = (1 + r) w_load (1st gear), the clutch w_engine = w_load (2nd).
+# The clutch goes from the ring (MSL flange_b) to the sun (flange_a), so its
+# relative angle and speed are MSL's phi_rel, w_rel and its mode MSL's.
 # The mu tables are constant (0.5), so the speed scaling does not change mu.
-# Modes: MSL clutch and brake w_rel have the opposite sign: forward/backward swap.
 # The quadratic load torque tau = -20 (w/w_nominal)^2 (TorqueDirection = true;
 # the load only turns forward) is a brake on the load with fn_max = 1 and
 # mu(|w|) = 20 (|w|/w_nominal)^2 as a table (tests/msl/quadratic_mu_table.py).
 model: SimpleGearShift
 inertias:
   engine: {J: 1}
-  load: {J: 9, speed: 0, angle: 0}
-  carrier_x: {J: 0.16}
+  load: {J: 10, speed: 0, angle: 0}
+  ring: {J: 0}
 elements:
-  carrier_gear: {type: ideal_gear, from: carrier_x, to: load, ratio: 2.5}   # 1 + r
-  brake:                          # the ring brake, seen between sun and carrier
-    type: clutch
-    from: engine
-    to: carrier_x
+  planetary: {type: planetary, sun: engine, ring: ring, carrier: load, ratio: 1.5}
+  brake:                          # the ring brake
+    type: brake
+    from: ring
+    to: ground
     fn_max: 100
     mu: 0.5
     peak: 1
-    cgeo: 1.3333333333333333      # cgeo / r
+    cgeo: 2
     engage: {ramp: {height: -1, duration: 0.1, t0: 2, offset: 1}}   # 1 - clutch's
-  clutch:                         # the sun-ring clutch, seen between sun and carrier
+  clutch:                         # between ring and sun
     type: clutch
-    from: engine
-    to: load
+    from: ring
+    to: engine
     fn_max: 100
     mu: 0.5
     peak: 1
-    cgeo: 3.3333333333333335      # cgeo (1 + r) / r
+    cgeo: 2
     engage: {ramp: {height: 1, duration: 0.1, t0: 2}}
   quadratic_load:
     type: brake
