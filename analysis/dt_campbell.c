@@ -206,7 +206,7 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
                         dtError *err) {
   int nmesh = 0, nload = 0;
   for (int e = 0; e < m->nelem; e++)
-    if (o->mesh_orders && m->elem[e].type->excite_order) nmesh++;
+    if (o->mesh_orders && m->elem[e].type->excite_order && !m->elem[e].gen) nmesh++;
   for (int l = 0; l < m->nload; l++) nload += TABLE_ORDERS * dt_signal_angle_terms(&m->load[l].torque);
   c->ord = calloc((size_t)(o->norders + 2 * nmesh + nload + 1), sizeof *c->ord);
   double *ratio = calloc((size_t)m->ninertia, sizeof *ratio);
@@ -224,11 +224,11 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
   if (nmesh || nload) rc = dt_speed_ratios(m, shaft, ratio, err);
   for (int e = 0; !rc && nmesh && e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
-    if (!el->type->excite_order) continue;
+    /* generated meshes (a planetary's) are the lines of the element that made them */
+    if (!el->type->excite_order || el->gen) continue;
     double z = el->type->excite_order(el);
     if (!(z > 0)) continue;
-    int from = el->node[0];
-    double r = from >= 0 ? fabs(ratio[from]) : 0.0;
+    double r = dt_excite_ratio(el, ratio);
     if (!(r > 0)) {
       rc = add_note(c,
                     "%s: its 'from' inertia does not turn with shaft '%s' in steady "

@@ -422,6 +422,7 @@ int dt_diag_candidates(const dtDiagNominal *nom, dtHypothesis **out, dtError *er
   for (int e = 0; !rc && m && e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     const dtElemType *t = el->type;
+    if (el->gen) continue; /* generated (a planetary's meshes): changed through the element that made it */
     int ti = trace_index(nom->ename, nom->nelem, el->name);
     dtChangeHints hi = {
         .rel_rms = !el->rigid && ti >= 0 && nom->rel[ti] ? rms_of(nom->rel[ti], nom->rec->n) : 0,

@@ -41,6 +41,11 @@ static inline double dt_lin_val(const dtLin *L, int i, const double *p) {
   return v;
 }
 
+/* The terms of port j (0 from, 1 to) of element el over the linear
+ * coordinates: its node's angle, less its support's for a framed element
+ * (dt_elem_framed); returns their number (arrays of 4 DT_MAXTERM). */
+int dt_lin_port(const dtModel *m, const dtLin *L, const dtElem *el, int j, int *tj, double *tc);
+
 /* Time at which the analyses evaluate time-dependent inputs (the long run). */
 double dt_lin_time(const dtModel *m);
 
@@ -69,13 +74,18 @@ typedef struct dtLinEv {
   double load_scale;
   int side;                  /* 1: evaluate tangents on the loaded side of kinks */
   double *eT, *erel, *econ;  /* per element outputs */
-  double (*Ke)[4], (*Ce)[4]; /* per element 2x2 tangents (row major, inertia angles / speeds) */
+  double (*eQ)[2];           /* per element torques on from, to (compliant and slipping ones) */
+  double (*Ke)[4], (*Ce)[4]; /* per element 2x2 tangents (row major, its ports' angles / speeds:
+                                the nodes', in the support's frame when framed) */
 } dtLinEv;
 
 int dt_lin_ev_alloc(dtLinEv *v, const dtModel *m, const dtLin *L); /* 0 or -1 */
 void dt_lin_ev_free(dtLinEv *v);
 /* State of the inertias from linear coordinates p and speeds pw. */
 void dt_lin_ev_kin(dtLinEv *v, const double *p, const double *pw);
+/* The kinematics element el sees at the evaluation's state (a framed
+ * element: in its support's frame), at the analyses' time. */
+void dt_lin_elem_kin(const dtLinEv *v, const dtElem *el, dtKin *k);
 /* Element torques at (th, w) and the mean loads into tau; tangents into
  * Ke/Ce.  0 or an element's failure code. */
 int dt_lin_ev_elems(dtLinEv *v);
@@ -102,6 +112,9 @@ typedef struct dtLinComp {
 
 /* Speed ratio w_to / w_from an element keeps in steady rotation (0: none). */
 double dt_lin_elem_ratio(const dtElem *el);
+/* Does compliant element el tie three speeds in steady rotation (dtElem.tie:
+ * a framed mesh, a compliant planetary stage)? */
+int dt_lin_elem_tie(const dtElem *el);
 int dt_lin_components(const dtModel *m, const dtLin *L, dtLinComp *C);
 void dt_lin_comp_free(dtLinComp *C);
 

@@ -11,9 +11,19 @@
 double dt_lin_elem_ratio(const dtElem *el) {
   if (el->rigid) return 0.0;
   if (el->stickslip) return 0.0;
+  if (dt_lin_elem_tie(el)) return 0.0; /* a tie of three nodes */
   double r = el->type->kin_ratio ? el->type->kin_ratio(el) : 0.0;
   if (r == 0.0 && el->type->static_ratio) r = el->type->static_ratio(el);
   return r;
+}
+
+int dt_lin_elem_tie(const dtElem *el) { return el->has_tie && !el->rigid && el->support >= 0; }
+
+/* A speed tie's nodes (from, to, support: -1 ground, or held by a locked
+ * friction). */
+static void tie_nodes(const dtLin *L, const dtElem *el, int nd[3]) {
+  const int all[3] = {el->node[0], el->node[1], el->support};
+  for (int k = 0; k < 3; k++) nd[k] = all[k] >= 0 && L->tn[all[k]] ? all[k] : -1;
 }
 
 void dt_lin_comp_free(dtLinComp *C) {
@@ -61,6 +71,18 @@ static int comp_union(const dtModel *m, const dtLin *L, dtLinComp *C) {
     }
     int a = root_of(par, L->tj[f][0]), b = root_of(par, L->tj[t][0]);
     if (a != b) par[a] = b;
+  }
+  /* three-node ties (a framed mesh, a compliant planetary): one component */
+  for (int e = 0; e < m->nelem; e++) {
+    int nd[3], first = -1;
+    if (!dt_lin_elem_tie(&m->elem[e])) continue;
+    tie_nodes(L, &m->elem[e], nd);
+    for (int k = 0; k < 3; k++) {
+      if (nd[k] < 0) continue;
+      if (first < 0) first = L->tj[nd[k]][0];
+      int a = root_of(par, first), b = root_of(par, L->tj[nd[k]][0]);
+      if (a != b) par[a] = b;
+    }
   }
   for (int j = 0; j < n; j++) id[j] = -1;
   int nc = 0;
@@ -138,6 +160,16 @@ static int comp_propagate(const dtModel *m, const dtLin *L, dtLinComp *C) {
   return 0;
 }
 
+/* Is element el a three-node speed tie in component c? */
+static int tie_in(const dtLin *L, const dtLinComp *C, const dtElem *el, int c) {
+  if (!dt_lin_elem_tie(el)) return 0;
+  int nd[3];
+  tie_nodes(L, el, nd);
+  for (int k = 0; k < 3; k++)
+    if (nd[k] >= 0) return C->comp[L->tj[nd[k]][0]] == c;
+  return 0;
+}
+
 /* A component holding an inertia on several coordinates (a gear on a
  * supported housing) may turn freely although part of it is held: its
  * steady speed pattern is the null space of the speed ties, by SVD.
@@ -150,6 +182,7 @@ static int comp_nullspace(const dtModel *m, const dtLin *L, dtLinComp *C, int c,
     const dtElem *el = &m->elem[e];
     int i = el->node[0] >= 0 ? el->node[0] : el->node[1];
     if (dt_lin_elem_ratio(el) != 0.0 && i >= 0 && L->tn[i] && C->comp[L->tj[i][0]] == c) nr++;
+    nr += tie_in(L, C, el, c);
   }
   int rows = nr > nj ? nr : nj, rc = 0;
   double *A = calloc((size_t)rows * nj + 1, sizeof *A), *S = calloc((size_t)nj + 1, sizeof *S);
@@ -171,6 +204,17 @@ static int comp_nullspace(const dtModel *m, const dtLin *L, dtLinComp *C, int c,
       double f = side ? 1.0 : -ra;
       for (int k = 0; k < L->tn[i]; k++) A[(size_t)r * nj + id[L->tj[i][k]]] += f * L->tc[i][k];
     }
+    r++;
+  }
+  /* tie[0] w_from + tie[1] w_to + tie[2] w_support = 0 */
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (!tie_in(L, C, el, c)) continue;
+    int nd[3];
+    tie_nodes(L, el, nd);
+    for (int q = 0; q < 3; q++)
+      for (int k = 0; nd[q] >= 0 && k < L->tn[nd[q]]; k++)
+        A[(size_t)r * nj + id[L->tj[nd[q]][k]]] += el->tie[q] * L->tc[nd[q]][k];
     r++;
   }
   if (LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', rows, nj, A, nj, S, NULL, 1, VT, nj, sup) != 0) {
@@ -221,6 +265,9 @@ int dt_lin_components(const dtModel *m, const dtLin *L, dtLinComp *C) {
   if (!multi) goto out;
   for (int i = 0; i < m->ninertia; i++)
     if (L->tn[i] > 1) multi[C->comp[L->tj[i][0]]] = 1;
+  for (int e = 0; e < m->nelem; e++)
+    for (int c = 0; c < C->nc; c++)
+      if (tie_in(L, C, &m->elem[e], c)) multi[c] = 1;
   rc = 0;
   for (int c = 0; c < C->nc && !rc; c++)
     if (multi[c]) rc = comp_nullspace(m, L, C, c, id);
@@ -249,6 +296,12 @@ int dt_speed_ratios(const dtModel *m, int ref, double *ratio, dtError *err) {
   dt_lin_comp_free(&C);
   dt_lin_free(&L);
   return 0;
+}
+
+double dt_excite_ratio(const dtElem *el, const double *ratio) {
+  double a = el->node[0] >= 0 ? ratio[el->node[0]] : 0.0;
+  if (dt_elem_framed(el)) a -= ratio[el->support];
+  return fabs(a);
 }
 
 void dt_lin_groups_free(dtLinGroups *G) {

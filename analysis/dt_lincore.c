@@ -8,6 +8,8 @@
 
 #include "dt_lin_internal.h"
 
+#include "../models/dt_structure.h"
+
 double dt_lin_time(const dtModel *m) { return m->sim.t_end > 0 ? m->sim.t_end : 1.0; }
 
 void dt_lin_free(dtLin *L) {
@@ -45,12 +47,55 @@ static int ss_can_lock(const dtModel *m, const dtElem *el) {
 
 /* Union of the bodies that locked stick-slip elements join (par, f), and
  * the locked / slipping flags. */
+/* A stick-slip element on an inertia of several coordinates (models with
+ * three-node constraints): stuck, it ties at most two bodies; as a two-node
+ * lock of bodies ba, bc with q_ba = (sc / sa) q_bc, or held (*ba only). */
+static int multi_tie(const dtModel *m, const dtElem *el, int *ba, double *sa, int *bc, double *sc) {
+  int tb[2 * DT_MAXTERM];
+  double ts[2 * DT_MAXTERM];
+  int n = dt_model_wrel_terms(m, el, tb, ts);
+  *ba = n > 0 ? tb[0] : -1;
+  *sa = n > 0 ? ts[0] : 0.0;
+  *bc = n > 1 ? tb[1] : -1;
+  *sc = n > 1 ? -ts[1] : 0.0;
+  return n;
+}
+
+static int on_multi(const dtModel *m, const dtElem *el) {
+  for (int j = 0; j < 2; j++)
+    if (el->node[j] >= 0 && m->inertia[el->node[j]].nt > 1) return 1;
+  return 0;
+}
+
+static void lock_multi(const dtModel *m, dtLin *L, int e, int want, const int *lock, int *par, double *f) {
+  int ba, bc;
+  double sa, sc;
+  int n = multi_tie(m, &m->elem[e], &ba, &sa, &bc, &sc);
+  if (want && n == 2) {
+    double fa, fc;
+    int ra = uf_find(par, f, ba, &fa), rc = uf_find(par, f, bc, &fc);
+    if (ra != rc) {
+      par[ra] = rc;
+      f[ra] = sc * fc / (sa * fa);
+    }
+    L->locked[e] = 1;
+  } else if (want && lock && n == 1) {
+    L->locked[e] = 1; /* held */
+  } else {
+    L->slipping[e] = 1;
+  }
+}
+
 static void lock_bodies(const dtModel *m, dtLin *L, const int *lock, int *par, double *f) {
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     if (!el->stickslip || el->rigid) continue;
     int a = el->node[0], c = el->node[1];
     int want = lock ? lock[e] : ss_can_lock(m, el);
+    if (m->peel && on_multi(m, el)) {
+      lock_multi(m, L, e, want, lock, par, f);
+      continue;
+    }
     if (want && lock && (a < 0 || c < 0)) {
       int i = a >= 0 ? a : c;
       if (i >= 0 && m->inertia[i].nt == 1) {
@@ -81,8 +126,15 @@ static void lin_terms(const dtModel *m, dtLin *L, const int *par, const double *
   for (int b = 0; b < B; b++) root_id[b] = -1;
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
-    if (!L->locked[e] || (el->node[0] >= 0 && el->node[1] >= 0)) continue;
+    if (!L->locked[e]) continue;
     double fb;
+    if (m->peel && on_multi(m, el)) {
+      int ba, bc;
+      double sa, sc;
+      if (multi_tie(m, el, &ba, &sa, &bc, &sc) == 1) root_id[uf_find(par, f, ba, &fb)] = -2;
+      continue;
+    }
+    if (el->node[0] >= 0 && el->node[1] >= 0) continue;
     int i = el->node[0] >= 0 ? el->node[0] : el->node[1];
     root_id[uf_find(par, f, m->inertia[i].body, &fb)] = -2; /* held to ground */
   }
@@ -151,6 +203,35 @@ int dt_lin_build(const dtModel *m, dtLin *L, dtError *err, const int *lock) {
   free(f);
   free(root_id);
   return 0;
+}
+
+int dt_lin_port(const dtModel *m, const dtLin *L, const dtElem *el, int j, int *tj, double *tc) {
+  int n = 0;
+  for (int pass = 0; pass < 2; pass++) {
+    int i = pass ? (dt_elem_framed(el) ? el->support : -1) : el->node[j];
+    if (i < 0) continue;
+    for (int k = 0; k < L->tn[i]; k++) {
+      int q = 0;
+      while (q < n && tj[q] != L->tj[i][k]) q++;
+      if (q == n) {
+        tj[n] = L->tj[i][k];
+        tc[n++] = 0.0;
+      }
+      tc[q] += pass ? -L->tc[i][k] : L->tc[i][k];
+    }
+  }
+  (void)m;
+  return n;
+}
+
+void dt_lin_elem_kin(const dtLinEv *v, const dtElem *el, dtKin *k) {
+  k->t = dt_lin_time(v->m);
+  for (int j = 0; j < 2; j++) {
+    int i = el->node[j];
+    k->th[j] = i >= 0 ? v->th[i] : 0.0;
+    k->w[j] = i >= 0 ? v->w[i] : 0.0;
+  }
+  if (dt_elem_framed(el)) dt_elem_kin_frame(k, v->th[el->support], v->w[el->support]);
 }
 
 /* ---- triplets -> CSC ---- */
@@ -274,10 +355,12 @@ int dt_lin_ev_alloc(dtLinEv *v, const dtModel *m, const dtLin *L) {
   v->eT = calloc(E, sizeof *v->eT);
   v->erel = calloc(E, sizeof *v->erel);
   v->econ = calloc(E, sizeof *v->econ);
+  v->eQ = calloc(E, sizeof *v->eQ);
   v->Ke = calloc(E, sizeof *v->Ke);
   v->Ce = calloc(E, sizeof *v->Ce);
   v->load_scale = 1.0;
-  return (v->ms && v->th && v->w && v->tau && v->eT && v->erel && v->econ && v->Ke && v->Ce) ? 0 : -1;
+  return (v->ms && v->th && v->w && v->tau && v->eT && v->erel && v->econ && v->eQ && v->Ke && v->Ce) ? 0
+                                                                                                      : -1;
 }
 
 void dt_lin_ev_free(dtLinEv *v) {
@@ -288,6 +371,7 @@ void dt_lin_ev_free(dtLinEv *v) {
   free(v->eT);
   free(v->erel);
   free(v->econ);
+  free(v->eQ);
   free(v->Ke);
   free(v->Ce);
   memset(v, 0, sizeof *v);
@@ -365,14 +449,11 @@ int dt_lin_ev_elems(dtLinEv *v) {
     v->eT[e] = 0;
     v->erel[e] = 0;
     v->econ[e] = NAN;
+    v->eQ[e][0] = v->eQ[e][1] = 0.0;
     if (el->rigid || v->L->locked[e]) continue;
     dtKin k;
+    dt_lin_elem_kin(v, el, &k);
     k.t = t;
-    for (int j = 0; j < 2; j++) {
-      int i = el->node[j];
-      k.th[j] = i >= 0 ? v->th[i] : 0.0;
-      k.w[j] = i >= 0 ? v->w[i] : 0.0;
-    }
     dtElemOut o;
     memset(&o, 0, sizeof o);
     if (el->stickslip) {
@@ -394,11 +475,30 @@ int dt_lin_ev_elems(dtLinEv *v) {
     }
     v->eT[e] = o.torque;
     v->erel[e] = o.rel;
+    v->eQ[e][0] = o.Q[0];
+    v->eQ[e][1] = o.Q[1];
     if (el->node[0] >= 0) v->tau[el->node[0]] += o.Q[0];
     if (el->node[1] >= 0) v->tau[el->node[1]] += o.Q[1];
+    if (dt_elem_framed(el)) v->tau[el->support] -= o.Q[0] + o.Q[1];
   }
   for (int l = 0; l < m->nload; l++)
     v->tau[m->load[l].inertia] += v->load_scale * dt_signal_mean(&m->load[l].torque);
+  return 0;
+}
+
+/* T' X T of a framed element through its ports (node less support). */
+static int assemble_ports(const dtLinEv *v, const dtElem *el, const double *x, double s, dtTrip *tr) {
+  int tj[2][4 * DT_MAXTERM], np[2];
+  double tc[2][4 * DT_MAXTERM];
+  for (int j = 0; j < 2; j++) np[j] = dt_lin_port(v->m, v->L, el, j, tj[j], tc[j]);
+  for (int a = 0; a < 2; a++)
+    for (int b = 0; b < 2; b++) {
+      double xv = s * x[2 * a + b];
+      if (xv == 0.0) continue;
+      for (int ka = 0; ka < np[a]; ka++)
+        for (int kb = 0; kb < np[b]; kb++)
+          if (dt_trip_add(tr, tj[a][ka], tj[b][kb], tc[a][ka] * xv * tc[b][kb])) return -1;
+    }
   return 0;
 }
 
@@ -409,6 +509,10 @@ int dt_lin_assemble(const dtLinEv *v, double (*X)[4], double s, dtTrip *tr) {
     const dtElem *el = &m->elem[e];
     const double *x = X[e];
     if (x[0] == 0 && x[1] == 0 && x[2] == 0 && x[3] == 0) continue;
+    if (dt_elem_framed(el)) {
+      if (assemble_ports(v, el, x, s, tr)) return -1;
+      continue;
+    }
     for (int a = 0; a < 2; a++) {
       int ia = el->node[a];
       if (ia < 0) continue;

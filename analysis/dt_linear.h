@@ -122,4 +122,11 @@ const char *dt_zeta_text(double zeta, char *buf, size_t n);
  * (0 for inertias not tied to it).  0 or DT_ERR_MEMORY. */
 int dt_speed_ratios(const dtModel *m, int ref, double *ratio, dtError *err);
 
+/* The speed an element's excitation order counts revolutions of, per unit
+ * reference speed, from the inertias' speed ratios: |ratio[from]|, or for an
+ * element measured in its support's frame (a planet's mesh, a compliant
+ * planetary) |ratio[from] - ratio[support]| (ground: 0).  Its mesh order is
+ * excite_order times this. */
+double dt_excite_ratio(const dtElem *el, const double *ratio);
+
 #endif

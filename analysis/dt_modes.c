@@ -368,6 +368,8 @@ static int modes_shapes(dtModesWork *W) {
       const dtElem *el = &m->elem[e];
       double a[2];
       for (int j = 0; j < 2; j++) a[j] = el->node[j] >= 0 ? th[el->node[j]] : 0.0;
+      if (dt_elem_framed(el))
+        for (int j = 0; j < 2; j++) a[j] -= th[el->support];
       const double *x = W->v.Ke[e];
       double Ee = 0.5 * (a[0] * (x[0] * a[0] + x[1] * a[1]) + a[1] * (x[2] * a[0] + x[3] * a[1]));
       en[e] = Ee > 0 ? Ee : 0.0;

@@ -64,23 +64,20 @@ static int dead_probe(dtOpWork *w, int e, DeadSide side[2]) {
   const dtModel *m = w->m;
   const dtElem *el = &m->elem[e];
   dtKin k0;
-  k0.t = dt_lin_time(m);
-  for (int j = 0; j < 2; j++) {
-    int i = el->node[j];
-    k0.th[j] = i >= 0 ? w->v.th[i] : 0.0;
-    k0.w[j] = i >= 0 ? w->v.w[i] : 0.0;
-  }
+  dt_lin_elem_kin(&w->v, el, &k0);
   double *ms = w->v.ms + m->ms_off[e];
   int (*ev)(const dtElem *, const dtKin *, const double *, dtElemOut *) =
       el->type->eval_mean ? el->type->eval_mean : el->type->eval;
-  int any = 0;
+  int any = 0, rolling = el->has_tie || (el->type->kin_ratio && el->type->kin_ratio(el) != 0.0);
   for (int sd = 0; sd < 2; sd++) {
     double s = sd ? -1.0 : 1.0, h = 1e-12 * (1.0 + fabs(k0.th[0]));
     side[sd].found = 0;
     for (int it = 0; it < 90; it++, h *= 2) {
       dtKin k2 = k0;
       k2.th[0] += s * h;
-      k2.w[0] = k0.w[1] + s * 1e-30;
+      /* a rolling contact (a mesh: the speeds tie by a ratio, or three of
+       * them) is probed at its own speeds, else at no relative speed */
+      if (!rolling) k2.w[0] = k0.w[1] + s * 1e-30;
       if (el->type->update && el->nms) el->type->update(el, &k2, ms);
       dtElemOut o;
       memset(&o, 0, sizeof o);
@@ -111,26 +108,22 @@ static int gauge_col(const dtOpWork *w, int col) {
 static int dead_add(dtOpWork *w, int e, const DeadSide side[2], const double wsd[2], int affine, dtTrip *tr,
                     double *rhs) {
   const dtElem *el = &w->m->elem[e];
-  const dtLin *L = &w->L;
+  int tj[2][4 * DT_MAXTERM], np[2];
+  double tc[2][4 * DT_MAXTERM];
+  for (int j = 0; j < 2; j++) np[j] = dt_lin_port(w->m, &w->L, el, j, tj[j], tc[j]);
   for (int sd = 0; sd < 2; sd++) {
     if (!side[sd].found || wsd[sd] == 0.0) continue;
     const DeadSide *S = &side[sd];
     for (int a = 0; a < 2; a++) {
-      int ia = el->node[a];
-      if (ia < 0) continue;
       double off = S->Q[a] - S->dQ[a][0] * S->d;
-      for (int ka = 0; ka < L->tn[ia]; ka++) {
-        if (affine) rhs[L->tj[ia][ka]] -= wsd[sd] * L->tc[ia][ka] * off;
-        for (int b = 0; b < 2; b++) {
-          int ib = el->node[b];
-          if (ib < 0) continue;
-          for (int kb = 0; kb < L->tn[ib]; kb++) {
-            int col = L->tj[ib][kb];
+      for (int ka = 0; ka < np[a]; ka++) {
+        if (affine) rhs[tj[a][ka]] -= wsd[sd] * tc[a][ka] * off;
+        for (int b = 0; b < 2; b++)
+          for (int kb = 0; kb < np[b]; kb++) {
+            int col = tj[b][kb];
             if (gauge_col(w, col)) continue;
-            if (dt_trip_add(tr, L->tj[ia][ka], col, wsd[sd] * L->tc[ia][ka] * S->dQ[a][b] * L->tc[ib][kb]))
-              return -1;
+            if (dt_trip_add(tr, tj[a][ka], col, wsd[sd] * tc[a][ka] * S->dQ[a][b] * tc[b][kb])) return -1;
           }
-        }
       }
     }
   }
@@ -141,14 +134,24 @@ static int dead_add(dtOpWork *w, int e, const DeadSide side[2], const double wsd
 static int dead_push(const dtOpWork *w, const dtElem *el, const double *tmp) {
   double du[2] = {0, 0};
   for (int j = 0; j < 2; j++) {
-    int i = el->node[j];
-    if (i < 0) continue;
-    for (int k = 0; k < w->L.tn[i]; k++) {
-      int col = w->L.tj[i][k];
-      if (!gauge_col(w, col)) du[j] += w->L.tc[i][k] * tmp[col];
-    }
+    int tj[4 * DT_MAXTERM];
+    double tc[4 * DT_MAXTERM];
+    int np = dt_lin_port(w->m, &w->L, el, j, tj, tc);
+    for (int k = 0; k < np; k++)
+      if (!gauge_col(w, tj[k])) du[j] += tc[k] * tmp[tj[k]];
   }
+  /* the direction its relative motion (the dead zone's variable) takes */
+  dtKin k0 = {.t = dt_lin_time(w->m)}, k1;
+  k1 = k0;
+  double sc = fmax(fabs(du[0]), fabs(du[1]));
+  if (!(sc > 0)) return 0;
+  for (int j = 0; j < 2; j++) k1.th[j] = du[j] / sc;
+  dtElemOut o0, o1;
+  memset(&o0, 0, sizeof o0);
+  memset(&o1, 0, sizeof o1);
+  const double *ms = w->v.ms + w->m->ms_off[el - w->m->elem];
   double push = du[0] - du[1];
+  if (el->type->eval(el, &k0, ms, &o0) == 0 && el->type->eval(el, &k1, ms, &o1) == 0) push = o1.rel - o0.rel;
   return push > 0 ? 1 : push < 0 ? -1 : 0;
 }
 

@@ -246,7 +246,8 @@ static int op_alloc(dtOpPoint *op, const dtModel *m, int nc) {
  * The torque T (on `to`) of every rigid element and every locked stick-slip
  * element from the balance of each inertia: res[i] = (element torques +
  * mean loads - J a) on inertia i, without the links (destroyed).  A link
- * puts T on `to`, -T/ratio on `from` and (1/ratio - 1) T on a support; the
+ * puts T on `to`, -T/ratio on `from` and (1/ratio - 1) T on a support (a
+ * three-node constraint: c_k / c_to T on node k); the
  * links are cut leaf by leaf (an inertia with one unresolved link gives that
  * link's torque), and a link left in a loop of locked elements
  * (indeterminate) carries 0. */
@@ -263,6 +264,7 @@ static void link_nodes(const dtElem *el, int nd[3]) {
 
 /* Torque of a link on node k (0 from, 1 to, 2 support) per unit T. */
 static double link_coef(const dtElem *el, int k) {
+  if (el->tri) return el->cc[k] / el->cc[1]; /* a three-node constraint */
   double r = el->rigid ? el->ratio : 1.0;
   return k == 1 ? 1.0 : k == 0 ? -1.0 / r : 1.0 / r - 1.0;
 }
@@ -379,6 +381,37 @@ static int op_link_torques(const dtOpWork *w, dtOpPoint *op) {
   return rc;
 }
 
+/* Torque of element c on its node slot k (0 from, 1 to, 2 support). */
+static double torque_on(const dtOpWork *w, const dtOpPoint *op, int c, int k) {
+  const dtElem *el = &w->m->elem[c];
+  int three = el->rigid && (el->support >= 0 || el->tri);
+  if (is_link(&w->L, el, c)) return k == 2 && !three ? 0.0 : link_coef(el, k) * op->torque[c];
+  if (k < 2) return w->v.eQ[c][k];
+  return dt_elem_framed(el) ? -(w->v.eQ[c][0] + w->v.eQ[c][1]) : 0.0;
+}
+
+/* An element that generated others (a planetary, a differential) reports
+ * what it and they apply on its `to` node, as the simulation's sensor. */
+static void op_parent_torques(const dtOpWork *w, dtOpPoint *op) {
+  const dtModel *m = w->m;
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (!el->nchild) continue;
+    int to = el->node[1];
+    double T = torque_on(w, op, e, 1);
+    for (int c = el->child0; c < el->child0 + el->nchild; c++) {
+      const dtElem *ch = &m->elem[c];
+      const int nd[3] = {ch->node[0], ch->node[1], ch->support};
+      for (int k = 0; k < 3; k++)
+        if (nd[k] == to) {
+          T += torque_on(w, op, c, k);
+          break;
+        }
+    }
+    op->torque[e] = T + 0.0;
+  }
+}
+
 /* Reported components: every group (components that move together) and
  * every grounded component, in the order of their first coordinate; oc[c]
  * receives each component's; returns their number. */
@@ -465,6 +498,7 @@ static int op_outputs(dtOpWork *w, dtOpPoint *op, dtError *err) {
     op->y[2 * b + 1] = j >= 0 ? w->L.g[b] * w->pw[j] : 0.0;
   }
   if (op_link_torques(w, op) || op_components(w, op)) return oom(err);
+  op_parent_torques(w, op);
   return 0;
 }
 

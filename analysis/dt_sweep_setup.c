@@ -160,12 +160,14 @@ static int gauge_setup(dtSweepJob *j, const dtOpPoint *op) {
   }
   for (int e = 0; e <= m->nelem; e++) {
     const dtElem *el = e < m->nelem ? &m->elem[e] : NULL;
-    double ord = el ? (el->type->excite_order ? el->type->excite_order(el) : 0) : j->o.order;
+    double ord = el ? (el->type->excite_order && !el->gen ? el->type->excite_order(el) : 0) : j->o.order;
     int i = el ? el->node[0] : j->o.excite;
+    if (el && i < 0 && dt_elem_framed(el)) i = el->support; /* a mesh from a ring on ground */
     if (!(ord > 0) || i < 0) continue;
     int c = op->comp_of[i];
-    if (j->g_period[c] < 0 || op->ratio[i] == 0) continue;
-    j->g_period[c] = common_multiple(j->g_period[c], 2 * M_PI / (ord * fabs(op->ratio[i])));
+    double rr = el ? dt_excite_ratio(el, op->ratio) : fabs(op->ratio[i]);
+    if (j->g_period[c] < 0 || rr == 0) continue;
+    j->g_period[c] = common_multiple(j->g_period[c], 2 * M_PI / (ord * rr));
   }
   for (int b = 0; b < B; b++) {
     int lead = m->body[b].lead, c = op->comp_of[lead];
@@ -194,10 +196,12 @@ static int param_probe(dtSweepJob *j, const dtOpPoint *op, dtError *err) {
   size_t o = 0;
   for (int e = 0; e < m->nelem && j->nparam < DT_SWEEP_MAX_PARAM; e++) {
     const dtElem *el = &m->elem[e];
-    double z = el->type->excite_order ? el->type->excite_order(el) : 0;
-    int i = el->node[0];
-    if (!(z > 0) || i < 0 || op->ratio[i] == 0 || op->comp_kind[op->comp_of[i]] == DT_OP_STATIC) continue;
-    double w = op->ratio[i] * op->comp_speed[op->comp_of[i]], sh = 0.5 * M_PI / z / op->ratio[i];
+    double z = el->type->excite_order && !el->gen ? el->type->excite_order(el) : 0;
+    int i = el->node[0] >= 0 || !dt_elem_framed(el) ? el->node[0] : el->support;
+    if (!(z > 0) || i < 0) continue;
+    double rr = dt_elem_framed(el) ? dt_excite_ratio(el, op->ratio) : op->ratio[i];
+    if (rr == 0 || op->comp_kind[op->comp_of[i]] == DT_OP_STATIC) continue;
+    double w = rr * op->comp_speed[op->comp_of[i]], sh = 0.5 * M_PI / z / rr;
     memcpy(y, op->y, (size_t)m->nstate * sizeof *y);
     for (int b = 0; b < m->nbody; b++)
       if (op->comp_of[m->body[b].lead] == op->comp_of[i]) y[2 * b] += op->ratio[m->body[b].lead] * sh;

@@ -72,11 +72,13 @@ typedef struct dtElem {
   int has_tie;   /* 1: the speeds tie[0] w_from + tie[1] w_to + tie[2] w_support = 0
                         (initial speeds, steady rotation) */
   double tie[3];
-  int gen;       /* 1 + the element whose type generated it (a planet's mesh), 0: from the model file */
+  double block[3];    /* has_tie: the speeds of from, to, support when it turns as one block
+                        (no relative motion; all 0: none), the initial speeds when only one is known */
+  int gen;            /* 1 + the element whose type generated it (a planet's mesh), 0: from the model file */
   int child0, nchild; /* the elements it generated: child0 .. child0 + nchild - 1 */
   int gin0, ngin;     /* the inertias it generated */
-  int nroots;    /* root functions it contributes */
-  int nms;       /* doubles of discrete state it keeps in dtData */
+  int nroots;         /* root functions it contributes */
+  int nms;            /* doubles of discrete state it keeps in dtData */
   int line, column;
 } dtElem;
 

@@ -123,10 +123,11 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
     snprintf(w, sizeof w, "%s: 'ratio'", c->what);
     if ((rc = dt_units_value(c->units, rn, "1", &p->ratio, w, c->name, err))) return rc;
     if (!(p->ratio != 0) || !isfinite(p->ratio))
-      return dt_node_error(rn, err, c->name,
-                           "%s: 'ratio' must be a finite non-zero number (w_case = ratio (w_left + w_right) / 2), "
-                           "got %g",
-                           c->what, p->ratio);
+      return dt_node_error(
+          rn, err, c->name,
+          "%s: 'ratio' must be a finite non-zero number (w_case = ratio (w_left + w_right) / 2), "
+          "got %g",
+          c->what, p->ratio);
   }
   if ((rc = parse_lsd(p, n, c, err))) return rc;
   const dtNode *ln = dt_node_get(n, "locking");
@@ -137,10 +138,14 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
     p->has_lock = 1;
   }
   if ((p->has_lsd || p->has_lock) && (e->node[0] < 0 || e->node[1] < 0))
-    return dt_node_error(n, err, c->name, "%s: a clutch between the outputs ('lsd', 'locking') needs both outputs",
-                         c->what);
+    return dt_node_error(n, err, c->name,
+                         "%s: a clutch between the outputs ('lsd', 'locking') needs both outputs", c->what);
   const double cc[3] = {1.0, 1.0, -2.0 / p->ratio};
-  for (int k = 0; k < 3; k++) e->cc[k] = e->tie[k] = cc[k];
+  const double block[3] = {1.0, 1.0, p->ratio}; /* straight ahead: w_L = w_R = w_case / ratio */
+  for (int k = 0; k < 3; k++) {
+    e->cc[k] = e->tie[k] = cc[k];
+    e->block[k] = block[k];
+  }
   e->has_tie = 1;
   e->rigid = 1;
   e->tri = 1;
@@ -153,7 +158,8 @@ static const char *node_name(const dtNode *n, const char *key) {
   return v && v->kind == DT_NODE_SCALAR ? v->str : "ground";
 }
 
-static int expand(const dtElem *e, const dtNode *n, const dtParseCtx *c, dtNode *ins, dtNode *els, dtError *err) {
+static int expand(const dtElem *e, const dtNode *n, const dtParseCtx *c, dtNode *ins, dtNode *els,
+                  dtError *err) {
   (void)ins;
   const Diff *p = e->p;
   if (!p->has_lsd && !p->has_lock) return 0;
@@ -164,9 +170,10 @@ static int expand(const dtElem *e, const dtNode *n, const dtParseCtx *c, dtNode 
     dt_node_free(m);
     return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, c->name, "out of memory");
   }
-  int bad = dt_elem_node_set(m, "type", "limited_slip") || dt_elem_node_set(m, "from", node_name(n, "left")) ||
-            dt_elem_node_set(m, "to", node_name(n, "right")) || dt_elem_node_setnum(m, "preload", p->preload) ||
-            dt_elem_node_setnum(m, "bias_ratio", p->bias);
+  int bad = dt_elem_node_set(m, "type", "limited_slip") ||
+            dt_elem_node_set(m, "from", node_name(n, "left")) ||
+            dt_elem_node_set(m, "to", node_name(n, "right")) ||
+            dt_elem_node_setnum(m, "preload", p->preload) || dt_elem_node_setnum(m, "bias_ratio", p->bias);
   const dtNode *ln = dt_node_get(n, "locking");
   if (!bad && ln) {
     dtNode *cp = dt_node_copy(ln);
@@ -203,7 +210,8 @@ const dtElemType dt_differential_type = {
     .sync = sync,
     .psize = sizeof(Diff),
     .copy = copy,
-    .example = "{type: differential, left: a, right: b, case: c, ratio: 2.5, lsd: {preload: 0.3, bias_ratio: 2.0}}",
+    .example =
+        "{type: differential, left: a, right: b, case: c, ratio: 2.5, lsd: {preload: 0.3, bias_ratio: 2.0}}",
     .parse = parse,
     .free = diff_free,
     .eval = dt_elem_eval_constraint,

@@ -71,6 +71,7 @@ static void set_tie(dtElem *e) {
   e->tie[0] = kr;
   e->tie[1] = -1.0;
   e->tie[2] = 1.0 - kr;
+  for (int j = 0; j < 3; j++) e->block[j] = 1.0; /* still in the carrier's frame */
 }
 
 static int refresh(dtElem *e, dtError *err) {
@@ -108,9 +109,9 @@ static int parse_variation(PMesh *p, const dtNode *n, const dtParseCtx *c, dtErr
 }
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
-  static const char *const keys[] = {"type", "from", "to",       "carrier",    "mesh",
-                                     "r_from", "r_to", "k", "c", "backlash", "teeth_from",
-                                     "stiffness_variation", NULL};
+  static const char *const keys[] = {"type", "from", "to", "carrier",  "mesh",       "r_from",
+                                     "r_to", "k",    "c",  "backlash", "teeth_from", "stiffness_variation",
+                                     NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
   if (rc) return rc;
   PMesh *p = calloc(1, sizeof *p);
@@ -172,7 +173,7 @@ static int eval(const dtElem *e, const dtKin *k, const double *ms, dtElemOut *o)
     o->dQ[0][j] = -p->r0 * dF[j];
     o->dQ[1][j] = -s * p->r1 * dF[j];
   }
-  o->torque = o->Q[1];
+  o->torque = o->Q[1] + 0.0; /* (no -0) */
   o->rel = delta;
   o->contact = dgb;
   o->force = F;
@@ -249,9 +250,10 @@ const dtElemType dt_planet_mesh_type = {
     .changes = changes,
     .change = change,
     .psize = sizeof(PMesh),
-    .example = "{type: planet_mesh, from: a, to: b, carrier: c, mesh: internal, r_from: 0.09, r_to: 0.03, "
-               "k: 3.0e8, c: 250, backlash: 4.0e-5, teeth_from: 72, stiffness_variation: {amplitude: 0.2, "
-               "phase: 0.7}}",
+    .example =
+        "{type: planet_mesh, from: a, to: b, carrier: c, mesh: internal, r_from: 0.09, r_to: 0.03, "
+        "k: 3.0e8, c: 250, backlash: 4.0e-5, teeth_from: 72, stiffness_variation: {amplitude: 0.2, "
+        "phase: 0.7}}",
     .rel_unit = "m",
     .contact = DT_CONTACT_FLANK,
     .mesh_force = 1,

@@ -46,22 +46,22 @@
 #define PLANETS_MAX 12
 
 typedef struct {
-  int compliant;    /* 1: `meshes` given */
-  int teeth;        /* 1: tooth counts given (else ratio) */
-  int N;            /* planets */
-  double zs, zr, zp; /* tooth counts (from a ratio: 1, ratio, (ratio - 1) / 2) */
-  double pJ;        /* spin inertia of one planet [kg·m²] */
-  double pm;        /* mass of one planet [kg] */
-  double ra;        /* orbit radius of the planets' centres [m] */
+  int compliant;              /* 1: `meshes` given */
+  int teeth;                  /* 1: tooth counts given (else ratio) */
+  int N;                      /* planets */
+  double zs, zr, zp;          /* tooth counts (from a ratio: 1, ratio, (ratio - 1) / 2) */
+  double pJ;                  /* spin inertia of one planet [kg·m²] */
+  double pm;                  /* mass of one planet [kg] */
+  double ra;                  /* orbit radius of the planets' centres [m] */
   int gen_planets, gen_orbit; /* generated inertias (structure) */
   int gen_bs, gen_br;         /* meshes generated with backlash (root functions: structure) */
   /* meshes */
-  double ks, kr;    /* mesh stiffness [N/m] */
-  double cs, cr;    /* mesh damping [N·s/m] */
-  double rs;        /* sun base radius [m] (ring and planet follow) */
-  double bs, br;    /* backlash half-widths [m] */
-  double as, ps;    /* sun mesh stiffness variation: amplitude [-], phase [rad] */
-  double ar, pr;    /* ring mesh */
+  double ks, kr;           /* mesh stiffness [N/m] */
+  double cs, cr;           /* mesh damping [N·s/m] */
+  double rs;               /* sun base radius [m] (ring and planet follow) */
+  double bs, br;           /* backlash half-widths [m] */
+  double as, ps;           /* sun mesh stiffness variation: amplitude [-], phase [rad] */
+  double ar, pr;           /* ring mesh */
   double psi[PLANETS_MAX]; /* planet positions on the carrier [rad] */
 } Planetary;
 
@@ -76,8 +76,14 @@ static const dtParamDesc params[] = {
     [P_CS] = {.key = "meshes.c_sun", .unit = "N.s/m", .rule = DT_PR_NONNEG, .off = offsetof(Planetary, cs)},
     [P_CR] = {.key = "meshes.c_ring", .unit = "N.s/m", .rule = DT_PR_NONNEG, .off = offsetof(Planetary, cr)},
     [P_RS] = {.key = "meshes.r_sun", .unit = "m", .rule = DT_PR_POS, .off = offsetof(Planetary, rs)},
-    [P_BS] = {.key = "meshes.backlash_sun", .unit = "m", .rule = DT_PR_NONNEG, .off = offsetof(Planetary, bs)},
-    [P_BR] = {.key = "meshes.backlash_ring", .unit = "m", .rule = DT_PR_NONNEG, .off = offsetof(Planetary, br)},
+    [P_BS] = {.key = "meshes.backlash_sun",
+              .unit = "m",
+              .rule = DT_PR_NONNEG,
+              .off = offsetof(Planetary, bs)},
+    [P_BR] = {.key = "meshes.backlash_ring",
+              .unit = "m",
+              .rule = DT_PR_NONNEG,
+              .off = offsetof(Planetary, br)},
     [P_AS] = {.key = "meshes.stiffness_variation_sun.amplitude",
               .unit = "1",
               .rule = DT_PR_RANGE,
@@ -113,11 +119,12 @@ static int oom(const dtParseCtx *c, dtError *err) {
 
 /* teeth_sun + teeth_ring, or ratio = z_r / z_s (> 1); teeth_planet. */
 static int parse_teeth(Planetary *p, const dtNode *n, const dtParseCtx *c, dtError *err) {
-  const dtNode *ts = dt_node_get(n, "teeth_sun"), *tr = dt_node_get(n, "teeth_ring"), *rn = dt_node_get(n, "ratio");
+  const dtNode *ts = dt_node_get(n, "teeth_sun"), *tr = dt_node_get(n, "teeth_ring"),
+               *rn = dt_node_get(n, "ratio");
   int rc;
   if (rn && (ts || tr))
-    return dt_node_error(rn, err, c->name, "%s: give either 'ratio' or 'teeth_sun' and 'teeth_ring', not both",
-                         c->what);
+    return dt_node_error(rn, err, c->name,
+                         "%s: give either 'ratio' or 'teeth_sun' and 'teeth_ring', not both", c->what);
   if (!rn && !(ts && tr))
     return dt_node_error(n, err, c->name,
                          "%s: missing required key '%s' (the tooth counts teeth_sun and teeth_ring, or ratio "
@@ -130,8 +137,8 @@ static int parse_teeth(Planetary *p, const dtNode *n, const dtParseCtx *c, dtErr
     if ((rc = dt_units_value(c->units, rn, "1", &r, w, c->name, err))) return rc;
     if (!(r > 1) || !isfinite(r))
       return dt_node_error(rn, err, c->name,
-                           "%s: 'ratio' (teeth_ring / teeth_sun) must be a finite number > 1, got %g", c->what,
-                           r);
+                           "%s: 'ratio' (teeth_ring / teeth_sun) must be a finite number > 1, got %g",
+                           c->what, r);
     p->zs = 1.0;
     p->zr = r;
   } else {
@@ -156,7 +163,8 @@ static int parse_teeth(Planetary *p, const dtNode *n, const dtParseCtx *c, dtErr
     char w[320];
     snprintf(w, sizeof w, "%s: 'teeth_planet'", c->what);
     if (!p->teeth)
-      return dt_node_error(tp, err, c->name, "%s: 'teeth_planet' needs 'teeth_sun' and 'teeth_ring'", c->what);
+      return dt_node_error(tp, err, c->name, "%s: 'teeth_planet' needs 'teeth_sun' and 'teeth_ring'",
+                           c->what);
     if ((rc = dt_node_int(tp, &z, 1, 100000, w, c->name, err))) return rc;
     p->zp = (double)z;
   }
@@ -169,9 +177,10 @@ static int parse_phases(Planetary *p, const dtNode *n, const dtParseCtx *c, dtEr
   for (int i = 0; i < p->N; i++) p->psi[i] = 2.0 * M_PI * i / p->N;
   if (!pp) return 0;
   if (pp->kind != DT_NODE_SEQ || (int)pp->n != p->N)
-    return dt_node_error(pp, err, c->name,
-                         "%s: 'planet_phases' must be a list of %d angles (the planets' positions on the carrier)",
-                         c->what, p->N);
+    return dt_node_error(
+        pp, err, c->name,
+        "%s: 'planet_phases' must be a list of %d angles (the planets' positions on the carrier)", c->what,
+        p->N);
   for (int i = 0; i < p->N; i++) {
     char w[320];
     snprintf(w, sizeof w, "%s: 'planet_phases' item %d", c->what, i + 1);
@@ -204,10 +213,17 @@ static int parse_sv(const dtNode *m, const char *key, int ia, double *a, double 
 static int parse_meshes(Planetary *p, const dtNode *n, const dtParseCtx *c, dtError *err) {
   const dtNode *mn = dt_node_get(n, "meshes");
   if (!mn) return 0;
-  static const char *const mk[] = {"k_sun",        "k_ring",        "c_sun",
-                                   "c_ring",       "r_sun",         "r_ring",
-                                   "backlash_sun", "backlash_ring", "stiffness_variation_sun",
-                                   "stiffness_variation_ring", NULL};
+  static const char *const mk[] = {"k_sun",
+                                   "k_ring",
+                                   "c_sun",
+                                   "c_ring",
+                                   "r_sun",
+                                   "r_ring",
+                                   "backlash_sun",
+                                   "backlash_ring",
+                                   "stiffness_variation_sun",
+                                   "stiffness_variation_ring",
+                                   NULL};
   char what[300];
   snprintf(what, sizeof what, "%s meshes", c->what);
   if (mn->kind != DT_NODE_MAP)
@@ -227,10 +243,11 @@ static int parse_meshes(Planetary *p, const dtNode *n, const dtParseCtx *c, dtEr
     snprintf(w, sizeof w, "%s: 'r_ring'", what);
     if ((rc = dt_units_value(c->units, rr, "m", &v, w, c->name, err))) return rc;
     if (!(fabs(v - want) <= 1e-9 * want))
-      return dt_node_error(rr, err, c->name,
-                           "%s: 'r_ring' must be r_sun teeth_ring / teeth_sun = %.9g m (the radii of one set of "
-                           "teeth), got %g",
-                           what, want, v);
+      return dt_node_error(
+          rr, err, c->name,
+          "%s: 'r_ring' must be r_sun teeth_ring / teeth_sun = %.9g m (the radii of one set of "
+          "teeth), got %g",
+          what, want, v);
   }
   if ((rc = parse_sv(mn, "stiffness_variation_sun", P_AS, &p->as, &p->ps, p, c, err))) return rc;
   return parse_sv(mn, "stiffness_variation_ring", P_AR, &p->ar, &p->pr, p, c, err);
@@ -240,14 +257,17 @@ static int parse_meshes(Planetary *p, const dtNode *n, const dtParseCtx *c, dtEr
 static void set_willis(dtElem *e, const Planetary *p) {
   double r = p->zr / p->zs;
   const double cc[3] = {1.0, r, -(1.0 + r)};
-  for (int k = 0; k < 3; k++) e->cc[k] = e->tie[k] = cc[k];
+  for (int k = 0; k < 3; k++) {
+    e->cc[k] = e->tie[k] = cc[k];
+    e->block[k] = 1.0; /* locked: sun, ring and carrier at one speed */
+  }
   e->has_tie = 1;
 }
 
 static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) {
-  static const char *const keys[] = {"type",         "sun",         "ring",        "carrier",    "teeth_sun",
-                                     "teeth_ring",   "teeth_planet", "ratio",       "planets",    "planet_J",
-                                     "planet_mass",  "orbit_radius", "planet_phases", "meshes",  NULL};
+  static const char *const keys[] = {"type",        "sun",          "ring",          "carrier", "teeth_sun",
+                                     "teeth_ring",  "teeth_planet", "ratio",         "planets", "planet_J",
+                                     "planet_mass", "orbit_radius", "planet_phases", "meshes",  NULL};
   int rc = dt_node_check_keys(n, keys, c->what, c->name, err);
   if (rc) return rc;
   Planetary *p = calloc(1, sizeof *p);
@@ -272,15 +292,18 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   if ((rc = dt_elem_param_d(n, &params[P_PM], 0, 0, &p->pm, c, err))) return rc;
   if ((rc = dt_elem_param_d(n, &params[P_RA], 0, 0, &p->ra, c, err))) return rc;
   if (p->pm > 0 && !(p->ra > 0))
-    return dt_node_error(n, err, c->name, "%s: 'planet_mass' > 0 needs 'orbit_radius' > 0 (the radius of the "
-                         "planets' centres), got %g", c->what, p->ra);
+    return dt_node_error(n, err, c->name,
+                         "%s: 'planet_mass' > 0 needs 'orbit_radius' > 0 (the radius of the "
+                         "planets' centres), got %g",
+                         c->what, p->ra);
   if ((rc = parse_phases(p, n, c, err))) return rc;
   if ((rc = parse_meshes(p, n, c, err))) return rc;
   if (p->compliant && !(p->pJ > 0))
-    return dt_node_error(n, err, c->name,
-                         "%s: a stage with 'meshes' needs 'planet_J' > 0 kg.m2 (every planet is a body on its "
-                         "own coordinate)",
-                         c->what);
+    return dt_node_error(
+        n, err, c->name,
+        "%s: a stage with 'meshes' needs 'planet_J' > 0 kg.m2 (every planet is a body on its "
+        "own coordinate)",
+        c->what);
   p->gen_planets = p->pJ > 0;
   p->gen_orbit = p->pm > 0 && p->ra > 0 && e->support >= 0;
   p->gen_bs = p->bs > 0;
@@ -345,7 +368,8 @@ static int spin_entry(const Planetary *p, const dtNode *n, const char *name, int
              : 0;
 }
 
-static int expand(const dtElem *e, const dtNode *n, const dtParseCtx *c, dtNode *ins, dtNode *els, dtError *err) {
+static int expand(const dtElem *e, const dtNode *n, const dtParseCtx *c, dtNode *ins, dtNode *els,
+                  dtError *err) {
   const Planetary *p = e->p;
   for (int i = 0; p->gen_planets && i < p->N; i++) {
     char nm[300];
@@ -391,22 +415,25 @@ static int refresh(dtElem *e, dtError *err) {
   const Planetary *p = e->p;
   const char *why = NULL;
   if (p->pm > 0 && !(p->ra > 0))
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, e->name,
-                        "element '%s' (planetary): 'planet_mass' > 0 needs 'orbit_radius' > 0 (the radius of the "
-                        "planets' centres), got %g",
-                        e->name, p->ra);
+    return dt_error_set(
+        err, DT_ERR_INPUT, NULL, 0, 0, e->name,
+        "element '%s' (planetary): 'planet_mass' > 0 needs 'orbit_radius' > 0 (the radius of the "
+        "planets' centres), got %g",
+        e->name, p->ra);
   if ((p->pJ > 0) != p->gen_planets)
-    why = p->gen_planets ? "'planet_J' 0 removes the planets' inertias" : "'planet_J' > 0 adds planet inertias";
+    why =
+        p->gen_planets ? "'planet_J' 0 removes the planets' inertias" : "'planet_J' > 0 adds planet inertias";
   else if ((p->pm > 0 && p->ra > 0 && e->support >= 0) != p->gen_orbit)
     why = "'planet_mass' and 'orbit_radius' > 0 add the planets' orbit inertia, 0 removes it";
   else if ((p->bs > 0) != p->gen_bs || (p->br > 0) != p->gen_br)
     why = (p->bs > 0) != p->gen_bs ? "'backlash_sun' between 0 and > 0 adds or removes contact events"
-                                  : "'backlash_ring' between 0 and > 0 adds or removes contact events";
+                                   : "'backlash_ring' between 0 and > 0 adds or removes contact events";
   if (why)
-    return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, e->name,
-                        "element '%s' (planetary): %s, which changes the model's structure: give it in the model "
-                        "file",
-                        e->name, why);
+    return dt_error_set(
+        err, DT_ERR_INPUT, NULL, 0, 0, e->name,
+        "element '%s' (planetary): %s, which changes the model's structure: give it in the model "
+        "file",
+        e->name, why);
   if ((p->as > 0 || p->ar > 0) && !p->teeth)
     return dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, e->name,
                         "element '%s' (planetary) meshes: a stiffness variation needs the tooth counts "
@@ -429,7 +456,12 @@ static int sync(dtModel *m, int ie, dtError *err) {
     for (int i = 0; i < p->N && !rc; i++) {
       dtElem *ch = &m->elem[c0 + ring * p->N + i];
       double z = ring ? p->zr : p->zs;
-      const char *keys[] = {"r_from", "r_to", "k", "c", "backlash", "stiffness_variation.amplitude",
+      const char *keys[] = {"r_from",
+                            "r_to",
+                            "k",
+                            "c",
+                            "backlash",
+                            "stiffness_variation.amplitude",
                             "stiffness_variation.phase"};
       const double v[] = {ring ? p->rs * p->zr / p->zs : p->rs,
                           p->rs * p->zp / p->zs,
@@ -458,7 +490,8 @@ static double excite_order(const dtElem *e) {
   return p->compliant && p->teeth ? p->zs : 0.0;
 }
 
-static const char *const recal_keys[] = {"meshes.c_sun", "meshes.k_sun", "meshes.c_ring", "meshes.k_ring", NULL};
+static const char *const recal_keys[] = {"meshes.c_sun", "meshes.k_sun", "meshes.c_ring", "meshes.k_ring",
+                                         NULL};
 
 static double stiffness_at(const dtElem *e, int node) {
   const Planetary *p = e->p;
@@ -500,11 +533,12 @@ static int change(const dtElem *e, dtNode *node, int kind, const dtChangeHints *
   dtNode *sm = dt_elem_node_submap(mn, ring ? "stiffness_variation_ring" : "stiffness_variation_sun");
   if (!sm || dt_elem_node_setnum(sm, "amplitude", 0.05) || dt_elem_node_setnum(sm, "phase", 0)) return -1;
   c->np = 2;
-  c->par[0] = (dtChangePar){ring ? "meshes.stiffness_variation_ring.amplitude"
-                                 : "meshes.stiffness_variation_sun.amplitude",
-                            "amplitude", 0.05, 1.0};
-  c->par[1] = (dtChangePar){ring ? "meshes.stiffness_variation_ring.phase" : "meshes.stiffness_variation_sun.phase",
-                            "phase", 0.0, 1.0};
+  c->par[0] = (dtChangePar){
+      ring ? "meshes.stiffness_variation_ring.amplitude" : "meshes.stiffness_variation_sun.amplitude",
+      "amplitude", 0.05, 1.0};
+  c->par[1] =
+      (dtChangePar){ring ? "meshes.stiffness_variation_ring.phase" : "meshes.stiffness_variation_sun.phase",
+                    "phase", 0.0, 1.0};
   snprintf(c->label, sizeof c->label, "%s meshes: amplitude, phase", ring ? "ring" : "sun");
   return 0;
 }
@@ -524,11 +558,12 @@ const dtElemType dt_planetary_type = {
     .changes = changes,
     .change = change,
     .psize = sizeof(Planetary),
-    .example = "{type: planetary, sun: a, ring: c, carrier: b, teeth_sun: 24, teeth_ring: 72, planets: 3, "
-               "planet_J: 2.0e-4, planet_mass: 0.4, orbit_radius: 0.05, meshes: {k_sun: 2.0e8, k_ring: 3.0e8, "
-               "c_sun: 200, c_ring: 300, r_sun: 0.03, backlash_sun: 2.0e-5, backlash_ring: 3.0e-5, "
-               "stiffness_variation_sun: {amplitude: 0.1, phase: 0.2}, stiffness_variation_ring: {amplitude: "
-               "0.15, phase: 0.4}}}",
+    .example =
+        "{type: planetary, sun: a, ring: c, carrier: b, teeth_sun: 24, teeth_ring: 72, planets: 3, "
+        "planet_J: 2.0e-4, planet_mass: 0.4, orbit_radius: 0.05, meshes: {k_sun: 2.0e8, k_ring: 3.0e8, "
+        "c_sun: 200, c_ring: 300, r_sun: 0.03, backlash_sun: 2.0e-5, backlash_ring: 3.0e-5, "
+        "stiffness_variation_sun: {amplitude: 0.1, phase: 0.2}, stiffness_variation_ring: {amplitude: "
+        "0.15, phase: 0.4}}}",
     .parse = parse,
     .free = free,
     .eval = eval,

@@ -51,6 +51,31 @@ static int tie_speeds(const dtModel *m, double *w, int *seen, int *q, int *qt) {
   return 0;
 }
 
+/* A three-node tie of which one speed is known (not ground) and two are
+ * not: the element turns as one block (dtElem.block).  1 if one was found. */
+static int tie_block(const dtModel *m, double *w, int *seen, int *q, int *qt) {
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (!el->has_tie) continue;
+    const int nd[3] = {el->node[0], el->node[1], el->support};
+    int known = -1, nunk = 0;
+    for (int k = 0; k < 3; k++) {
+      if (nd[k] >= 0 && seen[nd[k]]) known = k;
+      if (nd[k] >= 0 && !seen[nd[k]]) nunk++;
+    }
+    if (known < 0 || nunk != 2 || el->block[known] == 0.0) continue;
+    double s = w[nd[known]] / el->block[known];
+    for (int k = 0; k < 3; k++) {
+      if (nd[k] < 0 || seen[nd[k]]) continue;
+      w[nd[k]] = s * el->block[k];
+      seen[nd[k]] = 1;
+      q[(*qt)++] = nd[k];
+    }
+    return 1;
+  }
+  return 0;
+}
+
 /* Speeds: initial.speed at the reference inertia, propagated through every
  * element that ties speeds (kin_ratio: gear ratios r_from/r_to), then the
  * per-inertia overrides. Angles 0 (all elements untwisted) unless overridden. */
@@ -90,6 +115,9 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
     int progress = 0;
     for (int pass = 0; pass < 2 && !progress; pass++)
       for (int e = 0; e < m->nelem && !progress; e++) {
+        /* a three-node tie (a planetary's Willis equation) with two speeds
+         * known gives the third before a housing is taken at rest */
+        if (pass == 1 && e == 0 && (progress = tie_speeds(m, w, seen, q, &qt))) break;
         const dtElem *el = &m->elem[e];
         if (el->support < 0 || !el->rigid || el->tri) continue;
         int f = el->node[0], t = el->node[1], sp = el->support;
@@ -116,7 +144,7 @@ static int initial_speeds(const dtModel *m, double *w, double *th, dtError *err)
         q[qt++] = v;
         progress = 1;
       }
-    if (!progress) progress = tie_speeds(m, w, seen, q, &qt);
+    if (!progress) progress = tie_block(m, w, seen, q, &qt);
     if (!progress) break;
   }
   for (int i = 0; i < N; i++) {
