@@ -13,9 +13,12 @@
  *
  * Limited slip: `lsd: {preload, bias_ratio}` and/or `locking: SIGNAL` add a
  * clutch between the outputs, the generated element NAME.lsd of type
- * `limited_slip` (capacity preload + (bias_ratio - 1)/(bias_ratio + 1) |the
- * torque the outputs deliver| + locking(t); stuck while the torque it must
- * carry is within it: the stick-slip machinery of the friction elements).
+ * `limited_slip`: the outputs' torques may differ by the locking torque
+ * preload + (bias_ratio - 1)/(bias_ratio + 1) |i T_case| + locking(t)
+ * (T_case: the torque the case receives; the clutch carries half of it),
+ * so T_high / T_low <= bias_ratio under torque; stuck while the torque it
+ * must carry is within it: the stick-slip machinery of the friction
+ * elements).
  * Its parameters are this element's (NAME.lsd.preload, NAME.lsd.bias_ratio,
  * NAME.locking...).  The reported `torque` is what the differential (and its
  * clutch) apply on `right`; `relative_angle` theta_left - theta_right. */

@@ -2,20 +2,26 @@
  * between its two outputs (`from`, `to`), on the stick-slip machinery of the
  * friction elements (solver/stickslip.c):
  *
- *   capacity C = preload + (bias_ratio - 1) / (bias_ratio + 1) |s| + locking(t)
- *   s = tau_from + tau_to: the torques the other elements and the loads
- *       apply on the two outputs (the half-shafts' torques: the torque the
- *       differential delivers; the solver passes it, friction_sensed)
+ *   locking torque  L = preload + (bias_ratio - 1) / (bias_ratio + 1) |s| + locking(t)
+ *   clutch capacity C = L / 2 (the clutch takes C from one output and gives
+ *                   it to the other: their torques differ by 2 C <= L)
+ *   s = the torque the differential delivers to the outputs (element
+ *       `differential` generates this element: ratio x the torque on the
+ *       case, as its constraint passes it on; on its own: tau_from + tau_to,
+ *       the torques the other elements and the loads apply on the two
+ *       outputs; the solver passes it, friction_sensed)
  *   slipping  T = C sign(w_rel), w_rel = w_from - w_to (-T on from, +T on to)
  *   stuck     w_rel = 0 while |T| <= C (mode 0)
  *
- * With an open differential's equal output torques, the clutch lets the
- * outputs differ by at most C: a torque-sensing differential holds
- * T_high / T_low <= bias_ratio (a Torsen; preload: a clutch pack's spring),
- * `locking: SIGNAL` adds a commanded capacity [N·m] (an electronically
- * controlled clutch, or a large value: a locking differential).  Element
- * `differential` generates one from its `lsd:` / `locking:` keys.  Keys:
- * `preload` (N·m, 0), `bias_ratio` (>= 1, 1), `locking` (SIGNAL N·m, none). */
+ * With an open differential's equal output torques T_d +- C: the outputs'
+ * torques differ by at most L, so under a torque T_in without preload
+ * T_high / T_low <= bias_ratio (a torque-sensing Torsen), and with a preload
+ * only the difference is at most `preload` (a clutch pack's spring: the
+ * locking torque measured with no torque in); `locking: SIGNAL` adds a
+ * commanded locking torque [N·m] (an electronically controlled clutch, or a
+ * large value: a locking differential).  Keys: `preload` (N·m, 0),
+ * `bias_ratio` (>= 1, 1), `locking` (SIGNAL N·m, none).  The analyses
+ * (operating point, modes) see the preload and locking only (s = 0). */
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -94,10 +100,10 @@ static int friction_sensed(const dtElem *e, double t, double w_rel, double s, do
   (void)w_rel;
   const Lsd *p = e->p;
   double kb = (p->bias - 1.0) / (p->bias + 1.0), L = p->has_lock ? dt_signal_eval(&p->lock, t) : 0.0;
-  double C = p->preload + kb * fabs(s) + (L > 0 ? L : 0.0);
+  double C = 0.5 * (p->preload + kb * fabs(s) + (L > 0 ? L : 0.0));
   *t_slip = C;
   *dt_slip_dw = 0.0;
-  *dt_slip_ds = s > 0 ? kb : s < 0 ? -kb : 0.0;
+  *dt_slip_ds = s > 0 ? 0.5 * kb : s < 0 ? -0.5 * kb : 0.0;
   *t_fwd = *t_bwd = C;
   return 0;
 }

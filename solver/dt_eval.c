@@ -213,7 +213,8 @@ static void tau_grad(const dtModel *m, const dtData *d, const double *y, int i, 
 }
 
 /* Jacobian rows of the slipping elements whose limits follow the torques on
- * their inertias: d T / d y = dT/ds (d tau_from / dy + d tau_to / dy). */
+ * their inertias: d T / d y = dT/ds (d tau_from / dy + d tau_to / dy), or
+ * through the sensed support (dt_ss_sense_nodes). */
 static void jac_sensed(const dtModel *m, dtData *d, const double *y, double *vals) {
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
@@ -222,8 +223,10 @@ static void jac_sensed(const dtModel *m, dtData *d, const double *y, double *val
     if (mode != DT_SS_FORWARD && mode != DT_SS_BACKWARD) continue;
     double *g = d->ytmp;
     memset(g, 0, (size_t)m->nstate * sizeof *g);
-    for (int j = 0; j < 2; j++)
-      if (el->node[j] >= 0) tau_grad(m, d, y, el->node[j], e, 1.0, g);
+    int nd[2];
+    double f[2];
+    int ns = dt_ss_sense_nodes(m, el, nd, f);
+    for (int j = 0; j < ns; j++) tau_grad(m, d, y, nd[j], e, f[j], g);
     for (int r = 0; r < 2; r++) {
       if (el->node[r] < 0) continue;
       const dtInertia *in = &m->inertia[el->node[r]];

@@ -478,11 +478,29 @@ void dt_ss_limits(const dtElem *el, double t, double wrel, dtSsLim *L) {
   L->engaged = L->eng > 0 && (L->ts > 0 || L->fwd > 0 || L->bwd > 0 || el->type->friction_sensed);
 }
 
-double dt_ss_sensed(const dtModel *m, const dtData *d, const dtElem *el) {
-  (void)m;
-  double s = 0;
+int dt_ss_sense_nodes(const dtModel *m, const dtElem *el, int nd[2], double f[2]) {
+  const dtElem *mk = el->gen > 0 ? &m->elem[el->gen - 1] : NULL;
+  if (mk && mk->tri && mk->support >= 0 && mk->cc[2] != 0.0 && mk->node[0] == el->node[0] &&
+      mk->node[1] == el->node[1]) {
+    /* the support's torque as the constraint passes it to from and to */
+    nd[0] = mk->support;
+    f[0] = -(mk->cc[0] + mk->cc[1]) / mk->cc[2];
+    return 1;
+  }
+  int n = 0;
   for (int j = 0; j < 2; j++)
-    if (el->node[j] >= 0) s += d->tau[el->node[j]];
+    if (el->node[j] >= 0) {
+      nd[n] = el->node[j];
+      f[n++] = 1.0;
+    }
+  return n;
+}
+
+double dt_ss_sensed(const dtModel *m, const dtData *d, const dtElem *el) {
+  int nd[2];
+  double f[2], s = 0;
+  int n = dt_ss_sense_nodes(m, el, nd, f);
+  for (int j = 0; j < n; j++) s += f[j] * d->tau[nd[j]];
   return s;
 }
 

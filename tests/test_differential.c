@@ -1,0 +1,214 @@
+/* Differentials (elements/differential.c, limited_slip.c):
+ * - open: w_case = i (w_L + w_R) / 2 at every output row, the two outputs
+ *   receive equal torques T_d (each hub's J a + its half-shaft's torque) and
+ *   the case -2 T_d / i (its J a less the propeller shaft's torque), in a
+ *   transient with unequal drags; the initial speed of the engine turns the
+ *   differential as one block (w_L = w_R = w_case / i);
+ * - limited slip on split mu (left wheel in mud: a damper, right wheel held
+ *   by its grip: a friction to ground), at steady slip under the case torque
+ *   T: open, both wheels get i T / 2; with a preload P the wheels' torques
+ *   differ by P; with a bias ratio B (no preload) T_R / T_L = B; a preload
+ *   above i T locks the outputs (the mud wheel stands); a commanded locking
+ *   torque stops the spinning wheel when it comes. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#define DT_TEST_NAME "test_differential.yaml"
+#include "tests/dt_test_util.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "models/dt_model_api.h"
+#include "solver/dt_sim.h"
+
+static void simulate(const dtModel *m, dtResult *r) {
+  dtError err;
+  dt_error_clear(&err);
+  dtData *d = dt_data_new(m, &err);
+  assert_non_null(d);
+  dtSimOptions so = {.rtol = 1e-10, .atol = 1e-12};
+  memset(r, 0, sizeof *r);
+  char buf[2048];
+  if (dt_simulate(m, d, &so, r, &err))
+    fail_msg("simulation failed: %s", dt_error_format(&err, buf, sizeof buf));
+  assert_int_equal(r->complete, 1);
+  dt_data_free(d);
+}
+
+static int col(const dtModel *m, const char *sensor) {
+  for (int s = 0; s < m->nsensor; s++)
+    if (strcmp(m->sensor[s].name, sensor) == 0) return 1 + s;
+  fail_msg("no sensor '%s'", sensor);
+  return -1;
+}
+
+static double val(const dtResult *r, long row, int c) {
+  return r->v[(size_t)row * (size_t)r->ncol + (size_t)c];
+}
+
+static void near_abs(double got, double want, double tol, const char *what) {
+  if (!(fabs(got - want) <= tol))
+    fail_msg("%s: %.12g, expected %.12g (tolerance %.3g)", what, got, want, tol);
+}
+
+static const char *open_yaml =
+    "model: open_diff\n"
+    "inertias:\n"
+    "  engine: {J: 0.2}\n"
+    "  case: {J: 0.05}\n"
+    "  hubL: {J: 0.01}\n"
+    "  hubR: {J: 0.015}\n"
+    "  wheelL: {J: 1.0}\n"
+    "  wheelR: {J: 1.2}\n"
+    "elements:\n"
+    "  prop: {type: shaft, from: engine, to: case, k: 5.0e3, c: 2}\n"
+    "  diff: {type: differential, case: case, left: hubL, right: hubR, ratio: 3.5}\n"
+    "  axleL: {type: shaft, from: hubL, to: wheelL, k: 8.0e3, c: 3}\n"
+    "  axleR: {type: shaft, from: hubR, to: wheelR, k: 6.0e3, c: 3}\n"
+    "  dragL: {type: damper, from: wheelL, to: ground, c: 1.0}\n"
+    "  dragR: {type: damper, from: wheelR, to: ground, c: 3.0}\n"
+    "loads:\n"
+    "  - {on: engine, torque: {mean: 100, harmonics: [{freq: 7, amp: 40, phase: 0}]}}\n"
+    "sensors:\n"
+    "  wc: {quantity: speed, of: case}\n"
+    "  wL: {quantity: speed, of: hubL}\n"
+    "  wR: {quantity: speed, of: hubR}\n"
+    "  ac: {quantity: acceleration, of: case}\n"
+    "  aL: {quantity: acceleration, of: hubL}\n"
+    "  aR: {quantity: acceleration, of: hubR}\n"
+    "  Tp: {quantity: torque, of: prop}\n"
+    "  TL: {quantity: torque, of: axleL}\n"
+    "  TR: {quantity: torque, of: axleR}\n"
+    "  Td: {quantity: torque, of: diff}\n"
+    "simulation: {t_end: 2.0, dt_out: 1.0e-3}\n"
+    "initial: {speed: 35}\n";
+
+static void test_open(void **state) {
+  (void)state;
+  dtModel *m = compile_yaml(open_yaml);
+  dtResult r;
+  simulate(m, &r);
+  const double i = 3.5, Jc = 0.05, JL = 0.01, JR = 0.015;
+  int cwc = col(m, "wc"), cwl = col(m, "wL"), cwr = col(m, "wR"), cac = col(m, "ac"), cal = col(m, "aL"),
+      car = col(m, "aR"), ctp = col(m, "Tp"), ctl = col(m, "TL"), ctr = col(m, "TR"), ctd = col(m, "Td");
+  near_abs(val(&r, 0, cwl), 10.0, 1e-12, "initial left speed (one block: w_case / i)");
+  near_abs(val(&r, 0, cwr), 10.0, 1e-12, "initial right speed");
+  double ekin = 0, etq = 0, ecase = 0, erep = 0, Tmax = 0, dwmax = 0;
+  for (long k = 0; k < r.nrow; k++) {
+    double wc = val(&r, k, cwc), wl = val(&r, k, cwl), wr = val(&r, k, cwr);
+    ekin = fmax(ekin, fabs(wc - i * (wl + wr) / 2) / fmax(1.0, fabs(wc)));
+    double TdL = JL * val(&r, k, cal) + val(&r, k, ctl), TdR = JR * val(&r, k, car) + val(&r, k, ctr);
+    double Tcase = Jc * val(&r, k, cac) - val(&r, k, ctp); /* the differential's torque on the case */
+    Tmax = fmax(Tmax, fabs(TdR));
+    etq = fmax(etq, fabs(TdL - TdR));
+    ecase = fmax(ecase, fabs(Tcase + 2 * TdR / i));
+    erep = fmax(erep, fabs(val(&r, k, ctd) - TdR));
+    dwmax = fmax(dwmax, fabs(wl - wr));
+  }
+  print_message(
+      "open differential: kinematics %.3g (relative), |T_L - T_R| %.3g, case %.3g, reported %.3g N.m "
+      "(torques up to %.4g N.m, outputs' speeds differ by up to %.4g rad/s)\n",
+      ekin, etq, ecase, erep, Tmax, dwmax);
+  assert_true(ekin < 1e-12);
+  assert_true(Tmax > 100.0 && dwmax > 10.0); /* loaded, and the outputs do differ */
+  assert_true(etq < 1e-7 * Tmax);
+  assert_true(ecase < 1e-7 * Tmax);
+  assert_true(erep < 1e-7 * Tmax);
+  dt_result_free(&r);
+  dt_model_free(m);
+}
+
+/* ------------------------------------------------ limited slip on split mu */
+
+static const char *split_yaml =
+    "model: split_mu\n"
+    "inertias:\n"
+    "  case: {J: 0.1}\n"
+    "  wL: {J: 0.5}\n"
+    "  wR: {J: 0.5}\n"
+    "elements:\n"
+    "  diff: {type: differential, case: case, left: wL, right: wR, ratio: 3, lsd: {preload: 0, bias_ratio: 1}}\n"
+    "  mud: {type: damper, from: wL, to: ground, c: 20}\n"
+    "  grip: {type: friction, from: wR, to: ground, torque: 1000}\n"
+    "loads:\n"
+    "  - {on: case, torque: 50}\n"
+    "sensors:\n"
+    "  wL: {quantity: speed, of: wL}\n"
+    "  wR: {quantity: speed, of: wR}\n"
+    "  T_mud: {quantity: torque, of: mud}\n"
+    "  T_grip: {quantity: torque, of: grip}\n"
+    "  mode: {quantity: mode, of: diff.lsd}\n"
+    "simulation: {t_end: 1.5, dt_out: 0.01}\n";
+
+/* steady wheel torques (left: the mud's, right: the grip's) with --set paths */
+static void split(const char *yaml, const char *const *sets, int n, double *TL, double *TR, double *wL,
+                  double *mode) {
+  dtDoc *doc = parse_yaml(yaml);
+  for (int k = 0; k < n; k += 2) set_path(doc, sets[k], sets[k + 1]);
+  dtModel *m = compile_doc(doc);
+  dt_doc_free(doc);
+  dtResult r;
+  simulate(m, &r);
+  long last = r.nrow - 1;
+  *TL = val(&r, last, col(m, "T_mud"));
+  *TR = val(&r, last, col(m, "T_grip")); /* what the wheel drives into the ground (grip: wR to ground) */
+  *wL = val(&r, last, col(m, "wL"));
+  *mode = val(&r, last, col(m, "mode"));
+  near_abs(val(&r, last, col(m, "wR")), 0.0, 1e-12, "the gripping wheel stands");
+  dt_result_free(&r);
+  dt_model_free(m);
+}
+
+static void test_split_mu(void **state) {
+  (void)state;
+  const double Tin = 3 * 50.0; /* the torque the differential delivers */
+  double TL, TR, wL, mode;
+  const char *open[] = {"elements.diff.lsd.bias_ratio", "1"};
+  split(split_yaml, open, 2, &TL, &TR, &wL, &mode);
+  near_abs(TL, Tin / 2, 1e-6, "open: mud wheel torque");
+  near_abs(TR, Tin / 2, 1e-6, "open: gripping wheel torque");
+  near_abs(wL, Tin / 2 / 20, 1e-6, "open: mud wheel speed");
+  const char *pre[] = {"elements.diff.lsd.preload", "20"};
+  split(split_yaml, pre, 2, &TL, &TR, &wL, &mode);
+  near_abs(TR - TL, 20.0, 1e-6, "preload: the wheels' torques differ by the locking torque");
+  near_abs(TR + TL, Tin, 1e-6, "preload: total");
+  assert_true(mode != 0.0);
+  const char *bias[] = {"elements.diff.lsd.bias_ratio", "3"};
+  split(split_yaml, bias, 2, &TL, &TR, &wL, &mode);
+  near_abs(TR / TL, 3.0, 1e-7, "bias ratio: T_high / T_low");
+  near_abs(TR + TL, Tin, 1e-6, "bias ratio: total");
+  const char *lock[] = {"elements.diff.lsd.preload", "200"};
+  split(split_yaml, lock, 2, &TL, &TR, &wL, &mode);
+  near_abs(wL, 0.0, 1e-12, "preload above the torque: the mud wheel stands");
+  near_abs(TR, Tin, 1e-6, "preload above the torque: all of it on the gripping wheel");
+  assert_true(mode == 0.0);
+  /* a commanded locking torque at t = 0.5 s stops the spinning wheel */
+  char *y = strdup(split_yaml), *at = strstr(y, "lsd: {preload: 0, bias_ratio: 1}}");
+  assert_non_null(at);
+  size_t n = strlen(y) + 64;
+  char *y2 = malloc(n);
+  assert_non_null(y2);
+  *at = 0;
+  snprintf(y2, n, "%slocking: {step: {t0: 0.5, height: 1000}}}%s", y,
+           at + strlen("lsd: {preload: 0, bias_ratio: 1}}"));
+  split(y2, NULL, 0, &TL, &TR, &wL, &mode);
+  free(y);
+  free(y2);
+  near_abs(wL, 0.0, 1e-12, "locking: the mud wheel stands");
+  near_abs(TR, Tin, 1e-6, "locking: all of the torque on the gripping wheel");
+  assert_true(mode == 0.0);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_open),
+      cmocka_unit_test(test_split_mu),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
