@@ -144,6 +144,32 @@ check_bad table_no_column run "$bad/table_no_column.yaml" -- "$(L table_no_colum
 check_bad exact_with_sample run "$bad/exact_with_sample.yaml" -- "$(L exact_with_sample.yaml 16:15)" \
   "'sp1'" "exact G" "sample" "approximate"
 
+# --- planetary stages and differentials ----------------------------------------------
+check_bad planetary_teeth_order run "$bad/planetary_teeth_order.yaml" -- "$(L planetary_teeth_order.yaml 7:81)" \
+  "element 'pg' (planetary)" "'teeth_ring' (30) must be larger than 'teeth_sun' (40)"
+check_bad planetary_two_ground run "$bad/planetary_two_ground.yaml" -- "$(L planetary_two_ground.yaml 7:7)" \
+  "'pg'" "at most one of 'sun', 'ring' and 'carrier' may be ground"
+check_bad planetary_no_carrier run "$bad/planetary_no_carrier.yaml" -- "$(L planetary_no_carrier.yaml 7:7)" \
+  "'pg'" "missing required key 'carrier'"
+check_bad planetary_ratio_and_teeth run "$bad/planetary_ratio_and_teeth.yaml" -- \
+  "$(L planetary_ratio_and_teeth.yaml 7:61)" "'pg'" "either 'ratio' or 'teeth_sun' and 'teeth_ring', not both"
+check_bad planetary_meshes_no_planet_J run "$bad/planetary_meshes_no_planet_J.yaml" -- \
+  "$(L planetary_meshes_no_planet_J.yaml 7:7)" "'pg'" "'meshes' needs 'planet_J' > 0"
+check_bad planetary_r_ring run "$bad/planetary_r_ring.yaml" -- "$(L planetary_r_ring.yaml 8:67)" \
+  "'pg' (planetary) meshes" "'r_ring' must be r_sun teeth_ring / teeth_sun = 0.09 m" "got 0.1"
+check_bad planetary_phases_count run "$bad/planetary_phases_count.yaml" -- \
+  "$(L planetary_phases_count.yaml 7:112)" "'pg'" "'planet_phases' must be a list of 3 angles"
+check_bad planet_mesh_kind run "$bad/planet_mesh_kind.yaml" -- "$(L planet_mesh_kind.yaml 7:62)" \
+  "'pm1' (planet_mesh)" "'mesh' must be external" "or internal"
+check_bad differential_ratio_zero run "$bad/differential_ratio_zero.yaml" -- \
+  "$(L differential_ratio_zero.yaml 7:62)" "'d' (differential)" "'ratio' must be a finite non-zero number" "got 0"
+check_bad differential_lsd_ground run "$bad/differential_lsd_ground.yaml" -- \
+  "$(L differential_lsd_ground.yaml 7:6)" "'d' (differential)" "needs both outputs"
+check_bad differential_bias_below_1 run "$bad/differential_bias_below_1.yaml" -- \
+  "$(L differential_bias_below_1.yaml 7:86)" "'d' (differential) lsd" "'bias_ratio' must be >= 1" "got 0.5"
+check_bad differential_lsd_key run "$bad/differential_lsd_key.yaml" -- "$(L differential_lsd_key.yaml 7:61)" \
+  "unknown key 'prelaod'" "did you mean 'preload'?"
+
 # --- --set -------------------------------------------------------------------------
 check_bad set_unknown_element run "$good" --set s2.k=5 -- "" \
   "no parameter 's2.k'" "did you mean 's1.k'?"
