@@ -517,14 +517,22 @@ static int change(const dtElem *e, dtNode *node, int kind, const dtChangeHints *
   dtNode *mn = dt_elem_node_submap(node, "meshes");
   if (!mn || !p->compliant) return -1;
   if (kind == DT_CHANGE_BACKLASH) {
-    double ds = hi->rel_rms > 0 ? hi->rel_rms : 1e-6;
+    /* start: each mesh's deflection under the rms torque (the same force
+     * F = |T_ring| / (N r_ring) on every mesh; its own `rel` is an angle
+     * of the gears, no scale for a mesh) */
+    double F = hi->torque_rms / (p->N * p->rs * p->zr / p->zs);
     const char *k[2] = {"backlash_sun", "backlash_ring"};
-    const double have[2] = {p->bs, p->br};
+    const double have[2] = {p->bs, p->br}, kk[2] = {p->ks, p->kr};
     for (int j = 0; j < 2; j++) {
       if (have[j] > 0) continue;
+      double ds = F > 0 && kk[j] > 0 ? F / kk[j] : 1e-6;
       if (dt_elem_node_setnum(mn, k[j], ds)) return -1;
       c->par[c->np++] = (dtChangePar){j ? "meshes.backlash_ring" : "meshes.backlash_sun", k[j], ds, 1.0};
     }
+    snprintf(c->label, sizeof c->label, "%s",
+             c->np == 2  ? "sun and ring meshes"
+             : p->bs > 0 ? "ring meshes"
+                         : "sun meshes");
     return c->np ? 0 : -1;
   }
   if (kind != DT_CHANGE_VARIATION || !p->teeth) return -1;

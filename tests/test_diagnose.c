@@ -342,6 +342,77 @@ static void test_mesh_teeth_from_orders(void **state) {
   remove("tdiag_mesh.yaml");
 }
 
+/* A planetary stage: its meshes' backlash and stiffness variation are
+ * hypotheses of the stage (the element the model file names), made in its
+ * own `meshes` keys. */
+static const char *pg_yaml =
+    "model: pg_diag\n"
+    "inertias:\n"
+    "  motor: {J: 0.05}\n"
+    "  sun: {J: 2.0e-3}\n"
+    "  carrier: {J: 0.05}\n"
+    "  load: {J: 0.5}\n"
+    "elements:\n"
+    "  in_shaft: {type: shaft, from: motor, to: sun, k: 2.0e4, c: 1.0}\n"
+    "  pg1: {type: planetary, sun: sun, ring: ground, carrier: carrier, teeth_sun: 24, teeth_ring: 72,\n"
+    "        planets: 3, planet_J: 4.0e-4,\n"
+    "        meshes: {k_sun: 3.0e7, k_ring: 4.0e7, c_sun: 100, c_ring: 100, r_sun: 0.03}}\n"
+    "  out_shaft: {type: shaft, from: carrier, to: load, k: 1.0e5, c: 5.0}\n"
+    "  drag: {type: damper, from: load, to: ground, c: 2.0}\n"
+    "loads:\n"
+    "  - {on: motor, torque: {mean: 5, harmonics: [{freq: 40, amp: 20, phase: 0}]}}\n"
+    "sensors:\n"
+    "  motor_w: {quantity: speed, of: motor}\n"
+    "  load_w: {quantity: speed, of: load}\n"
+    "  shaft_T: {quantity: torque, of: in_shaft}\n"
+    "simulation: {t_end: 0.8, dt_out: 5.0e-4, rtol: 1.0e-8, atol: 1.0e-10}\n"
+    "initial: {speed: 100}\n";
+
+static void test_planetary_variation(void **state) {
+  (void)state;
+  cJSON *j = diagnose_variant(pg_yaml, "r_sun: 0.03}",
+                              "r_sun: 0.03, stiffness_variation_sun: {amplitude: 0.2, phase: 0.5}}",
+                              "tdiag_pgv", NULL, "mesh_stiffness_variation", "pg1");
+  cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
+  cJSON *p = cJSON_GetObjectItem(h0, "params");
+  double amp = cJSON_GetObjectItem(p, "amplitude")->valuedouble,
+         ph = cJSON_GetObjectItem(p, "phase")->valuedouble;
+  print_message("%s: amplitude %.4g (true 0.2), phase %.4g (true 0.5)\n",
+                cJSON_GetObjectItem(h0, "label")->valuestring, amp, ph);
+  assert_non_null(strstr(cJSON_GetObjectItem(h0, "label")->valuestring, "sun meshes"));
+  assert_true(fabs(amp / 0.2 - 1) < 0.1);
+  assert_true(fabs(remainder(ph - 0.5, 2 * M_PI)) < 0.1);
+  remove(cJSON_GetObjectItem(j, "augmented_model")->valuestring);
+  cJSON_Delete(j);
+  remove("tdiag_pgv.yaml");
+}
+
+static void test_planetary_backlash(void **state) {
+  (void)state;
+  cJSON *j =
+      diagnose_variant(pg_yaml, "r_sun: 0.03}", "r_sun: 0.03, backlash_sun: 1.0e-5, backlash_ring: 1.0e-5}",
+                       "tdiag_pgb", NULL, "mesh_backlash", "pg1");
+  cJSON *h0 = cJSON_GetArrayItem(cJSON_GetObjectItem(j, "hypotheses"), 0);
+  cJSON *p = cJSON_GetObjectItem(h0, "params");
+  double bs = cJSON_GetObjectItem(p, "backlash_sun")->valuedouble,
+         br = cJSON_GetObjectItem(p, "backlash_ring")->valuedouble;
+  print_message("%s: backlash_sun %.4g, backlash_ring %.4g (true 1e-5 each)\n",
+                cJSON_GetObjectItem(h0, "label")->valuestring, bs, br);
+  /* the planets float between their two meshes: the record sees the play
+   * of both together, so the split is not determined; it is in the range */
+  assert_true(bs > 0 && br > 0 && bs + br > 2.0e-6 && bs + br < 6.0e-5);
+  /* the augmented model carries both backlashes and runs */
+  dtError err;
+  dt_error_clear(&err);
+  const char *aug = cJSON_GetObjectItem(j, "augmented_model")->valuestring;
+  dtModel *am = dt_model_load(aug, NULL, 0, &err);
+  assert_non_null(am);
+  dt_model_free(am);
+  remove(aug);
+  cJSON_Delete(j);
+  remove("tdiag_pgb.yaml");
+}
+
 /* An inertia off by 30 % is a recalibration of that inertia's J, not new
  * physics. */
 static void test_recalibrate_inertia(void **state) {
@@ -413,6 +484,8 @@ int main(void) {
       cmocka_unit_test(test_clearance_found),
       cmocka_unit_test(test_mesh_teeth_from_orders),
       cmocka_unit_test(test_recalibrate_inertia),
+      cmocka_unit_test(test_planetary_variation),
+      cmocka_unit_test(test_planetary_backlash),
       cmocka_unit_test(test_noise_only),
       cmocka_unit_test(test_refusals),
   };
