@@ -41,6 +41,8 @@ static const char *const model_files[] = {"examples/gearbox.yaml",
                                           "examples/msl/OneWayClutch.yaml",
                                           "examples/msl/OneWayClutchDisengaged.yaml",
                                           "examples/msl/SimpleGearShift.yaml",
+                                          "examples/vehicle_split_mu.yaml",
+                                          "examples/wind_turbine.yaml",
                                           "tests/cli/chatter.yaml",
                                           "tests/cli/rpm.yaml",
                                           NULL};
