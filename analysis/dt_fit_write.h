@@ -9,6 +9,7 @@
 
 #include "../core/dt_node.h"
 #include "dt_fit.h"
+#include "dt_fit_profile.h"
 
 /* What the writers report on (nothing owned; all must outlive the call). */
 typedef struct dtFitReport {
@@ -20,11 +21,13 @@ typedef struct dtFitReport {
   int nfree;              /* fitted parameters */
   const dtFitParam *par;  /* nfree parameters, start values and bounds */
   const dtFitResult *res; /* the result of dt_fit_run */
+  const dtFitIdent *ident; /* profiles and combinations (dt_fit_identify; NULL: none) */
 } dtFitReport;
 
 /* Print the report on out: recording and residual count, noise sigma per
  * channel (in the channel's unit), offsets, per parameter start, estimate,
- * standard error and relative error (SI), correlations, per-channel NRMSE
+ * standard error and relative error (SI), how the standard errors were made
+ * honest, with ident the profile intervals and combinations, correlations, per-channel NRMSE
  * and fit %, log-likelihood, AIC, BIC, chi2/(N-k), the minimiser's outcome,
  * simulations and wall time [s].  0, or DT_ERR_IO when writing to out fails. */
 int dt_fit_print(const dtFitReport *r, FILE *out, dtError *err);
@@ -34,7 +37,9 @@ int dt_fit_print(const dtFitReport *r, FILE *out, dtError *err);
  * "nrmse_start", "nrmse", "fit_percent", "loglik_start", "loglik", "aic",
  * "bic", "aic_start", "bic_start", "n_obs", "k", "minpack_info",
  * "simulations", "wall_s", "fitted_model"} and a newline to path; null
- * where a value is not finite.  0, DT_ERR_IO ("cannot write 'PATH':
+ * where a value is not finite.  Extensions: "uncertainty", per parameter
+ * "se_white", "factor", "uncertainty_method", and with ident
+ * "determination" and "combinations" (dt_fit_json_ident).  0, DT_ERR_IO ("cannot write 'PATH':
  * reason") or DT_ERR_MEMORY. */
 int dt_fit_write_json(const dtFitReport *r, const char *path, dtError *err);
 

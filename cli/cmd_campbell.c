@@ -9,7 +9,7 @@
 #include "../models/dt_loader.h"
 #include "commands.h"
 
-enum { O_ORDERS, O_RPM, O_SHAFT, O_POINTS, O_SCALE, O_MESH, O_JSON, O_PLOT, O_LAW, O_RPMREF, O_ZETA, O_SET, O_N };
+enum { O_ORDERS, O_RPM, O_SHAFT, O_POINTS, O_SCALE, O_MESH, O_JSON, O_PLOT, O_LAW, O_RPMREF, O_ZETA, O_SET, O_DATAPATH, O_N };
 
 static const dtArgOpt campbell_opts[O_N] = {
     [O_ORDERS] =
@@ -41,6 +41,7 @@ static const dtArgOpt campbell_opts[O_N] = {
                 "never (the notes say which modes are left out)",
                 .lo_rule = DT_ARG_GT},
     [O_SET] = {"set", 0, DT_ARG_LIST, "PATH=VALUE", NULL, "override a model parameter (as for run)"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_campbell_spec = {
@@ -126,7 +127,9 @@ int dt_cmd_campbell(int argc, char **argv) {
   const char *model = a.pos, *json = a.v[O_JSON].str, *plot = a.v[O_PLOT].str, *shaft = a.v[O_SHAFT].str;
   dtError err;
   dt_error_clear(&err);
-  m = dt_model_load(model, a.v[O_SET].items, a.v[O_SET].nitems, &err);
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "campbell", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems))) goto done;
+  m = dt_model_load_paths(model, a.v[O_SET].items, a.v[O_SET].nitems, dp.dir, dp.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;

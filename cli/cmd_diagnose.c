@@ -21,7 +21,7 @@ enum {
   O_MAXFITS,
   O_QUIET,
   O_VERBOSE,
-  O_N
+  O_DATAPATH, O_N
 };
 
 static const dtArgOpt diag_opts[O_N] = {
@@ -55,6 +55,7 @@ static const dtArgOpt diag_opts[O_N] = {
     [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL, "no progress messages on standard error"},
     [O_VERBOSE] = {"verbose", 0, DT_ARG_FLAG, NULL, NULL,
                    "also the intermediate steps (starts, grids) on standard error", .alt = 1},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_diagnose_spec = {
@@ -91,7 +92,9 @@ int dt_cmd_diagnose(int argc, char **argv) {
                      .verbose = v[O_VERBOSE].set > 0};
   if (v[O_THREADS].set) o.nthreads = v[O_THREADS].i < 64 ? v[O_THREADS].i : 64;
   if (v[O_MAXFITS].set) o.max_fits = v[O_MAXFITS].i < 1000 ? v[O_MAXFITS].i : 1000;
-  doc = dt_doc_load(a.pos, &err);
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "diagnose", v[O_DATAPATH].items, v[O_DATAPATH].nitems))) goto done;
+  doc = dt_doc_load_paths(a.pos, dp.dir, dp.n, &err);
   if (!doc || dt_doc_apply_sets(doc, v[O_SET].items, v[O_SET].nitems, &err)) {
     status = dt_cli_report(&err);
     goto done;

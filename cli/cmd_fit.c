@@ -26,7 +26,8 @@ enum {
   O_RTOL,
   O_ATOL,
   O_QUIET,
-  O_N
+  O_PROFILE,
+  O_DATAPATH, O_N
 };
 
 static const dtArgOpt fit_opts[O_N] = {
@@ -64,6 +65,10 @@ static const dtArgOpt fit_opts[O_N] = {
                 .lo_rule = DT_ARG_GT},
     [O_QUIET] = {"quiet", 0, DT_ARG_FLAG, NULL, NULL,
                  "print nothing on standard output (the fitted model and --json are still written)"},
+    [O_PROFILE] = {"profile", 0, DT_ARG_FLAG, NULL, NULL,
+                   "profile-likelihood 95 % intervals of every parameter (the others re-optimised; open when "
+                   "the record does not determine it) and the combinations it determines instead"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_fit_spec = {
@@ -170,9 +175,14 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
   int nfree = a->v[O_FREE].nitems, status = 0;
   char *outbuf = NULL;
   dtFitResult res = {0};
+  dtFitIdent ident = {0};
   int rc = dt_fit_run(m, rec, nfree, par, fo, &res, err);
   if (rc) {
     if (rc == DT_ERR_SOLVER) fprintf(stderr, "dtsim fit: the model fails to simulate at the start values\n");
+    status = dt_cli_report(err);
+    goto done;
+  }
+  if (a->v[O_PROFILE].set && (rc = dt_fit_identify(m, rec, nfree, par, &res, fo, &ident, err))) {
     status = dt_cli_report(err);
     goto done;
   }
@@ -187,7 +197,7 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
     goto done;
   }
   dtFitReport rp = {model, a->v[O_DATA].str, out, rec, fo->i0, fo->i1 > 0 ? fo->i1 : rec->n, nfree, par,
-                    &res};
+                    &res, a->v[O_PROFILE].set ? &ident : NULL};
   if (!a->v[O_QUIET].set && dt_fit_print(&rp, stdout, err)) {
     fprintf(stderr, "dtsim fit: %s\n", err->msg);
     status = 4;
@@ -197,6 +207,7 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
     status = 4;
   }
 done:
+  dt_fit_ident_free(&ident);
   dt_fit_result_free(&res);
   free(outbuf);
   return status;
@@ -219,7 +230,9 @@ int dt_cmd_fit(int argc, char **argv) {
   if (v[O_MAXEV].set) fo.max_fev = v[O_MAXEV].i < 100000 ? v[O_MAXEV].i : 100000;
   fo.rtol = v[O_RTOL].num;
   fo.atol = v[O_ATOL].num;
-  doc = dt_doc_load(a.pos, &err);
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "fit", v[O_DATAPATH].items, v[O_DATAPATH].nitems))) goto done;
+  doc = dt_doc_load_paths(a.pos, dp.dir, dp.n, &err);
   if (!doc || dt_doc_apply_sets(doc, v[O_SET].items, v[O_SET].nitems, &err)) {
     status = dt_cli_report(&err);
     goto done;

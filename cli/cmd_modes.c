@@ -12,7 +12,7 @@
 #include "../models/dt_loader.h"
 #include "commands.h"
 
-enum { O_SCALE, O_SWEEP, O_JSON, O_PLOT, O_SET, O_SPEED, O_SHAPES, O_SOLVER, O_N };
+enum { O_SCALE, O_SWEEP, O_JSON, O_PLOT, O_SET, O_SPEED, O_SHAPES, O_SOLVER, O_DATAPATH, O_N };
 
 static const dtArgOpt modes_opts[O_N] = {
     [O_SCALE] = {"load-scale", 0, DT_ARG_NUMBER, "S", NULL, "every mean load times S (default 1)"},
@@ -35,6 +35,7 @@ static const dtArgOpt modes_opts[O_N] = {
     [O_SOLVER] = {"solver", 0, DT_ARG_STRING, "auto|dense|banded", NULL,
                   "dense LAPACKE dsygv (auto: up to 1000 coordinates) or banded dsbgvx after reverse "
                   "Cuthill-McKee ordering"},
+    [O_DATAPATH] = DT_CLI_DATA_PATH_OPT,
 };
 
 const dtArgSpec dt_modes_spec = {
@@ -126,7 +127,9 @@ int dt_cmd_modes(int argc, char **argv) {
     status = 2;
     goto done;
   }
-  m = dt_model_load(a.pos, a.v[O_SET].items, a.v[O_SET].nitems, &err);
+  dtCliDataPath dp;
+  if ((status = dt_cli_data_paths(&dp, "modes", a.v[O_DATAPATH].items, a.v[O_DATAPATH].nitems))) goto done;
+  m = dt_model_load_paths(a.pos, a.v[O_SET].items, a.v[O_SET].nitems, dp.dir, dp.n, &err);
   if (!m) {
     status = dt_cli_report(&err);
     goto done;

@@ -23,6 +23,7 @@
 
 #include <stddef.h>
 #include "dt_error.h"
+#include "dt_hash.h"
 #include "dt_node.h"
 #include "dt_signal.h"
 
@@ -163,6 +164,9 @@ typedef struct dtModel {
   int *rootel; /* their indices */
   int peel;    /* link torques by peeling leaves (three-node constraints, generated elements)
                   instead of the tree of links */
+  /* name -> inertia / element index (owned; a copy of the model rebuilds
+   * them with dt_model_index_names, models/dt_model_api.h) */
+  dtIndex iname, ename;
 } dtModel;
 
 /* What works on a dtModel (free, look-ups, parameters, clones) is declared

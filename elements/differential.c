@@ -137,7 +137,7 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   if (ln) {
     char w[300];
     snprintf(w, sizeof w, "%s: 'locking'", c->what);
-    if ((rc = dt_signal_parse(&p->lock, ln, c->units, "N.m", c->dir, w, c->name, err))) return rc;
+    if ((rc = dt_signal_parse(&p->lock, ln, c->units, "N.m", c->files, w, c->name, err))) return rc;
     p->has_lock = 1;
   }
   if ((p->has_lsd || p->has_lock) && (e->node[0] < 0 || e->node[1] < 0))

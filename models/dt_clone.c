@@ -117,12 +117,15 @@ dtModel *dt_model_clone(const dtModel *m, dtError *err) {
   c->ss_comp = c->bcomp = c->pc_ptr = c->pc_in = c->mblk = c->mb_ptr = c->mb_mem = c->mb_off = NULL;
   c->mb_M = NULL;
   c->inc_ptr = c->inc_elem = c->rootel = NULL;
+  dt_index_init(&c->iname); /* the name indexes are rebuilt for the copy's own arrays */
+  dt_index_init(&c->ename);
   c->ninertia = c->nsensor = c->nload = c->nelem = 0; /* set as the arrays exist (dt_model_free) */
   if (dup_str(&c->name, m->name) || dup_str(&c->file, m->file)) goto oom;
   if (copy_named(c, m) || copy_structure(c, m)) goto oom;
   int bad = copy_elements(c, m);
   c->nelem = c->elem ? m->nelem : 0; /* elements not reached are zeroed (no type, no p) */
   if (bad) goto oom;
+  dt_model_index_names(c);
   return c;
 oom:
   dt_model_free(c);

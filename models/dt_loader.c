@@ -128,18 +128,18 @@ static int node_key_refs(const dtModel *m, const dtNode *v, const char *const *n
   return rc;
 }
 
-static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err);
+static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err);
 
 /* An element whose type stands for several (dtElemType.expand): its
  * generated inertias and elements, compiled as if the file gave them. */
 static int expand_element(dtModel *m, int ie, const dtNode *v, const dtParseCtx *c, dtUnits *u,
-                          const char *dir, dtError *err) {
+                          const dtFiles *files, dtError *err) {
   dtNode *ins = dt_node_new_map(v->file, v->line, v->column), *els = dt_node_new_map(v->file, v->line, v->column);
   int rc = ins && els ? m->elem[ie].type->expand(&m->elem[ie], v, c, ins, els, err) : oom(err);
   int i0 = m->ninertia, e0 = m->nelem;
   if (!rc && ins->n) rc = inertia_entries(m, ins, u, err);
   for (int i = i0; i < m->ninertia; i++) m->inertia[i].gen = ie + 1;
-  if (!rc && els->n) rc = element_entries(m, els, u, dir, err);
+  if (!rc && els->n) rc = element_entries(m, els, u, files, err);
   for (int k = e0; k < m->nelem; k++)
     if (!m->elem[k].gen) m->elem[k].gen = ie + 1;
   dtElem *e = &m->elem[ie];
@@ -152,16 +152,16 @@ static int expand_element(dtModel *m, int ie, const dtNode *v, const dtParseCtx 
   return rc;
 }
 
-static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+static int parse_elements(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_MAP)
     return dt_node_error(sec, err, NULL, "'elements' must be a map of name -> element");
-  return element_entries(m, sec, u, dir, err);
+  return element_entries(m, sec, u, files, err);
 }
 
 /* The entries of an elements map appended to m->elem (the file's; those a
  * type generates follow the element that made them). */
-static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err) {
   for (size_t i = 0; i < sec->n; i++) {
     const dtNode *kn = sec->keys[i], *v = sec->items[i];
     const char *name = kn->str;
@@ -207,7 +207,7 @@ static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const char
     if (e->node[0] == e->node[1] && !(own && e->node[0] < 0))
       return dt_node_error(dt_node_get(v, nk[1]), err, name, "%s: '%s' and '%s' are the same inertia", what, nk[0],
                            nk[1]);
-    dtParseCtx ctx = {.units = u, .dir = dir, .name = name, .what = what};
+    dtParseCtx ctx = {.units = u, .dir = files->dir, .files = files, .name = name, .what = what};
     e->ratio = 1.0;
     e->support = DT_GROUND;
     if (own && (rc = node_key_refs(m, v, nk, what, name, e, err))) return rc;
@@ -220,12 +220,12 @@ static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const char
         return dt_node_error(dt_node_get(v, "support"), err, name,
                              "%s: 'support' must be a third inertia (the housing), not 'from' or 'to'", what);
     }
-    if (e->type->expand && (rc = expand_element(m, m->nelem - 1, v, &ctx, u, dir, err))) return rc;
+    if (e->type->expand && (rc = expand_element(m, m->nelem - 1, v, &ctx, u, files, err))) return rc;
   }
   return 0;
 }
 
-static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *dir, dtError *err) {
+static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const dtFiles *files, dtError *err) {
   if (!sec) return 0;
   if (sec->kind != DT_NODE_SEQ)
     return dt_node_error(sec, err, NULL, "'loads' must be a list of {on: INERTIA, torque: SIGNAL}");
@@ -247,7 +247,7 @@ static int parse_loads(dtModel *m, const dtNode *sec, dtUnits *u, const char *di
     dtLoad *l = &m->load[m->nload];
     l->inertia = dt_model_inertia(m, on->str);
     if (l->inertia < 0) return unknown_name(m, on, what, NULL, 0, err);
-    if ((rc = dt_signal_parse(&l->torque, tq, u, "N.m", dir, what, on->str, err))) return rc;
+    if ((rc = dt_signal_parse(&l->torque, tq, u, "N.m", files, what, on->str, err))) return rc;
     m->nload++;
   }
   return 0;
@@ -413,6 +413,7 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   }
   m->file = xstrdup(doc->file ? doc->file : "");
   const dtNode *r = doc->root;
+  const dtFiles files = {.dir = doc->dir, .data = doc->data_path, .ndata = doc->ndata};
   if (!r || r->kind != DT_NODE_MAP) {
     dt_error_set(err, DT_ERR_INPUT, m->file, r ? r->line : 1, r ? r->column : 1, NULL,
                  "a model file must be a map with sections inertias, elements, loads, sensors, simulation");
@@ -424,8 +425,10 @@ dtModel *dt_model_compile(const dtDoc *doc, dtError *err) {
   const dtNode *mn = dt_node_get(r, "model");
   m->name = xstrdup(mn && mn->kind == DT_NODE_SCALAR ? mn->str : "model");
   if (parse_inertias(m, dt_node_get(r, "inertias"), u, err)) goto fail;
-  if (parse_elements(m, dt_node_get(r, "elements"), u, doc->dir, err)) goto fail;
-  if (parse_loads(m, dt_node_get(r, "loads"), u, doc->dir, err)) goto fail;
+  dt_model_index_names(m); /* O(1) name look-ups: loading stays linear in the model's size */
+  if (parse_elements(m, dt_node_get(r, "elements"), u, &files, err)) goto fail;
+  dt_model_index_names(m);
+  if (parse_loads(m, dt_node_get(r, "loads"), u, &files, err)) goto fail;
   if (parse_sensors(m, dt_node_get(r, "sensors"), err)) goto fail;
   if (parse_simulation(m, dt_node_get(r, "simulation"), u, err)) goto fail;
   if (parse_initial(m, dt_node_get(r, "initial"), u, err)) goto fail;
@@ -455,8 +458,23 @@ int dt_doc_apply_sets(dtDoc *doc, const char *const *sets, int nsets, dtError *e
   return 0;
 }
 
-dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtError *err) {
+dtDoc *dt_doc_load_paths(const char *path, const char *const *data_path, int ndata, dtError *err) {
   dtDoc *doc = dt_doc_load(path, err);
+  for (int i = 0; doc && i < ndata; i++)
+    if (dt_doc_add_data_path(doc, data_path[i], err)) {
+      dt_doc_free(doc);
+      doc = NULL;
+    }
+  return doc;
+}
+
+dtModel *dt_model_load(const char *path, const char *const *sets, int nsets, dtError *err) {
+  return dt_model_load_paths(path, sets, nsets, NULL, 0, err);
+}
+
+dtModel *dt_model_load_paths(const char *path, const char *const *sets, int nsets,
+                             const char *const *data_path, int ndata, dtError *err) {
+  dtDoc *doc = dt_doc_load_paths(path, data_path, ndata, err);
   if (!doc) return NULL;
   dtModel *m = NULL;
   if (dt_doc_apply_sets(doc, sets, nsets, err) == 0) m = dt_model_compile(doc, err);
