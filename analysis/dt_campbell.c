@@ -222,6 +222,17 @@ static int build_orders(const dtModel *m, const dtCampbellOptions *o, int shaft,
   }
   int rc = 0;
   if (nmesh || nload) rc = dt_speed_ratios(m, shaft, ratio, err);
+  if (rc == DT_ERR_INPUT) {
+    /* several free rotations (an open differential): the operating point's speeds */
+    dtOpOptions oo = {.load_scale = o->load_scale > 0 ? o->load_scale : 1.0, .speed = NAN};
+    dtOpPoint op;
+    dt_error_clear(err);
+    rc = dt_operating_point(m, &oo, &op, err);
+    for (int i = 0; !rc && i < m->ninertia; i++)
+      ratio[i] =
+          op.comp_of[i] == op.comp_of[shaft] && op.ratio[shaft] != 0.0 ? op.ratio[i] / op.ratio[shaft] : 0.0;
+    if (!rc) dt_op_free(&op);
+  }
   for (int e = 0; !rc && nmesh && e < m->nelem; e++) {
     const dtElem *el = &m->elem[e];
     /* generated meshes (a planetary's) are the lines of the element that made them */

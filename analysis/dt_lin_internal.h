@@ -100,14 +100,21 @@ int dt_lin_assemble_mass(const dtModel *m, const dtLin *L, dtTrip *tr);
  * Coordinates tied by elements that keep their deflection in steady rotation
  * (a speed ratio) form a component; rho[j] is the speed of coordinate j per
  * unit speed of the component's reference coordinate ref[c]; grounded[c] is
- * 1 when the component cannot turn.  0, -1 (memory) or -2 (a part with more
- * than one free rotation).  *grounded and *ref are malloc'd (caller frees). */
+ * 1 when the component cannot turn; a component with more than one free
+ * rotation has nfree > 1 and its basis in nb.  0, -1 (memory) or -2 (more
+ * than DT_LIN_MAXFREE free rotations).  *grounded and *ref are malloc'd (caller frees). */
+#define DT_LIN_MAXFREE 4 /* free rotations of one component (an open differential: 2) */
 typedef struct dtLinComp {
   int nc;
-  int *comp;     /* per coordinate: component */
-  int *grounded; /* per component */
-  int *ref;      /* per component: reference coordinate */
-  double *rho;   /* per coordinate */
+  int *comp;                    /* per coordinate: component */
+  int *grounded;                /* per component */
+  int *ref;                     /* per component: reference coordinate */
+  double *rho;                  /* per coordinate */
+  int *nfree;                   /* per component: its free rotations (0 grounded, 1, or up to
+                    DT_LIN_MAXFREE: an open differential whose outputs both turn freely) */
+  double (*nb)[DT_LIN_MAXFREE]; /* per coordinate: the null space basis of its component's speed
+                                   ties (nfree > 1 only; rho then holds the first vector until
+                                   the operating point's speed balance chooses) */
 } dtLinComp;
 
 /* Speed ratio w_to / w_from an element keeps in steady rotation (0: none). */
@@ -160,6 +167,10 @@ typedef struct dtOpWork {
   double *rho, *sig;       /* aliases of C.rho and G.sig */
   double *p, *pw, *R, *Rt, *x, *dx, *acc, *Omega;
   double *Mr_rho; /* per coordinate: sum over component columns of M rho */
+  int nxn;        /* free rotations of components beyond their speed pattern rho (an open
+                     differential): nxn unit vectors xn (n each, 0 at the gauge slots), held
+                     by the Newton's tangent (no stiffness there; the speeds balance) */
+  double *xn;
   double load_scale, tol, Tscale;
   int maxit, iterations;
   double res;
@@ -169,6 +180,14 @@ typedef struct dtOpWork {
  * acceleration (sets p, pw, acc and the evaluation v).  0 or the element's
  * failure code. */
 int dt_op_resid(dtOpWork *w, const double *x, double *R);
+/* Components with more than one free rotation (C.nfree > 1): their steady
+ * speed pattern from the balance of the speed-dependent torques (dampers,
+ * slipping friction) and the loads along every free rotation of every
+ * component, B' R(0, B s) = 0, by Newton on s; rho and ref of those
+ * components set from it, the other free rotations into xn.  0, or
+ * DT_ERR_INPUT when the balance does not determine them (nothing depends on
+ * one of their speeds), DT_ERR_MEMORY. */
+int dt_op_free_speeds(dtOpWork *w, dtError *err);
 /* Damped Newton from w->x to max |R| <= tol Tscale.  0, or the error
  * (message: the residual and the inertia with the largest imbalance). */
 int dt_op_newton(dtOpWork *w, dtError *err);

@@ -28,6 +28,8 @@ static void tie_nodes(const dtLin *L, const dtElem *el, int nd[3]) {
 
 void dt_lin_comp_free(dtLinComp *C) {
   free(C->comp);
+  free(C->nfree);
+  free(C->nb);
   free(C->grounded);
   free(C->ref);
   free(C->rho);
@@ -226,11 +228,15 @@ static int comp_nullspace(const dtModel *m, const dtLin *L, dtLinComp *C, int c,
   for (int k = 0; k < nj; k++)
     if (S[k] > 1e-10 * smax && smax > 0) rank++;
   int nul = nj - rank;
-  if (nul > 1) {
+  if (nul > DT_LIN_MAXFREE) {
     rc = -2;
     goto out;
   }
   C->grounded[c] = nul == 0;
+  C->nfree[c] = nul;
+  for (int j = 0; nul > 1 && j < n; j++)
+    if (C->comp[j] == c)
+      for (int q = 0; q < nul; q++) C->nb[j][q] = VT[(size_t)(nj - 1 - q) * nj + id[j]];
   int best = -1;
   for (int j = 0; j < n; j++) {
     if (C->comp[j] != c) continue;
@@ -262,7 +268,10 @@ int dt_lin_components(const dtModel *m, const dtLin *L, dtLinComp *C) {
   int *multi = NULL, *id = malloc(((size_t)n + 1) * sizeof *id), rc = -1;
   if (!C->comp || !C->rho || !id || comp_union(m, L, C) || comp_propagate(m, L, C)) goto out;
   multi = calloc((size_t)C->nc + 1, sizeof *multi);
-  if (!multi) goto out;
+  C->nfree = calloc((size_t)C->nc + 1, sizeof *C->nfree);
+  C->nb = calloc((size_t)n + 1, sizeof *C->nb);
+  if (!multi || !C->nfree || !C->nb) goto out;
+  for (int c = 0; c < C->nc; c++) C->nfree[c] = !C->grounded[c];
   for (int i = 0; i < m->ninertia; i++)
     if (L->tn[i] > 1) multi[C->comp[L->tj[i][0]]] = 1;
   for (int e = 0; e < m->nelem; e++)
@@ -283,10 +292,21 @@ int dt_speed_ratios(const dtModel *m, int ref, double *ratio, dtError *err) {
   int rc = dt_lin_build(m, &L, err, NULL);
   if (rc) return rc;
   dtLinComp C;
-  if (dt_lin_components(m, &L, &C)) {
+  if ((rc = dt_lin_components(m, &L, &C))) {
     dt_lin_free(&L);
-    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+    return rc == -2 ? dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
+                                   "a part of the network has more than %d independent free rotations",
+                                   DT_LIN_MAXFREE)
+                    : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   }
+  for (int c = 0; c < C.nc; c++)
+    if (C.nfree[c] > 1) {
+      dt_lin_comp_free(&C);
+      dt_lin_free(&L);
+      return dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
+                          "speed ratios: a part of the network has more than one independent free "
+                          "rotation (e.g. an open differential): its speeds follow from the operating point");
+    }
   double wr = dt_lin_val(&L, ref, C.rho);
   int cref = L.tn[ref] ? C.comp[L.tj[ref][0]] : -1;
   for (int i = 0; i < m->ninertia; i++) {

@@ -207,6 +207,192 @@ out:
   return rc;
 }
 
+/* ---- components with more than one free rotation ---- */
+
+/* The free rotations of every component as columns of B (n x K, dense):
+ * rho for one, the null space basis for several; col0[c] the first. */
+static double *free_basis(const dtOpWork *w, int *K, int *col0) {
+  const dtLinComp *C = &w->C;
+  int n = w->n, k = 0;
+  for (int c = 0; c < C->nc; c++) {
+    col0[c] = k;
+    k += C->nfree[c];
+  }
+  *K = k;
+  double *B = calloc((size_t)n * (size_t)k + 1, sizeof *B);
+  if (!B) return NULL;
+  for (int j = 0; j < n; j++) {
+    int c = C->comp[j], nf = C->nfree[c];
+    for (int q = 0; q < nf; q++) B[(size_t)j * k + col0[c] + q] = nf > 1 ? C->nb[j][q] : C->rho[j];
+  }
+  return B;
+}
+
+/* g = B' R(p = 0, pw = B s), G = dg/ds = -B' C B (C: the speed tangents). */
+static int free_balance(dtOpWork *w, const double *B, int K, const double *sv, double *g, double *G) {
+  int n = w->n;
+  for (int j = 0; j < n; j++) {
+    w->p[j] = 0.0;
+    w->pw[j] = 0.0;
+    for (int q = 0; q < K; q++) w->pw[j] += B[(size_t)j * K + q] * sv[q];
+  }
+  dt_lin_ev_kin(&w->v, w->p, w->pw);
+  int rc = dt_lin_ev_elems(&w->v);
+  if (rc) return rc;
+  dt_lin_ev_force(&w->v, w->R);
+  for (int q = 0; q < K; q++) {
+    g[q] = 0.0;
+    for (int j = 0; j < n; j++) g[q] += B[(size_t)j * K + q] * w->R[j];
+  }
+  dtTrip tc = {0};
+  if (dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tc)) {
+    dt_trip_free(&tc);
+    return -1;
+  }
+  memset(G, 0, (size_t)K * K * sizeof *G);
+  for (int t = 0; t < tc.n; t++)
+    for (int a = 0; a < K; a++) {
+      double ba = B[(size_t)tc.r[t] * K + a];
+      if (ba == 0.0) continue;
+      for (int b = 0; b < K; b++) G[(size_t)a * K + b] -= ba * tc.v[t] * B[(size_t)tc.c[t] * K + b];
+    }
+  dt_trip_free(&tc);
+  return 0;
+}
+
+/* Solve G d = -g (K x K, Gaussian elimination with partial pivoting); 1
+ * when G is singular relative to its largest entry. */
+static int small_solve(int K, double *G, double *g, double *d) {
+  double gmax = 0;
+  for (int k = 0; k < K * K; k++) gmax = fmax(gmax, fabs(G[k]));
+  for (int k = 0; k < K; k++) d[k] = -g[k];
+  for (int c = 0; c < K; c++) {
+    int pr = c;
+    for (int r = c + 1; r < K; r++)
+      if (fabs(G[(size_t)r * K + c]) > fabs(G[(size_t)pr * K + c])) pr = r;
+    if (!(fabs(G[(size_t)pr * K + c]) > 1e-12 * gmax)) return 1;
+    if (pr != c) {
+      for (int k = 0; k < K; k++) {
+        double t = G[(size_t)c * K + k];
+        G[(size_t)c * K + k] = G[(size_t)pr * K + k];
+        G[(size_t)pr * K + k] = t;
+      }
+      double t = d[c];
+      d[c] = d[pr];
+      d[pr] = t;
+    }
+    for (int r = c + 1; r < K; r++) {
+      double f = G[(size_t)r * K + c] / G[(size_t)c * K + c];
+      for (int k = c; k < K; k++) G[(size_t)r * K + k] -= f * G[(size_t)c * K + k];
+      d[r] -= f * d[c];
+    }
+  }
+  for (int c = K - 1; c >= 0; c--) {
+    for (int k = c + 1; k < K; k++) d[c] -= G[(size_t)c * K + k] * d[k];
+    d[c] /= G[(size_t)c * K + c];
+  }
+  return 0;
+}
+
+/* rho of component c from its basis coefficients sv, normalised at its
+ * largest coordinate (the reference); the other free rotations, 0 at the
+ * reference and orthonormal, into w->xn. */
+static int free_pattern(dtOpWork *w, int c, const double *sv) {
+  dtLinComp *C = &w->C;
+  int n = w->n, nf = C->nfree[c], best = -1;
+  for (int j = 0; j < n; j++) {
+    if (C->comp[j] != c) continue;
+    double r = 0;
+    for (int q = 0; q < nf; q++) r += C->nb[j][q] * sv[q];
+    C->rho[j] = r;
+    if (best < 0 || fabs(r) > fabs(C->rho[best])) best = j;
+  }
+  if (best < 0 || C->rho[best] == 0.0) return 1;
+  double s0 = C->rho[best];
+  for (int j = 0; j < n; j++)
+    if (C->comp[j] == c) {
+      C->rho[j] /= s0;
+      if (fabs(C->rho[j]) < 1e-13) C->rho[j] = 0.0;
+    }
+  C->ref[c] = best;
+  double *xn = realloc(w->xn, (size_t)(w->nxn + nf) * (size_t)n * sizeof *xn);
+  if (!xn) return -1;
+  w->xn = xn;
+  for (int q = 0; q < nf; q++) {
+    double *v = xn + (size_t)w->nxn * n;
+    for (int j = 0; j < n; j++) v[j] = C->comp[j] == c ? C->nb[j][q] - C->nb[best][q] * C->rho[j] : 0.0;
+    for (int k = 0; k < w->nxn; k++) {
+      const double *u = xn + (size_t)k * n;
+      double dot = 0;
+      for (int j = 0; j < n; j++) dot += u[j] * v[j];
+      for (int j = 0; j < n; j++) v[j] -= dot * u[j];
+    }
+    double nv = 0;
+    for (int j = 0; j < n; j++) nv += v[j] * v[j];
+    if (!(nv > 1e-20)) continue; /* rho's own direction */
+    for (int j = 0; j < n; j++) v[j] /= sqrt(nv);
+    w->nxn++;
+  }
+  return 0;
+}
+
+int dt_op_free_speeds(dtOpWork *w, dtError *err) {
+  const dtModel *m = w->m;
+  dtLinComp *C = &w->C;
+  int any = 0;
+  for (int c = 0; c < C->nc; c++) any |= C->nfree[c] > 1;
+  if (!any) return 0;
+  int K = 0, rc = 0;
+  int *col0 = calloc((size_t)C->nc + 1, sizeof *col0);
+  double *B = col0 ? free_basis(w, &K, col0) : NULL;
+  double *sv = calloc((size_t)K + 1, sizeof *sv), *g = calloc((size_t)K + 1, sizeof *g);
+  double *G = calloc((size_t)K * K + 1, sizeof *G), *d = calloc((size_t)K + 1, sizeof *d);
+  if (!B || !sv || !g || !G || !d) {
+    rc = oom(err);
+    goto out;
+  }
+  double Ts = 0;
+  for (int l = 0; l < m->nload; l++) Ts += fabs(w->load_scale * dt_signal_mean(&m->load[l].torque));
+  if (!(Ts > 0)) Ts = 1.0;
+  int ok = 0;
+  for (int it = 0; it < 60 && !ok; it++) {
+    int e = free_balance(w, B, K, sv, g, G);
+    if (e) {
+      rc = e < 0 ? oom(err)
+                 : dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                                "operating point: an element failed to evaluate");
+      goto out;
+    }
+    double gmax = 0;
+    for (int q = 0; q < K; q++) gmax = fmax(gmax, fabs(g[q]));
+    if (it > 0 && gmax <= 1e-12 * Ts) {
+      ok = 1;
+      break;
+    }
+    if (small_solve(K, G, g, d)) break;
+    for (int q = 0; q < K; q++) sv[q] += d[q];
+  }
+  for (int c = 0; !rc && c < C->nc; c++) {
+    if (C->nfree[c] < 2) continue;
+    int f = ok ? free_pattern(w, c, sv + col0[c]) : 1;
+    if (f < 0) rc = oom(err);
+    if (f > 0)
+      rc = dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
+                        "operating point: a part of the network has more than one independent free "
+                        "rotation (e.g. an open differential) and its speed-dependent torques (dampers, "
+                        "slipping friction) do not determine its steady motion");
+  }
+  for (int j = 0; j < w->n; j++) w->p[j] = w->pw[j] = 0.0;
+out:
+  free(col0);
+  free(B);
+  free(sv);
+  free(g);
+  free(G);
+  free(d);
+  return rc;
+}
+
 /* ---- Newton / Levenberg-Marquardt ---- */
 
 /* Jacobian dR/dx into tr: -K with the gauge slots' columns replaced by the
@@ -226,6 +412,14 @@ static int op_jacobian(dtOpWork *w, dtTrip *tr, double *dmax) {
     k2++;
   }
   tr->n = k2;
+  /* the free rotations beyond rho (an open differential): no stiffness, held
+   * in the tangent (the speed balance leaves no torque along them) */
+  for (int q = 0; q < w->nxn; q++) {
+    const double *v = w->xn + (size_t)q * w->n;
+    for (int a = 0; a < w->n; a++)
+      for (int b = 0; v[a] != 0.0 && b < w->n; b++)
+        if (v[b] != 0.0 && dt_trip_add(tr, a, b, -(*dmax > 0 ? *dmax : 1.0) * v[a] * v[b])) return -1;
+  }
   dtTrip tc = {0};
   int rc = dt_lin_assemble(&w->v, w->v.Ce, -1.0, &tc);
   for (int k = 0; !rc && k < tc.n; k++) {

@@ -42,6 +42,7 @@ static void work_free(dtOpWork *w) {
   free(w->kind);
   free(w->acc);
   free(w->Omega);
+  free(w->xn);
 }
 
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
@@ -70,9 +71,9 @@ static int work_init(dtOpWork *w, const dtModel *m, const int *lock, dtError *er
     return oom(err);
   if ((rc = dt_lin_components(m, &w->L, &w->C)))
     return rc == -2 ? dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
-                                   "operating point: a part of the network has more than one "
-                                   "independent free rotation (e.g. an open differential): its "
-                                   "steady motion is not determined")
+                                   "operating point: a part of the network has more than %d "
+                                   "independent free rotations: its steady motion is not determined",
+                                   DT_LIN_MAXFREE)
                     : oom(err);
   w->nc = w->C.nc;
   w->comp = w->C.comp;
@@ -515,6 +516,7 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   int rc = work_init(&w, m, use_lock ? lock : NULL, err);
   if (rc) goto done;
   w.load_scale = w.v.load_scale = opt.load_scale;
+  if ((rc = dt_op_free_speeds(&w, err))) goto done;
   w.tol = opt.tol > 0 ? opt.tol : 1e-10;
   w.maxit = opt.max_iter > 0 ? opt.max_iter : 200;
   if (op_speeds_mass(&w, isfinite(opt.speed) ? opt.speed : m->init_speed)) {

@@ -9,7 +9,13 @@
  *   T: open, both wheels get i T / 2; with a preload P the wheels' torques
  *   differ by P; with a bias ratio B (no preload) T_R / T_L = B; a preload
  *   above i T locks the outputs (the mud wheel stands); a commanded locking
- *   torque stops the spinning wheel when it comes. */
+ *   torque stops the spinning wheel when it comes;
+ * - the operating point of an EV drive with an open differential whose
+ *   wheels are tied to the car only by tyres modelled as dampers (two free
+ *   rotations: the steady speeds from the balance of the dampers), against
+ *   the closed form: each wheel takes R T / 2, the car c_v w_v = R T, every
+ *   tyre slips by R T / (2 c_t); its modes (three rigid-body modes) and the
+ *   campbell mesh order from the operating point's speeds. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -24,6 +30,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "analysis/dt_campbell.h"
+#include "analysis/dt_linear.h"
 #include "models/dt_model_api.h"
 #include "solver/dt_sim.h"
 
@@ -205,10 +213,83 @@ static void test_split_mu(void **state) {
   assert_true(mode == 0.0);
 }
 
+static const char *ev_yaml =
+    "model: ev_open_diff\n"
+    "inertias:\n"
+    "  motor: {J: 0.05}\n"
+    "  gear: {J: 0.3}\n"
+    "  hubL: {J: 0.02}\n"
+    "  hubR: {J: 0.02}\n"
+    "  wheelL: {J: 1.1}\n"
+    "  wheelR: {J: 1.1}\n"
+    "  car: {J: 150}\n"
+    "elements:\n"
+    "  m1: {type: gear_mesh, from: motor, to: gear, r_from: 0.02, r_to: 0.18, k: 3.0e8, c: 500, teeth_from: 17}\n"
+    "  diff: {type: differential, case: gear, left: hubL, right: hubR}\n"
+    "  axleL: {type: shaft, from: hubL, to: wheelL, k: 7.0e3, c: 5}\n"
+    "  axleR: {type: shaft, from: hubR, to: wheelR, k: 5.0e3, c: 5}\n"
+    "  tyreL: {type: damper, from: wheelL, to: car, c: 400}\n"
+    "  tyreR: {type: damper, from: wheelR, to: car, c: 2500}\n"
+    "  air: {type: damper, from: car, to: ground, c: 12}\n"
+    "loads:\n"
+    "  - {on: motor, torque: 60}\n"
+    "sensors:\n"
+    "  wL: {quantity: speed, of: wheelL}\n"
+    "simulation: {t_end: 1.0, dt_out: 0.01}\n"
+    "initial: {speed: 100}\n";
+
+static void test_open_operating_point(void **state) {
+  (void)state;
+  dtModel *m = compile_yaml(ev_yaml);
+  dtError err;
+  dt_error_clear(&err);
+  dtOpOptions oo = {.load_scale = 1.0, .speed = NAN};
+  dtOpPoint op;
+  char buf[2048];
+  if (dt_operating_point(m, &oo, &op, &err))
+    fail_msg("operating point: %s", dt_error_format(&err, buf, sizeof buf));
+  const double R = 9.0, T = 60.0, Tw = R * T / 2, wv = R * T / 12.0, wL = wv + Tw / 400, wR = wv + Tw / 2500;
+  double w[4];
+  const char *nm[4] = {"wheelL", "wheelR", "car", "motor"};
+  const double want[4] = {wL, wR, wv, R * (wL + wR) / 2};
+  for (int k = 0; k < 4; k++) {
+    int i = dt_model_inertia(m, nm[k]);
+    w[k] = op.ratio[i] * op.comp_speed[op.comp_of[i]];
+    if (!(fabs(w[k] - want[k]) <= 1e-9 * want[k]))
+      fail_msg("%s: %.12g rad/s, expected %.12g", nm[k], w[k], want[k]);
+  }
+  near_abs(op.torque[dt_model_elem(m, "axleL")], Tw, 1e-9 * Tw, "left half-shaft");
+  near_abs(op.torque[dt_model_elem(m, "axleR")], Tw, 1e-9 * Tw, "right half-shaft");
+  assert_true(op.comp_kind[op.comp_of[dt_model_inertia(m, "wheelL")]] == DT_OP_STEADY);
+  dtModes md;
+  dtModesOptions mo = {0};
+  if (dt_modes(m, &op, &mo, &md, &err)) fail_msg("modes: %s", dt_error_format(&err, buf, sizeof buf));
+  assert_int_equal(md.nrigid, 3); /* the differential's two free rotations and the car */
+  assert_int_equal(md.nmodes - md.nrigid, 3);
+  dt_modes_free(&md);
+  dt_op_free(&op);
+  /* campbell: the mesh order per revolution of the left wheel from the operating point's speeds */
+  dtCampbellOptions co = {
+      .shaft = dt_model_inertia(m, "wheelL"), .rpm0 = 100, .rpm1 = 5000, .mesh_orders = 1};
+  dtCampbell cb;
+  if (dt_campbell(m, &co, &cb, &err)) fail_msg("campbell: %s", dt_error_format(&err, buf, sizeof buf));
+  int found = 0;
+  for (int k = 0; k < cb.norder; k++)
+    if (strcmp(cb.ord[k].label, "m1 mesh") == 0) {
+      near_abs(cb.ord[k].order, 17 * want[3] / wL, 1e-9 * 17 * want[3] / wL,
+               "mesh order per left-wheel revolution");
+      found = 1;
+    }
+  assert_true(found);
+  dt_campbell_free(&cb);
+  dt_model_free(m);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_open),
       cmocka_unit_test(test_split_mu),
+      cmocka_unit_test(test_open_operating_point),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
