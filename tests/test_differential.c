@@ -15,7 +15,10 @@
  *   rotations: the steady speeds from the balance of the dampers), against
  *   the closed form: each wheel takes R T / 2, the car c_v w_v = R T, every
  *   tyre slips by R T / (2 c_t); its modes (three rigid-body modes) and the
- *   campbell mesh order from the operating point's speeds. */
+ *   campbell mesh order from the operating point's speeds;
+ * - the Jacobian of a slipping torque-sensing clutch (its capacity follows
+ *   the torque on the case, through a propeller shaft) against central
+ *   differences at the state a simulation left it in. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -285,11 +288,66 @@ static void test_open_operating_point(void **state) {
   dt_model_free(m);
 }
 
+static void test_sensed_jacobian(void **state) {
+  (void)state;
+  const char *yaml =
+      "inertias:\n  engine: {J: 0.2}\n  case: {J: 0.1}\n  wL: {J: 0.5}\n  wR: {J: 0.5}\n"
+      "elements:\n  prop: {type: shaft, from: engine, to: case, k: 3.0e3, c: 2}\n"
+      "  diff: {type: differential, case: case, left: wL, right: wR, ratio: 3,\n"
+      "         lsd: {preload: 10, bias_ratio: 2.5}}\n"
+      "  mud: {type: damper, from: wL, to: ground, c: 20}\n"
+      "  grip: {type: friction, from: wR, to: ground, torque: 1000}\n"
+      "loads:\n  - {on: engine, torque: 50}\n"
+      "sensors:\n  m: {quantity: mode, of: diff.lsd}\n"
+      "simulation: {t_end: 1.0, dt_out: 0.1}\n";
+  dtModel *m = compile_yaml(yaml);
+  dtError err;
+  dt_error_clear(&err);
+  dtData *d = dt_data_new(m, &err);
+  assert_non_null(d);
+  dtResult r = {0};
+  assert_int_equal(dt_simulate(m, d, NULL, &r, &err), 0);
+  assert_true(r.v[(size_t)(r.nrow - 1) * (size_t)r.ncol + 1] != 0.0); /* slipping at the end */
+  dt_result_free(&r);
+  int n = m->nstate;
+  double y[16], yc[16], f1[16], f2[16], t, worst = 0;
+  assert_true(n <= 16);
+  assert_int_equal(dt_data_final_state(d, yc, &t), 0);
+  double *vals = malloc((size_t)(m->nnz + 1) * sizeof *vals), J[256];
+  assert_non_null(vals);
+  uint64_t seed = 5;
+  for (int trial = 0; trial < 8; trial++) {
+    for (int i = 0; i < n; i++) y[i] = yc[i] + (i % 2 ? 0.05 : 1e-4) * (2 * dt_test_urand(&seed) - 1);
+    assert_int_equal(dt_jac_eval(m, d, t, y, vals), 0);
+    memset(J, 0, sizeof J);
+    for (int rr = 0; rr < n; rr++)
+      for (int k = m->rowptr[rr]; k < m->rowptr[rr + 1]; k++) J[rr * n + m->colind[k]] = vals[k];
+    for (int c = 0; c < n; c++) {
+      double h = c % 2 ? 1e-5 : 1e-8, keep = y[c];
+      y[c] = keep + h;
+      dt_rhs_eval(m, d, t, y, f1);
+      y[c] = keep - h;
+      dt_rhs_eval(m, d, t, y, f2);
+      y[c] = keep;
+      for (int rr = 0; rr < n; rr++) {
+        double fd = (f1[rr] - f2[rr]) / (2 * h);
+        worst = fmax(worst, fabs(J[rr * n + c] - fd) / (fabs(fd) + 1e-3));
+      }
+    }
+  }
+  print_message("slipping torque-sensing clutch: Jacobian vs differences %.3g (relative)\n", worst);
+  assert_true(worst < 1e-5);
+  free(vals);
+  dt_data_free(d);
+  dt_model_free(m);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_open),
       cmocka_unit_test(test_split_mu),
       cmocka_unit_test(test_open_operating_point),
+      cmocka_unit_test(test_sensed_jacobian),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -16,7 +16,11 @@
  *   (planets rattling in their meshes);
  * - the operating point of a stage with backlash on both meshes of every
  *   planet on the loaded flank (either load direction), its modes those of
- *   the stage without backlash, and the planetary mesh order in campbell. */
+ *   the stage without backlash, and the planetary mesh order in campbell;
+ * - the analytic Jacobian against central differences for the variants the
+ *   conformance harness (test_registry, one example per type) does not
+ *   reach: an ideal stage with spin and orbit inertias, compliant stages
+ *   with the carrier, the sun or the ring on ground, unequal planet phases. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -474,11 +478,109 @@ static void test_mesh_order(void **state) {
   dt_model_free(m);
 }
 
+/* ------------------------------------------------ Jacobians of the variants */
+
+static void check_jacobian(const char *what, const dtModel *m) {
+  dtError err;
+  dt_error_clear(&err);
+  dtData *d = dt_data_new(m, &err);
+  assert_non_null(d);
+  int n = m->nstate;
+  double *y = malloc((size_t)n * sizeof *y), *y0 = malloc((size_t)n * sizeof *y0);
+  double *f1 = malloc((size_t)n * sizeof *f1), *f2 = malloc((size_t)n * sizeof *f2);
+  double *vals = malloc((size_t)(m->nnz + 1) * sizeof *vals), *J = malloc((size_t)n * (size_t)n * sizeof *J);
+  assert_true(y && y0 && f1 && f2 && vals && J && n <= 64);
+  assert_int_equal(dt_initial_state(m, d, y0, &err), 0);
+  uint64_t seed = 987;
+  int accepted = 0;
+  double worst = 0;
+  for (int trial = 0; trial < 600 && accepted < 12; trial++) {
+    for (int i = 0; i < n; i++) y[i] = (i % 2 ? 20.0 : 0.002) * (2 * dt_test_urand(&seed) - 1);
+    double tt = 0.02 + 0.01 * dt_test_urand(&seed);
+    if (dt_jac_eval(m, d, tt, y, vals)) continue;
+    memset(J, 0, (size_t)n * (size_t)n * sizeof *J);
+    for (int r = 0; r < n; r++)
+      for (int k = m->rowptr[r]; k < m->rowptr[r + 1]; k++) J[(size_t)r * n + m->colind[k]] = vals[k];
+    int smooth = 1;
+    double w = 0;
+    for (int c = 0; c < n && smooth; c++) {
+      double col[2][64];
+      for (int pass = 0; pass < 2; pass++) {
+        double h = (c % 2 ? 1e-4 : 1e-8) * (pass ? 0.5 : 1.0), keep = y[c];
+        y[c] = keep + h;
+        dt_rhs_eval(m, d, tt, y, f1);
+        y[c] = keep - h;
+        dt_rhs_eval(m, d, tt, y, f2);
+        y[c] = keep;
+        for (int r = 0; r < n; r++) col[pass][r] = (f1[r] - f2[r]) / (2 * h);
+      }
+      for (int r = 0; r < n; r++) {
+        double scale = fabs(col[0][r]) + fabs(col[1][r]) + 1e-6;
+        if (fabs(col[0][r] - col[1][r]) > 1e-4 * scale) smooth = 0;
+        w = fmax(w, fabs(J[(size_t)r * n + c] - col[1][r]) / (fabs(col[1][r]) + 1e-3));
+      }
+    }
+    if (!smooth) continue;
+    accepted++;
+    worst = fmax(worst, w);
+  }
+  print_message("%s: %d states, Jacobian vs differences %.3g (relative)\n", what, accepted, worst);
+  if (accepted < 12) fail_msg("%s: only %d smooth states", what, accepted);
+  if (worst > 1e-4) fail_msg("%s: Jacobian differs from finite differences by %.3g", what, worst);
+  free(y);
+  free(y0);
+  free(f1);
+  free(f2);
+  free(vals);
+  free(J);
+  dt_data_free(d);
+}
+
+static void test_jacobians(void **state) {
+  (void)state;
+  static const char *const stage[] = {
+      /* ideal, spin and orbit inertias */
+      "sun: s, ring: r, carrier: c, teeth_sun: 20, teeth_ring: 70, planets: 4, planet_J: 2.0e-4, planet_mass: 0.3, "
+      "orbit_radius: 0.04",
+      /* compliant, star (carrier on ground: a fixed axis, not framed) */
+      "sun: s, ring: r, carrier: ground, teeth_sun: 20, teeth_ring: 70, planets: 3, planet_J: 2.0e-4, meshes: "
+      "{k_sun: 2.0e7, k_ring: 3.0e7, c_sun: 50, c_ring: 80, r_sun: 0.02, backlash_sun: 1.0e-5, "
+      "stiffness_variation_sun: {amplitude: 0.1, phase: 0.3}, stiffness_variation_ring: {amplitude: 0.2, phase: 1}}",
+      /* compliant, sun on ground, unequal planet phases */
+      "sun: ground, ring: r, carrier: c, teeth_sun: 20, teeth_ring: 70, planets: 3, planet_J: 2.0e-4, "
+      "planet_phases: [0, 2.0, 4.3], meshes: {k_sun: 2.0e7, k_ring: 3.0e7, c_sun: 50, c_ring: 80, r_sun: 0.02, "
+      "backlash_ring: 1.0e-5, stiffness_variation_sun: {amplitude: 0.1, phase: 0.3}, stiffness_variation_ring: "
+      "{amplitude: 0.2, phase: 1}}",
+      /* compliant, everything free */
+      "sun: s, ring: r, carrier: c, teeth_sun: 20, teeth_ring: 70, teeth_planet: 24, planets: 2, planet_J: 2.0e-4, "
+      "meshes: {k_sun: 2.0e7, k_ring: 3.0e7, c_sun: 50, c_ring: 80, r_sun: 0.02, stiffness_variation_sun: "
+      "{amplitude: 0.1, phase: 0.3}, stiffness_variation_ring: {amplitude: 0.2, phase: 1}}",
+  };
+  for (size_t k = 0; k < sizeof stage / sizeof *stage; k++) {
+    char y[2048];
+    snprintf(y, sizeof y,
+             "inertias:\n  s: {J: 0.002}\n  r: {J: 0.05}\n  c: {J: 0.02}\n  a: {J: 0.01}\n"
+             "elements:\n  pg: {type: planetary, %s}\n"
+             "  in: {type: shaft, from: a, to: s, k: 2.0e3, c: 0.3}\n"
+             "  rs: {type: shaft, from: r, to: ground, k: 5.0e4, c: 2}\n"
+             "  cd: {type: damper, from: c, to: ground, c: 0.4}\n"
+             "loads:\n  - {on: a, torque: 2}\n"
+             "sensors:\n  w: {quantity: speed, of: a}\n"
+             "simulation: {t_end: 0.01, dt_out: 1.0e-3}\n",
+             stage[k]);
+    dtModel *m = compile_yaml(y);
+    char what[40];
+    snprintf(what, sizeof what, "planetary variant %zu", k + 1);
+    check_jacobian(what, m);
+    dt_model_free(m);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_six_combinations), cmocka_unit_test(test_lin_parker),
       cmocka_unit_test(test_backlash_energy),  cmocka_unit_test(test_loaded_flank),
-      cmocka_unit_test(test_mesh_order),
+      cmocka_unit_test(test_mesh_order),       cmocka_unit_test(test_jacobians),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
