@@ -445,6 +445,18 @@ static int comp_ref_inertia(const dtOpWork *w, int c) {
  * ratios of the accelerations; standing: 0). */
 static int op_components(const dtOpWork *w, dtOpPoint *op) {
   const dtModel *m = w->m;
+  if (w->nc == 0) {
+    /* every inertia held (by friction to ground): one part at rest */
+    op->ncomp = 1;
+    op->comp_kind[0] = DT_OP_STATIC;
+    op->comp_ref[0] = 0;
+    op->comp_speed[0] = op->comp_accel[0] = 0.0;
+    for (int i = 0; i < m->ninertia; i++) {
+      op->comp_of[i] = 0;
+      op->ratio[i] = 0.0;
+    }
+    return 0;
+  }
   int *oc = malloc(((size_t)w->nc + 1) * sizeof *oc), *first = malloc(((size_t)w->nc + 1) * sizeof *first);
   if (!oc || !first) {
     free(oc);

@@ -242,7 +242,7 @@ char *dt_yaml_keep(const dtDoc *d) {
   walk(&P, d->root);
   char *out = NULL;
   if (!P.bad) {
-    qsort(P.e, P.n, sizeof *P.e, by_start);
+    if (P.n > 1) qsort(P.e, P.n, sizeof *P.e, by_start); /* (no edits: P.e is NULL) */
     for (size_t i = 1; i < P.n; i++)
       if (P.e[i].a < P.e[i - 1].b) P.bad = 1; /* overlapping: not placed */
   }
