@@ -184,12 +184,38 @@ static void test_damper_to_grounded_part(void **state) {
   dt_model_free(m);
 }
 
+/* Every inertia held by its friction to ground (no coordinate left): one
+ * part at rest, the friction carrying the load, and modes of nothing. */
+static void test_all_held(void **state) {
+  (void)state;
+  dtModel *m = compile_yaml(
+      "inertias:\n  a: {J: 1}\nelements:\n  f: {type: friction, from: a, to: ground, torque: 10}\n"
+      "loads:\n  - {on: a, torque: 1}\nsensors:\n  w: {quantity: speed, of: a}\n"
+      "simulation: {t_end: 1, dt_out: 0.1}\n");
+  dtOpPoint op;
+  op_of(m, &op);
+  assert_int_equal(op.ncomp, 1);
+  assert_int_equal(op.comp_kind[0], DT_OP_STATIC);
+  assert_int_equal(op.locked[elem(m, "f")], 1);
+  near_rel(op.torque[elem(m, "f")], 1.0, 1e-12, "friction torque");
+  dtModes md;
+  dtError err;
+  dt_error_clear(&err);
+  dtModesOptions mo = {0};
+  assert_int_equal(dt_modes(m, &op, &mo, &md, &err), 0);
+  assert_int_equal(md.nmodes, 0);
+  dt_modes_free(&md);
+  dt_op_free(&op);
+  dt_model_free(m);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_ev_one_steady_component),
       cmocka_unit_test(test_ev_locked_clutch_torque),
       cmocka_unit_test(test_damper_group_accelerates),
       cmocka_unit_test(test_damper_to_grounded_part),
+      cmocka_unit_test(test_all_held),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }
