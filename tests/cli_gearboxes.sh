@@ -7,7 +7,8 @@
 # z_r (w_r - w_c) / w_rotor = 99), sweep, compare;
 # examples/vehicle_split_mu.yaml (an open and a limited-slip differential
 # pulling away on split mu): run (the open one splits the torque equally, the
-# limited-slip one by its locking torque, and pulls away faster), modes.
+# limited-slip one by its locking torque, and pulls away faster), modes, fit
+# of the limited-slip differential's preload and bias ratio (--free paths).
 #
 # usage: bash tests/cli_gearboxes.sh DTSIM SOURCE_ROOT
 . "$(dirname "${BASH_SOURCE[0]}")/lib_cli.sh"
@@ -142,6 +143,23 @@ f = [m["freq_hz"] for m in j["modes"] if not m["rigid"]]
 assert len(f) == 7, f
 PY
   report vehicle_modes "$p"
+}
+
+# --- 7. vehicle: fit the limited-slip differential's preload and bias ratio ------------------
+{
+  p=""
+  "$dtsim" run "$veh" --set lsd_diff.lsd.preload=120 --set lsd_diff.lsd.bias_ratio=3 -o truth.csv 2>t.err ||
+    p+=" run exit status $?;"
+  "$dtsim" fit "$veh" --data truth.csv --free lsd_diff.lsd.preload,lsd_diff.lsd.bias_ratio --json fit.json \
+    -o fitted.yaml >fit.out 2>fit.err || p+=" fit exit status $?: $(head -c 300 fit.err);"
+  "$py" - fit.json <<'PY' || p+=" JSON check failed;"
+import json, sys
+j = json.load(open(sys.argv[1]))
+est = {q["path"]: q["estimate"] for q in j["parameters"]}
+assert abs(est["lsd_diff.lsd.preload"] / 120 - 1) < 1e-3, est
+assert abs(est["lsd_diff.lsd.bias_ratio"] / 3 - 1) < 1e-3, est
+PY
+  report vehicle_fit_lsd "$p"
 }
 
 echo "$pass passed, $fail failed"
