@@ -168,9 +168,11 @@ typedef struct dtOpWork {
   double *p, *pw, *R, *Rt, *x, *dx, *acc, *Omega;
   double *Mr_rho; /* per coordinate: sum over component columns of M rho */
   int nxn;        /* free rotations of components beyond their speed pattern rho (an open
-                     differential): nxn unit vectors xn (n each, 0 at the gauge slots), held
-                     by the Newton's tangent (no stiffness there; the speeds balance) */
-  double *xn;
+                     differential): nxn unit vectors xn (n each, 0 at the gauge slots) whose
+                     positions are pinned (xn' p = 0) in place of the balances xu' R, which
+                     the steady speeds satisfy at every scale of rho (xu in the free rotations,
+                     C-orthogonal to rho; pin_k scales the pins) */
+  double *xn, *xu, pin_k;
   double load_scale, tol, Tscale;
   int maxit, iterations;
   double res;

@@ -22,6 +22,51 @@ static void op_unpack(dtOpWork *w, const double *x) {
   }
 }
 
+/* The pins of the free rotations beyond rho (dtOpWork.xn, xu): on a
+ * residual R -> R - xu (xu' R) + pin_k xu (xn' p), and on a Newton system
+ * (J, rhs = -R) J -> J - xu (xu' J) + pin_k xu xn', rhs likewise.  0 or -1. */
+static void pin_resid(const dtOpWork *w, double *R) {
+  int n = w->n;
+  for (int q = 0; q < w->nxn; q++) {
+    const double *u = w->xu + (size_t)q * n, *v = w->xn + (size_t)q * n;
+    double d = 0, a = 0;
+    for (int j = 0; j < n; j++) {
+      d += u[j] * R[j];
+      a += v[j] * w->p[j];
+    }
+    for (int j = 0; j < n; j++) R[j] += u[j] * (w->pin_k * a - d);
+  }
+}
+
+static int pin_system(const dtOpWork *w, dtTrip *tr, double *rhs) {
+  int n = w->n, base = tr->n;
+  double *r = w->nxn ? malloc((size_t)n * sizeof *r) : NULL;
+  if (w->nxn && !r) return -1;
+  for (int q = 0; q < w->nxn; q++) {
+    const double *u = w->xu + (size_t)q * n, *v = w->xn + (size_t)q * n;
+    memset(r, 0, (size_t)n * sizeof *r);
+    for (int t = 0; t < base; t++) r[tr->c[t]] += u[tr->r[t]] * tr->v[t];
+    double d = 0, a = 0;
+    for (int j = 0; j < n; j++) {
+      d += u[j] * rhs[j];
+      a += v[j] * w->p[j];
+    }
+    for (int j = 0; j < n; j++) rhs[j] -= u[j] * (d + w->pin_k * a);
+    for (int i = 0; i < n; i++) {
+      if (u[i] == 0.0) continue;
+      for (int j = 0; j < n; j++) {
+        double x = -u[i] * r[j] + w->pin_k * u[i] * v[j];
+        if (x != 0.0 && dt_trip_add(tr, i, j, x)) {
+          free(r);
+          return -1;
+        }
+      }
+    }
+  }
+  free(r);
+  return 0;
+}
+
 /* residual R(x): generalised force minus inertia forces of uniform acceleration */
 int dt_op_resid(dtOpWork *w, const double *x, double *R) {
   op_unpack(w, x);
@@ -38,6 +83,7 @@ int dt_op_resid(dtOpWork *w, const double *x, double *R) {
     int c = w->comp[j];
     if (w->kind[c] == DT_OP_ACCEL) R[j] -= w->Mr_rho[j] * w->acc[c];
   }
+  pin_resid(w, R);
   return 0;
 }
 
@@ -186,6 +232,10 @@ static int newton_step(dtOpWork *w, dtTrip *tr, double *dx) {
         goto out;
       }
     memcpy(tmp, dx, (size_t)n * sizeof *tmp);
+    if (pin_system(w, tr, tmp)) {
+      rc = -1;
+      goto out;
+    }
     int ls = dt_klu_solve_trip(n, tr, tmp);
     tr->n = base;
     for (int e = 0; e < m->nelem; e++) {
@@ -198,6 +248,10 @@ static int newton_step(dtOpWork *w, dtTrip *tr, double *dx) {
       }
     }
   }
+  if (pin_system(w, tr, dx)) {
+    rc = -1;
+    goto out;
+  }
   rc = dt_klu_solve_trip(n, tr, dx) ? 1 : 0;
 out:
   tr->n = base;
@@ -209,23 +263,47 @@ out:
 
 /* ---- components with more than one free rotation ---- */
 
-/* The free rotations of every component as columns of B (n x K, dense):
- * rho for one, the null space basis for several; col0[c] the first. */
-static double *free_basis(const dtOpWork *w, int *K, int *col0) {
+/* The free rotations of the components in use as columns of B (n x K,
+ * dense): rho for one, the null space basis for several; col0[c] the first. */
+static double *free_basis(const dtOpWork *w, const int *use, int *K, int *col0) {
   const dtLinComp *C = &w->C;
   int n = w->n, k = 0;
   for (int c = 0; c < C->nc; c++) {
     col0[c] = k;
-    k += C->nfree[c];
+    k += use[c] ? C->nfree[c] : 0;
   }
   *K = k;
   double *B = calloc((size_t)n * (size_t)k + 1, sizeof *B);
   if (!B) return NULL;
   for (int j = 0; j < n; j++) {
-    int c = C->comp[j], nf = C->nfree[c];
+    int c = C->comp[j], nf = use[c] ? C->nfree[c] : 0;
     for (int q = 0; q < nf; q++) B[(size_t)j * k + col0[c] + q] = nf > 1 ? C->nb[j][q] : C->rho[j];
   }
   return B;
+}
+
+/* The components the speed balance needs (use[c] = 1): those with several
+ * free rotations and every component joined to them through speed tangents
+ * (dampers, slipping friction slopes), at rest.  0 or -1 (memory). */
+static int free_parts(dtOpWork *w, int *use) {
+  const dtLinComp *C = &w->C;
+  int n = w->n;
+  for (int j = 0; j < n; j++) w->p[j] = w->pw[j] = 0.0;
+  dt_lin_ev_kin(&w->v, w->p, w->pw);
+  dtTrip tc = {0};
+  int rc = dt_lin_ev_elems(&w->v) ? 0 : dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tc);
+  for (int c = 0; c < C->nc; c++) use[c] = C->nfree[c] > 1;
+  for (int grow = 1; !rc && grow;) {
+    grow = 0;
+    for (int t = 0; t < tc.n; t++) {
+      int a = C->comp[tc.r[t]], b = C->comp[tc.c[t]];
+      if (tc.v[t] == 0.0 || use[a] == use[b] || C->grounded[a] || C->grounded[b]) continue;
+      use[a] = use[b] = 1;
+      grow = 1;
+    }
+  }
+  dt_trip_free(&tc);
+  return rc;
 }
 
 /* g = B' R(p = 0, pw = B s), G = dg/ds = -B' C B (C: the speed tangents). */
@@ -297,7 +375,7 @@ static int small_solve(int K, double *G, double *g, double *d) {
 /* rho of component c from its basis coefficients sv, normalised at its
  * largest coordinate (the reference); the other free rotations, 0 at the
  * reference and orthonormal, into w->xn. */
-static int free_pattern(dtOpWork *w, int c, const double *sv) {
+static int free_pattern(dtOpWork *w, int c, const double *sv, const double *Crho) {
   dtLinComp *C = &w->C;
   int n = w->n, nf = C->nfree[c], best = -1;
   for (int j = 0; j < n; j++) {
@@ -316,8 +394,36 @@ static int free_pattern(dtOpWork *w, int c, const double *sv) {
     }
   C->ref[c] = best;
   double *xn = realloc(w->xn, (size_t)(w->nxn + nf) * (size_t)n * sizeof *xn);
-  if (!xn) return -1;
-  w->xn = xn;
+  double *xu = xn ? realloc(w->xu, (size_t)(w->nxn + nf) * (size_t)n * sizeof *xu) : NULL;
+  if (xn) w->xn = xn;
+  if (xu) w->xu = xu;
+  if (!xn || !xu) return -1;
+  /* the balances that hold at every scale: free rotations u with u' C rho = 0 */
+  double a[DT_LIN_MAXFREE] = {0};
+  int piv = 0;
+  for (int q = 0; q < nf; q++) {
+    for (int j = 0; j < n; j++)
+      if (C->comp[j] == c) a[q] += C->nb[j][q] * Crho[j] / s0;
+    if (fabs(a[q]) > fabs(a[piv])) piv = q;
+  }
+  if (!(fabs(a[piv]) > 0)) return 1;
+  int nu = w->nxn;
+  for (int q = 0; q < nf; q++) {
+    if (q == piv) continue;
+    double *u = xu + (size_t)nu * n;
+    for (int j = 0; j < n; j++) u[j] = C->comp[j] == c ? C->nb[j][q] - a[q] / a[piv] * C->nb[j][piv] : 0.0;
+    for (int k = 0; k < nu; k++) {
+      const double *o = xu + (size_t)k * n;
+      double dot = 0;
+      for (int j = 0; j < n; j++) dot += o[j] * u[j];
+      for (int j = 0; j < n; j++) u[j] -= dot * o[j];
+    }
+    double nv = 0;
+    for (int j = 0; j < n; j++) nv += u[j] * u[j];
+    if (!(nv > 1e-20)) return 1;
+    for (int j = 0; j < n; j++) u[j] /= sqrt(nv);
+    nu++;
+  }
   for (int q = 0; q < nf; q++) {
     double *v = xn + (size_t)w->nxn * n;
     for (int j = 0; j < n; j++) v[j] = C->comp[j] == c ? C->nb[j][q] - C->nb[best][q] * C->rho[j] : 0.0;
@@ -333,7 +439,7 @@ static int free_pattern(dtOpWork *w, int c, const double *sv) {
     for (int j = 0; j < n; j++) v[j] /= sqrt(nv);
     w->nxn++;
   }
-  return 0;
+  return w->nxn == nu ? 0 : 1;
 }
 
 int dt_op_free_speeds(dtOpWork *w, dtError *err) {
@@ -343,8 +449,8 @@ int dt_op_free_speeds(dtOpWork *w, dtError *err) {
   for (int c = 0; c < C->nc; c++) any |= C->nfree[c] > 1;
   if (!any) return 0;
   int K = 0, rc = 0;
-  int *col0 = calloc((size_t)C->nc + 1, sizeof *col0);
-  double *B = col0 ? free_basis(w, &K, col0) : NULL;
+  int *col0 = calloc((size_t)C->nc + 1, sizeof *col0), *use = calloc((size_t)C->nc + 1, sizeof *use);
+  double *B = col0 && use && !free_parts(w, use) ? free_basis(w, use, &K, col0) : NULL;
   double *sv = calloc((size_t)K + 1, sizeof *sv), *g = calloc((size_t)K + 1, sizeof *g);
   double *G = calloc((size_t)K * K + 1, sizeof *G), *d = calloc((size_t)K + 1, sizeof *d);
   if (!B || !sv || !g || !G || !d) {
@@ -372,9 +478,31 @@ int dt_op_free_speeds(dtOpWork *w, dtError *err) {
     if (small_solve(K, G, g, d)) break;
     for (int q = 0; q < K; q++) sv[q] += d[q];
   }
+  /* at the balanced speeds: C rho's terms (rho: the speeds, B s) and the pins' scale */
+  double *Crho = calloc((size_t)w->n + 1, sizeof *Crho);
+  dtTrip tt = {0};
+  if (!Crho ||
+      (ok && (dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tt) || dt_lin_assemble(&w->v, w->v.Ke, 1.0, &tt)))) {
+    free(Crho);
+    dt_trip_free(&tt);
+    rc = oom(err);
+    goto out;
+  }
+  w->pin_k = 0.0;
+  for (int t = 0; ok && t < tt.n; t++)
+    if (tt.r[t] == tt.c[t]) w->pin_k = fmax(w->pin_k, fabs(tt.v[t]));
+  if (!(w->pin_k > 0)) w->pin_k = 1.0;
+  dt_trip_free(&tt);
+  if (ok && dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tt)) {
+    free(Crho);
+    rc = oom(err);
+    goto out;
+  }
+  for (int t = 0; t < tt.n; t++) Crho[tt.r[t]] += tt.v[t] * w->pw[tt.c[t]];
+  dt_trip_free(&tt);
   for (int c = 0; !rc && c < C->nc; c++) {
     if (C->nfree[c] < 2) continue;
-    int f = ok ? free_pattern(w, c, sv + col0[c]) : 1;
+    int f = ok ? free_pattern(w, c, sv + col0[c], Crho) : 1;
     if (f < 0) rc = oom(err);
     if (f > 0)
       rc = dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
@@ -382,9 +510,11 @@ int dt_op_free_speeds(dtOpWork *w, dtError *err) {
                         "rotation (e.g. an open differential) and its speed-dependent torques (dampers, "
                         "slipping friction) do not determine its steady motion");
   }
+  free(Crho);
   for (int j = 0; j < w->n; j++) w->p[j] = w->pw[j] = 0.0;
 out:
   free(col0);
+  free(use);
   free(B);
   free(sv);
   free(g);
@@ -412,14 +542,6 @@ static int op_jacobian(dtOpWork *w, dtTrip *tr, double *dmax) {
     k2++;
   }
   tr->n = k2;
-  /* the free rotations beyond rho (an open differential): no stiffness, held
-   * in the tangent (the speed balance leaves no torque along them) */
-  for (int q = 0; q < w->nxn; q++) {
-    const double *v = w->xn + (size_t)q * w->n;
-    for (int a = 0; a < w->n; a++)
-      for (int b = 0; v[a] != 0.0 && b < w->n; b++)
-        if (v[b] != 0.0 && dt_trip_add(tr, a, b, -(*dmax > 0 ? *dmax : 1.0) * v[a] * v[b])) return -1;
-  }
   dtTrip tc = {0};
   int rc = dt_lin_assemble(&w->v, w->v.Ce, -1.0, &tc);
   for (int k = 0; !rc && k < tc.n; k++) {

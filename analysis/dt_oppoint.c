@@ -43,6 +43,7 @@ static void work_free(dtOpWork *w) {
   free(w->acc);
   free(w->Omega);
   free(w->xn);
+  free(w->xu);
 }
 
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }

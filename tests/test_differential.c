@@ -342,11 +342,42 @@ static void test_sensed_jacobian(void **state) {
   dt_model_free(m);
 }
 
+/* The speed balance takes the parts joined to the differential by dampers,
+ * not an unrelated part that accelerates (a flywheel driven without drag). */
+static void test_open_beside_accelerating_part(void **state) {
+  (void)state;
+  dtModel *m = compile_yaml(
+      "inertias:\n  engine: {J: 0.2}\n  case: {J: 0.05}\n  wL: {J: 1.0}\n  wR: {J: 1.0}\n  flywheel: {J: 2.0}\n"
+      "elements:\n  prop: {type: shaft, from: engine, to: case, k: 5.0e3, c: 2}\n"
+      "  diff: {type: differential, case: case, left: wL, right: wR}\n"
+      "  dragL: {type: damper, from: wL, to: ground, c: 1.0}\n"
+      "  dragR: {type: damper, from: wR, to: ground, c: 3.0}\n"
+      "loads:\n  - {on: engine, torque: 100}\n  - {on: flywheel, torque: 5}\n"
+      "sensors:\n  w: {quantity: speed, of: wL}\n"
+      "simulation: {t_end: 1.0, dt_out: 0.1}\n");
+  dtError err;
+  dt_error_clear(&err);
+  dtOpOptions oo = {.load_scale = 1.0, .speed = NAN};
+  dtOpPoint op;
+  char buf[2048];
+  if (dt_operating_point(m, &oo, &op, &err))
+    fail_msg("operating point: %s", dt_error_format(&err, buf, sizeof buf));
+  int iL = dt_model_inertia(m, "wL"), iR = dt_model_inertia(m, "wR"), iF = dt_model_inertia(m, "flywheel");
+  near_abs(op.ratio[iL] * op.comp_speed[op.comp_of[iL]], 50.0, 1e-9 * 50, "left wheel (50 N.m / 1)");
+  near_abs(op.ratio[iR] * op.comp_speed[op.comp_of[iR]], 50.0 / 3, 1e-9 * 50, "right wheel (50 N.m / 3)");
+  assert_int_equal(op.comp_kind[op.comp_of[iL]], DT_OP_STEADY);
+  assert_int_equal(op.comp_kind[op.comp_of[iF]], DT_OP_ACCEL);
+  near_abs(op.comp_accel[op.comp_of[iF]], 2.5, 1e-9, "flywheel acceleration");
+  dt_op_free(&op);
+  dt_model_free(m);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_open),
       cmocka_unit_test(test_split_mu),
       cmocka_unit_test(test_open_operating_point),
+      cmocka_unit_test(test_open_beside_accelerating_part),
       cmocka_unit_test(test_sensed_jacobian),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
