@@ -95,8 +95,8 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   return 0;
 }
 
-static int friction_sensed(const dtElem *e, double t, double w_rel, double s, double *t_slip, double *dt_slip_dw,
-                           double *dt_slip_ds, double *t_fwd, double *t_bwd) {
+static int friction_sensed(const dtElem *e, double t, double w_rel, double s, double *t_slip,
+                           double *dt_slip_dw, double *dt_slip_ds, double *t_fwd, double *t_bwd) {
   (void)w_rel;
   const Lsd *p = e->p;
   double kb = (p->bias - 1.0) / (p->bias + 1.0), L = p->has_lock ? dt_signal_eval(&p->lock, t) : 0.0;
@@ -108,8 +108,8 @@ static int friction_sensed(const dtElem *e, double t, double w_rel, double s, do
   return 0;
 }
 
-static int friction(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw, double *t_fwd,
-                    double *t_bwd) {
+static int friction(const dtElem *e, double t, double w_rel, double *t_slip, double *dt_slip_dw,
+                    double *t_fwd, double *t_bwd) {
   double ds;
   return friction_sensed(e, t, w_rel, 0.0, t_slip, dt_slip_dw, &ds, t_fwd, t_bwd);
 }
@@ -137,8 +137,9 @@ const dtElemType dt_limited_slip_type = {
     .psize = sizeof(Lsd),
     .copy = copy,
     .recal_keys = recal_keys,
-    .example = "{type: limited_slip, from: a, to: b, preload: 0.4, bias_ratio: 2.5, locking: {step: {t0: 0.03, "
-               "height: 0.3}}}",
+    .example =
+        "{type: limited_slip, from: a, to: b, preload: 0.4, bias_ratio: 2.5, locking: {step: {t0: 0.03, "
+        "height: 0.3}}}",
     .ground_from = 1,
     .ground_to = 1,
     .parse = parse,
