@@ -41,6 +41,11 @@ static inline double dt_lin_val(const dtLin *L, int i, const double *p) {
   return v;
 }
 
+/* The terms of port j (0 from, 1 to) of element el over the linear
+ * coordinates: its node's angle, less its support's for a framed element
+ * (dt_elem_framed); returns their number (arrays of 4 DT_MAXTERM). */
+int dt_lin_port(const dtModel *m, const dtLin *L, const dtElem *el, int j, int *tj, double *tc);
+
 /* Time at which the analyses evaluate time-dependent inputs (the long run). */
 double dt_lin_time(const dtModel *m);
 
@@ -69,13 +74,18 @@ typedef struct dtLinEv {
   double load_scale;
   int side;                  /* 1: evaluate tangents on the loaded side of kinks */
   double *eT, *erel, *econ;  /* per element outputs */
-  double (*Ke)[4], (*Ce)[4]; /* per element 2x2 tangents (row major, inertia angles / speeds) */
+  double (*eQ)[2];           /* per element torques on from, to (compliant and slipping ones) */
+  double (*Ke)[4], (*Ce)[4]; /* per element 2x2 tangents (row major, its ports' angles / speeds:
+                                the nodes', in the support's frame when framed) */
 } dtLinEv;
 
 int dt_lin_ev_alloc(dtLinEv *v, const dtModel *m, const dtLin *L); /* 0 or -1 */
 void dt_lin_ev_free(dtLinEv *v);
 /* State of the inertias from linear coordinates p and speeds pw. */
 void dt_lin_ev_kin(dtLinEv *v, const double *p, const double *pw);
+/* The kinematics element el sees at the evaluation's state (a framed
+ * element: in its support's frame), at the analyses' time. */
+void dt_lin_elem_kin(const dtLinEv *v, const dtElem *el, dtKin *k);
 /* Element torques at (th, w) and the mean loads into tau; tangents into
  * Ke/Ce.  0 or an element's failure code. */
 int dt_lin_ev_elems(dtLinEv *v);
@@ -90,18 +100,28 @@ int dt_lin_assemble_mass(const dtModel *m, const dtLin *L, dtTrip *tr);
  * Coordinates tied by elements that keep their deflection in steady rotation
  * (a speed ratio) form a component; rho[j] is the speed of coordinate j per
  * unit speed of the component's reference coordinate ref[c]; grounded[c] is
- * 1 when the component cannot turn.  0, -1 (memory) or -2 (a part with more
- * than one free rotation).  *grounded and *ref are malloc'd (caller frees). */
+ * 1 when the component cannot turn; a component with more than one free
+ * rotation has nfree > 1 and its basis in nb.  0, -1 (memory) or -2 (more
+ * than DT_LIN_MAXFREE free rotations).  *grounded and *ref are malloc'd (caller frees). */
+#define DT_LIN_MAXFREE 4 /* free rotations of one component (an open differential: 2) */
 typedef struct dtLinComp {
   int nc;
-  int *comp;     /* per coordinate: component */
-  int *grounded; /* per component */
-  int *ref;      /* per component: reference coordinate */
-  double *rho;   /* per coordinate */
+  int *comp;                    /* per coordinate: component */
+  int *grounded;                /* per component */
+  int *ref;                     /* per component: reference coordinate */
+  double *rho;                  /* per coordinate */
+  int *nfree;                   /* per component: its free rotations (0 grounded, 1, or up to
+                    DT_LIN_MAXFREE: an open differential whose outputs both turn freely) */
+  double (*nb)[DT_LIN_MAXFREE]; /* per coordinate: the null space basis of its component's speed
+                                   ties (nfree > 1 only; rho then holds the first vector until
+                                   the operating point's speed balance chooses) */
 } dtLinComp;
 
 /* Speed ratio w_to / w_from an element keeps in steady rotation (0: none). */
 double dt_lin_elem_ratio(const dtElem *el);
+/* Does compliant element el tie three speeds in steady rotation (dtElem.tie:
+ * a framed mesh, a compliant planetary stage)? */
+int dt_lin_elem_tie(const dtElem *el);
 int dt_lin_components(const dtModel *m, const dtLin *L, dtLinComp *C);
 void dt_lin_comp_free(dtLinComp *C);
 
@@ -147,6 +167,12 @@ typedef struct dtOpWork {
   double *rho, *sig;       /* aliases of C.rho and G.sig */
   double *p, *pw, *R, *Rt, *x, *dx, *acc, *Omega;
   double *Mr_rho; /* per coordinate: sum over component columns of M rho */
+  int nxn;        /* free rotations of components beyond their speed pattern rho (an open
+                     differential): nxn unit vectors xn (n each, 0 at the gauge slots) whose
+                     positions are pinned (xn' p = 0) in place of the balances xu' R, which
+                     the steady speeds satisfy at every scale of rho (xu in the free rotations,
+                     C-orthogonal to rho; pin_k scales the pins) */
+  double *xn, *xu, pin_k;
   double load_scale, tol, Tscale;
   int maxit, iterations;
   double res;
@@ -156,6 +182,14 @@ typedef struct dtOpWork {
  * acceleration (sets p, pw, acc and the evaluation v).  0 or the element's
  * failure code. */
 int dt_op_resid(dtOpWork *w, const double *x, double *R);
+/* Components with more than one free rotation (C.nfree > 1): their steady
+ * speed pattern from the balance of the speed-dependent torques (dampers,
+ * slipping friction) and the loads along every free rotation of every
+ * component, B' R(0, B s) = 0, by Newton on s; rho and ref of those
+ * components set from it, the other free rotations into xn.  0, or
+ * DT_ERR_INPUT when the balance does not determine them (nothing depends on
+ * one of their speeds), DT_ERR_MEMORY. */
+int dt_op_free_speeds(dtOpWork *w, dtError *err);
 /* Damped Newton from w->x to max |R| <= tol Tscale.  0, or the error
  * (message: the residual and the inertia with the largest imbalance). */
 int dt_op_newton(dtOpWork *w, dtError *err);

@@ -22,6 +22,51 @@ static void op_unpack(dtOpWork *w, const double *x) {
   }
 }
 
+/* The pins of the free rotations beyond rho (dtOpWork.xn, xu): on a
+ * residual R -> R - xu (xu' R) + pin_k xu (xn' p), and on a Newton system
+ * (J, rhs = -R) J -> J - xu (xu' J) + pin_k xu xn', rhs likewise.  0 or -1. */
+static void pin_resid(const dtOpWork *w, double *R) {
+  int n = w->n;
+  for (int q = 0; q < w->nxn; q++) {
+    const double *u = w->xu + (size_t)q * n, *v = w->xn + (size_t)q * n;
+    double d = 0, a = 0;
+    for (int j = 0; j < n; j++) {
+      d += u[j] * R[j];
+      a += v[j] * w->p[j];
+    }
+    for (int j = 0; j < n; j++) R[j] += u[j] * (w->pin_k * a - d);
+  }
+}
+
+static int pin_system(const dtOpWork *w, dtTrip *tr, double *rhs) {
+  int n = w->n, base = tr->n;
+  double *r = w->nxn ? malloc((size_t)n * sizeof *r) : NULL;
+  if (w->nxn && !r) return -1;
+  for (int q = 0; q < w->nxn; q++) {
+    const double *u = w->xu + (size_t)q * n, *v = w->xn + (size_t)q * n;
+    memset(r, 0, (size_t)n * sizeof *r);
+    for (int t = 0; t < base; t++) r[tr->c[t]] += u[tr->r[t]] * tr->v[t];
+    double d = 0, a = 0;
+    for (int j = 0; j < n; j++) {
+      d += u[j] * rhs[j];
+      a += v[j] * w->p[j];
+    }
+    for (int j = 0; j < n; j++) rhs[j] -= u[j] * (d + w->pin_k * a);
+    for (int i = 0; i < n; i++) {
+      if (u[i] == 0.0) continue;
+      for (int j = 0; j < n; j++) {
+        double x = -u[i] * r[j] + w->pin_k * u[i] * v[j];
+        if (x != 0.0 && dt_trip_add(tr, i, j, x)) {
+          free(r);
+          return -1;
+        }
+      }
+    }
+  }
+  free(r);
+  return 0;
+}
+
 /* residual R(x): generalised force minus inertia forces of uniform acceleration */
 int dt_op_resid(dtOpWork *w, const double *x, double *R) {
   op_unpack(w, x);
@@ -38,6 +83,7 @@ int dt_op_resid(dtOpWork *w, const double *x, double *R) {
     int c = w->comp[j];
     if (w->kind[c] == DT_OP_ACCEL) R[j] -= w->Mr_rho[j] * w->acc[c];
   }
+  pin_resid(w, R);
   return 0;
 }
 
@@ -64,16 +110,11 @@ static int dead_probe(dtOpWork *w, int e, DeadSide side[2]) {
   const dtModel *m = w->m;
   const dtElem *el = &m->elem[e];
   dtKin k0;
-  k0.t = dt_lin_time(m);
-  for (int j = 0; j < 2; j++) {
-    int i = el->node[j];
-    k0.th[j] = i >= 0 ? w->v.th[i] : 0.0;
-    k0.w[j] = i >= 0 ? w->v.w[i] : 0.0;
-  }
+  dt_lin_elem_kin(&w->v, el, &k0);
   double *ms = w->v.ms + m->ms_off[e];
   int (*ev)(const dtElem *, const dtKin *, const double *, dtElemOut *) =
       el->type->eval_mean ? el->type->eval_mean : el->type->eval;
-  int any = 0;
+  int any = 0, rolling = el->has_tie || (el->type->kin_ratio && el->type->kin_ratio(el) != 0.0);
   for (int sd = 0; sd < 2; sd++) {
     double s = sd ? -1.0 : 1.0, h0 = 1e-12 * (1.0 + fabs(k0.th[0]));
     side[sd].found = 0;
@@ -81,7 +122,9 @@ static int dead_probe(dtOpWork *w, int e, DeadSide side[2]) {
       double h = ldexp(h0, it); /* h0 2^it: exact, as doubling was */
       dtKin k2 = k0;
       k2.th[0] += s * h;
-      k2.w[0] = k0.w[1] + s * 1e-30;
+      /* a rolling contact (a mesh: the speeds tie by a ratio, or three of
+       * them) is probed at its own speeds, else at no relative speed */
+      if (!rolling) k2.w[0] = k0.w[1] + s * 1e-30;
       if (el->type->update && el->nms) el->type->update(el, &k2, ms);
       dtElemOut o;
       memset(&o, 0, sizeof o);
@@ -112,26 +155,22 @@ static int gauge_col(const dtOpWork *w, int col) {
 static int dead_add(dtOpWork *w, int e, const DeadSide side[2], const double wsd[2], int affine, dtTrip *tr,
                     double *rhs) {
   const dtElem *el = &w->m->elem[e];
-  const dtLin *L = &w->L;
+  int tj[2][4 * DT_MAXTERM], np[2];
+  double tc[2][4 * DT_MAXTERM];
+  for (int j = 0; j < 2; j++) np[j] = dt_lin_port(w->m, &w->L, el, j, tj[j], tc[j]);
   for (int sd = 0; sd < 2; sd++) {
     if (!side[sd].found || wsd[sd] == 0.0) continue;
     const DeadSide *S = &side[sd];
     for (int a = 0; a < 2; a++) {
-      int ia = el->node[a];
-      if (ia < 0) continue;
       double off = S->Q[a] - S->dQ[a][0] * S->d;
-      for (int ka = 0; ka < L->tn[ia]; ka++) {
-        if (affine) rhs[L->tj[ia][ka]] -= wsd[sd] * L->tc[ia][ka] * off;
-        for (int b = 0; b < 2; b++) {
-          int ib = el->node[b];
-          if (ib < 0) continue;
-          for (int kb = 0; kb < L->tn[ib]; kb++) {
-            int col = L->tj[ib][kb];
+      for (int ka = 0; ka < np[a]; ka++) {
+        if (affine) rhs[tj[a][ka]] -= wsd[sd] * tc[a][ka] * off;
+        for (int b = 0; b < 2; b++)
+          for (int kb = 0; kb < np[b]; kb++) {
+            int col = tj[b][kb];
             if (gauge_col(w, col)) continue;
-            if (dt_trip_add(tr, L->tj[ia][ka], col, wsd[sd] * L->tc[ia][ka] * S->dQ[a][b] * L->tc[ib][kb]))
-              return -1;
+            if (dt_trip_add(tr, tj[a][ka], col, wsd[sd] * tc[a][ka] * S->dQ[a][b] * tc[b][kb])) return -1;
           }
-        }
       }
     }
   }
@@ -142,14 +181,24 @@ static int dead_add(dtOpWork *w, int e, const DeadSide side[2], const double wsd
 static int dead_push(const dtOpWork *w, const dtElem *el, const double *tmp) {
   double du[2] = {0, 0};
   for (int j = 0; j < 2; j++) {
-    int i = el->node[j];
-    if (i < 0) continue;
-    for (int k = 0; k < w->L.tn[i]; k++) {
-      int col = w->L.tj[i][k];
-      if (!gauge_col(w, col)) du[j] += w->L.tc[i][k] * tmp[col];
-    }
+    int tj[4 * DT_MAXTERM];
+    double tc[4 * DT_MAXTERM];
+    int np = dt_lin_port(w->m, &w->L, el, j, tj, tc);
+    for (int k = 0; k < np; k++)
+      if (!gauge_col(w, tj[k])) du[j] += tc[k] * tmp[tj[k]];
   }
+  /* the direction its relative motion (the dead zone's variable) takes */
+  dtKin k0 = {.t = dt_lin_time(w->m)}, k1;
+  k1 = k0;
+  double sc = fmax(fabs(du[0]), fabs(du[1]));
+  if (!(sc > 0)) return 0;
+  for (int j = 0; j < 2; j++) k1.th[j] = du[j] / sc;
+  dtElemOut o0, o1;
+  memset(&o0, 0, sizeof o0);
+  memset(&o1, 0, sizeof o1);
+  const double *ms = w->v.ms + w->m->ms_off[el - w->m->elem];
   double push = du[0] - du[1];
+  if (el->type->eval(el, &k0, ms, &o0) == 0 && el->type->eval(el, &k1, ms, &o1) == 0) push = o1.rel - o0.rel;
   return push > 0 ? 1 : push < 0 ? -1 : 0;
 }
 
@@ -184,6 +233,10 @@ static int newton_step(dtOpWork *w, dtTrip *tr, double *dx) {
         goto out;
       }
     memcpy(tmp, dx, (size_t)n * sizeof *tmp);
+    if (pin_system(w, tr, tmp)) {
+      rc = -1;
+      goto out;
+    }
     int ls = dt_klu_solve_trip(n, tr, tmp);
     tr->n = base;
     for (int e = 0; e < m->nelem; e++) {
@@ -196,12 +249,278 @@ static int newton_step(dtOpWork *w, dtTrip *tr, double *dx) {
       }
     }
   }
+  if (pin_system(w, tr, dx)) {
+    rc = -1;
+    goto out;
+  }
   rc = dt_klu_solve_trip(n, tr, dx) ? 1 : 0;
 out:
   tr->n = base;
   free(dead);
   free(sides);
   free(tmp);
+  return rc;
+}
+
+/* ---- components with more than one free rotation ---- */
+
+/* The free rotations of the components in use as columns of B (n x K,
+ * dense): rho for one, the null space basis for several; col0[c] the first. */
+static double *free_basis(const dtOpWork *w, const int *use, int *K, int *col0) {
+  const dtLinComp *C = &w->C;
+  int n = w->n, k = 0;
+  for (int c = 0; c < C->nc; c++) {
+    col0[c] = k;
+    k += use[c] ? C->nfree[c] : 0;
+  }
+  *K = k;
+  double *B = calloc((size_t)n * (size_t)k + 1, sizeof *B);
+  if (!B) return NULL;
+  for (int j = 0; j < n; j++) {
+    int c = C->comp[j], nf = use[c] ? C->nfree[c] : 0;
+    for (int q = 0; q < nf; q++) B[(size_t)j * k + col0[c] + q] = nf > 1 ? C->nb[j][q] : C->rho[j];
+  }
+  return B;
+}
+
+/* The components the speed balance needs (use[c] = 1): those with several
+ * free rotations and every component joined to them through speed tangents
+ * (dampers, slipping friction slopes), at rest.  0 or -1 (memory). */
+static int free_parts(dtOpWork *w, int *use) {
+  const dtLinComp *C = &w->C;
+  int n = w->n;
+  for (int j = 0; j < n; j++) w->p[j] = w->pw[j] = 0.0;
+  dt_lin_ev_kin(&w->v, w->p, w->pw);
+  dtTrip tc = {0};
+  int rc = dt_lin_ev_elems(&w->v) ? 0 : dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tc);
+  for (int c = 0; c < C->nc; c++) use[c] = C->nfree[c] > 1;
+  for (int grow = 1; !rc && grow;) {
+    grow = 0;
+    for (int t = 0; t < tc.n; t++) {
+      int a = C->comp[tc.r[t]], b = C->comp[tc.c[t]];
+      if (tc.v[t] == 0.0 || use[a] == use[b] || C->grounded[a] || C->grounded[b]) continue;
+      use[a] = use[b] = 1;
+      grow = 1;
+    }
+  }
+  dt_trip_free(&tc);
+  return rc;
+}
+
+/* g = B' R(p = 0, pw = B s), G = dg/ds = -B' C B (C: the speed tangents). */
+static int free_balance(dtOpWork *w, const double *B, int K, const double *sv, double *g, double *G) {
+  int n = w->n;
+  for (int j = 0; j < n; j++) {
+    w->p[j] = 0.0;
+    w->pw[j] = 0.0;
+    for (int q = 0; q < K; q++) w->pw[j] += B[(size_t)j * K + q] * sv[q];
+  }
+  dt_lin_ev_kin(&w->v, w->p, w->pw);
+  int rc = dt_lin_ev_elems(&w->v);
+  if (rc) return rc;
+  dt_lin_ev_force(&w->v, w->R);
+  for (int q = 0; q < K; q++) {
+    g[q] = 0.0;
+    for (int j = 0; j < n; j++) g[q] += B[(size_t)j * K + q] * w->R[j];
+  }
+  dtTrip tc = {0};
+  if (dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tc)) {
+    dt_trip_free(&tc);
+    return -1;
+  }
+  memset(G, 0, (size_t)K * K * sizeof *G);
+  for (int t = 0; t < tc.n; t++)
+    for (int a = 0; a < K; a++) {
+      double ba = B[(size_t)tc.r[t] * K + a];
+      if (ba == 0.0) continue;
+      for (int b = 0; b < K; b++) G[(size_t)a * K + b] -= ba * tc.v[t] * B[(size_t)tc.c[t] * K + b];
+    }
+  dt_trip_free(&tc);
+  return 0;
+}
+
+/* Solve G d = -g (K x K, Gaussian elimination with partial pivoting); 1
+ * when G is singular relative to its largest entry. */
+static int small_solve(int K, double *G, double *g, double *d) {
+  double gmax = 0;
+  for (int k = 0; k < K * K; k++) gmax = fmax(gmax, fabs(G[k]));
+  for (int k = 0; k < K; k++) d[k] = -g[k];
+  for (int c = 0; c < K; c++) {
+    int pr = c;
+    for (int r = c + 1; r < K; r++)
+      if (fabs(G[(size_t)r * K + c]) > fabs(G[(size_t)pr * K + c])) pr = r;
+    if (!(fabs(G[(size_t)pr * K + c]) > 1e-12 * gmax)) return 1;
+    if (pr != c) {
+      for (int k = 0; k < K; k++) {
+        double t = G[(size_t)c * K + k];
+        G[(size_t)c * K + k] = G[(size_t)pr * K + k];
+        G[(size_t)pr * K + k] = t;
+      }
+      double t = d[c];
+      d[c] = d[pr];
+      d[pr] = t;
+    }
+    for (int r = c + 1; r < K; r++) {
+      double f = G[(size_t)r * K + c] / G[(size_t)c * K + c];
+      for (int k = c; k < K; k++) G[(size_t)r * K + k] -= f * G[(size_t)c * K + k];
+      d[r] -= f * d[c];
+    }
+  }
+  for (int c = K - 1; c >= 0; c--) {
+    for (int k = c + 1; k < K; k++) d[c] -= G[(size_t)c * K + k] * d[k];
+    d[c] /= G[(size_t)c * K + c];
+  }
+  return 0;
+}
+
+/* rho of component c from its basis coefficients sv, normalised at its
+ * largest coordinate (the reference); the other free rotations, 0 at the
+ * reference and orthonormal, into w->xn. */
+static int free_pattern(dtOpWork *w, int c, const double *sv, const double *Crho) {
+  dtLinComp *C = &w->C;
+  int n = w->n, nf = C->nfree[c], best = -1;
+  for (int j = 0; j < n; j++) {
+    if (C->comp[j] != c) continue;
+    double r = 0;
+    for (int q = 0; q < nf; q++) r += C->nb[j][q] * sv[q];
+    C->rho[j] = r;
+    if (best < 0 || fabs(r) > fabs(C->rho[best])) best = j;
+  }
+  if (best < 0 || C->rho[best] == 0.0) return 1;
+  double s0 = C->rho[best];
+  for (int j = 0; j < n; j++)
+    if (C->comp[j] == c) {
+      C->rho[j] /= s0;
+      if (fabs(C->rho[j]) < 1e-13) C->rho[j] = 0.0;
+    }
+  C->ref[c] = best;
+  double *xn = realloc(w->xn, (size_t)(w->nxn + nf) * (size_t)n * sizeof *xn);
+  double *xu = xn ? realloc(w->xu, (size_t)(w->nxn + nf) * (size_t)n * sizeof *xu) : NULL;
+  if (xn) w->xn = xn;
+  if (xu) w->xu = xu;
+  if (!xn || !xu) return -1;
+  /* the balances that hold at every scale: free rotations u with u' C rho = 0 */
+  double a[DT_LIN_MAXFREE] = {0};
+  int piv = 0;
+  for (int q = 0; q < nf; q++) {
+    for (int j = 0; j < n; j++)
+      if (C->comp[j] == c) a[q] += C->nb[j][q] * Crho[j] / s0;
+    if (fabs(a[q]) > fabs(a[piv])) piv = q;
+  }
+  if (!(fabs(a[piv]) > 0)) return 1;
+  int nu = w->nxn;
+  for (int q = 0; q < nf; q++) {
+    if (q == piv) continue;
+    double *u = xu + (size_t)nu * n;
+    for (int j = 0; j < n; j++) u[j] = C->comp[j] == c ? C->nb[j][q] - a[q] / a[piv] * C->nb[j][piv] : 0.0;
+    for (int k = 0; k < nu; k++) {
+      const double *o = xu + (size_t)k * n;
+      double dot = 0;
+      for (int j = 0; j < n; j++) dot += o[j] * u[j];
+      for (int j = 0; j < n; j++) u[j] -= dot * o[j];
+    }
+    double nv = 0;
+    for (int j = 0; j < n; j++) nv += u[j] * u[j];
+    if (!(nv > 1e-20)) return 1;
+    for (int j = 0; j < n; j++) u[j] /= sqrt(nv);
+    nu++;
+  }
+  for (int q = 0; q < nf; q++) {
+    double *v = xn + (size_t)w->nxn * n;
+    for (int j = 0; j < n; j++) v[j] = C->comp[j] == c ? C->nb[j][q] - C->nb[best][q] * C->rho[j] : 0.0;
+    for (int k = 0; k < w->nxn; k++) {
+      const double *u = xn + (size_t)k * n;
+      double dot = 0;
+      for (int j = 0; j < n; j++) dot += u[j] * v[j];
+      for (int j = 0; j < n; j++) v[j] -= dot * u[j];
+    }
+    double nv = 0;
+    for (int j = 0; j < n; j++) nv += v[j] * v[j];
+    if (!(nv > 1e-20)) continue; /* rho's own direction */
+    for (int j = 0; j < n; j++) v[j] /= sqrt(nv);
+    w->nxn++;
+  }
+  return w->nxn == nu ? 0 : 1;
+}
+
+int dt_op_free_speeds(dtOpWork *w, dtError *err) {
+  const dtModel *m = w->m;
+  dtLinComp *C = &w->C;
+  int any = 0;
+  for (int c = 0; c < C->nc; c++) any |= C->nfree[c] > 1;
+  if (!any) return 0;
+  int K = 0, rc = 0;
+  int *col0 = calloc((size_t)C->nc + 1, sizeof *col0), *use = calloc((size_t)C->nc + 1, sizeof *use);
+  double *B = col0 && use && !free_parts(w, use) ? free_basis(w, use, &K, col0) : NULL;
+  double *sv = calloc((size_t)K + 1, sizeof *sv), *g = calloc((size_t)K + 1, sizeof *g);
+  double *G = calloc((size_t)K * K + 1, sizeof *G), *d = calloc((size_t)K + 1, sizeof *d);
+  if (!B || !sv || !g || !G || !d) {
+    rc = oom(err);
+    goto out;
+  }
+  double Ts = 0;
+  for (int l = 0; l < m->nload; l++) Ts += fabs(w->load_scale * dt_signal_mean(&m->load[l].torque));
+  if (!(Ts > 0)) Ts = 1.0;
+  int ok = 0;
+  for (int it = 0; it < 60 && !ok; it++) {
+    int e = free_balance(w, B, K, sv, g, G);
+    if (e) {
+      rc = e < 0 ? oom(err)
+                 : dt_error_set(err, DT_ERR_SOLVER, m->file, 0, 0, NULL,
+                                "operating point: an element failed to evaluate");
+      goto out;
+    }
+    double gmax = 0;
+    for (int q = 0; q < K; q++) gmax = fmax(gmax, fabs(g[q]));
+    if (it > 0 && gmax <= 1e-12 * Ts) {
+      ok = 1;
+      break;
+    }
+    if (small_solve(K, G, g, d)) break;
+    for (int q = 0; q < K; q++) sv[q] += d[q];
+  }
+  /* at the balanced speeds: C rho's terms (rho: the speeds, B s) and the pins' scale */
+  double *Crho = calloc((size_t)w->n + 1, sizeof *Crho);
+  dtTrip tt = {0};
+  if (!Crho ||
+      (ok && (dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tt) || dt_lin_assemble(&w->v, w->v.Ke, 1.0, &tt)))) {
+    free(Crho);
+    dt_trip_free(&tt);
+    rc = oom(err);
+    goto out;
+  }
+  w->pin_k = 0.0;
+  for (int t = 0; ok && t < tt.n; t++)
+    if (tt.r[t] == tt.c[t]) w->pin_k = fmax(w->pin_k, fabs(tt.v[t]));
+  if (!(w->pin_k > 0)) w->pin_k = 1.0;
+  dt_trip_free(&tt);
+  if (ok && dt_lin_assemble(&w->v, w->v.Ce, 1.0, &tt)) {
+    free(Crho);
+    rc = oom(err);
+    goto out;
+  }
+  for (int t = 0; t < tt.n; t++) Crho[tt.r[t]] += tt.v[t] * w->pw[tt.c[t]];
+  dt_trip_free(&tt);
+  for (int c = 0; !rc && c < C->nc; c++) {
+    if (C->nfree[c] < 2) continue;
+    int f = ok ? free_pattern(w, c, sv + col0[c], Crho) : 1;
+    if (f < 0) rc = oom(err);
+    if (f > 0)
+      rc = dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
+                        "operating point: a part of the network has more than one independent free "
+                        "rotation (e.g. an open differential) and its speed-dependent torques (dampers, "
+                        "slipping friction) do not determine its steady motion");
+  }
+  free(Crho);
+  for (int j = 0; j < w->n; j++) w->p[j] = w->pw[j] = 0.0;
+out:
+  free(col0);
+  free(use);
+  free(B);
+  free(sv);
+  free(g);
+  free(G);
+  free(d);
   return rc;
 }
 

@@ -42,6 +42,8 @@ static void work_free(dtOpWork *w) {
   free(w->kind);
   free(w->acc);
   free(w->Omega);
+  free(w->xn);
+  free(w->xu);
 }
 
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
@@ -70,9 +72,9 @@ static int work_init(dtOpWork *w, const dtModel *m, const int *lock, dtError *er
     return oom(err);
   if ((rc = dt_lin_components(m, &w->L, &w->C)))
     return rc == -2 ? dt_error_set(err, DT_ERR_INPUT, m->file, 0, 0, NULL,
-                                   "operating point: a part of the network has more than one "
-                                   "independent free rotation (e.g. an open differential): its "
-                                   "steady motion is not determined")
+                                   "operating point: a part of the network has more than %d "
+                                   "independent free rotations: its steady motion is not determined",
+                                   DT_LIN_MAXFREE)
                     : oom(err);
   w->nc = w->C.nc;
   w->comp = w->C.comp;
@@ -246,7 +248,8 @@ static int op_alloc(dtOpPoint *op, const dtModel *m, int nc) {
  * The torque T (on `to`) of every rigid element and every locked stick-slip
  * element from the balance of each inertia: res[i] = (element torques +
  * mean loads - J a) on inertia i, without the links (destroyed).  A link
- * puts T on `to`, -T/ratio on `from` and (1/ratio - 1) T on a support; the
+ * puts T on `to`, -T/ratio on `from` and (1/ratio - 1) T on a support (a
+ * three-node constraint: c_k / c_to T on node k); the
  * links are cut leaf by leaf (an inertia with one unresolved link gives that
  * link's torque), and a link left in a loop of locked elements
  * (indeterminate) carries 0. */
@@ -263,6 +266,7 @@ static void link_nodes(const dtElem *el, int nd[3]) {
 
 /* Torque of a link on node k (0 from, 1 to, 2 support) per unit T. */
 static double link_coef(const dtElem *el, int k) {
+  if (el->tri) return el->cc[k] / el->cc[1]; /* a three-node constraint */
   double r = el->rigid ? el->ratio : 1.0;
   return k == 1 ? 1.0 : k == 0 ? -1.0 / r : 1.0 / r - 1.0;
 }
@@ -379,6 +383,37 @@ static int op_link_torques(const dtOpWork *w, dtOpPoint *op) {
   return rc;
 }
 
+/* Torque of element c on its node slot k (0 from, 1 to, 2 support). */
+static double torque_on(const dtOpWork *w, const dtOpPoint *op, int c, int k) {
+  const dtElem *el = &w->m->elem[c];
+  int three = el->rigid && (el->support >= 0 || el->tri);
+  if (is_link(&w->L, el, c)) return k == 2 && !three ? 0.0 : link_coef(el, k) * op->torque[c];
+  if (k < 2) return w->v.eQ[c][k];
+  return dt_elem_framed(el) ? -(w->v.eQ[c][0] + w->v.eQ[c][1]) : 0.0;
+}
+
+/* An element that generated others (a planetary, a differential) reports
+ * what it and they apply on its `to` node, as the simulation's sensor. */
+static void op_parent_torques(const dtOpWork *w, dtOpPoint *op) {
+  const dtModel *m = w->m;
+  for (int e = 0; e < m->nelem; e++) {
+    const dtElem *el = &m->elem[e];
+    if (!el->nchild) continue;
+    int to = el->node[1];
+    double T = torque_on(w, op, e, 1);
+    for (int c = el->child0; c < el->child0 + el->nchild; c++) {
+      const dtElem *ch = &m->elem[c];
+      const int nd[3] = {ch->node[0], ch->node[1], ch->support};
+      for (int k = 0; k < 3; k++)
+        if (nd[k] == to) {
+          T += torque_on(w, op, c, k);
+          break;
+        }
+    }
+    op->torque[e] = T + 0.0;
+  }
+}
+
 /* Reported components: every group (components that move together) and
  * every grounded component, in the order of their first coordinate; oc[c]
  * receives each component's, first[k] the first component of each; returns
@@ -413,6 +448,18 @@ static int comp_ref_inertia(const dtOpWork *w, int c) {
  * ratios of the accelerations; standing: 0). */
 static int op_components(const dtOpWork *w, dtOpPoint *op) {
   const dtModel *m = w->m;
+  if (w->nc == 0) {
+    /* every inertia held (by friction to ground): one part at rest */
+    op->ncomp = 1;
+    op->comp_kind[0] = DT_OP_STATIC;
+    op->comp_ref[0] = 0;
+    op->comp_speed[0] = op->comp_accel[0] = 0.0;
+    for (int i = 0; i < m->ninertia; i++) {
+      op->comp_of[i] = 0;
+      op->ratio[i] = 0.0;
+    }
+    return 0;
+  }
   int *oc = calloc((size_t)w->nc + 1, sizeof *oc), *first = calloc((size_t)w->nc + 1, sizeof *first);
   if (!oc || !first) {
     free(oc);
@@ -466,6 +513,7 @@ static int op_outputs(dtOpWork *w, dtOpPoint *op, dtError *err) {
     op->y[2 * b + 1] = j >= 0 ? w->L.g[b] * w->pw[j] : 0.0;
   }
   if (op_link_torques(w, op) || op_components(w, op)) return oom(err);
+  op_parent_torques(w, op);
   return 0;
 }
 
@@ -482,6 +530,7 @@ static int op_solve(const dtModel *m, const dtOpOptions *o, dtOpPoint *op, dtErr
   int rc = work_init(&w, m, use_lock ? lock : NULL, err);
   if (rc) goto done;
   w.load_scale = w.v.load_scale = opt.load_scale;
+  if ((rc = dt_op_free_speeds(&w, err))) goto done;
   w.tol = opt.tol > 0 ? opt.tol : 1e-10;
   w.maxit = opt.max_iter > 0 ? opt.max_iter : 200;
   if (op_speeds_mass(&w, isfinite(opt.speed) ? opt.speed : m->init_speed)) {
