@@ -58,7 +58,7 @@ void dt_check_label(const dtCheck *k, char *buf, size_t n) {
   }
 }
 
-const char *dt_check_unit(const dtCheck *k) { return k->unit && strcmp(k->unit, "1") ? k->unit : ""; }
+const char *dt_check_unit(const dtCheck *k) { return k->unit && strcmp(k->unit, "1") != 0 ? k->unit : ""; }
 const char *dt_check_unit_sep(const dtCheck *k) { return dt_check_unit(k)[0] ? " " : ""; }
 
 static int column(const dtModel *m, const char *name) {

@@ -192,12 +192,11 @@ static int find_signal(const dtModel *m, const dtNode *n, const dtCheck *k, char
     const char **names = calloc((size_t)m->nsensor + 1, sizeof *names);
     if (!names) return oom(err);
     char list[600] = "", hint[200];
+    size_t ln = 0;
     for (int s = 0; s < m->nsensor; s++) {
       names[s] = m->sensor[s].name;
-      if (strlen(list) + strlen(names[s]) + 3 < sizeof list) {
-        if (s) strcat(list, ", ");
-        strcat(list, names[s]);
-      }
+      if (ln + strlen(names[s]) + 3 < sizeof list)
+        ln += (size_t)snprintf(list + ln, sizeof list - ln, "%s%s", s ? ", " : "", names[s]);
     }
     hint_of(n->str, names, m->nsensor, hint, sizeof hint);
     free(names);
@@ -323,7 +322,7 @@ static int parse_fatigue(dtUnits *u, const dtNode *v, dtCheck *k, dtError *err) 
   k->amplitude = 1;
   const dtNode *n;
   if ((n = dt_node_get(rf, "measure"))) {
-    if (n->kind != DT_NODE_SCALAR || (strcmp(n->str, "amplitude") && strcmp(n->str, "range")))
+    if (n->kind != DT_NODE_SCALAR || (strcmp(n->str, "amplitude") != 0 && strcmp(n->str, "range") != 0))
       return dt_node_error(n, err, NULL, "%s: 'measure' must be amplitude or range", what);
     k->amplitude = strcmp(n->str, "amplitude") == 0;
   }
@@ -607,7 +606,7 @@ static int check_unit(const dtChecks *c, const dtCkUnit *un, dtError *err) {
     const dtCheck *ck = &c->ck[k];
     int uses = 0;
     for (int j = 0; j < ck->ncase; j++) uses |= ck->cases[j] == un->lcase;
-    if (!uses || ck->kind == DT_CK_MODES) continue;
+    if (!uses || ck->kind == DT_CK_MODES || !un->m) continue;
     double te = un->m->sim.t_end;
     if (isfinite(ck->t1) && ck->t1 > te * (1 + 1e-12))
       return dt_error_set(err, DT_ERR_INPUT, ck->file, ck->line, ck->column, NULL,
@@ -711,12 +710,14 @@ int dt_checks_load_paths(const char *path, const char *checks_path, const char *
   if (!doc) return err->code;
   int rc = 0;
   if (checks_path) {
-    if (!(cdoc = dt_doc_load(checks_path, err))) rc = err->code;
     static const char *const top[] = {"load_cases", "checks", NULL};
-    if (!rc && (!cdoc->root || cdoc->root->kind != DT_NODE_MAP))
+    if (!(cdoc = dt_doc_load(checks_path, err)))
+      rc = err->code ? err->code : DT_ERR_INPUT;
+    else if (!cdoc->root || cdoc->root->kind != DT_NODE_MAP)
       rc = dt_error_set(err, DT_ERR_INPUT, checks_path, 1, 1, NULL,
                         "a checks file is a map with the sections load_cases and checks");
-    if (!rc) rc = dt_node_check_keys(cdoc->root, top, "the checks file", NULL, err);
+    else
+      rc = dt_node_check_keys(cdoc->root, top, "the checks file", NULL, err);
   }
   const dtNode *from = cdoc ? cdoc->root : doc->root;
   if (!rc && doc->root && doc->root->kind == DT_NODE_MAP && !dt_node_get(from, "checks"))

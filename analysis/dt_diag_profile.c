@@ -131,8 +131,11 @@ const char *dt_diag_param_words(const Diag *D, const dtHypothesis *h, int k, cha
 
 static void safe(const char *s, char *out, size_t size) {
   size_t k = 0;
-  for (; *s && k + 1 < size; s++)
-    out[k++] = (isalnum((unsigned char)*s) || *s == '_' || *s == '-') ? *s : '_';
+  for (; *s && k + 1 < size; s++) {
+    char c = *s;
+    if (!isalnum((unsigned char)c) && c != '_' && c != '-') c = '_';
+    out[k++] = c;
+  }
   out[k] = '\0';
 }
 
@@ -177,17 +180,19 @@ int dt_diag_profile_plots(const Diag *D, const char *dir, dtError *err) {
     if (isfinite(p->lo))
       s[ns++] =
           (dtPlotSeries){.n = 2, .x = lx, .y = vy, .label = "interval", .style = DT_PLOT_LINE, .color = 2};
-    if (isfinite(p->hi))
-      s[ns++] = (dtPlotSeries){
-          .n = 2, .x = hx, .y = vy, .label = ns == 3 ? "interval" : NULL, .style = DT_PLOT_LINE, .color = 2};
+    if (isfinite(p->hi)) {
+      const char *lab = ns == 3 ? "interval" : NULL; /* one legend entry for the interval */
+      s[ns++] = (dtPlotSeries){.n = 2, .x = hx, .y = vy, .label = lab, .style = DT_PLOT_LINE, .color = 2};
+    }
     char nm[200], file[4400], title[400], xl[300];
     const char *name = param_name(D, h, k), *unit = param_unit(h, par);
     safe(name, nm, sizeof nm);
     snprintf(file, sizeof file, "%s/profile_%s.png", dir, nm);
     char w[256];
     snprintf(title, sizeof title, "%s: %s", name, dt_profile_words(p, unit, w, sizeof w));
-    snprintf(xl, sizeof xl, "%s%s%s%s%s", lg ? "log10 " : "", name, *unit && strcmp(unit, "1") ? " [" : "",
-             *unit && strcmp(unit, "1") ? unit : "", *unit && strcmp(unit, "1") ? "]" : "");
+    snprintf(xl, sizeof xl, "%s%s%s%s%s", lg ? "log10 " : "", name,
+             *unit && strcmp(unit, "1") != 0 ? " [" : "", *unit && strcmp(unit, "1") != 0 ? unit : "",
+             *unit && strcmp(unit, "1") != 0 ? "]" : "");
     dtPlotFrame fr = {.title = title,
                       .xlabel = xl,
                       .ylabel = "chi2 - chi2 min",

@@ -33,7 +33,7 @@ static int effect_inertias(const Diag *D, const dtHypothesis *h, const char *at[
   int n = 0;
   for (int k = 0; e && k < 2; k++) {
     const dtNode *v = dt_node_get(e, k ? "to" : "from");
-    if (v && v->kind == DT_NODE_SCALAR && strcmp(v->str, "ground")) at[n++] = v->str;
+    if (v && v->kind == DT_NODE_SCALAR && strcmp(v->str, "ground") != 0) at[n++] = v->str;
   }
   return n;
 }

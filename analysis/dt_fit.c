@@ -69,8 +69,7 @@ static int write_with_head(const dtDoc *d, const char *path, const char *head, d
   char *all = malloc(hn + sn + 1);
   int rc = all ? 0 : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
   if (all) {
-    memcpy(all, head, hn);
-    memcpy(all + hn, s, sn + 1);
+    snprintf(all, hn + sn + 1, "%s%s", head, s);
     rc = dt_file_write_text(path, all, err);
   }
   free(all);
@@ -446,7 +445,8 @@ int dt_fit_run(const dtModel *model, const dtRecording *rec, int np, const dtFit
     double *rv = malloc((size_t)m * sizeof *rv);
     if (rv) {
       dt_fit_chi2(rec, res->yhat, i0, i1, rv, NULL);
-      if (dt_fit_uncertainty(rec, i0, i1, rv, fjac, m, np, par, res->theta, res->chi2, res->k, &res->unc) == 0)
+      if (dt_fit_uncertainty(rec, i0, i1, rv, fjac, m, np, par, res->theta, res->chi2, res->k, &res->unc) ==
+          0)
         for (int a = 0; a < np; a++) res->se[a] *= sqrt(res->unc.factor[a]);
     }
     free(rv);

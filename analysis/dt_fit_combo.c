@@ -61,7 +61,7 @@ static void name_combo(dtCombination *c, const char *const *names, const char *c
     append(c->expr, sizeof c->expr, den);
     if (nd > 1) append(c->expr, sizeof c->expr, ")");
   }
-  snprintf(c->unit, sizeof c->unit, "%s", un ? unum : (ud ? "1" : "1"));
+  snprintf(c->unit, sizeof c->unit, "%s", un ? unum : "1");
   if (ud) {
     append(c->unit, sizeof c->unit, ud > 1 ? "/(" : "/");
     append(c->unit, sizeof c->unit, uden);
@@ -195,7 +195,7 @@ int dt_fit_combinations(int np, const dtFitParam *par, const char *const *names,
 /* ------------------------------------------------------------ words */
 
 const char *dt_profile_words(const dtProfile *p, const char *unit, char *buf, size_t size) {
-  const char *u = unit && *unit && strcmp(unit, "1") ? unit : "";
+  const char *u = unit && *unit && strcmp(unit, "1") != 0 ? unit : "";
   const char *sp = *u ? " " : "";
   int lo_ok = isfinite(p->lo), hi_ok = isfinite(p->hi);
   if (p->determined)

@@ -115,7 +115,7 @@ static void normal(const double *J, long m, int np, const double *r, double *H, 
 /* Solve (H_oo + lambda diag) y = rhs over the parameters other than a
  * (n = np - 1 unknowns, LU); 0 on success. */
 static int solve_others(const double *H, int np, int a, double lambda, const double *rhs, double *y) {
-  int n = np - 1, ix[DT_COMBO_MAXP * 2], k = 0;
+  int n = np - 1, ix[DT_COMBO_MAXP * 2] = {0}, k = 0;
   double A[DT_COMBO_MAXP * DT_COMBO_MAXP * 4], b[DT_COMBO_MAXP * 2];
   lapack_int piv[DT_COMBO_MAXP * 2];
   for (int i = 0; i < np; i++)
@@ -285,7 +285,8 @@ static void walk(Shared *S, Side *sd) {
   const double T = W.T;
   double dend = range_end(&S->par[a], S->x0[a], sd->s);
   if (S->par[a].tr == DT_TR_LOG) dend = o->range_log > 0 ? o->range_log : log(100.0);
-  double sc = ridge(W.J, m, np, a, W.slope);
+  /* W.J and the others are freed at done: (the analyzer loses them in ridge) */
+  double sc = ridge(W.J, m, np, a, W.slope); // NOLINT(clang-analyzer-unix.Malloc)
   double d = sc > 0 ? sqrt(T / sc) : HUGE_VAL;
   if (!(d < 0.25 * dend)) d = 0.25 * dend;
   if (d < 1e-4) d = fmin(1e-4, dend);
@@ -439,8 +440,8 @@ static int assemble(const Shared *S, const Side *lo, const Side *hi, double chi2
     p->hi_open = 1;
   else
     p->hi_cut = 1;
-  p->range_lo = p->value[0];
-  p->range_hi = p->value[n - 1];
+  p->range_lo = n > 0 ? p->value[0] : NAN;
+  p->range_hi = n > 0 ? p->value[n - 1] : NAN;
   /* closed on both sides, and narrow enough to be an estimate rather than
    * bounds: a positive parameter within a factor DT_PROFILE_SPAN, another
    * within its size either way (a phase: +-pi/2) */
@@ -549,8 +550,8 @@ int dt_profile_run(dtResidualFn fn, void *ctx, long m, int np, const dtFitParam 
       rc = dt_error_set(err, DT_ERR_INPUT, NULL, 0, 0, NULL, "profile: no parameter %d", a);
       goto done;
     }
-    S.side[2 * k] = (Side){.a = a, .s = -1};
-    S.side[2 * k + 1] = (Side){.a = a, .s = +1};
+    S.side[2 * (size_t)k] = (Side){.a = a, .s = -1};
+    S.side[2 * (size_t)k + 1] = (Side){.a = a, .s = +1};
   }
   /* every walk on its own thread; the simulations share the caller's pool */
   pthread_mutex_init(&S.lock, NULL);
@@ -581,16 +582,16 @@ int dt_profile_run(dtResidualFn fn, void *ctx, long m, int np, const dtFitParam 
    * there, or a profile walked into another valley */
   double tmin = HUGE_VAL;
   for (int k = 0; k < nprof; k++) {
-    int a = S.side[2 * k].a;
+    int a = S.side[2 * (size_t)k].a;
     tmin = fmin(tmin, S.level * (oo.factor && oo.factor[a] > 0 ? oo.factor[a] : 1.0));
   }
   out->improved = cmin < S.chi2_0 - 0.1 * tmin;
   for (int b = 0; b < np; b++) out->theta_min[b] = dt_fit_to_physical(&par[b], xmin[b]);
   for (int k = 0; k < nprof; k++) {
     dtProfile *p = &out->prof[k];
-    int a = S.side[2 * k].a;
+    int a = S.side[2 * (size_t)k].a;
     p->threshold = S.level * (oo.factor && oo.factor[a] > 0 ? oo.factor[a] : 1.0);
-    if (assemble(&S, &S.side[2 * k], &S.side[2 * k + 1], cmin, p)) {
+    if (assemble(&S, &S.side[2 * (size_t)k], &S.side[2 * (size_t)k + 1], cmin, p)) {
       rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
       goto done;
     }

@@ -131,7 +131,8 @@ void dt_study_inputs(const dtStudy *s, long i, double *theta) {
     const dtStudyPattern *pt = &s->pat[q];
     int f = s->np + q, b = from_b(s, i, f);
     /* the pattern of (design row j, factor f, A or B): its own stream */
-    gsl_rng_set(r, dt_study_stream(s->seed, STREAM_PATTERN, (unsigned long)j, (unsigned long)(2 * f + b)));
+    gsl_rng_set(r, dt_study_stream(s->seed, STREAM_PATTERN, (unsigned long)j,
+                                   2UL * (unsigned long)f + (unsigned long)b));
     double mn = INFINITY;
     for (int t = 0; t < pt->teeth; t++) {
       double e =

@@ -45,7 +45,8 @@ static int send_result(long i, double wall, const char *line) {
   if (!buf) return -1;
   memcpy(buf, &i, sizeof i);
   memcpy(buf + sizeof i, &wall, sizeof wall);
-  if (n) memcpy(buf + sizeof i + sizeof wall, line, n);
+  /* a byte message (index, wall time, the row's n bytes): no terminating NUL is sent */
+  if (n) memcpy(buf + sizeof i + sizeof wall, line, n); // NOLINT(bugprone-not-null-terminated-result)
   int rc = MPI_Send(buf, (int)(sizeof i + sizeof wall + n), MPI_BYTE, 0, TAG_RESULT, MPI_COMM_WORLD);
   free(buf);
   return rc == MPI_SUCCESS ? 0 : -1;

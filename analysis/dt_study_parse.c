@@ -17,8 +17,10 @@
 static int oom(dtError *err) { return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory"); }
 
 static char *xstrdup(const char *s) {
-  char *r = malloc(strlen(s) + 1);
-  if (r) strcpy(r, s);
+  if (!s) return NULL;
+  size_t n = strlen(s) + 1;
+  char *r = malloc(n);
+  if (r) memcpy(r, s, n);
   return r;
 }
 
@@ -128,7 +130,8 @@ static int parse_pattern(dtUnits *u, dtDoc *doc, const dtModel *m, const dtNode 
   int rc = dt_node_check_keys(v, keys, what, NULL, err);
   if (rc) return rc;
   const dtNode *pn = dt_node_get(v, "pattern");
-  if (!pn || pn->kind != DT_NODE_SCALAR || (strcmp(pn->str, "random") && strcmp(pn->str, "uniform")))
+  if (!pn || pn->kind != DT_NODE_SCALAR ||
+      (strcmp(pn->str, "random") != 0 && strcmp(pn->str, "uniform") != 0))
     return dt_node_error(pn ? pn : v, err, NULL,
                          "%s: 'pattern' must be random (normal, sigma) or uniform (+-tol)", what);
   p->uniform = strcmp(pn->str, "uniform") == 0;
@@ -190,7 +193,7 @@ static int parse_top(dtStudy *s, dtUnits *u, const dtNode *r, dtError *err) {
       return dt_node_error(se, err, NULL, "study: 'sensitivity' must be a map {sobol, bootstrap}");
     if ((rc = dt_node_check_keys(se, keys, "study 'sensitivity'", NULL, err))) return rc;
     const dtNode *so = dt_node_get(se, "sobol"), *bo = dt_node_get(se, "bootstrap");
-    if (so && (so->kind != DT_NODE_SCALAR || (strcmp(so->str, "true") && strcmp(so->str, "false"))))
+    if (so && (so->kind != DT_NODE_SCALAR || (strcmp(so->str, "true") != 0 && strcmp(so->str, "false") != 0)))
       return dt_node_error(so, err, NULL, "study: 'sobol' must be true or false");
     s->saltelli = so && !strcmp(so->str, "true");
     long nb = 0;
@@ -289,7 +292,7 @@ static int make_columns(dtStudy *s, dtError *err) {
 static int load_study(dtStudy *s, dtDoc *doc, const dtDoc *sdoc, dtUnits *u, dtError *err) {
   static const char *const top[] = {"samples", "seed",       "sampling",       "sensitivity", "set",
                                     "checks",  "parameters", "spacing_errors", "metrics",     NULL};
-  const dtNode *r = sdoc->root;
+  const dtNode *r = sdoc ? sdoc->root : NULL;
   if (!r || r->kind != DT_NODE_MAP)
     return dt_error_set(err, DT_ERR_INPUT, s->file, 1, 1, NULL,
                         "a study file is a map (samples, parameters, ...)");
@@ -311,7 +314,8 @@ static int load_study(dtStudy *s, dtDoc *doc, const dtDoc *sdoc, dtUnits *u, dtE
   dt_model_free(base);
   const dtNode *ck = dt_node_get(r, "checks"), *mt = dt_node_get(r, "metrics");
   int with_checks = 1;
-  if (!rc && ck && (ck->kind != DT_NODE_SCALAR || (strcmp(ck->str, "true") && strcmp(ck->str, "false"))))
+  if (!rc && ck &&
+      (ck->kind != DT_NODE_SCALAR || (strcmp(ck->str, "true") != 0 && strcmp(ck->str, "false") != 0)))
     rc = dt_node_error(ck, err, NULL,
                        "study: 'checks' must be true (the model's checks are metrics) or false");
   if (!rc && ck) with_checks = !strcmp(ck->str, "true");

@@ -149,7 +149,12 @@ int dt_study_plot(const dtStudy *s, const dtStudyRows *rows, const dtStudySummar
     return dt_error_set(err, DT_ERR_IO, dir, 0, 0, NULL, "cannot make directory '%s': %s", dir,
                         strerror(errno));
   double *x = malloc(((size_t)rows->n + 1) * sizeof *x), *y = malloc(((size_t)rows->n + 1) * sizeof *y);
-  int rc = x && y ? 0 : dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  if (!x || !y) {
+    free(x);
+    free(y);
+    return dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
+  }
+  int rc = 0;
   for (int m = 0; m < sum->nmetric && !rc; m++) {
     char base[300], png[900];
     slug(sum->st[m].name, base, sizeof base);

@@ -53,7 +53,9 @@ static int put_num(Buf *b, double v) {
 static int put_quoted(Buf *b, const char *t) {
   if (put(b, ",\"")) return -1;
   for (; *t; t++) {
-    char c[3] = {*t == '\n' || *t == '\r' ? ' ' : *t, 0, 0};
+    char ch = *t;
+    if (ch == '\n' || ch == '\r') ch = ' ';
+    char c[3] = {ch, 0, 0};
     if (*t == '"') c[1] = '"';
     if (put(b, c)) return -1;
   }
@@ -201,7 +203,7 @@ static int read_rows(const dtStudy *s, FILE *f, const char *path, dtStudyRows *r
     if (line[n - 1] != '\n') break; /* torn: written when the run was killed */
     line[n - 1] = '\0';
     const char *want = ln == 1 ? s->header : ln == 2 ? cols : NULL;
-    if (want && strcmp(line, want))
+    if (want && strcmp(line, want) != 0)
       rc = dt_error_set(err, DT_ERR_INPUT, path, (int)ln, 1, NULL,
                         "--resume: this results file is not of this study (expected '%.300s')", want);
     else if (!want) {
@@ -363,7 +365,8 @@ void dt_study_exec_done(dtStudyExec *x, long i, char *line, double wall_s) {
 void *dt_study_exec_work(void *arg) {
   dtStudyExec *x = arg;
   long i;
-  while ((i = dt_study_exec_next(x)) >= 0) {
+  /* each row goes to dt_study_exec_done, which records (keeps) or frees it */
+  while ((i = dt_study_exec_next(x)) >= 0) { // NOLINT(clang-analyzer-unix.Malloc)
     double w;
     char *line = dt_study_sample(x->s, i, &w);
     dt_study_exec_done(x, i, line, w);

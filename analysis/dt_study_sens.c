@@ -137,7 +137,7 @@ int dt_study_summarize(const dtStudy *s, const dtStudyRows *rows, dtStudySummary
   sum->factor = calloc((size_t)nf + 1, sizeof *sum->factor);
   sum->ix = calloc((size_t)nm * (size_t)nf + 1, sizeof *sum->ix);
   double *x = malloc(((size_t)rows->n + 1) * sizeof *x), *y = malloc(((size_t)rows->n + 1) * sizeof *y);
-  double *f = malloc(((size_t)rows->n + 1) * sizeof *f);
+  double *f = calloc((size_t)rows->n + 1, sizeof *f);
   int rc = 0;
   if (!sum->st || !sum->factor || !sum->ix || !x || !y || !f) {
     rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
@@ -191,8 +191,10 @@ int dt_study_summarize(const dtStudy *s, const dtStudyRows *rows, dtStudySummary
       rc = dt_error_set(err, DT_ERR_MEMORY, NULL, 0, 0, NULL, "out of memory");
       goto done;
     }
-    sum->nbase_used = dt_sobol_indices(f, s->nbase, nf, s->nboot,
-                                       dt_study_stream(s->seed, 0x5E45, (unsigned long)m, 0), tmp);
+    /* the base groups the rows hold (all of them unless the study was cut short) */
+    long nb = rows->n / (nf + 2) < s->nbase ? rows->n / (nf + 2) : s->nbase;
+    sum->nbase_used =
+        dt_sobol_indices(f, nb, nf, s->nboot, dt_study_stream(s->seed, 0x5E45, (unsigned long)m, 0), tmp);
     for (int q = 0; q < nf; q++) {
       dtSensIndex *ix = &sum->ix[(size_t)m * (size_t)nf + (size_t)q];
       double rho = ix->rho;

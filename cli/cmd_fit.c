@@ -185,7 +185,7 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
     status = dt_cli_report(err);
     goto done;
   }
-  if (a->v[O_PROFILE].set && (rc = dt_fit_identify(m, rec, nfree, par, &res, fo, &ident, err))) {
+  if (a->v[O_PROFILE].set && dt_fit_identify(m, rec, nfree, par, &res, fo, &ident, err)) {
     status = dt_cli_report(err);
     goto done;
   }
@@ -199,8 +199,11 @@ static int fit(dtArgs *a, const dtDoc *doc, const dtModel *m, const dtRecording 
     if (status == 2 || status == 1) status = 4;
     goto done;
   }
-  dtFitReport rp = {model, a->v[O_DATA].str, out, rec, fo->i0, fo->i1 > 0 ? fo->i1 : rec->n, nfree, par,
-                    &res, a->v[O_PROFILE].set ? &ident : NULL};
+  dtFitReport rp = {model,  a->v[O_DATA].str,
+                    out,    rec,
+                    fo->i0, fo->i1 > 0 ? fo->i1 : rec->n,
+                    nfree,  par,
+                    &res,   a->v[O_PROFILE].set ? &ident : NULL};
   if (!a->v[O_QUIET].set && dt_fit_print(&rp, stdout, err)) {
     fprintf(stderr, "dtsim fit: %s\n", err->msg);
     status = 4;

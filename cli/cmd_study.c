@@ -91,9 +91,9 @@ static void progress(void *ctx, long done, long total, double el) {
   char bar[64];
   for (int i = 0; i < W; i++) bar[i] = i < k ? '#' : '.';
   bar[W] = '\0';
-  double rate = el > 0 ? done / el : 0;
+  double rate = el > 0 ? (double)done / el : 0;
   fprintf(stderr, "\r[%s] %ld/%ld  %.2f samples/s  ETA %.0f s   %s", bar, done, total, rate,
-          rate > 0 ? (total - done) / rate : 0, done >= total ? "\n" : "");
+          rate > 0 ? (double)(total - done) / rate : 0, done >= total ? "\n" : "");
   fflush(stderr);
 }
 
@@ -101,10 +101,11 @@ static char *default_out(const char *study) {
   size_t n = strlen(study);
   char *o = malloc(n + 5);
   if (!o) return NULL;
-  strcpy(o, study);
+  memcpy(o, study, n + 1);
   char *dot = strrchr(o, '.'), *slash = strrchr(o, '/');
   if (dot && (!slash || dot > slash)) *dot = '\0';
-  strcat(o, ".csv");
+  size_t k = strlen(o);
+  memcpy(o + k, ".csv", 5);
   return o;
 }
 

@@ -163,6 +163,8 @@ double *dt_elem_param_loc(dtElem *e, const char *key, int i) {
   if (!d || d->kind == DT_PD_SIGNAL) return NULL;
   char why[200];
   if (e->type->param_ptr) return e->type->param_ptr(e, d, i, why, sizeof why);
+  /* a double member at its offsetof() in the parameter struct */
+  // cppcheck-suppress invalidPointerCast
   return d->kind == DT_PD_VALUE ? (double *)((char *)e->p + d->off) : NULL;
 }
 

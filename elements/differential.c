@@ -81,6 +81,8 @@ static double *param_ptr(dtElem *e, const dtParamDesc *d, int i, char *why, size
     snprintf(why, n, "an open differential without 'lsd'");
     return NULL;
   }
+  /* a double member at its offsetof() in the parameter struct */
+  // cppcheck-suppress invalidPointerCast
   return (double *)((char *)p + d->off);
 }
 

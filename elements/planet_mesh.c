@@ -123,7 +123,7 @@ static int parse(dtElem *e, const dtNode *n, const dtParseCtx *c, dtError *err) 
   p->sgn = 1.0;
   const dtNode *mn = dt_node_get(n, "mesh");
   if (mn) {
-    if (mn->kind != DT_NODE_SCALAR || (strcmp(mn->str, "external") && strcmp(mn->str, "internal")))
+    if (mn->kind != DT_NODE_SCALAR || (strcmp(mn->str, "external") != 0 && strcmp(mn->str, "internal") != 0))
       return dt_node_error(mn, err, c->name,
                            "%s: 'mesh' must be external (a sun and its planet) or internal (a ring gear and "
                            "its planet)",

@@ -404,6 +404,8 @@ static double *param_ptr(dtElem *e, const dtParamDesc *d, int i, char *why, size
     return NULL;
   }
   if (k == P_PSI) return i >= 0 && i < p->N ? &p->psi[i] : NULL;
+  /* a double member at its offsetof() in the parameter struct */
+  // cppcheck-suppress invalidPointerCast
   return (double *)((char *)p + d->off);
 }
 

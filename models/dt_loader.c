@@ -124,8 +124,8 @@ static int node_key_refs(const dtModel *m, const dtNode *v, const char *const *n
   if (!dt_node_get(v, nk[2])) return 0;
   int rc = parse_node_ref(m, v, nk[2], 1, what, name, &e->support, err);
   if (!rc && e->support >= 0 && (e->support == e->node[0] || e->support == e->node[1]))
-    return dt_node_error(dt_node_get(v, nk[2]), err, name, "%s: '%s' must be a third inertia, not '%s' or '%s'",
-                         what, nk[2], nk[0], nk[1]);
+    return dt_node_error(dt_node_get(v, nk[2]), err, name,
+                         "%s: '%s' must be a third inertia, not '%s' or '%s'", what, nk[2], nk[0], nk[1]);
   return rc;
 }
 
@@ -135,12 +135,13 @@ static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const dtFi
  * generated inertias and elements, compiled as if the file gave them. */
 static int expand_element(dtModel *m, int ie, const dtNode *v, const dtParseCtx *c, dtUnits *u,
                           const dtFiles *files, dtError *err) {
-  dtNode *ins = dt_node_new_map(v->file, v->line, v->column), *els = dt_node_new_map(v->file, v->line, v->column);
+  dtNode *ins = dt_node_new_map(v->file, v->line, v->column),
+         *els = dt_node_new_map(v->file, v->line, v->column);
   int rc = ins && els ? m->elem[ie].type->expand(&m->elem[ie], v, c, ins, els, err) : oom(err);
   int i0 = m->ninertia, e0 = m->nelem;
-  if (!rc && ins->n) rc = inertia_entries(m, ins, u, err);
+  if (!rc && ins && ins->n) rc = inertia_entries(m, ins, u, err);
   for (int i = i0; i < m->ninertia; i++) m->inertia[i].gen = ie + 1;
-  if (!rc && els->n) rc = element_entries(m, els, u, files, err);
+  if (!rc && els && els->n) rc = element_entries(m, els, u, files, err);
   for (int k = e0; k < m->nelem; k++)
     if (!m->elem[k].gen) m->elem[k].gen = ie + 1;
   dtElem *e = &m->elem[ie];
@@ -203,11 +204,13 @@ static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const dtFi
     static const char *const fromto[] = {"from", "to", "support"};
     const char *const *nk = e->type->node_keys ? e->type->node_keys : fromto;
     int own = e->type->node_keys != NULL;
-    if ((rc = parse_node_ref(m, v, nk[0], own || e->type->ground_from, what, name, &e->node[0], err))) return rc;
-    if ((rc = parse_node_ref(m, v, nk[1], own || e->type->ground_to, what, name, &e->node[1], err))) return rc;
+    if ((rc = parse_node_ref(m, v, nk[0], own || e->type->ground_from, what, name, &e->node[0], err)))
+      return rc;
+    if ((rc = parse_node_ref(m, v, nk[1], own || e->type->ground_to, what, name, &e->node[1], err)))
+      return rc;
     if (e->node[0] == e->node[1] && !(own && e->node[0] < 0))
-      return dt_node_error(dt_node_get(v, nk[1]), err, name, "%s: '%s' and '%s' are the same inertia", what, nk[0],
-                           nk[1]);
+      return dt_node_error(dt_node_get(v, nk[1]), err, name, "%s: '%s' and '%s' are the same inertia", what,
+                           nk[0], nk[1]);
     dtParseCtx ctx = {.units = u, .dir = files->dir, .files = files, .name = name, .what = what};
     e->ratio = 1.0;
     e->support = DT_GROUND;
@@ -264,12 +267,11 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
   m->sensor = calloc(sec->n ? sec->n : 1, sizeof *m->sensor);
   if (!m->sensor) return oom(err);
   static const char *const keys[] = {"quantity", "of", NULL};
-  static const char *const qn[] = {"speed",          "angle",          "acceleration",
-                                   "torque",         "relative_angle", "teeth_in_contact",
-                                   "relative_speed", "mode",           "mesh_force",
-                                   NULL};
-  static const dtQuantity qv[] = {DT_Q_SPEED,    DT_Q_ANGLE,   DT_Q_ACCEL, DT_Q_TORQUE, DT_Q_RELANGLE,
-                                  DT_Q_CONTACT,  DT_Q_RELSPEED, DT_Q_MODE, DT_Q_FORCE};
+  static const char *const qn[] = {
+      "speed",          "angle", "acceleration", "torque", "relative_angle", "teeth_in_contact",
+      "relative_speed", "mode",  "mesh_force",   NULL};
+  static const dtQuantity qv[] = {DT_Q_SPEED,   DT_Q_ANGLE,    DT_Q_ACCEL, DT_Q_TORQUE, DT_Q_RELANGLE,
+                                  DT_Q_CONTACT, DT_Q_RELSPEED, DT_Q_MODE,  DT_Q_FORCE};
   for (size_t i = 0; i < sec->n; i++) {
     const dtNode *kn = sec->keys[i], *v = sec->items[i];
     char what[200];
@@ -324,8 +326,8 @@ static int parse_sensors(dtModel *m, const dtNode *sec, dtError *err) {
     if (s->q == DT_Q_FORCE && !m->elem[s->index].type->mesh_force) {
       char list[300];
       dt_elem_type_list(has_force, NULL, 0, ", ", list, sizeof list);
-      return dt_node_error(of, err, kn->str, "%s: mesh_force needs a gear mesh (%s), '%s' is a %s", what, list,
-                           of->str, m->elem[s->index].type->name);
+      return dt_node_error(of, err, kn->str, "%s: mesh_force needs a gear mesh (%s), '%s' is a %s", what,
+                           list, of->str, m->elem[s->index].type->name);
     }
     if (s->q == DT_Q_MODE && !m->elem[s->index].stickslip)
       return dt_node_error(of, err, kn->str, "%s: 'mode' needs a friction or clutch element, '%s' is a %s",

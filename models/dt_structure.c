@@ -213,7 +213,7 @@ static int tri_constraint(const dtModel *m, const dtElem *el, Expr *ex, int *eli
                         "element '%s' (%s): its constraint closes a loop of rigid elements that leaves no "
                         "motion (or is redundant); make one element compliant",
                         el->name, el->type->name);
-  int best = -1, bscore = -1;
+  int best = 0, bscore = -1; /* n >= 2: the first coordinate scores above -1 */
   for (int k = 0; k < n; k++) {
     int z = q.z[k], score = 0;
     double J = 0;

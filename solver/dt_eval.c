@@ -179,7 +179,8 @@ static void jac_loads(const dtModel *m, const dtData *d, const double *y, double
 /* f d tau_i / dy into g (dense over the state): the torques of the
  * compliant and slipping elements (except element skip) and of the loads
  * that follow an angle, on inertia i. */
-static void tau_grad(const dtModel *m, const dtData *d, const double *y, int i, int skip, double f, double *g) {
+static void tau_grad(const dtModel *m, const dtData *d, const double *y, int i, int skip, double f,
+                     double *g) {
   for (int q = m->inc_ptr[i]; q < m->inc_ptr[i + 1]; q++) {
     int e = m->inc_elem[q];
     const dtElem *el = &m->elem[e];
@@ -207,7 +208,7 @@ static void tau_grad(const dtModel *m, const dtData *d, const double *y, int i, 
       double dT;
       dt_signal_angle_term(&sg->terms[k], dt_in_state(&m->inertia[of], y, 0), &dT);
       const dtInertia *ic = &m->inertia[of];
-      for (int q = 0; q < ic->nt; q++) g[2 * ic->tb[q]] += f * dr->load_scale * dT * ic->ts[q];
+      for (int q = 0; q < ic->nt; q++) g[2 * (size_t)ic->tb[q]] += f * dr->load_scale * dT * ic->ts[q];
     }
   }
 }
@@ -334,9 +335,7 @@ int dt_sensors_eval(const dtModel *m, dtData *d, double t, const double *y, doub
       if (el->rigid && el->type->eval)
         el->type->eval(el, &k, d->ms + m->ms_off[sn->index], &d->eo[sn->index]);
       switch (sn->q) {
-        case DT_Q_TORQUE:
-          v = dt_elem_reported_torque(m, d, sn->index);
-          break;
+        case DT_Q_TORQUE: v = dt_elem_reported_torque(m, d, sn->index); break;
         case DT_Q_FORCE: v = d->eo[sn->index].force; break;
         case DT_Q_RELANGLE: v = el->stickslip || el->rigid ? k.th[0] - k.th[1] : d->eo[sn->index].rel; break;
         case DT_Q_RELSPEED: v = k.w[0] - k.w[1]; break;
