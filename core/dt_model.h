@@ -125,6 +125,7 @@ typedef struct dtModel {
   int ninertia, nelem, nbody, nload, nsensor;
   dtInertia *inertia;
   dtElem *elem;
+  int elem_cap; /* elements allocated while loading (grown geometrically; a clone: nelem) */
   dtBody *body;
   dtLoad *load;
   dtSensor *sensor;

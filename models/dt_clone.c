@@ -32,6 +32,7 @@ static int copy_elements(dtModel *c, const dtModel *m) {
   if (!m->elem) return 0;
   c->elem = calloc((size_t)(m->nelem ? m->nelem : 1), sizeof *c->elem);
   if (!c->elem) return -1;
+  c->elem_cap = m->nelem ? m->nelem : 1;
   for (int e = 0; e < m->nelem; e++) {
     const dtElem *s = &m->elem[e];
     dtElem *d = &c->elem[e];

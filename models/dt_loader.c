@@ -171,10 +171,16 @@ static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const dtFi
       return dt_node_error(kn, err, name, "duplicate name '%s': already used by an inertia", name);
     if (dt_model_elem(m, name) >= 0)
       return dt_node_error(kn, err, name, "duplicate name '%s': already used by an element", name);
-    dtElem *grown = realloc(m->elem, ((size_t)m->nelem + 2) * sizeof *grown);
-    if (!grown) return oom(err);
-    m->elem = grown;
-    memset(m->elem + m->nelem, 0, 2 * sizeof *grown);
+    if (m->nelem + 2 > m->elem_cap) {
+      /* geometric growth: a 100,000-element file is not copied 100,000 times */
+      int cap = m->elem_cap > 0 ? 2 * m->elem_cap : 16;
+      if (cap < m->nelem + 2) cap = m->nelem + 2;
+      dtElem *grown = realloc(m->elem, (size_t)cap * sizeof *grown);
+      if (!grown) return oom(err);
+      m->elem = grown;
+      m->elem_cap = cap;
+    }
+    memset(m->elem + m->nelem, 0, 2 * sizeof *m->elem);
     dtElem *e = &m->elem[m->nelem];
     e->name = xstrdup(name);
     if (!e->name) return oom(err);
