@@ -55,6 +55,7 @@ static int inertia_entries(dtModel *m, const dtNode *sec, dtUnits *u, dtError *e
     in->name = xstrdup(kn->str);
     if (!in->name) return oom(err);
     m->ninertia++;
+    dt_model_index_last_inertia(m);
     in->line = kn->line;
     in->column = kn->column;
     char what[200];
@@ -185,6 +186,7 @@ static int element_entries(dtModel *m, const dtNode *sec, dtUnits *u, const dtFi
     e->name = xstrdup(name);
     if (!e->name) return oom(err);
     m->nelem++;
+    dt_model_index_last_elem(m);
     e->line = kn->line;
     e->column = kn->column;
     if (v->kind != DT_NODE_MAP)

@@ -54,6 +54,16 @@ void dt_model_index_names(dtModel *m) {
   dt_index_build(&m->ename, (size_t)m->nelem, m, elem_name);
 }
 
+void dt_model_index_last_inertia(dtModel *m) {
+  if (m->ninertia > 0 && m->iname.n + 1 == (size_t)m->ninertia)
+    dt_index_add(&m->iname, (size_t)m->ninertia - 1, m, inertia_name);
+}
+
+void dt_model_index_last_elem(dtModel *m) {
+  if (m->nelem > 0 && m->ename.n + 1 == (size_t)m->nelem)
+    dt_index_add(&m->ename, (size_t)m->nelem - 1, m, elem_name);
+}
+
 /* The index covers the first n names while the loader is still adding. */
 int dt_model_inertia(const dtModel *m, const char *name) {
   if (dt_index_ready(&m->iname) && m->iname.n == (size_t)m->ninertia)

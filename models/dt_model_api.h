@@ -14,6 +14,10 @@ int dt_model_elem(const dtModel *m, const char *name);
  * it; so must whoever copies a dtModel).  Out of memory only leaves them
  * unbuilt: look-ups then scan. */
 void dt_model_index_names(dtModel *m);
+/* The loader appended an inertia (or an element): index its name at once,
+ * so that duplicate checks while loading stay O(1). */
+void dt_model_index_last_inertia(dtModel *m);
+void dt_model_index_last_elem(dtModel *m);
 
 /* SI unit of sensor s's values: "rad/s", "rad", "rad/s2", "N.m", the
  * element type's unit of relative motion ("rad" or "m", and its rate), "teeth"
