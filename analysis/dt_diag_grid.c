@@ -32,6 +32,21 @@ static double gn_step(const dtRecording *rec, const double *y1, const double *y2
   return dd > 0 ? fmin(fmax(-dr / dd, -lim), lim) : 0;
 }
 
+/* A simulation of h at theta on the first nrows rows of the record into a
+ * buffer it allocates (returned; NULL when out of memory: the job then
+ * computes nothing and reports no rows). */
+static double *grid_job(const Diag *D, const dtHypothesis *h, const double *theta, long nrows, dtSimJob *j) {
+  double *y = malloc((size_t)nrows * (size_t)D->nch * sizeof *y);
+  *j = (dtSimJob){.model = h->model,
+                  .np = h->np,
+                  .par = h->par,
+                  .theta = theta,
+                  .rec = D->rec,
+                  .nrows = y ? nrows : 0,
+                  .yhat = y};
+  return y;
+}
+
 /* a spline clearance's grid: at most 7 x 6 points, and the Gauss-Newton steps after it */
 enum { MAXG = 42, MAXC = MAXG + 12 };
 
@@ -69,14 +84,7 @@ static void backlash_steps(Diag *D, dtHypothesis *h, int NA, int NL, double (*th
     if (bi[j] < 0) continue;
     memcpy(th2[nl], theta[bi[j]], sizeof th2[nl]);
     th2[nl][0] *= 1.05;
-    y2[nl] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
-    j2[nl] = (dtSimJob){.model = h->model,
-                        .np = h->np,
-                        .par = h->par,
-                        .theta = th2[nl],
-                        .rec = D->rec,
-                        .nrows = y2[nl] ? D->n_s : 0,
-                        .yhat = y2[nl]};
+    y2[nl] = grid_job(D, h, th2[nl], D->n_s, &j2[nl]);
     nl++;
   }
   if (r1 && r2 && nl > 0) {
@@ -97,16 +105,7 @@ static void backlash_steps(Diag *D, dtHypothesis *h, int NA, int NL, double (*th
       }
       l++;
     }
-    for (int k = 0; k < n3; k++) {
-      y2[nl + k] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **y2);
-      j2[nl + k] = (dtSimJob){.model = h->model,
-                              .np = h->np,
-                              .par = h->par,
-                              .theta = th2[nl + k],
-                              .rec = D->rec,
-                              .nrows = y2[nl + k] ? D->n_s : 0,
-                              .yhat = y2[nl + k]};
-    }
+    for (int k = 0; k < n3; k++) { y2[nl + k] = grid_job(D, h, th2[nl + k], D->n_s, &j2[nl + k]); }
     if (n3 > 0) {
       dt_sim_pool_run(D->pool, j2 + nl, n3, dt_diag_threads_now(D));
       h->nsim += n3;
@@ -198,16 +197,7 @@ static void start_on_fit_window(Diag *D, dtHypothesis *h, GridPoints *P) {
       tf[nf++][0] *= 1.05;
     }
     for (int u = 0; u < KJ; u++) yf[u] = NULL;
-    for (int u = 0; u < nf; u++) {
-      yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
-      jf[u] = (dtSimJob){.model = h->model,
-                         .np = h->np,
-                         .par = h->par,
-                         .theta = tf[u],
-                         .rec = D->rec,
-                         .nrows = yf[u] ? D->n_fit : 0,
-                         .yhat = yf[u]};
-    }
+    for (int u = 0; u < nf; u++) { yf[u] = grid_job(D, h, tf[u], D->n_fit, &jf[u]); }
     dt_sim_pool_run(D->pool, jf, nf, dt_diag_threads_now(D));
     h->nsim += nf;
     h->nsim_grid += nf;
@@ -229,16 +219,7 @@ static void start_on_fit_window(Diag *D, dtHypothesis *h, GridPoints *P) {
     free(r1);
     free(r2);
     if (nf > n1) {
-      for (int u = n1; u < nf; u++) {
-        yf[u] = malloc((size_t)D->n_fit * (size_t)D->nch * sizeof **yf);
-        jf[u] = (dtSimJob){.model = h->model,
-                           .np = h->np,
-                           .par = h->par,
-                           .theta = tf[u],
-                           .rec = D->rec,
-                           .nrows = yf[u] ? D->n_fit : 0,
-                           .yhat = yf[u]};
-      }
+      for (int u = n1; u < nf; u++) { yf[u] = grid_job(D, h, tf[u], D->n_fit, &jf[u]); }
       dt_sim_pool_run(D->pool, jf + n1, nf - n1, dt_diag_threads_now(D));
       h->nsim += nf - n1;
       h->nsim_grid += nf - n1;
@@ -289,14 +270,7 @@ double dt_diag_spline_grid(Diag *D, dtHypothesis *h) {
     int ia = q / NL; /* grid row: q = ia NL + (q % NL) */
     theta[q][0] = lo * pow(hi / lo, (double)ia / (NA - 1));
     theta[q][1] = al[q % NL];
-    yh[q] = malloc((size_t)D->n_s * (size_t)D->nch * sizeof **yh);
-    jobs[q] = (dtSimJob){.model = h->model,
-                         .np = h->np,
-                         .par = h->par,
-                         .theta = theta[q],
-                         .rec = D->rec,
-                         .nrows = yh[q] ? D->n_s : 0,
-                         .yhat = yh[q]};
+    yh[q] = grid_job(D, h, theta[q], D->n_s, &jobs[q]);
   }
   dt_sim_pool_run(D->pool, jobs, NG, dt_diag_threads_now(D));
   h->nsim += NG;
